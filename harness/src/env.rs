@@ -1,0 +1,37 @@
+//! The control-environment interface that training and evaluation run through.
+//!
+//! `Env` is deliberately small: an episode starts from an initial state (one
+//! value per observation, in SI units, not scaled) plus parameter overrides,
+//! and each `step` applies one action for one control step `dt()`. Rewards are
+//! not part of the environment: they are a function of the observation chosen
+//! by the trainer (SPEC §2), so the same environment serves every preset.
+//!
+//! Invariant: implementations write into caller-provided slices, so a training
+//! loop can run without allocating per step.
+
+/// A fixed-size, deterministic control environment.
+pub trait Env {
+    /// The error type of a failed reset or step.
+    type Error: std::error::Error + Send + Sync + 'static;
+
+    /// Number of observation values.
+    fn obs_dim(&self) -> usize;
+    /// Number of action values (each in [-1, 1]).
+    fn act_dim(&self) -> usize;
+    /// Control (communication) step, s.
+    fn dt(&self) -> f64;
+
+    /// Starts a new episode at `x0` (`obs_dim()` values, SI units) with the
+    /// given parameter overrides (name, value), which replace the defaults for
+    /// this episode only. Writes the first observation into `obs`.
+    fn reset(
+        &mut self,
+        x0: &[f64],
+        params: &[(&str, f64)],
+        obs: &mut [f64],
+    ) -> Result<(), Self::Error>;
+
+    /// Holds `action` (`act_dim()` values) for one step of `dt()` and writes
+    /// the next observation into `obs`.
+    fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Result<(), Self::Error>;
+}

@@ -1,0 +1,1 @@
+//! (crate scaffold: filled in by its issue)
