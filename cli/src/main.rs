@@ -6,6 +6,9 @@
 
 use clap::{Parser, Subcommand};
 
+/// Shared by every subcommand that takes `--fmu`: `fmu_path::resolve(args.fmu.as_deref())`.
+mod fmu_path;
+
 #[derive(Parser)]
 #[command(name = "rsddpg", version, about = "Learned quadrotor attitude control through an FMI 2.0 FMU")]
 struct Cli {

@@ -1,1 +1,111 @@
-//! (crate scaffold: filled in by its issue)
+//! rsddpg-eval: the evaluation protocol of SPEC §4 and the evidence it makes.
+//!
+//! Code map:
+//! - [`metrics`]: settling time, overshoot, IAE/ITAE, effort, windowed RMS
+//!   and peak — pure functions on sampled signals.
+//! - [`stats`]: percentiles and means over runs (a never-settled run is +∞).
+//! - [`runner`]: one episode of a controller on a [`runner::Plant`], and the
+//!   parallel runner (one plant and one controller per worker thread).
+//! - [`scenario`]: the named scenarios (nominal, monte-carlo,
+//!   random-disturbance, periodic-disturbance, inertia): their initial
+//!   states, FMU parameters and metric windows.
+//! - [`summary`]: the per-scenario JSON summary and the CSV tables.
+//! - [`sweep`]: the inertia-uncertainty grid.
+//! - [`curves`]: reading training runs (`curve.csv`, `config.json`).
+//! - [`plot`]: the paper's figures as PNG, drawn with a vendored font.
+//! - [`report`]: `REPORT.md`, generated from a results folder.
+//! - [`testenv`]: a small pure-Rust stand-in plant for tests.
+//!
+//! Invariants: every number in a table, JSON summary or report comes from a
+//! simulation through the same [`runner::run_episode`]; a run's result
+//! depends only on its controller, its [`runner::RunSpec`] and the episode
+//! options, never on the worker that ran it or the number of workers.
+
+pub mod curves;
+pub mod metrics;
+pub mod plot;
+pub mod report;
+pub mod runner;
+pub mod scenario;
+pub mod stats;
+pub mod summary;
+pub mod sweep;
+pub mod testenv;
+
+pub use metrics::RunMetrics;
+pub use runner::{run_all, run_episode, EpisodeOptions, Plant, RunResult, RunSpec, Trace};
+pub use scenario::{Scenario, ScenarioOptions, ScenarioPlan};
+pub use summary::Summary;
+
+use std::path::PathBuf;
+
+/// Why an evaluation, a figure or a report could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// The plant failed to start, reset or step.
+    #[error("plant: {0}")]
+    Env(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// A controller could not be built.
+    #[error(transparent)]
+    Controller(#[from] rsddpg_controller::PolicyError),
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A CSV file could not be read or written.
+    #[error("{path}: {source}")]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: csv::Error,
+    },
+    /// A JSON file could not be read or parsed.
+    #[error("{path}: {source}")]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: serde_json::Error,
+    },
+    /// A figure could not be drawn.
+    #[error("figure {path}: {reason}")]
+    Plot {
+        /// The PNG file.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
+    /// A scenario name that is not one of [`Scenario::ALL`].
+    #[error("unknown scenario {0:?} (known: nominal, monte-carlo, random-disturbance, periodic-disturbance, inertia)")]
+    UnknownScenario(String),
+    /// Inconsistent options or inputs.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+impl EvalError {
+    /// Wraps a plant error.
+    pub fn env(e: impl std::error::Error + Send + Sync + 'static) -> Self {
+        EvalError::Env(Box::new(e))
+    }
+
+    pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Self {
+        let path = path.into();
+        move |source| EvalError::Io { path, source }
+    }
+
+    pub(crate) fn csv(path: impl Into<PathBuf>) -> impl FnOnce(csv::Error) -> Self {
+        let path = path.into();
+        move |source| EvalError::Csv { path, source }
+    }
+
+    pub(crate) fn json(path: impl Into<PathBuf>) -> impl FnOnce(serde_json::Error) -> Self {
+        let path = path.into();
+        move |source| EvalError::Json { path, source }
+    }
+}

@@ -1,8 +1,39 @@
-//! rsddpg-harness: loads FMI 2.0 Co-Simulation FMUs and drives them.
+//! rsddpg-harness: a Rust FMI 2.0 Co-Simulation importer, and the
+//! environment that training and evaluation run through.
 //!
-//! (Importer, simulation and `FmuEnv` land with issue #3; `Env` is the
-//! interface the trainer and the evaluation code are written against.)
+//! Code map:
+//! - [`model_description`]: modelDescription.xml → typed structures.
+//! - [`fmu`]: [`Fmu`] — the extracted archive, its description, the loaded
+//!   binary (shared by every instance; removed when the last one drops).
+//! - `ffi`: the raw C ABI and the resolved function table (private).
+//! - `logger` + csrc/logger_shim.c: the variadic logger callback, formatted
+//!   in C, collected per instance in Rust.
+//! - [`instance`]: [`Instance`] — RAII over one component; FMI status becomes
+//!   `Result` here, once.
+//! - [`env`]: the [`Env`] trait; [`fmu_env`]: [`FmuEnv`], an `Env` over an
+//!   instance, configured by [`EnvSpec`].
+//! - [`simulate`](mod@simulate): whole runs with feedback, a zero-order-hold
+//!   input table and start values → a [`Trace`] (CSV + JSON sidecar).
+//!
+//! Invariants: no fmi2* function is called outside `instance.rs` / `fmu.rs`;
+//! an `Instance` never outlives its library (it holds an `Fmu`); the logger
+//! environment and callback struct outlive fmi2FreeInstance.
 
 pub mod env;
+pub mod error;
+mod ffi;
+pub mod fmu;
+pub mod fmu_env;
+pub mod instance;
+mod logger;
+pub mod model_description;
+pub mod simulate;
 
 pub use env::Env;
+pub use error::{Error, Result, Status};
+pub use fmu::Fmu;
+pub use fmu_env::{EnvSnapshot, EnvSpec, FmuEnv};
+pub use instance::{FmuState, Instance, InstanceOptions};
+pub use logger::{LogMessage, LogMessages};
+pub use model_description::ModelDescription;
+pub use simulate::{simulate, simulate_instance, Feedback, InputTable, SimOptions, Trace};

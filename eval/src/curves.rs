@@ -1,0 +1,179 @@
+//! Reading training runs: `curve.csv` (one row per episode) and the
+//! aggregation of several seeds into mean and min–max band (Figs 1–2).
+//!
+//! `curve.csv` columns (the trainer's contract): episode, train_return,
+//! lambda, critic_loss, actor_loss, eval_return, eval_success,
+//! eval_settling_time; evaluation columns are empty on episodes without an
+//! evaluation. Columns are found by name, so extra or reordered columns are
+//! fine, and a missing column reads as empty.
+
+use std::path::Path;
+
+use crate::EvalError;
+
+/// One training run's learning curve.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Curve {
+    /// Episode index per row.
+    pub episode: Vec<f64>,
+    /// Training return per row.
+    pub train_return: Vec<Option<f64>>,
+    /// Curriculum λ per row.
+    pub lambda: Vec<Option<f64>>,
+    /// Evaluation return (rows with an evaluation).
+    pub eval_return: Vec<Option<f64>>,
+    /// Evaluation success rate in [0, 1].
+    pub eval_success: Vec<Option<f64>>,
+    /// Evaluation settling time, s.
+    pub eval_settling_time: Vec<Option<f64>>,
+}
+
+impl Curve {
+    /// Reads a `curve.csv`.
+    pub fn read(path: &Path) -> Result<Self, EvalError> {
+        let mut r = csv::ReaderBuilder::new()
+            .flexible(true)
+            .from_path(path)
+            .map_err(EvalError::csv(path))?;
+        let headers = r.headers().map_err(EvalError::csv(path))?.clone();
+        let col = |name: &str| headers.iter().position(|h| h.trim() == name);
+        let (ep, tr, la, er, es, et) = (
+            col("episode"),
+            col("train_return"),
+            col("lambda"),
+            col("eval_return"),
+            col("eval_success"),
+            col("eval_settling_time"),
+        );
+        if ep.is_none() {
+            return Err(EvalError::Invalid(format!("{}: no episode column", path.display())));
+        }
+        let mut c = Curve::default();
+        for rec in r.records() {
+            let rec = rec.map_err(EvalError::csv(path))?;
+            let get = |i: Option<usize>| -> Option<f64> {
+                let s = rec.get(i?)?.trim();
+                if s.is_empty() {
+                    None
+                } else {
+                    s.parse().ok()
+                }
+            };
+            let Some(e) = get(ep) else { continue };
+            c.episode.push(e);
+            c.train_return.push(get(tr));
+            c.lambda.push(get(la));
+            c.eval_return.push(get(er));
+            c.eval_success.push(get(es));
+            c.eval_settling_time.push(get(et));
+        }
+        Ok(c)
+    }
+
+    /// The best evaluation return of the run (the trainer's selection
+    /// criterion), if it evaluated at all.
+    pub fn best_eval_return(&self) -> Option<f64> {
+        self.eval_return.iter().flatten().copied().filter(|v| v.is_finite()).reduce(f64::max)
+    }
+
+    /// The (episode, value) points of one column that have a value.
+    pub fn points(&self, column: CurveColumn) -> Vec<(f64, f64)> {
+        let v = match column {
+            CurveColumn::TrainReturn => &self.train_return,
+            CurveColumn::EvalReturn => &self.eval_return,
+            CurveColumn::EvalSuccess => &self.eval_success,
+            CurveColumn::EvalSettlingTime => &self.eval_settling_time,
+        };
+        self.episode
+            .iter()
+            .zip(v)
+            .filter_map(|(e, v)| v.map(|v| (*e, v)))
+            .collect()
+    }
+}
+
+/// A plottable column of a curve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CurveColumn {
+    /// Training return.
+    TrainReturn,
+    /// Evaluation return.
+    EvalReturn,
+    /// Evaluation success rate.
+    EvalSuccess,
+    /// Evaluation settling time.
+    EvalSettlingTime,
+}
+
+/// Mean and min–max band over seeds at each episode where every seed has
+/// a value: (episode, mean, min, max).
+pub fn band(curves: &[Curve], column: CurveColumn) -> Vec<(f64, f64, f64, f64)> {
+    let series: Vec<Vec<(f64, f64)>> = curves.iter().map(|c| c.points(column)).collect();
+    let Some(first) = series.first() else { return Vec::new() };
+    first
+        .iter()
+        .filter_map(|(e, _)| {
+            let vals: Vec<f64> = series
+                .iter()
+                .map(|s| s.iter().find(|(x, _)| x == e).map(|(_, v)| *v))
+                .collect::<Option<Vec<f64>>>()?;
+            let mean = vals.iter().sum::<f64>() / vals.len() as f64;
+            let lo = vals.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = vals.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            Some((*e, mean, lo, hi))
+        })
+        .collect()
+}
+
+/// A smoothed copy of a series: the running mean over a window of `w`
+/// points (centred where possible), for noisy training returns.
+pub fn smooth(points: &[(f64, f64)], w: usize) -> Vec<(f64, f64)> {
+    if w <= 1 {
+        return points.to_vec();
+    }
+    (0..points.len())
+        .map(|i| {
+            let lo = i.saturating_sub(w / 2);
+            let hi = (i + w - w / 2).min(points.len());
+            let s: f64 = points[lo..hi].iter().map(|p| p.1).sum();
+            (points[i].0, s / (hi - lo) as f64)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_sparse_evaluation_columns_and_aggregates_seeds() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("curve.csv");
+        std::fs::write(
+            &p,
+            "episode,train_return,lambda,critic_loss,actor_loss,eval_return,eval_success,eval_settling_time\n\
+             0,10,0.1,1,1,,,\n\
+             9,20,0.2,1,1,100,0.5,2.5\n\
+             19,30,0.3,1,1,300,1.0,1.5\n",
+        )
+        .unwrap();
+        let c = Curve::read(&p).unwrap();
+        assert_eq!(c.episode.len(), 3);
+        assert_eq!(c.points(CurveColumn::EvalReturn), vec![(9.0, 100.0), (19.0, 300.0)]);
+        assert_eq!(c.best_eval_return(), Some(300.0));
+        let mut c2 = c.clone();
+        c2.eval_return = vec![None, Some(50.0), Some(500.0)];
+        let b = band(&[c, c2], CurveColumn::EvalReturn);
+        assert_eq!(b, vec![(9.0, 75.0, 50.0, 100.0), (19.0, 400.0, 300.0, 500.0)]);
+    }
+
+    #[test]
+    fn a_missing_column_reads_as_empty() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("curve.csv");
+        std::fs::write(&p, "episode,train_return\n0,1\n1,2\n").unwrap();
+        let c = Curve::read(&p).unwrap();
+        assert_eq!(c.best_eval_return(), None);
+        assert_eq!(smooth(&c.points(CurveColumn::TrainReturn), 2), vec![(0.0, 1.0), (1.0, 1.5)]);
+    }
+}

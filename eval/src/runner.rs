@@ -1,0 +1,305 @@
+//! Running controllers on the plant: one episode, and many in parallel.
+//!
+//! An episode starts at a [`RunSpec`]'s initial state with its FMU parameter
+//! overrides, then for each of `steps` control steps asks the controller for
+//! a command from the current observation and holds it for one `dt`. The
+//! record has n + 1 states (t = 0 … T) and n commands.
+//!
+//! [`run_all`] spreads a list of runs over worker threads of the rayon pool:
+//! each worker builds one plant and one controller and takes the next run
+//! from a shared counter until none is left; results come back in the order
+//! of the list, so they do not depend on the number of workers.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use rayon::prelude::*;
+use rsddpg_controller::Controller;
+use rsddpg_harness::Env;
+
+use crate::metrics::RunMetrics;
+use crate::EvalError;
+
+/// The quadrotor's observation width (φ, θ, ψ, p, q, r).
+pub const OBS_DIM: usize = 6;
+/// The quadrotor's command width (u_x, u_y, u_z).
+pub const ACT_DIM: usize = 3;
+
+/// A plant the evaluation can run: an [`Env`] of the quadrotor that can
+/// also report the torque it applies.
+pub trait Plant: Env {
+    /// Writes the torque τ (N·m) applied at the end of the last step (from
+    /// the command held over it and the built-in disturbance), or NaN where
+    /// the plant cannot tell.
+    fn torque(&mut self, tau: &mut [f64; 3]) -> Result<(), Self::Error>;
+}
+
+/// One run: where it starts and which FMU parameters it overrides.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSpec {
+    /// A short label for tables and plot legends ("nominal", "x2", "mc 17").
+    pub label: String,
+    /// Initial state (φ, θ, ψ [rad], p, q, r [rad/s]).
+    pub x0: [f64; OBS_DIM],
+    /// FMU parameter overrides by name (Integer parameters as whole numbers).
+    pub params: Vec<(String, f64)>,
+}
+
+/// How long an episode lasts and where its metrics look.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpisodeOptions {
+    /// Episode length, s (SPEC §2: 10 s).
+    pub duration: f64,
+    /// Settling times are measured on t ≤ this (∞: the whole record; the
+    /// periodic scenario stops at its disturbance onset).
+    pub settle_until: f64,
+    /// Start of the "after" window for the RMS and peak of ‖η‖, s.
+    pub window_from: f64,
+}
+
+impl Default for EpisodeOptions {
+    fn default() -> Self {
+        Self {
+            duration: 10.0,
+            settle_until: f64::INFINITY,
+            window_from: 5.0,
+        }
+    }
+}
+
+/// The full record of one episode.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trace {
+    /// Sample times, s (n + 1 values).
+    pub t: Vec<f64>,
+    /// Observations at `t` (n + 1 values).
+    pub obs: Vec<[f64; OBS_DIM]>,
+    /// Commands, `u[k]` held over `[t[k], t[k+1])` (n values).
+    pub u: Vec<[f64; ACT_DIM]>,
+    /// Torque at the end of each step, N·m (n values; `tau[k]` read at
+    /// `t[k+1]` from `u[k]`).
+    pub tau: Vec<[f64; ACT_DIM]>,
+}
+
+impl Trace {
+    /// The attitude error η = (φ, θ, ψ) at every sample.
+    pub fn eta(&self) -> Vec<[f64; 3]> {
+        self.obs.iter().map(|o| [o[0], o[1], o[2]]).collect()
+    }
+}
+
+/// The outcome of one run.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// Position in the run list.
+    pub index: usize,
+    /// The run.
+    pub spec: RunSpec,
+    /// Its metrics.
+    pub metrics: RunMetrics,
+    /// Its record, when asked for.
+    pub trace: Option<Trace>,
+}
+
+/// Runs one episode of `ctrl` on `env` and returns its metrics and, when
+/// `record`, its full trace.
+pub fn run_episode<E: Plant>(
+    env: &mut E,
+    ctrl: &mut dyn Controller,
+    spec: &RunSpec,
+    opts: &EpisodeOptions,
+    record: bool,
+) -> Result<(RunMetrics, Option<Trace>), EvalError> {
+    if env.obs_dim() != OBS_DIM || env.act_dim() != ACT_DIM {
+        return Err(EvalError::Invalid(format!(
+            "the plant has {} observations and {} actions; the quadrotor evaluation needs {OBS_DIM} and {ACT_DIM}",
+            env.obs_dim(),
+            env.act_dim()
+        )));
+    }
+    let dt = env.dt();
+    let steps = (opts.duration / dt).round() as usize;
+    let params: Vec<(&str, f64)> = spec.params.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+    let mut obs = [0.0; OBS_DIM];
+    ctrl.reset();
+    env.reset(&spec.x0, &params, &mut obs).map_err(EvalError::env)?;
+
+    let mut t = Vec::with_capacity(steps + 1);
+    let mut eta = Vec::with_capacity(steps + 1);
+    let mut u_all = Vec::with_capacity(steps);
+    let mut trace = record.then(|| Trace {
+        t: Vec::with_capacity(steps + 1),
+        obs: Vec::with_capacity(steps + 1),
+        u: Vec::with_capacity(steps),
+        tau: Vec::with_capacity(steps),
+    });
+    let mut u = [0.0; ACT_DIM];
+    let mut tau = [0.0; ACT_DIM];
+    for k in 0..=steps {
+        let tk = k as f64 * dt;
+        t.push(tk);
+        eta.push([obs[0], obs[1], obs[2]]);
+        if let Some(tr) = trace.as_mut() {
+            tr.t.push(tk);
+            tr.obs.push(obs);
+        }
+        if k == steps {
+            break;
+        }
+        ctrl.act(&obs, &mut u);
+        env.step(&u, &mut obs).map_err(EvalError::env)?;
+        u_all.push(u);
+        if let Some(tr) = trace.as_mut() {
+            env.torque(&mut tau).map_err(EvalError::env)?;
+            tr.u.push(u);
+            tr.tau.push(tau);
+        }
+    }
+    let metrics = RunMetrics::compute(&t, &eta, &u_all, opts.settle_until, opts.window_from);
+    Ok((metrics, trace))
+}
+
+/// Runs every spec in parallel on up to `workers` threads of the current
+/// rayon pool (0: as many as the pool has), recording the trace of the runs
+/// for which `record(index)` is true. Each worker builds its own plant with
+/// `make_env` and its own controller with `make_ctrl`.
+///
+/// Stops at the first error (other workers finish their current run) and
+/// returns it.
+pub fn run_all<E, FE, FC>(
+    specs: &[RunSpec],
+    opts: &EpisodeOptions,
+    workers: usize,
+    record: &(dyn Fn(usize) -> bool + Sync),
+    make_env: FE,
+    make_ctrl: FC,
+) -> Result<Vec<RunResult>, EvalError>
+where
+    E: Plant,
+    FE: Fn() -> Result<E, EvalError> + Sync,
+    FC: Fn() -> Result<Box<dyn Controller + Send>, EvalError> + Sync,
+{
+    if specs.is_empty() {
+        return Ok(Vec::new());
+    }
+    let pool = rayon::current_num_threads().max(1);
+    let workers = if workers == 0 { pool } else { workers }.min(specs.len()).max(1);
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let per_worker: Vec<Result<Vec<RunResult>, EvalError>> = (0..workers)
+        .into_par_iter()
+        .map(|_| {
+            // Nothing left (a late worker): do not build a plant for nothing.
+            if next.load(Ordering::Relaxed) >= specs.len() || failed.load(Ordering::Relaxed) {
+                return Ok(Vec::new());
+            }
+            let work = || -> Result<Vec<RunResult>, EvalError> {
+                let mut env = make_env()?;
+                let mut ctrl = make_ctrl()?;
+                let mut out = Vec::new();
+                loop {
+                    if failed.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(spec) = specs.get(i) else { break };
+                    let (metrics, trace) = run_episode(&mut env, ctrl.as_mut(), spec, opts, record(i))?;
+                    out.push(RunResult {
+                        index: i,
+                        spec: spec.clone(),
+                        metrics,
+                        trace,
+                    });
+                }
+                Ok(out)
+            };
+            let r = work();
+            if r.is_err() {
+                failed.store(true, Ordering::Relaxed);
+            }
+            r
+        })
+        .collect();
+    let mut all = Vec::with_capacity(specs.len());
+    for r in per_worker {
+        all.extend(r?);
+    }
+    all.sort_by_key(|r| r.index);
+    if all.len() != specs.len() {
+        return Err(EvalError::Invalid(format!(
+            "internal: {} of {} runs finished",
+            all.len(),
+            specs.len()
+        )));
+    }
+    Ok(all)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testenv::ToyPlant;
+    use rsddpg_controller::Pd;
+
+    fn spec(i: usize) -> RunSpec {
+        RunSpec {
+            label: format!("r{i}"),
+            x0: [0.1 * i as f64, -0.2, 0.3, 0.0, 0.5, 0.0],
+            params: vec![],
+        }
+    }
+
+    #[test]
+    fn an_episode_has_n_plus_one_states_and_n_commands() {
+        let mut env = ToyPlant::default();
+        let mut pd = Pd::default();
+        let (m, tr) = run_episode(&mut env, &mut pd, &spec(3), &EpisodeOptions::default(), true).unwrap();
+        let tr = tr.unwrap();
+        assert_eq!(tr.t.len(), 1001);
+        assert_eq!(tr.u.len(), 1000);
+        assert_eq!(tr.tau.len(), 1000);
+        assert!((tr.t[1000] - 10.0).abs() < 1e-9);
+        assert_eq!(tr.obs[0], spec(3).x0);
+        assert!(m.success(), "{m:?}");
+    }
+
+    #[test]
+    fn results_do_not_depend_on_the_number_of_workers() {
+        let specs: Vec<RunSpec> = (0..9).map(spec).collect();
+        let opts = EpisodeOptions::default();
+        let go = |w| {
+            run_all(
+                &specs,
+                &opts,
+                w,
+                &|i| i == 4,
+                || Ok(ToyPlant::default()),
+                || Ok(Box::new(Pd::default()) as Box<dyn Controller + Send>),
+            )
+            .unwrap()
+        };
+        let one = go(1);
+        let two = go(2);
+        assert_eq!(one.len(), 9);
+        for (a, b) in one.iter().zip(&two) {
+            assert_eq!(a.index, b.index);
+            assert_eq!(a.metrics, b.metrics);
+        }
+        assert!(two[4].trace.is_some() && two[3].trace.is_none());
+    }
+
+    #[test]
+    fn a_plant_error_is_returned() {
+        let mut s = spec(1);
+        s.params.push(("no_such_parameter".into(), 1.0));
+        let r = run_all(
+            &[spec(0), s],
+            &EpisodeOptions::default(),
+            2,
+            &|_| false,
+            || Ok(ToyPlant::default()),
+            || Ok(Box::new(Pd::default()) as Box<dyn Controller + Send>),
+        );
+        let e = r.unwrap_err().to_string();
+        assert!(e.contains("no_such_parameter"), "{e}");
+    }
+}

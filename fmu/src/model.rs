@@ -1,0 +1,992 @@
+//! The safe plant model of SPEC §1: parameters, quaternion + body-rate state,
+//! RK4 with the SPEC sub-step split, actuator clip, disturbance generator and
+//! the ZYX Euler readout. No FFI here; [`crate::instance`] wraps it for the C
+//! API, and other crates (the harness benchmark, tests) may drive it directly:
+//!
+//! ```
+//! use quadrotor_attitude::model::{Model, Params, OUT_PHI};
+//! let mut m = Model::new(Params { phi0: 0.3, ..Params::default() }).unwrap();
+//! m.set_u([-0.5, 0.0, 0.0]).unwrap();
+//! for _ in 0..100 {
+//!     m.do_step(0.01).unwrap();
+//! }
+//! let y = m.outputs(); // [phi, theta, psi, p, q, r, tau_x, tau_y, tau_z]
+//! assert!(y[OUT_PHI] < 0.3);
+//! ```
+//!
+//! Driving the model directly and driving the packaged FMU with the same
+//! sequence of inputs and step sizes gives bit-identical outputs (the FMU is
+//! this code behind a C ABI; `tests/fmpy` checks it through fmpy).
+//!
+//! Invariants: the quaternion is renormalised after every RK4 sub-step; the
+//! parameters held by a [`Model`] built with [`Model::new`] are always valid
+//! ([`Params::validate`]); the random disturbance on hold interval `k` is a
+//! pure function of `(disturbance_seed, k, axis)`.
+
+use std::f64::consts::PI;
+use std::fmt;
+
+use crate::variables::{VarId, VarType, Variability};
+
+/// Output vector indices of [`Model::outputs`].
+pub const OUT_PHI: usize = 0;
+pub const OUT_THETA: usize = 1;
+pub const OUT_PSI: usize = 2;
+pub const OUT_P: usize = 3;
+pub const OUT_Q: usize = 4;
+pub const OUT_R: usize = 5;
+pub const OUT_TAU_X: usize = 6;
+pub const OUT_TAU_Y: usize = 7;
+pub const OUT_TAU_Z: usize = 8;
+/// The outputs in [`Model::outputs`] order (same as the FMU's output order).
+pub const OUTPUT_IDS: [VarId; 9] = [
+    VarId::Phi,
+    VarId::Theta,
+    VarId::Psi,
+    VarId::P,
+    VarId::Q,
+    VarId::R,
+    VarId::TauX,
+    VarId::TauY,
+    VarId::TauZ,
+];
+
+/// Relative float tolerance used to recognise "the same time instant" when
+/// times are accumulated by an importer (hold-grid boundaries, the
+/// disturbance onset, communication points): `1e-9 · max(1, |t|)` seconds.
+pub fn time_tolerance(t: f64) -> f64 {
+    1e-9 * t.abs().max(1.0)
+}
+
+/// Built-in disturbance generator mode (`disturbance_mode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DisturbanceMode {
+    /// 0: no built-in disturbance.
+    #[default]
+    None = 0,
+    /// 1: per-axis Gaussian N(0, std²), held on a `disturbance_hold` grid.
+    Random = 1,
+    /// 2: `A sin(2π f (t − t_on))` on every axis for `t ≥ t_on`.
+    Periodic = 2,
+}
+
+impl DisturbanceMode {
+    /// The mode with FMI Integer code `code`, if valid.
+    pub fn from_code(code: i32) -> Option<Self> {
+        match code {
+            0 => Some(Self::None),
+            1 => Some(Self::Random),
+            2 => Some(Self::Periodic),
+            _ => None,
+        }
+    }
+}
+
+/// All plant parameters; `Default` is SPEC §1. Field `x` is FMI variable
+/// `x` (inertias keep their SPEC capitalisation in FMI: `Ixx`, ...).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Params {
+    /// Roll inertia [kg·m²], > 0. Default 7.5e-3 (Bouabdallah's OS4).
+    pub ixx: f64,
+    /// Pitch inertia [kg·m²], > 0. Default 7.5e-3.
+    pub iyy: f64,
+    /// Yaw inertia [kg·m²], > 0. Default 1.3e-2.
+    pub izz: f64,
+    /// Torque authority per axis [N·m], ≥ 0: τ = τ_max ⊙ (clip(u) + d).
+    /// Defaults 0.2, 0.2, 0.1 (26.7 / 26.7 / 7.7 rad/s² of authority).
+    pub tau_max_x: f64,
+    pub tau_max_y: f64,
+    pub tau_max_z: f64,
+    /// Initial ZYX Euler angles [rad] (any value; read back wrapped).
+    pub phi0: f64,
+    pub theta0: f64,
+    pub psi0: f64,
+    /// Initial body rates [rad/s].
+    pub p0: f64,
+    pub q0: f64,
+    pub r0: f64,
+    /// Longest RK4 sub-step [s], in [1e-5, 0.1]. Default 0.0025 (4 sub-steps
+    /// per 0.01 s control step: RK4 error far below anything a controller sees).
+    pub internal_step: f64,
+    /// Built-in disturbance mode (tunable).
+    pub disturbance_mode: DisturbanceMode,
+    /// Random-mode standard deviation [command units], ≥ 0 (tunable). Default 0.1.
+    pub disturbance_std: f64,
+    /// Random-mode hold interval [s], ≥ 1e-4. Default 0.01 (one control step).
+    pub disturbance_hold: f64,
+    /// Random-mode seed.
+    pub disturbance_seed: i32,
+    /// Periodic-mode amplitude A [command units] (tunable). Default 1.0.
+    pub periodic_amplitude: f64,
+    /// Periodic-mode frequency f [Hz], ≥ 0 (tunable). Default 1.0.
+    pub periodic_frequency: f64,
+    /// Onset t_on [s] of modes 1 and 2 (tunable). Default 0.
+    pub disturbance_start: f64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            ixx: 7.5e-3,
+            iyy: 7.5e-3,
+            izz: 1.3e-2,
+            tau_max_x: 0.2,
+            tau_max_y: 0.2,
+            tau_max_z: 0.1,
+            phi0: 0.0,
+            theta0: 0.0,
+            psi0: 0.0,
+            p0: 0.0,
+            q0: 0.0,
+            r0: 0.0,
+            internal_step: 0.0025,
+            disturbance_mode: DisturbanceMode::None,
+            disturbance_std: 0.1,
+            disturbance_hold: 0.01,
+            disturbance_seed: 0,
+            periodic_amplitude: 1.0,
+            periodic_frequency: 1.0,
+            disturbance_start: 0.0,
+        }
+    }
+}
+
+/// A parameter outside its SPEC range (or not finite).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParamError {
+    /// The FMI variable name, e.g. `"Ixx"`.
+    pub name: &'static str,
+    pub value: f64,
+    /// The violated requirement, e.g. `"> 0"`.
+    pub requirement: &'static str,
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "parameter {} = {} is out of range: must be {}",
+            self.name, self.value, self.requirement
+        )
+    }
+}
+
+impl std::error::Error for ParamError {}
+
+/// Why a [`Model`] or [`Params`] operation was refused. Nothing is changed
+/// when an error is returned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ModelError {
+    /// A parameter value outside its range.
+    Param(ParamError),
+    /// A NaN or infinite value for the named variable.
+    NotFinite { name: &'static str },
+    /// The variable does not have this type (e.g. `set_real` on an Integer).
+    WrongType { name: &'static str },
+    /// The variable cannot be set here (an output; a fixed parameter on a
+    /// constructed model: build a new one from [`Params`] instead).
+    NotSettable { name: &'static str },
+    /// `do_step` with a step size that is not finite and > 0.
+    BadStepSize(f64),
+}
+
+impl fmt::Display for ModelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ModelError::Param(e) => e.fmt(f),
+            ModelError::NotFinite { name } => write!(f, "value for {name} is not finite"),
+            ModelError::WrongType { name } => write!(f, "variable {name} has another type"),
+            ModelError::NotSettable { name } => write!(f, "variable {name} cannot be set here"),
+            ModelError::BadStepSize(h) => write!(f, "step size {h} must be finite and > 0"),
+        }
+    }
+}
+
+impl std::error::Error for ModelError {}
+
+impl From<ParamError> for ModelError {
+    fn from(e: ParamError) -> Self {
+        ModelError::Param(e)
+    }
+}
+
+fn require(
+    ok: bool,
+    name: &'static str,
+    value: f64,
+    requirement: &'static str,
+) -> Result<(), ParamError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(ParamError {
+            name,
+            value,
+            requirement,
+        })
+    }
+}
+
+impl Params {
+    /// Checks the range of one parameter value (SPEC §1 ranges; every Real
+    /// must also be finite). Inputs and outputs are accepted when finite.
+    pub fn check(id: VarId, value: f64) -> Result<(), ParamError> {
+        let name = id.name();
+        match id {
+            VarId::Ixx | VarId::Iyy | VarId::Izz => require(value > 0.0, name, value, "> 0"),
+            VarId::TauMaxX | VarId::TauMaxY | VarId::TauMaxZ => {
+                require(value >= 0.0, name, value, ">= 0")
+            }
+            VarId::InternalStep => {
+                require((1e-5..=0.1).contains(&value), name, value, "in [1e-5, 0.1]")
+            }
+            VarId::DisturbanceMode => require(
+                DisturbanceMode::from_code(value as i32).is_some() && value.fract() == 0.0,
+                name,
+                value,
+                "0 (none), 1 (random) or 2 (periodic)",
+            ),
+            VarId::DisturbanceStd => require(value >= 0.0, name, value, ">= 0"),
+            VarId::DisturbanceHold => require(value >= 1e-4, name, value, ">= 1e-4"),
+            VarId::PeriodicFrequency => require(value >= 0.0, name, value, ">= 0"),
+            _ => require(true, name, value, "finite"),
+        }
+    }
+
+    /// Checks every parameter; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for v in crate::variables::VARIABLES.iter() {
+            if v.causality == crate::variables::Causality::Parameter {
+                let value = match v.ty {
+                    VarType::Real => self.real(v.id).unwrap_or(f64::NAN),
+                    VarType::Integer => f64::from(self.integer(v.id).unwrap_or(i32::MIN)),
+                };
+                Params::check(v.id, value)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The value of Real parameter `id` (`None` if `id` is not a Real parameter).
+    pub fn real(&self, id: VarId) -> Option<f64> {
+        Some(match id {
+            VarId::Ixx => self.ixx,
+            VarId::Iyy => self.iyy,
+            VarId::Izz => self.izz,
+            VarId::TauMaxX => self.tau_max_x,
+            VarId::TauMaxY => self.tau_max_y,
+            VarId::TauMaxZ => self.tau_max_z,
+            VarId::Phi0 => self.phi0,
+            VarId::Theta0 => self.theta0,
+            VarId::Psi0 => self.psi0,
+            VarId::P0 => self.p0,
+            VarId::Q0 => self.q0,
+            VarId::R0 => self.r0,
+            VarId::InternalStep => self.internal_step,
+            VarId::DisturbanceStd => self.disturbance_std,
+            VarId::DisturbanceHold => self.disturbance_hold,
+            VarId::PeriodicAmplitude => self.periodic_amplitude,
+            VarId::PeriodicFrequency => self.periodic_frequency,
+            VarId::DisturbanceStart => self.disturbance_start,
+            _ => return None,
+        })
+    }
+
+    /// The value of Integer parameter `id` (`None` if not an Integer parameter).
+    pub fn integer(&self, id: VarId) -> Option<i32> {
+        match id {
+            VarId::DisturbanceMode => Some(self.disturbance_mode as i32),
+            VarId::DisturbanceSeed => Some(self.disturbance_seed),
+            _ => None,
+        }
+    }
+
+    /// Sets Real parameter `id`. Refuses non-finite values (and the wrong
+    /// type / non-parameters); ranges are *not* checked here (fixed
+    /// parameters are checked together by [`Params::validate`]).
+    pub fn set_real(&mut self, id: VarId, value: f64) -> Result<(), ModelError> {
+        let name = id.name();
+        if self.real(id).is_none() {
+            return Err(if id.var().ty == VarType::Integer {
+                ModelError::WrongType { name }
+            } else {
+                ModelError::NotSettable { name }
+            });
+        }
+        if !value.is_finite() {
+            return Err(ModelError::NotFinite { name });
+        }
+        let slot = match id {
+            VarId::Ixx => &mut self.ixx,
+            VarId::Iyy => &mut self.iyy,
+            VarId::Izz => &mut self.izz,
+            VarId::TauMaxX => &mut self.tau_max_x,
+            VarId::TauMaxY => &mut self.tau_max_y,
+            VarId::TauMaxZ => &mut self.tau_max_z,
+            VarId::Phi0 => &mut self.phi0,
+            VarId::Theta0 => &mut self.theta0,
+            VarId::Psi0 => &mut self.psi0,
+            VarId::P0 => &mut self.p0,
+            VarId::Q0 => &mut self.q0,
+            VarId::R0 => &mut self.r0,
+            VarId::InternalStep => &mut self.internal_step,
+            VarId::DisturbanceStd => &mut self.disturbance_std,
+            VarId::DisturbanceHold => &mut self.disturbance_hold,
+            VarId::PeriodicAmplitude => &mut self.periodic_amplitude,
+            VarId::PeriodicFrequency => &mut self.periodic_frequency,
+            VarId::DisturbanceStart => &mut self.disturbance_start,
+            _ => unreachable!("real() returned Some"),
+        };
+        *slot = value;
+        Ok(())
+    }
+
+    /// Sets Integer parameter `id`; `disturbance_mode` must be 0, 1 or 2
+    /// (it is stored as an enum, so an unknown mode cannot be held).
+    pub fn set_integer(&mut self, id: VarId, value: i32) -> Result<(), ModelError> {
+        let name = id.name();
+        match id {
+            VarId::DisturbanceMode => {
+                self.disturbance_mode = DisturbanceMode::from_code(value).ok_or(ParamError {
+                    name,
+                    value: f64::from(value),
+                    requirement: "0 (none), 1 (random) or 2 (periodic)",
+                })?;
+                Ok(())
+            }
+            VarId::DisturbanceSeed => {
+                self.disturbance_seed = value;
+                Ok(())
+            }
+            _ if id.var().ty == VarType::Real => Err(ModelError::WrongType { name }),
+            _ => Err(ModelError::NotSettable { name }),
+        }
+    }
+
+    fn tau_max(&self) -> [f64; 3] {
+        [self.tau_max_x, self.tau_max_y, self.tau_max_z]
+    }
+
+    /// The initial quaternion (w, x, y, z) from `phi0, theta0, psi0` (ZYX).
+    fn initial_quaternion(&self) -> [f64; 4] {
+        quat_from_euler(self.phi0, self.theta0, self.psi0)
+    }
+}
+
+/// The plant: state (unit quaternion body→world, body rates), inputs and time.
+///
+/// `Clone` is a complete snapshot (the FMU state is a clone).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    params: Params,
+    /// Attitude, unit quaternion (w, x, y, z), body → world.
+    quat: [f64; 4],
+    /// Body rates (p, q, r) [rad/s].
+    omega: [f64; 3],
+    /// Command input u (unclipped, as set).
+    u: [f64; 3],
+    /// External disturbance input d.
+    d: [f64; 3],
+    time: f64,
+    start_time: f64,
+}
+
+impl Model {
+    /// A model at time 0 in the initial state given by `params` (phi0..r0),
+    /// inputs 0. Fails if a parameter is out of range.
+    pub fn new(params: Params) -> Result<Self, ParamError> {
+        Self::with_start_time(params, 0.0)
+    }
+
+    /// Like [`Model::new`], starting at time `start_time` [s] (must be finite).
+    /// The random hold grid stays anchored at t = 0.
+    pub fn with_start_time(params: Params, start_time: f64) -> Result<Self, ParamError> {
+        params.validate()?;
+        require(true, "startTime", start_time, "finite")?;
+        Ok(Self::new_unchecked(params, start_time))
+    }
+
+    /// Builds without validating (the FMU's pre-initialisation view, where
+    /// fixed parameters are only checked at ExitInitializationMode). The
+    /// caller must not step it unless `params.validate()` holds.
+    pub(crate) fn new_unchecked(params: Params, start_time: f64) -> Self {
+        Model {
+            params,
+            quat: params.initial_quaternion(),
+            omega: [params.p0, params.q0, params.r0],
+            u: [0.0; 3],
+            d: [0.0; 3],
+            time: start_time,
+            start_time,
+        }
+    }
+
+    /// Back to the initial state (from the parameters) at the start time;
+    /// inputs are kept.
+    pub fn reset(&mut self) {
+        self.quat = self.params.initial_quaternion();
+        self.omega = [self.params.p0, self.params.q0, self.params.r0];
+        self.time = self.start_time;
+    }
+
+    /// Sets a new initial state (Euler angles [rad], body rates [rad/s]),
+    /// i.e. `phi0..r0`, and [`reset`](Self::reset)s to it: the cheap episode
+    /// reset for in-process users.
+    pub fn set_initial_state(
+        &mut self,
+        eta0: [f64; 3],
+        omega0: [f64; 3],
+    ) -> Result<(), ModelError> {
+        let ids = [
+            VarId::Phi0,
+            VarId::Theta0,
+            VarId::Psi0,
+            VarId::P0,
+            VarId::Q0,
+            VarId::R0,
+        ];
+        let vals = [eta0[0], eta0[1], eta0[2], omega0[0], omega0[1], omega0[2]];
+        if let Some(i) = vals.iter().position(|v| !v.is_finite()) {
+            return Err(ModelError::NotFinite {
+                name: ids[i].name(),
+            });
+        }
+        let mut p = self.params;
+        for (id, v) in ids.into_iter().zip(vals) {
+            p.set_real(id, v)?;
+        }
+        self.params = p;
+        self.reset();
+        Ok(())
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// Current time [s].
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The start time [s].
+    pub fn start_time(&self) -> f64 {
+        self.start_time
+    }
+
+    /// Sets the command u (held over following steps; clipped to [−1, 1]
+    /// when applied). Non-finite values are refused and nothing is stored.
+    pub fn set_u(&mut self, u: [f64; 3]) -> Result<(), ModelError> {
+        check_finite3(&u, [VarId::UX, VarId::UY, VarId::UZ])?;
+        self.u = u;
+        Ok(())
+    }
+
+    /// Sets the external disturbance d [command units], added after the clip.
+    pub fn set_d(&mut self, d: [f64; 3]) -> Result<(), ModelError> {
+        check_finite3(&d, [VarId::DX, VarId::DY, VarId::DZ])?;
+        self.d = d;
+        Ok(())
+    }
+
+    /// The command input as set.
+    pub fn u(&self) -> [f64; 3] {
+        self.u
+    }
+
+    /// The external disturbance input as set.
+    pub fn d(&self) -> [f64; 3] {
+        self.d
+    }
+
+    /// Sets a Real input or tunable parameter by id (range-checked). Fixed
+    /// parameters are refused ([`ModelError::NotSettable`]): construct a new
+    /// model from [`Params`] for those.
+    pub fn set_real(&mut self, id: VarId, value: f64) -> Result<(), ModelError> {
+        let var = id.var();
+        let name = var.name;
+        if var.ty != VarType::Real {
+            return Err(ModelError::WrongType { name });
+        }
+        if !value.is_finite() {
+            return Err(ModelError::NotFinite { name });
+        }
+        match id {
+            VarId::UX | VarId::UY | VarId::UZ => self.u[id as usize - VarId::UX as usize] = value,
+            VarId::DX | VarId::DY | VarId::DZ => self.d[id as usize - VarId::DX as usize] = value,
+            _ if var.variability == Variability::Tunable => {
+                Params::check(id, value)?;
+                self.params.set_real(id, value)?;
+            }
+            _ => return Err(ModelError::NotSettable { name }),
+        }
+        Ok(())
+    }
+
+    /// Sets an Integer tunable parameter (`disturbance_mode`).
+    pub fn set_integer(&mut self, id: VarId, value: i32) -> Result<(), ModelError> {
+        let var = id.var();
+        if var.ty != VarType::Integer {
+            return Err(ModelError::WrongType { name: var.name });
+        }
+        if var.variability != Variability::Tunable {
+            return Err(ModelError::NotSettable { name: var.name });
+        }
+        self.params.set_integer(id, value)
+    }
+
+    /// The value of any Real variable.
+    pub fn get_real(&self, id: VarId) -> Result<f64, ModelError> {
+        let i = id as usize;
+        Ok(match id {
+            VarId::UX | VarId::UY | VarId::UZ => self.u[i - VarId::UX as usize],
+            VarId::DX | VarId::DY | VarId::DZ => self.d[i - VarId::DX as usize],
+            VarId::Phi | VarId::Theta | VarId::Psi => self.euler()[i - VarId::Phi as usize],
+            VarId::P | VarId::Q | VarId::R => self.omega[i - VarId::P as usize],
+            VarId::TauX | VarId::TauY | VarId::TauZ => self.torque()[i - VarId::TauX as usize],
+            _ => self
+                .params
+                .real(id)
+                .ok_or(ModelError::WrongType { name: id.name() })?,
+        })
+    }
+
+    /// The value of any Integer variable.
+    pub fn get_integer(&self, id: VarId) -> Result<i32, ModelError> {
+        self.params
+            .integer(id)
+            .ok_or(ModelError::WrongType { name: id.name() })
+    }
+
+    /// The attitude quaternion (w, x, y, z), unit norm, body → world.
+    pub fn quaternion(&self) -> [f64; 4] {
+        self.quat
+    }
+
+    /// ZYX Euler angles (φ, θ, ψ) [rad]: φ, ψ ∈ (−π, π], θ ∈ [−π/2, π/2].
+    pub fn euler(&self) -> [f64; 3] {
+        euler_from_quat(self.quat)
+    }
+
+    /// Body rates (p, q, r) [rad/s].
+    pub fn rates(&self) -> [f64; 3] {
+        self.omega
+    }
+
+    /// Applied torque τ [N·m] at the current time from the inputs last set.
+    pub fn torque(&self) -> [f64; 3] {
+        let g = self.disturbance(self.time);
+        let tm = self.params.tau_max();
+        std::array::from_fn(|i| tm[i] * (self.u[i].clamp(-1.0, 1.0) + self.d[i] + g[i]))
+    }
+
+    /// The nine outputs `[phi, theta, psi, p, q, r, tau_x, tau_y, tau_z]`
+    /// (indices `OUT_*`).
+    pub fn outputs(&self) -> [f64; 9] {
+        let e = self.euler();
+        let t = self.torque();
+        let w = self.omega;
+        [e[0], e[1], e[2], w[0], w[1], w[2], t[0], t[1], t[2]]
+    }
+
+    /// The built-in disturbance d_gen(t) [command units] (per axis).
+    /// Random mode: the value of the hold interval containing `t` (a
+    /// boundary, within [`time_tolerance`], belongs to the interval it
+    /// starts), zero before `disturbance_start`.
+    pub fn disturbance(&self, t: f64) -> [f64; 3] {
+        let p = &self.params;
+        match p.disturbance_mode {
+            DisturbanceMode::None => [0.0; 3],
+            DisturbanceMode::Random => {
+                if t >= p.disturbance_start - time_tolerance(p.disturbance_start) {
+                    random_disturbance(p, hold_index(t, p.disturbance_hold))
+                } else {
+                    [0.0; 3]
+                }
+            }
+            DisturbanceMode::Periodic => [periodic(p, t); 3],
+        }
+    }
+
+    /// Advances by one communication step of `h` seconds with the inputs
+    /// held. The step is cut into `n = ceil(h / internal_step − 1e-9)` equal
+    /// sub-steps, each further cut at random-hold boundaries and at
+    /// `disturbance_start`, so the trajectory does not depend on how the
+    /// importer chooses `h`. Afterwards `time() == old time + h`.
+    pub fn do_step(&mut self, h: f64) -> Result<(), ModelError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(ModelError::BadStepSize(h));
+        }
+        let t0 = self.time;
+        let t_end = t0 + h;
+        let n = ((h / self.params.internal_step - 1e-9).ceil()).max(1.0) as u64;
+        let dt = h / n as f64;
+        let mut a = t0;
+        for i in 1..=n {
+            let b = if i == n { t_end } else { t0 + i as f64 * dt };
+            let mut s = a;
+            while let Some(c) = self.next_cut(s, b) {
+                self.rk4(s, c - s);
+                s = c;
+            }
+            self.rk4(s, b - s);
+            a = b;
+        }
+        self.time = t_end;
+        Ok(())
+    }
+
+    /// The first cut point in (s, b), away from both ends by more than the
+    /// time tolerance: a random-hold boundary or the disturbance onset.
+    fn next_cut(&self, s: f64, b: f64) -> Option<f64> {
+        let p = &self.params;
+        let lo = s + time_tolerance(s);
+        let hi = b - time_tolerance(b);
+        let mut best: Option<f64> = None;
+        if p.disturbance_mode != DisturbanceMode::None {
+            let t_on = p.disturbance_start;
+            if t_on > lo && t_on < hi {
+                best = Some(t_on);
+            }
+        }
+        if p.disturbance_mode == DisturbanceMode::Random {
+            let hold = p.disturbance_hold;
+            let mut k = hold_index(s, hold) + 1;
+            let mut c = k as f64 * hold;
+            if c <= lo {
+                k += 1;
+                c = k as f64 * hold;
+            }
+            if c < hi && best.is_none_or(|x| c < x) {
+                best = Some(c);
+            }
+        }
+        best
+    }
+
+    /// One classic RK4 sub-step [s, s + dt], then renormalise the quaternion.
+    fn rk4(&mut self, s: f64, dt: f64) {
+        if dt <= 0.0 {
+            return;
+        }
+        let p = &self.params;
+        // The part of the torque command that is constant over the sub-step:
+        // clipped command + external disturbance + held random value (the
+        // sub-step lies inside one hold interval, the one `s` starts).
+        let rand = match p.disturbance_mode {
+            DisturbanceMode::Random => self.disturbance(s),
+            _ => [0.0; 3],
+        };
+        let base: [f64; 3] =
+            std::array::from_fn(|i| self.u[i].clamp(-1.0, 1.0) + self.d[i] + rand[i]);
+        let x0 = State {
+            q: self.quat,
+            w: self.omega,
+        };
+        let k1 = self.deriv(s, &x0, &base);
+        let k2 = self.deriv(s + 0.5 * dt, &x0.add(&k1, 0.5 * dt), &base);
+        let k3 = self.deriv(s + 0.5 * dt, &x0.add(&k2, 0.5 * dt), &base);
+        let k4 = self.deriv(s + dt, &x0.add(&k3, dt), &base);
+        let mut q = [0.0; 4];
+        for (i, qi) in q.iter_mut().enumerate() {
+            *qi = x0.q[i] + dt / 6.0 * (k1.q[i] + 2.0 * k2.q[i] + 2.0 * k3.q[i] + k4.q[i]);
+        }
+        let mut w = [0.0; 3];
+        for (i, wi) in w.iter_mut().enumerate() {
+            *wi = x0.w[i] + dt / 6.0 * (k1.w[i] + 2.0 * k2.w[i] + 2.0 * k3.w[i] + k4.w[i]);
+        }
+        let norm = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+        for qi in &mut q {
+            *qi /= norm;
+        }
+        self.quat = q;
+        self.omega = w;
+    }
+
+    /// Time derivative of (quaternion, rates) at stage time `t`.
+    fn deriv(&self, t: f64, x: &State, base: &[f64; 3]) -> State {
+        let p = &self.params;
+        let per = if p.disturbance_mode == DisturbanceMode::Periodic {
+            periodic(p, t)
+        } else {
+            0.0
+        };
+        let tm = p.tau_max();
+        let tau: [f64; 3] = std::array::from_fn(|i| tm[i] * (base[i] + per));
+        let [wp, wq, wr] = x.w;
+        let dw = [
+            ((p.iyy - p.izz) * wq * wr + tau[0]) / p.ixx,
+            ((p.izz - p.ixx) * wp * wr + tau[1]) / p.iyy,
+            ((p.ixx - p.iyy) * wp * wq + tau[2]) / p.izz,
+        ];
+        // q̇ = ½ q ⊗ (0, ω)
+        let [qw, qx, qy, qz] = x.q;
+        let dq = [
+            0.5 * (-qx * wp - qy * wq - qz * wr),
+            0.5 * (qw * wp + qy * wr - qz * wq),
+            0.5 * (qw * wq + qz * wp - qx * wr),
+            0.5 * (qw * wr + qx * wq - qy * wp),
+        ];
+        State { q: dq, w: dw }
+    }
+
+    /// Restores a complete state (used by FMU-state deserialisation; the
+    /// caller has validated every value).
+    pub(crate) fn from_parts(
+        params: Params,
+        quat: [f64; 4],
+        omega: [f64; 3],
+        u: [f64; 3],
+        d: [f64; 3],
+        time: f64,
+        start_time: f64,
+    ) -> Self {
+        Model {
+            params,
+            quat,
+            omega,
+            u,
+            d,
+            time,
+            start_time,
+        }
+    }
+
+    /// All state parts, for serialisation: (params, quat, omega, u, d, time, start_time).
+    #[allow(clippy::type_complexity)]
+    pub(crate) fn parts(&self) -> (&Params, [f64; 4], [f64; 3], [f64; 3], [f64; 3], f64, f64) {
+        (
+            &self.params,
+            self.quat,
+            self.omega,
+            self.u,
+            self.d,
+            self.time,
+            self.start_time,
+        )
+    }
+
+    /// Replaces the parameters without validation (pre-initialisation use by
+    /// the instance) and resets the state from them.
+    pub(crate) fn replace_params_unchecked(&mut self, params: Params) {
+        self.params = params;
+        self.reset();
+    }
+
+    /// Moves the start time (and the current time) to `t0`.
+    pub(crate) fn set_start_time(&mut self, t0: f64) {
+        self.start_time = t0;
+        self.time = t0;
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct State {
+    q: [f64; 4],
+    w: [f64; 3],
+}
+
+impl State {
+    fn add(&self, k: &State, h: f64) -> State {
+        State {
+            q: std::array::from_fn(|i| self.q[i] + h * k.q[i]),
+            w: std::array::from_fn(|i| self.w[i] + h * k.w[i]),
+        }
+    }
+}
+
+fn check_finite3(v: &[f64; 3], ids: [VarId; 3]) -> Result<(), ModelError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(ModelError::NotFinite {
+            name: ids[i].name(),
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Index k of the hold interval [k·hold, (k+1)·hold) containing `t`; a time
+/// within [`time_tolerance`] of a boundary is taken as that boundary.
+fn hold_index(t: f64, hold: f64) -> i64 {
+    let x = t / hold;
+    let r = x.round();
+    if (t - r * hold).abs() <= time_tolerance(t) {
+        r as i64
+    } else {
+        x.floor() as i64
+    }
+}
+
+/// `A sin(2π f (t − t_on))` for `t ≥ t_on`, else 0.
+fn periodic(p: &Params, t: f64) -> f64 {
+    if t >= p.disturbance_start {
+        p.periodic_amplitude * (2.0 * PI * p.periodic_frequency * (t - p.disturbance_start)).sin()
+    } else {
+        0.0
+    }
+}
+
+/// The random disturbance on hold interval `k`: per axis `std · z` with `z`
+/// a standard normal that is a pure function of (seed, k, axis).
+fn random_disturbance(p: &Params, k: i64) -> [f64; 3] {
+    std::array::from_fn(|axis| p.disturbance_std * gaussian(p.disturbance_seed, k, axis as u64))
+}
+
+/// splitmix64's finaliser: a bijective 64-bit mixer.
+fn mix64(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// Counter-based uniform bits for (seed, k, stream).
+fn hash3(seed: i32, k: i64, stream: u64) -> u64 {
+    const GOLDEN: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut h = mix64((seed as u32 as u64).wrapping_add(GOLDEN));
+    h = mix64(h ^ (k as u64).wrapping_mul(GOLDEN));
+    mix64(h ^ stream.wrapping_add(1).wrapping_mul(0xd6e8_feb8_6659_fd93))
+}
+
+/// Standard normal for (seed, k, axis) by Box–Muller on two hashed uniforms.
+fn gaussian(seed: i32, k: i64, axis: u64) -> f64 {
+    const SCALE: f64 = 1.0 / (1u64 << 53) as f64;
+    let u1 = ((hash3(seed, k, 2 * axis) >> 11) + 1) as f64 * SCALE; // (0, 1]
+    let u2 = (hash3(seed, k, 2 * axis + 1) >> 11) as f64 * SCALE; // [0, 1)
+    (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
+}
+
+/// Unit quaternion (w, x, y, z) of the ZYX Euler angles: R = Rz(ψ) Ry(θ) Rx(φ).
+pub fn quat_from_euler(phi: f64, theta: f64, psi: f64) -> [f64; 4] {
+    let (sf, cf) = (0.5 * phi).sin_cos();
+    let (st, ct) = (0.5 * theta).sin_cos();
+    let (sp, cp) = (0.5 * psi).sin_cos();
+    [
+        cf * ct * cp + sf * st * sp,
+        sf * ct * cp - cf * st * sp,
+        cf * st * cp + sf * ct * sp,
+        cf * ct * sp - sf * st * cp,
+    ]
+}
+
+/// ZYX Euler angles of a unit quaternion, φ, ψ ∈ (−π, π], θ ∈ [−π/2, π/2].
+pub fn euler_from_quat(q: [f64; 4]) -> [f64; 3] {
+    let [w, x, y, z] = q;
+    let phi = (2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y));
+    let theta = (2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin();
+    let psi = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
+    [wrap_pi(phi), theta, wrap_pi(psi)]
+}
+
+/// Maps atan2's −π to π, so the range is (−π, π].
+fn wrap_pi(a: f64) -> f64 {
+    if a <= -PI {
+        a + 2.0 * PI
+    } else {
+        a
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_spec() {
+        let p = Params::default();
+        p.validate().unwrap();
+        assert_eq!((p.ixx, p.iyy, p.izz), (7.5e-3, 7.5e-3, 1.3e-2));
+        assert_eq!(p.internal_step, 0.0025);
+        // the table's start values are the Params defaults
+        for v in crate::variables::VARIABLES.iter() {
+            if let Some(x) = p.real(v.id) {
+                assert_eq!(Some(x), v.start, "{}", v.name);
+            }
+            if let Some(x) = p.integer(v.id) {
+                assert_eq!(Some(f64::from(x)), v.start, "{}", v.name);
+            }
+        }
+    }
+
+    #[test]
+    fn validate_names_the_variable() {
+        let p = Params {
+            izz: 0.0,
+            ..Params::default()
+        };
+        assert_eq!(p.validate().unwrap_err().name, "Izz");
+        let p = Params {
+            internal_step: 0.2,
+            ..Params::default()
+        };
+        assert_eq!(p.validate().unwrap_err().name, "internal_step");
+        let p = Params {
+            disturbance_hold: 1e-5,
+            ..Params::default()
+        };
+        assert!(p
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("disturbance_hold"));
+        let p = Params {
+            tau_max_y: -0.1,
+            ..Params::default()
+        };
+        assert_eq!(p.validate().unwrap_err().name, "tau_max_y");
+        let mut p = Params::default();
+        assert!(p.set_integer(VarId::DisturbanceMode, 3).is_err());
+        assert!(p.set_real(VarId::Ixx, f64::NAN).is_err());
+    }
+
+    #[test]
+    fn euler_roundtrip_and_ranges() {
+        for &(f, t, s) in &[(0.3, -0.2, 0.7), (-3.0, 1.2, 3.1), (2.0, -1.5, -2.5)] {
+            let e = euler_from_quat(quat_from_euler(f, t, s));
+            assert!(
+                (e[0] - f).abs() < 1e-12 && (e[1] - t).abs() < 1e-12 && (e[2] - s).abs() < 1e-12
+            );
+        }
+        // phi0 beyond pi comes back wrapped; -pi reads as +pi
+        let e = euler_from_quat(quat_from_euler(4.0, 0.0, 0.0));
+        assert!((e[0] - (4.0 - 2.0 * PI)).abs() < 1e-12);
+        let e = euler_from_quat(quat_from_euler(-PI, 0.0, -PI));
+        assert!(e[0] > 0.0 && e[2] > 0.0);
+    }
+
+    #[test]
+    fn hold_index_boundaries_belong_to_the_interval_they_start() {
+        assert_eq!(hold_index(0.03, 0.01), 3);
+        assert_eq!(hold_index(0.01 + 0.01 + 0.01, 0.01), 3); // 0.030000000000000002
+        assert_eq!(hold_index(0.0299999999999, 0.01), 3);
+        assert_eq!(hold_index(0.0295, 0.01), 2);
+        assert_eq!(hold_index(-0.005, 0.01), -1);
+    }
+
+    #[test]
+    fn gaussian_moments() {
+        let n = 20000;
+        let (mut s, mut s2) = (0.0, 0.0);
+        for k in 0..n {
+            let z = gaussian(7, k, 1);
+            s += z;
+            s2 += z * z;
+        }
+        let mean = s / n as f64;
+        let var = s2 / n as f64 - mean * mean;
+        assert!(mean.abs() < 0.03, "{mean}");
+        assert!((var - 1.0).abs() < 0.05, "{var}");
+    }
+
+    #[test]
+    fn substeps_split_at_hold_boundaries() {
+        let p = Params {
+            disturbance_mode: DisturbanceMode::Random,
+            disturbance_hold: 0.004,
+            ..Params::default()
+        };
+        let m = Model::new(p).unwrap();
+        assert_eq!(m.next_cut(0.0, 0.0025), None);
+        assert_eq!(m.next_cut(0.0025, 0.005), Some(0.004));
+        assert_eq!(m.next_cut(0.004, 0.005), None);
+    }
+}

@@ -1,0 +1,392 @@
+//! Generates `modelDescription.xml` (FMI 2.0, Co-Simulation) from the one
+//! variable table [`crate::variables::VARIABLES`]; `cargo xtask fmu` writes
+//! the result into the `.fmu`, so the XML and the binary cannot disagree
+//! (same table, same [`guid`]).
+//!
+//! Element order follows the FMI 2.0 schema: CoSimulation, UnitDefinitions,
+//! LogCategories, DefaultExperiment, ModelVariables, ModelStructure
+//! (Outputs, InitialUnknowns).
+
+use std::fmt::Write;
+
+use crate::instance::LOG_CATEGORIES;
+use crate::variables::{
+    guid, Causality, Initial, VarType, Variability, Variable, UNITS, VARIABLES,
+};
+
+/// The FMU's model name and modelIdentifier (a C identifier; the shared
+/// library inside the `.fmu` is `binaries/linux64/QuadrotorAttitude.so`).
+pub const MODEL_IDENTIFIER: &str = "QuadrotorAttitude";
+
+/// DefaultExperiment (start, stop, step) [s], SPEC §1.
+pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 10.0, 0.01);
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn causality(v: &Variable) -> &'static str {
+    match v.causality {
+        Causality::Input => "input",
+        Causality::Output => "output",
+        Causality::Parameter => "parameter",
+    }
+}
+
+fn variability(v: &Variable) -> &'static str {
+    match v.variability {
+        Variability::Fixed => "fixed",
+        Variability::Tunable => "tunable",
+        Variability::Continuous => "continuous",
+    }
+}
+
+fn indices(ids: &[crate::variables::VarId]) -> String {
+    let mut idx: Vec<usize> = ids.iter().map(|id| id.var().index()).collect();
+    idx.sort_unstable();
+    idx.iter()
+        .map(|i| i.to_string())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The complete `modelDescription.xml` text.
+pub fn model_description_xml() -> String {
+    let mut x = String::with_capacity(16 * 1024);
+    let w = &mut x;
+    // `write!` into a String cannot fail.
+    let _ = writeln!(w, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let _ = writeln!(
+        w,
+        r#"<fmiModelDescription
+  fmiVersion="2.0"
+  modelName="{MODEL_IDENTIFIER}"
+  guid="{}"
+  description="Quadrotor attitude plant: rigid-body rotation (quaternion RK4), torque-limited actuator, built-in disturbances (rsddpg SPEC 1)"
+  generationTool="rsddpg-fmu {}"
+  variableNamingConvention="flat"
+  numberOfEventIndicators="0">"#,
+        guid(),
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = writeln!(
+        w,
+        r#"  <CoSimulation
+    modelIdentifier="{MODEL_IDENTIFIER}"
+    canHandleVariableCommunicationStepSize="true"
+    canInterpolateInputs="false"
+    maxOutputDerivativeOrder="0"
+    canRunAsynchronuously="false"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canNotUseMemoryManagementFunctions="true"
+    canGetAndSetFMUstate="true"
+    canSerializeFMUstate="true"
+    providesDirectionalDerivative="false"/>"#
+    );
+    let _ = writeln!(w, "  <UnitDefinitions>");
+    for (name, [kg, m, s, rad]) in UNITS {
+        let mut base = String::new();
+        for (attr, e) in [("kg", kg), ("m", m), ("s", s), ("rad", rad)] {
+            if *e != 0 {
+                let _ = write!(base, r#" {attr}="{e}""#);
+            }
+        }
+        if base.is_empty() {
+            let _ = writeln!(w, r#"    <Unit name="{}"/>"#, esc(name));
+        } else {
+            let _ = writeln!(w, r#"    <Unit name="{}">"#, esc(name));
+            let _ = writeln!(w, r#"      <BaseUnit{base}/>"#);
+            let _ = writeln!(w, r#"    </Unit>"#);
+        }
+    }
+    let _ = writeln!(w, "  </UnitDefinitions>");
+    let _ = writeln!(w, "  <LogCategories>");
+    for (name, description) in LOG_CATEGORIES {
+        let _ = writeln!(
+            w,
+            r#"    <Category name="{name}" description="{}"/>"#,
+            esc(description)
+        );
+    }
+    let _ = writeln!(w, "  </LogCategories>");
+    let (t0, t1, dt) = DEFAULT_EXPERIMENT;
+    let _ = writeln!(
+        w,
+        r#"  <DefaultExperiment startTime="{t0}" stopTime="{t1}" stepSize="{dt}"/>"#
+    );
+    let _ = writeln!(w, "  <ModelVariables>");
+    for v in &VARIABLES {
+        let _ = writeln!(w, "    <!-- {} -->", v.index());
+        let mut attrs = format!(
+            r#"name="{}" valueReference="{}" description="{}" causality="{}" variability="{}""#,
+            esc(v.name),
+            v.vr(),
+            esc(v.description),
+            causality(v),
+            variability(v)
+        );
+        match v.initial {
+            Some(Initial::Exact) => attrs.push_str(r#" initial="exact""#),
+            Some(Initial::Calculated) => attrs.push_str(r#" initial="calculated""#),
+            None => {}
+        }
+        let mut tattrs = String::new();
+        if let Some(u) = v.unit {
+            let _ = write!(tattrs, r#" unit="{}""#, esc(u));
+        }
+        if let Some(min) = v.min {
+            let _ = write!(tattrs, r#" min="{min}""#);
+        }
+        if let Some(max) = v.max {
+            let _ = write!(tattrs, r#" max="{max}""#);
+        }
+        if let Some(start) = v.start {
+            let _ = write!(tattrs, r#" start="{start}""#);
+        }
+        let tag = match v.ty {
+            VarType::Real => "Real",
+            VarType::Integer => "Integer",
+        };
+        let _ = writeln!(w, "    <ScalarVariable {attrs}>");
+        let _ = writeln!(w, "      <{tag}{tattrs}/>");
+        let _ = writeln!(w, "    </ScalarVariable>");
+    }
+    let _ = writeln!(w, "  </ModelVariables>");
+    let _ = writeln!(w, "  <ModelStructure>");
+    let _ = writeln!(w, "    <Outputs>");
+    for v in VARIABLES
+        .iter()
+        .filter(|v| v.causality == Causality::Output)
+    {
+        let _ = writeln!(
+            w,
+            r#"      <Unknown index="{}" dependencies="{}"/>"#,
+            v.index(),
+            indices(v.output_dependencies)
+        );
+    }
+    let _ = writeln!(w, "    </Outputs>");
+    let initial: Vec<_> = VARIABLES
+        .iter()
+        .filter(|v| v.causality == Causality::Output && v.initial == Some(Initial::Calculated))
+        .collect();
+    if !initial.is_empty() {
+        let _ = writeln!(w, "    <InitialUnknowns>");
+        for v in initial {
+            let _ = writeln!(
+                w,
+                r#"      <Unknown index="{}" dependencies="{}"/>"#,
+                v.index(),
+                indices(v.initial_dependencies)
+            );
+        }
+        let _ = writeln!(w, "    </InitialUnknowns>");
+    }
+    let _ = writeln!(w, "  </ModelStructure>");
+    let _ = writeln!(w, "</fmiModelDescription>");
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quick_xml::events::Event;
+    use std::collections::BTreeMap;
+
+    /// (element name, attributes) in document order.
+    fn elements(xml: &str) -> Vec<(String, BTreeMap<String, String>)> {
+        let mut r = quick_xml::Reader::from_str(xml);
+        let mut out = Vec::new();
+        loop {
+            match r.read_event().expect("well-formed XML") {
+                Event::Start(e) | Event::Empty(e) => {
+                    let name = String::from_utf8(e.name().as_ref().to_vec()).unwrap();
+                    let attrs = e
+                        .attributes()
+                        .map(|a| {
+                            let a = a.unwrap();
+                            (
+                                String::from_utf8(a.key.as_ref().to_vec()).unwrap(),
+                                a.unescape_value().unwrap().into_owned(),
+                            )
+                        })
+                        .collect();
+                    out.push((name, attrs));
+                }
+                Event::Eof => break,
+                _ => {}
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn structure_agrees_with_the_table() {
+        let xml = model_description_xml();
+        let els = elements(&xml);
+        let find = |n: &str| {
+            els.iter()
+                .find(|(e, _)| e == n)
+                .map(|(_, a)| a.clone())
+                .unwrap()
+        };
+
+        let root = find("fmiModelDescription");
+        assert_eq!(root["fmiVersion"], "2.0");
+        assert_eq!(root["guid"], guid());
+        let cs = find("CoSimulation");
+        for flag in [
+            "canHandleVariableCommunicationStepSize",
+            "canGetAndSetFMUstate",
+            "canSerializeFMUstate",
+            "canNotUseMemoryManagementFunctions",
+        ] {
+            assert_eq!(cs[flag], "true", "{flag}");
+        }
+        assert_eq!(cs["modelIdentifier"], MODEL_IDENTIFIER);
+        let de = find("DefaultExperiment");
+        assert_eq!(
+            (
+                de["startTime"].as_str(),
+                de["stopTime"].as_str(),
+                de["stepSize"].as_str()
+            ),
+            ("0", "10", "0.01")
+        );
+
+        // top-level order (schema)
+        let order: Vec<_> = els
+            .iter()
+            .map(|(e, _)| e.as_str())
+            .filter(|e| {
+                [
+                    "CoSimulation",
+                    "UnitDefinitions",
+                    "LogCategories",
+                    "DefaultExperiment",
+                    "ModelVariables",
+                    "ModelStructure",
+                ]
+                .contains(e)
+            })
+            .collect();
+        assert_eq!(
+            order,
+            [
+                "CoSimulation",
+                "UnitDefinitions",
+                "LogCategories",
+                "DefaultExperiment",
+                "ModelVariables",
+                "ModelStructure"
+            ]
+        );
+
+        let units: Vec<_> = els
+            .iter()
+            .filter(|(e, _)| e == "Unit")
+            .map(|(_, a)| a["name"].clone())
+            .collect();
+        let cats: Vec<_> = els
+            .iter()
+            .filter(|(e, _)| e == "Category")
+            .map(|(_, a)| a["name"].clone())
+            .collect();
+        assert_eq!(
+            cats,
+            [
+                "logEvents",
+                "logStatusWarning",
+                "logStatusError",
+                "logCalls"
+            ]
+        );
+
+        // ScalarVariables in table order; each type element's unit is defined
+        let mut svs = Vec::new();
+        let mut in_vars = false;
+        for (i, (e, a)) in els.iter().enumerate() {
+            if e == "ModelVariables" {
+                in_vars = true;
+            }
+            if e == "ModelStructure" {
+                in_vars = false;
+            }
+            if in_vars && e == "ScalarVariable" {
+                let (te, ta) = &els[i + 1];
+                svs.push((a.clone(), te.clone(), ta.clone()));
+            }
+        }
+        assert_eq!(svs.len(), VARIABLES.len());
+        for ((a, te, ta), v) in svs.iter().zip(VARIABLES.iter()) {
+            assert_eq!(a["name"], v.name);
+            assert_eq!(a["valueReference"], v.vr().to_string());
+            assert_eq!(
+                te,
+                if v.ty == VarType::Real {
+                    "Real"
+                } else {
+                    "Integer"
+                }
+            );
+            if let Some(u) = ta.get("unit") {
+                assert!(units.contains(u), "{} uses undefined unit {u}", v.name);
+            }
+            assert_eq!(
+                ta.contains_key("start"),
+                a.get("initial").map(String::as_str) != Some("calculated")
+            );
+            if a["causality"] == "parameter" {
+                assert!(["fixed", "tunable"].contains(&a["variability"].as_str()));
+                assert_eq!(a["initial"], "exact");
+            }
+            if a["causality"] == "input" {
+                assert!(!a.contains_key("initial"));
+            }
+        }
+
+        // ModelStructure: 1-based indices
+        let mut section = "";
+        let mut outputs = Vec::new();
+        let mut initial = Vec::new();
+        for (e, a) in &els {
+            match e.as_str() {
+                "Outputs" => section = "o",
+                "InitialUnknowns" => section = "i",
+                "Unknown" if section == "o" => outputs.push(a.clone()),
+                "Unknown" if section == "i" => initial.push(a.clone()),
+                _ => {}
+            }
+        }
+        let idx = |a: &BTreeMap<String, String>| a["index"].parse::<usize>().unwrap();
+        let out_idx: Vec<_> = outputs.iter().map(idx).collect();
+        let expected: Vec<_> = svs
+            .iter()
+            .enumerate()
+            .filter(|(_, (a, _, _))| a["causality"] == "output")
+            .map(|(i, _)| i + 1)
+            .collect();
+        assert_eq!(out_idx, expected);
+        assert_eq!(out_idx, (7..=15).collect::<Vec<_>>());
+        let init_idx: Vec<_> = initial.iter().map(idx).collect();
+        assert_eq!(init_idx, expected, "all outputs are initial=calculated");
+        // phi depends on phi0, theta0, psi0 (indices 22..24); p on p0 (25)
+        assert_eq!(initial[0]["dependencies"], "22 23 24");
+        assert_eq!(initial[3]["dependencies"], "25");
+        assert_eq!(outputs[0]["dependencies"], "");
+        assert_eq!(outputs[6]["dependencies"], "1 4");
+        // every dependency of an initial unknown is an input or an initial="exact" variable
+        for u in &initial {
+            for d in u["dependencies"].split_whitespace() {
+                let (a, _, _) = &svs[d.parse::<usize>().unwrap() - 1];
+                assert!(
+                    a["causality"] == "input"
+                        || a.get("initial").map(String::as_str) == Some("exact")
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,738 @@
+//! The one variable table of the QuadrotorAttitude FMU (SPEC §1).
+//!
+//! Everything that names a variable — `modelDescription.xml`
+//! ([`crate::model_description`]), the value-reference dispatch of the C API
+//! ([`crate::instance`]), the by-name access of [`crate::model::Params`] and the
+//! GUID ([`guid`]) — is derived from [`VARIABLES`], so they cannot drift apart.
+//!
+//! Invariants (tested below):
+//! - `VARIABLES[i].id as usize == i`, and the value reference equals the
+//!   0-based position in the table, so `vr` is unique across all types;
+//! - the 1-based `ScalarVariable` index used in `<ModelStructure>` is `i + 1`;
+//! - names are exactly SPEC §1's.
+
+use std::sync::OnceLock;
+
+/// FMI base type of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VarType {
+    Real,
+    Integer,
+}
+
+/// FMI 2.0 causality.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Input,
+    Output,
+    Parameter,
+}
+
+/// FMI 2.0 variability.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    Fixed,
+    Tunable,
+    Continuous,
+}
+
+/// FMI 2.0 `initial` attribute (`None` in [`Variable::initial`] = not written,
+/// as for inputs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Initial {
+    Exact,
+    Calculated,
+}
+
+/// Identifies one variable; `id as usize` is its position in [`VARIABLES`]
+/// and `id as u32` its value reference.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum VarId {
+    UX = 0,
+    UY,
+    UZ,
+    DX,
+    DY,
+    DZ,
+    Phi,
+    Theta,
+    Psi,
+    P,
+    Q,
+    R,
+    TauX,
+    TauY,
+    TauZ,
+    Ixx,
+    Iyy,
+    Izz,
+    TauMaxX,
+    TauMaxY,
+    TauMaxZ,
+    Phi0,
+    Theta0,
+    Psi0,
+    P0,
+    Q0,
+    R0,
+    InternalStep,
+    DisturbanceMode,
+    DisturbanceStd,
+    DisturbanceHold,
+    DisturbanceSeed,
+    PeriodicAmplitude,
+    PeriodicFrequency,
+    DisturbanceStart,
+}
+
+impl VarId {
+    /// The value reference (FMI `valueReference`).
+    pub const fn vr(self) -> u32 {
+        self as u32
+    }
+
+    /// The table row of this variable.
+    pub fn var(self) -> &'static Variable {
+        &VARIABLES[self as usize]
+    }
+
+    /// The variable's SPEC name.
+    pub fn name(self) -> &'static str {
+        self.var().name
+    }
+}
+
+/// One row of the variable table: everything `modelDescription.xml` says
+/// about a `ScalarVariable`.
+#[derive(Debug, Clone, Copy)]
+pub struct Variable {
+    pub id: VarId,
+    pub name: &'static str,
+    pub ty: VarType,
+    pub causality: Causality,
+    pub variability: Variability,
+    pub initial: Option<Initial>,
+    /// Start value (Integer starts are whole numbers); `None` for
+    /// `initial="calculated"` variables.
+    pub start: Option<f64>,
+    /// Inclusive bounds written as `min` / `max` (documentation for tools; the
+    /// FMU checks the SPEC ranges itself, including strict ones).
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    /// Unit name (defined in `<UnitDefinitions>`); Integers have none.
+    pub unit: Option<&'static str>,
+    pub description: &'static str,
+    /// For outputs: the inputs it depends on directly (`<Outputs>`
+    /// `dependencies`).
+    pub output_dependencies: &'static [VarId],
+    /// For `initial="calculated"` outputs: the knowns its initial value
+    /// depends on (`<InitialUnknowns>` `dependencies`).
+    pub initial_dependencies: &'static [VarId],
+}
+
+impl Variable {
+    /// The value reference.
+    pub fn vr(&self) -> u32 {
+        self.id.vr()
+    }
+
+    /// 1-based `ScalarVariable` index (what `<ModelStructure>` refers to).
+    pub fn index(&self) -> usize {
+        self.id as usize + 1
+    }
+}
+
+/// Number of variables.
+pub const NUM_VARIABLES: usize = 35;
+
+use Causality as C;
+use VarId as Id;
+use Variability as V;
+
+const fn input(id: VarId, name: &'static str, description: &'static str) -> Variable {
+    Variable {
+        id,
+        name,
+        ty: VarType::Real,
+        causality: C::Input,
+        variability: V::Continuous,
+        initial: None,
+        start: Some(0.0),
+        min: None,
+        max: None,
+        unit: Some("1"),
+        description,
+        output_dependencies: &[],
+        initial_dependencies: &[],
+    }
+}
+
+const fn state_output(
+    id: VarId,
+    name: &'static str,
+    unit: &'static str,
+    description: &'static str,
+    initial_dependencies: &'static [VarId],
+) -> Variable {
+    Variable {
+        id,
+        name,
+        ty: VarType::Real,
+        causality: C::Output,
+        variability: V::Continuous,
+        initial: Some(Initial::Calculated),
+        start: None,
+        min: None,
+        max: None,
+        unit: Some(unit),
+        description,
+        output_dependencies: &[],
+        initial_dependencies,
+    }
+}
+
+const fn torque_output(
+    id: VarId,
+    name: &'static str,
+    description: &'static str,
+    output_dependencies: &'static [VarId],
+    initial_dependencies: &'static [VarId],
+) -> Variable {
+    Variable {
+        id,
+        name,
+        ty: VarType::Real,
+        causality: C::Output,
+        variability: V::Continuous,
+        initial: Some(Initial::Calculated),
+        start: None,
+        min: None,
+        max: None,
+        unit: Some("N.m"),
+        description,
+        output_dependencies,
+        initial_dependencies,
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+const fn param(
+    id: VarId,
+    name: &'static str,
+    ty: VarType,
+    variability: Variability,
+    start: f64,
+    min: Option<f64>,
+    max: Option<f64>,
+    unit: Option<&'static str>,
+    description: &'static str,
+) -> Variable {
+    Variable {
+        id,
+        name,
+        ty,
+        causality: C::Parameter,
+        variability,
+        initial: Some(Initial::Exact),
+        start: Some(start),
+        min,
+        max,
+        unit,
+        description,
+        output_dependencies: &[],
+        initial_dependencies: &[],
+    }
+}
+
+const EULER0: &[VarId] = &[Id::Phi0, Id::Theta0, Id::Psi0];
+/// Parameters of the built-in disturbance generator (tau_* depends on them).
+macro_rules! tau_init_deps {
+    ($u:expr, $d:expr, $tmax:expr) => {
+        &[
+            $u,
+            $d,
+            $tmax,
+            Id::DisturbanceMode,
+            Id::DisturbanceStd,
+            Id::DisturbanceHold,
+            Id::DisturbanceSeed,
+            Id::PeriodicAmplitude,
+            Id::PeriodicFrequency,
+            Id::DisturbanceStart,
+        ]
+    };
+}
+
+const R: VarType = VarType::Real;
+const I: VarType = VarType::Integer;
+
+/// The variable table, in `ScalarVariable` order. Defaults are SPEC §1's.
+pub static VARIABLES: [Variable; NUM_VARIABLES] = [
+    input(
+        Id::UX,
+        "u_x",
+        "Roll torque command (clipped to [-1, 1]; 1 = tau_max_x)",
+    ),
+    input(
+        Id::UY,
+        "u_y",
+        "Pitch torque command (clipped to [-1, 1]; 1 = tau_max_y)",
+    ),
+    input(
+        Id::UZ,
+        "u_z",
+        "Yaw torque command (clipped to [-1, 1]; 1 = tau_max_z)",
+    ),
+    input(
+        Id::DX,
+        "d_x",
+        "External roll disturbance, command units, added after the clip",
+    ),
+    input(
+        Id::DY,
+        "d_y",
+        "External pitch disturbance, command units, added after the clip",
+    ),
+    input(
+        Id::DZ,
+        "d_z",
+        "External yaw disturbance, command units, added after the clip",
+    ),
+    state_output(
+        Id::Phi,
+        "phi",
+        "rad",
+        "Roll angle (ZYX Euler), in (-pi, pi]",
+        EULER0,
+    ),
+    state_output(
+        Id::Theta,
+        "theta",
+        "rad",
+        "Pitch angle (ZYX Euler), in [-pi/2, pi/2]",
+        EULER0,
+    ),
+    state_output(
+        Id::Psi,
+        "psi",
+        "rad",
+        "Yaw angle (ZYX Euler), in (-pi, pi]",
+        EULER0,
+    ),
+    state_output(Id::P, "p", "rad/s", "Body roll rate", &[Id::P0]),
+    state_output(Id::Q, "q", "rad/s", "Body pitch rate", &[Id::Q0]),
+    state_output(Id::R, "r", "rad/s", "Body yaw rate", &[Id::R0]),
+    torque_output(
+        Id::TauX,
+        "tau_x",
+        "Applied roll torque at the current time, from the inputs last set",
+        &[Id::UX, Id::DX],
+        tau_init_deps!(Id::UX, Id::DX, Id::TauMaxX),
+    ),
+    torque_output(
+        Id::TauY,
+        "tau_y",
+        "Applied pitch torque at the current time, from the inputs last set",
+        &[Id::UY, Id::DY],
+        tau_init_deps!(Id::UY, Id::DY, Id::TauMaxY),
+    ),
+    torque_output(
+        Id::TauZ,
+        "tau_z",
+        "Applied yaw torque at the current time, from the inputs last set",
+        &[Id::UZ, Id::DZ],
+        tau_init_deps!(Id::UZ, Id::DZ, Id::TauMaxZ),
+    ),
+    param(
+        Id::Ixx,
+        "Ixx",
+        R,
+        V::Fixed,
+        7.5e-3,
+        None,
+        None,
+        Some("kg.m2"),
+        "Roll moment of inertia (> 0)",
+    ),
+    param(
+        Id::Iyy,
+        "Iyy",
+        R,
+        V::Fixed,
+        7.5e-3,
+        None,
+        None,
+        Some("kg.m2"),
+        "Pitch moment of inertia (> 0)",
+    ),
+    param(
+        Id::Izz,
+        "Izz",
+        R,
+        V::Fixed,
+        1.3e-2,
+        None,
+        None,
+        Some("kg.m2"),
+        "Yaw moment of inertia (> 0)",
+    ),
+    param(
+        Id::TauMaxX,
+        "tau_max_x",
+        R,
+        V::Fixed,
+        0.2,
+        Some(0.0),
+        None,
+        Some("N.m"),
+        "Roll torque authority (>= 0)",
+    ),
+    param(
+        Id::TauMaxY,
+        "tau_max_y",
+        R,
+        V::Fixed,
+        0.2,
+        Some(0.0),
+        None,
+        Some("N.m"),
+        "Pitch torque authority (>= 0)",
+    ),
+    param(
+        Id::TauMaxZ,
+        "tau_max_z",
+        R,
+        V::Fixed,
+        0.1,
+        Some(0.0),
+        None,
+        Some("N.m"),
+        "Yaw torque authority (>= 0)",
+    ),
+    param(
+        Id::Phi0,
+        "phi0",
+        R,
+        V::Fixed,
+        0.0,
+        None,
+        None,
+        Some("rad"),
+        "Initial roll angle",
+    ),
+    param(
+        Id::Theta0,
+        "theta0",
+        R,
+        V::Fixed,
+        0.0,
+        None,
+        None,
+        Some("rad"),
+        "Initial pitch angle",
+    ),
+    param(
+        Id::Psi0,
+        "psi0",
+        R,
+        V::Fixed,
+        0.0,
+        None,
+        None,
+        Some("rad"),
+        "Initial yaw angle",
+    ),
+    param(
+        Id::P0,
+        "p0",
+        R,
+        V::Fixed,
+        0.0,
+        None,
+        None,
+        Some("rad/s"),
+        "Initial roll rate",
+    ),
+    param(
+        Id::Q0,
+        "q0",
+        R,
+        V::Fixed,
+        0.0,
+        None,
+        None,
+        Some("rad/s"),
+        "Initial pitch rate",
+    ),
+    param(
+        Id::R0,
+        "r0",
+        R,
+        V::Fixed,
+        0.0,
+        None,
+        None,
+        Some("rad/s"),
+        "Initial yaw rate",
+    ),
+    param(
+        Id::InternalStep,
+        "internal_step",
+        R,
+        V::Fixed,
+        0.0025,
+        Some(1e-5),
+        Some(0.1),
+        Some("s"),
+        "Longest RK4 sub-step (1e-5 .. 0.1)",
+    ),
+    param(
+        Id::DisturbanceMode,
+        "disturbance_mode",
+        I,
+        V::Tunable,
+        0.0,
+        Some(0.0),
+        Some(2.0),
+        None,
+        "Built-in disturbance: 0 none, 1 random (held Gaussian), 2 periodic (sine)",
+    ),
+    param(
+        Id::DisturbanceStd,
+        "disturbance_std",
+        R,
+        V::Tunable,
+        0.1,
+        Some(0.0),
+        None,
+        Some("1"),
+        "Standard deviation of the random disturbance, command units (>= 0)",
+    ),
+    param(
+        Id::DisturbanceHold,
+        "disturbance_hold",
+        R,
+        V::Fixed,
+        0.01,
+        Some(1e-4),
+        None,
+        Some("s"),
+        "Hold interval of the random disturbance, grid counted from t = 0 (>= 1e-4)",
+    ),
+    param(
+        Id::DisturbanceSeed,
+        "disturbance_seed",
+        I,
+        V::Fixed,
+        0.0,
+        None,
+        None,
+        None,
+        "Seed of the random disturbance",
+    ),
+    param(
+        Id::PeriodicAmplitude,
+        "periodic_amplitude",
+        R,
+        V::Tunable,
+        1.0,
+        None,
+        None,
+        Some("1"),
+        "Amplitude of the periodic disturbance, command units",
+    ),
+    param(
+        Id::PeriodicFrequency,
+        "periodic_frequency",
+        R,
+        V::Tunable,
+        1.0,
+        Some(0.0),
+        None,
+        Some("Hz"),
+        "Frequency of the periodic disturbance (>= 0)",
+    ),
+    param(
+        Id::DisturbanceStart,
+        "disturbance_start",
+        R,
+        V::Tunable,
+        0.0,
+        None,
+        None,
+        Some("s"),
+        "Time from which the built-in disturbance is active",
+    ),
+];
+
+/// The row with value reference `vr`, if any.
+pub fn by_vr(vr: u32) -> Option<&'static Variable> {
+    VARIABLES.get(vr as usize)
+}
+
+/// The row named `name` (exact, case-sensitive), if any.
+pub fn by_name(name: &str) -> Option<&'static Variable> {
+    VARIABLES.iter().find(|v| v.name == name)
+}
+
+/// Units used in the table: (name, SI base-unit exponents kg, m, s, rad).
+pub const UNITS: &[(&str, [i32; 4])] = &[
+    ("1", [0, 0, 0, 0]),
+    ("rad", [0, 0, 0, 1]),
+    ("rad/s", [0, 0, -1, 1]),
+    ("N.m", [1, 2, -2, 0]),
+    ("kg.m2", [1, 2, 0, 0]),
+    ("s", [0, 0, 1, 0]),
+    ("Hz", [0, 0, -1, 0]),
+];
+
+/// 64-bit FNV-1a over the variable table: names, types, causalities,
+/// variabilities, initials, starts and units. Feeds [`guid`] and the
+/// serialized-state header, so a changed interface gets a new GUID.
+pub fn table_hash() -> u64 {
+    static HASH: OnceLock<u64> = OnceLock::new();
+    *HASH.get_or_init(|| {
+        let mut h = Fnv64::new();
+        h.write(b"QuadrotorAttitude/fmi2/cs/v1");
+        for v in &VARIABLES {
+            h.write(v.name.as_bytes());
+            h.write(&v.vr().to_le_bytes());
+            h.write(&[
+                v.ty as u8,
+                v.causality as u8,
+                v.variability as u8,
+                v.initial.map_or(9, |i| i as u8),
+            ]);
+            h.write(&v.start.map_or(u64::MAX, f64::to_bits).to_le_bytes());
+            h.write(v.unit.unwrap_or("").as_bytes());
+            h.write(&[0]);
+        }
+        h.finish()
+    })
+}
+
+/// The FMU's GUID, derived from [`table_hash`]; the same string is written
+/// into `modelDescription.xml` and checked by `fmi2Instantiate`.
+pub fn guid() -> &'static str {
+    static GUID: OnceLock<String> = OnceLock::new();
+    GUID.get_or_init(|| {
+        let a = table_hash();
+        let mut h = Fnv64::new();
+        h.write(&a.to_le_bytes());
+        h.write(b"guid");
+        let b = h.finish();
+        format!(
+            "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
+            a >> 32,
+            (a >> 16) & 0xffff,
+            a & 0xffff,
+            b >> 48,
+            b & 0xffff_ffff_ffff
+        )
+    })
+}
+
+/// 64-bit FNV-1a (also the serialized-state checksum).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Fnv64(u64);
+
+impl Fnv64 {
+    pub(crate) fn new() -> Self {
+        Fnv64(0xcbf2_9ce4_8422_2325)
+    }
+    pub(crate) fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= u64::from(b);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    pub(crate) fn finish(self) -> u64 {
+        self.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ids_positions_and_vrs_agree() {
+        for (i, v) in VARIABLES.iter().enumerate() {
+            assert_eq!(v.id as usize, i, "{}", v.name);
+            assert_eq!(v.vr() as usize, i);
+            assert_eq!(v.index(), i + 1);
+            assert_eq!(by_vr(v.vr()).unwrap().name, v.name);
+            assert_eq!(by_name(v.name).unwrap().id, v.id);
+        }
+        assert!(by_vr(NUM_VARIABLES as u32).is_none());
+    }
+
+    #[test]
+    fn names_are_the_spec_names() {
+        let names: Vec<_> = VARIABLES.iter().map(|v| v.name).collect();
+        let spec = [
+            "u_x",
+            "u_y",
+            "u_z",
+            "d_x",
+            "d_y",
+            "d_z",
+            "phi",
+            "theta",
+            "psi",
+            "p",
+            "q",
+            "r",
+            "tau_x",
+            "tau_y",
+            "tau_z",
+            "Ixx",
+            "Iyy",
+            "Izz",
+            "tau_max_x",
+            "tau_max_y",
+            "tau_max_z",
+            "phi0",
+            "theta0",
+            "psi0",
+            "p0",
+            "q0",
+            "r0",
+            "internal_step",
+            "disturbance_mode",
+            "disturbance_std",
+            "disturbance_hold",
+            "disturbance_seed",
+            "periodic_amplitude",
+            "periodic_frequency",
+            "disturbance_start",
+        ];
+        assert_eq!(names, spec);
+    }
+
+    #[test]
+    fn every_unit_is_defined_and_starts_are_consistent() {
+        for v in &VARIABLES {
+            if let Some(u) = v.unit {
+                assert!(UNITS.iter().any(|(n, _)| *n == u), "{}: unit {u}", v.name);
+            }
+            match v.initial {
+                Some(Initial::Calculated) => assert!(v.start.is_none(), "{}", v.name),
+                _ => assert!(v.start.is_some(), "{}", v.name),
+            }
+            if v.ty == VarType::Integer {
+                assert!(v.unit.is_none());
+                assert_eq!(v.start.unwrap().fract(), 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn guid_is_stable_format() {
+        let g = guid();
+        assert_eq!(g.len(), 38, "{g}");
+        assert!(g.starts_with('{') && g.ends_with('}'));
+        assert_eq!(g, guid());
+    }
+}

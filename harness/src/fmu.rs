@@ -1,0 +1,263 @@
+//! An opened FMU: the extracted archive, its model description and the loaded
+//! binary with its resolved fmi2* functions.
+//!
+//! [`Fmu`] is a cheap, clonable, thread-safe handle (`Arc` inside): every
+//! [`Instance`](crate::Instance) keeps one, so the library stays loaded and the
+//! extracted files stay on disk until the last instance is gone. The
+//! temporary directory is removed when the last handle drops.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use crate::error::{Error, Result};
+use crate::ffi::Api;
+use crate::model_description::ModelDescription;
+
+/// The binaries/ folder of this platform (FMI 2.0 §2.3).
+pub const PLATFORM: &str = if cfg!(all(target_os = "linux", target_pointer_width = "64")) {
+    "linux64"
+} else if cfg!(all(target_os = "linux", target_pointer_width = "32")) {
+    "linux32"
+} else if cfg!(all(target_os = "macos", target_pointer_width = "64")) {
+    "darwin64"
+} else if cfg!(all(target_os = "windows", target_pointer_width = "64")) {
+    "win64"
+} else {
+    "win32"
+};
+
+/// The shared-library extension of this platform.
+pub const LIB_EXT: &str = if cfg!(target_os = "windows") {
+    "dll"
+} else if cfg!(target_os = "macos") {
+    "dylib"
+} else {
+    "so"
+};
+
+pub(crate) struct FmuInner {
+    pub(crate) api: Api,
+    // Declared before `_dir`: fields drop in order, so the library is unloaded
+    // before the extracted files are removed.
+    _lib: libloading::Library,
+    pub(crate) md: ModelDescription,
+    pub(crate) source: PathBuf,
+    pub(crate) library_path: PathBuf,
+    pub(crate) resource_uri: String,
+    pub(crate) extracted: PathBuf,
+    _dir: tempfile::TempDir,
+}
+
+/// A loaded FMI 2.0 Co-Simulation FMU.
+#[derive(Clone)]
+pub struct Fmu {
+    pub(crate) inner: Arc<FmuInner>,
+}
+
+impl std::fmt::Debug for Fmu {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Fmu")
+            .field("source", &self.inner.source)
+            .field("model_name", &self.inner.md.model_name)
+            .field("guid", &self.inner.md.guid)
+            .finish()
+    }
+}
+
+// SAFETY: the API table holds plain function pointers into the library, which
+// `Fmu` keeps loaded; FMI 2.0 functions that take no component
+// (GetTypesPlatform, GetVersion, Instantiate) may be called from any thread,
+// and per-component calls go through `Instance`, which is not `Sync`.
+unsafe impl Send for FmuInner {}
+// SAFETY: as above; nothing in FmuInner is mutated after `open`.
+unsafe impl Sync for FmuInner {}
+
+impl Fmu {
+    /// Opens a .fmu: extracts it into a fresh temporary directory, parses
+    /// modelDescription.xml, loads binaries/<platform>/<modelIdentifier>.<ext>
+    /// and resolves the FMI 2.0 functions.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let file = std::fs::File::open(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut archive = zip::ZipArchive::new(file).map_err(|e| Error::NotAZip {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+
+        // The model description first: nothing is extracted for an FMU that
+        // cannot be used.
+        let xml = {
+            let mut entry = archive
+                .by_name("modelDescription.xml")
+                .map_err(|_| Error::NoModelDescription {
+                    path: path.to_path_buf(),
+                })?;
+            let mut bytes = Vec::new();
+            entry.read_to_end(&mut bytes).map_err(|e| Error::NotAZip {
+                path: path.to_path_buf(),
+                message: format!("modelDescription.xml: {e}"),
+            })?;
+            String::from_utf8(bytes).map_err(|_| Error::MalformedXml {
+                path: path.to_path_buf(),
+                message: "modelDescription.xml is not UTF-8".into(),
+            })?
+        };
+        let md = ModelDescription::parse(&xml, path)?;
+
+        let expected = format!(
+            "binaries/{PLATFORM}/{}.{LIB_EXT}",
+            md.co_simulation.model_identifier
+        );
+        if archive.by_name(&expected).is_err() {
+            return Err(Error::MissingBinary {
+                fmu: path.to_path_buf(),
+                platform: PLATFORM.into(),
+                expected,
+            });
+        }
+
+        let dir = tempfile::Builder::new()
+            .prefix("rsddpg-fmu-")
+            .tempdir()
+            .map_err(|source| Error::Io {
+                path: std::env::temp_dir(),
+                source,
+            })?;
+        // `extract` rejects entries that would escape the directory.
+        archive.extract(dir.path()).map_err(|e| Error::NotAZip {
+            path: path.to_path_buf(),
+            message: format!("extracting: {e}"),
+        })?;
+        let extracted = dir.path().to_path_buf();
+        let library_path = extracted.join(&expected);
+        let resources = extracted.join("resources");
+        let resource_uri = file_uri(&resources);
+
+        let lib = load_library(&library_path)?;
+        // SAFETY: an FMI 2.0 binary (its model description says so); the
+        // pointers are kept together with `lib` in FmuInner.
+        let api = unsafe { Api::load(&lib, &library_path) }?;
+
+        Ok(Fmu {
+            inner: Arc::new(FmuInner {
+                api,
+                _lib: lib,
+                md,
+                source: path.to_path_buf(),
+                library_path,
+                resource_uri,
+                extracted,
+                _dir: dir,
+            }),
+        })
+    }
+
+    /// The parsed model description.
+    pub fn model_description(&self) -> &ModelDescription {
+        &self.inner.md
+    }
+
+    /// The .fmu this was opened from.
+    pub fn source(&self) -> &Path {
+        &self.inner.source
+    }
+
+    /// The directory the archive was extracted to (removed when the last
+    /// handle and instance are dropped).
+    pub fn extracted_dir(&self) -> &Path {
+        &self.inner.extracted
+    }
+
+    /// The loaded shared library's path.
+    pub fn library_path(&self) -> &Path {
+        &self.inner.library_path
+    }
+
+    /// The file:// URI of the resources folder, as passed to fmi2Instantiate.
+    pub fn resource_uri(&self) -> &str {
+        &self.inner.resource_uri
+    }
+
+    /// fmi2GetTypesPlatform() ("default" for a standard FMU).
+    pub fn types_platform(&self) -> String {
+        // SAFETY: takes no arguments; returns a static string or NULL.
+        cstr_or_empty(unsafe { (self.inner.api.get_types_platform)() })
+    }
+
+    /// fmi2GetVersion() ("2.0").
+    pub fn version(&self) -> String {
+        // SAFETY: takes no arguments; returns a static string or NULL.
+        cstr_or_empty(unsafe { (self.inner.api.get_version)() })
+    }
+}
+
+fn cstr_or_empty(p: *const std::os::raw::c_char) -> String {
+    if p.is_null() {
+        String::new()
+    } else {
+        // SAFETY: non-null, NUL-terminated static string from the FMU.
+        unsafe { std::ffi::CStr::from_ptr(p) }
+            .to_string_lossy()
+            .into_owned()
+    }
+}
+
+#[cfg(unix)]
+fn load_library(path: &Path) -> Result<libloading::Library> {
+    use libloading::os::unix::{Library, RTLD_LOCAL, RTLD_NOW};
+    // SAFETY: loading runs the library's initialisers; an FMU binary is
+    // trusted code by the nature of FMI. RTLD_NOW reports unresolved
+    // dependencies here rather than at the first call; RTLD_LOCAL keeps two
+    // FMUs' symbols apart.
+    unsafe { Library::open(Some(path), RTLD_NOW | RTLD_LOCAL) }
+        .map(libloading::Library::from)
+        .map_err(|e| Error::LoadLibrary {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })
+}
+
+#[cfg(not(unix))]
+fn load_library(path: &Path) -> Result<libloading::Library> {
+    // SAFETY: as above.
+    unsafe { libloading::Library::new(path) }.map_err(|e| Error::LoadLibrary {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}
+
+/// A file:// URI for an absolute path (RFC 8089; percent-encodes what is not
+/// unreserved or '/').
+pub(crate) fn file_uri(path: &Path) -> String {
+    let s = path.to_string_lossy();
+    let mut out = String::from("file://");
+    if !s.starts_with('/') {
+        out.push('/');
+    }
+    for b in s.replace('\\', "/").bytes() {
+        match b {
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'.' | b'_' | b'~' | b'/' | b':' => {
+                out.push(b as char)
+            }
+            _ => out.push_str(&format!("%{b:02X}")),
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn file_uri_encodes_spaces() {
+        assert_eq!(
+            file_uri(Path::new("/tmp/a b/resources")),
+            "file:///tmp/a%20b/resources"
+        );
+    }
+}

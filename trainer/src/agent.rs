@@ -1,0 +1,604 @@
+//! The configured actor-critic agent (DDPG / TD3 / RS-DDPG, SPEC §3): the
+//! networks, their targets and optimisers, and one gradient update.
+//!
+//! One update (`Agent::update`), for a minibatch (s, a, r, s′, 1−done):
+//! 1. Target: a′ = π′(s′) (+ clip(N(0, σ²), −c, c), clipped to [−1, 1] with
+//!    target smoothing); y = r + γ·(1−done)·minᵢ Q′ᵢ(s′, a′). Time-limit
+//!    transitions are stored with done = false, so they bootstrap.
+//! 2. Critics: L = Σᵢ mean_b (Qᵢ(s, a) − y)²; gradients clipped by their
+//!    global L2 norm (if configured), one Adam step.
+//! 3. Every `policy_delay`-th critic step: actor loss J = −mean_b Q₁(s, π(s))
+//!    (through the just-updated critic), gradient clipped, Adam step; then
+//!    every target network moves by Polyak averaging with τ.
+//!
+//! Invariant: `update` allocates nothing; its arithmetic is deterministic for
+//! a given kernel backend, so a seeded run is reproducible bit for bit.
+
+use crate::config::Config;
+use crate::kernel::{Backend, Scalar};
+use crate::nn::{mlp_shapes, Mlp, Tape};
+use crate::optim::{clip_grad_norm, polyak, Adam, AdamConfig};
+use crate::replay::{Batch, ReplayBuffer};
+use rand::Rng;
+use rand_distr::StandardNormal;
+use rsddpg_controller::Activation;
+
+/// Hyperparameters of the update (the agent's part of [`Config`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentParams {
+    /// Observation width.
+    pub obs_dim: usize,
+    /// Action width.
+    pub act_dim: usize,
+    /// Actor hidden widths.
+    pub actor_hidden: Vec<usize>,
+    /// Critic hidden widths.
+    pub critic_hidden: Vec<usize>,
+    /// 1 or 2.
+    pub critics: usize,
+    /// Actor/target steps once per this many critic steps.
+    pub policy_delay: usize,
+    /// Target smoothing σ (0 = off).
+    pub target_policy_noise: f64,
+    /// Target smoothing clip.
+    pub target_noise_clip: f64,
+    /// Discount.
+    pub gamma: f64,
+    /// Polyak rate.
+    pub tau: f64,
+    /// Actor learning rate.
+    pub actor_lr: f64,
+    /// Critic learning rate.
+    pub critic_lr: f64,
+    /// Global-norm clip.
+    pub grad_clip: Option<f64>,
+    /// Minibatch size.
+    pub batch_size: usize,
+    /// Actor output-layer init bound.
+    pub actor_out_init: f64,
+    /// Kernel backend.
+    pub backend: Backend,
+}
+
+impl AgentParams {
+    /// The agent's part of a run config.
+    pub fn from_config(cfg: &Config, obs_dim: usize, act_dim: usize) -> Self {
+        AgentParams {
+            obs_dim,
+            act_dim,
+            actor_hidden: cfg.actor_hidden.clone(),
+            critic_hidden: cfg.critic_hidden.clone(),
+            critics: cfg.critics,
+            policy_delay: cfg.policy_delay,
+            target_policy_noise: cfg.target_policy_noise,
+            target_noise_clip: cfg.target_noise_clip,
+            gamma: cfg.gamma,
+            tau: cfg.tau,
+            actor_lr: cfg.actor_lr,
+            critic_lr: cfg.critic_lr,
+            grad_clip: cfg.grad_clip,
+            batch_size: cfg.batch_size,
+            actor_out_init: cfg.actor_out_init,
+            backend: cfg.backend,
+        }
+    }
+}
+
+/// Losses of one update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UpdateStats {
+    /// Σᵢ mean (Qᵢ − y)².
+    pub critic_loss: f64,
+    /// −mean Q₁(s, π(s)), when the actor stepped.
+    pub actor_loss: Option<f64>,
+}
+
+/// Networks, targets, optimisers, counters and the update's workspace.
+#[derive(Debug, Clone)]
+pub struct Agent<T> {
+    /// Hyperparameters.
+    pub p: AgentParams,
+    /// π
+    pub actor: Mlp<T>,
+    /// π′
+    pub actor_target: Mlp<T>,
+    /// Q₁ (, Q₂)
+    pub critics: Vec<Mlp<T>>,
+    /// Q′₁ (, Q′₂)
+    pub critic_targets: Vec<Mlp<T>>,
+    /// Actor optimiser.
+    pub actor_opt: Adam<T>,
+    /// One optimiser per critic (Adam is elementwise: the same as one
+    /// optimiser over both).
+    pub critic_opts: Vec<Adam<T>>,
+    /// Critic steps taken.
+    pub critic_updates: u64,
+    /// Actor (and target) steps taken.
+    pub actor_updates: u64,
+    ws: Workspace<T>,
+}
+
+#[derive(Debug, Clone)]
+struct Workspace<T> {
+    /// The current minibatch.
+    batch: Batch<T>,
+    tape_actor: Tape<T>,
+    tape_actor_target: Tape<T>,
+    tape_critics: Vec<Tape<T>>,
+    tape_critic_target: Tape<T>,
+    /// Target smoothing noise, act_dim × B.
+    noise: Vec<T>,
+    /// y, B.
+    y: Vec<T>,
+    /// min Q′, B.
+    qmin: Vec<T>,
+    /// ∂L/∂Q, B.
+    dq: Vec<T>,
+    /// (s, π(s)), (obs+act) × B.
+    s_pi: Vec<T>,
+    /// ∂J/∂(s, a), (obs+act) × B.
+    d_sa: Vec<T>,
+    /// ∂J/∂a, act × B.
+    d_a: Vec<T>,
+    actor_grad: Vec<T>,
+    critic_grads: Vec<Vec<T>>,
+}
+
+impl<T: Scalar> Agent<T> {
+    /// Fresh networks drawn from `rng` (actor, then each critic; targets are
+    /// copies) and zero optimiser state.
+    pub fn new(p: AgentParams, rng: &mut impl Rng) -> Self {
+        let (od, ad) = (p.obs_dim, p.act_dim);
+        let actor = Mlp::init(
+            mlp_shapes(od, &p.actor_hidden, ad, Activation::Tanh),
+            Some(p.actor_out_init),
+            rng,
+        );
+        let critics: Vec<Mlp<T>> = (0..p.critics)
+            .map(|_| Mlp::init(mlp_shapes(od + ad, &p.critic_hidden, 1, Activation::Linear), None, rng))
+            .collect();
+        let b = p.batch_size;
+        let ws = Workspace {
+            batch: Batch::new(b, od, ad),
+            tape_actor: Tape::new(&actor, b, p.backend),
+            tape_actor_target: Tape::new(&actor, b, p.backend),
+            tape_critics: critics.iter().map(|c| Tape::new(c, b, p.backend)).collect(),
+            tape_critic_target: Tape::new(&critics[0], b, p.backend),
+            noise: vec![T::ZERO; ad * b],
+            y: vec![T::ZERO; b],
+            qmin: vec![T::ZERO; b],
+            dq: vec![T::ZERO; b],
+            s_pi: vec![T::ZERO; (od + ad) * b],
+            d_sa: vec![T::ZERO; (od + ad) * b],
+            d_a: vec![T::ZERO; ad * b],
+            actor_grad: vec![T::ZERO; actor.len()],
+            critic_grads: critics.iter().map(|c| vec![T::ZERO; c.len()]).collect(),
+        };
+        let actor_opt = Adam::new(AdamConfig { lr: p.actor_lr, ..AdamConfig::default() }, actor.len());
+        let critic_opts = critics
+            .iter()
+            .map(|c| Adam::new(AdamConfig { lr: p.critic_lr, ..AdamConfig::default() }, c.len()))
+            .collect();
+        Agent {
+            actor_target: actor.clone(),
+            critic_targets: critics.clone(),
+            actor,
+            critics,
+            actor_opt,
+            critic_opts,
+            critic_updates: 0,
+            actor_updates: 0,
+            p,
+            ws,
+        }
+    }
+
+    /// The minibatch buffers (tests fill them by hand).
+    pub fn batch_mut(&mut self) -> &mut Batch<T> {
+        &mut self.ws.batch
+    }
+
+    /// Samples a minibatch from `replay` and runs one update.
+    pub fn update(&mut self, replay: &ReplayBuffer, rng: &mut impl Rng) -> UpdateStats {
+        replay.sample_into(rng, &mut self.ws.batch);
+        self.update_on_batch(rng)
+    }
+
+    /// Step 1: the TD targets y for the current minibatch (into the
+    /// workspace; returned for tests). Draws the smoothing noise from `rng`.
+    pub fn td_targets(&mut self, rng: &mut impl Rng) -> &[T] {
+        let (od, ad, b) = (self.p.obs_dim, self.p.act_dim, self.p.batch_size);
+        let ws = &mut self.ws;
+        let s2 = &ws.batch.next_obs_act[..od * b];
+        let a2 = self.actor_target.forward(s2, &mut ws.tape_actor_target);
+        let (_, a2_slot) = ws.batch.next_obs_act.split_at_mut(od * b);
+        a2_slot.copy_from_slice(a2);
+        if self.p.target_policy_noise > 0.0 {
+            let c = self.p.target_noise_clip;
+            for (n, a) in ws.noise.iter_mut().zip(a2_slot.iter_mut()) {
+                let e: f64 = rng.sample(StandardNormal);
+                *n = T::from_f64((self.p.target_policy_noise * e).clamp(-c, c));
+                let v = *a + *n;
+                *a = if v > T::ONE { T::ONE } else if v < -T::ONE { -T::ONE } else { v };
+            }
+        }
+        let _ = ad;
+        for (i, qt) in self.critic_targets.iter().enumerate() {
+            let q = qt.forward(&ws.batch.next_obs_act, &mut ws.tape_critic_target);
+            if i == 0 {
+                ws.qmin.copy_from_slice(q);
+            } else {
+                for (m, &v) in ws.qmin.iter_mut().zip(q) {
+                    if v < *m {
+                        *m = v;
+                    }
+                }
+            }
+        }
+        let g = T::from_f64(self.p.gamma);
+        for j in 0..b {
+            ws.y[j] = ws.batch.reward[j] + g * ws.batch.not_done[j] * ws.qmin[j];
+        }
+        &ws.y
+    }
+
+    /// Steps 1–3 on the current minibatch.
+    pub fn update_on_batch(&mut self, rng: &mut impl Rng) -> UpdateStats {
+        self.td_targets(rng);
+        let critic_loss = self.critic_step();
+        self.critic_updates += 1;
+        let mut actor_loss = None;
+        if self.critic_updates % self.p.policy_delay as u64 == 0 {
+            actor_loss = Some(self.actor_step());
+            self.actor_updates += 1;
+            let tau = self.p.tau;
+            polyak(&mut self.actor_target.params, &self.actor.params, tau);
+            for (t, c) in self.critic_targets.iter_mut().zip(&self.critics) {
+                polyak(&mut t.params, &c.params, tau);
+            }
+        }
+        UpdateStats { critic_loss, actor_loss }
+    }
+
+    /// The critic loss and its gradients for the current minibatch and
+    /// targets, without stepping (for tests and `critic_step`).
+    pub fn critic_loss_grad(&mut self) -> f64 {
+        let b = self.p.batch_size;
+        let ws = &mut self.ws;
+        let inv_b = T::from_f64(1.0 / b as f64);
+        let two_inv_b = T::from_f64(2.0 / b as f64);
+        let mut loss = 0.0;
+        for (i, c) in self.critics.iter().enumerate() {
+            let q = c.forward(&ws.batch.obs_act, &mut ws.tape_critics[i]);
+            let mut li = T::ZERO;
+            for j in 0..b {
+                let e = q[j] - ws.y[j];
+                li += e * e;
+                ws.dq[j] = two_inv_b * e;
+            }
+            loss += (li * inv_b).to_f64();
+            c.backward(&ws.batch.obs_act, &mut ws.tape_critics[i], &mut ws.dq, Some(&mut ws.critic_grads[i]), None);
+        }
+        loss
+    }
+
+    fn critic_step(&mut self) -> f64 {
+        let loss = self.critic_loss_grad();
+        if let Some(maxn) = self.p.grad_clip {
+            let mut gs: Vec<&mut [T]> = Vec::with_capacity(0);
+            // One critic (the common case) needs no vector of views.
+            if self.ws.critic_grads.len() == 1 {
+                clip_grad_norm(&mut [&mut self.ws.critic_grads[0][..]], maxn);
+            } else {
+                gs.extend(self.ws.critic_grads.iter_mut().map(|g| &mut g[..]));
+                clip_grad_norm(&mut gs, maxn);
+            }
+        }
+        for ((c, opt), g) in self.critics.iter_mut().zip(&mut self.critic_opts).zip(&self.ws.critic_grads) {
+            opt.step(&mut c.params, g);
+        }
+        loss
+    }
+
+    /// The actor loss J = −mean Q₁(s, π(s)) and its gradient w.r.t. the
+    /// actor (in the workspace), without stepping.
+    pub fn actor_loss_grad(&mut self) -> f64 {
+        let (od, ad, b) = (self.p.obs_dim, self.p.act_dim, self.p.batch_size);
+        let ws = &mut self.ws;
+        let s = &ws.batch.obs_act[..od * b];
+        let a = self.actor.forward(s, &mut ws.tape_actor);
+        ws.s_pi[..od * b].copy_from_slice(s);
+        ws.s_pi[od * b..].copy_from_slice(a);
+        let q = self.critics[0].forward(&ws.s_pi, &mut ws.tape_critics[0]);
+        let mut sum = T::ZERO;
+        for &v in q {
+            sum += v;
+        }
+        let loss = -(sum.to_f64()) / b as f64;
+        ws.dq.fill(T::from_f64(-1.0 / b as f64));
+        self.critics[0].backward(&ws.s_pi, &mut ws.tape_critics[0], &mut ws.dq, None, Some(&mut ws.d_sa));
+        ws.d_a.copy_from_slice(&ws.d_sa[od * b..(od + ad) * b]);
+        let s = &ws.batch.obs_act[..od * b];
+        self.actor.backward(s, &mut ws.tape_actor, &mut ws.d_a, Some(&mut ws.actor_grad), None);
+        loss
+    }
+
+    fn actor_step(&mut self) -> f64 {
+        let loss = self.actor_loss_grad();
+        if let Some(maxn) = self.p.grad_clip {
+            clip_grad_norm(&mut [&mut self.ws.actor_grad[..]], maxn);
+        }
+        self.actor_opt.step(&mut self.actor.params, &self.ws.actor_grad);
+        loss
+    }
+
+    /// The actor gradient of the last `actor_loss_grad`.
+    pub fn actor_grad(&self) -> &[T] {
+        &self.ws.actor_grad
+    }
+
+    /// The critic gradients of the last `critic_loss_grad`.
+    pub fn critic_grads(&self) -> &[Vec<T>] {
+        &self.ws.critic_grads
+    }
+
+    /// Floating-point operations of one update, counted: GEMMs (2·m·n·k),
+    /// elementwise layer work, Adam (12 per parameter), clipping (3 per
+    /// parameter) and Polyak (3 per parameter), with the actor/target part
+    /// divided by the policy delay.
+    pub fn flops_per_update(&self) -> f64 {
+        let b = self.p.batch_size as f64;
+        let fwd = |m: &Mlp<T>| {
+            m.shapes()
+                .iter()
+                .map(|s| 2.0 * (s.inputs * s.outputs) as f64 * b + 2.0 * s.outputs as f64 * b)
+                .sum::<f64>()
+        };
+        // Backward: act' and bias sum per output, dW always, dX for l > 0
+        // (plus l = 0 when the input gradient is wanted).
+        let bwd = |m: &Mlp<T>, dw: bool, dx0: bool| {
+            m.shapes()
+                .iter()
+                .enumerate()
+                .map(|(l, s)| {
+                    let mn = (s.inputs * s.outputs) as f64 * b;
+                    let mut f = 2.0 * s.outputs as f64 * b;
+                    if dw {
+                        f += 2.0 * mn;
+                    }
+                    if l > 0 || dx0 {
+                        f += 2.0 * mn;
+                    }
+                    f
+                })
+                .sum::<f64>()
+        };
+        let a = &self.actor;
+        let c = &self.critics[0];
+        let nc = self.critics.len() as f64;
+        let (na, ncp) = (a.len() as f64, c.len() as f64);
+        let clip = if self.p.grad_clip.is_some() { 3.0 } else { 0.0 };
+        let critic = fwd(a) + nc * fwd(c) // targets
+            + nc * (fwd(c) + bwd(c, true, false)) // critic loss and gradient
+            + nc * ncp * (12.0 + clip);
+        let actor = fwd(a) + fwd(c) + bwd(c, false, true) + bwd(a, true, false)
+            + na * (12.0 + clip)
+            + 3.0 * (na + nc * ncp);
+        critic + actor / self.p.policy_delay as f64
+    }
+}
+
+impl Agent<f32> {
+    /// The deterministic action π(x) for one scaled observation, through the
+    /// controller crate's `dense_raw` (bit-identical to the saved policy).
+    pub fn act(&self, x: &[f32], bufs: &mut [Vec<f32>; 2], out: &mut [f32]) {
+        let y = self.actor.forward_one(x, bufs);
+        out.copy_from_slice(y);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    pub(crate) fn small_params(critics: usize, delay: usize) -> AgentParams {
+        AgentParams {
+            obs_dim: 3,
+            act_dim: 2,
+            actor_hidden: vec![5, 4],
+            critic_hidden: vec![6, 4],
+            critics,
+            policy_delay: delay,
+            target_policy_noise: 0.0,
+            target_noise_clip: 0.5,
+            gamma: 0.9,
+            tau: 0.1,
+            actor_lr: 1e-3,
+            critic_lr: 1e-3,
+            grad_clip: None,
+            batch_size: 7,
+            actor_out_init: 0.5,
+            backend: Backend::Portable,
+        }
+    }
+
+    fn fill_batch<T: Scalar>(agent: &mut Agent<T>, rng: &mut impl Rng, not_done: T) {
+        let b = agent.batch_mut();
+        for v in b.obs_act.iter_mut().chain(b.next_obs_act.iter_mut()).chain(b.reward.iter_mut()) {
+            *v = T::from_f64(rng.gen_range(-1.0..1.0));
+        }
+        b.not_done.fill(not_done);
+    }
+
+    #[test]
+    fn delayed_update_steps_actor_and_targets_once_every_d_critic_steps() {
+        for d in [1usize, 2, 3] {
+            let mut rng = ChaCha8Rng::seed_from_u64(3);
+            let mut ag = Agent::<f32>::new(small_params(2, d), &mut rng);
+            let mut actor_changes = 0;
+            let mut target_changes = 0;
+            let mut critic_changes = 0;
+            for _ in 0..12 {
+                fill_batch(&mut ag, &mut rng, 1.0);
+                let (a0, at0, c0, ct0) = (
+                    ag.actor.params.clone(),
+                    ag.actor_target.params.clone(),
+                    ag.critics[1].params.clone(),
+                    ag.critic_targets[1].params.clone(),
+                );
+                let st = ag.update_on_batch(&mut rng);
+                actor_changes += usize::from(ag.actor.params != a0);
+                target_changes += usize::from(ag.actor_target.params != at0);
+                assert_eq!(ag.critic_targets[1].params != ct0, ag.actor_target.params != at0);
+                critic_changes += usize::from(ag.critics[1].params != c0);
+                assert_eq!(st.actor_loss.is_some(), ag.actor.params != a0);
+            }
+            assert_eq!(critic_changes, 12, "d = {d}");
+            assert_eq!(actor_changes, 12 / d, "d = {d}");
+            assert_eq!(target_changes, 12 / d, "d = {d}");
+            assert_eq!((ag.critic_updates, ag.actor_updates), (12, (12 / d) as u64));
+        }
+    }
+
+    #[test]
+    fn time_limit_transitions_bootstrap() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let p = AgentParams { critics: 1, ..small_params(1, 1) };
+        let mut ag = Agent::<f64>::new(p.clone(), &mut rng);
+        // A transition stored at the time limit is done = false.
+        let mut rb = ReplayBuffer::new(10, 3, 2);
+        rb.push(&[0.1, 0.2, 0.3], &[0.5, -0.5], 0.7, &[0.4, -0.1, 0.2], false);
+        let mut srng = ChaCha8Rng::seed_from_u64(0);
+        rb.sample_into(&mut srng, ag.batch_mut());
+        let y = ag.td_targets(&mut rng).to_vec();
+        // By hand: Q′(s′, π′(s′)) through the single-sample path.
+        let s2 = [0.4, -0.1, 0.2];
+        let mut a2 = [0.0; 2];
+        let mut h = s2.to_vec();
+        for l in 0..ag.actor_target.shapes().len() {
+            h = dense_f64(&ag.actor_target, l, &h);
+        }
+        a2.copy_from_slice(&h);
+        let mut x = vec![0.4, -0.1, 0.2, a2[0], a2[1]];
+        for l in 0..ag.critic_targets[0].shapes().len() {
+            x = dense_f64(&ag.critic_targets[0], l, &x);
+        }
+        let want = f64::from(0.7f32) + 0.9 * x[0];
+        for v in y {
+            assert!((v - want).abs() < 1e-12, "{v} vs {want}");
+        }
+        assert!(x[0].abs() > 1e-3, "Q′ is not trivially zero");
+        // A true terminal (done = true) would not bootstrap.
+        ag.batch_mut().not_done.fill(0.0);
+        let y = ag.td_targets(&mut rng).to_vec();
+        assert!((y[0] - f64::from(0.7f32)).abs() < 1e-12);
+    }
+
+    fn dense_f64(m: &Mlp<f64>, l: usize, x: &[f64]) -> Vec<f64> {
+        let s = m.shapes()[l];
+        let (w, b) = m.layer(l);
+        (0..s.outputs)
+            .map(|o| {
+                let z = b[o] + (0..s.inputs).map(|i| w[o * s.inputs + i] * x[i]).sum::<f64>();
+                match s.act {
+                    Activation::Relu => z.max(0.0),
+                    Activation::Tanh => z.tanh(),
+                    Activation::Linear => z,
+                }
+            })
+            .collect()
+    }
+
+    /// Relative error ‖g − g_fd‖ / max(‖g_fd‖, tiny), and the worst element.
+    fn compare(g: &[f64], fd: &[f64]) -> f64 {
+        let num: f64 = g.iter().zip(fd).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        let den: f64 = fd.iter().map(|b| b * b).sum::<f64>().sqrt().max(1e-12);
+        num / den
+    }
+
+    #[test]
+    fn critic_td_loss_gradient_matches_finite_differences() {
+        for critics in [1, 2] {
+            let mut rng = ChaCha8Rng::seed_from_u64(5);
+            let mut ag = Agent::<f64>::new(small_params(critics, 1), &mut rng);
+            fill_batch(&mut ag, &mut rng, 1.0);
+            ag.td_targets(&mut rng);
+            ag.critic_loss_grad();
+            for i in 0..critics {
+                let g = ag.critic_grads()[i].clone();
+                let mut fd = vec![0.0; g.len()];
+                let h = 1e-6;
+                for k in 0..g.len() {
+                    let p0 = ag.critics[i].params[k];
+                    ag.critics[i].params[k] = p0 + h;
+                    let lp = ag.critic_loss_grad();
+                    ag.critics[i].params[k] = p0 - h;
+                    let lm = ag.critic_loss_grad();
+                    ag.critics[i].params[k] = p0;
+                    fd[k] = (lp - lm) / (2.0 * h);
+                }
+                let err = compare(&g, &fd);
+                assert!(err < 1e-4, "critic {i}: relative error {err}");
+            }
+        }
+    }
+
+    #[test]
+    fn actor_loss_gradient_matches_finite_differences() {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let mut ag = Agent::<f64>::new(small_params(1, 1), &mut rng);
+        fill_batch(&mut ag, &mut rng, 1.0);
+        ag.actor_loss_grad();
+        let g = ag.actor_grad().to_vec();
+        let h = 1e-6;
+        let mut fd = vec![0.0; g.len()];
+        for k in 0..g.len() {
+            let p0 = ag.actor.params[k];
+            ag.actor.params[k] = p0 + h;
+            let lp = ag.actor_loss_grad();
+            ag.actor.params[k] = p0 - h;
+            let lm = ag.actor_loss_grad();
+            ag.actor.params[k] = p0;
+            fd[k] = (lp - lm) / (2.0 * h);
+        }
+        let err = compare(&g, &fd);
+        assert!(err < 1e-4, "actor: relative error {err}");
+        assert!(g.iter().any(|v| v.abs() > 1e-6), "gradient is not trivially zero");
+    }
+
+    #[test]
+    fn f32_update_matches_f64_reference_closely() {
+        // The f32 kernel path computes the same gradients as the f64 path.
+        let mut r32 = ChaCha8Rng::seed_from_u64(8);
+        let mut r64 = ChaCha8Rng::seed_from_u64(8);
+        let p = AgentParams { batch_size: 37, backend: Backend::Hand, ..small_params(1, 1) };
+        let mut a32 = Agent::<f32>::new(p.clone(), &mut r32);
+        let mut a64 = Agent::<f64>::new(p, &mut r64);
+        let mut r = ChaCha8Rng::seed_from_u64(9);
+        fill_batch(&mut a64, &mut r, 1.0);
+        let to32 = |d: &mut Vec<f32>, s: &Vec<f64>| d.iter_mut().zip(s).for_each(|(d, s)| *d = *s as f32);
+        let to64 = |d: &mut Vec<f64>, s: &Vec<f32>| d.iter_mut().zip(s).for_each(|(d, s)| *d = f64::from(*s));
+        to32(&mut a32.ws.batch.obs_act, &a64.ws.batch.obs_act);
+        to32(&mut a32.ws.batch.next_obs_act, &a64.ws.batch.next_obs_act);
+        to32(&mut a32.ws.batch.reward, &a64.ws.batch.reward);
+        to64(&mut a64.ws.batch.obs_act, &a32.ws.batch.obs_act);
+        to64(&mut a64.ws.batch.next_obs_act, &a32.ws.batch.next_obs_act);
+        to64(&mut a64.ws.batch.reward, &a32.ws.batch.reward);
+        to64(&mut a64.actor.params, &a32.actor.params);
+        to64(&mut a64.actor_target.params, &a32.actor_target.params);
+        to64(&mut a64.critics[0].params, &a32.critics[0].params);
+        to64(&mut a64.critic_targets[0].params, &a32.critic_targets[0].params);
+        a32.td_targets(&mut r32);
+        a64.td_targets(&mut r64);
+        a32.critic_loss_grad();
+        a64.critic_loss_grad();
+        a32.actor_loss_grad();
+        a64.actor_loss_grad();
+        let g32: Vec<f64> = a32.critic_grads()[0].iter().map(|v| f64::from(*v)).collect();
+        assert!(compare(&g32, &a64.critic_grads()[0]) < 1e-4);
+        let g32: Vec<f64> = a32.actor_grad().iter().map(|v| f64::from(*v)).collect();
+        assert!(compare(&g32, a64.actor_grad()) < 1e-4);
+    }
+}

@@ -1,0 +1,477 @@
+//! The training configuration: every hyperparameter of SPEC §2–3 as a named
+//! field whose default is the specification's value, and the seven presets.
+//!
+//! A run's config is resolved in layers: a [`Preset`] (default `rs-ddpg`),
+//! then the keys of a JSON file, then `key=value` overrides; unknown keys
+//! are errors, so a typo never silently trains the wrong thing.
+
+use crate::kernel::Backend;
+use crate::TrainError;
+use serde::{Deserialize, Serialize};
+
+/// Degrees to radians.
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// The reward function (SPEC §2). η is the first half of the observation
+/// (the angles), ω the second half (the rates).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RewardKind {
+    /// r = w_η·exp(−k_η‖η‖) + w_ω·exp(−k_ω‖ω‖) (RS-DDPG).
+    Exponential,
+    /// r = −(q_η‖η‖² + q_ω‖ω‖²) (the DDPG / TD3 baselines).
+    Quadratic,
+}
+
+/// The named configurations: the paper's systems (SPEC §3 table) plus
+/// `td3-exp` (TD3 with the exponential reward).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preset {
+    /// 1 critic, delay 2, exponential reward, gradient clipping, curriculum.
+    RsDdpg,
+    /// 1 critic, delay 1, quadratic reward, no clipping, no curriculum.
+    Ddpg,
+    /// 2 critics (min), delay 2, target smoothing σ 0.2 / clip 0.5, quadratic.
+    Td3,
+    /// rs-ddpg with delay 1.
+    RsDdpgNoDelay,
+    /// rs-ddpg with the quadratic reward.
+    RsDdpgNoExp,
+    /// rs-ddpg without the curriculum (λ = 1).
+    RsDdpgNoCurriculum,
+    /// td3 with the exponential reward.
+    Td3Exp,
+}
+
+impl Preset {
+    /// Every preset, in the SPEC's order.
+    pub const ALL: [Preset; 7] = [
+        Preset::RsDdpg,
+        Preset::Ddpg,
+        Preset::Td3,
+        Preset::RsDdpgNoDelay,
+        Preset::RsDdpgNoExp,
+        Preset::RsDdpgNoCurriculum,
+        Preset::Td3Exp,
+    ];
+
+    /// The kebab-case name (`rs-ddpg`, `td3-exp`, …).
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::RsDdpg => "rs-ddpg",
+            Preset::Ddpg => "ddpg",
+            Preset::Td3 => "td3",
+            Preset::RsDdpgNoDelay => "rs-ddpg-no-delay",
+            Preset::RsDdpgNoExp => "rs-ddpg-no-exp",
+            Preset::RsDdpgNoCurriculum => "rs-ddpg-no-curriculum",
+            Preset::Td3Exp => "td3-exp",
+        }
+    }
+
+    /// Looks a preset up by name.
+    pub fn from_name(name: &str) -> Result<Preset, TrainError> {
+        Preset::ALL.into_iter().find(|p| p.name() == name).ok_or_else(|| {
+            let names: Vec<_> = Preset::ALL.iter().map(|p| p.name()).collect();
+            TrainError::Config(format!("unknown preset {name:?} (one of {})", names.join(", ")))
+        })
+    }
+
+    /// The preset's full configuration.
+    pub fn config(self) -> Config {
+        let base = Config { preset: self.name().to_owned(), ..Config::default() };
+        let quadratic_baseline = Config {
+            reward: RewardKind::Quadratic,
+            grad_clip: None,
+            curriculum: false,
+            ..base.clone()
+        };
+        match self {
+            Preset::RsDdpg => base,
+            Preset::RsDdpgNoDelay => Config { policy_delay: 1, ..base },
+            Preset::RsDdpgNoExp => Config { reward: RewardKind::Quadratic, ..base },
+            Preset::RsDdpgNoCurriculum => Config { curriculum: false, ..base },
+            Preset::Ddpg => Config { critics: 1, policy_delay: 1, ..quadratic_baseline },
+            Preset::Td3 => Config {
+                critics: 2,
+                policy_delay: 2,
+                target_policy_noise: 0.2,
+                target_noise_clip: 0.5,
+                ..quadratic_baseline
+            },
+            Preset::Td3Exp => Config {
+                reward: RewardKind::Exponential,
+                ..Preset::Td3.config()
+            }
+            .renamed(self.name()),
+        }
+    }
+}
+
+/// Every hyperparameter of a run. `Default` is the rs-ddpg preset with the
+/// SPEC §3 values; field names are the keys of `--set` and of config.json.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// The preset this config was built from (a label; the fields decide).
+    pub preset: String,
+    /// Seed of the network initialisation, exploration and replay sampling.
+    pub seed: u64,
+    /// Training episodes (300).
+    pub episodes: usize,
+    /// Control steps per episode (1000 = 10 s at dt 0.01 s); episodes end by
+    /// this time limit only, which the TD target treats as a truncation.
+    pub episode_steps: usize,
+
+    /// Number of critics: 1, or 2 with the TD3 minimum in the target.
+    pub critics: usize,
+    /// The actor and all targets step once every `policy_delay` critic steps.
+    pub policy_delay: usize,
+    /// Target policy smoothing noise σ (action units; 0 = off).
+    pub target_policy_noise: f64,
+    /// Clip of the smoothing noise (action units).
+    pub target_noise_clip: f64,
+
+    /// Reward function.
+    pub reward: RewardKind,
+    /// Exponential reward: weight of the angle term.
+    pub w_eta: f64,
+    /// Exponential reward: weight of the rate term.
+    pub w_omega: f64,
+    /// Exponential reward: angle decay, 1/rad.
+    pub k_eta: f64,
+    /// Exponential reward: rate decay, s/rad.
+    pub k_omega: f64,
+    /// Quadratic penalty: angle weight, 1/rad².
+    pub q_eta: f64,
+    /// Quadratic penalty: rate weight, s²/rad².
+    pub q_omega: f64,
+
+    /// Gradient clipping by global L2 norm per network (None = off).
+    pub grad_clip: Option<f64>,
+    /// Curriculum on the initial-state range (SPEC §2–3).
+    pub curriculum: bool,
+    /// Curriculum start λ₀.
+    pub lambda0: f64,
+    /// Episodes over which λ ramps from λ₀ to 1.
+    pub curriculum_episodes: usize,
+
+    /// Actor hidden widths (ReLU); output tanh.
+    pub actor_hidden: Vec<usize>,
+    /// Critic hidden widths (ReLU); output linear.
+    pub critic_hidden: Vec<usize>,
+    /// Actor Adam learning rate.
+    pub actor_lr: f64,
+    /// Critic Adam learning rate.
+    pub critic_lr: f64,
+    /// Discount γ.
+    pub gamma: f64,
+    /// Polyak rate τ of the target networks.
+    pub tau: f64,
+    /// Minibatch size.
+    pub batch_size: usize,
+    /// Replay capacity (transitions).
+    pub buffer_size: usize,
+    /// Steps of uniform random actions before learning starts.
+    pub warmup_steps: usize,
+    /// Exploration noise σ (action units), clipped to [−1, 1] after adding.
+    pub exploration_noise: f64,
+    /// The actor's output layer is initialised U(±actor_out_init).
+    pub actor_out_init: f64,
+
+    /// Evaluate every this many episodes.
+    pub eval_every: usize,
+    /// Number of random full-difficulty evaluation states.
+    pub eval_states: usize,
+    /// Seed of the evaluation states (the same for every variant).
+    pub eval_seed: u64,
+    /// An extra evaluation state (SPEC §4 nominal: 30°, −20°, 45°, 0, 0, 0);
+    /// None for none.
+    pub eval_nominal: Option<Vec<f64>>,
+    /// Settling band floor, degrees (SPEC §4: 0.5° without noise).
+    pub settle_floor_deg: f64,
+    /// An evaluation episode succeeds when it settles within this time, s.
+    pub success_time: f64,
+
+    /// Observation scale c: the network input is obs / c; the initial
+    /// states are λ·c ⊙ U(−1, 1).
+    pub obs_scale: Vec<f64>,
+    /// Matrix-product kernel of the batched training passes.
+    pub backend: Backend,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            preset: "rs-ddpg".into(),
+            seed: 0,
+            episodes: 300,
+            episode_steps: 1000,
+            critics: 1,
+            policy_delay: 2,
+            target_policy_noise: 0.0,
+            target_noise_clip: 0.5,
+            reward: RewardKind::Exponential,
+            w_eta: 1.0,
+            w_omega: 1.0,
+            k_eta: 5.0,
+            k_omega: 1.0,
+            q_eta: 10.0,
+            q_omega: 1.0,
+            grad_clip: Some(1.0),
+            curriculum: true,
+            lambda0: 0.1,
+            curriculum_episodes: 200,
+            actor_hidden: vec![256, 128],
+            critic_hidden: vec![256, 128],
+            actor_lr: 1e-4,
+            critic_lr: 1e-3,
+            gamma: 0.99,
+            tau: 0.005,
+            batch_size: 128,
+            buffer_size: 1_000_000,
+            warmup_steps: 1000,
+            exploration_noise: 0.1,
+            actor_out_init: 3e-3,
+            eval_every: 10,
+            eval_states: 20,
+            eval_seed: 12345,
+            eval_nominal: Some(vec![30.0 * DEG, -20.0 * DEG, 45.0 * DEG, 0.0, 0.0, 0.0]),
+            settle_floor_deg: 0.5,
+            success_time: 3.0,
+            obs_scale: vec![30.0 * DEG, 30.0 * DEG, 45.0 * DEG, 1.0, 1.0, 1.0],
+            backend: Backend::Hand,
+        }
+    }
+}
+
+impl Config {
+    fn renamed(mut self, name: &str) -> Self {
+        self.preset = name.to_owned();
+        self
+    }
+
+    /// Resolves a run's config: the preset (`preset`, else the file's
+    /// `"preset"` key, else `rs-ddpg`), then the file's keys, then the
+    /// `key=value` overrides (a value is JSON when it parses, else a
+    /// string: `reward=quadratic`, `grad_clip=null`, `actor_hidden=[64,64]`).
+    pub fn resolve(
+        preset: Option<&str>,
+        file: Option<&serde_json::Value>,
+        sets: &[String],
+    ) -> Result<Config, TrainError> {
+        let file_obj = match file {
+            None => None,
+            Some(serde_json::Value::Object(m)) => Some(m),
+            Some(_) => return Err(TrainError::Config("a config file must hold a JSON object".into())),
+        };
+        let name = match (preset, file_obj.and_then(|m| m.get("preset"))) {
+            (Some(p), _) => p.to_owned(),
+            (None, Some(serde_json::Value::String(p))) => p.clone(),
+            (None, Some(other)) => {
+                return Err(TrainError::Config(format!("\"preset\" must be a string, found {other}")))
+            }
+            (None, None) => "rs-ddpg".to_owned(),
+        };
+        let base = Preset::from_name(&name)?.config();
+        let mut v = serde_json::to_value(&base).map_err(|e| TrainError::Config(e.to_string()))?;
+        let obj = v
+            .as_object_mut()
+            .ok_or_else(|| TrainError::Config("config is not an object".into()))?;
+        if let Some(m) = file_obj {
+            for (k, val) in m {
+                if k == "preset" {
+                    continue;
+                }
+                set_key(obj, k, val.clone())?;
+            }
+        }
+        for s in sets {
+            let (k, raw) = s
+                .split_once('=')
+                .ok_or_else(|| TrainError::Config(format!("--set {s:?}: expected KEY=VALUE")))?;
+            let val = serde_json::from_str(raw.trim())
+                .unwrap_or_else(|_| serde_json::Value::String(raw.trim().to_owned()));
+            set_key(obj, k.trim(), val)?;
+        }
+        let cfg: Config =
+            serde_json::from_value(v).map_err(|e| TrainError::Config(format!("invalid config: {e}")))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Checks ranges and consistency (not the environment's dimensions:
+    /// see [`Config::check_env`]).
+    pub fn validate(&self) -> Result<(), TrainError> {
+        let bad = |m: String| Err(TrainError::Config(m));
+        if !(1..=2).contains(&self.critics) {
+            return bad(format!("critics must be 1 or 2, found {}", self.critics));
+        }
+        if self.policy_delay == 0 {
+            return bad("policy_delay must be ≥ 1".into());
+        }
+        if self.episodes == 0 || self.episode_steps == 0 {
+            return bad("episodes and episode_steps must be ≥ 1".into());
+        }
+        if self.batch_size == 0 || self.buffer_size < self.batch_size {
+            return bad(format!(
+                "batch_size ({}) must be ≥ 1 and ≤ buffer_size ({})",
+                self.batch_size, self.buffer_size
+            ));
+        }
+        if self.eval_every == 0 {
+            return bad("eval_every must be ≥ 1".into());
+        }
+        if self.eval_states == 0 && self.eval_nominal.is_none() {
+            return bad("no evaluation states (eval_states = 0 and no eval_nominal)".into());
+        }
+        if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.tau) {
+            return bad("gamma and tau must be in [0, 1]".into());
+        }
+        if self.obs_scale.is_empty() || self.obs_scale.iter().any(|c| !(c.is_finite() && *c > 0.0)) {
+            return bad("obs_scale values must be positive".into());
+        }
+        if let Some(n) = &self.eval_nominal {
+            if n.len() != self.obs_scale.len() {
+                return bad(format!(
+                    "eval_nominal has {} values, obs_scale {}",
+                    n.len(),
+                    self.obs_scale.len()
+                ));
+            }
+        }
+        if let Some(c) = self.grad_clip {
+            if !(c > 0.0) {
+                return bad(format!("grad_clip must be positive or null, found {c}"));
+            }
+        }
+        let finite = [
+            self.actor_lr,
+            self.critic_lr,
+            self.exploration_noise,
+            self.target_policy_noise,
+            self.target_noise_clip,
+            self.lambda0,
+            self.w_eta,
+            self.w_omega,
+            self.k_eta,
+            self.k_omega,
+            self.q_eta,
+            self.q_omega,
+            self.actor_out_init,
+            self.settle_floor_deg,
+            self.success_time,
+        ];
+        if finite.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+            return bad("learning rates, noises, reward constants and λ₀ must be finite and ≥ 0".into());
+        }
+        Ok(())
+    }
+
+    /// Checks the config against an environment's dimensions.
+    pub fn check_env(&self, obs_dim: usize, act_dim: usize) -> Result<(), TrainError> {
+        if self.obs_scale.len() != obs_dim {
+            return Err(TrainError::Config(format!(
+                "obs_scale has {} values but the environment observes {obs_dim}",
+                self.obs_scale.len()
+            )));
+        }
+        if act_dim == 0 || obs_dim == 0 {
+            return Err(TrainError::Config("environment has no observations or actions".into()));
+        }
+        Ok(())
+    }
+
+    /// Curriculum factor λ for episode `k` (0-based):
+    /// min(1, λ₀ + (1 − λ₀)·k/ramp), or 1 without the curriculum.
+    pub fn lambda(&self, k: usize) -> f64 {
+        if !self.curriculum || self.curriculum_episodes == 0 {
+            return 1.0;
+        }
+        (self.lambda0 + (1.0 - self.lambda0) * k as f64 / self.curriculum_episodes as f64).min(1.0)
+    }
+}
+
+fn set_key(
+    obj: &mut serde_json::Map<String, serde_json::Value>,
+    key: &str,
+    val: serde_json::Value,
+) -> Result<(), TrainError> {
+    match obj.get_mut(key) {
+        Some(slot) => {
+            *slot = val;
+            Ok(())
+        }
+        None => {
+            let keys: Vec<&str> = obj.keys().map(String::as_str).collect();
+            Err(TrainError::Config(format!(
+                "unknown config key {key:?} (keys: {})",
+                keys.join(", ")
+            )))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_follow_the_spec_table() {
+        let c = Preset::RsDdpg.config();
+        assert_eq!((c.critics, c.policy_delay, c.reward), (1, 2, RewardKind::Exponential));
+        assert_eq!((c.grad_clip, c.curriculum, c.target_policy_noise), (Some(1.0), true, 0.0));
+        let d = Preset::Ddpg.config();
+        assert_eq!((d.critics, d.policy_delay, d.reward), (1, 1, RewardKind::Quadratic));
+        assert_eq!((d.grad_clip, d.curriculum), (None, false));
+        let t = Preset::Td3.config();
+        assert_eq!((t.critics, t.policy_delay, t.target_policy_noise, t.target_noise_clip), (2, 2, 0.2, 0.5));
+        assert_eq!((t.reward, t.grad_clip, t.curriculum), (RewardKind::Quadratic, None, false));
+        assert_eq!(Preset::RsDdpgNoDelay.config().policy_delay, 1);
+        assert_eq!(Preset::RsDdpgNoExp.config().reward, RewardKind::Quadratic);
+        assert!(!Preset::RsDdpgNoCurriculum.config().curriculum);
+        let te = Preset::Td3Exp.config();
+        assert_eq!((te.critics, te.reward, te.preset.as_str()), (2, RewardKind::Exponential, "td3-exp"));
+        for p in Preset::ALL {
+            assert_eq!(Preset::from_name(p.name()).unwrap(), p);
+            assert_eq!(p.config().preset, p.name());
+            assert_eq!(p.config().actor_lr, 1e-4, "shared hyperparameters");
+        }
+    }
+
+    #[test]
+    fn overrides_apply_in_order_and_typos_fail() {
+        let file = serde_json::json!({"preset": "td3", "episodes": 7, "gamma": 0.9});
+        let c = Config::resolve(
+            None,
+            Some(&file),
+            &["episodes=3".into(), "reward=exponential".into(), "grad_clip=null".into(), "actor_hidden=[8,4]".into()],
+        )
+        .unwrap();
+        assert_eq!((c.preset.as_str(), c.episodes, c.gamma), ("td3", 3, 0.9));
+        assert_eq!((c.reward, c.grad_clip, c.actor_hidden.clone()), (RewardKind::Exponential, None, vec![8, 4]));
+        assert!(Config::resolve(None, None, &["episods=3".into()]).is_err());
+        assert!(Config::resolve(Some("nope"), None, &[]).is_err());
+        assert!(Config::resolve(None, None, &["critics=3".into()]).is_err());
+        assert!(Config::resolve(None, None, &["reward=cubic".into()]).is_err());
+    }
+
+    #[test]
+    fn curriculum_ramps_to_one() {
+        let c = Config::default();
+        assert_eq!(c.lambda(0), 0.1);
+        assert!((c.lambda(100) - 0.55).abs() < 1e-12);
+        assert_eq!(c.lambda(200), 1.0);
+        assert_eq!(c.lambda(299), 1.0);
+        assert_eq!(Preset::Ddpg.config().lambda(0), 1.0);
+    }
+
+    #[test]
+    fn config_json_round_trips() {
+        for p in Preset::ALL {
+            let c = p.config();
+            let back: Config = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+            assert_eq!(c, back);
+        }
+    }
+}

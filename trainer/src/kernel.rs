@@ -1,0 +1,621 @@
+//! Matrix-product kernels for the batched training passes.
+//!
+//! One operation: `C (=|+=) A · B` with A of shape m×k read through
+//! arbitrary strides (so `W`, `Wᵀ` and `dZ` are all used in place, without
+//! copies), B row-major (`ldb`) and C row-major (`ldc`). Several
+//! implementations ([`Backend`]) share this interface so that the benchmark
+//! can compare them on the real training shapes:
+//!
+//! - [`Backend::Hand`]: a register-blocked AVX-512 kernel written here (6×64
+//!   tiles of fused multiply-adds, masked edges, k-blocked for L1), chosen
+//!   at run time when the CPU has `avx512f`; otherwise the portable kernel.
+//! - [`Backend::Portable`]: the same blocking in plain Rust (what LLVM
+//!   vectorizes for the compile target), used for f64 and as the fallback.
+//! - [`Backend::MatrixMultiply`], [`Backend::Gemm`], [`Backend::Nalgebra`]:
+//!   the `matrixmultiply` 0.3, `gemm` 0.17 and `nalgebra` 0.33 products,
+//!   single-threaded, for comparison (see `rsddpg bench train --backend`).
+//!
+//! Invariant: every backend is single-threaded and deterministic: the same
+//! inputs on the same machine give the same bits (the summation order is
+//! fixed per backend, so runs are reproducible; different backends may
+//! differ in the last bits).
+
+use serde::{Deserialize, Serialize};
+
+/// Which matrix-product implementation the networks use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Backend {
+    /// The AVX-512 kernel of this module (portable fallback without avx512f).
+    #[default]
+    Hand,
+    /// Plain Rust, vectorized by the compiler for the build target.
+    Portable,
+    /// `matrixmultiply::sgemm` / `dgemm` (AVX2+FMA at best).
+    MatrixMultiply,
+    /// `gemm::gemm` with `Parallelism::None` (AVX2+FMA on stable Rust).
+    Gemm,
+    /// `nalgebra` matrix views and `gemm`.
+    Nalgebra,
+}
+
+impl Backend {
+    /// All backends, for benchmarks.
+    pub const ALL: [Backend; 5] = [
+        Backend::Hand,
+        Backend::Portable,
+        Backend::MatrixMultiply,
+        Backend::Gemm,
+        Backend::Nalgebra,
+    ];
+
+    /// The kebab-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Hand => "hand",
+            Backend::Portable => "portable",
+            Backend::MatrixMultiply => "matrixmultiply",
+            Backend::Gemm => "gemm",
+            Backend::Nalgebra => "nalgebra",
+        }
+    }
+
+    /// Parses a kebab-case name.
+    pub fn from_name(s: &str) -> Option<Backend> {
+        Backend::ALL.into_iter().find(|b| b.name() == s)
+    }
+}
+
+/// Shape and strides of one product `C (=|+=) A·B`.
+#[derive(Debug, Clone, Copy)]
+pub struct Gemm {
+    /// Rows of A and C.
+    pub m: usize,
+    /// Columns of B and C.
+    pub n: usize,
+    /// Columns of A, rows of B.
+    pub k: usize,
+    /// Row stride of A.
+    pub rsa: usize,
+    /// Column stride of A.
+    pub csa: usize,
+    /// Row stride of B (columns contiguous).
+    pub ldb: usize,
+    /// Row stride of C (columns contiguous).
+    pub ldc: usize,
+    /// Accumulate into C instead of overwriting it.
+    pub acc: bool,
+}
+
+impl Gemm {
+    /// Panics unless the slices hold every element the product touches
+    /// (a programming error: shapes come from the network definition).
+    fn check<T>(&self, a: &[T], b: &[T], c: &[T]) {
+        if self.m == 0 || self.n == 0 {
+            return;
+        }
+        if self.k > 0 {
+            assert!(
+                (self.m - 1) * self.rsa + (self.k - 1) * self.csa < a.len(),
+                "gemm: A too short"
+            );
+            assert!(
+                (self.k - 1) * self.ldb + self.n <= b.len(),
+                "gemm: B too short"
+            );
+        }
+        assert!((self.m - 1) * self.ldc + self.n <= c.len(), "gemm: C too short");
+        assert!(self.ldb >= self.n && self.ldc >= self.n, "gemm: leading dims");
+    }
+}
+
+/// Number types the networks run in: f32 for training, f64 for the
+/// finite-difference reference in tests.
+pub trait Scalar:
+    Copy
+    + Default
+    + PartialOrd
+    + std::fmt::Debug
+    + std::fmt::Display
+    + Send
+    + Sync
+    + 'static
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+    + std::ops::Neg<Output = Self>
+    + std::ops::AddAssign
+    + std::ops::SubAssign
+    + std::ops::MulAssign
+{
+    /// 0
+    const ZERO: Self;
+    /// 1
+    const ONE: Self;
+    /// Rounds an f64.
+    fn from_f64(x: f64) -> Self;
+    /// Widens to f64.
+    fn to_f64(self) -> f64;
+    /// tanh
+    fn tanh(self) -> Self;
+    /// sqrt
+    fn sqrt(self) -> Self;
+    /// max
+    fn max(self, other: Self) -> Self;
+    /// Is finite?
+    fn is_finite(self) -> bool;
+    /// `C (=|+=) A·B` with the given backend.
+    fn gemm(backend: Backend, g: &Gemm, a: &[Self], b: &[Self], c: &mut [Self]);
+}
+
+impl Scalar for f32 {
+    const ZERO: Self = 0.0;
+    const ONE: Self = 1.0;
+    #[inline]
+    fn from_f64(x: f64) -> Self {
+        x as f32
+    }
+    #[inline]
+    fn to_f64(self) -> f64 {
+        f64::from(self)
+    }
+    #[inline]
+    fn tanh(self) -> Self {
+        f32::tanh(self)
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        f32::sqrt(self)
+    }
+    #[inline]
+    fn max(self, other: Self) -> Self {
+        f32::max(self, other)
+    }
+    #[inline]
+    fn is_finite(self) -> bool {
+        f32::is_finite(self)
+    }
+    fn gemm(backend: Backend, g: &Gemm, a: &[f32], b: &[f32], c: &mut [f32]) {
+        g.check(a, b, c);
+        if g.m == 0 || g.n == 0 {
+            return;
+        }
+        if g.k == 0 {
+            if !g.acc {
+                zero_c(g, c);
+            }
+            return;
+        }
+        match backend {
+            Backend::Hand => {
+                #[cfg(target_arch = "x86_64")]
+                if has_avx512() {
+                    // SAFETY: avx512f is present (checked above) and
+                    // `check` proved every index the kernel touches in bounds.
+                    unsafe { avx512::gemm(g, a, b, c) };
+                    return;
+                }
+                portable(g, a, b, c);
+            }
+            Backend::Portable => portable(g, a, b, c),
+            Backend::MatrixMultiply => {
+                let beta = if g.acc { 1.0 } else { 0.0 };
+                // SAFETY: strides and extents were checked by `check`.
+                unsafe {
+                    matrixmultiply::sgemm(
+                        g.m,
+                        g.k,
+                        g.n,
+                        1.0,
+                        a.as_ptr(),
+                        g.rsa as isize,
+                        g.csa as isize,
+                        b.as_ptr(),
+                        g.ldb as isize,
+                        1,
+                        beta,
+                        c.as_mut_ptr(),
+                        g.ldc as isize,
+                        1,
+                    )
+                }
+            }
+            Backend::Gemm => {
+                // SAFETY: strides and extents were checked by `check`.
+                unsafe {
+                    gemm::gemm(
+                        g.m,
+                        g.n,
+                        g.k,
+                        c.as_mut_ptr(),
+                        1,
+                        g.ldc as isize,
+                        g.acc,
+                        a.as_ptr(),
+                        g.csa as isize,
+                        g.rsa as isize,
+                        b.as_ptr(),
+                        1,
+                        g.ldb as isize,
+                        if g.acc { 1.0 } else { 0.0 },
+                        1.0,
+                        false,
+                        false,
+                        false,
+                        gemm::Parallelism::None,
+                    )
+                }
+            }
+            Backend::Nalgebra => nalgebra_gemm(g, a, b, c),
+        }
+    }
+}
+
+impl Scalar for f64 {
+    const ZERO: Self = 0.0;
+    const ONE: Self = 1.0;
+    #[inline]
+    fn from_f64(x: f64) -> Self {
+        x
+    }
+    #[inline]
+    fn to_f64(self) -> f64 {
+        self
+    }
+    #[inline]
+    fn tanh(self) -> Self {
+        f64::tanh(self)
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline]
+    fn max(self, other: Self) -> Self {
+        f64::max(self, other)
+    }
+    #[inline]
+    fn is_finite(self) -> bool {
+        f64::is_finite(self)
+    }
+    fn gemm(_backend: Backend, g: &Gemm, a: &[f64], b: &[f64], c: &mut [f64]) {
+        g.check(a, b, c);
+        if g.m == 0 || g.n == 0 {
+            return;
+        }
+        if g.k == 0 {
+            if !g.acc {
+                zero_c(g, c);
+            }
+            return;
+        }
+        portable(g, a, b, c);
+    }
+}
+
+fn zero_c<T: Scalar>(g: &Gemm, c: &mut [T]) {
+    for i in 0..g.m {
+        c[i * g.ldc..i * g.ldc + g.n].fill(T::ZERO);
+    }
+}
+
+/// Whether the running CPU has AVX-512F (cached after the first call).
+#[cfg(target_arch = "x86_64")]
+pub fn has_avx512() -> bool {
+    use std::sync::OnceLock;
+    static HAS: OnceLock<bool> = OnceLock::new();
+    *HAS.get_or_init(|| {
+        std::env::var_os("RSDDPG_NO_AVX512").is_none() && is_x86_feature_detected!("avx512f")
+    })
+}
+
+/// Whether the running CPU has AVX-512F (never, off x86-64).
+#[cfg(not(target_arch = "x86_64"))]
+pub fn has_avx512() -> bool {
+    false
+}
+
+/// The kernel the `Hand` backend runs on this machine, for reports.
+pub fn hand_kernel_name() -> &'static str {
+    if has_avx512() {
+        "avx512f 6x64"
+    } else {
+        "portable"
+    }
+}
+
+/// Plain-Rust product: rows of C in blocks of 4, columns in 16-wide chunks,
+/// accumulating over k in order (deterministic, vectorizable).
+fn portable<T: Scalar>(g: &Gemm, a: &[T], b: &[T], c: &mut [T]) {
+    const NC: usize = 64;
+    let mut acc = [[T::ZERO; NC]; 4];
+    let mut j0 = 0;
+    while j0 < g.n {
+        let nc = NC.min(g.n - j0);
+        let mut i0 = 0;
+        while i0 < g.m {
+            let mr = 4.min(g.m - i0);
+            for row in acc.iter_mut().take(mr) {
+                row[..nc].fill(T::ZERO);
+            }
+            for p in 0..g.k {
+                let brow = &b[p * g.ldb + j0..p * g.ldb + j0 + nc];
+                for (r, row) in acc.iter_mut().take(mr).enumerate() {
+                    let av = a[(i0 + r) * g.rsa + p * g.csa];
+                    for (x, &bv) in row[..nc].iter_mut().zip(brow) {
+                        *x += av * bv;
+                    }
+                }
+            }
+            for (r, row) in acc.iter().take(mr).enumerate() {
+                let crow = &mut c[(i0 + r) * g.ldc + j0..(i0 + r) * g.ldc + j0 + nc];
+                if g.acc {
+                    for (y, &x) in crow.iter_mut().zip(&row[..nc]) {
+                        *y += x;
+                    }
+                } else {
+                    crow.copy_from_slice(&row[..nc]);
+                }
+            }
+            i0 += mr;
+        }
+        j0 += nc;
+    }
+}
+
+fn nalgebra_gemm(g: &Gemm, a: &[f32], b: &[f32], c: &mut [f32]) {
+    use nalgebra::{Dyn, MatrixView, MatrixViewMut};
+    let a_len = (g.m - 1) * g.rsa + (g.k - 1) * g.csa + 1;
+    let b_len = (g.k - 1) * g.ldb + g.n;
+    let c_len = (g.m - 1) * g.ldc + g.n;
+    let av = MatrixView::<f32, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides_generic(
+        &a[..a_len],
+        Dyn(g.m),
+        Dyn(g.k),
+        Dyn(g.rsa),
+        Dyn(g.csa),
+    );
+    let bv = MatrixView::<f32, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides_generic(
+        &b[..b_len],
+        Dyn(g.k),
+        Dyn(g.n),
+        Dyn(g.ldb),
+        Dyn(1),
+    );
+    let mut cv = MatrixViewMut::<f32, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides_generic(
+        &mut c[..c_len],
+        Dyn(g.m),
+        Dyn(g.n),
+        Dyn(g.ldc),
+        Dyn(1),
+    );
+    cv.gemm(1.0, &av, &bv, if g.acc { 1.0 } else { 0.0 });
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    //! The AVX-512 register-blocked kernel: MR rows × NV·16 columns of C in
+    //! zmm accumulators, one broadcast of A and NV loads of B per k.
+    use super::Gemm;
+    use std::arch::x86_64::*;
+
+    /// Rows per tile.
+    const MR: usize = 6;
+    /// k-block: a KC×64 panel of B (32 KiB) stays in L1 while the row
+    /// tiles sweep over it.
+    const KC: usize = 128;
+
+    /// # Safety
+    /// The CPU supports avx512f and `g.check(a, b, c)` passed.
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn gemm(g: &Gemm, a: &[f32], b: &[f32], c: &mut [f32]) {
+        let (ap, bp, cp) = (a.as_ptr(), b.as_ptr(), c.as_mut_ptr());
+        let mut j0 = 0;
+        while j0 < g.n {
+            let rem = g.n - j0;
+            let nv = rem.div_ceil(16).min(4);
+            let ncols = rem.min(64);
+            let mut p0 = 0;
+            while p0 < g.k {
+                let kc = KC.min(g.k - p0);
+                let acc = g.acc || p0 > 0;
+                let mut i0 = 0;
+                while i0 < g.m {
+                    let mr = MR.min(g.m - i0);
+                    // SAFETY: the tile reads A rows i0..i0+mr, columns
+                    // p0..p0+kc, B rows p0..p0+kc, columns j0..j0+ncols,
+                    // and writes the same block of C: all checked in bounds.
+                    unsafe {
+                        let at = ap.add(i0 * g.rsa + p0 * g.csa);
+                        let bt = bp.add(p0 * g.ldb + j0);
+                        let ct = cp.add(i0 * g.ldc + j0);
+                        match nv {
+                            4 => tile::<4>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
+                            3 => tile::<3>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
+                            2 => tile::<2>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
+                            _ => tile::<1>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
+                        }
+                    }
+                    i0 += mr;
+                }
+                p0 += kc;
+            }
+            j0 += ncols;
+        }
+    }
+
+    #[inline(always)]
+    fn mask(ncols: usize, v: usize) -> __mmask16 {
+        let lo = v * 16;
+        if ncols >= lo + 16 {
+            0xffff
+        } else if ncols <= lo {
+            0
+        } else {
+            ((1u32 << (ncols - lo)) - 1) as __mmask16
+        }
+    }
+
+    /// One MR×(NV·16) tile of C over kc steps of k. Rows past `mr` repeat
+    /// the last valid row of A (never stored), so A is never read out of
+    /// bounds; columns past `ncols` are masked.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn tile<const NV: usize>(
+        kc: usize,
+        a: *const f32,
+        rsa: usize,
+        csa: usize,
+        b: *const f32,
+        ldb: usize,
+        c: *mut f32,
+        ldc: usize,
+        mr: usize,
+        ncols: usize,
+        acc: bool,
+    ) {
+        let mut m = [0 as __mmask16; NV];
+        for (v, mv) in m.iter_mut().enumerate() {
+            *mv = mask(ncols, v);
+        }
+        let mut rows = [a; MR];
+        for (r, row) in rows.iter_mut().enumerate() {
+            // SAFETY: row min(r, mr-1) of the tile exists.
+            *row = unsafe { a.add(r.min(mr - 1) * rsa) };
+        }
+        let mut cr = [[_mm512_setzero_ps(); NV]; MR];
+        let full = ncols >= NV * 16;
+        for p in 0..kc {
+            // SAFETY: row p of the B panel, masked to the valid columns.
+            let bv: [__m512; NV] = unsafe {
+                let brow = b.add(p * ldb);
+                let mut bv = [_mm512_setzero_ps(); NV];
+                for v in 0..NV {
+                    bv[v] = if full {
+                        _mm512_loadu_ps(brow.add(16 * v))
+                    } else {
+                        _mm512_maskz_loadu_ps(m[v], brow.add(16 * v))
+                    };
+                }
+                bv
+            };
+            for r in 0..MR {
+                // SAFETY: element (r', p) of A for a valid row r'.
+                let av = unsafe { _mm512_set1_ps(*rows[r].add(p * csa)) };
+                for v in 0..NV {
+                    cr[r][v] = _mm512_fmadd_ps(av, bv[v], cr[r][v]);
+                }
+            }
+        }
+        for (r, crow) in cr.iter().enumerate().take(mr) {
+            // SAFETY: row r < mr of the C tile, masked to the valid columns.
+            unsafe {
+                let cp = c.add(r * ldc);
+                for v in 0..NV {
+                    let mut x = crow[v];
+                    if acc {
+                        x = _mm512_add_ps(x, _mm512_maskz_loadu_ps(m[v], cp.add(16 * v)));
+                    }
+                    _mm512_mask_storeu_ps(cp.add(16 * v), m[v], x);
+                }
+            }
+        }
+    }
+}
+
+/// `dst` (cols×rows, row-major) = transpose of `src` (rows×cols, row-major).
+pub fn transpose<T: Scalar>(src: &[T], rows: usize, cols: usize, dst: &mut [T]) {
+    assert!(src.len() >= rows * cols && dst.len() >= rows * cols, "transpose: sizes");
+    const BLK: usize = 16;
+    let mut r0 = 0;
+    while r0 < rows {
+        let r1 = (r0 + BLK).min(rows);
+        let mut c0 = 0;
+        while c0 < cols {
+            let c1 = (c0 + BLK).min(cols);
+            for r in r0..r1 {
+                for cc in c0..c1 {
+                    dst[cc * rows + r] = src[r * cols + cc];
+                }
+            }
+            c0 = c1;
+        }
+        r0 = r1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn naive(g: &Gemm, a: &[f32], b: &[f32], c: &mut [f64]) {
+        for i in 0..g.m {
+            for j in 0..g.n {
+                let mut s = 0.0f64;
+                for p in 0..g.k {
+                    s += f64::from(a[i * g.rsa + p * g.csa]) * f64::from(b[p * g.ldb + j]);
+                }
+                c[i * g.ldc + j] += s;
+            }
+        }
+    }
+
+    #[test]
+    fn every_backend_matches_the_naive_product() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for &(m, n, k, trans) in &[
+            (13usize, 37usize, 9usize, false),
+            (256, 128, 9, false),
+            (7, 130, 300, true),
+            (1, 5, 3, false),
+            (20, 16, 129, true),
+            (6, 64, 1, false),
+        ] {
+            let (rsa, csa) = if trans { (1, m) } else { (k, 1) };
+            let a: Vec<f32> = (0..m * k).map(|_| rng.gen_range(-1.0..1.0)).collect();
+            let b: Vec<f32> = (0..k * (n + 3)).map(|_| rng.gen_range(-1.0..1.0)).collect();
+            let c0: Vec<f32> = (0..m * (n + 2)).map(|_| rng.gen_range(-1.0..1.0)).collect();
+            for acc in [false, true] {
+                let g = Gemm { m, n, k, rsa, csa, ldb: n + 3, ldc: n + 2, acc };
+                let mut want: Vec<f64> = c0
+                    .iter()
+                    .map(|&x| if acc { f64::from(x) } else { 0.0 })
+                    .collect();
+                naive(&g, &a, &b, &mut want);
+                for be in Backend::ALL {
+                    let mut c = c0.clone();
+                    f32::gemm(be, &g, &a, &b, &mut c);
+                    for i in 0..m {
+                        for j in 0..n + 2 {
+                            let idx = i * (n + 2) + j;
+                            if j < n {
+                                assert!(
+                                    (f64::from(c[idx]) - want[idx]).abs() < 1e-4 * (k as f64).sqrt(),
+                                    "{be:?} {m}x{n}x{k} acc={acc} at ({i},{j}): {} vs {}",
+                                    c[idx],
+                                    want[idx]
+                                );
+                            } else {
+                                assert_eq!(c[idx], c0[idx], "{be:?} wrote past n");
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn transpose_round_trips() {
+        let src: Vec<f64> = (0..35).map(f64::from).collect();
+        let mut t = vec![0.0; 35];
+        let mut back = vec![0.0; 35];
+        transpose(&src, 5, 7, &mut t);
+        assert_eq!(t[5 + 2], src[2 * 7 + 1]);
+        transpose(&t, 7, 5, &mut back);
+        assert_eq!(src, back);
+    }
+}

@@ -1,0 +1,354 @@
+//! Multi-layer perceptrons: parameters, batched forward and backward passes,
+//! and the single-sample forward shared with the controller crate.
+//!
+//! # Layout
+//! - Parameters of a network are one flat vector, layer by layer
+//!   `[W₁, b₁, W₂, b₂, …]`, each `W` row-major `outputs × inputs` (PyTorch's
+//!   `Linear.weight`): the optimiser, gradient clipping, Polyak averaging
+//!   and checkpoints all work on that one slice, and a layer's `W`/`b` are
+//!   handed to [`rsddpg_controller::policy::dense_raw`] unchanged.
+//! - Batches are feature-major: a batch of B vectors of width n is an n×B
+//!   row-major matrix (row f = feature f of every sample). The layer forward
+//!   is then `Y = W·X` (bias per row), and the batch dimension (128) is the
+//!   contiguous, SIMD-friendly one.
+//!
+//! Invariant: the batched passes allocate nothing; every buffer lives in a
+//! [`Tape`] sized once for a batch size.
+
+use crate::kernel::{transpose, Backend, Gemm, Scalar};
+use rand::Rng;
+use rsddpg_controller::policy::{dense_raw, Layer};
+use rsddpg_controller::Activation;
+
+/// Width and activation of one dense layer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LayerShape {
+    /// Input width.
+    pub inputs: usize,
+    /// Output width.
+    pub outputs: usize,
+    /// Activation.
+    pub act: Activation,
+}
+
+/// Shapes of an MLP with `hidden` ReLU layers and an `out_act` output layer.
+pub fn mlp_shapes(inputs: usize, hidden: &[usize], outputs: usize, out_act: Activation) -> Vec<LayerShape> {
+    let mut v = Vec::with_capacity(hidden.len() + 1);
+    let mut w = inputs;
+    for &h in hidden {
+        v.push(LayerShape { inputs: w, outputs: h, act: Activation::Relu });
+        w = h;
+    }
+    v.push(LayerShape { inputs: w, outputs, act: out_act });
+    v
+}
+
+/// An MLP: shapes and the flat parameter vector.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mlp<T> {
+    shapes: Vec<LayerShape>,
+    /// Offsets of (W, b) of each layer in `params`.
+    offs: Vec<(usize, usize)>,
+    /// `[W₁, b₁, W₂, b₂, …]`.
+    pub params: Vec<T>,
+}
+
+impl<T: Scalar> Mlp<T> {
+    /// A network of the given shapes with all parameters zero.
+    pub fn zeros(shapes: Vec<LayerShape>) -> Self {
+        let mut offs = Vec::with_capacity(shapes.len());
+        let mut n = 0;
+        for s in &shapes {
+            offs.push((n, n + s.inputs * s.outputs));
+            n += s.inputs * s.outputs + s.outputs;
+        }
+        Mlp { shapes, offs, params: vec![T::ZERO; n] }
+    }
+
+    /// PyTorch's `nn.Linear` default initialisation: weights and biases
+    /// U(−1/√fan_in, 1/√fan_in), drawn layer by layer (weights then biases);
+    /// with `out_init = Some(a)` the output layer is U(−a, a) instead
+    /// (the DDPG actor's small final layer).
+    pub fn init(shapes: Vec<LayerShape>, out_init: Option<f64>, rng: &mut impl Rng) -> Self {
+        let mut net = Self::zeros(shapes);
+        let last = net.shapes.len() - 1;
+        for l in 0..net.shapes.len() {
+            let s = net.shapes[l];
+            let bound = match out_init {
+                Some(a) if l == last => a,
+                _ => 1.0 / (s.inputs as f64).sqrt(),
+            };
+            let (wo, bo) = net.offs[l];
+            for p in &mut net.params[wo..bo + s.outputs] {
+                *p = T::from_f64(rng.gen_range(-bound..bound));
+            }
+        }
+        net
+    }
+
+    /// Layer shapes, input first.
+    pub fn shapes(&self) -> &[LayerShape] {
+        &self.shapes
+    }
+
+    /// Input width.
+    pub fn inputs(&self) -> usize {
+        self.shapes[0].inputs
+    }
+
+    /// Output width.
+    pub fn outputs(&self) -> usize {
+        self.shapes[self.shapes.len() - 1].outputs
+    }
+
+    /// Number of parameters.
+    pub fn len(&self) -> usize {
+        self.params.len()
+    }
+
+    /// Whether the network has no parameters.
+    pub fn is_empty(&self) -> bool {
+        self.params.is_empty()
+    }
+
+    /// The widest layer input or output.
+    pub fn max_width(&self) -> usize {
+        self.shapes.iter().map(|s| s.inputs.max(s.outputs)).max().unwrap_or(0)
+    }
+
+    /// (W, b) of layer `l`.
+    pub fn layer(&self, l: usize) -> (&[T], &[T]) {
+        let s = self.shapes[l];
+        let (wo, bo) = self.offs[l];
+        (&self.params[wo..bo], &self.params[bo..bo + s.outputs])
+    }
+
+    /// Multiply-adds of one forward pass for one sample.
+    pub fn macs(&self) -> usize {
+        self.shapes.iter().map(|s| s.inputs * s.outputs).sum()
+    }
+
+    /// Batched forward: `x` is `inputs × B` (feature-major); the output of
+    /// every layer is kept in `tape` for the backward pass and the last one
+    /// is returned (`outputs × B`).
+    pub fn forward<'t>(&self, x: &[T], tape: &'t mut Tape<T>) -> &'t [T] {
+        let bsz = tape.batch;
+        assert_eq!(x.len(), self.inputs() * bsz, "forward: input size");
+        for l in 0..self.shapes.len() {
+            let s = self.shapes[l];
+            let (w, b) = self.layer(l);
+            let (prev, rest) = tape.ys.split_at_mut(l);
+            let input: &[T] = if l == 0 { x } else { &prev[l - 1] };
+            let y = &mut rest[0][..s.outputs * bsz];
+            let g = Gemm {
+                m: s.outputs,
+                n: bsz,
+                k: s.inputs,
+                rsa: s.inputs,
+                csa: 1,
+                ldb: bsz,
+                ldc: bsz,
+                acc: false,
+            };
+            T::gemm(tape.backend, &g, w, input, y);
+            bias_act(y, b, bsz, s.act);
+        }
+        &tape.ys[self.shapes.len() - 1]
+    }
+
+    /// Batched backward after [`Mlp::forward`] on the same `x` and `tape`.
+    ///
+    /// `dout` is ∂L/∂output (`outputs × B`); it is overwritten. With `grads`
+    /// (`len()` values) the parameter gradient is written there (not
+    /// accumulated); with `dx` (`inputs × B`) the input gradient.
+    pub fn backward(
+        &self,
+        x: &[T],
+        tape: &mut Tape<T>,
+        dout: &mut [T],
+        mut grads: Option<&mut [T]>,
+        mut dx: Option<&mut [T]>,
+    ) {
+        let bsz = tape.batch;
+        let nl = self.shapes.len();
+        assert_eq!(dout.len(), self.outputs() * bsz, "backward: dout size");
+        if let Some(g) = grads.as_deref() {
+            assert_eq!(g.len(), self.len(), "backward: grads size");
+        }
+        let Tape { ys, xt, g0, g1, backend, .. } = tape;
+        let backend = *backend;
+        // The gradient w.r.t. the current layer's output is `dout` for the
+        // last layer, then alternates between the two tape buffers.
+        let mut src: Option<bool> = None;
+        for l in (0..nl).rev() {
+            let s = self.shapes[l];
+            let (w, _) = self.layer(l);
+            let (cur, other): (&mut [T], &mut [T]) = match src {
+                None => (&mut *dout, g0.as_mut_slice()),
+                Some(false) => (g0.as_mut_slice(), g1.as_mut_slice()),
+                Some(true) => (g1.as_mut_slice(), g0.as_mut_slice()),
+            };
+            let cur = &mut cur[..s.outputs * bsz];
+            let y = &ys[l][..s.outputs * bsz];
+            // dZ = dY ⊙ act'(Y)
+            act_grad(cur, y, s.act);
+            let input: &[T] = if l == 0 { x } else { &ys[l - 1][..s.inputs * bsz] };
+            if let Some(grads) = grads.as_deref_mut() {
+                let (wo, bo) = self.offs[l];
+                let (gw, gb) = grads[wo..bo + s.outputs].split_at_mut(bo - wo);
+                for (o, gbo) in gb.iter_mut().enumerate() {
+                    *gbo = row_sum(&cur[o * bsz..(o + 1) * bsz]);
+                }
+                // dW = dZ · Xᵀ, with X transposed to batch-major first.
+                let xt = &mut xt[..s.inputs * bsz];
+                transpose(input, s.inputs, bsz, xt);
+                let g = Gemm {
+                    m: s.outputs,
+                    n: s.inputs,
+                    k: bsz,
+                    rsa: bsz,
+                    csa: 1,
+                    ldb: s.inputs,
+                    ldc: s.inputs,
+                    acc: false,
+                };
+                T::gemm(backend, &g, cur, xt, gw);
+            }
+            // dX = Wᵀ · dZ
+            let g = Gemm {
+                m: s.inputs,
+                n: bsz,
+                k: s.outputs,
+                rsa: 1,
+                csa: s.inputs,
+                ldb: bsz,
+                ldc: bsz,
+                acc: false,
+            };
+            if l == 0 {
+                if let Some(dx) = dx.as_deref_mut() {
+                    assert_eq!(dx.len(), s.inputs * bsz, "backward: dx size");
+                    T::gemm(backend, &g, w, cur, dx);
+                }
+            } else {
+                T::gemm(backend, &g, w, cur, &mut other[..s.inputs * bsz]);
+                src = Some(match src {
+                    None | Some(true) => false,
+                    Some(false) => true,
+                });
+            }
+        }
+    }
+}
+
+impl Mlp<f32> {
+    /// Single-sample forward through the controller crate's `dense_raw`
+    /// (bit-identical to a saved policy's inference). `bufs` are two
+    /// scratch vectors of at least `max_width()` values; returns the output.
+    pub fn forward_one<'b>(&self, x: &[f32], bufs: &'b mut [Vec<f32>; 2]) -> &'b [f32] {
+        let [a, b] = bufs;
+        a[..x.len()].copy_from_slice(x);
+        let mut width = x.len();
+        for l in 0..self.shapes.len() {
+            let s = self.shapes[l];
+            let (w, bias) = self.layer(l);
+            dense_raw(w, bias, s.inputs, s.act, &a[..width], &mut b[..s.outputs]);
+            width = s.outputs;
+            std::mem::swap(a, b);
+        }
+        &a[..width]
+    }
+
+    /// The layers in the controller's policy-file form.
+    pub fn to_layers(&self) -> Vec<Layer> {
+        (0..self.shapes.len())
+            .map(|l| {
+                let s = self.shapes[l];
+                let (w, b) = self.layer(l);
+                Layer {
+                    inputs: s.inputs,
+                    outputs: s.outputs,
+                    activation: s.act,
+                    weights: w.to_vec(),
+                    bias: b.to_vec(),
+                }
+            })
+            .collect()
+    }
+}
+
+/// Per-batch workspace of one network: layer outputs, a transposed-input
+/// scratch and two gradient buffers.
+#[derive(Debug, Clone)]
+pub struct Tape<T> {
+    batch: usize,
+    backend: Backend,
+    ys: Vec<Vec<T>>,
+    xt: Vec<T>,
+    g0: Vec<T>,
+    g1: Vec<T>,
+}
+
+impl<T: Scalar> Tape<T> {
+    /// Buffers for `net` at batch size `batch`.
+    pub fn new(net: &Mlp<T>, batch: usize, backend: Backend) -> Self {
+        let w = net.max_width() * batch;
+        Tape {
+            batch,
+            backend,
+            ys: net.shapes().iter().map(|s| vec![T::ZERO; s.outputs * batch]).collect(),
+            xt: vec![T::ZERO; w],
+            g0: vec![T::ZERO; w],
+            g1: vec![T::ZERO; w],
+        }
+    }
+
+    /// Batch size.
+    pub fn batch(&self) -> usize {
+        self.batch
+    }
+
+    /// The last forward pass's output.
+    pub fn output(&self) -> &[T] {
+        &self.ys[self.ys.len() - 1]
+    }
+}
+
+/// y[o, :] = act(y[o, :] + b[o])
+fn bias_act<T: Scalar>(y: &mut [T], b: &[T], bsz: usize, act: Activation) {
+    for (row, &bo) in y.chunks_exact_mut(bsz).zip(b) {
+        match act {
+            Activation::Relu => row.iter_mut().for_each(|v| *v = (*v + bo).max(T::ZERO)),
+            Activation::Tanh => row.iter_mut().for_each(|v| *v = (*v + bo).tanh()),
+            Activation::Linear => row.iter_mut().for_each(|v| *v += bo),
+        }
+    }
+}
+
+/// d ← d ⊙ act'(z) written in terms of the output y = act(z).
+fn act_grad<T: Scalar>(d: &mut [T], y: &[T], act: Activation) {
+    match act {
+        Activation::Relu => d
+            .iter_mut()
+            .zip(y)
+            .for_each(|(g, &v)| *g = if v > T::ZERO { *g } else { T::ZERO }),
+        Activation::Tanh => d.iter_mut().zip(y).for_each(|(g, &v)| *g *= T::ONE - v * v),
+        Activation::Linear => {}
+    }
+}
+
+/// Sum in 8 fixed lanes (deterministic, vectorizable).
+fn row_sum<T: Scalar>(x: &[T]) -> T {
+    let mut acc = [T::ZERO; 8];
+    let mut chunks = x.chunks_exact(8);
+    for c in &mut chunks {
+        for k in 0..8 {
+            acc[k] += c[k];
+        }
+    }
+    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    for &v in chunks.remainder() {
+        s += v;
+    }
+    s
+}
