@@ -12,8 +12,10 @@
 //! - [`summary`]: the per-scenario JSON summary and the CSV tables.
 //! - [`sweep`]: the inertia-uncertainty grid.
 //! - [`curves`]: reading training runs (`curve.csv`, `config.json`).
-//! - [`plot`]: the paper's figures as PNG, drawn with a vendored font.
+//! - [`figures`]: the scenario figures (Figs 3–11) from results.
+//! - [`plot`]: the figure building blocks as PNG, drawn with a vendored font.
 //! - [`report`]: `REPORT.md`, generated from a results folder.
+//! - [`fmu`]: the QuadrotorAttitude FMU as a [`runner::Plant`].
 //! - [`testenv`]: a small pure-Rust stand-in plant for tests.
 //!
 //! Invariants: every number in a table, JSON summary or report comes from a
@@ -22,6 +24,8 @@
 //! options, never on the worker that ran it or the number of workers.
 
 pub mod curves;
+pub mod figures;
+pub mod fmu;
 pub mod metrics;
 pub mod plot;
 pub mod report;
@@ -33,7 +37,8 @@ pub mod sweep;
 pub mod testenv;
 
 pub use metrics::RunMetrics;
-pub use runner::{run_all, run_episode, EpisodeOptions, Plant, RunResult, RunSpec, Trace};
+pub use fmu::FmuPlant;
+pub use runner::{run_all, run_episode, ControllerSource, EpisodeOptions, Plant, RunResult, RunSpec, Trace};
 pub use scenario::{Scenario, ScenarioOptions, ScenarioPlan};
 pub use summary::Summary;
 

@@ -114,6 +114,8 @@ pub struct Panel {
     pub log_y: bool,
     /// Fixed y range instead of the data's.
     pub y_range: Option<(f64, f64)>,
+    /// Where the legend goes (None: upper right).
+    pub legend: Option<SeriesLabelPosition>,
 }
 
 /// Panels stacked vertically.
@@ -352,7 +354,7 @@ where
     if legend {
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(panel.legend.clone().unwrap_or(SeriesLabelPosition::UpperRight))
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(160, 160, 160))
             .label_font((FONT, 14))
@@ -398,8 +400,15 @@ pub enum TraceKind {
     Commands,
 }
 
-/// Three panels (one per axis) of one quantity, one line per labelled trace.
-pub fn fig_traces(path: &Path, title: &str, kind: TraceKind, traces: &[(&str, &Trace)]) -> Result<(), EvalError> {
+/// Three panels (one per axis) of one quantity, one line per labelled
+/// trace, with an optional dashed marker at time `vline` (e.g. an onset).
+pub fn fig_traces(
+    path: &Path,
+    title: &str,
+    kind: TraceKind,
+    traces: &[(&str, &Trace)],
+    vline: Option<(f64, &str)>,
+) -> Result<(), EvalError> {
     let (names, unit): ([&str; 3], &str) = match kind {
         TraceKind::Angles => (["roll φ", "pitch θ", "yaw ψ"], "deg"),
         TraceKind::Rates => (["roll rate p", "pitch rate q", "yaw rate r"], "deg/s"),
@@ -415,6 +424,7 @@ pub fn fig_traces(path: &Path, title: &str, kind: TraceKind, traces: &[(&str, &T
                 .enumerate()
                 .map(|(j, (label, tr))| Series::new(*label, trace_channel(tr, kind, i), color(j)))
                 .collect(),
+            vlines: vline.map(|(x, l)| (x, l.to_owned())).into_iter().collect(),
             ..Panel::default()
         })
         .collect();
@@ -468,8 +478,35 @@ pub fn fig_monte_carlo(path: &Path, title: &str, groups: &[(&str, Vec<&Trace>)])
     Figure::new(title, "time t [s]", panels).draw(path)
 }
 
-/// ‖η(t)‖ of labelled traces in one log panel and φ, θ, ψ of the first
-/// (the inertia and disturbance figures).
+/// ‖η(t)‖ on a log axis, one panel per group (controller), one labelled
+/// line per case (the inertia figures).
+pub fn fig_norm_panels(
+    path: &Path,
+    title: &str,
+    groups: &[(&str, Vec<(String, &Trace)>)],
+) -> Result<(), EvalError> {
+    let panels = groups
+        .iter()
+        .map(|(g, cases)| Panel {
+            title: g.to_string(),
+            y_label: "‖η‖ [deg]".into(),
+            series: cases
+                .iter()
+                .enumerate()
+                .map(|(j, (l, tr))| Series::new(l.clone(), eta_norm_deg(tr), color(j)))
+                .collect(),
+            hlines: vec![(0.5, "0.5° floor".into()), (2.0, "2° floor".into())],
+            log_y: true,
+            y_range: Some((1e-3, 100.0)),
+            ..Panel::default()
+        })
+        .collect();
+    let mut fig = Figure::new(title, "time t [s]", panels);
+    fig.panel_height = 360;
+    fig.draw(path)
+}
+
+/// ‖η(t)‖ of labelled traces, linear and log (a quick overview figure).
 pub fn fig_error_norms(
     path: &Path,
     title: &str,
@@ -516,6 +553,7 @@ pub fn fig_learning_curves(path: &Path, title: &str, presets: &[(&str, Vec<Curve
     let mut exp = Panel {
         title: "evaluation return, exponential reward (max 2000)".into(),
         y_label: "return".into(),
+        legend: Some(SeriesLabelPosition::LowerRight),
         ..Panel::default()
     };
     let mut quad = Panel {
@@ -528,11 +566,13 @@ pub fn fig_learning_curves(path: &Path, title: &str, presets: &[(&str, Vec<Curve
         title: "evaluation success (t_s ≤ 3 s, 0.5° floor), reward-independent".into(),
         y_label: "success [%]".into(),
         y_range: Some((-2.0, 102.0)),
+        legend: Some(SeriesLabelPosition::UpperLeft),
         ..Panel::default()
     };
     let mut train = Panel {
-        title: "training return (smoothed over 10 episodes; each preset on its own reward)".into(),
+        title: "training return, exponential-reward presets (smoothed over 10 episodes)".into(),
         y_label: "return".into(),
+        legend: Some(SeriesLabelPosition::LowerRight),
         ..Panel::default()
     };
     for (j, (preset, curves)) in presets.iter().enumerate() {
@@ -757,6 +797,18 @@ mod tests {
         Trace { t, obs, u, tau }
     }
 
+    /// A temp folder, or RSDDPG_TEST_PLOT_DIR to keep the PNGs for a look.
+    fn out_dir() -> (Option<tempfile::TempDir>, std::path::PathBuf) {
+        match std::env::var_os("RSDDPG_TEST_PLOT_DIR") {
+            Some(d) => (None, d.into()),
+            None => {
+                let t = tempfile::tempdir().unwrap();
+                let p = t.path().to_owned();
+                (Some(t), p)
+            }
+        }
+    }
+
     fn is_png(p: &Path) -> bool {
         let b = std::fs::read(p).unwrap();
         b.len() > 1000 && b[..8] == [0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a]
@@ -764,28 +816,31 @@ mod tests {
 
     #[test]
     fn figures_render_to_png() {
-        let dir = tempfile::tempdir().unwrap();
+        let (_keep, dir) = out_dir();
         let (a, b) = (trace(3.0), trace(5.0));
-        let p = dir.path().join("angles.png");
-        fig_traces(&p, "Nominal: angles", TraceKind::Angles, &[("pd", &a), ("cascade", &b)]).unwrap();
+        let p = dir.join("angles.png");
+        fig_traces(&p, "Nominal: angles", TraceKind::Angles, &[("pd", &a), ("cascade", &b)], Some((1.0, "onset"))).unwrap();
         assert!(is_png(&p));
-        let p = dir.path().join("tau.png");
-        fig_traces(&p, "Nominal: torques", TraceKind::Torques, &[("pd", &a)]).unwrap();
+        let p = dir.join("tau.png");
+        fig_traces(&p, "Nominal: torques", TraceKind::Torques, &[("pd", &a)], None).unwrap();
+        let p = dir.join("cases.png");
+        fig_norm_panels(&p, "Inertia", &[("pd", vec![("x2".into(), &a), ("x3".into(), &b)])]).unwrap();
         assert!(is_png(&p));
-        let p = dir.path().join("mc.png");
+        assert!(is_png(&p));
+        let p = dir.join("mc.png");
         fig_monte_carlo(&p, "Monte Carlo", &[("pd", vec![&a, &b]), ("cascade", vec![&b])]).unwrap();
         assert!(is_png(&p));
-        let p = dir.path().join("norms.png");
+        let p = dir.join("norms.png");
         fig_error_norms(&p, "Inertia", &[("x1", &a), ("x2", &b)], Some((2.0, "onset"))).unwrap();
         assert!(is_png(&p));
-        let p = dir.path().join("hist.png");
+        let p = dir.join("hist.png");
         fig_settling_histogram(&p, "t_s", &[("pd", vec![Some(0.8), Some(0.9), None])]).unwrap();
         assert!(is_png(&p));
     }
 
     #[test]
     fn learning_curves_and_heatmaps_render() {
-        let dir = tempfile::tempdir().unwrap();
+        let (_keep, dir) = out_dir();
         let curve = |scale: f64, neg: bool| {
             let mut c = Curve::default();
             for e in 0..30 {
@@ -800,7 +855,7 @@ mod tests {
             }
             c
         };
-        let p = dir.path().join("curves.png");
+        let p = dir.join("curves.png");
         fig_learning_curves(
             &p,
             "Fig 1",
@@ -811,7 +866,7 @@ mod tests {
         )
         .unwrap();
         assert!(is_png(&p));
-        let p = dir.path().join("heat.png");
+        let p = dir.join("heat.png");
         let m = Heatmap {
             title: "success".into(),
             x_labels: vec!["0.5".into(), "1".into()],

@@ -13,11 +13,63 @@
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use rayon::prelude::*;
-use rsddpg_controller::Controller;
+use rsddpg_controller::{Cascade, Controller, Pd, Policy, PolicyFile, Zero};
 use rsddpg_harness::Env;
 
 use crate::metrics::RunMetrics;
 use crate::EvalError;
+
+/// A controller to build once per worker: a classical one or a loaded
+/// policy (read and validated once, cloned per worker).
+#[derive(Debug, Clone)]
+pub enum ControllerSource {
+    /// The zero command.
+    Zero,
+    /// The PD baseline.
+    Pd(Pd),
+    /// The cascade baseline.
+    Cascade(Cascade),
+    /// A learned policy, with the name it is reported under.
+    Policy(Policy, String),
+}
+
+impl ControllerSource {
+    /// `zero`, `pd`, `cascade` or the path of a policy file (its report
+    /// name is the path).
+    pub fn from_spec(spec: &str) -> Result<Self, EvalError> {
+        Ok(match spec {
+            "zero" => ControllerSource::Zero,
+            "pd" => ControllerSource::Pd(Pd::default()),
+            "cascade" => ControllerSource::Cascade(Cascade::default()),
+            path => ControllerSource::Policy(Policy::load(path)?, path.to_owned()),
+        })
+    }
+
+    /// A policy from its file contents.
+    pub fn from_policy_file(file: PolicyFile, name: impl Into<String>) -> Result<Self, EvalError> {
+        Ok(ControllerSource::Policy(Policy::new(file)?, name.into()))
+    }
+
+    /// The name in tables and summaries.
+    pub fn name(&self) -> String {
+        match self {
+            ControllerSource::Zero => "zero".into(),
+            ControllerSource::Pd(_) => "pd".into(),
+            ControllerSource::Cascade(_) => "cascade".into(),
+            ControllerSource::Policy(_, n) => n.clone(),
+        }
+    }
+
+    /// A fresh controller.
+    pub fn build(&self) -> Box<dyn Controller + Send> {
+        match self {
+            ControllerSource::Zero => Box::new(Zero),
+            ControllerSource::Pd(c) => Box::new(*c),
+            ControllerSource::Cascade(c) => Box::new(*c),
+            ControllerSource::Policy(p, _) => Box::new(p.clone()),
+        }
+    }
+}
 
 /// The quadrotor's observation width (φ, θ, ψ, p, q, r).
 pub const OBS_DIM: usize = 6;

@@ -21,10 +21,12 @@ use crate::model_description::{ScalarVariable, Value, VarType};
 pub struct InstanceOptions {
     /// `visible`: false (no GUI; batch simulation).
     pub visible: bool,
-    /// `loggingOn`: true by default, so that an FMU that only logs with
-    /// logging on still explains its errors; the messages go to a bounded
-    /// per-instance buffer, not to the terminal (set `RSDDPG_FMU_LOG=1` to
-    /// echo them).
+    /// `loggingOn`: false by default. FMUs still report errors and warnings
+    /// through the logger (the status categories), which is what
+    /// [`Error::Call`] attaches; loggingOn adds debug categories (every call,
+    /// every event), which costs time on every step. Messages go to a
+    /// bounded per-instance buffer, not to the terminal (set
+    /// `RSDDPG_FMU_LOG=1` to echo them).
     pub logging_on: bool,
 }
 
@@ -32,7 +34,7 @@ impl Default for InstanceOptions {
     fn default() -> Self {
         Self {
             visible: false,
-            logging_on: true,
+            logging_on: false,
         }
     }
 }

@@ -16,7 +16,7 @@
 
 use crate::config::Config;
 use crate::kernel::{Backend, Scalar};
-use crate::nn::{mlp_shapes, Mlp, Tape};
+use crate::nn::{mlp_shapes, Mlp, Scratch, Tape};
 use crate::optim::{clip_grad_norm, polyak, Adam, AdamConfig};
 use crate::replay::{Batch, ReplayBuffer};
 use rand::Rng;
@@ -122,10 +122,11 @@ pub struct Agent<T> {
 struct Workspace<T> {
     /// The current minibatch.
     batch: Batch<T>,
+    /// Tapes of the actor and the critics; the target networks borrow the
+    /// actor's and the first critic's (their outputs are consumed at once).
     tape_actor: Tape<T>,
-    tape_actor_target: Tape<T>,
     tape_critics: Vec<Tape<T>>,
-    tape_critic_target: Tape<T>,
+    scratch: Scratch<T>,
     /// Target smoothing noise, act_dim × B.
     noise: Vec<T>,
     /// y, B.
@@ -161,9 +162,8 @@ impl<T: Scalar> Agent<T> {
         let ws = Workspace {
             batch: Batch::new(b, od, ad),
             tape_actor: Tape::new(&actor, b, p.backend),
-            tape_actor_target: Tape::new(&actor, b, p.backend),
             tape_critics: critics.iter().map(|c| Tape::new(c, b, p.backend)).collect(),
-            tape_critic_target: Tape::new(&critics[0], b, p.backend),
+            scratch: Scratch::new(actor.max_width().max(critics[0].max_width()), b),
             noise: vec![T::ZERO; ad * b],
             y: vec![T::ZERO; b],
             qmin: vec![T::ZERO; b],
@@ -210,7 +210,7 @@ impl<T: Scalar> Agent<T> {
         let (od, ad, b) = (self.p.obs_dim, self.p.act_dim, self.p.batch_size);
         let ws = &mut self.ws;
         let s2 = &ws.batch.next_obs_act[..od * b];
-        let a2 = self.actor_target.forward(s2, &mut ws.tape_actor_target);
+        let a2 = self.actor_target.forward(s2, &mut ws.tape_actor);
         let (_, a2_slot) = ws.batch.next_obs_act.split_at_mut(od * b);
         a2_slot.copy_from_slice(a2);
         if self.p.target_policy_noise > 0.0 {
@@ -224,7 +224,7 @@ impl<T: Scalar> Agent<T> {
         }
         let _ = ad;
         for (i, qt) in self.critic_targets.iter().enumerate() {
-            let q = qt.forward(&ws.batch.next_obs_act, &mut ws.tape_critic_target);
+            let q = qt.forward(&ws.batch.next_obs_act, &mut ws.tape_critics[0]);
             if i == 0 {
                 ws.qmin.copy_from_slice(q);
             } else {
@@ -277,7 +277,7 @@ impl<T: Scalar> Agent<T> {
                 ws.dq[j] = two_inv_b * e;
             }
             loss += (li * inv_b).to_f64();
-            c.backward(&ws.batch.obs_act, &mut ws.tape_critics[i], &mut ws.dq, Some(&mut ws.critic_grads[i]), None);
+            c.backward(&ws.batch.obs_act, &ws.tape_critics[i], &mut ws.scratch, &mut ws.dq, Some(&mut ws.critic_grads[i]), None);
         }
         loss
     }
@@ -316,10 +316,10 @@ impl<T: Scalar> Agent<T> {
         }
         let loss = -(sum.to_f64()) / b as f64;
         ws.dq.fill(T::from_f64(-1.0 / b as f64));
-        self.critics[0].backward(&ws.s_pi, &mut ws.tape_critics[0], &mut ws.dq, None, Some(&mut ws.d_sa));
+        self.critics[0].backward(&ws.s_pi, &ws.tape_critics[0], &mut ws.scratch, &mut ws.dq, None, Some(&mut ws.d_sa));
         ws.d_a.copy_from_slice(&ws.d_sa[od * b..(od + ad) * b]);
         let s = &ws.batch.obs_act[..od * b];
-        self.actor.backward(s, &mut ws.tape_actor, &mut ws.d_a, Some(&mut ws.actor_grad), None);
+        self.actor.backward(s, &ws.tape_actor, &mut ws.scratch, &mut ws.d_a, Some(&mut ws.actor_grad), None);
         loss
     }
 
@@ -474,14 +474,14 @@ mod tests {
         rb.sample_into(&mut srng, ag.batch_mut());
         let y = ag.td_targets(&mut rng).to_vec();
         // By hand: Q′(s′, π′(s′)) through the single-sample path.
-        let s2 = [0.4, -0.1, 0.2];
+        let s2 = [0.4f32, -0.1, 0.2].map(f64::from);
         let mut a2 = [0.0; 2];
         let mut h = s2.to_vec();
         for l in 0..ag.actor_target.shapes().len() {
             h = dense_f64(&ag.actor_target, l, &h);
         }
         a2.copy_from_slice(&h);
-        let mut x = vec![0.4, -0.1, 0.2, a2[0], a2[1]];
+        let mut x = vec![s2[0], s2[1], s2[2], a2[0], a2[1]];
         for l in 0..ag.critic_targets[0].shapes().len() {
             x = dense_f64(&ag.critic_targets[0], l, &x);
         }

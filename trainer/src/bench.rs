@@ -6,7 +6,7 @@ use crate::agent::{Agent, AgentParams};
 use crate::config::Config;
 use crate::kernel::{hand_kernel_name, Backend};
 use crate::replay::ReplayBuffer;
-use crate::train::{reward, scale_obs};
+use crate::task::{reward, scale_obs};
 use crate::TrainError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -28,8 +28,11 @@ pub struct UpdateBench {
     pub batch_size: usize,
     /// Updates timed.
     pub updates: usize,
-    /// Updates per second.
+    /// Updates per second (wall clock).
     pub updates_per_s: f64,
+    /// Updates per second of this thread's CPU time (Linux; robust against
+    /// other processes competing for the cores), when available.
+    pub updates_per_cpu_s: Option<f64>,
     /// Counted floating-point operations per update.
     pub flops_per_update: f64,
     /// Achieved GFLOP/s.
@@ -62,11 +65,13 @@ pub fn bench_updates(
     for _ in 0..warm {
         agent.update(&rb, &mut rng);
     }
+    let c0 = thread_cpu_ns();
     let t0 = Instant::now();
     for _ in 0..updates {
         agent.update(&rb, &mut rng);
     }
     let secs = t0.elapsed().as_secs_f64().max(1e-9);
+    let cpu = c0.zip(thread_cpu_ns()).map(|(a, b)| (b.saturating_sub(a)) as f64 * 1e-9);
     let ups = updates as f64 / secs;
     let flops = agent.flops_per_update();
     UpdateBench {
@@ -79,6 +84,7 @@ pub fn bench_updates(
         batch_size: cfg.batch_size,
         updates,
         updates_per_s: ups,
+        updates_per_cpu_s: cpu.filter(|c| *c > 0.0).map(|c| updates as f64 / c),
         flops_per_update: flops,
         gflops: flops * ups / 1e9,
     }
@@ -159,4 +165,10 @@ pub fn bench_env_steps<E: Env>(cfg: &Config, env: &mut E, steps: usize) -> Resul
     }
     let raw = raw_n as f64 / t1.elapsed().as_secs_f64().max(1e-9);
     Ok(StepBench { steps, env_steps_per_s: steps as f64 / secs, raw_env_steps_per_s: raw })
+}
+
+/// CPU time of the calling thread, ns (Linux `/proc/thread-self/schedstat`).
+pub fn thread_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
 }

@@ -300,6 +300,30 @@ fn zero_c<T: Scalar>(g: &Gemm, c: &mut [T]) {
     }
 }
 
+/// Defines `pub fn $name` that runs the (`#[inline(always)]`) generic body
+/// `$imp` compiled with AVX-512 enabled when the CPU has it, else as built.
+/// The elementwise passes (Adam, Polyak, activations, transposes) are plain
+/// IEEE arithmetic without fused multiply-adds, so both versions give the
+/// same bits; the wider registers only make them faster.
+macro_rules! multiversion {
+    ($(#[$meta:meta])* $name:ident => $imp:ident <$T:ident> ( $($a:ident : $t:ty),* ) $(-> $r:ty)?) => {
+        $(#[$meta])*
+        pub fn $name<$T: $crate::kernel::Scalar>($($a: $t),*) $(-> $r)? {
+            #[cfg(target_arch = "x86_64")]
+            if $crate::kernel::has_avx512() {
+                #[target_feature(enable = "avx512f")]
+                unsafe fn fast<$T: $crate::kernel::Scalar>($($a: $t),*) $(-> $r)? {
+                    $imp($($a),*)
+                }
+                // SAFETY: the CPU has avx512f (checked just above).
+                return unsafe { fast($($a),*) };
+            }
+            $imp($($a),*)
+        }
+    };
+}
+pub(crate) use multiversion;
+
 /// Whether the running CPU has AVX-512F (cached after the first call).
 #[cfg(target_arch = "x86_64")]
 pub fn has_avx512() -> bool {
@@ -364,33 +388,41 @@ fn portable<T: Scalar>(g: &Gemm, a: &[T], b: &[T], c: &mut [T]) {
     }
 }
 
+/// nalgebra is column-major: C = A·B is computed as Cᵀ = Bᵀ·Aᵀ, where the
+/// row-major B and C are contiguous column-major views. (With C itself as a
+/// strided view, nalgebra 0.33.3's small-matrix `gemv` path — taken when a
+/// dimension is ≤ 5, as for the 1- and 3-wide output layers — indexes past
+/// the view and corrupts memory.) For dimensions > 5 nalgebra delegates to
+/// `matrixmultiply`.
 fn nalgebra_gemm(g: &Gemm, a: &[f32], b: &[f32], c: &mut [f32]) {
     use nalgebra::{Dyn, MatrixView, MatrixViewMut};
     let a_len = (g.m - 1) * g.rsa + (g.k - 1) * g.csa + 1;
     let b_len = (g.k - 1) * g.ldb + g.n;
     let c_len = (g.m - 1) * g.ldc + g.n;
-    let av = MatrixView::<f32, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides_generic(
+    // Aᵀ: k×m, element (p, i) = a[i·rsa + p·csa].
+    let at = MatrixView::<f32, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides_generic(
         &a[..a_len],
-        Dyn(g.m),
         Dyn(g.k),
-        Dyn(g.rsa),
+        Dyn(g.m),
         Dyn(g.csa),
+        Dyn(g.rsa),
     );
-    let bv = MatrixView::<f32, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides_generic(
+    // Bᵀ: n×k, element (j, p) = b[p·ldb + j].
+    let bt = MatrixView::<f32, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides_generic(
         &b[..b_len],
+        Dyn(g.n),
         Dyn(g.k),
-        Dyn(g.n),
+        Dyn(1),
         Dyn(g.ldb),
-        Dyn(1),
     );
-    let mut cv = MatrixViewMut::<f32, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides_generic(
+    let mut ct = MatrixViewMut::<f32, Dyn, Dyn, Dyn, Dyn>::from_slice_with_strides_generic(
         &mut c[..c_len],
-        Dyn(g.m),
         Dyn(g.n),
-        Dyn(g.ldc),
+        Dyn(g.m),
         Dyn(1),
+        Dyn(g.ldc),
     );
-    cv.gemm(1.0, &av, &bv, if g.acc { 1.0 } else { 0.0 });
+    ct.gemm(1.0, &bt, &at, if g.acc { 1.0 } else { 0.0 });
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -400,25 +432,52 @@ mod avx512 {
     use super::Gemm;
     use std::arch::x86_64::*;
 
-    /// Rows per tile.
-    const MR: usize = 6;
     /// k-block: a KC×64 panel of B (32 KiB) stays in L1 while the row
     /// tiles sweep over it.
     const KC: usize = 128;
+
+    fn variant() -> (usize, usize, usize) {
+        use std::sync::OnceLock;
+        static V: OnceLock<(usize, usize, usize)> = OnceLock::new();
+        *V.get_or_init(|| {
+            let v = std::env::var("RSDDPG_TILE").unwrap_or_default();
+            let p: Vec<usize> = v.split(',').filter_map(|x| x.parse().ok()).collect();
+            if p.len() == 3 { (p[0], p[1], p[2]) } else { (6, 4, KC) }
+        })
+    }
 
     /// # Safety
     /// The CPU supports avx512f and `g.check(a, b, c)` passed.
     #[target_feature(enable = "avx512f")]
     pub unsafe fn gemm(g: &Gemm, a: &[f32], b: &[f32], c: &mut [f32]) {
+        let (mr, nv, kc) = variant();
+        // SAFETY: forwarded contract.
+        unsafe {
+            match (mr, nv) {
+                (4, 6) => gemm_t::<4, 6>(g, a, b, c, kc),
+                (3, 8) => gemm_t::<3, 8>(g, a, b, c, kc),
+                (8, 3) => gemm_t::<8, 3>(g, a, b, c, kc),
+                (12, 2) => gemm_t::<12, 2>(g, a, b, c, kc),
+                (8, 2) => gemm_t::<8, 2>(g, a, b, c, kc),
+                (7, 4) => gemm_t::<7, 4>(g, a, b, c, kc),
+                (5, 4) => gemm_t::<5, 4>(g, a, b, c, kc),
+                (4, 4) => gemm_t::<4, 4>(g, a, b, c, kc),
+                _ => gemm_t::<6, 4>(g, a, b, c, kc),
+            }
+        }
+    }
+
+    #[target_feature(enable = "avx512f")]
+    unsafe fn gemm_t<const MR: usize, const NVM: usize>(g: &Gemm, a: &[f32], b: &[f32], c: &mut [f32], kcmax: usize) {
         let (ap, bp, cp) = (a.as_ptr(), b.as_ptr(), c.as_mut_ptr());
         let mut j0 = 0;
         while j0 < g.n {
             let rem = g.n - j0;
-            let nv = rem.div_ceil(16).min(4);
-            let ncols = rem.min(64);
+            let nv = rem.div_ceil(16).min(NVM);
+            let ncols = rem.min(16 * NVM);
             let mut p0 = 0;
             while p0 < g.k {
-                let kc = KC.min(g.k - p0);
+                let kc = kcmax.min(g.k - p0);
                 let acc = g.acc || p0 > 0;
                 let mut i0 = 0;
                 while i0 < g.m {
@@ -431,10 +490,14 @@ mod avx512 {
                         let bt = bp.add(p0 * g.ldb + j0);
                         let ct = cp.add(i0 * g.ldc + j0);
                         match nv {
-                            4 => tile::<4>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
-                            3 => tile::<3>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
-                            2 => tile::<2>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
-                            _ => tile::<1>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
+                            8 => tile::<MR, 8>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
+                            7 => tile::<MR, 7>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
+                            6 => tile::<MR, 6>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
+                            5 => tile::<MR, 5>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
+                            4 => tile::<MR, 4>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
+                            3 => tile::<MR, 3>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
+                            2 => tile::<MR, 2>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
+                            _ => tile::<MR, 1>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
                         }
                     }
                     i0 += mr;
@@ -463,7 +526,7 @@ mod avx512 {
     #[allow(clippy::too_many_arguments)]
     #[inline]
     #[target_feature(enable = "avx512f")]
-    unsafe fn tile<const NV: usize>(
+    unsafe fn tile<const MR: usize, const NV: usize>(
         kc: usize,
         a: *const f32,
         rsa: usize,
@@ -525,8 +588,13 @@ mod avx512 {
     }
 }
 
-/// `dst` (cols×rows, row-major) = transpose of `src` (rows×cols, row-major).
-pub fn transpose<T: Scalar>(src: &[T], rows: usize, cols: usize, dst: &mut [T]) {
+multiversion!(
+    /// `dst` (cols×rows, row-major) = transpose of `src` (rows×cols, row-major).
+    transpose => transpose_impl<T>(src: &[T], rows: usize, cols: usize, dst: &mut [T])
+);
+
+#[inline(always)]
+fn transpose_impl<T: Scalar>(src: &[T], rows: usize, cols: usize, dst: &mut [T]) {
     assert!(src.len() >= rows * cols && dst.len() >= rows * cols, "transpose: sizes");
     const BLK: usize = 16;
     let mut r0 = 0;

@@ -3,11 +3,13 @@
 //! of the same interface).
 
 pub mod agent;
+pub mod bench;
 pub mod config;
 pub mod kernel;
 pub mod nn;
 pub mod optim;
 pub mod replay;
+pub mod task;
 
 pub use config::{Config, Preset, RewardKind};
 
@@ -17,4 +19,7 @@ pub enum TrainError {
     /// The configuration is invalid.
     #[error("config: {0}")]
     Config(String),
+    /// The environment failed.
+    #[error("environment: {0}")]
+    Env(Box<dyn std::error::Error + Send + Sync>),
 }

@@ -15,7 +15,7 @@
 //! Invariant: the batched passes allocate nothing; every buffer lives in a
 //! [`Tape`] sized once for a batch size.
 
-use crate::kernel::{transpose, Backend, Gemm, Scalar};
+use crate::kernel::{multiversion, transpose, Backend, Gemm, Scalar};
 use rand::Rng;
 use rsddpg_controller::policy::{dense_raw, Layer};
 use rsddpg_controller::Activation;
@@ -156,7 +156,8 @@ impl<T: Scalar> Mlp<T> {
         &tape.ys[self.shapes.len() - 1]
     }
 
-    /// Batched backward after [`Mlp::forward`] on the same `x` and `tape`.
+    /// Batched backward after [`Mlp::forward`] on the same `x` and `tape`
+    /// (tape assertions check the shapes, not that the forward ran).
     ///
     /// `dout` is ∂L/∂output (`outputs × B`); it is overwritten. With `grads`
     /// (`len()` values) the parameter gradient is written there (not
@@ -164,18 +165,21 @@ impl<T: Scalar> Mlp<T> {
     pub fn backward(
         &self,
         x: &[T],
-        tape: &mut Tape<T>,
+        tape: &Tape<T>,
+        scratch: &mut Scratch<T>,
         dout: &mut [T],
         mut grads: Option<&mut [T]>,
         mut dx: Option<&mut [T]>,
     ) {
         let bsz = tape.batch;
+        assert!(scratch.xt.len() >= self.max_width() * bsz, "backward: scratch too small");
         let nl = self.shapes.len();
         assert_eq!(dout.len(), self.outputs() * bsz, "backward: dout size");
         if let Some(g) = grads.as_deref() {
             assert_eq!(g.len(), self.len(), "backward: grads size");
         }
-        let Tape { ys, xt, g0, g1, backend, .. } = tape;
+        let Tape { ys, backend, .. } = tape;
+        let Scratch { xt, g0, g1 } = scratch;
         let backend = *backend;
         // The gradient w.r.t. the current layer's output is `dout` for the
         // last layer, then alternates between the two tape buffers.
@@ -277,29 +281,41 @@ impl Mlp<f32> {
     }
 }
 
-/// Per-batch workspace of one network: layer outputs, a transposed-input
-/// scratch and two gradient buffers.
+/// Per-batch record of one forward pass: every layer's output, kept for
+/// the backward pass. (A tape fits any network of the same shapes, so a
+/// target network can borrow its online twin's tape.)
 #[derive(Debug, Clone)]
 pub struct Tape<T> {
     batch: usize,
     backend: Backend,
     ys: Vec<Vec<T>>,
+}
+
+/// Scratch of the backward pass (a transposed input and two gradient
+/// buffers), shared by all networks of an agent to keep the working set
+/// in L2.
+#[derive(Debug, Clone)]
+pub struct Scratch<T> {
     xt: Vec<T>,
     g0: Vec<T>,
     g1: Vec<T>,
 }
 
+impl<T: Scalar> Scratch<T> {
+    /// Buffers for networks no wider than `max_width` at batch size `batch`.
+    pub fn new(max_width: usize, batch: usize) -> Self {
+        let w = max_width * batch;
+        Scratch { xt: vec![T::ZERO; w], g0: vec![T::ZERO; w], g1: vec![T::ZERO; w] }
+    }
+}
+
 impl<T: Scalar> Tape<T> {
     /// Buffers for `net` at batch size `batch`.
     pub fn new(net: &Mlp<T>, batch: usize, backend: Backend) -> Self {
-        let w = net.max_width() * batch;
         Tape {
             batch,
             backend,
             ys: net.shapes().iter().map(|s| vec![T::ZERO; s.outputs * batch]).collect(),
-            xt: vec![T::ZERO; w],
-            g0: vec![T::ZERO; w],
-            g1: vec![T::ZERO; w],
         }
     }
 
@@ -314,8 +330,13 @@ impl<T: Scalar> Tape<T> {
     }
 }
 
+multiversion!(bias_act => bias_act_impl<T>(y: &mut [T], b: &[T], bsz: usize, act: Activation));
+multiversion!(act_grad => act_grad_impl<T>(d: &mut [T], y: &[T], act: Activation));
+multiversion!(row_sum => row_sum_impl<T>(x: &[T]) -> T);
+
 /// y[o, :] = act(y[o, :] + b[o])
-fn bias_act<T: Scalar>(y: &mut [T], b: &[T], bsz: usize, act: Activation) {
+#[inline(always)]
+fn bias_act_impl<T: Scalar>(y: &mut [T], b: &[T], bsz: usize, act: Activation) {
     for (row, &bo) in y.chunks_exact_mut(bsz).zip(b) {
         match act {
             Activation::Relu => row.iter_mut().for_each(|v| *v = (*v + bo).max(T::ZERO)),
@@ -326,7 +347,8 @@ fn bias_act<T: Scalar>(y: &mut [T], b: &[T], bsz: usize, act: Activation) {
 }
 
 /// d ← d ⊙ act'(z) written in terms of the output y = act(z).
-fn act_grad<T: Scalar>(d: &mut [T], y: &[T], act: Activation) {
+#[inline(always)]
+fn act_grad_impl<T: Scalar>(d: &mut [T], y: &[T], act: Activation) {
     match act {
         Activation::Relu => d
             .iter_mut()
@@ -338,7 +360,8 @@ fn act_grad<T: Scalar>(d: &mut [T], y: &[T], act: Activation) {
 }
 
 /// Sum in 8 fixed lanes (deterministic, vectorizable).
-fn row_sum<T: Scalar>(x: &[T]) -> T {
+#[inline(always)]
+fn row_sum_impl<T: Scalar>(x: &[T]) -> T {
     let mut acc = [T::ZERO; 8];
     let mut chunks = x.chunks_exact(8);
     for c in &mut chunks {

@@ -1,7 +1,7 @@
 //! Optimisation primitives on flat parameter vectors: Adam (PyTorch
 //! semantics), gradient clipping by global L2 norm, and Polyak averaging.
 
-use crate::kernel::Scalar;
+use crate::kernel::{multiversion, Scalar};
 
 /// Adam hyperparameters (PyTorch's defaults, SPEC §3).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,26 +43,37 @@ impl<T: Scalar> Adam<T> {
 
     /// One step, as `torch.optim.Adam` (no weight decay, no amsgrad):
     /// m ← β₁m + (1−β₁)g; v ← β₂v + (1−β₂)g²;
-    /// p ← p − (lr/(1−β₁ᵗ)) · m / (√v/√(1−β₂ᵗ) + ε).
+    /// p ← p − (lr/(1−β₁ᵗ)) · m / (√v/√(1−β₂ᵗ) + ε) (evaluated with one
+    /// division, see the body; equal up to rounding).
     pub fn step(&mut self, params: &mut [T], grads: &[T]) {
         assert!(params.len() == self.m.len() && grads.len() == self.m.len(), "adam: sizes");
         self.t += 1;
         let t = self.t as i32;
         let bc1 = 1.0 - self.cfg.beta1.powi(t);
         let bc2 = 1.0 - self.cfg.beta2.powi(t);
-        let step = T::from_f64(self.cfg.lr / bc1);
-        let bc2s = T::from_f64(bc2.sqrt());
-        let b1 = T::from_f64(self.cfg.beta1);
-        let b2 = T::from_f64(self.cfg.beta2);
-        let one_b1 = T::from_f64(1.0 - self.cfg.beta1);
-        let one_b2 = T::from_f64(1.0 - self.cfg.beta2);
-        let eps = T::from_f64(self.cfg.eps);
-        for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(&mut self.m).zip(&mut self.v) {
-            *m = b1 * *m + one_b1 * g;
-            *v = b2 * *v + one_b2 * g * g;
-            let denom = v.sqrt() / bc2s + eps;
-            *p -= step * (*m / denom);
-        }
+        // lr/bc1 · m / (√v/√bc2 + ε) = (lr·√bc2/bc1) · m / (√v + ε·√bc2):
+        // the same update with one division per parameter instead of two.
+        let c = [
+            T::from_f64(self.cfg.lr * bc2.sqrt() / bc1),
+            T::from_f64(self.cfg.beta1),
+            T::from_f64(self.cfg.beta2),
+            T::from_f64(1.0 - self.cfg.beta1),
+            T::from_f64(1.0 - self.cfg.beta2),
+            T::from_f64(self.cfg.eps * bc2.sqrt()),
+        ];
+        adam_update(params, grads, &mut self.m, &mut self.v, &c);
+    }
+}
+
+multiversion!(adam_update => adam_impl<T>(params: &mut [T], grads: &[T], m: &mut [T], v: &mut [T], c: &[T; 6]));
+
+#[inline(always)]
+fn adam_impl<T: Scalar>(params: &mut [T], grads: &[T], m: &mut [T], v: &mut [T], c: &[T; 6]) {
+    let [step, b1, b2, one_b1, one_b2, eps] = *c;
+    for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(m).zip(v) {
+        *m = b1 * *m + one_b1 * g;
+        *v = b2 * *v + one_b2 * g * g;
+        *p -= step * *m / (v.sqrt() + eps);
     }
 }
 
@@ -71,8 +82,11 @@ pub fn global_norm<T: Scalar>(grads: &[&[T]]) -> f64 {
     grads.iter().map(|g| sum_sq(g)).sum::<f64>().sqrt()
 }
 
+multiversion!(sum_sq => sum_sq_impl<T>(g: &[T]) -> f64);
+
 /// Σx² in f64, four fixed lanes.
-fn sum_sq<T: Scalar>(g: &[T]) -> f64 {
+#[inline(always)]
+fn sum_sq_impl<T: Scalar>(g: &[T]) -> f64 {
     let mut acc = [0.0f64; 4];
     let mut chunks = g.chunks_exact(4);
     for c in &mut chunks {
@@ -96,17 +110,29 @@ pub fn clip_grad_norm<T: Scalar>(grads: &mut [&mut [T]], max_norm: f64) -> f64 {
     if coef < 1.0 {
         let c = T::from_f64(coef);
         for g in grads.iter_mut() {
-            g.iter_mut().for_each(|x| *x *= c);
+            scale(g, c);
         }
     }
     norm
 }
 
+multiversion!(scale => scale_impl<T>(g: &mut [T], c: T));
+
+#[inline(always)]
+fn scale_impl<T: Scalar>(g: &mut [T], c: T) {
+    g.iter_mut().for_each(|x| *x *= c);
+}
+
 /// Polyak averaging (soft target update): θ' ← (1−τ)·θ' + τ·θ.
 pub fn polyak<T: Scalar>(target: &mut [T], source: &[T], tau: f64) {
     assert_eq!(target.len(), source.len(), "polyak: sizes");
-    let a = T::from_f64(1.0 - tau);
-    let b = T::from_f64(tau);
+    polyak_update(target, source, T::from_f64(1.0 - tau), T::from_f64(tau));
+}
+
+multiversion!(polyak_update => polyak_impl<T>(target: &mut [T], source: &[T], a: T, b: T));
+
+#[inline(always)]
+fn polyak_impl<T: Scalar>(target: &mut [T], source: &[T], a: T, b: T) {
     for (t, &s) in target.iter_mut().zip(source) {
         *t = *t * a + s * b;
     }

@@ -1,0 +1,126 @@
+//! `rsddpg evaluate`: one controller on one SPEC §4 scenario through the FMU.
+//!
+//! Prints a human summary (stderr when `--json` puts the JSON summary on
+//! stdout). With `--out DIR`: DIR/<scenario>.json (the summary),
+//! <scenario>-runs.csv (one row per run), <scenario>-traces.csv (time,
+//! phi..r, u, tau for the recorded runs) and the scenario's figures.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use rsddpg_eval::figures::{record_for_figures, scenario_figures};
+use rsddpg_eval::scenario::parse_override;
+use rsddpg_eval::summary::{print_summary, write_runs_csv, write_traces_csv};
+use rsddpg_eval::{fmu::evaluate, ControllerSource, FmuPlant, Scenario, ScenarioOptions};
+
+use crate::fmu_path;
+
+/// Arguments of `rsddpg evaluate`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// pd, cascade, zero, or a policy JSON file.
+    #[arg(long, value_name = "POLICY.json|pd|cascade")]
+    pub controller: String,
+    /// nominal, monte-carlo, random-disturbance, periodic-disturbance,
+    /// inertia, or all.
+    #[arg(long, value_name = "NAME")]
+    pub scenario: String,
+    /// Runs (default per scenario: monte-carlo 1000, random-disturbance 20,
+    /// inertia 10 random ±50 % draws besides the 4 scaled cases; nominal and
+    /// periodic-disturbance are single runs).
+    #[arg(long)]
+    pub runs: Option<usize>,
+    /// Seed of the scenario's random draws.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// FMU parameter override for every run, e.g. --set Ixx=0.01 (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    /// Write the summary, per-run table, traces and figures here.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print the JSON summary on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Traces to write with --out (the first N runs; figures use up to 100
+    /// Monte Carlo runs regardless).
+    #[arg(long, default_value_t = 20, value_name = "N")]
+    pub traces: usize,
+    /// Parallel plants (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    pub jobs: usize,
+    /// The FMU (default: target/fmu/QuadrotorAttitude.fmu, built if missing).
+    #[arg(long, value_name = "PATH")]
+    pub fmu: Option<PathBuf>,
+}
+
+/// Runs `rsddpg evaluate`.
+pub fn run(args: Args) -> Result<()> {
+    let scenarios: Vec<Scenario> = if args.scenario == "all" {
+        Scenario::ALL.to_vec()
+    } else {
+        vec![args.scenario.parse()?]
+    };
+    let overrides = args
+        .set
+        .iter()
+        .map(|s| parse_override(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let ctrl = ControllerSource::from_spec(&args.controller)
+        .with_context(|| format!("loading controller {:?}", args.controller))?;
+    let path = fmu_path::resolve(args.fmu.as_deref())?;
+    let fmu = FmuPlant::open_fmu(&path).with_context(|| format!("opening {}", path.display()))?;
+    let mut summaries = Vec::new();
+    for sc in scenarios {
+        let opts = ScenarioOptions {
+            runs: args.runs,
+            seed: args.seed,
+            overrides: overrides.clone(),
+            ..ScenarioOptions::default()
+        };
+        let traces = args.traces;
+        let keep = args.out.is_some();
+        let record = move |i: usize| keep && (i < traces || record_for_figures(sc, i));
+        let start = Instant::now();
+        let (summary, results) = evaluate(&fmu, &ctrl, sc, &opts, args.jobs, &record)
+            .with_context(|| format!("evaluating {} on {sc}", ctrl.name()))?;
+        let elapsed = start.elapsed().as_secs_f64();
+        {
+            let mut human: Box<dyn Write> = if args.json {
+                Box::new(std::io::stderr())
+            } else {
+                Box::new(std::io::stdout())
+            };
+            print_summary(&mut human, &summary)?;
+            writeln!(human, "  ({} runs in {elapsed:.2} s)", summary.runs)?;
+        }
+        if let Some(dir) = &args.out {
+            summary.write_json(&dir.join(format!("{sc}.json")))?;
+            write_runs_csv(&dir.join(format!("{sc}-runs.csv")), &results)?;
+            let traced: Vec<_> = results.iter().filter(|r| r.index < traces).cloned().collect();
+            write_traces_csv(&dir.join(format!("{sc}-traces.csv")), &traced)?;
+            let label = ctrl.name();
+            let figs = scenario_figures(dir, sc, &[(label.as_str(), &results)])?;
+            eprintln!(
+                "wrote {} ({sc}.json, {sc}-runs.csv, {sc}-traces.csv{})",
+                dir.display(),
+                figs.iter()
+                    .filter_map(|p| p.file_name())
+                    .map(|n| format!(", {}", n.to_string_lossy()))
+                    .collect::<String>()
+            );
+        }
+        summaries.push(summary);
+    }
+    if args.json {
+        let text = if summaries.len() == 1 {
+            serde_json::to_string_pretty(&summaries[0])?
+        } else {
+            serde_json::to_string_pretty(&summaries)?
+        };
+        println!("{text}");
+    }
+    Ok(())
+}

@@ -1,0 +1,754 @@
+//! The exported FMI 2.0 functions called in-process, as an importer would:
+//! instantiation checks, the state machine, argument refusals (each gives
+//! fmi2Error and leaves the instance usable), FMU state and serialisation
+//! round trips, reset, two instances in two threads, and the logger ABI.
+
+use std::ffi::{c_char, c_void, CStr, CString};
+use std::ptr;
+use std::sync::Mutex;
+
+use quadrotor_attitude::fmi2::*;
+use quadrotor_attitude::model::{Model, Params, OUTPUT_IDS};
+use quadrotor_attitude::variables::{guid, VarId};
+
+/// What the test logger saw: (status, category, format, message).
+type Log = Mutex<Vec<(i32, String, String, String)>>;
+
+/// The test logger. Stable Rust cannot define a C-variadic function, so it
+/// is declared with exactly the arguments the FMU passes:
+/// `(env, name, status, category, "%s", message)`. On x86_64 System V a
+/// variadic call with one pointer argument after the format puts every
+/// argument in the same integer registers as this non-variadic signature
+/// (the extra `%al` vector count is ignored by a non-variadic callee), so
+/// the transmute in [`callbacks`] is sound for this ABI.
+extern "C" fn test_logger(
+    env: *mut c_void,
+    name: *const c_char,
+    status: i32,
+    category: *const c_char,
+    fmt: *const c_char,
+    msg: *const c_char,
+) {
+    // SAFETY: env is the &Log we passed as componentEnvironment; the strings
+    // are NUL-terminated and live for the call.
+    unsafe {
+        let log = &*(env as *const Log);
+        let s = |p: *const c_char| CStr::from_ptr(p).to_string_lossy().into_owned();
+        assert!(!name.is_null());
+        log.lock()
+            .unwrap()
+            .push((status, s(category), s(fmt), s(msg)));
+    }
+}
+
+#[cfg(not(all(target_arch = "x86_64", unix)))]
+compile_error!("the test logger's ABI argument is made for x86_64 System V only");
+
+fn callbacks(log: &Log) -> fmi2CallbackFunctions {
+    type Fixed =
+        extern "C" fn(*mut c_void, *const c_char, i32, *const c_char, *const c_char, *const c_char);
+    type Variadic = unsafe extern "C" fn(
+        fmi2ComponentEnvironment,
+        fmi2String,
+        fmi2Status,
+        fmi2String,
+        fmi2String,
+        ...
+    );
+    // SAFETY: see `test_logger`: same calling convention for the calls the FMU makes.
+    let logger = unsafe { std::mem::transmute::<Fixed, Variadic>(test_logger as Fixed) };
+    fmi2CallbackFunctions {
+        logger: Some(logger),
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: log as *const Log as *mut c_void,
+    }
+}
+
+/// An instance plus its log; freed on drop.
+struct Fmu {
+    c: fmi2Component,
+    log: Box<Log>,
+    _cb: Box<fmi2CallbackFunctions>,
+}
+
+impl Fmu {
+    fn new(logging_on: bool) -> Fmu {
+        let log: Box<Log> = Box::default();
+        let cb = Box::new(callbacks(&log));
+        let name = CString::new("test").unwrap();
+        let g = CString::new(guid()).unwrap();
+        // SAFETY: valid strings and callbacks that outlive the instance.
+        let c = unsafe {
+            fmi2Instantiate(
+                name.as_ptr(),
+                fmi2CoSimulation,
+                g.as_ptr(),
+                ptr::null(),
+                &*cb,
+                0,
+                i32::from(logging_on),
+            )
+        };
+        assert!(!c.is_null());
+        Fmu { c, log, _cb: cb }
+    }
+
+    fn initialized(sets: &[(VarId, f64)]) -> Fmu {
+        let f = Fmu::new(false);
+        f.ok(|c| unsafe { fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) });
+        for &(id, v) in sets {
+            f.set(id, v).unwrap();
+        }
+        f.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
+        f.ok(|c| unsafe { fmi2ExitInitializationMode(c) });
+        f
+    }
+
+    fn call(&self, f: impl FnOnce(fmi2Component) -> fmi2Status) -> fmi2Status {
+        f(self.c)
+    }
+
+    fn ok(&self, f: impl FnOnce(fmi2Component) -> fmi2Status) {
+        let st = self.call(f);
+        assert_eq!(st, fmi2OK, "log: {:?}", self.log.lock().unwrap().last());
+    }
+
+    /// Asserts fmi2Error and that an error message containing `needle` was logged.
+    fn refused(&self, needle: &str, f: impl FnOnce(fmi2Component) -> fmi2Status) {
+        let n = self.log.lock().unwrap().len();
+        assert_eq!(
+            self.call(f),
+            fmi2Error,
+            "expected a refusal mentioning {needle:?}"
+        );
+        let log = self.log.lock().unwrap();
+        let (status, cat, fmt, msg) = log.get(n).cloned().expect("a message was logged");
+        assert_eq!(
+            (status, cat.as_str(), fmt.as_str()),
+            (fmi2Error, "logStatusError", "%s")
+        );
+        assert!(msg.contains(needle), "message {msg:?} lacks {needle:?}");
+    }
+
+    fn set(&self, id: VarId, v: f64) -> Result<(), ()> {
+        let vr = id.vr();
+        // SAFETY: one value reference and one value.
+        let st = unsafe { fmi2SetReal(self.c, &vr, 1, &v) };
+        if st == fmi2OK {
+            Ok(())
+        } else {
+            Err(())
+        }
+    }
+
+    fn get(&self, id: VarId) -> f64 {
+        let vr = id.vr();
+        let mut v = f64::NAN;
+        // SAFETY: one value reference and room for one value.
+        assert_eq!(unsafe { fmi2GetReal(self.c, &vr, 1, &mut v) }, fmi2OK);
+        v
+    }
+
+    fn outputs(&self) -> [f64; 9] {
+        let vrs = OUTPUT_IDS.map(VarId::vr);
+        let mut out = [0.0; 9];
+        // SAFETY: 9 value references and room for 9 values.
+        assert_eq!(
+            unsafe { fmi2GetReal(self.c, vrs.as_ptr(), 9, out.as_mut_ptr()) },
+            fmi2OK
+        );
+        out
+    }
+
+    fn time(&self) -> f64 {
+        let mut t = f64::NAN;
+        // SAFETY: valid out-pointer.
+        assert_eq!(
+            unsafe { fmi2GetRealStatus(self.c, fmi2LastSuccessfulTime, &mut t) },
+            fmi2OK
+        );
+        t
+    }
+
+    fn step(&self, h: f64) -> fmi2Status {
+        let t = self.time();
+        // SAFETY: live instance.
+        unsafe { fmi2DoStep(self.c, t, h, 1) }
+    }
+
+    /// Runs `n` steps of 0.01 s with a varying command; returns all outputs.
+    fn run(&self, n: usize) -> Vec<[f64; 9]> {
+        (0..n)
+            .map(|k| {
+                self.set(VarId::UX, (k as f64 * 0.1).sin()).unwrap();
+                self.set(VarId::UZ, 0.3).unwrap();
+                assert_eq!(self.step(0.01), fmi2OK);
+                self.outputs()
+            })
+            .collect()
+    }
+}
+
+impl Drop for Fmu {
+    fn drop(&mut self) {
+        // SAFETY: `c` is live and freed once.
+        unsafe { fmi2FreeInstance(self.c) };
+    }
+}
+
+fn bits(v: &[[f64; 9]]) -> Vec<[u64; 9]> {
+    v.iter().map(|r| r.map(f64::to_bits)).collect()
+}
+
+#[test]
+fn platform_and_version() {
+    // SAFETY: static strings.
+    unsafe {
+        assert_eq!(
+            CStr::from_ptr(fmi2GetTypesPlatform()).to_str().unwrap(),
+            "default"
+        );
+        assert_eq!(CStr::from_ptr(fmi2GetVersion()).to_str().unwrap(), "2.0");
+    }
+}
+
+#[test]
+fn instantiate_refuses_bad_arguments() {
+    let log: Box<Log> = Box::default();
+    let cb = callbacks(&log);
+    let name = CString::new("x").unwrap();
+    let good = CString::new(guid()).unwrap();
+    let bad = CString::new("{00000000-0000-0000-0000-000000000000}").unwrap();
+    // SAFETY: valid or NULL arguments, as each case states.
+    unsafe {
+        assert!(fmi2Instantiate(
+            name.as_ptr(),
+            fmi2CoSimulation,
+            bad.as_ptr(),
+            ptr::null(),
+            &cb,
+            0,
+            0
+        )
+        .is_null());
+        assert!(log
+            .lock()
+            .unwrap()
+            .last()
+            .unwrap()
+            .3
+            .contains("GUID mismatch"));
+        assert!(fmi2Instantiate(
+            name.as_ptr(),
+            fmi2ModelExchange,
+            good.as_ptr(),
+            ptr::null(),
+            &cb,
+            0,
+            0
+        )
+        .is_null());
+        assert!(log
+            .lock()
+            .unwrap()
+            .last()
+            .unwrap()
+            .3
+            .contains("Co-Simulation only"));
+        assert!(fmi2Instantiate(
+            ptr::null(),
+            fmi2CoSimulation,
+            good.as_ptr(),
+            ptr::null(),
+            &cb,
+            0,
+            0
+        )
+        .is_null());
+        assert!(log
+            .lock()
+            .unwrap()
+            .last()
+            .unwrap()
+            .3
+            .contains("instanceName is NULL"));
+        assert!(fmi2Instantiate(
+            name.as_ptr(),
+            fmi2CoSimulation,
+            ptr::null(),
+            ptr::null(),
+            &cb,
+            0,
+            0
+        )
+        .is_null());
+        assert!(fmi2Instantiate(
+            name.as_ptr(),
+            fmi2CoSimulation,
+            good.as_ptr(),
+            ptr::null(),
+            ptr::null(),
+            0,
+            0
+        )
+        .is_null());
+        let no_logger = fmi2CallbackFunctions { logger: None, ..cb };
+        assert!(fmi2Instantiate(
+            name.as_ptr(),
+            fmi2CoSimulation,
+            good.as_ptr(),
+            ptr::null(),
+            &no_logger,
+            0,
+            0
+        )
+        .is_null());
+        // and the good call works
+        let c = fmi2Instantiate(
+            name.as_ptr(),
+            fmi2CoSimulation,
+            good.as_ptr(),
+            ptr::null(),
+            &cb,
+            0,
+            0,
+        );
+        assert!(!c.is_null());
+        fmi2FreeInstance(c);
+    }
+    for (_, _, fmt, _) in log.lock().unwrap().iter() {
+        assert_eq!(fmt, "%s");
+    }
+}
+
+#[test]
+fn wrong_state_calls_are_refused_and_the_instance_stays_usable() {
+    let f = Fmu::new(false);
+    let vr = VarId::Phi.vr();
+    let mut v = 0.0;
+    // SAFETY (all blocks below): live instance, valid or NULL pointers as stated.
+    f.refused("not allowed in state Instantiated", |c| unsafe {
+        fmi2GetReal(c, &vr, 1, &mut v)
+    });
+    f.refused("fmi2DoStep", |c| unsafe { fmi2DoStep(c, 0.0, 0.01, 1) });
+    f.refused("fmi2ExitInitializationMode", |c| unsafe {
+        fmi2ExitInitializationMode(c)
+    });
+    f.refused("fmi2Terminate", |c| unsafe { fmi2Terminate(c) });
+    f.ok(|c| unsafe { fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) });
+    f.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
+    f.refused("fmi2SetupExperiment", |c| unsafe {
+        fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
+    });
+    f.refused("fmi2EnterInitializationMode", |c| unsafe {
+        fmi2EnterInitializationMode(c)
+    });
+    f.refused("fmi2DoStep", |c| unsafe { fmi2DoStep(c, 0.0, 0.01, 1) });
+    f.ok(|c| unsafe { fmi2ExitInitializationMode(c) });
+    assert_eq!(f.step(0.01), fmi2OK);
+    f.ok(|c| unsafe { fmi2Terminate(c) });
+    f.refused("fmi2DoStep", |c| unsafe { fmi2DoStep(c, 0.01, 0.01, 1) });
+    f.refused("fmi2SetReal", |c| unsafe {
+        fmi2SetReal(c, &VarId::UX.vr(), 1, &0.5)
+    });
+    // outputs can still be read after terminate
+    assert!(f.get(VarId::P).is_finite());
+    f.ok(|c| unsafe { fmi2Reset(c) });
+    f.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
+}
+
+#[test]
+fn null_pointers_are_refused() {
+    let f = Fmu::initialized(&[]);
+    let vr = VarId::Phi.vr();
+    let mut v = 0.0;
+    let mut n = 0usize;
+    // SAFETY (all blocks): NULL is checked before use; other pointers are valid.
+    f.refused("vr is NULL", |c| unsafe {
+        fmi2GetReal(c, ptr::null(), 1, &mut v)
+    });
+    f.refused("value is NULL", |c| unsafe {
+        fmi2GetReal(c, &vr, 1, ptr::null_mut())
+    });
+    f.refused("value is NULL", |c| unsafe {
+        fmi2SetReal(c, &vr, 1, ptr::null())
+    });
+    f.refused("value is NULL", |c| unsafe {
+        fmi2GetInteger(c, &VarId::DisturbanceMode.vr(), 1, ptr::null_mut())
+    });
+    f.refused("FMUstate pointer is NULL", |c| unsafe {
+        fmi2GetFMUstate(c, ptr::null_mut())
+    });
+    f.refused("FMUstate is NULL", |c| unsafe {
+        fmi2SetFMUstate(c, ptr::null_mut())
+    });
+    f.refused("FMUstate is NULL", |c| unsafe {
+        fmi2SerializedFMUstateSize(c, ptr::null_mut(), &mut n)
+    });
+    f.refused("category is NULL", |c| unsafe {
+        fmi2SetDebugLogging(c, 1, 1, [ptr::null()].as_ptr())
+    });
+    f.refused("value is NULL", |c| unsafe {
+        fmi2GetRealStatus(c, fmi2LastSuccessfulTime, ptr::null_mut())
+    });
+    // zero-length calls accept NULL arrays
+    f.ok(|c| unsafe { fmi2GetReal(c, ptr::null(), 0, ptr::null_mut()) });
+    f.ok(|c| unsafe { fmi2SetReal(c, ptr::null(), 0, ptr::null()) });
+    // FreeFMUstate of NULL is a no-op; NULL component is an error without a crash
+    f.ok(|c| unsafe { fmi2FreeFMUstate(c, ptr::null_mut()) });
+    // SAFETY: NULL component is handled first.
+    unsafe {
+        assert_eq!(fmi2GetReal(ptr::null_mut(), &vr, 1, &mut v), fmi2Error);
+        assert_eq!(
+            fmi2SetupExperiment(ptr::null_mut(), 0, 0.0, 0.0, 0, 0.0),
+            fmi2Error
+        );
+    }
+    assert_eq!(f.step(0.01), fmi2OK, "still usable");
+}
+
+#[test]
+fn unknown_and_mistyped_value_references_are_refused() {
+    let f = Fmu::initialized(&[]);
+    let mut v = 0.0;
+    let mut i = 0;
+    let b = 0;
+    // SAFETY (all blocks): valid pointers for the given lengths.
+    f.refused("unknown value reference 999", |c| unsafe {
+        fmi2SetReal(c, &999, 1, &0.5)
+    });
+    f.refused("unknown value reference 35", |c| unsafe {
+        fmi2GetReal(c, &35, 1, &mut v)
+    });
+    f.refused("is u_x of type Real, not Integer", |c| unsafe {
+        fmi2GetInteger(c, &0, 1, &mut i)
+    });
+    f.refused(
+        "is disturbance_mode of type Integer, not Real",
+        |c| unsafe { fmi2GetReal(c, &VarId::DisturbanceMode.vr(), 1, &mut v) },
+    );
+    f.refused("no variables of this type", |c| unsafe {
+        fmi2SetBoolean(c, &0, 1, &b)
+    });
+    f.refused("output and cannot be set", |c| unsafe {
+        fmi2SetReal(c, &VarId::Phi.vr(), 1, &0.5)
+    });
+    // all-or-nothing: a bad reference in a batch stores nothing
+    let vrs = [VarId::UX.vr(), 999];
+    f.refused("unknown value reference 999", |c| unsafe {
+        fmi2SetReal(c, vrs.as_ptr(), 2, [0.7, 0.7].as_ptr())
+    });
+    assert_eq!(f.get(VarId::UX), 0.0);
+    assert_eq!(f.step(0.01), fmi2OK);
+}
+
+#[test]
+fn non_finite_values_are_refused_and_not_stored() {
+    let f = Fmu::initialized(&[]);
+    f.set(VarId::UX, 0.25).unwrap();
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        // SAFETY: one value reference, one value.
+        f.refused("not finite", |c| unsafe {
+            fmi2SetReal(c, &VarId::UX.vr(), 1, &bad)
+        });
+        f.refused("not finite", |c| unsafe {
+            fmi2SetReal(c, &VarId::DisturbanceStd.vr(), 1, &bad)
+        });
+    }
+    assert_eq!(f.get(VarId::UX), 0.25);
+    assert_eq!(f.get(VarId::DisturbanceStd), 0.1);
+    assert_eq!(f.step(0.01), fmi2OK);
+}
+
+#[test]
+fn parameter_rules() {
+    let f = Fmu::new(false);
+    // SAFETY (all blocks): live instance, valid pointers.
+    f.ok(|c| unsafe { fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) });
+    f.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
+    // fixed parameters out of range are refused at ExitInitializationMode, naming the variable
+    f.set(VarId::InternalStep, 0.5).unwrap();
+    f.refused("internal_step", |c| unsafe {
+        fmi2ExitInitializationMode(c)
+    });
+    f.set(VarId::InternalStep, 0.0025).unwrap();
+    f.set(VarId::Izz, -1.0).unwrap();
+    f.refused("Izz", |c| unsafe { fmi2ExitInitializationMode(c) });
+    f.set(VarId::Izz, 0.013).unwrap();
+    // tunable parameters are checked on every write
+    f.refused("disturbance_std", |c| unsafe {
+        fmi2SetReal(c, &VarId::DisturbanceStd.vr(), 1, &-0.1)
+    });
+    f.refused("disturbance_mode", |c| unsafe {
+        fmi2SetInteger(c, &VarId::DisturbanceMode.vr(), 1, &3)
+    });
+    f.ok(|c| unsafe { fmi2ExitInitializationMode(c) });
+    // after initialization: fixed refused, tunable and inputs accepted
+    f.refused("fixed parameter", |c| unsafe {
+        fmi2SetReal(c, &VarId::Ixx.vr(), 1, &0.01)
+    });
+    f.refused("fixed parameter", |c| unsafe {
+        fmi2SetInteger(c, &VarId::DisturbanceSeed.vr(), 1, &4)
+    });
+    f.ok(|c| unsafe { fmi2SetInteger(c, &VarId::DisturbanceMode.vr(), 1, &2) });
+    f.ok(|c| unsafe { fmi2SetReal(c, &VarId::PeriodicFrequency.vr(), 1, &2.0) });
+    f.refused("periodic_frequency", |c| unsafe {
+        fmi2SetReal(c, &VarId::PeriodicFrequency.vr(), 1, &-2.0)
+    });
+    assert_eq!(f.get(VarId::Ixx), 7.5e-3);
+    assert_eq!(f.get(VarId::PeriodicFrequency), 2.0);
+    let mut mode = 0;
+    f.ok(|c| unsafe { fmi2GetInteger(c, &VarId::DisturbanceMode.vr(), 1, &mut mode) });
+    assert_eq!(mode, 2);
+    assert_eq!(f.step(0.01), fmi2OK);
+}
+
+#[test]
+fn step_size_and_communication_point_are_checked() {
+    let f = Fmu::new(false);
+    // SAFETY (all blocks): live instance.
+    f.ok(|c| unsafe { fmi2SetupExperiment(c, 0, 0.0, 0.0, 1, 0.05) });
+    f.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
+    f.ok(|c| unsafe { fmi2ExitInitializationMode(c) });
+    for h in [0.0, -0.01, f64::NAN, f64::INFINITY] {
+        f.refused("communicationStepSize", |c| unsafe {
+            fmi2DoStep(c, 0.0, h, 1)
+        });
+    }
+    f.refused("is not the FMU's time", |c| unsafe {
+        fmi2DoStep(c, 0.5, 0.01, 1)
+    });
+    f.refused("is not the FMU's time", |c| unsafe {
+        fmi2DoStep(c, f64::NAN, 0.01, 1)
+    });
+    f.ok(|c| unsafe { fmi2DoStep(c, 0.0, 0.01, 1) });
+    // importer float drift is tolerated
+    f.ok(|c| unsafe { fmi2DoStep(c, 0.010000000000000002, 0.01, 1) });
+    f.ok(|c| unsafe { fmi2DoStep(c, 0.019999999999999997, 0.03, 1) });
+    // past the stop time (0.05)
+    f.refused("past the stop time", |c| unsafe {
+        fmi2DoStep(c, 0.05, 0.01, 1)
+    });
+    assert!((f.time() - 0.05).abs() < 1e-15);
+}
+
+#[test]
+fn fmu_state_save_restore_and_serialize_replay_bit_for_bit() {
+    let f = Fmu::initialized(&[(VarId::Phi0, 0.4), (VarId::R0, 1.5)]);
+    f.run(37);
+    let mut s: fmi2FMUstate = ptr::null_mut();
+    // SAFETY (all blocks): valid out-pointers; `s` is a live state of this FMU until freed.
+    f.ok(|c| unsafe { fmi2GetFMUstate(c, &mut s) });
+    assert!(!s.is_null());
+    let a = f.run(60);
+    f.ok(|c| unsafe { fmi2SetFMUstate(c, s) });
+    let b = f.run(60);
+    assert_eq!(bits(&a), bits(&b));
+    // overwrite in place (non-NULL *state)
+    let s_before = s;
+    f.ok(|c| unsafe { fmi2GetFMUstate(c, &mut s) });
+    assert_eq!(s, s_before);
+
+    // serialize → deserialize into a fresh state → replay
+    f.ok(|c| unsafe { fmi2SetFMUstate(c, s) });
+    let mut size = 0usize;
+    f.ok(|c| unsafe { fmi2SerializedFMUstateSize(c, s, &mut size) });
+    let mut bytes = vec![0 as c_char; size];
+    f.refused("smaller than", |c| unsafe {
+        fmi2SerializeFMUstate(c, s, bytes.as_mut_ptr(), size - 1)
+    });
+    f.ok(|c| unsafe { fmi2SerializeFMUstate(c, s, bytes.as_mut_ptr(), size) });
+    let reference = f.run(60);
+    let mut s2: fmi2FMUstate = ptr::null_mut();
+    f.ok(|c| unsafe { fmi2DeSerializeFMUstate(c, bytes.as_ptr(), size, &mut s2) });
+    // restore into a *different* instance
+    let g = Fmu::new(false);
+    g.ok(|c| unsafe { fmi2SetFMUstate(c, s2) });
+    assert_eq!(bits(&g.run(60)), bits(&reference));
+
+    // foreign or corrupted bytes are refused
+    let mut s3: fmi2FMUstate = ptr::null_mut();
+    let mut corrupt = bytes.clone();
+    corrupt[40] ^= 1;
+    f.refused("checksum", |c| unsafe {
+        fmi2DeSerializeFMUstate(c, corrupt.as_ptr(), size, &mut s3)
+    });
+    f.refused("bad magic", |c| unsafe {
+        fmi2DeSerializeFMUstate(c, [7 as c_char; 200].as_ptr(), 200, &mut s3)
+    });
+    f.refused("too short", |c| unsafe {
+        fmi2DeSerializeFMUstate(c, bytes.as_ptr(), 10, &mut s3)
+    });
+    f.refused("length mismatch", |c| unsafe {
+        fmi2DeSerializeFMUstate(c, bytes.as_ptr(), size - 8, &mut s3)
+    });
+    assert!(s3.is_null());
+    f.ok(|c| unsafe { fmi2FreeFMUstate(c, &mut s) });
+    f.ok(|c| unsafe { fmi2FreeFMUstate(c, &mut s2) });
+    assert!(s.is_null() && s2.is_null());
+    assert_eq!(f.step(0.01), fmi2OK);
+}
+
+#[test]
+fn reset_replays_a_run() {
+    let sets = [(VarId::Theta0, -0.3), (VarId::P0, 0.7), (VarId::Ixx, 0.009)];
+    let f = Fmu::initialized(&sets);
+    let a = f.run(100);
+    // SAFETY: live instance.
+    f.ok(|c| unsafe { fmi2Reset(c) });
+    assert_eq!(f.get_after_reset_default(), 7.5e-3);
+    f.ok(|c| unsafe { fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) });
+    for &(id, v) in &sets {
+        f.set(id, v).unwrap();
+    }
+    f.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
+    f.ok(|c| unsafe { fmi2ExitInitializationMode(c) });
+    assert_eq!(bits(&f.run(100)), bits(&a));
+}
+
+impl Fmu {
+    /// Ixx read in initialization mode after a reset (then back to Instantiated).
+    fn get_after_reset_default(&self) -> f64 {
+        // SAFETY: live instance.
+        self.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
+        let v = self.get(VarId::Ixx);
+        self.ok(|c| unsafe { fmi2Reset(c) });
+        v
+    }
+}
+
+#[test]
+fn fmu_equals_the_model_driven_directly() {
+    let f = Fmu::initialized(&[(VarId::Psi0, 3.0), (VarId::Q0, -2.0)]);
+    let mut m = Model::new(Params {
+        psi0: 3.0,
+        q0: -2.0,
+        ..Params::default()
+    })
+    .unwrap();
+    let y = f.run(300);
+    for (k, row) in y.iter().enumerate() {
+        m.set_u([(k as f64 * 0.1).sin(), 0.0, 0.3]).unwrap();
+        m.do_step(0.01).unwrap();
+        assert_eq!(
+            row.map(f64::to_bits),
+            m.outputs().map(f64::to_bits),
+            "step {k}"
+        );
+    }
+}
+
+#[test]
+fn two_instances_in_two_threads_are_independent_and_identical() {
+    let run = |phi0: f64| {
+        std::thread::spawn(move || {
+            let f = Fmu::initialized(&[(VarId::Phi0, phi0), (VarId::Iyy, 0.008)]);
+            bits(&f.run(500))
+        })
+    };
+    let (a, b, c) = (run(0.1), run(0.1), run(0.2));
+    let (a, b, c) = (a.join().unwrap(), b.join().unwrap(), c.join().unwrap());
+    assert_eq!(a, b);
+    assert_ne!(a, c);
+}
+
+#[test]
+fn logger_gets_env_format_and_categories() {
+    let f = Fmu::new(true);
+    {
+        let log = f.log.lock().unwrap();
+        assert_eq!(
+            log[0],
+            (
+                fmi2OK,
+                "logEvents".into(),
+                "%s".into(),
+                "instantiated".into()
+            )
+        );
+    }
+    // SAFETY (all blocks): live instance, valid category strings.
+    f.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
+    assert!(f
+        .log
+        .lock()
+        .unwrap()
+        .iter()
+        .any(|e| e.1 == "logCalls" && e.3 == "fmi2EnterInitializationMode"));
+    // all off: nothing more is logged, not even errors
+    f.ok(|c| unsafe { fmi2SetDebugLogging(c, 0, 0, ptr::null()) });
+    let n = f.log.lock().unwrap().len();
+    assert_eq!(
+        f.call(|c| unsafe { fmi2EnterInitializationMode(c) }),
+        fmi2Error
+    );
+    assert_eq!(f.log.lock().unwrap().len(), n);
+    // one category back on
+    let cat = CString::new("logStatusError").unwrap();
+    f.ok(|c| unsafe { fmi2SetDebugLogging(c, 1, 1, [cat.as_ptr()].as_ptr()) });
+    f.refused("fmi2EnterInitializationMode", |c| unsafe {
+        fmi2EnterInitializationMode(c)
+    });
+    let unknown = CString::new("logNonsense").unwrap();
+    f.refused("unknown log category", |c| unsafe {
+        fmi2SetDebugLogging(c, 1, 1, [unknown.as_ptr()].as_ptr())
+    });
+    // with loggingOn = false, errors are still explained, debug events are not
+    let g = Fmu::new(false);
+    assert!(g.log.lock().unwrap().is_empty());
+    g.refused("fmi2DoStep", |c| unsafe { fmi2DoStep(c, 0.0, 0.01, 1) });
+    for e in f
+        .log
+        .lock()
+        .unwrap()
+        .iter()
+        .chain(g.log.lock().unwrap().iter())
+    {
+        assert_eq!(e.2, "%s");
+    }
+}
+
+#[test]
+fn unsupported_functions_return_error_with_a_reason() {
+    let f = Fmu::initialized(&[]);
+    let mut st = 0;
+    let mut i = 0;
+    let mut b = 0;
+    let mut s: fmi2String = ptr::null();
+    // SAFETY (all blocks): the FMU reads none of the pointer arguments.
+    f.refused("providesDirectionalDerivative", |c| unsafe {
+        fmi2GetDirectionalDerivative(
+            c,
+            ptr::null(),
+            0,
+            ptr::null(),
+            0,
+            ptr::null(),
+            ptr::null_mut(),
+        )
+    });
+    f.refused("canInterpolateInputs", |c| unsafe {
+        fmi2SetRealInputDerivatives(c, ptr::null(), 0, ptr::null(), ptr::null())
+    });
+    f.refused("maxOutputDerivativeOrder", |c| unsafe {
+        fmi2GetRealOutputDerivatives(c, ptr::null(), 0, ptr::null(), ptr::null_mut())
+    });
+    f.refused("not supported", |c| unsafe { fmi2CancelStep(c) });
+    f.refused("not supported", |c| unsafe {
+        fmi2GetStatus(c, fmi2DoStepStatus, &mut st)
+    });
+    f.refused("not supported", |c| unsafe {
+        fmi2GetIntegerStatus(c, fmi2DoStepStatus, &mut i)
+    });
+    f.refused("not supported", |c| unsafe {
+        fmi2GetStringStatus(c, fmi2PendingStatus, &mut s)
+    });
+    f.refused("only fmi2Terminated", |c| unsafe {
+        fmi2GetBooleanStatus(c, fmi2DoStepStatus, &mut b)
+    });
+    f.ok(|c| unsafe { fmi2GetBooleanStatus(c, fmi2Terminated, &mut b) });
+    assert_eq!(b, fmi2False);
+    assert_eq!(f.step(0.01), fmi2OK);
+}

@@ -1,0 +1,44 @@
+//! Closed loop through the packaged FMU: PD and the PX4-style cascade from
+//! SPEC §4's nominal state settle (‖η‖ stays within max(2 %·‖η0‖, 0.5°) until
+//! the end of 10 s) in under 1.5 s.
+
+mod support;
+
+use rsddpg_controller::{Cascade, Controller, Pd};
+use rsddpg_harness::{Env, EnvSpec, Fmu, FmuEnv};
+
+fn settle(ctrl: &mut dyn Controller) -> f64 {
+    let fmu = Fmu::open(support::quadrotor_fmu()).unwrap();
+    let mut env = FmuEnv::new(&fmu, EnvSpec::quadrotor()).unwrap();
+    let mut obs = [0.0; 6];
+    let mut u = [0.0; 3];
+    env.reset(&support::nominal_x0(), &[], &mut obs).unwrap();
+    ctrl.reset();
+    let (mut t, mut e) = (vec![0.0], vec![norm3(&obs)]);
+    for _ in 0..1000 {
+        ctrl.act(&obs, &mut u);
+        env.step(&u, &mut obs).unwrap();
+        t.push(env.time());
+        e.push(norm3(&obs));
+    }
+    assert!((env.time() - 10.0).abs() < 1e-9);
+    support::settling_time(&t, &e, 0.5f64.to_radians()).expect("never settles")
+}
+
+fn norm3(obs: &[f64]) -> f64 {
+    (obs[0] * obs[0] + obs[1] * obs[1] + obs[2] * obs[2]).sqrt()
+}
+
+#[test]
+fn pd_settles_from_the_nominal_state_in_under_1_5_s() {
+    let ts = settle(&mut Pd::default());
+    eprintln!("PD settling time (nominal x0): {ts:.2} s");
+    assert!(ts < 1.5, "PD settles in {ts} s");
+}
+
+#[test]
+fn cascade_settles_from_the_nominal_state_in_under_1_5_s() {
+    let ts = settle(&mut Cascade::default());
+    eprintln!("cascade settling time (nominal x0): {ts:.2} s");
+    assert!(ts < 1.5, "cascade settles in {ts} s");
+}

@@ -1,0 +1,117 @@
+//! The control task's pieces that live outside the environment (SPEC §2,
+//! §4): the rewards, the observation scaling, and the settling time.
+//!
+//! For any environment the first half of the observation is taken as the
+//! "angles" η and the second half as the "rates" ω (for the quadrotor
+//! (φ, θ, ψ) and (p, q, r); for a 1-D double integrator position and
+//! velocity).
+
+use crate::config::{Config, RewardKind};
+
+/// ‖η‖ and ‖ω‖ of an observation.
+#[inline]
+pub fn error_norms(obs: &[f64]) -> (f64, f64) {
+    let h = obs.len() / 2;
+    let n = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    (n(&obs[..h]), n(&obs[h..]))
+}
+
+/// ‖η‖ of an observation.
+#[inline]
+pub fn angle_error(obs: &[f64]) -> f64 {
+    error_norms(obs).0
+}
+
+/// The reward for arriving at observation `obs` (SPEC §2):
+/// exponential w_η·exp(−k_η‖η‖) + w_ω·exp(−k_ω‖ω‖), or quadratic
+/// −(q_η‖η‖² + q_ω‖ω‖²).
+#[inline]
+pub fn reward(cfg: &Config, obs: &[f64]) -> f64 {
+    let (e, w) = error_norms(obs);
+    match cfg.reward {
+        RewardKind::Exponential => cfg.w_eta * (-cfg.k_eta * e).exp() + cfg.w_omega * (-cfg.k_omega * w).exp(),
+        RewardKind::Quadratic => -(cfg.q_eta * e * e + cfg.q_omega * w * w),
+    }
+}
+
+/// The network input: `obs / c` computed in f64 and rounded to f32, exactly
+/// as the controller crate's `Policy::act` does.
+#[inline]
+pub fn scale_obs(obs: &[f64], scale: &[f64], x: &mut [f32]) {
+    for ((xi, o), c) in x.iter_mut().zip(obs).zip(scale) {
+        *xi = (o / c) as f32;
+    }
+}
+
+/// Clips a command to [−1, 1], NaN to 0: the controller crate's rule for
+/// turning a policy output into a command (`Policy::act`).
+#[inline]
+pub fn clip_unit(x: f64) -> f64 {
+    if x.is_nan() {
+        0.0
+    } else {
+        x.clamp(-1.0, 1.0)
+    }
+}
+
+/// Settling time (SPEC §4) of a sampled trajectory of ‖η‖ at times
+/// 0, dt, 2dt, …: the first t after which ‖η‖ stays within
+/// max(0.02·‖η(0)‖, floor) until the end; `f64::INFINITY` if the last
+/// sample is outside.
+pub fn settling_time(eta_norm: &[f64], dt: f64, floor: f64) -> f64 {
+    let Some(&first) = eta_norm.first() else {
+        return f64::INFINITY;
+    };
+    let band = (0.02 * first).max(floor);
+    match eta_norm.iter().rposition(|&e| e > band) {
+        None => 0.0,
+        Some(i) if i + 1 == eta_norm.len() => f64::INFINITY,
+        Some(i) => (i + 1) as f64 * dt,
+    }
+}
+
+/// The median (mean of the middle two for an even count); NaN if empty.
+/// Infinite values (unsettled runs) sort last.
+pub fn median(values: &[f64]) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        let (a, b) = (v[n / 2 - 1], v[n / 2]);
+        if a == b { a } else { 0.5 * (a + b) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Preset;
+
+    #[test]
+    fn rewards_at_hover_and_away() {
+        let c = Preset::RsDdpg.config();
+        assert_eq!(reward(&c, &[0.0; 6]), 2.0);
+        let r = reward(&c, &[0.1, 0.0, 0.0, 0.0, 0.5, 0.0]);
+        assert!((r - ((-0.5f64).exp() + (-0.5f64).exp())).abs() < 1e-12);
+        let q = Preset::Td3.config();
+        assert_eq!(reward(&q, &[0.0; 6]), 0.0);
+        assert!((reward(&q, &[0.1, 0.0, 0.0, 0.0, 0.5, 0.0]) + (0.1 + 0.25)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn settling_by_hand() {
+        // Band max(0.02, 0.05) = 0.05: last sample above it is index 2 → t = 3·dt.
+        let e = [1.0, 0.5, 0.06, 0.04, 0.05, 0.01];
+        assert!((settling_time(&e, 0.1, 0.05) - 0.3).abs() < 1e-12);
+        assert_eq!(settling_time(&[1.0, 0.5, 0.2], 0.1, 0.05), f64::INFINITY);
+        assert_eq!(settling_time(&[0.01, 0.0], 0.1, 0.05), 0.0);
+        assert_eq!(median(&[3.0, f64::INFINITY, 1.0]), 3.0);
+        assert_eq!(median(&[1.0, 2.0]), 1.5);
+        assert_eq!(median(&[1.0, f64::INFINITY, f64::INFINITY, 2.0]), f64::INFINITY);
+    }
+}
