@@ -99,7 +99,11 @@ pub fn run(args: Args) -> Result<()> {
         if let Some(dir) = &args.out {
             summary.write_json(&dir.join(format!("{sc}.json")))?;
             write_runs_csv(&dir.join(format!("{sc}-runs.csv")), &results)?;
-            let traced: Vec<_> = results.iter().filter(|r| r.index < traces).cloned().collect();
+            let traced: Vec<_> = results
+                .iter()
+                .filter(|r| r.index < traces)
+                .cloned()
+                .collect();
             write_traces_csv(&dir.join(format!("{sc}-traces.csv")), &traced)?;
             let label = ctrl.name();
             let figs = scenario_figures(dir, sc, &[(label.as_str(), &results)])?;

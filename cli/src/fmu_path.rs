@@ -31,7 +31,10 @@ pub fn resolve(explicit: Option<&Path>) -> Result<PathBuf> {
             "no FMU at {DEFAULT_FMU}; build it in the rsddpg workspace with `cargo xtask fmu` or pass --fmu PATH"
         );
     };
-    eprintln!("{} is missing: building it with `cargo xtask fmu` ...", path.display());
+    eprintln!(
+        "{} is missing: building it with `cargo xtask fmu` ...",
+        path.display()
+    );
     let status = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()))
         .args(["xtask", "fmu"])
         .current_dir(&root)

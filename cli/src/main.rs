@@ -6,13 +6,21 @@
 
 use clap::{Parser, Subcommand};
 
-/// Shared by every subcommand that takes `--fmu`: `fmu_path::resolve(args.fmu.as_deref())`.
+mod bench;
 mod evaluate;
+/// Shared by every subcommand that takes `--fmu`: `fmu_path::resolve(args.fmu.as_deref())`.
 mod fmu_path;
+mod reproduce;
 mod simulate;
+mod sweep;
+mod train;
 
 #[derive(Parser)]
-#[command(name = "rsddpg", version, about = "Learned quadrotor attitude control through an FMI 2.0 FMU")]
+#[command(
+    name = "rsddpg",
+    version,
+    about = "Learned quadrotor attitude control through an FMI 2.0 FMU"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -26,13 +34,39 @@ enum Command {
     Simulate(simulate::Args),
     /// Evaluate a controller on a SPEC §4 scenario through the FMU
     Evaluate(evaluate::Args),
+    /// Inertia-uncertainty grid: Monte Carlo per (Ixx = Iyy, Izz) scale → CSV + heatmap
+    Sweep(sweep::Args),
+    /// Train every preset × seed, evaluate everything, write results/ (figures, REPORT.md)
+    Reproduce(reproduce::Args),
+    /// Train RS-DDPG / DDPG / TD3 (a preset) through the FMU into a run folder
+    Train(train::Args),
+    /// Benchmarks (`bench train`: updates/s, FLOPs, GFLOP/s, env steps/s)
+    Bench(bench::Args),
 }
 
 fn main() {
-    let cli = Cli::parse();
+    let cli = Cli::try_parse().unwrap_or_else(|e| {
+        use clap::error::ErrorKind;
+        if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion)
+            || matches!(
+                e.kind(),
+                ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            )
+        {
+            e.exit();
+        }
+        // Bad arguments: clap's first line only ("error: ..."), no usage block.
+        let text = e.render().to_string();
+        eprintln!("{}", text.lines().next().unwrap_or("error: bad arguments"));
+        std::process::exit(2);
+    });
     let result: anyhow::Result<()> = match cli.command {
         Command::Simulate(args) => simulate::run(args),
         Command::Evaluate(args) => evaluate::run(args),
+        Command::Sweep(args) => sweep::run(args),
+        Command::Reproduce(args) => reproduce::run(args),
+        Command::Train(args) => train::run(args),
+        Command::Bench(args) => bench::run(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

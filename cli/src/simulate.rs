@@ -35,10 +35,10 @@ pub struct Args {
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
     /// Stop time, s [default: the FMU's DefaultExperiment stopTime, else 10]
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub t_end: Option<f64>,
     /// Communication step, s [default: the FMU's DefaultExperiment stepSize, else 0.01]
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub dt: Option<f64>,
     /// The trace CSV to write (the sidecar goes beside it, .json)
     #[arg(long, value_name = "TRACE.csv")]
@@ -93,7 +93,10 @@ pub fn run(args: Args) -> Result<()> {
         bail!("--dt must be a positive number of seconds, got {}", opts.dt);
     }
     if !(opts.t_end >= 0.0 && opts.t_end.is_finite()) {
-        bail!("--t-end must be a non-negative number of seconds, got {}", opts.t_end);
+        bail!(
+            "--t-end must be a non-negative number of seconds, got {}",
+            opts.t_end
+        );
     }
     opts.start_values = start_values;
     opts.input = input;
@@ -120,7 +123,9 @@ pub fn run(args: Args) -> Result<()> {
         .with_context(|| format!("simulating {}", path.display()))?;
     trace.meta.insert(
         "controller".into(),
-        controller_name.map(Into::into).unwrap_or(serde_json::Value::Null),
+        controller_name
+            .map(Into::into)
+            .unwrap_or(serde_json::Value::Null),
     );
     trace.meta.insert(
         "input".into(),

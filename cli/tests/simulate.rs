@@ -5,10 +5,16 @@ use std::path::PathBuf;
 use std::process::{Command, Output};
 
 fn fmu() -> PathBuf {
-    let p = std::env::var_os("RSDDPG_FMU").map(PathBuf::from).unwrap_or_else(|| {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/QuadrotorAttitude.fmu")
-    });
-    assert!(p.is_file(), "{} missing: run `cargo xtask fmu`", p.display());
+    let p = std::env::var_os("RSDDPG_FMU")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/QuadrotorAttitude.fmu")
+        });
+    assert!(
+        p.is_file(),
+        "{} missing: run `cargo xtask fmu`",
+        p.display()
+    );
     p
 }
 
@@ -37,8 +43,16 @@ fn pd_trace_and_sidecar() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("sub/pd.csv");
     let o = rsddpg(&[
-        "--controller", "pd", "--set", "phi0=0.5235987755982988", "--set", "theta0=-0.3490658503988659",
-        "--set", "psi0=0.7853981633974483", "--out", out.to_str().unwrap(),
+        "--controller",
+        "pd",
+        "--set",
+        "phi0=0.5235987755982988",
+        "--set",
+        "theta0=-0.3490658503988659",
+        "--set",
+        "psi0=0.7853981633974483",
+        "--out",
+        out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (header, rows) = csv(&out);
@@ -49,11 +63,15 @@ fn pd_trace_and_sidecar() {
     assert_eq!(rows.len(), 1001);
     assert_eq!(rows[0][0], 0.0);
     assert_eq!(rows[1000][0], 10.0);
-    assert_eq!(rows[0][1], 0.5235987755982987, "phi0 read back (wrapped) at t = 0");
+    assert_eq!(
+        rows[0][1], 0.5235987755982987,
+        "phi0 read back (wrapped) at t = 0"
+    );
     assert_eq!(rows[0][10], -1.0, "PD saturates u_x at the start");
     assert!(rows[1000][1].abs() < 1e-6, "settled");
     let side: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("sub/pd.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("sub/pd.json")).unwrap())
+            .unwrap();
     assert!(side["guid"].as_str().unwrap().starts_with('{'));
     assert_eq!(side["units"]["phi"], "rad");
     assert_eq!(side["units"]["tau_x"], "N.m");
@@ -69,8 +87,16 @@ fn controller_with_a_disturbance_table() {
     std::fs::write(&input, "time,d_x\n0,0\n1.005,0.5\n1.5,0\n").unwrap();
     let out = dir.path().join("t.csv");
     let o = rsddpg(&[
-        "--controller", "cascade", "--input", input.to_str().unwrap(), "--t-end", "3", "--dt", "0.005",
-        "--out", out.to_str().unwrap(),
+        "--controller",
+        "cascade",
+        "--input",
+        input.to_str().unwrap(),
+        "--t-end",
+        "3",
+        "--dt",
+        "0.005",
+        "--out",
+        out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (header, rows) = csv(&out);
@@ -81,7 +107,10 @@ fn controller_with_a_disturbance_table() {
     assert_eq!(rows[200][dx], 0.0);
     let peak = rows.iter().map(|r| r[phi].abs()).fold(0.0, f64::max);
     assert!(peak > 1e-3, "the disturbance moves the vehicle");
-    assert!(rows[600][phi].abs() < peak / 10.0, "and the cascade brings it back");
+    assert!(
+        rows[600][phi].abs() < peak / 10.0,
+        "and the cascade brings it back"
+    );
 }
 
 fn one_line_error(args: &[&str], needle: &str) {
@@ -99,30 +128,60 @@ fn bad_arguments_give_one_line_errors() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x.csv");
     let out = out.to_str().unwrap();
-    one_line_error(&["--set", "nope=1", "--out", out], "unknown variable 'nope'");
+    one_line_error(
+        &["--set", "nope=1", "--out", out],
+        "unknown variable 'nope'",
+    );
     one_line_error(&["--set", "Ixx", "--out", out], "NAME=VALUE");
     one_line_error(&["--set", "Ixx=abc", "--out", out], "not a finite number");
     one_line_error(&["--set", "Ixx=-1", "--out", out], "Ixx");
     one_line_error(&["--set", "phi=1", "--out", out], "cannot set 'phi'");
-    one_line_error(&["--set", "disturbance_mode=1.5", "--out", out], "disturbance_mode");
+    one_line_error(
+        &["--set", "disturbance_mode=1.5", "--out", out],
+        "disturbance_mode",
+    );
     one_line_error(&["--dt", "0", "--out", out], "--dt");
     one_line_error(&["--t-end", "-1", "--out", out], "--t-end");
-    one_line_error(&["--controller", "/nonexistent/policy.json", "--out", out], "policy");
-    one_line_error(&["--input", "/nonexistent/in.csv", "--out", out], "/nonexistent/in.csv");
+    one_line_error(
+        &["--controller", "/nonexistent/policy.json", "--out", out],
+        "policy",
+    );
+    one_line_error(
+        &["--input", "/nonexistent/in.csv", "--out", out],
+        "/nonexistent/in.csv",
+    );
     let table = dir.path().join("u.csv");
     std::fs::write(&table, "time,u_x\n0,0.5\n").unwrap();
     one_line_error(
-        &["--controller", "pd", "--input", table.to_str().unwrap(), "--out", out],
+        &[
+            "--controller",
+            "pd",
+            "--input",
+            table.to_str().unwrap(),
+            "--out",
+            out,
+        ],
         "both the controller and the input table",
     );
     std::fs::write(&table, "time,phi\n0,0.5\n").unwrap();
-    one_line_error(&["--input", table.to_str().unwrap(), "--out", out], "neither an input");
+    one_line_error(
+        &["--input", table.to_str().unwrap(), "--out", out],
+        "neither an input",
+    );
     std::fs::write(&table, "t,u_x\n0,0.5\n").unwrap();
-    one_line_error(&["--input", table.to_str().unwrap(), "--out", out], "'time'");
+    one_line_error(
+        &["--input", table.to_str().unwrap(), "--out", out],
+        "'time'",
+    );
     std::fs::write(&table, "time,u_x\n0,0.5\n1,x\n").unwrap();
-    one_line_error(&["--input", table.to_str().unwrap(), "--out", out], "not a number");
+    one_line_error(
+        &["--input", table.to_str().unwrap(), "--out", out],
+        "not a number",
+    );
     std::fs::write(&table, "time,u_x\n1,0.5\n0,x\n").unwrap();
     one_line_error(&["--input", table.to_str().unwrap(), "--out", out], "");
+    one_line_error(&["--no-such-flag", "--out", out], "--no-such-flag");
+    one_line_error(&["--dt", "abc", "--out", out], "abc");
     let o = Command::new(env!("CARGO_BIN_EXE_rsddpg"))
         .args(["simulate", "--fmu", "/nonexistent.fmu", "--out", out])
         .output()

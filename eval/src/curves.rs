@@ -46,7 +46,10 @@ impl Curve {
             col("eval_settling_time"),
         );
         if ep.is_none() {
-            return Err(EvalError::Invalid(format!("{}: no episode column", path.display())));
+            return Err(EvalError::Invalid(format!(
+                "{}: no episode column",
+                path.display()
+            )));
         }
         let mut c = Curve::default();
         for rec in r.records() {
@@ -73,7 +76,12 @@ impl Curve {
     /// The best evaluation return of the run (the trainer's selection
     /// criterion), if it evaluated at all.
     pub fn best_eval_return(&self) -> Option<f64> {
-        self.eval_return.iter().flatten().copied().filter(|v| v.is_finite()).reduce(f64::max)
+        self.eval_return
+            .iter()
+            .flatten()
+            .copied()
+            .filter(|v| v.is_finite())
+            .reduce(f64::max)
     }
 
     /// The (episode, value) points of one column that have a value.
@@ -109,7 +117,9 @@ pub enum CurveColumn {
 /// a value: (episode, mean, min, max).
 pub fn band(curves: &[Curve], column: CurveColumn) -> Vec<(f64, f64, f64, f64)> {
     let series: Vec<Vec<(f64, f64)>> = curves.iter().map(|c| c.points(column)).collect();
-    let Some(first) = series.first() else { return Vec::new() };
+    let Some(first) = series.first() else {
+        return Vec::new();
+    };
     first
         .iter()
         .filter_map(|(e, _)| {
@@ -159,12 +169,18 @@ mod tests {
         .unwrap();
         let c = Curve::read(&p).unwrap();
         assert_eq!(c.episode.len(), 3);
-        assert_eq!(c.points(CurveColumn::EvalReturn), vec![(9.0, 100.0), (19.0, 300.0)]);
+        assert_eq!(
+            c.points(CurveColumn::EvalReturn),
+            vec![(9.0, 100.0), (19.0, 300.0)]
+        );
         assert_eq!(c.best_eval_return(), Some(300.0));
         let mut c2 = c.clone();
         c2.eval_return = vec![None, Some(50.0), Some(500.0)];
         let b = band(&[c, c2], CurveColumn::EvalReturn);
-        assert_eq!(b, vec![(9.0, 75.0, 50.0, 100.0), (19.0, 400.0, 300.0, 500.0)]);
+        assert_eq!(
+            b,
+            vec![(9.0, 75.0, 50.0, 100.0), (19.0, 400.0, 300.0, 500.0)]
+        );
     }
 
     #[test]
@@ -174,6 +190,9 @@ mod tests {
         std::fs::write(&p, "episode,train_return\n0,1\n1,2\n").unwrap();
         let c = Curve::read(&p).unwrap();
         assert_eq!(c.best_eval_return(), None);
-        assert_eq!(smooth(&c.points(CurveColumn::TrainReturn), 2), vec![(0.0, 1.0), (1.0, 1.5)]);
+        assert_eq!(
+            smooth(&c.points(CurveColumn::TrainReturn), 2),
+            vec![(0.0, 1.0), (1.0, 1.5)]
+        );
     }
 }

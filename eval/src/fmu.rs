@@ -44,7 +44,12 @@ impl Env for FmuPlant {
     fn dt(&self) -> f64 {
         self.env.dt()
     }
-    fn reset(&mut self, x0: &[f64], params: &[(&str, f64)], obs: &mut [f64]) -> Result<(), Self::Error> {
+    fn reset(
+        &mut self,
+        x0: &[f64],
+        params: &[(&str, f64)],
+        obs: &mut [f64],
+    ) -> Result<(), Self::Error> {
         self.env.reset(x0, params, obs)
     }
     fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Result<(), Self::Error> {

@@ -14,6 +14,7 @@
 //! - [`curves`]: reading training runs (`curve.csv`, `config.json`).
 //! - [`figures`]: the scenario figures (Figs 3–11) from results.
 //! - [`plot`]: the figure building blocks as PNG, drawn with a vendored font.
+//! - [`pipeline`]: the evaluation half of `rsddpg reproduce`.
 //! - [`report`]: `REPORT.md`, generated from a results folder.
 //! - [`fmu`]: the QuadrotorAttitude FMU as a [`runner::Plant`].
 //! - [`testenv`]: a small pure-Rust stand-in plant for tests.
@@ -27,6 +28,7 @@ pub mod curves;
 pub mod figures;
 pub mod fmu;
 pub mod metrics;
+pub mod pipeline;
 pub mod plot;
 pub mod report;
 pub mod runner;
@@ -36,9 +38,11 @@ pub mod summary;
 pub mod sweep;
 pub mod testenv;
 
-pub use metrics::RunMetrics;
 pub use fmu::FmuPlant;
-pub use runner::{run_all, run_episode, ControllerSource, EpisodeOptions, Plant, RunResult, RunSpec, Trace};
+pub use metrics::RunMetrics;
+pub use runner::{
+    run_all, run_episode, ControllerSource, EpisodeOptions, Plant, RunResult, RunSpec, Trace,
+};
 pub use scenario::{Scenario, ScenarioOptions, ScenarioPlan};
 pub use summary::Summary;
 

@@ -150,7 +150,7 @@ pub struct RunMetrics {
     pub settling_time: Option<f64>,
     /// t_s with the 2° floor, s.
     pub settling_time_2deg: Option<f64>,
-    /// Per-axis t_s (φ, θ, ψ) with the 0.5° floor, s.
+    /// Per-axis t_s (φ, θ, ψ) with the scenario's floor, s.
     pub settling_time_axis: [Option<f64>; 3],
     /// Per-axis overshoot in % of |x_i(0)| (`None` where x_i(0) = 0).
     pub overshoot: [Option<f64>; 3],
@@ -174,16 +174,21 @@ impl RunMetrics {
     /// Computes every metric of one record: `t` (n+1 samples), `eta` (n+1
     /// attitude errors), `u` (n commands); the settling times are measured
     /// on the samples with `t ≤ settle_until` (the whole record when it is
-    /// ∞), the RMS and peak "after" on `t ≥ window_from`.
+    /// ∞), the RMS and peak "after" on `t ≥ window_from`; the per-axis
+    /// settling times use `axis_floor`.
     pub fn compute(
         t: &[f64],
         eta: &[[f64; 3]],
         u: &[[f64; 3]],
         settle_until: f64,
         window_from: f64,
+        axis_floor: f64,
     ) -> Self {
         let finite = eta.iter().flatten().all(|v| v.is_finite());
-        let m = t.iter().take_while(|tk| **tk <= settle_until + 1e-9).count();
+        let m = t
+            .iter()
+            .take_while(|tk| **tk <= settle_until + 1e-9)
+            .count();
         let (ts, es) = (&t[..m], &eta[..m]);
         let axis = |i: usize| -> Vec<f64> { es.iter().map(|e| e[i]).collect() };
         let axes = [axis(0), axis(1), axis(2)];
@@ -195,7 +200,7 @@ impl RunMetrics {
             settling_time: guard(settling_time(ts, es, FLOOR_NOMINAL)),
             settling_time_2deg: guard(settling_time(ts, es, FLOOR_NOISY)),
             settling_time_axis: [0, 1, 2]
-                .map(|i| guard(settling_time_axis(ts, &axes[i], FLOOR_NOMINAL))),
+                .map(|i| guard(settling_time_axis(ts, &axes[i], axis_floor))),
             overshoot: [0, 1, 2].map(|i| overshoot_percent(&axes[i])),
             iae: iae(t, eta),
             itae: itae(t, eta),
@@ -316,7 +321,15 @@ mod tests {
         let t = grid(11, 1.0);
         // ‖η‖ = 3 before t = 5, then alternating 3/4-4-5 norms.
         let eta: Vec<[f64; 3]> = (0..11)
-            .map(|k| if k < 5 { [3.0, 0.0, 0.0] } else if k % 2 == 0 { [0.0, 3.0, 4.0] } else { [1.0, 0.0, 0.0] })
+            .map(|k| {
+                if k < 5 {
+                    [3.0, 0.0, 0.0]
+                } else if k % 2 == 0 {
+                    [0.0, 3.0, 4.0]
+                } else {
+                    [1.0, 0.0, 0.0]
+                }
+            })
             .collect();
         // Window 5..10: norms 1, 5, 1, 5, 1, 5 → mean square 13.
         let (rms, peak) = rms_peak_window(&t, &eta, 5.0, 10.0).unwrap();
@@ -336,7 +349,7 @@ mod tests {
             })
             .collect();
         let u = vec![[0.5, 0.0, 0.0]; 1000];
-        let m = RunMetrics::compute(&t, &eta, &u, f64::INFINITY, 5.0);
+        let m = RunMetrics::compute(&t, &eta, &u, f64::INFINITY, 5.0, FLOOR_NOMINAL);
         // ‖η0‖ = 0.583 rad: band = max(0.02·0.583, 0.5°) = 0.0117 rad, so
         // e^{−3t} ≤ 0.02 at t = ln(50)/3 = 1.304 s; with the 2° floor
         // (0.0349 rad) e^{−3t} ≤ 0.0599 at t = 0.938 s.
@@ -353,7 +366,7 @@ mod tests {
         assert!(m.finite);
         // Settling measured only up to 1 s: at 1 s the error (0.029 rad)
         // is still outside the band, so it never settles in that window.
-        let m1 = RunMetrics::compute(&t, &eta, &u, 1.0, 5.0);
+        let m1 = RunMetrics::compute(&t, &eta, &u, 1.0, 5.0, FLOOR_NOMINAL);
         assert_eq!(m1.settling_time, None);
     }
 
@@ -361,7 +374,7 @@ mod tests {
     fn a_diverging_run_never_settles() {
         let t = grid(3, 0.01);
         let eta = [[0.1, 0.0, 0.0], [f64::NAN, 0.0, 0.0], [0.0, 0.0, 0.0]];
-        let m = RunMetrics::compute(&t, &eta, &[[0.0; 3]; 2], f64::INFINITY, 0.0);
+        let m = RunMetrics::compute(&t, &eta, &[[0.0; 3]; 2], f64::INFINITY, 0.0, FLOOR_NOMINAL);
         assert!(!m.finite);
         assert_eq!(m.settling_time, None);
         assert!(!m.success());

@@ -54,7 +54,9 @@ pub fn init_font() -> Result<(), EvalError> {
     if ok {
         Ok(())
     } else {
-        Err(EvalError::Invalid("the vendored font DejaVuSans.ttf does not load".into()))
+        Err(EvalError::Invalid(
+            "the vendored font DejaVuSans.ttf does not load".into(),
+        ))
     }
 }
 
@@ -186,7 +188,9 @@ fn ensure_parent(path: &Path) -> Result<(), EvalError> {
 }
 
 fn finite_points(p: &[(f64, f64)]) -> impl Iterator<Item = (f64, f64)> + '_ {
-    p.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite())
+    p.iter()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
 }
 
 fn x_extent(panels: &[Panel]) -> (f64, f64) {
@@ -228,7 +232,12 @@ fn y_values(panel: &Panel) -> Vec<f64> {
         .flat_map(|s| finite_points(&s.points).map(|p| p.1))
         .collect();
     for b in &panel.bands {
-        v.extend(b.points.iter().flat_map(|p| [p.1, p.2]).filter(|y| y.is_finite()));
+        v.extend(
+            b.points
+                .iter()
+                .flat_map(|p| [p.1, p.2])
+                .filter(|y| y.is_finite()),
+        );
     }
     v.extend(panel.hlines.iter().map(|h| h.0));
     v
@@ -313,20 +322,25 @@ where
         pts.extend(b.points.iter().rev().map(|p| (p.0, clip(p.1))));
         pts.retain(|p| p.0.is_finite() && p.1.is_finite());
         chart
-            .draw_series(std::iter::once(Polygon::new(pts, b.color.mix(0.2).filled())))
+            .draw_series(std::iter::once(Polygon::new(
+                pts,
+                b.color.mix(0.2).filled(),
+            )))
             .map_err(e)?;
     }
     let mut legend = false;
     for s in &panel.series {
         let style = s.color.mix(s.alpha).stroke_width(s.width);
-        let pts: Vec<(f64, f64)> = finite_points(&s.points).map(|(x, y)| (x, clip(y))).collect();
+        let pts: Vec<(f64, f64)> = finite_points(&s.points)
+            .map(|(x, y)| (x, clip(y)))
+            .collect();
         let drawn = chart.draw_series(LineSeries::new(pts, style)).map_err(e)?;
         if let Some(l) = &s.label {
             legend = true;
             let c = s.color;
-            drawn
-                .label(l.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(3)));
+            drawn.label(l.clone()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(3))
+            });
         }
     }
     for (i, (yv, label)) in panel.hlines.iter().enumerate() {
@@ -336,16 +350,27 @@ where
         let c = [BLACK, RGBColor(120, 120, 120), RED][i % 3];
         let seg = dashes((x.start, *yv), (x.end, *yv), 60);
         chart
-            .draw_series(seg.into_iter().map(move |s| PathElement::new(s, c.stroke_width(1))))
+            .draw_series(
+                seg.into_iter()
+                    .map(move |s| PathElement::new(s, c.stroke_width(1))),
+            )
             .map_err(e)?
             .label(label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 8, y), (x + 14, y), (x + 22, y)], c.stroke_width(1)));
+            .legend(move |(x, y)| {
+                PathElement::new(
+                    vec![(x, y), (x + 8, y), (x + 14, y), (x + 22, y)],
+                    c.stroke_width(1),
+                )
+            });
         legend = true;
     }
     for (xv, label) in &panel.vlines {
         let seg = dashes_v(*xv, ylo, yhi, 30);
         chart
-            .draw_series(seg.into_iter().map(|s| PathElement::new(s, BLACK.stroke_width(1))))
+            .draw_series(
+                seg.into_iter()
+                    .map(|s| PathElement::new(s, BLACK.stroke_width(1))),
+            )
             .map_err(e)?
             .label(label.clone())
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], BLACK.stroke_width(1)));
@@ -354,7 +379,12 @@ where
     if legend {
         chart
             .configure_series_labels()
-            .position(panel.legend.clone().unwrap_or(SeriesLabelPosition::UpperRight))
+            .position(
+                panel
+                    .legend
+                    .clone()
+                    .unwrap_or(SeriesLabelPosition::UpperRight),
+            )
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(160, 160, 160))
             .label_font((FONT, 14))
@@ -413,7 +443,10 @@ pub fn fig_traces(
         TraceKind::Angles => (["roll φ", "pitch θ", "yaw ψ"], "deg"),
         TraceKind::Rates => (["roll rate p", "pitch rate q", "yaw rate r"], "deg/s"),
         TraceKind::Torques => (["torque τx", "torque τy", "torque τz"], "N·m"),
-        TraceKind::Commands => (["command u_x", "command u_y", "command u_z"], "1 (full authority)"),
+        TraceKind::Commands => (
+            ["command u_x", "command u_y", "command u_z"],
+            "1 (full authority)",
+        ),
     };
     let panels = (0..3)
         .map(|i| Panel {
@@ -434,8 +467,18 @@ pub fn fig_traces(
 /// One channel of a trace as (t, value) in the figure's units.
 pub fn trace_channel(tr: &Trace, kind: TraceKind, i: usize) -> Vec<(f64, f64)> {
     match kind {
-        TraceKind::Angles => tr.t.iter().zip(&tr.obs).map(|(t, o)| (*t, o[i] * DEG)).collect(),
-        TraceKind::Rates => tr.t.iter().zip(&tr.obs).map(|(t, o)| (*t, o[i + 3] * DEG)).collect(),
+        TraceKind::Angles => {
+            tr.t.iter()
+                .zip(&tr.obs)
+                .map(|(t, o)| (*t, o[i] * DEG))
+                .collect()
+        }
+        TraceKind::Rates => {
+            tr.t.iter()
+                .zip(&tr.obs)
+                .map(|(t, o)| (*t, o[i + 3] * DEG))
+                .collect()
+        }
         TraceKind::Torques => tr.t.iter().zip(&tr.tau).map(|(t, v)| (*t, v[i])).collect(),
         TraceKind::Commands => tr.t.iter().zip(&tr.u).map(|(t, v)| (*t, v[i])).collect(),
     }
@@ -443,16 +486,24 @@ pub fn trace_channel(tr: &Trace, kind: TraceKind, i: usize) -> Vec<(f64, f64)> {
 
 /// ‖η(t)‖ in degrees (floored at 1e-4° so it fits a log axis).
 pub fn eta_norm_deg(tr: &Trace) -> Vec<(f64, f64)> {
-    tr.t
-        .iter()
+    tr.t.iter()
         .zip(&tr.obs)
-        .map(|(t, o)| (*t, ((o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt() * DEG).max(1e-4)))
+        .map(|(t, o)| {
+            (
+                *t,
+                ((o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt() * DEG).max(1e-4),
+            )
+        })
         .collect()
 }
 
 /// The Monte Carlo overlay (Fig 6): ‖η(t)‖ of every run on a log axis, one
 /// panel per controller, with the 0.5° and 2° floors.
-pub fn fig_monte_carlo(path: &Path, title: &str, groups: &[(&str, Vec<&Trace>)]) -> Result<(), EvalError> {
+pub fn fig_monte_carlo(
+    path: &Path,
+    title: &str,
+    groups: &[(&str, Vec<&Trace>)],
+) -> Result<(), EvalError> {
     let panels = groups
         .iter()
         .enumerate()
@@ -549,7 +600,11 @@ pub fn quadratic_reward(preset: &str) -> bool {
 /// exponential reward on a linear axis, the quadratic penalty as a cost on
 /// a log axis), and the reward-independent evaluation success rate; mean
 /// over seeds with the min–max band.
-pub fn fig_learning_curves(path: &Path, title: &str, presets: &[(&str, Vec<Curve>)]) -> Result<(), EvalError> {
+pub fn fig_learning_curves(
+    path: &Path,
+    title: &str,
+    presets: &[(&str, Vec<Curve>)],
+) -> Result<(), EvalError> {
     let mut exp = Panel {
         title: "evaluation return, exponential reward (max 2000)".into(),
         y_label: "return".into(),
@@ -579,26 +634,39 @@ pub fn fig_learning_curves(path: &Path, title: &str, presets: &[(&str, Vec<Curve
         let c = color(j);
         let label = format!("{preset} ({} seeds)", curves.len());
         let b = band(curves, CurveColumn::EvalReturn);
-        let target = if quadratic_reward(preset) { &mut quad } else { &mut exp };
+        let target = if quadratic_reward(preset) {
+            &mut quad
+        } else {
+            &mut exp
+        };
         let sign = if quadratic_reward(preset) { -1.0 } else { 1.0 };
         let fix = |v: f64| if sign < 0.0 { (-v).max(1e-3) } else { v };
-        let (lo_hi, mean): (Vec<(f64, f64, f64)>, Vec<(f64, f64)>) = b
+        let lo_hi: Vec<(f64, f64, f64)> = b
             .iter()
-            .map(|(e, m, lo, hi)| {
+            .map(|(e, _, lo, hi)| {
                 let (a, z) = (fix(*lo), fix(*hi));
-                ((*e, a.min(z), a.max(z)), (*e, fix(*m)))
+                (*e, a.min(z), a.max(z))
             })
-            .unzip();
-        target.bands.push(Band { points: lo_hi, color: c });
+            .collect();
+        let mean: Vec<(f64, f64)> = b.iter().map(|(e, m, ..)| (*e, fix(*m))).collect();
+        target.bands.push(Band {
+            points: lo_hi,
+            color: c,
+        });
         target.series.push(Series::new(label.clone(), mean, c));
         let s = band(curves, CurveColumn::EvalSuccess);
         success.bands.push(Band {
-            points: s.iter().map(|(e, _, lo, hi)| (*e, 100.0 * lo, 100.0 * hi)).collect(),
+            points: s
+                .iter()
+                .map(|(e, _, lo, hi)| (*e, 100.0 * lo, 100.0 * hi))
+                .collect(),
             color: c,
         });
-        success
-            .series
-            .push(Series::new(label.clone(), s.iter().map(|(e, m, ..)| (*e, 100.0 * m)).collect(), c));
+        success.series.push(Series::new(
+            label.clone(),
+            s.iter().map(|(e, m, ..)| (*e, 100.0 * m)).collect(),
+            c,
+        ));
         if !quadratic_reward(preset) {
             let tb: Vec<(f64, f64)> = band(curves, CurveColumn::TrainReturn)
                 .iter()
@@ -640,7 +708,11 @@ pub struct Heatmap {
 fn ramp(f: f64) -> RGBColor {
     // red → yellow → green
     let f = f.clamp(0.0, 1.0);
-    let (r, g) = if f < 0.5 { (1.0, 2.0 * f) } else { (2.0 * (1.0 - f), 1.0) };
+    let (r, g) = if f < 0.5 {
+        (1.0, 2.0 * f)
+    } else {
+        (2.0 * (1.0 - f), 1.0)
+    };
     RGBColor((60.0 + 190.0 * r) as u8, (60.0 + 170.0 * g) as u8, 70)
 }
 
@@ -710,7 +782,10 @@ pub fn heatmaps(path: &Path, title: &str, maps: &[Heatmap]) -> Result<(), EvalEr
                 };
                 let (x, y) = (c as f64, r as f64);
                 chart
-                    .draw_series(std::iter::once(Rectangle::new([(x, y), (x + 1.0, y + 1.0)], fill.filled())))
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(x, y), (x + 1.0, y + 1.0)],
+                        fill.filled(),
+                    )))
                     .map_err(|e| pe(e.to_string()))?;
                 chart
                     .draw_series(std::iter::once(Rectangle::new(
@@ -718,14 +793,18 @@ pub fn heatmaps(path: &Path, title: &str, maps: &[Heatmap]) -> Result<(), EvalEr
                         WHITE.stroke_width(2),
                     )))
                     .map_err(|e| pe(e.to_string()))?;
-                let style = TextStyle::from((FONT, 15).into_font())
-                    .color(&BLACK)
-                    .pos(plotters::style::text_anchor::Pos::new(
+                let style = TextStyle::from((FONT, 15).into_font()).color(&BLACK).pos(
+                    plotters::style::text_anchor::Pos::new(
                         plotters::style::text_anchor::HPos::Center,
                         plotters::style::text_anchor::VPos::Center,
-                    ));
+                    ),
+                );
                 chart
-                    .draw_series(std::iter::once(Text::new((m.format)(*v), (x + 0.5, y + 0.5), style)))
+                    .draw_series(std::iter::once(Text::new(
+                        (m.format)(*v),
+                        (x + 0.5, y + 0.5),
+                        style,
+                    )))
                     .map_err(|e| pe(e.to_string()))?;
             }
         }
@@ -735,7 +814,11 @@ pub fn heatmaps(path: &Path, title: &str, maps: &[Heatmap]) -> Result<(), EvalEr
 
 /// A histogram of settling times per controller (never-settled runs in
 /// the last bin, labelled in the legend).
-pub fn fig_settling_histogram(path: &Path, title: &str, groups: &[(&str, Vec<Option<f64>>)]) -> Result<(), EvalError> {
+pub fn fig_settling_histogram(
+    path: &Path,
+    title: &str,
+    groups: &[(&str, Vec<Option<f64>>)],
+) -> Result<(), EvalError> {
     let bin = 0.05;
     let t_max = 3.5;
     let nb = (t_max / bin) as usize;
@@ -761,7 +844,10 @@ pub fn fig_settling_histogram(path: &Path, title: &str, groups: &[(&str, Vec<Opt
             }
             pts.push((t_max, 0.0));
             Series::new(
-                format!("{label} ({never} of {} beyond {t_max} s or never)", ts.len()),
+                format!(
+                    "{label} ({never} of {} beyond {t_max} s or never)",
+                    ts.len()
+                ),
                 pts,
                 color(j),
             )
@@ -789,11 +875,24 @@ mod tests {
             .iter()
             .map(|tk| {
                 let d = (-k * tk).exp();
-                [0.5 * d, -0.3 * d * (3.0 * tk).cos(), 0.7 * d, -k * 0.5 * d, 0.1, 0.0]
+                [
+                    0.5 * d,
+                    -0.3 * d * (3.0 * tk).cos(),
+                    0.7 * d,
+                    -k * 0.5 * d,
+                    0.1,
+                    0.0,
+                ]
             })
             .collect();
-        let u = t[..500].iter().map(|tk| [-(tk * 2.0).cos(), 0.2, 0.0]).collect();
-        let tau = t[..500].iter().map(|tk| [0.2 * (tk * 2.0).sin(), 0.0, -0.05]).collect();
+        let u = t[..500]
+            .iter()
+            .map(|tk| [-(tk * 2.0).cos(), 0.2, 0.0])
+            .collect();
+        let tau = t[..500]
+            .iter()
+            .map(|tk| [0.2 * (tk * 2.0).sin(), 0.0, -0.05])
+            .collect();
         Trace { t, obs, u, tau }
     }
 
@@ -819,19 +918,49 @@ mod tests {
         let (_keep, dir) = out_dir();
         let (a, b) = (trace(3.0), trace(5.0));
         let p = dir.join("angles.png");
-        fig_traces(&p, "Nominal: angles", TraceKind::Angles, &[("pd", &a), ("cascade", &b)], Some((1.0, "onset"))).unwrap();
+        fig_traces(
+            &p,
+            "Nominal: angles",
+            TraceKind::Angles,
+            &[("pd", &a), ("cascade", &b)],
+            Some((1.0, "onset")),
+        )
+        .unwrap();
         assert!(is_png(&p));
         let p = dir.join("tau.png");
-        fig_traces(&p, "Nominal: torques", TraceKind::Torques, &[("pd", &a)], None).unwrap();
+        fig_traces(
+            &p,
+            "Nominal: torques",
+            TraceKind::Torques,
+            &[("pd", &a)],
+            None,
+        )
+        .unwrap();
         let p = dir.join("cases.png");
-        fig_norm_panels(&p, "Inertia", &[("pd", vec![("x2".into(), &a), ("x3".into(), &b)])]).unwrap();
+        fig_norm_panels(
+            &p,
+            "Inertia",
+            &[("pd", vec![("x2".into(), &a), ("x3".into(), &b)])],
+        )
+        .unwrap();
         assert!(is_png(&p));
         assert!(is_png(&p));
         let p = dir.join("mc.png");
-        fig_monte_carlo(&p, "Monte Carlo", &[("pd", vec![&a, &b]), ("cascade", vec![&b])]).unwrap();
+        fig_monte_carlo(
+            &p,
+            "Monte Carlo",
+            &[("pd", vec![&a, &b]), ("cascade", vec![&b])],
+        )
+        .unwrap();
         assert!(is_png(&p));
         let p = dir.join("norms.png");
-        fig_error_norms(&p, "Inertia", &[("x1", &a), ("x2", &b)], Some((2.0, "onset"))).unwrap();
+        fig_error_norms(
+            &p,
+            "Inertia",
+            &[("x1", &a), ("x2", &b)],
+            Some((2.0, "onset")),
+        )
+        .unwrap();
         assert!(is_png(&p));
         let p = dir.join("hist.png");
         fig_settling_histogram(&p, "t_s", &[("pd", vec![Some(0.8), Some(0.9), None])]).unwrap();
@@ -846,10 +975,12 @@ mod tests {
             for e in 0..30 {
                 let v = scale * (1.0 - (-(e as f64) / 10.0).exp());
                 c.episode.push(e as f64);
-                c.train_return.push(Some(if neg { -1e4 / (1.0 + v) } else { v }));
+                c.train_return
+                    .push(Some(if neg { -1e4 / (1.0 + v) } else { v }));
                 c.lambda.push(Some(0.5));
                 let ev = e % 10 == 9;
-                c.eval_return.push(ev.then_some(if neg { -1e5 / (1.0 + v) } else { v }));
+                c.eval_return
+                    .push(ev.then_some(if neg { -1e5 / (1.0 + v) } else { v }));
                 c.eval_success.push(ev.then_some(v / scale));
                 c.eval_settling_time.push(ev.then_some(1.0));
             }
@@ -873,7 +1004,11 @@ mod tests {
             y_labels: vec!["1".into(), "2".into(), "3".into()],
             x_desc: "Izz scale".into(),
             y_desc: "Ixx = Iyy scale".into(),
-            values: vec![vec![Some(1.0), Some(0.5)], vec![Some(0.0), None], vec![Some(1.0), Some(1.0)]],
+            values: vec![
+                vec![Some(1.0), Some(0.5)],
+                vec![Some(0.0), None],
+                vec![Some(1.0), Some(1.0)],
+            ],
             range: (0.0, 1.0),
             high_is_good: true,
             format: |v| v.map_or("—".into(), |v| format!("{:.0}%", 100.0 * v)),

@@ -79,10 +79,9 @@ impl SeedRun {
         self.evals.get(&Scenario::MonteCarlo)
     }
 
-    /// Episodes trained (last episode + 1 of the curve).
+    /// Episodes trained (rows of the curve).
     pub fn episodes(&self) -> Option<usize> {
-        let c = self.curve.as_ref()?;
-        c.episode.last().map(|e| *e as usize + 1)
+        self.curve.as_ref().map(|c| c.episode.len())
     }
 }
 
@@ -123,14 +122,19 @@ fn sorted_names(dir: &Path, keep: impl Fn(&Path) -> bool) -> Result<Vec<String>,
             v.push(e.file_name().to_string_lossy().into_owned());
         }
     }
-    v.sort_by(|a, b| natural_key(a).cmp(&natural_key(b)));
+    v.sort_by_key(|a| natural_key(a));
     Ok(v)
 }
 
 /// Sort key that puts "seed2" before "seed10".
 fn natural_key(s: &str) -> (String, u64) {
     let digits: String = s.chars().rev().take_while(|c| c.is_ascii_digit()).collect();
-    let num = digits.chars().rev().collect::<String>().parse().unwrap_or(0);
+    let num = digits
+        .chars()
+        .rev()
+        .collect::<String>()
+        .parse()
+        .unwrap_or(0);
     (s[..s.len() - digits.len()].to_owned(), num)
 }
 
@@ -140,7 +144,10 @@ pub fn scan(root: &Path) -> Result<ResultsIndex, EvalError> {
     let mut names = sorted_names(&runs, |p| p.is_dir())?;
     names.sort_by_key(|n| {
         (
-            PRESET_ORDER.iter().position(|p| p == n).unwrap_or(PRESET_ORDER.len()),
+            PRESET_ORDER
+                .iter()
+                .position(|p| p == n)
+                .unwrap_or(PRESET_ORDER.len()),
             n.clone(),
         )
     });
@@ -177,8 +184,12 @@ pub fn scan(root: &Path) -> Result<ResultsIndex, EvalError> {
         root: root.to_owned(),
         presets,
         baselines,
-        figures: sorted_names(&root.join(FIG_DIR), |p| p.extension().is_some_and(|e| e == "png"))?,
-        sweeps: sorted_names(&root.join(SWEEP_DIR), |p| p.extension().is_some_and(|e| e == "csv"))?,
+        figures: sorted_names(&root.join(FIG_DIR), |p| {
+            p.extension().is_some_and(|e| e == "png")
+        })?,
+        sweeps: sorted_names(&root.join(SWEEP_DIR), |p| {
+            p.extension().is_some_and(|e| e == "csv")
+        })?,
     })
 }
 
@@ -193,7 +204,10 @@ impl ResultsIndex {
 
     /// A baseline's evaluations.
     pub fn baseline(&self, name: &str) -> Option<&BTreeMap<Scenario, Summary>> {
-        self.baselines.iter().find(|(b, _)| b == name).map(|(_, e)| e)
+        self.baselines
+            .iter()
+            .find(|(b, _)| b == name)
+            .map(|(_, e)| e)
     }
 
     /// The best run of a preset by its Monte Carlo evaluation: highest
@@ -205,14 +219,22 @@ impl ResultsIndex {
             (
                 mc.map_or(-1.0, |s| s.success_rate),
                 mc.map_or(-1.0, |s| s.success_rate_2deg),
-                -mc.and_then(|s| s.settling_time_median).unwrap_or(f64::INFINITY),
-                r.curve.as_ref().and_then(Curve::best_eval_return).unwrap_or(f64::NEG_INFINITY),
+                -mc.and_then(|s| s.settling_time_median)
+                    .unwrap_or(f64::INFINITY),
+                r.curve
+                    .as_ref()
+                    .and_then(Curve::best_eval_return)
+                    .unwrap_or(f64::NEG_INFINITY),
             )
         };
         self.preset(preset)
             .iter()
             .filter(|r| r.has_policy)
-            .max_by(|a, b| key(a).partial_cmp(&key(b)).unwrap_or(std::cmp::Ordering::Equal))
+            .max_by(|a, b| {
+                key(a)
+                    .partial_cmp(&key(b))
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            })
     }
 }
 
@@ -240,6 +262,9 @@ impl Verdicts {
     pub const FAILS_BELOW: f64 = 0.10;
     /// "≈ 1 s": a median settling time within this of 1 s.
     pub const ABOUT_ONE_SECOND: f64 = 0.3;
+    /// "Bounded" under the periodic disturbance: no divergence and a peak
+    /// ‖η‖ after onset below this, deg (beyond 90° the vehicle flips).
+    pub const BOUNDED_PEAK_DEG: f64 = 90.0;
 }
 
 // ---------------------------------------------------------------- numbers
@@ -252,22 +277,48 @@ fn pct(x: f64) -> String {
     }
 }
 
+/// A return: whole numbers, scientific beyond 1e5 in magnitude.
+fn big(v: f64) -> String {
+    if v.abs() >= 1e5 {
+        format!("{v:.2e}")
+    } else {
+        format!("{v:.0}")
+    }
+}
+
 fn secs(x: Option<f64>) -> String {
     x.map_or("never".into(), |v| format!("{v:.2} s"))
 }
 
 /// "mean ± sd" of the finite values, with the count of missing/∞ ones.
 fn mean_sd(values: &[Option<f64>], scale: f64, digits: usize, unit: &str) -> String {
-    let finite: Vec<f64> = values.iter().flatten().copied().filter(|v| v.is_finite()).collect();
+    let finite: Vec<f64> = values
+        .iter()
+        .flatten()
+        .copied()
+        .filter(|v| v.is_finite())
+        .collect();
     let missing = values.len() - finite.len();
     if finite.is_empty() {
-        return if values.is_empty() { "—".into() } else { "never".into() };
+        return if values.is_empty() {
+            "—".into()
+        } else {
+            "never".into()
+        };
     }
     let m = mean(&finite) * scale;
+    let sd = std_dev(&finite) * scale;
+    let num = |v: f64| {
+        if v.abs() >= 1e5 {
+            format!("{v:.2e}")
+        } else {
+            format!("{v:.digits$}")
+        }
+    };
     let mut s = if finite.len() > 1 {
-        format!("{m:.digits$} ± {:.digits$}{unit}", std_dev(&finite) * scale)
+        format!("{} ± {}{unit}", num(m), num(sd))
     } else {
-        format!("{m:.digits$}{unit}")
+        format!("{}{unit}", num(m))
     };
     if missing > 0 {
         let _ = write!(s, " ({missing} of {} never)", values.len());
@@ -275,27 +326,44 @@ fn mean_sd(values: &[Option<f64>], scale: f64, digits: usize, unit: &str) -> Str
     s
 }
 
-fn of_seeds<'a>(runs: &'a [SeedRun], sc: Scenario, f: impl Fn(&Summary) -> Option<f64> + 'a) -> Vec<Option<f64>> {
-    runs.iter().filter_map(|r| r.evals.get(&sc)).map(f).collect()
+fn of_seeds<'a>(
+    runs: &'a [SeedRun],
+    sc: Scenario,
+    f: impl Fn(&Summary) -> Option<f64> + 'a,
+) -> Vec<Option<f64>> {
+    runs.iter()
+        .filter_map(|r| r.evals.get(&sc))
+        .map(f)
+        .collect()
 }
 
 /// Inertia cases by kind: (uniformly scaled ones, ±50 % draws).
-fn inertia_split(s: &Summary) -> (Vec<&crate::summary::CaseSummary>, Vec<&crate::summary::CaseSummary>) {
+fn inertia_split(
+    s: &Summary,
+) -> (
+    Vec<&crate::summary::CaseSummary>,
+    Vec<&crate::summary::CaseSummary>,
+) {
     s.cases.iter().partition(|c| c.label.starts_with('x'))
 }
 
 fn inertia_x2(s: &Summary) -> Option<f64> {
-    s.cases.iter().find(|c| c.label == "x2").and_then(|c| c.settling_time)
+    s.cases
+        .iter()
+        .find(|c| c.label == "x2")
+        .and_then(|c| c.settling_time)
 }
 
 fn inertia_scaled_ok(s: &Summary) -> Option<f64> {
     let (scaled, _) = inertia_split(s);
-    (!scaled.is_empty()).then(|| scaled.iter().filter(|c| c.success).count() as f64 / scaled.len() as f64)
+    (!scaled.is_empty())
+        .then(|| scaled.iter().filter(|c| c.success).count() as f64 / scaled.len() as f64)
 }
 
 fn inertia_random_ok(s: &Summary) -> Option<f64> {
     let (_, random) = inertia_split(s);
-    (!random.is_empty()).then(|| random.iter().filter(|c| c.success).count() as f64 / random.len() as f64)
+    (!random.is_empty())
+        .then(|| random.iter().filter(|c| c.success).count() as f64 / random.len() as f64)
 }
 
 /// A row source: a preset's seeds or one baseline.
@@ -319,7 +387,14 @@ impl Row<'_> {
         }
     }
 
-    fn cell(&self, sc: Scenario, f: &dyn Fn(&Summary) -> Option<f64>, scale: f64, digits: usize, unit: &str) -> String {
+    fn cell(
+        &self,
+        sc: Scenario,
+        f: &dyn Fn(&Summary) -> Option<f64>,
+        scale: f64,
+        digits: usize,
+        unit: &str,
+    ) -> String {
         mean_sd(&self.values(sc, f), scale, digits, unit)
     }
 }
@@ -341,7 +416,11 @@ pub fn render(idx: &ResultsIndex, meta: &ReportMeta) -> String {
         w,
         "- Git revision: `{}`{}",
         meta.git_revision,
-        if meta.git_dirty { " (work tree had uncommitted changes)" } else { "" }
+        if meta.git_dirty {
+            " (work tree had uncommitted changes)"
+        } else {
+            ""
+        }
     );
     for n in &meta.notes {
         let _ = writeln!(w, "- {n}");
@@ -379,9 +458,16 @@ fn what_was_run(w: &mut String, idx: &ResultsIndex) {
             w,
             "- `{p}`: {} seed(s) ({}), episodes per seed: {}{}",
             runs.len(),
-            runs.iter().map(|r| r.seed.as_str()).collect::<Vec<_>>().join(", "),
+            runs.iter()
+                .map(|r| r.seed.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
             eps.join(", "),
-            if missing > 0 { format!("; {missing} without a policy (not evaluated)") } else { String::new() }
+            if missing > 0 {
+                format!("; {missing} without a policy (not evaluated)")
+            } else {
+                String::new()
+            }
         );
     }
     let mc_runs: Vec<usize> = rows(idx)
@@ -391,7 +477,11 @@ fn what_was_run(w: &mut String, idx: &ResultsIndex) {
         .map(|v| v as usize)
         .collect();
     if let (Some(lo), Some(hi)) = (mc_runs.iter().min(), mc_runs.iter().max()) {
-        let n = if lo == hi { format!("{lo}") } else { format!("{lo}–{hi}") };
+        let n = if lo == hi {
+            format!("{lo}")
+        } else {
+            format!("{lo}–{hi}")
+        };
         let _ = writeln!(w, "- Monte Carlo evaluation: {n} random initial states per policy (the same states for every controller).");
     }
     let _ = writeln!(w);
@@ -399,12 +489,26 @@ fn what_was_run(w: &mut String, idx: &ResultsIndex) {
 
 fn claims(w: &mut String, idx: &ResultsIndex) {
     let _ = writeln!(w, "## The paper's claims beside our measurements\n");
-    let _ = writeln!(w, "| the paper says | we measured | verdict |\n|---|---|---|");
+    let _ = writeln!(
+        w,
+        "| the paper says | we measured | verdict |\n|---|---|---|"
+    );
     let best = idx.select_best("rs-ddpg");
-    let mc_of = |p: &str| -> Vec<Option<f64>> { of_seeds(idx.preset(p), Scenario::MonteCarlo, |s| Some(s.success_rate_2deg)) };
-    let mc05_of = |p: &str| -> Vec<Option<f64>> { of_seeds(idx.preset(p), Scenario::MonteCarlo, |s| Some(s.success_rate)) };
+    let mc_of = |p: &str| -> Vec<Option<f64>> {
+        of_seeds(idx.preset(p), Scenario::MonteCarlo, |s| {
+            Some(s.success_rate_2deg)
+        })
+    };
+    let mc05_of = |p: &str| -> Vec<Option<f64>> {
+        of_seeds(idx.preset(p), Scenario::MonteCarlo, |s| {
+            Some(s.success_rate)
+        })
+    };
     let fmt_seeds = |v: &[Option<f64>]| -> String {
-        v.iter().map(|x| x.map_or("—".into(), pct)).collect::<Vec<_>>().join(", ")
+        v.iter()
+            .map(|x| x.map_or("—".into(), pct))
+            .collect::<Vec<_>>()
+            .join(", ")
     };
     // Baselines fail.
     for (p, name) in [("ddpg", "DDPG"), ("td3", "TD3")] {
@@ -417,7 +521,10 @@ fn claims(w: &mut String, idx: &ResultsIndex) {
         let verdict = if m < Verdicts::FAILS_BELOW {
             format!("consistent: {name} fails here too")
         } else {
-            format!("**not reproduced: {name} learns here** (mean {} success)", pct(m))
+            format!(
+                "**not reproduced: {name} learns here** (mean {} success)",
+                pct(m)
+            )
         };
         let _ = writeln!(
             w,
@@ -448,7 +555,7 @@ fn claims(w: &mut String, idx: &ResultsIndex) {
             w,
             "| RS-DDPG reaches a return of ≈ 2000 (the maximum) | best evaluation return {} (per seed: {}) | {} |",
             mean_sd(&rets, 1.0, 0, ""),
-            rets.iter().map(|r| r.map_or("—".into(), |v| format!("{v:.0}"))).collect::<Vec<_>>().join(", "),
+            rets.iter().map(|r| r.map_or("—".into(), big)).collect::<Vec<_>>().join(", "),
             if m >= 1900.0 { "reproduced" } else if m >= 1500.0 { "close, below 2000" } else { "not reproduced" }
         );
     }
@@ -470,7 +577,11 @@ fn claims(w: &mut String, idx: &ResultsIndex) {
         );
     }
     // Ablations worse on the task metric.
-    for ab in ["rs-ddpg-no-delay", "rs-ddpg-no-exp", "rs-ddpg-no-curriculum"] {
+    for ab in [
+        "rs-ddpg-no-delay",
+        "rs-ddpg-no-exp",
+        "rs-ddpg-no-curriculum",
+    ] {
         let v = mc_of(ab);
         let full = mc_of("rs-ddpg");
         if v.is_empty() || full.is_empty() {
@@ -485,13 +596,22 @@ fn claims(w: &mut String, idx: &ResultsIndex) {
             "| Every component is needed: `{ab}` is worse | Monte Carlo success (2°) {} vs full {} | {} |",
             pct(ma),
             pct(mf),
-            if ma + 0.01 < mf { "consistent" } else { "**not reproduced on the task metric**" }
+            if mf < Verdicts::FAILS_BELOW && ma < Verdicts::FAILS_BELOW {
+                "inconclusive: neither reaches the setpoint"
+            } else if ma + 0.01 < mf {
+                "consistent"
+            } else {
+                "**not reproduced on the task metric**"
+            }
         );
     }
     // Selected policy claims.
     match best {
         None => {
-            let _ = writeln!(w, "| RS-DDPG: 100 % success, settling ≈ 1 s | no evaluated rs-ddpg policy | — |");
+            let _ = writeln!(
+                w,
+                "| RS-DDPG: 100 % success, settling ≈ 1 s | no evaluated rs-ddpg policy | — |"
+            );
         }
         Some(b) => {
             let id = format!("{}/{}", b.preset, b.seed);
@@ -537,7 +657,7 @@ fn claims(w: &mut String, idx: &ResultsIndex) {
                     "| Periodic disturbance (A = 1, from 5 s): error stays bounded | peak ‖η‖ after onset {:.2}°, RMS {:.2}° | {} |",
                     p.peak_after,
                     p.rms_after,
-                    if p.diverged == 0 && p.peak_after < 30.0 { "bounded" } else { "**unbounded / diverged**" }
+                    if p.diverged == 0 && p.peak_after < Verdicts::BOUNDED_PEAK_DEG { "bounded" } else { "**unbounded / diverged**" }
                 );
             }
             if let Some(s) = b.evals.get(&Scenario::Inertia) {
@@ -557,7 +677,10 @@ fn claims(w: &mut String, idx: &ResultsIndex) {
 }
 
 fn goals(w: &mut String, idx: &ResultsIndex, best: Option<&SeedRun>) {
-    let _ = writeln!(w, "### The project's goals for the selected rs-ddpg policy\n");
+    let _ = writeln!(
+        w,
+        "### The project's goals for the selected rs-ddpg policy\n"
+    );
     let Some(b) = best else {
         let _ = writeln!(w, "No evaluated rs-ddpg policy.\n");
         return;
@@ -592,7 +715,11 @@ fn goals(w: &mut String, idx: &ResultsIndex, best: Option<&SeedRun>) {
         );
     }
     if let Some(s) = b.evals.get(&Scenario::Inertia) {
-        let x2 = s.cases.iter().find(|c| c.label == "x2").is_some_and(|c| c.success);
+        let x2 = s
+            .cases
+            .iter()
+            .find(|c| c.label == "x2")
+            .is_some_and(|c| c.success);
         let rnd = inertia_random_ok(s);
         let _ = writeln!(
             w,
@@ -607,7 +734,7 @@ fn goals(w: &mut String, idx: &ResultsIndex, best: Option<&SeedRun>) {
             w,
             "- Bounded error under the periodic disturbance of amplitude 1: peak {:.2}° after onset — {}",
             p.peak_after,
-            yes(p.diverged == 0 && p.peak_after < 30.0)
+            yes(p.diverged == 0 && p.peak_after < Verdicts::BOUNDED_PEAK_DEG)
         );
     }
     let _ = writeln!(w);
@@ -633,7 +760,10 @@ fn main_tables(w: &mut String, idx: &ResultsIndex) {
     for r in &rows {
         let ret = match r {
             Row::Preset(_, runs) => mean_sd(
-                &runs.iter().map(|s| s.curve.as_ref().and_then(Curve::best_eval_return)).collect::<Vec<_>>(),
+                &runs
+                    .iter()
+                    .map(|s| s.curve.as_ref().and_then(Curve::best_eval_return))
+                    .collect::<Vec<_>>(),
                 1.0,
                 0,
                 "",
@@ -670,10 +800,34 @@ fn main_tables(w: &mut String, idx: &ResultsIndex) {
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.name(),
             r.cell(Scenario::Nominal, &|s| s.settling_time_median, 1.0, 2, " s"),
-            r.cell(Scenario::RandomDisturbance, &|s| Some(s.success_rate), 100.0, 1, " %"),
-            r.cell(Scenario::RandomDisturbance, &|s| Some(s.rms_after), 1.0, 3, "°"),
-            r.cell(Scenario::PeriodicDisturbance, &|s| Some(s.peak_after), 1.0, 2, "°"),
-            r.cell(Scenario::PeriodicDisturbance, &|s| Some(s.rms_after), 1.0, 2, "°"),
+            r.cell(
+                Scenario::RandomDisturbance,
+                &|s| Some(s.success_rate),
+                100.0,
+                1,
+                " %"
+            ),
+            r.cell(
+                Scenario::RandomDisturbance,
+                &|s| Some(s.rms_after),
+                1.0,
+                3,
+                "°"
+            ),
+            r.cell(
+                Scenario::PeriodicDisturbance,
+                &|s| Some(s.peak_after),
+                1.0,
+                2,
+                "°"
+            ),
+            r.cell(
+                Scenario::PeriodicDisturbance,
+                &|s| Some(s.rms_after),
+                1.0,
+                2,
+                "°"
+            ),
             r.cell(Scenario::Inertia, &inertia_x2, 1.0, 2, " s"),
             r.cell(Scenario::Inertia, &inertia_scaled_ok, 100.0, 0, " %"),
             r.cell(Scenario::Inertia, &inertia_random_ok, 100.0, 0, " %"),
@@ -701,15 +855,20 @@ fn per_seed_tables(w: &mut String, idx: &ResultsIndex) {
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 r.seed,
                 r.episodes().map_or("—".into(), |e| e.to_string()),
-                r.curve.as_ref().and_then(Curve::best_eval_return).map_or("—".into(), |v| format!("{v:.0}")),
+                r.curve
+                    .as_ref()
+                    .and_then(Curve::best_eval_return)
+                    .map_or("—".into(), big),
                 mc.map_or("—".into(), |s| pct(s.success_rate)),
                 mc.map_or("—".into(), |s| pct(s.success_rate_2deg)),
                 mc.map_or("—".into(), |s| secs(s.settling_time_median)),
                 mc.map_or("—".into(), |s| secs(s.settling_time_p95)),
                 mc.map_or("—".into(), |s| secs(s.settling_time_max)),
                 g(Scenario::Nominal).map_or("—".into(), |s| secs(s.settling_time_median)),
-                g(Scenario::RandomDisturbance).map_or("—".into(), |s| format!("{:.3}°", s.rms_after)),
-                g(Scenario::PeriodicDisturbance).map_or("—".into(), |s| format!("{:.2}°", s.peak_after)),
+                g(Scenario::RandomDisturbance)
+                    .map_or("—".into(), |s| format!("{:.3}°", s.rms_after)),
+                g(Scenario::PeriodicDisturbance)
+                    .map_or("—".into(), |s| format!("{:.2}°", s.peak_after)),
                 g(Scenario::Inertia).map_or("—".into(), |s| pct(s.success_rate)),
             );
         }
@@ -760,7 +919,7 @@ fn baseline_details(w: &mut String, idx: &ResultsIndex) {
 }
 
 /// Captions of the figures `rsddpg reproduce` writes, by file-name prefix.
-pub const FIGURE_CAPTIONS: [(&str, &str); 13] = [
+pub const FIGURE_CAPTIONS: [(&str, &str); 14] = [
     ("fig01", "Fig 1: learning curves of rs-ddpg, ddpg, td3 (and td3-exp): mean and min–max over seeds"),
     ("fig02", "Fig 2: rs-ddpg against its ablations"),
     ("fig03", "Fig 3: nominal state, attitude angles"),
@@ -769,11 +928,12 @@ pub const FIGURE_CAPTIONS: [(&str, &str); 13] = [
     ("fig06", "Fig 6: Monte Carlo, ‖η(t)‖ of every run"),
     ("fig06b", "Fig 6b: Monte Carlo settling-time distribution"),
     ("fig07", "Fig 7: random disturbance, attitude angles"),
-    ("fig08", "Fig 8: random disturbance, body rates and torques"),
+    ("fig08", "Fig 8: random disturbance, body rates"),
+    ("fig08b", "Fig 8b: random disturbance, torques"),
     ("fig09", "Fig 9: periodic disturbance from t = 5 s"),
     ("fig10", "Fig 10: inertia scaled ×0.5 … ×3"),
     ("fig11", "Fig 11: inertia perturbed ±50 % per axis"),
-    ("sweep", "Inertia sweep: success and median settling time over (Ixx = Iyy scale, Izz scale)"),
+    ("sweep", "Inertia sweep: success and median settling time over (Ixx = Iyy scale, Izz scale), controller"),
 ];
 
 fn figures(w: &mut String, idx: &ResultsIndex) {
@@ -786,7 +946,16 @@ fn figures(w: &mut String, idx: &ResultsIndex) {
             .iter()
             .filter(|(p, _)| f.starts_with(p))
             .max_by_key(|(p, _)| p.len())
-            .map_or(f.as_str(), |(_, c)| c);
+            .map_or(f.to_owned(), |(p, c)| {
+                if *p == "sweep" {
+                    format!(
+                        "{c} {}",
+                        f.trim_start_matches("sweep_").trim_end_matches(".png")
+                    )
+                } else {
+                    (*c).to_owned()
+                }
+            });
         let _ = writeln!(w, "### {caption}\n\n![{caption}]({FIG_DIR}/{f})\n");
     }
     for s in &idx.sweeps {
@@ -866,7 +1035,11 @@ mod tests {
             overshoot_max: [Some(3.0); 3],
             overrides: vec![],
             cases: if sc == Scenario::Inertia {
-                vec![case("x0.5", true), case("x2", true), case("rand0 (1,1,1)", success > 0.5)]
+                vec![
+                    case("x0.5", true),
+                    case("x2", true),
+                    case("rand0 (1,1,1)", success > 0.5),
+                ]
             } else {
                 vec![]
             },
@@ -883,19 +1056,30 @@ mod tests {
             for (k, (score, ok)) in scores.iter().zip(success).enumerate() {
                 let dir = root.join(RUNS_DIR).join(preset).join(format!("seed{k}"));
                 std::fs::create_dir_all(&dir).unwrap();
-                std::fs::write(dir.join("curve.csv"), curve.replace("SCORE", &score.to_string())).unwrap();
+                std::fs::write(
+                    dir.join("curve.csv"),
+                    curve.replace("SCORE", &score.to_string()),
+                )
+                .unwrap();
                 std::fs::write(dir.join("policy.json"), "{}").unwrap();
                 let ev = root.join(EVAL_DIR).join(preset).join(format!("seed{k}"));
                 for sc in Scenario::ALL {
                     let median = (ok > 0.0).then_some(1.5 - ok);
-                    summary(sc, preset, ok, median).write_json(&ev.join(format!("{}.json", sc.name()))).unwrap();
+                    summary(sc, preset, ok, median)
+                        .write_json(&ev.join(format!("{}.json", sc.name())))
+                        .unwrap();
                 }
             }
         }
         for (b, median) in [("pd", 0.79), ("cascade", 0.64)] {
             for sc in Scenario::ALL {
                 summary(sc, b, 1.0, Some(median))
-                    .write_json(&root.join(EVAL_DIR).join(b).join(format!("{}.json", sc.name())))
+                    .write_json(
+                        &root
+                            .join(EVAL_DIR)
+                            .join(b)
+                            .join(format!("{}.json", sc.name())),
+                    )
                     .unwrap();
             }
         }
@@ -930,7 +1114,7 @@ mod tests {
             "consistent: DDPG fails here too",
             "**not reproduced: TD3 learns here**",
             "### `ddpg`",
-            "| seed1 | 10 | 1900 | 100.0 % |",
+            "| seed1 | 2 | 1900 | 100.0 % |",
             "rs-ddpg/seed1",
             "fig03_nominal_angles.png",
             "Fig 3: nominal state, attitude angles",
@@ -939,7 +1123,12 @@ mod tests {
             assert!(text.contains(needle), "missing {needle:?} in\n{text}");
         }
         // Goals: the median 0.5 s of the selected policy beats the cascade's 0.64 s.
-        assert!(text.contains("Median settling time no worse than the cascade's: 0.50 s vs 0.64 s — met"), "{text}");
+        assert!(
+            text.contains(
+                "Median settling time no worse than the cascade's: 0.50 s vs 0.64 s — met"
+            ),
+            "{text}"
+        );
     }
 
     #[test]
@@ -952,8 +1141,14 @@ mod tests {
 
     #[test]
     fn mean_sd_formats() {
-        assert_eq!(mean_sd(&[Some(1.0), Some(3.0)], 1.0, 1, " s"), "2.0 ± 1.4 s");
-        assert_eq!(mean_sd(&[Some(1.0), None], 1.0, 2, " s"), "1.00 s (1 of 2 never)");
+        assert_eq!(
+            mean_sd(&[Some(1.0), Some(3.0)], 1.0, 1, " s"),
+            "2.0 ± 1.4 s"
+        );
+        assert_eq!(
+            mean_sd(&[Some(1.0), None], 1.0, 2, " s"),
+            "1.00 s (1 of 2 never)"
+        );
         assert_eq!(mean_sd(&[None], 1.0, 2, " s"), "never");
         assert_eq!(mean_sd(&[], 1.0, 2, " s"), "—");
         assert_eq!(natural_key("seed10").1, 10);

@@ -106,6 +106,8 @@ pub struct EpisodeOptions {
     pub settle_until: f64,
     /// Start of the "after" window for the RMS and peak of ‖η‖, s.
     pub window_from: f64,
+    /// Floor of the per-axis settling times, rad (the scenario's floor).
+    pub axis_floor: f64,
 }
 
 impl Default for EpisodeOptions {
@@ -114,6 +116,7 @@ impl Default for EpisodeOptions {
             duration: 10.0,
             settle_until: f64::INFINITY,
             window_from: 5.0,
+            axis_floor: crate::metrics::FLOOR_NOMINAL,
         }
     }
 }
@@ -173,7 +176,8 @@ pub fn run_episode<E: Plant>(
     let params: Vec<(&str, f64)> = spec.params.iter().map(|(n, v)| (n.as_str(), *v)).collect();
     let mut obs = [0.0; OBS_DIM];
     ctrl.reset();
-    env.reset(&spec.x0, &params, &mut obs).map_err(EvalError::env)?;
+    env.reset(&spec.x0, &params, &mut obs)
+        .map_err(EvalError::env)?;
 
     let mut t = Vec::with_capacity(steps + 1);
     let mut eta = Vec::with_capacity(steps + 1);
@@ -206,7 +210,14 @@ pub fn run_episode<E: Plant>(
             tr.tau.push(tau);
         }
     }
-    let metrics = RunMetrics::compute(&t, &eta, &u_all, opts.settle_until, opts.window_from);
+    let metrics = RunMetrics::compute(
+        &t,
+        &eta,
+        &u_all,
+        opts.settle_until,
+        opts.window_from,
+        opts.axis_floor,
+    );
     Ok((metrics, trace))
 }
 
@@ -234,7 +245,9 @@ where
         return Ok(Vec::new());
     }
     let pool = rayon::current_num_threads().max(1);
-    let workers = if workers == 0 { pool } else { workers }.min(specs.len()).max(1);
+    let workers = if workers == 0 { pool } else { workers }
+        .min(specs.len())
+        .max(1);
     let next = AtomicUsize::new(0);
     let failed = AtomicBool::new(false);
     let per_worker: Vec<Result<Vec<RunResult>, EvalError>> = (0..workers)
@@ -254,7 +267,8 @@ where
                     }
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(spec) = specs.get(i) else { break };
-                    let (metrics, trace) = run_episode(&mut env, ctrl.as_mut(), spec, opts, record(i))?;
+                    let (metrics, trace) =
+                        run_episode(&mut env, ctrl.as_mut(), spec, opts, record(i))?;
                     out.push(RunResult {
                         index: i,
                         spec: spec.clone(),
@@ -304,7 +318,14 @@ mod tests {
     fn an_episode_has_n_plus_one_states_and_n_commands() {
         let mut env = ToyPlant::default();
         let mut pd = Pd::default();
-        let (m, tr) = run_episode(&mut env, &mut pd, &spec(3), &EpisodeOptions::default(), true).unwrap();
+        let (m, tr) = run_episode(
+            &mut env,
+            &mut pd,
+            &spec(3),
+            &EpisodeOptions::default(),
+            true,
+        )
+        .unwrap();
         let tr = tr.unwrap();
         assert_eq!(tr.t.len(), 1001);
         assert_eq!(tr.u.len(), 1000);

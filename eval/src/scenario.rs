@@ -107,6 +107,7 @@ impl Scenario {
         };
         let mut episode = EpisodeOptions {
             duration: opts.duration,
+            axis_floor: self.floor(),
             ..EpisodeOptions::default()
         };
         let specs = match self {
@@ -263,7 +264,11 @@ pub fn base_inertia(overrides: &[(String, f64)]) -> [f64; 3] {
 }
 
 /// The overrides with the inertia set to `base ⊙ scale`.
-pub fn with_inertia(overrides: &[(String, f64)], base: [f64; 3], scale: [f64; 3]) -> Vec<(String, f64)> {
+pub fn with_inertia(
+    overrides: &[(String, f64)],
+    base: [f64; 3],
+    scale: [f64; 3],
+) -> Vec<(String, f64)> {
     let mut out: Vec<(String, f64)> = overrides
         .iter()
         .filter(|(n, _)| !INERTIA_NAMES.contains(&n.as_str()))
@@ -314,7 +319,10 @@ mod tests {
 
     #[test]
     fn overrides_win_and_inertia_scales_the_overridden_base() {
-        let ov = vec![("disturbance_std".to_string(), 0.3), ("Ixx".to_string(), 0.01)];
+        let ov = vec![
+            ("disturbance_std".to_string(), 0.3),
+            ("Ixx".to_string(), 0.01),
+        ];
         let plan = Scenario::RandomDisturbance.plan(&ScenarioOptions {
             runs: Some(2),
             overrides: ov.clone(),

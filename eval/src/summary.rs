@@ -31,7 +31,7 @@ pub struct CaseSummary {
     pub settling_time: Option<f64>,
     /// Settling time with the 2° floor, s.
     pub settling_time_2deg: Option<f64>,
-    /// Per-axis settling time (φ, θ, ψ), 0.5° floor, s.
+    /// Per-axis settling time (φ, θ, ψ), scenario floor, s.
     pub settling_time_axis: [Option<f64>; 3],
     /// Per-axis overshoot, % of |x_i(0)|.
     pub overshoot: [Option<f64>; 3],
@@ -98,7 +98,7 @@ pub struct Summary {
     pub itae_mean: f64,
     /// Mean effort, s.
     pub effort_mean: f64,
-    /// Median per-axis settling time (φ, θ, ψ), 0.5° floor, s.
+    /// Median per-axis settling time (φ, θ, ψ), scenario floor, s.
     pub settling_time_axis_median: [Option<f64>; 3],
     /// Largest per-axis overshoot, % of |x_i(0)|.
     pub overshoot_max: [Option<f64>; 3],
@@ -130,7 +130,13 @@ impl Summary {
             }
         };
         let n = results.len();
-        let rate = |ok: usize| if n == 0 { f64::NAN } else { ok as f64 / n as f64 };
+        let rate = |ok: usize| {
+            if n == 0 {
+                f64::NAN
+            } else {
+                ok as f64 / n as f64
+            }
+        };
         let ts = settling_values(results.iter().map(head));
         let ts2 = settling_values(results.iter().map(|r| r.metrics.settling_time_2deg));
         let stat = |v: &[f64], p: f64| finite(percentile_sorted(v, p));
@@ -188,8 +194,13 @@ impl Summary {
             diverged: results.iter().filter(|r| !r.metrics.finite).count(),
             after_from: plan.episode.window_from,
             rms_after: mean(&rms),
-            rms_after_max: sorted(rms.iter().copied()).last().copied().unwrap_or(f64::NAN),
-            peak_after: each(&|r| r.metrics.peak_after * DEG).into_iter().fold(f64::NAN, f64::max),
+            rms_after_max: sorted(rms.iter().copied())
+                .last()
+                .copied()
+                .unwrap_or(f64::NAN),
+            peak_after: each(&|r| r.metrics.peak_after * DEG)
+                .into_iter()
+                .fold(f64::NAN, f64::max),
             iae_mean: mean(&each(&|r| r.metrics.iae)),
             itae_mean: mean(&each(&|r| r.metrics.itae)),
             effort_mean: mean(&each(&|r| r.metrics.effort)),
@@ -230,10 +241,32 @@ fn opt(x: Option<f64>) -> String {
 pub fn write_runs_csv(path: &Path, results: &[RunResult]) -> Result<(), EvalError> {
     let mut w = csv_writer(path)?;
     let header = [
-        "run", "label", "phi0", "theta0", "psi0", "p0", "q0", "r0", "params", "settling_time",
-        "settling_time_2deg", "settling_time_phi", "settling_time_theta", "settling_time_psi",
-        "overshoot_phi", "overshoot_theta", "overshoot_psi", "success", "success_2deg", "iae", "itae",
-        "effort", "rms_after_deg", "peak_after_deg", "peak_deg", "finite",
+        "run",
+        "label",
+        "phi0",
+        "theta0",
+        "psi0",
+        "p0",
+        "q0",
+        "r0",
+        "params",
+        "settling_time",
+        "settling_time_2deg",
+        "settling_time_phi",
+        "settling_time_theta",
+        "settling_time_psi",
+        "overshoot_phi",
+        "overshoot_theta",
+        "overshoot_psi",
+        "success",
+        "success_2deg",
+        "iae",
+        "itae",
+        "effort",
+        "rms_after_deg",
+        "peak_after_deg",
+        "peak_deg",
+        "finite",
     ];
     w.write_record(header).map_err(EvalError::csv(path))?;
     for r in results {
@@ -254,7 +287,14 @@ pub fn write_runs_csv(path: &Path, results: &[RunResult]) -> Result<(), EvalErro
         row.extend(m.overshoot.iter().map(|v| opt(*v)));
         row.push(u8::from(m.success()).to_string());
         row.push(u8::from(m.success_2deg()).to_string());
-        for v in [m.iae, m.itae, m.effort, m.rms_after * DEG, m.peak_after * DEG, m.peak * DEG] {
+        for v in [
+            m.iae,
+            m.itae,
+            m.effort,
+            m.rms_after * DEG,
+            m.peak_after * DEG,
+            m.peak * DEG,
+        ] {
             row.push(v.to_string());
         }
         row.push(u8::from(m.finite).to_string());
@@ -276,7 +316,11 @@ pub fn write_traces_csv(path: &Path, results: &[RunResult]) -> Result<(), EvalEr
     for r in results {
         let Some(tr) = &r.trace else { continue };
         for k in 0..tr.t.len() {
-            let mut row = vec![r.index.to_string(), r.spec.label.clone(), format!("{}", tr.t[k])];
+            let mut row = vec![
+                r.index.to_string(),
+                r.spec.label.clone(),
+                format!("{}", tr.t[k]),
+            ];
             row.extend(tr.obs[k].iter().map(|v| v.to_string()));
             for src in [&tr.u, &tr.tau] {
                 match src.get(k) {
@@ -301,7 +345,11 @@ fn csv_writer(path: &Path) -> Result<csv::Writer<std::fs::File>, EvalError> {
 /// Prints a short human-readable summary.
 pub fn print_summary(out: &mut impl Write, s: &Summary) -> std::io::Result<()> {
     let f = |x: Option<f64>| x.map_or("never".to_owned(), |v| format!("{v:.3} s"));
-    writeln!(out, "{} on {} ({} runs, seed {}):", s.controller, s.scenario, s.runs, s.seed)?;
+    writeln!(
+        out,
+        "{} on {} ({} runs, seed {}):",
+        s.controller, s.scenario, s.runs, s.seed
+    )?;
     writeln!(
         out,
         "  success (t_s ≤ {} s, {}° floor): {:.1} %   with 2° floor: {:.1} %",
@@ -387,7 +435,16 @@ mod tests {
         assert_eq!(bad.success_rate, 0.0);
         assert_eq!(bad.settling_time_median, None);
         let v = serde_json::to_value(&bad).unwrap();
-        for k in ["scenario", "runs", "success_rate", "settling_time_median", "settling_time_p95", "settling_time_max", "rms_after", "peak_after"] {
+        for k in [
+            "scenario",
+            "runs",
+            "success_rate",
+            "settling_time_median",
+            "settling_time_p95",
+            "settling_time_max",
+            "rms_after",
+            "peak_after",
+        ] {
             assert!(v.get(k).is_some(), "{k}");
         }
         assert!(v["settling_time_median"].is_null());

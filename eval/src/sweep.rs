@@ -64,17 +64,31 @@ pub struct SweepPoint {
 }
 
 /// Runs the grid; points come back row by row (Ixx = Iyy scale outer).
-pub fn run_sweep<E, FE, FC>(opts: &SweepOptions, workers: usize, make_env: FE, make_ctrl: FC) -> Result<Vec<SweepPoint>, EvalError>
+pub fn run_sweep<E, FE, FC>(
+    opts: &SweepOptions,
+    workers: usize,
+    make_env: FE,
+    make_ctrl: FC,
+) -> Result<Vec<SweepPoint>, EvalError>
 where
     E: Plant,
     FE: Fn() -> Result<E, EvalError> + Sync,
     FC: Fn() -> Result<Box<dyn Controller + Send>, EvalError> + Sync,
 {
     if opts.runs == 0 || opts.ixx_iyy_scales.is_empty() || opts.izz_scales.is_empty() {
-        return Err(EvalError::Invalid("the sweep needs at least one scale of each kind and one run".into()));
+        return Err(EvalError::Invalid(
+            "the sweep needs at least one scale of each kind and one run".into(),
+        ));
     }
-    if let Some(bad) = opts.ixx_iyy_scales.iter().chain(&opts.izz_scales).find(|s| !(**s > 0.0 && s.is_finite())) {
-        return Err(EvalError::Invalid(format!("inertia scale {bad} is not a positive number")));
+    if let Some(bad) = opts
+        .ixx_iyy_scales
+        .iter()
+        .chain(&opts.izz_scales)
+        .find(|s| !(**s > 0.0 && s.is_finite()))
+    {
+        return Err(EvalError::Invalid(format!(
+            "inertia scale {bad} is not a positive number"
+        )));
     }
     let states = monte_carlo_states(opts.seed, opts.runs);
     let base = base_inertia(&opts.overrides);
@@ -91,7 +105,14 @@ where
             }));
         }
     }
-    let results = run_all(&specs, &EpisodeOptions::default(), workers, &|_| false, make_env, make_ctrl)?;
+    let results = run_all(
+        &specs,
+        &EpisodeOptions::default(),
+        workers,
+        &|_| false,
+        make_env,
+        make_ctrl,
+    )?;
     Ok(grid
         .iter()
         .zip(results.chunks(opts.runs))
@@ -103,7 +124,8 @@ where
                 izz_scale: z,
                 runs: rs.len(),
                 success_rate: ts.iter().filter(|t| **t <= SUCCESS_TIME).count() as f64 / n,
-                success_rate_2deg: rs.iter().filter(|r| r.metrics.success_2deg()).count() as f64 / n,
+                success_rate_2deg: rs.iter().filter(|r| r.metrics.success_2deg()).count() as f64
+                    / n,
                 settling_time_median: finite(median_sorted(&ts)),
                 settling_time_p95: finite(percentile_sorted(&ts, 95.0)),
                 never_settled: ts.iter().filter(|t| t.is_infinite()).count(),
@@ -120,8 +142,14 @@ pub fn write_sweep_csv(path: &Path, points: &[SweepPoint]) -> Result<(), EvalErr
     }
     let mut w = csv::Writer::from_path(path).map_err(EvalError::csv(path))?;
     w.write_record([
-        "ixx_iyy_scale", "izz_scale", "runs", "success_rate", "success_rate_2deg", "settling_time_median",
-        "settling_time_p95", "never_settled",
+        "ixx_iyy_scale",
+        "izz_scale",
+        "runs",
+        "success_rate",
+        "success_rate_2deg",
+        "settling_time_median",
+        "settling_time_p95",
+        "never_settled",
     ])
     .map_err(EvalError::csv(path))?;
     let o = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_default();
@@ -142,16 +170,33 @@ pub fn write_sweep_csv(path: &Path, points: &[SweepPoint]) -> Result<(), EvalErr
 }
 
 /// Draws the success-rate and median-settling heatmaps side by side.
-pub fn plot_sweep(path: &Path, controller: &str, opts: &SweepOptions, points: &[SweepPoint]) -> Result<(), EvalError> {
+pub fn plot_sweep(
+    path: &Path,
+    controller: &str,
+    opts: &SweepOptions,
+    points: &[SweepPoint],
+) -> Result<(), EvalError> {
     let labels = |v: &[f64]| v.iter().map(|s| format!("×{s}")).collect::<Vec<_>>();
-    let cell = |a: f64, z: f64| points.iter().find(|p| p.ixx_iyy_scale == a && p.izz_scale == z);
+    let cell = |a: f64, z: f64| {
+        points
+            .iter()
+            .find(|p| p.ixx_iyy_scale == a && p.izz_scale == z)
+    };
     let grid = |f: &dyn Fn(&SweepPoint) -> Option<f64>| -> Vec<Vec<Option<f64>>> {
         opts.ixx_iyy_scales
             .iter()
-            .map(|a| opts.izz_scales.iter().map(|z| cell(*a, *z).and_then(f)).collect())
+            .map(|a| {
+                opts.izz_scales
+                    .iter()
+                    .map(|z| cell(*a, *z).and_then(f))
+                    .collect()
+            })
             .collect()
     };
-    let medians: Vec<f64> = points.iter().filter_map(|p| p.settling_time_median).collect();
+    let medians: Vec<f64> = points
+        .iter()
+        .filter_map(|p| p.settling_time_median)
+        .collect();
     let hi = medians.iter().copied().fold(0.0f64, f64::max).max(1.0);
     let base = Heatmap {
         title: String::new(),
@@ -178,7 +223,11 @@ pub fn plot_sweep(path: &Path, controller: &str, opts: &SweepOptions, points: &[
         ..base
     };
     let runs = points.first().map_or(0, |p| p.runs);
-    heatmaps(path, &format!("Inertia sweep: {controller}, {runs} Monte Carlo runs per cell"), &[success, median])
+    heatmaps(
+        path,
+        &format!("Inertia sweep: {controller}, {runs} Monte Carlo runs per cell"),
+        &[success, median],
+    )
 }
 
 #[cfg(test)]
@@ -195,14 +244,26 @@ mod tests {
             runs: 4,
             ..Default::default()
         };
-        let pts = run_sweep(&opts, 2, || Ok(ToyPlant::default()), || Ok(Box::new(Pd::default()) as Box<dyn Controller + Send>)).unwrap();
+        let pts = run_sweep(
+            &opts,
+            2,
+            || Ok(ToyPlant::default()),
+            || Ok(Box::new(Pd::default()) as Box<dyn Controller + Send>),
+        )
+        .unwrap();
         assert_eq!(pts.len(), 6);
         assert_eq!((pts[3].ixx_iyy_scale, pts[3].izz_scale), (3.0, 0.5));
         assert!(pts.iter().all(|p| p.runs == 4));
         assert_eq!(pts[1].success_rate, 1.0);
         let dir = tempfile::tempdir().unwrap();
         write_sweep_csv(&dir.path().join("s.csv"), &pts).unwrap();
-        assert_eq!(std::fs::read_to_string(dir.path().join("s.csv")).unwrap().lines().count(), 7);
+        assert_eq!(
+            std::fs::read_to_string(dir.path().join("s.csv"))
+                .unwrap()
+                .lines()
+                .count(),
+            7
+        );
         plot_sweep(&dir.path().join("s.png"), "pd", &opts, &pts).unwrap();
         assert!(std::fs::metadata(dir.path().join("s.png")).unwrap().len() > 1000);
     }
@@ -213,6 +274,12 @@ mod tests {
             izz_scales: vec![0.0],
             ..Default::default()
         };
-        assert!(run_sweep(&opts, 1, || Ok(ToyPlant::default()), || Ok(Box::new(Pd::default()) as Box<dyn Controller + Send>)).is_err());
+        assert!(run_sweep(
+            &opts,
+            1,
+            || Ok(ToyPlant::default()),
+            || Ok(Box::new(Pd::default()) as Box<dyn Controller + Send>)
+        )
+        .is_err());
     }
 }

@@ -66,7 +66,11 @@ impl ToyPlant {
         }
         match self.mode {
             1 => self.held,
-            2 => [self.amplitude * (2.0 * std::f64::consts::PI * self.frequency * (t - self.start)).sin(); 3],
+            2 => {
+                [self.amplitude
+                    * (2.0 * std::f64::consts::PI * self.frequency * (t - self.start)).sin();
+                    3]
+            }
             _ => [0.0; 3],
         }
     }
@@ -85,10 +89,21 @@ impl Env for ToyPlant {
         0.01
     }
 
-    fn reset(&mut self, x0: &[f64], params: &[(&str, f64)], obs: &mut [f64]) -> Result<(), ToyError> {
+    fn reset(
+        &mut self,
+        x0: &[f64],
+        params: &[(&str, f64)],
+        obs: &mut [f64],
+    ) -> Result<(), ToyError> {
         *self = Self::default();
         for &(name, v) in params {
-            let positive = |v: f64| if v > 0.0 { Ok(v) } else { Err(ToyError::OutOfRange(name.into(), v)) };
+            let positive = |v: f64| {
+                if v > 0.0 {
+                    Ok(v)
+                } else {
+                    Err(ToyError::OutOfRange(name.into(), v))
+                }
+            };
             match name {
                 "Ixx" => self.inertia[0] = positive(v)?,
                 "Iyy" => self.inertia[1] = positive(v)?,

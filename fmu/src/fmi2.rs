@@ -148,7 +148,8 @@ pub fn guard(
         // been freed (importer contract); FMI forbids concurrent calls on one
         // instance, so this is the only reference while the call runs.
         let inst = unsafe { &mut *inst };
-        if inst.logs_calls() {
+        // (SetReal, SetInteger and DoStep log themselves, with their arguments)
+        if inst.logs_calls() && !matches!(fname, "fmi2SetReal" | "fmi2SetInteger" | "fmi2DoStep") {
             inst.log_call(fname);
         }
         f(inst)

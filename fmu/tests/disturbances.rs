@@ -30,6 +30,26 @@ fn run(p: Params, h: f64) -> Vec<(f64, [f64; 3], [f64; 9])> {
 #[test]
 fn random_mode_is_the_same_at_steps_0_005_0_01_0_02() {
     let p = random_params(11);
+    same_at_all_steps(p);
+    // a hold grid that is not aligned with any communication grid (sub-steps are cut at its boundaries)
+    same_at_all_steps(Params {
+        disturbance_hold: 0.013,
+        disturbance_start: 0.4567,
+        ..p
+    });
+    // the disturbance is really there and varies per hold interval (0.01 s)
+    let fine = run(p, 0.005);
+    let distinct: std::collections::BTreeSet<u64> =
+        fine.iter().map(|(_, tau, _)| tau[0].to_bits()).collect();
+    assert!(distinct.len() > 150, "{}", distinct.len());
+    // within one hold interval the value is held
+    assert_eq!(fine[2].1, fine[3].1); // t = 0.010 and 0.015
+}
+
+/// Same disturbance (bit for bit) and same trajectory at all three steps.
+/// The trajectories agree to round-off only: the steps accumulate time
+/// differently (1e-16 s), which the random torque amplifies to ~1e-12 by 2 s.
+fn same_at_all_steps(p: Params) {
     let coarse = run(p, 0.02);
     for h in [0.005, 0.01] {
         let fine = run(p, h);
@@ -39,17 +59,15 @@ fn random_mode_is_the_same_at_steps_0_005_0_01_0_02() {
             assert!((t - tf).abs() < 1e-12);
             assert_eq!(tau, tauf, "h={h}, t={t}: disturbance differs");
             for i in 0..9 {
-                assert!((y[i] - yf[i]).abs() < 1e-12, "h={h}, t={t}, output {i}");
+                assert!(
+                    (y[i] - yf[i]).abs() < 1e-10 * y[i].abs().max(1.0),
+                    "h={h}, t={t}, output {i}: {} vs {}",
+                    y[i],
+                    yf[i]
+                );
             }
         }
     }
-    // the disturbance is really there and varies per hold interval (0.01 s)
-    let fine = run(p, 0.005);
-    let distinct: std::collections::BTreeSet<u64> =
-        fine.iter().map(|(_, tau, _)| tau[0].to_bits()).collect();
-    assert!(distinct.len() > 150, "{}", distinct.len());
-    // within one hold interval the value is held
-    assert_eq!(fine[2].1, fine[3].1); // t = 0.010 and 0.015
 }
 
 #[test]

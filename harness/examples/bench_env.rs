@@ -46,7 +46,10 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let mut fmu_path = String::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../target/fmu/QuadrotorAttitude.fmu"));
+    let mut fmu_path = String::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../target/fmu/QuadrotorAttitude.fmu"
+    ));
     let mut reps = 50usize;
     while let Some(a) = args.next() {
         if a == "--reps" {
@@ -109,7 +112,14 @@ fn main() {
     // 2b. The model crate, reading the observation one variable at a time
     // through Model::get_real (what the FMU's fmi2GetReal does per value
     // reference): separates the FMU's per-variable work from the FFI.
-    let ids = [VarId::Phi, VarId::Theta, VarId::Psi, VarId::P, VarId::Q, VarId::R];
+    let ids = [
+        VarId::Phi,
+        VarId::Theta,
+        VarId::Psi,
+        VarId::P,
+        VarId::Q,
+        VarId::R,
+    ];
     let mut per_var = Vec::new();
     for _ in 0..reps {
         let x = x0();
@@ -163,7 +173,11 @@ fn main() {
     let opts = SimOptions {
         t_end: 10.0,
         dt: 0.01,
-        start_values: vec![("phi0".into(), x0()[0]), ("theta0".into(), x0()[1]), ("psi0".into(), x0()[2])],
+        start_values: vec![
+            ("phi0".into(), x0()[0]),
+            ("theta0".into(), x0()[1]),
+            ("psi0".into(), x0()[2]),
+        ],
         input: None,
         tolerance: None,
     };
@@ -176,14 +190,41 @@ fn main() {
 
     let (h, d) = (median(harness), median(direct));
     println!("closed-loop PD episode, 1000 steps of 0.01 s, median of {reps}:");
-    println!("  harness (FmuEnv, .fmu): {:>10.0} steps/s  ({:.2} us/step)", h, 1e6 / h);
-    println!("  model crate in-process: {:>10.0} steps/s  ({:.2} us/step)", d, 1e6 / d);
+    println!(
+        "  harness (FmuEnv, .fmu): {:>10.0} steps/s  ({:.2} us/step)",
+        h,
+        1e6 / h
+    );
+    println!(
+        "  model crate in-process: {:>10.0} steps/s  ({:.2} us/step)",
+        d,
+        1e6 / d
+    );
     let pv = median(per_var);
-    println!("  model crate, per-variable reads (as fmi2GetReal): {:>10.0} steps/s  ({:.2} us/step)", pv, 1e6 / pv);
-    println!("  harness vs model crate: {:+.1} % time per step", (d / h - 1.0) * 100.0);
-    println!("  harness vs per-variable model reads (FFI + FMU boundary only): {:+.1} %", (pv / h - 1.0) * 100.0);
+    println!(
+        "  model crate, per-variable reads (as fmi2GetReal): {:>10.0} steps/s  ({:.2} us/step)",
+        pv,
+        1e6 / pv
+    );
+    println!(
+        "  harness vs model crate: {:+.1} % time per step",
+        (d / h - 1.0) * 100.0
+    );
+    println!(
+        "  harness vs per-variable model reads (FFI + FMU boundary only): {:+.1} %",
+        (pv / h - 1.0) * 100.0
+    );
     println!("episode reset, median over batches of {n_resets}:");
-    println!("  fmi2Reset + setup + 6 parameters + init: {:.2} us", median(reset_us));
-    println!("  fmi2SetFMUstate (restore a snapshot):    {:.2} us", median(restore_us));
-    println!("simulate() open loop 10 s (instantiate .. terminate, trace): {:.2} ms", median(sim_ms));
+    println!(
+        "  fmi2Reset + setup + 6 parameters + init: {:.2} us",
+        median(reset_us)
+    );
+    println!(
+        "  fmi2SetFMUstate (restore a snapshot):    {:.2} us",
+        median(restore_us)
+    );
+    println!(
+        "simulate() open loop 10 s (instantiate .. terminate, trace): {:.2} ms",
+        median(sim_ms)
+    );
 }

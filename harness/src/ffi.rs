@@ -125,15 +125,23 @@ pub struct Api {
     pub do_step:
         unsafe extern "C" fn(Fmi2Component, Fmi2Real, Fmi2Real, Fmi2Boolean) -> Fmi2StatusRaw,
     // Optional (capability flags in the model description).
-    pub get_fmu_state: Option<unsafe extern "C" fn(Fmi2Component, *mut Fmi2FmuState) -> Fmi2StatusRaw>,
+    pub get_fmu_state:
+        Option<unsafe extern "C" fn(Fmi2Component, *mut Fmi2FmuState) -> Fmi2StatusRaw>,
     pub set_fmu_state: Option<unsafe extern "C" fn(Fmi2Component, Fmi2FmuState) -> Fmi2StatusRaw>,
-    pub free_fmu_state: Option<unsafe extern "C" fn(Fmi2Component, *mut Fmi2FmuState) -> Fmi2StatusRaw>,
+    pub free_fmu_state:
+        Option<unsafe extern "C" fn(Fmi2Component, *mut Fmi2FmuState) -> Fmi2StatusRaw>,
     pub serialized_fmu_state_size:
         Option<unsafe extern "C" fn(Fmi2Component, Fmi2FmuState, *mut usize) -> Fmi2StatusRaw>,
-    pub serialize_fmu_state:
-        Option<unsafe extern "C" fn(Fmi2Component, Fmi2FmuState, *mut Fmi2Byte, usize) -> Fmi2StatusRaw>,
+    pub serialize_fmu_state: Option<
+        unsafe extern "C" fn(Fmi2Component, Fmi2FmuState, *mut Fmi2Byte, usize) -> Fmi2StatusRaw,
+    >,
     pub deserialize_fmu_state: Option<
-        unsafe extern "C" fn(Fmi2Component, *const Fmi2Byte, usize, *mut Fmi2FmuState) -> Fmi2StatusRaw,
+        unsafe extern "C" fn(
+            Fmi2Component,
+            *const Fmi2Byte,
+            usize,
+            *mut Fmi2FmuState,
+        ) -> Fmi2StatusRaw,
     >,
     pub get_directional_derivative: Option<
         unsafe extern "C" fn(

@@ -91,11 +91,12 @@ impl Fmu {
         // The model description first: nothing is extracted for an FMU that
         // cannot be used.
         let xml = {
-            let mut entry = archive
-                .by_name("modelDescription.xml")
-                .map_err(|_| Error::NoModelDescription {
-                    path: path.to_path_buf(),
-                })?;
+            let mut entry =
+                archive
+                    .by_name("modelDescription.xml")
+                    .map_err(|_| Error::NoModelDescription {
+                        path: path.to_path_buf(),
+                    })?;
             let mut bytes = Vec::new();
             entry.read_to_end(&mut bytes).map_err(|e| Error::NotAZip {
                 path: path.to_path_buf(),

@@ -16,8 +16,8 @@ use crate::fmu::Fmu;
 use crate::logger::{LogEnv, LogMessage, LogMessages};
 use crate::model_description::{ScalarVariable, Value, VarType};
 
-/// Options for fmi2Instantiate.
-#[derive(Debug, Clone, Copy)]
+/// Options for fmi2Instantiate (both false by default).
+#[derive(Debug, Clone, Copy, Default)]
 pub struct InstanceOptions {
     /// `visible`: false (no GUI; batch simulation).
     pub visible: bool,
@@ -28,15 +28,6 @@ pub struct InstanceOptions {
     /// bounded per-instance buffer, not to the terminal (set
     /// `RSDDPG_FMU_LOG=1` to echo them).
     pub logging_on: bool,
-}
-
-impl Default for InstanceOptions {
-    fn default() -> Self {
-        Self {
-            visible: false,
-            logging_on: false,
-        }
-    }
 }
 
 /// A saved FMU state (fmi2GetFMUstate). Belongs to the instance that made
@@ -198,7 +189,11 @@ impl Instance {
                 self.component,
                 fmi_bool(logging_on),
                 ptrs.len(),
-                if ptrs.is_empty() { std::ptr::null() } else { ptrs.as_ptr() },
+                if ptrs.is_empty() {
+                    std::ptr::null()
+                } else {
+                    ptrs.as_ptr()
+                },
             )
         };
         self.check("fmi2SetDebugLogging", s)
@@ -390,7 +385,15 @@ impl Instance {
             .set_real_input_derivatives
             .ok_or_else(|| self.unsupported("fmi2SetRealInputDerivatives"))?;
         // SAFETY: live component; three slices of vrs.len() elements.
-        let s = unsafe { f(self.component, vrs.as_ptr(), vrs.len(), order.as_ptr(), values.as_ptr()) };
+        let s = unsafe {
+            f(
+                self.component,
+                vrs.as_ptr(),
+                vrs.len(),
+                order.as_ptr(),
+                values.as_ptr(),
+            )
+        };
         self.check("fmi2SetRealInputDerivatives", s)
     }
 
@@ -411,7 +414,13 @@ impl Instance {
             .ok_or_else(|| self.unsupported("fmi2GetRealOutputDerivatives"))?;
         // SAFETY: live component; three slices of vrs.len() elements.
         let s = unsafe {
-            f(self.component, vrs.as_ptr(), vrs.len(), order.as_ptr(), values.as_mut_ptr())
+            f(
+                self.component,
+                vrs.as_ptr(),
+                vrs.len(),
+                order.as_ptr(),
+                values.as_mut_ptr(),
+            )
         };
         self.check("fmi2GetRealOutputDerivatives", s)
     }
@@ -423,7 +432,12 @@ impl Instance {
         same_len(vrs.len(), values.len())?;
         // SAFETY: live component; both slices have vrs.len() elements.
         let s = unsafe {
-            (self.fmu.inner.api.get_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
+            (self.fmu.inner.api.get_real)(
+                self.component,
+                vrs.as_ptr(),
+                vrs.len(),
+                values.as_mut_ptr(),
+            )
         };
         self.check("fmi2GetReal", s)
     }
@@ -458,7 +472,12 @@ impl Instance {
         same_len(vrs.len(), values.len())?;
         // SAFETY: live component; both slices have vrs.len() elements.
         let s = unsafe {
-            (self.fmu.inner.api.set_integer)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr())
+            (self.fmu.inner.api.set_integer)(
+                self.component,
+                vrs.as_ptr(),
+                vrs.len(),
+                values.as_ptr(),
+            )
         };
         self.check("fmi2SetInteger", s)
     }
@@ -488,7 +507,8 @@ impl Instance {
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<()> {
         same_len(vrs.len(), values.len())?;
         self.bool_scratch.clear();
-        self.bool_scratch.extend(values.iter().map(|&b| fmi_bool(b)));
+        self.bool_scratch
+            .extend(values.iter().map(|&b| fmi_bool(b)));
         // SAFETY: live component; scratch has vrs.len() elements.
         let s = unsafe {
             (self.fmu.inner.api.set_boolean)(
@@ -506,7 +526,12 @@ impl Instance {
         let mut ptrs: Vec<ffi::Fmi2String> = vec![std::ptr::null(); vrs.len()];
         // SAFETY: live component; ptrs has vrs.len() elements.
         let s = unsafe {
-            (self.fmu.inner.api.get_string)(self.component, vrs.as_ptr(), vrs.len(), ptrs.as_mut_ptr())
+            (self.fmu.inner.api.get_string)(
+                self.component,
+                vrs.as_ptr(),
+                vrs.len(),
+                ptrs.as_mut_ptr(),
+            )
         };
         self.check("fmi2GetString", s)?;
         Ok(ptrs

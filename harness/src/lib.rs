@@ -36,4 +36,4 @@ pub use fmu_env::{EnvSnapshot, EnvSpec, FmuEnv};
 pub use instance::{FmuState, Instance, InstanceOptions};
 pub use logger::{LogMessage, LogMessages};
 pub use model_description::ModelDescription;
-pub use simulate::{simulate, simulate_instance, Feedback, InputTable, SimOptions, Trace};
+pub use simulate::{simulate, simulate_instance, Feedback, InputTable, Law, SimOptions, Trace};

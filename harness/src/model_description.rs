@@ -304,7 +304,9 @@ fn prescan_root(xml: &str) -> std::result::Result<String, String> {
             Ok(Event::Start(e)) | Ok(Event::Empty(e)) => {
                 let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
                 if name != "fmiModelDescription" {
-                    return Err(format!("root element is <{name}>, expected <fmiModelDescription>"));
+                    return Err(format!(
+                        "root element is <{name}>, expected <fmiModelDescription>"
+                    ));
                 }
                 for a in e.attributes() {
                     let a = a.map_err(|e| e.to_string())?;
@@ -655,7 +657,8 @@ fn build(raw: RawModelDescription, path: &Path) -> Result<ModelDescription> {
             &cs.can_not_use_memory_management_functions,
             "canNotUseMemoryManagementFunctions",
         )?,
-        can_get_and_set_fmu_state: cx.bool(&cs.can_get_and_set_fmu_state, "canGetAndSetFMUstate")?,
+        can_get_and_set_fmu_state: cx
+            .bool(&cs.can_get_and_set_fmu_state, "canGetAndSetFMUstate")?,
         can_serialize_fmu_state: cx.bool(&cs.can_serialize_fmu_state, "canSerializeFMUstate")?,
         provides_directional_derivative: cx.bool(
             &cs.provides_directional_derivative,
@@ -755,9 +758,14 @@ fn build(raw: RawModelDescription, path: &Path) -> Result<ModelDescription> {
                 Some(s) => Some(
                     s.split_whitespace()
                         .map(|d| {
-                            d.parse::<usize>().ok().filter(|&i| i >= 1 && i <= n).ok_or_else(|| {
-                                cx.err(format!("{what} Unknown {index}: bad dependency \"{d}\""))
-                            })
+                            d.parse::<usize>()
+                                .ok()
+                                .filter(|&i| i >= 1 && i <= n)
+                                .ok_or_else(|| {
+                                    cx.err(format!(
+                                        "{what} Unknown {index}: bad dependency \"{d}\""
+                                    ))
+                                })
                         })
                         .collect::<Result<Vec<_>>>()?,
                 ),
@@ -773,7 +781,9 @@ fn build(raw: RawModelDescription, path: &Path) -> Result<ModelDescription> {
         }
         Ok(out)
     };
-    let ms = raw.model_structure.ok_or_else(|| cx.err("missing <ModelStructure>".into()))?;
+    let ms = raw
+        .model_structure
+        .ok_or_else(|| cx.err("missing <ModelStructure>".into()))?;
     let model_structure = ModelStructure {
         outputs: unknowns(ms.outputs, "Outputs")?,
         derivatives: unknowns(ms.derivatives, "Derivatives")?,
@@ -855,8 +865,12 @@ fn build_variable(
         Some("calculated") => Some(Initial::Calculated),
         Some(o) => return Err(cx.err(what(&format!("unknown initial \"{o}\"")))),
     };
-    let (ty, a) = one_type(v.real, v.integer, v.boolean, v.string, v.enumeration)
-        .ok_or_else(|| cx.err(what("no type element (Real, Integer, Boolean, String, Enumeration)")))?;
+    let (ty, a) =
+        one_type(v.real, v.integer, v.boolean, v.string, v.enumeration).ok_or_else(|| {
+            cx.err(what(
+                "no type element (Real, Integer, Boolean, String, Enumeration)",
+            ))
+        })?;
     let start = match &a.start {
         None => None,
         Some(s) => Some(match ty {

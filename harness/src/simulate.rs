@@ -51,10 +51,14 @@ impl InputTable {
             return Err(bad("no rows".into()));
         }
         if times.len() != rows.len() {
-            return Err(bad(format!("{} times but {} rows", times.len(), rows.len())));
+            return Err(bad(format!(
+                "{} times but {} rows",
+                times.len(),
+                rows.len()
+            )));
         }
         for (i, w) in times.windows(2).enumerate() {
-            if !(w[1] > w[0]) || time_close(w[0], w[1]) {
+            if w[1] <= w[0] || w[1].is_nan() || time_close(w[0], w[1]) {
                 return Err(bad(format!(
                     "times must increase strictly: row {} has t = {} after {}",
                     i + 2,
@@ -135,7 +139,9 @@ impl InputTable {
     /// The row in force at `t`: the last one whose time is ≤ t (or close to
     /// it); the first row before the table starts.
     fn row_at(&self, t: f64) -> usize {
-        let n = self.times.partition_point(|&ti| ti < t || time_close(ti, t));
+        let n = self
+            .times
+            .partition_point(|&ti| ti < t || time_close(ti, t));
         n.saturating_sub(1)
     }
 
@@ -155,6 +161,9 @@ impl InputTable {
     }
 }
 
+/// A control law: observation in, command out.
+pub type Law<'a> = Box<dyn FnMut(&[f64], &mut [f64]) + 'a>;
+
 /// Closed-loop feedback: reads `obs` (Real variables) at each communication
 /// point and writes `act` (Real inputs) for the next step.
 pub struct Feedback<'a> {
@@ -163,7 +172,7 @@ pub struct Feedback<'a> {
     /// Driven Real inputs.
     pub act: Vec<String>,
     /// The control law: observation in, command out.
-    pub law: Box<dyn FnMut(&[f64], &mut [f64]) + 'a>,
+    pub law: Law<'a>,
 }
 
 impl std::fmt::Debug for Feedback<'_> {
@@ -195,7 +204,10 @@ impl SimOptions {
     /// From the FMU's DefaultExperiment (stop 10 s, step 0.01 s where it
     /// says nothing: SPEC's episode).
     pub fn from_default_experiment(fmu: &Fmu) -> Self {
-        let de = fmu.model_description().default_experiment.unwrap_or_default();
+        let de = fmu
+            .model_description()
+            .default_experiment
+            .unwrap_or_default();
         Self {
             t_end: de.stop_time.unwrap_or(10.0),
             dt: de.step_size.unwrap_or(0.01),
@@ -375,10 +387,19 @@ pub fn simulate_instance(
 
     // Columns: outputs (numeric types), then inputs.
     let numeric = |v: &&ScalarVariable| v.ty != VarType::String;
-    let outputs: Vec<&ScalarVariable> = md.with_causality(Causality::Output).filter(numeric).collect();
-    let inputs: Vec<&ScalarVariable> = md.with_causality(Causality::Input).filter(numeric).collect();
-    let input_index: HashMap<&str, usize> =
-        inputs.iter().enumerate().map(|(i, v)| (v.name.as_str(), i)).collect();
+    let outputs: Vec<&ScalarVariable> = md
+        .with_causality(Causality::Output)
+        .filter(numeric)
+        .collect();
+    let inputs: Vec<&ScalarVariable> = md
+        .with_causality(Causality::Input)
+        .filter(numeric)
+        .collect();
+    let input_index: HashMap<&str, usize> = inputs
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (v.name.as_str(), i))
+        .collect();
 
     // The current value of every input, as the harness last set it.
     let mut input_values: Vec<f64> = inputs
@@ -389,9 +410,8 @@ pub fn simulate_instance(
     // Start values: checked, and inputs' values tracked.
     for (name, value) in &opts.start_values {
         let v = md.variable(name)?;
-        settable_start(v).map_err(|why| {
-            Error::InvalidArgument(format!("cannot set '{name}': {why}"))
-        })?;
+        settable_start(v)
+            .map_err(|why| Error::InvalidArgument(format!("cannot set '{name}': {why}")))?;
         if let Some(&i) = input_index.get(name.as_str()) {
             input_values[i] = *value;
         }
@@ -415,7 +435,9 @@ pub fn simulate_instance(
         for n in &fb.act {
             let v = md.variable(n)?;
             let i = *input_index.get(n.as_str()).ok_or_else(|| {
-                Error::InvalidArgument(format!("'{n}' is not an input; feedback can only drive inputs"))
+                Error::InvalidArgument(format!(
+                    "'{n}' is not an input; feedback can only drive inputs"
+                ))
             })?;
             if v.ty != VarType::Real {
                 return Err(Error::WrongType {
@@ -430,6 +452,7 @@ pub fn simulate_instance(
 
     // Table wiring: inputs (or tunable parameters), not also driven by feedback.
     struct TableCol {
+        name: String,
         vr: u32,
         ty: VarType,
         input_idx: Option<usize>,
@@ -439,7 +462,8 @@ pub fn simulate_instance(
         for n in table.names() {
             let v = md.variable(n)?;
             let is_input = v.causality == Causality::Input;
-            let is_tunable = v.causality == Causality::Parameter && v.variability == Variability::Tunable;
+            let is_tunable =
+                v.causality == Causality::Parameter && v.variability == Variability::Tunable;
             if !is_input && !is_tunable {
                 return Err(Error::InvalidArgument(format!(
                     "input table column '{n}' is neither an input nor a tunable parameter"
@@ -451,23 +475,25 @@ pub fn simulate_instance(
                     message: "String variables cannot be driven by the input table".into(),
                 });
             }
-            if feedback.as_ref().is_some_and(|fb| fb.act.iter().any(|a| a == n)) {
+            if feedback
+                .as_ref()
+                .is_some_and(|fb| fb.act.iter().any(|a| a == n))
+            {
                 return Err(Error::InvalidArgument(format!(
                     "input '{n}' is driven by both the controller and the input table"
                 )));
             }
             table_cols.push(TableCol {
+                name: n.clone(),
                 vr: v.value_reference,
                 ty: v.ty,
                 input_idx: input_index.get(n.as_str()).copied(),
             });
         }
         if !variable_step {
-            if let Some(&e) = table
-                .times()
-                .iter()
-                .find(|&&e| e > 0.0 && e < opts.t_end && !time_close((e / opts.dt).round() * opts.dt, e))
-            {
+            if let Some(&e) = table.times().iter().find(|&&e| {
+                e > 0.0 && e < opts.t_end && !time_close((e / opts.dt).round() * opts.dt, e)
+            }) {
                 return Err(Error::InvalidArgument(format!(
                     "input edge at t = {e} is off the communication grid and the FMU cannot \
                      vary its step size (canHandleVariableCommunicationStepSize=false)"
@@ -483,7 +509,7 @@ pub fn simulate_instance(
                 match c.ty {
                     VarType::Real => inst.set_real(&[c.vr], &[x])?,
                     VarType::Integer | VarType::Enumeration => {
-                        let i = crate::instance::number_to_i32(&table.names()[0], x)?;
+                        let i = crate::instance::number_to_i32(&c.name, x)?;
                         inst.set_integer(&[c.vr], &[i])?
                     }
                     VarType::Boolean => inst.set_boolean(&[c.vr], &[x != 0.0])?,

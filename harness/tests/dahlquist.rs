@@ -33,7 +33,10 @@ fn parses_the_dahlquist_description() {
     assert_eq!(x.causality, Causality::Output);
     assert_eq!(x.start, Some(Value::Real(1.0)));
     assert_eq!(md.variable("steps").unwrap().ty, VarType::Integer);
-    assert_eq!(md.variable("enabled").unwrap().start, Some(Value::Boolean(true)));
+    assert_eq!(
+        md.variable("enabled").unwrap().start,
+        Some(Value::Boolean(true))
+    );
     assert_eq!(
         md.variable("label").unwrap().start,
         Some(Value::String("dahlquist".into()))
@@ -125,7 +128,11 @@ fn staircase_input_with_edges_off_the_grid_is_a_true_zero_order_hold() {
         let mut x = 1.0;
         let mut tc = 0.0;
         for i in 0..edges.len() {
-            let t1 = if i + 1 < edges.len() { edges[i + 1] } else { f64::INFINITY };
+            let t1 = if i + 1 < edges.len() {
+                edges[i + 1]
+            } else {
+                f64::INFINITY
+            };
             let te = t.min(t1);
             if te > tc {
                 x = exact(x, k, levels[i], te - tc);
@@ -140,7 +147,13 @@ fn staircase_input_with_edges_off_the_grid_is_a_true_zero_order_hold() {
         tr.column("u").unwrap(),
     );
     for i in 0..t.len() {
-        assert!((x[i] - solution(t[i])).abs() < 1e-10, "t={} x={} exact={}", t[i], x[i], solution(t[i]));
+        assert!(
+            (x[i] - solution(t[i])).abs() < 1e-10,
+            "t={} x={} exact={}",
+            t[i],
+            x[i],
+            solution(t[i])
+        );
         // The recorded input is the one applied from t on.
         let expect = levels[edges.iter().rposition(|&e| e <= t[i] + 1e-12).unwrap()];
         assert_eq!(u[i], expect, "u at t={}", t[i]);
@@ -190,7 +203,11 @@ fn controller_and_table_on_the_same_input_is_an_error() {
         tolerance: None,
     };
     let e = simulate(&fmu, &opts, Some(fb)).unwrap_err();
-    assert!(e.to_string().contains("both the controller and the input table"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("both the controller and the input table"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -211,7 +228,11 @@ fn typed_access_by_name_and_reference() {
     inst.set_boolean_by_name("enabled", false).unwrap();
     let x1 = inst.get_real_by_name("x").unwrap();
     inst.do_step(0.01, 0.01, true).unwrap();
-    assert_eq!(inst.get_real_by_name("x").unwrap(), x1, "frozen when disabled");
+    assert_eq!(
+        inst.get_real_by_name("x").unwrap(),
+        x1,
+        "frozen when disabled"
+    );
     assert_eq!(inst.get_number("steps").unwrap(), 20.0);
     assert_eq!(inst.last_successful_time().unwrap(), 0.02);
     assert!(!inst.terminated().unwrap());
@@ -224,9 +245,15 @@ fn typed_access_by_name_and_reference() {
         inst.set_number("nope", 1.0),
         Err(Error::UnknownVariable { ref name, .. }) if name == "nope"
     ));
-    assert!(matches!(inst.set_number("enabled", 0.5), Err(Error::WrongType { .. })));
+    assert!(matches!(
+        inst.set_number("enabled", 0.5),
+        Err(Error::WrongType { .. })
+    ));
     // Mismatched lengths are refused before the FMU sees them.
-    assert!(matches!(inst.set_real(&[1, 2], &[1.0]), Err(Error::InvalidArgument(_))));
+    assert!(matches!(
+        inst.set_real(&[1, 2], &[1.0]),
+        Err(Error::InvalidArgument(_))
+    ));
     inst.terminate().unwrap();
 }
 
@@ -285,7 +312,11 @@ fn fmu_state_get_set_serialize() {
     assert_eq!(inst.get_real_by_name("x").unwrap(), x_half);
     let bytes = inst.serialize_fmu_state(&s).unwrap();
     inst.do_step(0.5, 0.5, false).unwrap();
-    assert_eq!(inst.get_real_by_name("x").unwrap(), x_one, "replay is bit-identical");
+    assert_eq!(
+        inst.get_real_by_name("x").unwrap(),
+        x_one,
+        "replay is bit-identical"
+    );
     inst.update_fmu_state(&mut s).unwrap();
     // Deserialize into a second instance and continue there.
     let mut other = Instance::new(&fmu, "other").unwrap();
@@ -295,7 +326,10 @@ fn fmu_state_get_set_serialize() {
     other.do_step(0.5, 0.5, false).unwrap();
     assert_eq!(other.get_real_by_name("x").unwrap(), x_one);
     // A state is bound to its instance.
-    assert!(matches!(inst.set_fmu_state(&s2), Err(Error::InvalidArgument(_))));
+    assert!(matches!(
+        inst.set_fmu_state(&s2),
+        Err(Error::InvalidArgument(_))
+    ));
     assert!(other.deserialize_fmu_state(b"junk").is_err());
     inst.free_fmu_state(s).unwrap();
     other.free_fmu_state(s2).unwrap();
@@ -321,8 +355,11 @@ fn env_resets_per_episode_and_runs_in_parallel_threads() {
                 let x0 = 1.0 + i as f64;
                 for episode in 0..3 {
                     let k = if episode == 1 { 2.0 } else { 1.0 };
-                    let params: Vec<(&str, f64)> =
-                        if episode == 1 { vec![("k", 2.0)] } else { vec![] };
+                    let params: Vec<(&str, f64)> = if episode == 1 {
+                        vec![("k", 2.0)]
+                    } else {
+                        vec![]
+                    };
                     env.reset(&[x0], &params, &mut obs).unwrap();
                     assert_eq!(obs[0], x0);
                     for _ in 0..20 {
@@ -330,7 +367,10 @@ fn env_resets_per_episode_and_runs_in_parallel_threads() {
                     }
                     assert!((env.time() - 2.0).abs() < 1e-12);
                     // The override lasted one episode only.
-                    assert!((obs[0] - exact(x0, k, 0.0, 2.0)).abs() < 1e-10, "episode {episode}");
+                    assert!(
+                        (obs[0] - exact(x0, k, 0.0, 2.0)).abs() < 1e-10,
+                        "episode {episode}"
+                    );
                 }
             })
         })
@@ -387,7 +427,8 @@ fn trace_files_have_header_rows_and_sidecar() {
     assert_eq!(lines.len(), 6);
     assert!(lines[1].starts_with("0.0,1.0,0.0,0.0"));
     let side: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("out.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("out.json")).unwrap())
+            .unwrap();
     assert_eq!(side["guid"], fmu.model_description().guid.as_str());
     assert_eq!(side["parameters"]["k"], 2.0);
     assert_eq!(side["parameters"]["label"], "dahlquist");
@@ -407,4 +448,14 @@ fn extracted_files_are_removed_with_the_last_handle() {
     assert!(extracted.exists(), "an instance keeps the FMU alive");
     drop(inst);
     assert!(!extracted.exists());
+}
+
+#[test]
+fn thread_safety_markers() {
+    fn send<T: Send>() {}
+    fn send_sync<T: Send + Sync>() {}
+    send::<FmuEnv>();
+    send::<Instance>();
+    send::<rsddpg_harness::FmuState>();
+    send_sync::<Fmu>();
 }

@@ -29,16 +29,30 @@ fn our_quadrotor_model_description_parses() {
     assert!(md.co_simulation.can_serialize_fmu_state);
     assert!(md.co_simulation.can_not_use_memory_management_functions);
     let de = md.default_experiment.unwrap();
-    assert_eq!((de.start_time, de.stop_time, de.step_size), (Some(0.0), Some(10.0), Some(0.01)));
+    assert_eq!(
+        (de.start_time, de.stop_time, de.step_size),
+        (Some(0.0), Some(10.0), Some(0.01))
+    );
 
     // SPEC §1's table, name by name.
     for n in ["u_x", "u_y", "u_z", "d_x", "d_y", "d_z"] {
         let v = md.variable(n).unwrap();
-        assert_eq!((v.causality, v.variability, v.ty), (Causality::Input, Variability::Continuous, VarType::Real), "{n}");
+        assert_eq!(
+            (v.causality, v.variability, v.ty),
+            (Causality::Input, Variability::Continuous, VarType::Real),
+            "{n}"
+        );
         assert_eq!(v.start, Some(Value::Real(0.0)), "{n}");
         assert_eq!(v.unit.as_deref(), Some("1"), "{n}");
     }
-    for (n, unit) in [("phi", "rad"), ("theta", "rad"), ("psi", "rad"), ("p", "rad/s"), ("q", "rad/s"), ("r", "rad/s")] {
+    for (n, unit) in [
+        ("phi", "rad"),
+        ("theta", "rad"),
+        ("psi", "rad"),
+        ("p", "rad/s"),
+        ("q", "rad/s"),
+        ("r", "rad/s"),
+    ] {
         let v = md.variable(n).unwrap();
         assert_eq!(v.causality, Causality::Output, "{n}");
         assert_eq!(v.initial, Some(Initial::Calculated), "{n}");
@@ -54,21 +68,54 @@ fn our_quadrotor_model_description_parses() {
         Some(Value::Real(x)) => x,
         ref o => panic!("{n}: {o:?}"),
     };
-    assert_eq!((real("Ixx"), real("Iyy"), real("Izz")), (7.5e-3, 7.5e-3, 1.3e-2));
-    assert_eq!((real("tau_max_x"), real("tau_max_y"), real("tau_max_z")), (0.2, 0.2, 0.1));
+    assert_eq!(
+        (real("Ixx"), real("Iyy"), real("Izz")),
+        (7.5e-3, 7.5e-3, 1.3e-2)
+    );
+    assert_eq!(
+        (real("tau_max_x"), real("tau_max_y"), real("tau_max_z")),
+        (0.2, 0.2, 0.1)
+    );
     assert_eq!(real("internal_step"), 0.0025);
     assert_eq!(real("disturbance_std"), 0.1);
     assert_eq!(real("disturbance_hold"), 0.01);
     assert_eq!(real("periodic_amplitude"), 1.0);
     assert_eq!(real("periodic_frequency"), 1.0);
-    for n in ["phi0", "theta0", "psi0", "p0", "q0", "r0", "Ixx", "tau_max_x", "internal_step", "disturbance_hold"] {
+    for n in [
+        "phi0",
+        "theta0",
+        "psi0",
+        "p0",
+        "q0",
+        "r0",
+        "Ixx",
+        "tau_max_x",
+        "internal_step",
+        "disturbance_hold",
+    ] {
         let v = md.variable(n).unwrap();
-        assert_eq!((v.causality, v.variability), (Causality::Parameter, Variability::Fixed), "{n}");
+        assert_eq!(
+            (v.causality, v.variability),
+            (Causality::Parameter, Variability::Fixed),
+            "{n}"
+        );
     }
-    for n in ["disturbance_std", "periodic_amplitude", "periodic_frequency", "disturbance_start"] {
-        assert_eq!(md.variable(n).unwrap().variability, Variability::Tunable, "{n}");
+    for n in [
+        "disturbance_std",
+        "periodic_amplitude",
+        "periodic_frequency",
+        "disturbance_start",
+    ] {
+        assert_eq!(
+            md.variable(n).unwrap().variability,
+            Variability::Tunable,
+            "{n}"
+        );
     }
-    for (n, var) in [("disturbance_mode", Variability::Tunable), ("disturbance_seed", Variability::Fixed)] {
+    for (n, var) in [
+        ("disturbance_mode", Variability::Tunable),
+        ("disturbance_seed", Variability::Fixed),
+    ] {
         let v = md.variable(n).unwrap();
         assert_eq!((v.ty, v.variability), (VarType::Integer, var), "{n}");
         assert_eq!(v.start, Some(Value::Integer(0)), "{n}");
@@ -118,7 +165,10 @@ fn missing_file_is_an_io_error_naming_the_path() {
 fn no_model_description() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("empty.fmu");
-    common::write_zip(&p, &[("binaries/linux64/Dahlquist.so", so_bytes(dir.path(), &[]))]);
+    common::write_zip(
+        &p,
+        &[("binaries/linux64/Dahlquist.so", so_bytes(dir.path(), &[]))],
+    );
     match open_err(&p) {
         Error::NoModelDescription { path } => assert_eq!(path, p),
         e => panic!("{e:?}"),
@@ -144,13 +194,47 @@ fn malformed_xml() {
     let cases: Vec<(&str, String, &str)> = vec![
         ("truncated", good[..good.len() / 2].to_string(), ""),
         ("not xml", "hello".into(), "root"),
-        ("wrong root", r#"<model fmiVersion="2.0"/>"#.into(), "<model>"),
-        ("no guid", good.replace(r#"guid="{8c4e810f-3df3-4a00-8276-176fa3c9f000}""#, ""), "guid"),
-        ("bad number", good.replace(r#"<Real start="1" unit="1/s"/>"#, r#"<Real start="one" unit="1/s"/>"#), "variable \"k\""),
-        ("bad causality", good.replace(r#"causality="input""#, r#"causality="sideways""#), "sideways"),
-        ("bad index", good.replace(r#"<Unknown index="4"/>"#, r#"<Unknown index="99"/>"#), "99"),
-        ("duplicate name", good.replace(r#"name="steps""#, r#"name="x""#), "not unique"),
-        ("bad identifier", good.replace(r#"modelIdentifier="Dahlquist""#, r#"modelIdentifier="Dahl quist""#), "C identifier"),
+        (
+            "wrong root",
+            r#"<model fmiVersion="2.0"/>"#.into(),
+            "<model>",
+        ),
+        (
+            "no guid",
+            good.replace(r#"guid="{8c4e810f-3df3-4a00-8276-176fa3c9f000}""#, ""),
+            "guid",
+        ),
+        (
+            "bad number",
+            good.replace(
+                r#"<Real start="1" unit="1/s"/>"#,
+                r#"<Real start="one" unit="1/s"/>"#,
+            ),
+            "variable \"k\"",
+        ),
+        (
+            "bad causality",
+            good.replace(r#"causality="input""#, r#"causality="sideways""#),
+            "sideways",
+        ),
+        (
+            "bad index",
+            good.replace(r#"<Unknown index="4"/>"#, r#"<Unknown index="99"/>"#),
+            "99",
+        ),
+        (
+            "duplicate name",
+            good.replace(r#"name="steps""#, r#"name="x""#),
+            "not unique",
+        ),
+        (
+            "bad identifier",
+            good.replace(
+                r#"modelIdentifier="Dahlquist""#,
+                r#"modelIdentifier="Dahl quist""#,
+            ),
+            "C identifier",
+        ),
     ];
     for (what, xml, needle) in cases {
         let p = fmu_with_xml(dir.path(), "m.fmu", &xml);
@@ -168,7 +252,8 @@ fn malformed_xml() {
 fn wrong_fmi_version() {
     let dir = tempfile::tempdir().unwrap();
     for v in ["1.0", "3.0"] {
-        let xml = common::dahlquist_xml().replace(r#"fmiVersion="2.0""#, &format!(r#"fmiVersion="{v}""#));
+        let xml =
+            common::dahlquist_xml().replace(r#"fmiVersion="2.0""#, &format!(r#"fmiVersion="{v}""#));
         let p = fmu_with_xml(dir.path(), "v.fmu", &xml);
         match open_err(&p) {
             Error::UnsupportedFmiVersion { path, version } => {
@@ -209,7 +294,11 @@ fn missing_binary() {
         ],
     );
     match open_err(&p) {
-        Error::MissingBinary { fmu, platform, expected } => {
+        Error::MissingBinary {
+            fmu,
+            platform,
+            expected,
+        } => {
             assert_eq!(fmu, p);
             assert_eq!(platform, "linux64");
             assert_eq!(expected, "binaries/linux64/Dahlquist.so");
@@ -251,10 +340,15 @@ fn missing_symbol() {
 #[test]
 fn instantiate_returns_null() {
     let dir = tempfile::tempdir().unwrap();
-    let xml = common::dahlquist_xml().replace("{8c4e810f-3df3-4a00-8276-176fa3c9f000}", "{not-the-guid}");
+    let xml =
+        common::dahlquist_xml().replace("{8c4e810f-3df3-4a00-8276-176fa3c9f000}", "{not-the-guid}");
     let fmu = Fmu::open(fmu_with_xml(dir.path(), "guid.fmu", &xml)).unwrap();
     match Instance::new(&fmu, "inst1") {
-        Err(Error::InstantiateFailed { model, instance, log }) => {
+        Err(Error::InstantiateFailed {
+            model,
+            instance,
+            log,
+        }) => {
             assert_eq!((model.as_str(), instance.as_str()), ("Dahlquist", "inst1"));
             assert_eq!(log.0[0].message, "wrong GUID \"{not-the-guid}\"");
         }
@@ -287,7 +381,11 @@ fn call_returning_error_carries_the_log() {
     match &e {
         Error::Call { function, log, .. } => {
             assert_eq!(*function, "fmi2GetReal");
-            assert!(log.to_string().contains("not allowed before fmi2EnterInitializationMode"), "{log}");
+            assert!(
+                log.to_string()
+                    .contains("not allowed before fmi2EnterInitializationMode"),
+                "{log}"
+            );
         }
         other => panic!("{other:?}"),
     }

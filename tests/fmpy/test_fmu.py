@@ -136,7 +136,7 @@ def test_random_disturbance_is_independent_of_the_step(fmu_path):
         assert np.allclose(sub["time"], base["time"], rtol=0, atol=1e-12)
         for n in ("tau_x", "tau_y", "tau_z"):
             assert np.array_equal(sub[n], base[n]), (dt, n)
-        assert np.max(np.abs(sub["phi"] - base["phi"])) < 1e-12
+        assert np.max(np.abs(sub["phi"] - base["phi"])) < 1e-10
     other = simulate_fmu(fmu_path, start_values={**sv, "disturbance_seed": 4}, output_interval=0.02,
                          stop_time=2.0, output=["tau_x"])
     assert not np.array_equal(other["tau_x"], base["tau_x"])

@@ -42,3 +42,39 @@ fn cascade_settles_from_the_nominal_state_in_under_1_5_s() {
     eprintln!("cascade settling time (nominal x0): {ts:.2} s");
     assert!(ts < 1.5, "cascade settles in {ts} s");
 }
+
+#[test]
+fn parallel_environments_match_a_sequential_run() {
+    // Each thread its own instance of one shared Fmu; results bit-identical
+    // to running the same episodes one after another.
+    let fmu = Fmu::open(support::quadrotor_fmu()).unwrap();
+    let x0s: Vec<[f64; 6]> = (0..4)
+        .map(|i| {
+            let s = 0.2 * (i as f64 + 1.0);
+            [s, -s, 0.5 * s, 0.3, -0.2, 0.1 * i as f64]
+        })
+        .collect();
+    let run = |fmu: &Fmu, x0: [f64; 6]| {
+        let mut env = FmuEnv::new(fmu, EnvSpec::quadrotor()).unwrap();
+        let mut pd = Pd::default();
+        let (mut obs, mut u) = ([0.0; 6], [0.0; 3]);
+        env.reset(&x0, &[("Izz", 0.02)], &mut obs).unwrap();
+        for _ in 0..300 {
+            pd.act(&obs, &mut u);
+            env.step(&u, &mut obs).unwrap();
+        }
+        obs
+    };
+    let sequential: Vec<[f64; 6]> = x0s.iter().map(|&x| run(&fmu, x)).collect();
+    let parallel: Vec<[f64; 6]> = std::thread::scope(|s| {
+        let hs: Vec<_> = x0s
+            .iter()
+            .map(|&x| {
+                let fmu = fmu.clone();
+                s.spawn(move || run(&fmu, x))
+            })
+            .collect();
+        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert_eq!(sequential, parallel);
+}

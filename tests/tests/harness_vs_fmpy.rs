@@ -24,7 +24,7 @@ fn x0() -> Vec<(&'static str, f64)> {
     vec![
         ("phi0", 0.5235987755982988),
         ("theta0", -0.3490658503988659),
-        ("psi0", 0.7853981633974483),
+        ("psi0", std::f64::consts::FRAC_PI_4),
         ("p0", 0.4),
         ("q0", -0.7),
         ("r0", 1.1),
@@ -34,7 +34,9 @@ fn x0() -> Vec<(&'static str, f64)> {
 /// Steps on every input at times off the 0.01 and 0.005 grids, values
 /// beyond the clip included; one edge exactly on the grid (t = 5).
 fn staircase() -> InputTable {
-    let names = ["u_x", "u_y", "u_z", "d_x", "d_y", "d_z"].map(String::from).to_vec();
+    let names = ["u_x", "u_y", "u_z", "d_x", "d_y", "d_z"]
+        .map(String::from)
+        .to_vec();
     let times = vec![0.0, 0.1234, 0.98765, 2.00031, 3.3333, 5.0, 6.54321, 8.0017];
     let rows = vec![
         vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
@@ -56,8 +58,16 @@ fn cases() -> Vec<Case> {
         v
     };
     vec![
-        Case { name: "zero-input", start_values: x0(), input: None },
-        Case { name: "staircase", start_values: x0(), input: Some(staircase()) },
+        Case {
+            name: "zero-input",
+            start_values: x0(),
+            input: None,
+        },
+        Case {
+            name: "staircase",
+            start_values: x0(),
+            input: Some(staircase()),
+        },
         Case {
             name: "inertia",
             start_values: with(&[("Ixx", 0.015), ("Iyy", 0.004), ("Izz", 0.03)]),
@@ -107,7 +117,11 @@ fn harness_matches_fmpy_to_1e_12() {
             let opts = SimOptions {
                 t_end: 10.0,
                 dt,
-                start_values: case.start_values.iter().map(|(n, v)| (n.to_string(), *v)).collect(),
+                start_values: case
+                    .start_values
+                    .iter()
+                    .map(|(n, v)| (n.to_string(), *v))
+                    .collect(),
                 input: case.input.clone(),
                 tolerance: None,
             };
@@ -132,7 +146,11 @@ fn harness_matches_fmpy_to_1e_12() {
         }
     }
     let cases_path = dir.path().join("cases.json");
-    std::fs::write(&cases_path, serde_json::to_string_pretty(&json_cases).unwrap()).unwrap();
+    std::fs::write(
+        &cases_path,
+        serde_json::to_string_pretty(&json_cases).unwrap(),
+    )
+    .unwrap();
     let script = support::root().join("tests/fmpy/harness_compare.py");
     let out = Command::new(&python)
         .arg(&script)

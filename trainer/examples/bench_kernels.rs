@@ -3,7 +3,10 @@ use rsddpg_trainer::kernel::Backend;
 use rsddpg_trainer::{bench, Preset};
 
 fn main() {
-    let n: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(1000);
+    let n: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1000);
     let only = std::env::args().nth(2);
     for preset in [Preset::RsDdpg, Preset::Td3] {
         for be in Backend::ALL {

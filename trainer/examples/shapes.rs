@@ -18,24 +18,45 @@ fn main() {
     ];
     let only = std::env::args().nth(1);
     for be in Backend::ALL {
-        if only.as_deref().is_some_and(|o| o != be.name()) { continue; }
+        if only.as_deref().is_some_and(|o| o != be.name()) {
+            continue;
+        }
         for &(name, m, n, k, rsa, csa, ldb) in &shapes {
             let a = vec![0.5f32; (m - 1) * rsa + (k - 1) * csa + 1];
             let bb = vec![0.25f32; (k - 1) * ldb + n];
             let mut c = vec![0.0f32; m * n];
-            let g = Gemm { m, n, k, rsa, csa, ldb, ldc: n, acc: false };
+            let g = Gemm {
+                m,
+                n,
+                k,
+                rsa,
+                csa,
+                ldb,
+                ldc: n,
+                acc: false,
+            };
             let reps = (2e8 / (2.0 * (m * n * k) as f64)) as usize + 10;
-            for _ in 0..10 { f32::gemm(be, &g, &a, &bb, &mut c); }
+            for _ in 0..10 {
+                f32::gemm(be, &g, &a, &bb, &mut c);
+            }
             let mut best = f64::INFINITY;
             for _ in 0..9 {
                 let t0 = std::time::Instant::now();
-                for _ in 0..reps { f32::gemm(be, &g, &a, &bb, &mut c); }
+                for _ in 0..reps {
+                    f32::gemm(be, &g, &a, &bb, &mut c);
+                }
                 best = best.min(t0.elapsed().as_secs_f64());
             }
             let dt = best;
             let _ = thread_cpu_ns;
             let gf = 2.0 * (m * n * k) as f64 * reps as f64 / dt / 1e9;
-            println!("{:>15} {:<16} {:7.1} GFLOP/s  {:8.2} us", be.name(), name, gf, dt / reps as f64 * 1e6);
+            println!(
+                "{:>15} {:<16} {:7.1} GFLOP/s  {:8.2} us",
+                be.name(),
+                name,
+                gf,
+                dt / reps as f64 * 1e6
+            );
         }
     }
 }

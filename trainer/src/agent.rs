@@ -156,7 +156,13 @@ impl<T: Scalar> Agent<T> {
             rng,
         );
         let critics: Vec<Mlp<T>> = (0..p.critics)
-            .map(|_| Mlp::init(mlp_shapes(od + ad, &p.critic_hidden, 1, Activation::Linear), None, rng))
+            .map(|_| {
+                Mlp::init(
+                    mlp_shapes(od + ad, &p.critic_hidden, 1, Activation::Linear),
+                    None,
+                    rng,
+                )
+            })
             .collect();
         let b = p.batch_size;
         let ws = Workspace {
@@ -174,10 +180,24 @@ impl<T: Scalar> Agent<T> {
             actor_grad: vec![T::ZERO; actor.len()],
             critic_grads: critics.iter().map(|c| vec![T::ZERO; c.len()]).collect(),
         };
-        let actor_opt = Adam::new(AdamConfig { lr: p.actor_lr, ..AdamConfig::default() }, actor.len());
+        let actor_opt = Adam::new(
+            AdamConfig {
+                lr: p.actor_lr,
+                ..AdamConfig::default()
+            },
+            actor.len(),
+        );
         let critic_opts = critics
             .iter()
-            .map(|c| Adam::new(AdamConfig { lr: p.critic_lr, ..AdamConfig::default() }, c.len()))
+            .map(|c| {
+                Adam::new(
+                    AdamConfig {
+                        lr: p.critic_lr,
+                        ..AdamConfig::default()
+                    },
+                    c.len(),
+                )
+            })
             .collect();
         Agent {
             actor_target: actor.clone(),
@@ -219,7 +239,13 @@ impl<T: Scalar> Agent<T> {
                 let e: f64 = rng.sample(StandardNormal);
                 *n = T::from_f64((self.p.target_policy_noise * e).clamp(-c, c));
                 let v = *a + *n;
-                *a = if v > T::ONE { T::ONE } else if v < -T::ONE { -T::ONE } else { v };
+                *a = if v > T::ONE {
+                    T::ONE
+                } else if v < -T::ONE {
+                    -T::ONE
+                } else {
+                    v
+                };
             }
         }
         let _ = ad;
@@ -248,7 +274,10 @@ impl<T: Scalar> Agent<T> {
         let critic_loss = self.critic_step();
         self.critic_updates += 1;
         let mut actor_loss = None;
-        if self.critic_updates % self.p.policy_delay as u64 == 0 {
+        if self
+            .critic_updates
+            .is_multiple_of(self.p.policy_delay as u64)
+        {
             actor_loss = Some(self.actor_step());
             self.actor_updates += 1;
             let tau = self.p.tau;
@@ -257,7 +286,10 @@ impl<T: Scalar> Agent<T> {
                 polyak(&mut t.params, &c.params, tau);
             }
         }
-        UpdateStats { critic_loss, actor_loss }
+        UpdateStats {
+            critic_loss,
+            actor_loss,
+        }
     }
 
     /// The critic loss and its gradients for the current minibatch and
@@ -271,13 +303,20 @@ impl<T: Scalar> Agent<T> {
         for (i, c) in self.critics.iter().enumerate() {
             let q = c.forward(&ws.batch.obs_act, &mut ws.tape_critics[i]);
             let mut li = T::ZERO;
-            for j in 0..b {
-                let e = q[j] - ws.y[j];
+            for ((dq, &qj), &yj) in ws.dq.iter_mut().zip(q).zip(&ws.y) {
+                let e = qj - yj;
                 li += e * e;
-                ws.dq[j] = two_inv_b * e;
+                *dq = two_inv_b * e;
             }
             loss += (li * inv_b).to_f64();
-            c.backward(&ws.batch.obs_act, &ws.tape_critics[i], &mut ws.scratch, &mut ws.dq, Some(&mut ws.critic_grads[i]), None);
+            c.backward(
+                &ws.batch.obs_act,
+                &ws.tape_critics[i],
+                &mut ws.scratch,
+                &mut ws.dq,
+                Some(&mut ws.critic_grads[i]),
+                None,
+            );
         }
         loss
     }
@@ -294,7 +333,12 @@ impl<T: Scalar> Agent<T> {
                 clip_grad_norm(&mut gs, maxn);
             }
         }
-        for ((c, opt), g) in self.critics.iter_mut().zip(&mut self.critic_opts).zip(&self.ws.critic_grads) {
+        for ((c, opt), g) in self
+            .critics
+            .iter_mut()
+            .zip(&mut self.critic_opts)
+            .zip(&self.ws.critic_grads)
+        {
             opt.step(&mut c.params, g);
         }
         loss
@@ -316,10 +360,24 @@ impl<T: Scalar> Agent<T> {
         }
         let loss = -(sum.to_f64()) / b as f64;
         ws.dq.fill(T::from_f64(-1.0 / b as f64));
-        self.critics[0].backward(&ws.s_pi, &ws.tape_critics[0], &mut ws.scratch, &mut ws.dq, None, Some(&mut ws.d_sa));
+        self.critics[0].backward(
+            &ws.s_pi,
+            &ws.tape_critics[0],
+            &mut ws.scratch,
+            &mut ws.dq,
+            None,
+            Some(&mut ws.d_sa),
+        );
         ws.d_a.copy_from_slice(&ws.d_sa[od * b..(od + ad) * b]);
         let s = &ws.batch.obs_act[..od * b];
-        self.actor.backward(s, &ws.tape_actor, &mut ws.scratch, &mut ws.d_a, Some(&mut ws.actor_grad), None);
+        self.actor.backward(
+            s,
+            &ws.tape_actor,
+            &mut ws.scratch,
+            &mut ws.d_a,
+            Some(&mut ws.actor_grad),
+            None,
+        );
         loss
     }
 
@@ -328,7 +386,8 @@ impl<T: Scalar> Agent<T> {
         if let Some(maxn) = self.p.grad_clip {
             clip_grad_norm(&mut [&mut self.ws.actor_grad[..]], maxn);
         }
-        self.actor_opt.step(&mut self.actor.params, &self.ws.actor_grad);
+        self.actor_opt
+            .step(&mut self.actor.params, &self.ws.actor_grad);
         loss
     }
 
@@ -381,7 +440,10 @@ impl<T: Scalar> Agent<T> {
         let critic = fwd(a) + nc * fwd(c) // targets
             + nc * (fwd(c) + bwd(c, true, false)) // critic loss and gradient
             + nc * ncp * (12.0 + clip);
-        let actor = fwd(a) + fwd(c) + bwd(c, false, true) + bwd(a, true, false)
+        let actor = fwd(a)
+            + fwd(c)
+            + bwd(c, false, true)
+            + bwd(a, true, false)
             + na * (12.0 + clip)
             + 3.0 * (na + nc * ncp);
         critic + actor / self.p.policy_delay as f64
@@ -398,6 +460,7 @@ impl Agent<f32> {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // finite differences index by parameter
 mod tests {
     use super::*;
     use rand::SeedableRng;
@@ -426,7 +489,12 @@ mod tests {
 
     fn fill_batch<T: Scalar>(agent: &mut Agent<T>, rng: &mut impl Rng, not_done: T) {
         let b = agent.batch_mut();
-        for v in b.obs_act.iter_mut().chain(b.next_obs_act.iter_mut()).chain(b.reward.iter_mut()) {
+        for v in b
+            .obs_act
+            .iter_mut()
+            .chain(b.next_obs_act.iter_mut())
+            .chain(b.reward.iter_mut())
+        {
             *v = T::from_f64(rng.gen_range(-1.0..1.0));
         }
         b.not_done.fill(not_done);
@@ -451,7 +519,10 @@ mod tests {
                 let st = ag.update_on_batch(&mut rng);
                 actor_changes += usize::from(ag.actor.params != a0);
                 target_changes += usize::from(ag.actor_target.params != at0);
-                assert_eq!(ag.critic_targets[1].params != ct0, ag.actor_target.params != at0);
+                assert_eq!(
+                    ag.critic_targets[1].params != ct0,
+                    ag.actor_target.params != at0
+                );
                 critic_changes += usize::from(ag.critics[1].params != c0);
                 assert_eq!(st.actor_loss.is_some(), ag.actor.params != a0);
             }
@@ -465,11 +536,20 @@ mod tests {
     #[test]
     fn time_limit_transitions_bootstrap() {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
-        let p = AgentParams { critics: 1, ..small_params(1, 1) };
+        let p = AgentParams {
+            critics: 1,
+            ..small_params(1, 1)
+        };
         let mut ag = Agent::<f64>::new(p.clone(), &mut rng);
         // A transition stored at the time limit is done = false.
         let mut rb = ReplayBuffer::new(10, 3, 2);
-        rb.push(&[0.1, 0.2, 0.3], &[0.5, -0.5], 0.7, &[0.4, -0.1, 0.2], false);
+        rb.push(
+            &[0.1, 0.2, 0.3],
+            &[0.5, -0.5],
+            0.7,
+            &[0.4, -0.1, 0.2],
+            false,
+        );
         let mut srng = ChaCha8Rng::seed_from_u64(0);
         rb.sample_into(&mut srng, ag.batch_mut());
         let y = ag.td_targets(&mut rng).to_vec();
@@ -501,7 +581,10 @@ mod tests {
         let (w, b) = m.layer(l);
         (0..s.outputs)
             .map(|o| {
-                let z = b[o] + (0..s.inputs).map(|i| w[o * s.inputs + i] * x[i]).sum::<f64>();
+                let z = b[o]
+                    + (0..s.inputs)
+                        .map(|i| w[o * s.inputs + i] * x[i])
+                        .sum::<f64>();
                 match s.act {
                     Activation::Relu => z.max(0.0),
                     Activation::Tanh => z.tanh(),
@@ -513,7 +596,12 @@ mod tests {
 
     /// Relative error ‖g − g_fd‖ / max(‖g_fd‖, tiny), and the worst element.
     fn compare(g: &[f64], fd: &[f64]) -> f64 {
-        let num: f64 = g.iter().zip(fd).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        let num: f64 = g
+            .iter()
+            .zip(fd)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
         let den: f64 = fd.iter().map(|b| b * b).sum::<f64>().sqrt().max(1e-12);
         num / den
     }
@@ -565,7 +653,10 @@ mod tests {
         }
         let err = compare(&g, &fd);
         assert!(err < 1e-4, "actor: relative error {err}");
-        assert!(g.iter().any(|v| v.abs() > 1e-6), "gradient is not trivially zero");
+        assert!(
+            g.iter().any(|v| v.abs() > 1e-6),
+            "gradient is not trivially zero"
+        );
     }
 
     #[test]
@@ -573,13 +664,20 @@ mod tests {
         // The f32 kernel path computes the same gradients as the f64 path.
         let mut r32 = ChaCha8Rng::seed_from_u64(8);
         let mut r64 = ChaCha8Rng::seed_from_u64(8);
-        let p = AgentParams { batch_size: 37, backend: Backend::Hand, ..small_params(1, 1) };
+        let p = AgentParams {
+            batch_size: 37,
+            backend: Backend::Hand,
+            ..small_params(1, 1)
+        };
         let mut a32 = Agent::<f32>::new(p.clone(), &mut r32);
         let mut a64 = Agent::<f64>::new(p, &mut r64);
         let mut r = ChaCha8Rng::seed_from_u64(9);
         fill_batch(&mut a64, &mut r, 1.0);
-        let to32 = |d: &mut Vec<f32>, s: &Vec<f64>| d.iter_mut().zip(s).for_each(|(d, s)| *d = *s as f32);
-        let to64 = |d: &mut Vec<f64>, s: &Vec<f32>| d.iter_mut().zip(s).for_each(|(d, s)| *d = f64::from(*s));
+        let to32 =
+            |d: &mut Vec<f32>, s: &Vec<f64>| d.iter_mut().zip(s).for_each(|(d, s)| *d = *s as f32);
+        let to64 = |d: &mut Vec<f64>, s: &Vec<f32>| {
+            d.iter_mut().zip(s).for_each(|(d, s)| *d = f64::from(*s))
+        };
         to32(&mut a32.ws.batch.obs_act, &a64.ws.batch.obs_act);
         to32(&mut a32.ws.batch.next_obs_act, &a64.ws.batch.next_obs_act);
         to32(&mut a32.ws.batch.reward, &a64.ws.batch.reward);
@@ -589,14 +687,20 @@ mod tests {
         to64(&mut a64.actor.params, &a32.actor.params);
         to64(&mut a64.actor_target.params, &a32.actor_target.params);
         to64(&mut a64.critics[0].params, &a32.critics[0].params);
-        to64(&mut a64.critic_targets[0].params, &a32.critic_targets[0].params);
+        to64(
+            &mut a64.critic_targets[0].params,
+            &a32.critic_targets[0].params,
+        );
         a32.td_targets(&mut r32);
         a64.td_targets(&mut r64);
         a32.critic_loss_grad();
         a64.critic_loss_grad();
         a32.actor_loss_grad();
         a64.actor_loss_grad();
-        let g32: Vec<f64> = a32.critic_grads()[0].iter().map(|v| f64::from(*v)).collect();
+        let g32: Vec<f64> = a32.critic_grads()[0]
+            .iter()
+            .map(|v| f64::from(*v))
+            .collect();
         assert!(compare(&g32, &a64.critic_grads()[0]) < 1e-4);
         let g32: Vec<f64> = a32.actor_grad().iter().map(|v| f64::from(*v)).collect();
         assert!(compare(&g32, a64.actor_grad()) < 1e-4);

@@ -56,8 +56,10 @@ pub fn bench_updates(
     let mut o2 = vec![0.0f32; obs_dim];
     let mut a = vec![0.0f32; act_dim];
     for _ in 0..fill {
-        o.iter_mut().for_each(|v| *v = rng.sample::<f32, _>(StandardNormal));
-        o2.iter_mut().for_each(|v| *v = rng.sample::<f32, _>(StandardNormal));
+        o.iter_mut()
+            .for_each(|v| *v = rng.sample::<f32, _>(StandardNormal));
+        o2.iter_mut()
+            .for_each(|v| *v = rng.sample::<f32, _>(StandardNormal));
         a.iter_mut().for_each(|v| *v = rng.gen_range(-1.0..1.0));
         rb.push(&o, &a, rng.gen_range(0.0..2.0), &o2, false);
     }
@@ -71,7 +73,9 @@ pub fn bench_updates(
         agent.update(&rb, &mut rng);
     }
     let secs = t0.elapsed().as_secs_f64().max(1e-9);
-    let cpu = c0.zip(thread_cpu_ns()).map(|(a, b)| (b.saturating_sub(a)) as f64 * 1e-9);
+    let cpu = c0
+        .zip(thread_cpu_ns())
+        .map(|(a, b)| (b.saturating_sub(a)) as f64 * 1e-9);
     let ups = updates as f64 / secs;
     let flops = agent.flops_per_update();
     UpdateBench {
@@ -104,7 +108,11 @@ pub struct StepBench {
 /// Times `steps` full training steps (act with noise through the
 /// single-sample forward, environment step, reward, store, one update) on
 /// `env`, after a warm-up that fills the buffer past the batch size.
-pub fn bench_env_steps<E: Env>(cfg: &Config, env: &mut E, steps: usize) -> Result<StepBench, TrainError> {
+pub fn bench_env_steps<E: Env>(
+    cfg: &Config,
+    env: &mut E,
+    steps: usize,
+) -> Result<StepBench, TrainError> {
     let (od, ad) = (env.obs_dim(), env.act_dim());
     cfg.check_env(od, ad)?;
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
@@ -116,7 +124,10 @@ pub fn bench_env_steps<E: Env>(cfg: &Config, env: &mut E, steps: usize) -> Resul
     let mut x2 = vec![0.0f32; od];
     let mut a = vec![0.0f32; ad];
     let mut u = vec![0.0f64; ad];
-    let mut bufs = [vec![0.0f32; agent.actor.max_width()], vec![0.0f32; agent.actor.max_width()]];
+    let mut bufs = [
+        vec![0.0f32; agent.actor.max_width()],
+        vec![0.0f32; agent.actor.max_width()],
+    ];
     let x0 = vec![0.0f64; od];
     let env_err = |e: E::Error| TrainError::Env(Box::new(e));
     env.reset(&x0, &[], &mut obs).map_err(env_err)?;
@@ -164,7 +175,11 @@ pub fn bench_env_steps<E: Env>(cfg: &Config, env: &mut E, steps: usize) -> Resul
         t_in_ep += 1;
     }
     let raw = raw_n as f64 / t1.elapsed().as_secs_f64().max(1e-9);
-    Ok(StepBench { steps, env_steps_per_s: steps as f64 / secs, raw_env_steps_per_s: raw })
+    Ok(StepBench {
+        steps,
+        env_steps_per_s: steps as f64 / secs,
+        raw_env_steps_per_s: raw,
+    })
 }
 
 /// CPU time of the calling thread, ns (Linux `/proc/thread-self/schedstat`).

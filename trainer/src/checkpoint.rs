@@ -49,10 +49,13 @@ impl Checkpoint {
         if let Some(o) = header.as_object_mut() {
             o.insert(
                 "arrays".into(),
-                serde_json::Value::Array(self.arrays.iter().map(|(n, _)| n.clone().into()).collect()),
+                serde_json::Value::Array(
+                    self.arrays.iter().map(|(n, _)| n.clone().into()).collect(),
+                ),
             );
         }
-        let text = serde_json::to_vec(&header).map_err(|e| TrainError::Checkpoint(e.to_string()))?;
+        let text =
+            serde_json::to_vec(&header).map_err(|e| TrainError::Checkpoint(e.to_string()))?;
         atomic_write_with(path, |w| {
             w.write_all(MAGIC)?;
             w.write_all(&VERSION.to_le_bytes())?;
@@ -85,7 +88,9 @@ impl Checkpoint {
         }
         let version = read_u32(&mut r).map_err(|e| bad(e.to_string()))?;
         if version != VERSION {
-            return Err(bad(format!("checkpoint version {version}, expected {VERSION}")));
+            return Err(bad(format!(
+                "checkpoint version {version}, expected {VERSION}"
+            )));
         }
         let hlen = read_u64(&mut r).map_err(|e| bad(e.to_string()))? as usize;
         if hlen > 1 << 30 {
@@ -93,13 +98,18 @@ impl Checkpoint {
         }
         let mut text = vec![0u8; hlen];
         r.read_exact(&mut text).map_err(|e| bad(e.to_string()))?;
-        let header: serde_json::Value = serde_json::from_slice(&text).map_err(|e| bad(e.to_string()))?;
+        let header: serde_json::Value =
+            serde_json::from_slice(&text).map_err(|e| bad(e.to_string()))?;
         let names: Vec<String> = header
             .get("arrays")
             .and_then(|a| a.as_array())
             .ok_or_else(|| bad("header lists no arrays".into()))?
             .iter()
-            .map(|n| n.as_str().map(str::to_owned).ok_or_else(|| bad("bad array name".into())))
+            .map(|n| {
+                n.as_str()
+                    .map(str::to_owned)
+                    .ok_or_else(|| bad("bad array name".into()))
+            })
             .collect::<Result<_, _>>()?;
         let mut arrays = Vec::with_capacity(names.len());
         let mut bytes = Vec::new();
@@ -109,7 +119,8 @@ impl Checkpoint {
                 return Err(bad(format!("array {name} too large")));
             }
             bytes.resize(n * 4, 0);
-            r.read_exact(&mut bytes).map_err(|e| bad(format!("array {name}: {e}")))?;
+            r.read_exact(&mut bytes)
+                .map_err(|e| bad(format!("array {name}: {e}")))?;
             let a: Vec<f32> = bytes
                 .chunks_exact(4)
                 .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
@@ -138,7 +149,10 @@ pub fn atomic_write_with(
     path: &Path,
     f: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
 ) -> Result<(), TrainError> {
-    let io = |e: std::io::Error| TrainError::Io { path: path.to_owned(), source: e };
+    let io = |e: std::io::Error| TrainError::Io {
+        path: path.to_owned(),
+        source: e,
+    };
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
     let tmp = std::path::PathBuf::from(tmp);
@@ -175,7 +189,14 @@ mod tests {
         let mut back = Checkpoint::read(&p).unwrap();
         assert_eq!(back.header["a"], 1);
         let x = back.take("x").unwrap();
-        assert_eq!(x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), ck.arrays[0].1.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+        assert_eq!(
+            x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            ck.arrays[0]
+                .1
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>()
+        );
         assert!(back.take("missing").is_err());
         std::fs::write(&p, b"garbage").unwrap();
         assert!(Checkpoint::read(&p).is_err());

@@ -71,15 +71,24 @@ impl Preset {
 
     /// Looks a preset up by name.
     pub fn from_name(name: &str) -> Result<Preset, TrainError> {
-        Preset::ALL.into_iter().find(|p| p.name() == name).ok_or_else(|| {
-            let names: Vec<_> = Preset::ALL.iter().map(|p| p.name()).collect();
-            TrainError::Config(format!("unknown preset {name:?} (one of {})", names.join(", ")))
-        })
+        Preset::ALL
+            .into_iter()
+            .find(|p| p.name() == name)
+            .ok_or_else(|| {
+                let names: Vec<_> = Preset::ALL.iter().map(|p| p.name()).collect();
+                TrainError::Config(format!(
+                    "unknown preset {name:?} (one of {})",
+                    names.join(", ")
+                ))
+            })
     }
 
     /// The preset's full configuration.
     pub fn config(self) -> Config {
-        let base = Config { preset: self.name().to_owned(), ..Config::default() };
+        let base = Config {
+            preset: self.name().to_owned(),
+            ..Config::default()
+        };
         let quadratic_baseline = Config {
             reward: RewardKind::Quadratic,
             grad_clip: None,
@@ -88,10 +97,23 @@ impl Preset {
         };
         match self {
             Preset::RsDdpg => base,
-            Preset::RsDdpgNoDelay => Config { policy_delay: 1, ..base },
-            Preset::RsDdpgNoExp => Config { reward: RewardKind::Quadratic, ..base },
-            Preset::RsDdpgNoCurriculum => Config { curriculum: false, ..base },
-            Preset::Ddpg => Config { critics: 1, policy_delay: 1, ..quadratic_baseline },
+            Preset::RsDdpgNoDelay => Config {
+                policy_delay: 1,
+                ..base
+            },
+            Preset::RsDdpgNoExp => Config {
+                reward: RewardKind::Quadratic,
+                ..base
+            },
+            Preset::RsDdpgNoCurriculum => Config {
+                curriculum: false,
+                ..base
+            },
+            Preset::Ddpg => Config {
+                critics: 1,
+                policy_delay: 1,
+                ..quadratic_baseline
+            },
             Preset::Td3 => Config {
                 critics: 2,
                 policy_delay: 2,
@@ -263,13 +285,19 @@ impl Config {
         let file_obj = match file {
             None => None,
             Some(serde_json::Value::Object(m)) => Some(m),
-            Some(_) => return Err(TrainError::Config("a config file must hold a JSON object".into())),
+            Some(_) => {
+                return Err(TrainError::Config(
+                    "a config file must hold a JSON object".into(),
+                ))
+            }
         };
         let name = match (preset, file_obj.and_then(|m| m.get("preset"))) {
             (Some(p), _) => p.to_owned(),
             (None, Some(serde_json::Value::String(p))) => p.clone(),
             (None, Some(other)) => {
-                return Err(TrainError::Config(format!("\"preset\" must be a string, found {other}")))
+                return Err(TrainError::Config(format!(
+                    "\"preset\" must be a string, found {other}"
+                )))
             }
             (None, None) => "rs-ddpg".to_owned(),
         };
@@ -294,8 +322,8 @@ impl Config {
                 .unwrap_or_else(|_| serde_json::Value::String(raw.trim().to_owned()));
             set_key(obj, k.trim(), val)?;
         }
-        let cfg: Config =
-            serde_json::from_value(v).map_err(|e| TrainError::Config(format!("invalid config: {e}")))?;
+        let cfg: Config = serde_json::from_value(v)
+            .map_err(|e| TrainError::Config(format!("invalid config: {e}")))?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -328,7 +356,8 @@ impl Config {
         if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.tau) {
             return bad("gamma and tau must be in [0, 1]".into());
         }
-        if self.obs_scale.is_empty() || self.obs_scale.iter().any(|c| !(c.is_finite() && *c > 0.0)) {
+        if self.obs_scale.is_empty() || self.obs_scale.iter().any(|c| !(c.is_finite() && *c > 0.0))
+        {
             return bad("obs_scale values must be positive".into());
         }
         if let Some(n) = &self.eval_nominal {
@@ -341,7 +370,7 @@ impl Config {
             }
         }
         if let Some(c) = self.grad_clip {
-            if !(c > 0.0) {
+            if c.is_nan() || c <= 0.0 {
                 return bad(format!("grad_clip must be positive or null, found {c}"));
             }
         }
@@ -363,7 +392,9 @@ impl Config {
             self.success_time,
         ];
         if finite.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
-            return bad("learning rates, noises, reward constants and λ₀ must be finite and ≥ 0".into());
+            return bad(
+                "learning rates, noises, reward constants and λ₀ must be finite and ≥ 0".into(),
+            );
         }
         Ok(())
     }
@@ -377,7 +408,9 @@ impl Config {
             )));
         }
         if act_dim == 0 || obs_dim == 0 {
-            return Err(TrainError::Config("environment has no observations or actions".into()));
+            return Err(TrainError::Config(
+                "environment has no observations or actions".into(),
+            ));
         }
         Ok(())
     }
@@ -419,19 +452,42 @@ mod tests {
     #[test]
     fn presets_follow_the_spec_table() {
         let c = Preset::RsDdpg.config();
-        assert_eq!((c.critics, c.policy_delay, c.reward), (1, 2, RewardKind::Exponential));
-        assert_eq!((c.grad_clip, c.curriculum, c.target_policy_noise), (Some(1.0), true, 0.0));
+        assert_eq!(
+            (c.critics, c.policy_delay, c.reward),
+            (1, 2, RewardKind::Exponential)
+        );
+        assert_eq!(
+            (c.grad_clip, c.curriculum, c.target_policy_noise),
+            (Some(1.0), true, 0.0)
+        );
         let d = Preset::Ddpg.config();
-        assert_eq!((d.critics, d.policy_delay, d.reward), (1, 1, RewardKind::Quadratic));
+        assert_eq!(
+            (d.critics, d.policy_delay, d.reward),
+            (1, 1, RewardKind::Quadratic)
+        );
         assert_eq!((d.grad_clip, d.curriculum), (None, false));
         let t = Preset::Td3.config();
-        assert_eq!((t.critics, t.policy_delay, t.target_policy_noise, t.target_noise_clip), (2, 2, 0.2, 0.5));
-        assert_eq!((t.reward, t.grad_clip, t.curriculum), (RewardKind::Quadratic, None, false));
+        assert_eq!(
+            (
+                t.critics,
+                t.policy_delay,
+                t.target_policy_noise,
+                t.target_noise_clip
+            ),
+            (2, 2, 0.2, 0.5)
+        );
+        assert_eq!(
+            (t.reward, t.grad_clip, t.curriculum),
+            (RewardKind::Quadratic, None, false)
+        );
         assert_eq!(Preset::RsDdpgNoDelay.config().policy_delay, 1);
         assert_eq!(Preset::RsDdpgNoExp.config().reward, RewardKind::Quadratic);
         assert!(!Preset::RsDdpgNoCurriculum.config().curriculum);
         let te = Preset::Td3Exp.config();
-        assert_eq!((te.critics, te.reward, te.preset.as_str()), (2, RewardKind::Exponential, "td3-exp"));
+        assert_eq!(
+            (te.critics, te.reward, te.preset.as_str()),
+            (2, RewardKind::Exponential, "td3-exp")
+        );
         for p in Preset::ALL {
             assert_eq!(Preset::from_name(p.name()).unwrap(), p);
             assert_eq!(p.config().preset, p.name());
@@ -445,11 +501,19 @@ mod tests {
         let c = Config::resolve(
             None,
             Some(&file),
-            &["episodes=3".into(), "reward=exponential".into(), "grad_clip=null".into(), "actor_hidden=[8,4]".into()],
+            &[
+                "episodes=3".into(),
+                "reward=exponential".into(),
+                "grad_clip=null".into(),
+                "actor_hidden=[8,4]".into(),
+            ],
         )
         .unwrap();
         assert_eq!((c.preset.as_str(), c.episodes, c.gamma), ("td3", 3, 0.9));
-        assert_eq!((c.reward, c.grad_clip, c.actor_hidden.clone()), (RewardKind::Exponential, None, vec![8, 4]));
+        assert_eq!(
+            (c.reward, c.grad_clip, c.actor_hidden.clone()),
+            (RewardKind::Exponential, None, vec![8, 4])
+        );
         assert!(Config::resolve(None, None, &["episods=3".into()]).is_err());
         assert!(Config::resolve(Some("nope"), None, &[]).is_err());
         assert!(Config::resolve(None, None, &["critics=3".into()]).is_err());

@@ -12,19 +12,71 @@ use rand_chacha::ChaCha8Rng;
 use rsddpg_harness::Env;
 use serde::{Deserialize, Serialize};
 
-/// The result of one evaluation.
+/// The result of one evaluation. In JSON a non-finite number is `null`:
+/// for a settling time that means "never settled" (infinite).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvalResult {
     /// Mean episode return over the states (the run's reward).
+    #[serde(with = "nonfinite::nan")]
     pub mean_return: f64,
     /// Fraction of states that settled within `success_time`.
     pub success: f64,
     /// Median settling time, s (infinite when most did not settle).
+    #[serde(with = "nonfinite::inf")]
     pub median_settling_time: f64,
     /// Return per state.
+    #[serde(with = "nonfinite::nan_vec")]
     pub returns: Vec<f64>,
     /// Settling time per state, s (infinite = never settled).
+    #[serde(with = "nonfinite::inf_vec")]
     pub settling_times: Vec<f64>,
+}
+
+/// JSON has no infinities: non-finite values are written as `null` and read
+/// back as +∞ (`inf`) or NaN (`nan`).
+mod nonfinite {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    fn ser<S: Serializer>(x: f64, s: S) -> Result<S::Ok, S::Error> {
+        if x.is_finite() {
+            s.serialize_f64(x)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    fn ser_vec<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        let o: Vec<Option<f64>> = v.iter().map(|x| x.is_finite().then_some(*x)).collect();
+        serde::Serialize::serialize(&o, s)
+    }
+
+    macro_rules! module {
+        ($name:ident, $vec:ident, $missing:expr) => {
+            pub mod $name {
+                use super::*;
+                pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+                    ser(*x, s)
+                }
+                pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+                    Ok(Option::<f64>::deserialize(d)?.unwrap_or($missing))
+                }
+            }
+            pub mod $vec {
+                use super::*;
+                pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+                    ser_vec(v, s)
+                }
+                pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+                    Ok(Vec::<Option<f64>>::deserialize(d)?
+                        .into_iter()
+                        .map(|x| x.unwrap_or($missing))
+                        .collect())
+                }
+            }
+        };
+    }
+    module!(inf, inf_vec, f64::INFINITY);
+    module!(nan, nan_vec, f64::NAN);
 }
 
 /// The evaluation states: `eval_states` draws of c ⊙ U(−1, 1) from
@@ -32,7 +84,12 @@ pub struct EvalResult {
 pub fn eval_states(cfg: &Config) -> Vec<Vec<f64>> {
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.eval_seed);
     let mut v: Vec<Vec<f64>> = (0..cfg.eval_states)
-        .map(|_| cfg.obs_scale.iter().map(|c| c * rng.gen_range(-1.0..1.0)).collect())
+        .map(|_| {
+            cfg.obs_scale
+                .iter()
+                .map(|c| c * rng.gen_range(-1.0..1.0))
+                .collect()
+        })
         .collect();
     if let Some(n) = &cfg.eval_nominal {
         v.push(n.clone());
@@ -53,13 +110,17 @@ pub fn evaluate<E: Env>(
     let mut obs = vec![0.0f64; od];
     let mut x = vec![0.0f32; od];
     let mut u = vec![0.0f64; ad];
-    let mut bufs = [vec![0.0f32; actor.max_width()], vec![0.0f32; actor.max_width()]];
+    let mut bufs = [
+        vec![0.0f32; actor.max_width()],
+        vec![0.0f32; actor.max_width()],
+    ];
     let mut eta = Vec::with_capacity(cfg.episode_steps + 1);
     let floor = cfg.settle_floor_deg.to_radians();
     let mut returns = Vec::with_capacity(states.len());
     let mut settling = Vec::with_capacity(states.len());
     for x0 in states {
-        env.reset(x0, &[], &mut obs).map_err(|e| TrainError::Env(Box::new(e)))?;
+        env.reset(x0, &[], &mut obs)
+            .map_err(|e| TrainError::Env(Box::new(e)))?;
         eta.clear();
         eta.push(angle_error(&obs));
         let mut ret = 0.0;
@@ -69,7 +130,8 @@ pub fn evaluate<E: Env>(
             for (ui, yi) in u.iter_mut().zip(y) {
                 *ui = clip_unit(f64::from(*yi));
             }
-            env.step(&u, &mut obs).map_err(|e| TrainError::Env(Box::new(e)))?;
+            env.step(&u, &mut obs)
+                .map_err(|e| TrainError::Env(Box::new(e)))?;
             ret += reward(cfg, &obs);
             eta.push(angle_error(&obs));
         }

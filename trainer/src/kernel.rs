@@ -104,8 +104,14 @@ impl Gemm {
                 "gemm: B too short"
             );
         }
-        assert!((self.m - 1) * self.ldc + self.n <= c.len(), "gemm: C too short");
-        assert!(self.ldb >= self.n && self.ldc >= self.n, "gemm: leading dims");
+        assert!(
+            (self.m - 1) * self.ldc + self.n <= c.len(),
+            "gemm: C too short"
+        );
+        assert!(
+            self.ldb >= self.n && self.ldc >= self.n,
+            "gemm: leading dims"
+        );
     }
 }
 
@@ -442,7 +448,11 @@ mod avx512 {
         *V.get_or_init(|| {
             let v = std::env::var("RSDDPG_TILE").unwrap_or_default();
             let p: Vec<usize> = v.split(',').filter_map(|x| x.parse().ok()).collect();
-            if p.len() == 3 { (p[0], p[1], p[2]) } else { (6, 4, KC) }
+            if p.len() == 3 {
+                (p[0], p[1], p[2])
+            } else {
+                (6, 4, KC)
+            }
         })
     }
 
@@ -468,7 +478,13 @@ mod avx512 {
     }
 
     #[target_feature(enable = "avx512f")]
-    unsafe fn gemm_t<const MR: usize, const NVM: usize>(g: &Gemm, a: &[f32], b: &[f32], c: &mut [f32], kcmax: usize) {
+    unsafe fn gemm_t<const MR: usize, const NVM: usize>(
+        g: &Gemm,
+        a: &[f32],
+        b: &[f32],
+        c: &mut [f32],
+        kcmax: usize,
+    ) {
         let (ap, bp, cp) = (a.as_ptr(), b.as_ptr(), c.as_mut_ptr());
         let mut j0 = 0;
         while j0 < g.n {
@@ -490,14 +506,30 @@ mod avx512 {
                         let bt = bp.add(p0 * g.ldb + j0);
                         let ct = cp.add(i0 * g.ldc + j0);
                         match nv {
-                            8 => tile::<MR, 8>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
-                            7 => tile::<MR, 7>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
-                            6 => tile::<MR, 6>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
-                            5 => tile::<MR, 5>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
-                            4 => tile::<MR, 4>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
-                            3 => tile::<MR, 3>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
-                            2 => tile::<MR, 2>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
-                            _ => tile::<MR, 1>(kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc),
+                            8 => tile::<MR, 8>(
+                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
+                            ),
+                            7 => tile::<MR, 7>(
+                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
+                            ),
+                            6 => tile::<MR, 6>(
+                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
+                            ),
+                            5 => tile::<MR, 5>(
+                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
+                            ),
+                            4 => tile::<MR, 4>(
+                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
+                            ),
+                            3 => tile::<MR, 3>(
+                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
+                            ),
+                            2 => tile::<MR, 2>(
+                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
+                            ),
+                            _ => tile::<MR, 1>(
+                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
+                            ),
                         }
                     }
                     i0 += mr;
@@ -595,7 +627,10 @@ multiversion!(
 
 #[inline(always)]
 fn transpose_impl<T: Scalar>(src: &[T], rows: usize, cols: usize, dst: &mut [T]) {
-    assert!(src.len() >= rows * cols && dst.len() >= rows * cols, "transpose: sizes");
+    assert!(
+        src.len() >= rows * cols && dst.len() >= rows * cols,
+        "transpose: sizes"
+    );
     const BLK: usize = 16;
     let mut r0 = 0;
     while r0 < rows {
@@ -647,7 +682,16 @@ mod tests {
             let b: Vec<f32> = (0..k * (n + 3)).map(|_| rng.gen_range(-1.0..1.0)).collect();
             let c0: Vec<f32> = (0..m * (n + 2)).map(|_| rng.gen_range(-1.0..1.0)).collect();
             for acc in [false, true] {
-                let g = Gemm { m, n, k, rsa, csa, ldb: n + 3, ldc: n + 2, acc };
+                let g = Gemm {
+                    m,
+                    n,
+                    k,
+                    rsa,
+                    csa,
+                    ldb: n + 3,
+                    ldc: n + 2,
+                    acc,
+                };
                 let mut want: Vec<f64> = c0
                     .iter()
                     .map(|&x| if acc { f64::from(x) } else { 0.0 })
@@ -661,7 +705,8 @@ mod tests {
                             let idx = i * (n + 2) + j;
                             if j < n {
                                 assert!(
-                                    (f64::from(c[idx]) - want[idx]).abs() < 1e-4 * (k as f64).sqrt(),
+                                    (f64::from(c[idx]) - want[idx]).abs()
+                                        < 1e-4 * (k as f64).sqrt(),
                                     "{be:?} {m}x{n}x{k} acc={acc} at ({i},{j}): {} vs {}",
                                     c[idx],
                                     want[idx]

@@ -32,14 +32,27 @@ pub struct LayerShape {
 }
 
 /// Shapes of an MLP with `hidden` ReLU layers and an `out_act` output layer.
-pub fn mlp_shapes(inputs: usize, hidden: &[usize], outputs: usize, out_act: Activation) -> Vec<LayerShape> {
+pub fn mlp_shapes(
+    inputs: usize,
+    hidden: &[usize],
+    outputs: usize,
+    out_act: Activation,
+) -> Vec<LayerShape> {
     let mut v = Vec::with_capacity(hidden.len() + 1);
     let mut w = inputs;
     for &h in hidden {
-        v.push(LayerShape { inputs: w, outputs: h, act: Activation::Relu });
+        v.push(LayerShape {
+            inputs: w,
+            outputs: h,
+            act: Activation::Relu,
+        });
         w = h;
     }
-    v.push(LayerShape { inputs: w, outputs, act: out_act });
+    v.push(LayerShape {
+        inputs: w,
+        outputs,
+        act: out_act,
+    });
     v
 }
 
@@ -62,7 +75,11 @@ impl<T: Scalar> Mlp<T> {
             offs.push((n, n + s.inputs * s.outputs));
             n += s.inputs * s.outputs + s.outputs;
         }
-        Mlp { shapes, offs, params: vec![T::ZERO; n] }
+        Mlp {
+            shapes,
+            offs,
+            params: vec![T::ZERO; n],
+        }
     }
 
     /// PyTorch's `nn.Linear` default initialisation: weights and biases
@@ -113,7 +130,11 @@ impl<T: Scalar> Mlp<T> {
 
     /// The widest layer input or output.
     pub fn max_width(&self) -> usize {
-        self.shapes.iter().map(|s| s.inputs.max(s.outputs)).max().unwrap_or(0)
+        self.shapes
+            .iter()
+            .map(|s| s.inputs.max(s.outputs))
+            .max()
+            .unwrap_or(0)
     }
 
     /// (W, b) of layer `l`.
@@ -172,7 +193,10 @@ impl<T: Scalar> Mlp<T> {
         mut dx: Option<&mut [T]>,
     ) {
         let bsz = tape.batch;
-        assert!(scratch.xt.len() >= self.max_width() * bsz, "backward: scratch too small");
+        assert!(
+            scratch.xt.len() >= self.max_width() * bsz,
+            "backward: scratch too small"
+        );
         let nl = self.shapes.len();
         assert_eq!(dout.len(), self.outputs() * bsz, "backward: dout size");
         if let Some(g) = grads.as_deref() {
@@ -196,7 +220,11 @@ impl<T: Scalar> Mlp<T> {
             let y = &ys[l][..s.outputs * bsz];
             // dZ = dY ⊙ act'(Y)
             act_grad(cur, y, s.act);
-            let input: &[T] = if l == 0 { x } else { &ys[l - 1][..s.inputs * bsz] };
+            let input: &[T] = if l == 0 {
+                x
+            } else {
+                &ys[l - 1][..s.inputs * bsz]
+            };
             if let Some(grads) = grads.as_deref_mut() {
                 let (wo, bo) = self.offs[l];
                 let (gw, gb) = grads[wo..bo + s.outputs].split_at_mut(bo - wo);
@@ -305,7 +333,11 @@ impl<T: Scalar> Scratch<T> {
     /// Buffers for networks no wider than `max_width` at batch size `batch`.
     pub fn new(max_width: usize, batch: usize) -> Self {
         let w = max_width * batch;
-        Scratch { xt: vec![T::ZERO; w], g0: vec![T::ZERO; w], g1: vec![T::ZERO; w] }
+        Scratch {
+            xt: vec![T::ZERO; w],
+            g0: vec![T::ZERO; w],
+            g1: vec![T::ZERO; w],
+        }
     }
 }
 
@@ -315,7 +347,11 @@ impl<T: Scalar> Tape<T> {
         Tape {
             batch,
             backend,
-            ys: net.shapes().iter().map(|s| vec![T::ZERO; s.outputs * batch]).collect(),
+            ys: net
+                .shapes()
+                .iter()
+                .map(|s| vec![T::ZERO; s.outputs * batch])
+                .collect(),
         }
     }
 
@@ -374,4 +410,167 @@ fn row_sum_impl<T: Scalar>(x: &[T]) -> T {
         s += v;
     }
     s
+}
+
+#[cfg(test)]
+#[allow(clippy::needless_range_loop)] // finite differences index by parameter
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    /// L = Σ c ⊙ net(x) for fixed random c.
+    fn loss(net: &Mlp<f64>, x: &[f64], c: &[f64], bsz: usize) -> f64 {
+        let mut tape = Tape::new(net, bsz, Backend::Portable);
+        net.forward(x, &mut tape)
+            .iter()
+            .zip(c)
+            .map(|(y, c)| y * c)
+            .sum()
+    }
+
+    fn rel_err(g: &[f64], fd: &[f64]) -> f64 {
+        let num: f64 = g
+            .iter()
+            .zip(fd)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let den: f64 = fd.iter().map(|b| b * b).sum::<f64>().sqrt().max(1e-12);
+        num / den
+    }
+
+    fn check(shapes: Vec<LayerShape>, seed: u64) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut net = Mlp::<f64>::init(shapes, None, &mut rng);
+        // Move biases off zero so ReLU kinks are not hit exactly.
+        let bsz = 5;
+        let x: Vec<f64> = (0..net.inputs() * bsz)
+            .map(|_| rng.gen_range(-1.0..1.0))
+            .collect();
+        let c: Vec<f64> = (0..net.outputs() * bsz)
+            .map(|_| rng.gen_range(-1.0..1.0))
+            .collect();
+        let mut tape = Tape::new(&net, bsz, Backend::Portable);
+        let mut scratch = Scratch::new(net.max_width(), bsz);
+        net.forward(&x, &mut tape);
+        let mut dout = c.clone();
+        let mut grads = vec![0.0; net.len()];
+        let mut dx = vec![0.0; x.len()];
+        net.backward(
+            &x,
+            &tape,
+            &mut scratch,
+            &mut dout,
+            Some(&mut grads),
+            Some(&mut dx),
+        );
+        let h = 1e-6;
+        let mut fd = vec![0.0; net.len()];
+        for k in 0..net.len() {
+            let p0 = net.params[k];
+            net.params[k] = p0 + h;
+            let lp = loss(&net, &x, &c, bsz);
+            net.params[k] = p0 - h;
+            let lm = loss(&net, &x, &c, bsz);
+            net.params[k] = p0;
+            fd[k] = (lp - lm) / (2.0 * h);
+        }
+        let e = rel_err(&grads, &fd);
+        assert!(e < 1e-4, "parameter gradient: relative error {e}");
+        let mut fdx = vec![0.0; x.len()];
+        let mut xp = x.clone();
+        for k in 0..x.len() {
+            xp[k] = x[k] + h;
+            let lp = loss(&net, &xp, &c, bsz);
+            xp[k] = x[k] - h;
+            let lm = loss(&net, &xp, &c, bsz);
+            xp[k] = x[k];
+            fdx[k] = (lp - lm) / (2.0 * h);
+        }
+        let e = rel_err(&dx, &fdx);
+        assert!(e < 1e-4, "input gradient: relative error {e}");
+        assert!(grads.iter().any(|g| g.abs() > 1e-3));
+    }
+
+    #[test]
+    fn every_layer_type_matches_finite_differences() {
+        for (i, act) in [Activation::Relu, Activation::Tanh, Activation::Linear]
+            .into_iter()
+            .enumerate()
+        {
+            check(
+                vec![LayerShape {
+                    inputs: 4,
+                    outputs: 3,
+                    act,
+                }],
+                i as u64,
+            );
+            check(mlp_shapes(3, &[7, 5], 2, act), 10 + i as u64);
+        }
+        check(
+            vec![
+                LayerShape {
+                    inputs: 3,
+                    outputs: 6,
+                    act: Activation::Tanh,
+                },
+                LayerShape {
+                    inputs: 6,
+                    outputs: 4,
+                    act: Activation::Relu,
+                },
+                LayerShape {
+                    inputs: 4,
+                    outputs: 2,
+                    act: Activation::Linear,
+                },
+            ],
+            20,
+        );
+    }
+
+    #[test]
+    fn init_follows_pytorch_bounds() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let net = Mlp::<f32>::init(
+            mlp_shapes(6, &[256, 128], 3, Activation::Tanh),
+            Some(3e-3),
+            &mut rng,
+        );
+        let (w1, b1) = net.layer(0);
+        let bound = 1.0 / 6f32.sqrt();
+        assert!(w1.iter().chain(b1).all(|w| w.abs() <= bound));
+        assert!(w1.iter().any(|w| w.abs() > 0.9 * bound));
+        let (w2, _) = net.layer(1);
+        assert!(w2.iter().all(|w| w.abs() <= 1.0 / 16.0));
+        let (w3, b3) = net.layer(2);
+        assert!(w3.iter().chain(b3).all(|w| w.abs() <= 3e-3));
+        assert_eq!(net.len(), 6 * 256 + 256 + 256 * 128 + 128 + 128 * 3 + 3);
+    }
+
+    #[test]
+    fn batched_forward_agrees_with_single_sample_forward() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let net = Mlp::<f32>::init(
+            mlp_shapes(6, &[256, 128], 3, Activation::Tanh),
+            None,
+            &mut rng,
+        );
+        let bsz = 19;
+        let x: Vec<f32> = (0..6 * bsz).map(|_| rng.gen_range(-1.0..1.0)).collect();
+        for be in Backend::ALL {
+            let mut tape = Tape::new(&net, bsz, be);
+            let y = net.forward(&x, &mut tape).to_vec();
+            let mut bufs = [vec![0.0; 256], vec![0.0; 256]];
+            for j in 0..bsz {
+                let xj: Vec<f32> = (0..6).map(|f| x[f * bsz + j]).collect();
+                let yj = net.forward_one(&xj, &mut bufs);
+                for o in 0..3 {
+                    assert!((y[o * bsz + j] - yj[o]).abs() < 1e-5, "{be:?}");
+                }
+            }
+        }
+    }
 }

@@ -18,7 +18,12 @@ pub struct AdamConfig {
 
 impl Default for AdamConfig {
     fn default() -> Self {
-        AdamConfig { lr: 1e-3, beta1: 0.9, beta2: 0.999, eps: 1e-8 }
+        AdamConfig {
+            lr: 1e-3,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+        }
     }
 }
 
@@ -38,7 +43,12 @@ pub struct Adam<T> {
 impl<T: Scalar> Adam<T> {
     /// Zero moments for `n` parameters.
     pub fn new(cfg: AdamConfig, n: usize) -> Self {
-        Adam { cfg, t: 0, m: vec![T::ZERO; n], v: vec![T::ZERO; n] }
+        Adam {
+            cfg,
+            t: 0,
+            m: vec![T::ZERO; n],
+            v: vec![T::ZERO; n],
+        }
     }
 
     /// One step, as `torch.optim.Adam` (no weight decay, no amsgrad):
@@ -46,7 +56,10 @@ impl<T: Scalar> Adam<T> {
     /// p ← p − (lr/(1−β₁ᵗ)) · m / (√v/√(1−β₂ᵗ) + ε) (evaluated with one
     /// division, see the body; equal up to rounding).
     pub fn step(&mut self, params: &mut [T], grads: &[T]) {
-        assert!(params.len() == self.m.len() && grads.len() == self.m.len(), "adam: sizes");
+        assert!(
+            params.len() == self.m.len() && grads.len() == self.m.len(),
+            "adam: sizes"
+        );
         self.t += 1;
         let t = self.t as i32;
         let bc1 = 1.0 - self.cfg.beta1.powi(t);
@@ -145,7 +158,13 @@ mod tests {
     #[test]
     fn adam_two_steps_by_hand() {
         // One parameter p0 = 1, lr 0.1, gradients 0.5 then −0.25.
-        let mut adam = Adam::<f64>::new(AdamConfig { lr: 0.1, ..AdamConfig::default() }, 1);
+        let mut adam = Adam::<f64>::new(
+            AdamConfig {
+                lr: 0.1,
+                ..AdamConfig::default()
+            },
+            1,
+        );
         let mut p = [1.0f64];
         adam.step(&mut p, &[0.5]);
         // m = 0.05, v = 0.00025; m̂ = 0.5, v̂ = 0.25 → p = 1 − 0.1·0.5/(0.5+1e-8)
@@ -160,7 +179,13 @@ mod tests {
         assert!((p[0] - p2).abs() < 1e-15, "{} vs {p2}", p[0]);
         assert_eq!(adam.t, 2);
         // And in f32 the same numbers to f32 precision.
-        let mut a32 = Adam::<f32>::new(AdamConfig { lr: 0.1, ..AdamConfig::default() }, 1);
+        let mut a32 = Adam::<f32>::new(
+            AdamConfig {
+                lr: 0.1,
+                ..AdamConfig::default()
+            },
+            1,
+        );
         let mut q = [1.0f32];
         a32.step(&mut q, &[0.5]);
         a32.step(&mut q, &[-0.25]);
@@ -169,8 +194,8 @@ mod tests {
 
     #[test]
     fn clipping_scales_a_large_gradient_to_the_max_norm() {
-        let mut a = vec![3.0f32, 0.0];
-        let mut b = vec![4.0f32];
+        let mut a = [3.0f32, 0.0];
+        let mut b = [4.0f32];
         let norm = clip_grad_norm(&mut [&mut a[..], &mut b[..]], 1.0);
         assert!((norm - 5.0).abs() < 1e-12);
         let after = global_norm(&[&a[..], &b[..]]);

@@ -87,7 +87,11 @@ impl ReplayBuffer {
     /// Stores one transition, overwriting the oldest when full. `done` is
     /// true only for a true terminal state, never for a time limit.
     pub fn push(&mut self, obs: &[f32], act: &[f32], rew: f32, next_obs: &[f32], done: bool) {
-        assert!(obs.len() == self.obs_dim && next_obs.len() == self.obs_dim && act.len() == self.act_dim);
+        assert!(
+            obs.len() == self.obs_dim
+                && next_obs.len() == self.obs_dim
+                && act.len() == self.act_dim
+        );
         let d = if done { 1.0 } else { 0.0 };
         if self.len() < self.capacity {
             self.obs.extend_from_slice(obs);
@@ -128,7 +132,10 @@ impl ReplayBuffer {
 
     /// (pos, obs, act, rew, next_obs, done) for checkpoints.
     pub(crate) fn parts(&self) -> (usize, [&[f32]; 5]) {
-        (self.pos, [&self.obs, &self.act, &self.rew, &self.next_obs, &self.done])
+        (
+            self.pos,
+            [&self.obs, &self.act, &self.rew, &self.next_obs, &self.done],
+        )
     }
 
     /// Rebuilds a buffer from [`ReplayBuffer::parts`].

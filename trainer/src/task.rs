@@ -29,7 +29,9 @@ pub fn angle_error(obs: &[f64]) -> f64 {
 pub fn reward(cfg: &Config, obs: &[f64]) -> f64 {
     let (e, w) = error_norms(obs);
     match cfg.reward {
-        RewardKind::Exponential => cfg.w_eta * (-cfg.k_eta * e).exp() + cfg.w_omega * (-cfg.k_omega * w).exp(),
+        RewardKind::Exponential => {
+            cfg.w_eta * (-cfg.k_eta * e).exp() + cfg.w_omega * (-cfg.k_omega * w).exp()
+        }
         RewardKind::Quadratic => -(cfg.q_eta * e * e + cfg.q_omega * w * w),
     }
 }
@@ -83,7 +85,11 @@ pub fn median(values: &[f64]) -> f64 {
         v[n / 2]
     } else {
         let (a, b) = (v[n / 2 - 1], v[n / 2]);
-        if a == b { a } else { 0.5 * (a + b) }
+        if a == b {
+            a
+        } else {
+            0.5 * (a + b)
+        }
     }
 }
 
@@ -112,6 +118,9 @@ mod tests {
         assert_eq!(settling_time(&[0.01, 0.0], 0.1, 0.05), 0.0);
         assert_eq!(median(&[3.0, f64::INFINITY, 1.0]), 3.0);
         assert_eq!(median(&[1.0, 2.0]), 1.5);
-        assert_eq!(median(&[1.0, f64::INFINITY, f64::INFINITY, 2.0]), f64::INFINITY);
+        assert_eq!(
+            median(&[1.0, f64::INFINITY, f64::INFINITY, 2.0]),
+            f64::INFINITY
+        );
     }
 }

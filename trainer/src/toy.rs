@@ -45,9 +45,18 @@ impl Env for DoubleIntegrator {
         self.dt
     }
 
-    fn reset(&mut self, x0: &[f64], params: &[(&str, f64)], obs: &mut [f64]) -> Result<(), ToyError> {
+    fn reset(
+        &mut self,
+        x0: &[f64],
+        params: &[(&str, f64)],
+        obs: &mut [f64],
+    ) -> Result<(), ToyError> {
         if x0.len() != 2 || obs.len() != 2 {
-            return Err(ToyError(format!("expected 2 values, got x0 {} / obs {}", x0.len(), obs.len())));
+            return Err(ToyError(format!(
+                "expected 2 values, got x0 {} / obs {}",
+                x0.len(),
+                obs.len()
+            )));
         }
         if let Some((name, _)) = params.first() {
             return Err(ToyError(format!("no parameter {name:?}")));

@@ -22,9 +22,16 @@ pub fn dahlquist_xml() -> String {
 pub fn compile_dahlquist(out: &Path, defines: &[&str]) {
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
     let mut cmd = Command::new(&cc);
-    cmd.args(["-std=c99", "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-o"])
-        .arg(out)
-        .arg(c_fmu_dir().join("dahlquist.c"));
+    cmd.args([
+        "-std=c99",
+        "-O2",
+        "-shared",
+        "-fPIC",
+        "-fvisibility=hidden",
+        "-o",
+    ])
+    .arg(out)
+    .arg(c_fmu_dir().join("dahlquist.c"));
     for d in defines {
         cmd.arg(format!("-D{d}"));
     }

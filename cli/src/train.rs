@@ -1,0 +1,247 @@
+//! `rsddpg train`: trains a preset through the QuadrotorAttitude FMU into a
+//! run folder (config.json, curve.csv, policy.json, final_policy.json,
+//! checkpoint.bin, summary.json), with a progress bar, Ctrl-C handling
+//! (stop after the episode, with a checkpoint) and `--resume`.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rsddpg_harness::{EnvSpec, Fmu, FmuEnv};
+use rsddpg_trainer::{Config, Progress, RunSummary, TrainOptions};
+
+use crate::fmu_path;
+
+/// Arguments of `rsddpg train`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Preset: rs-ddpg, ddpg, td3, rs-ddpg-no-delay, rs-ddpg-no-exp,
+    /// rs-ddpg-no-curriculum, td3-exp [default: the config file's, else rs-ddpg]
+    #[arg(long, value_name = "NAME")]
+    pub preset: Option<String>,
+    /// Seed [default: 0]
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// Training episodes [default: 300]
+    #[arg(long, value_name = "N")]
+    pub episodes: Option<usize>,
+    /// A JSON file of config keys, applied over the preset
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Override one config key (repeatable; applied after --config, before
+    /// --seed/--episodes), e.g. --set episode_steps=300 --set grad_clip=null
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Run folder [default: a fresh results/runs/<preset>-s<seed>-<n>]
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Continue the run in DIR from its last checkpoint
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["preset", "seed", "episodes", "config", "set", "out"])]
+    pub resume: Option<PathBuf>,
+    /// The .fmu to train on [default: target/fmu/QuadrotorAttitude.fmu, built if missing]
+    #[arg(long, value_name = "PATH")]
+    pub fmu: Option<PathBuf>,
+}
+
+static STOP: AtomicBool = AtomicBool::new(false);
+static INTERRUPTS: AtomicUsize = AtomicUsize::new(0);
+
+/// Opens the FMU as SPEC §2's environment.
+pub fn open_env(fmu: Option<&Path>) -> Result<FmuEnv> {
+    let path = fmu_path::resolve(fmu)?;
+    let fmu = Fmu::open(&path).with_context(|| format!("opening {}", path.display()))?;
+    FmuEnv::new(&fmu, EnvSpec::quadrotor())
+        .with_context(|| format!("instantiating {}", path.display()))
+}
+
+/// Resolves the config of a new run from the arguments.
+fn resolve_config(args: &Args) -> Result<Config> {
+    let file = match &args.config {
+        Some(p) => {
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            Some(
+                serde_json::from_str::<serde_json::Value>(&text)
+                    .with_context(|| format!("parsing {}", p.display()))?,
+            )
+        }
+        None => None,
+    };
+    let mut sets = args.set.clone();
+    if let Some(s) = args.seed {
+        sets.push(format!("seed={s}"));
+    }
+    if let Some(e) = args.episodes {
+        sets.push(format!("episodes={e}"));
+    }
+    Ok(Config::resolve(
+        args.preset.as_deref(),
+        file.as_ref(),
+        &sets,
+    )?)
+}
+
+/// `results/runs/<preset>-s<seed>-<n>` for the smallest unused n ≥ 1.
+fn fresh_dir(cfg: &Config) -> PathBuf {
+    let base = Path::new("results").join("runs");
+    (1..)
+        .map(|n| base.join(format!("{}-s{}-{n}", cfg.preset, cfg.seed)))
+        .find(|p| !p.exists())
+        .unwrap_or_else(|| base.join(format!("{}-s{}", cfg.preset, cfg.seed)))
+}
+
+/// Runs `rsddpg train`.
+pub fn run(args: Args) -> Result<()> {
+    let mut env = open_env(args.fmu.as_deref())?;
+    let (cfg, out) = match &args.resume {
+        Some(dir) => (rsddpg_trainer::run_config(dir)?, dir.clone()),
+        None => {
+            let cfg = resolve_config(&args)?;
+            let out = args.out.clone().unwrap_or_else(|| fresh_dir(&cfg));
+            (cfg, out)
+        }
+    };
+    ctrlc::set_handler(|| {
+        if INTERRUPTS.fetch_add(1, Ordering::SeqCst) == 0 {
+            STOP.store(true, Ordering::SeqCst);
+            eprintln!("\ninterrupt: stopping after this episode with a checkpoint (Ctrl-C again to abort now)");
+        } else {
+            eprintln!("\naborted; the last checkpoint is kept");
+            std::process::exit(130);
+        }
+    })
+    .context("installing the Ctrl-C handler")?;
+
+    eprintln!(
+        "training {} (seed {}, {} episodes of {} steps) into {}",
+        cfg.preset,
+        cfg.seed,
+        cfg.episodes,
+        cfg.episode_steps,
+        out.display()
+    );
+    let mut reporter = Reporter::new(&cfg);
+    let mut hook = |p: &Progress<'_>| reporter.update(p);
+    let opts = TrainOptions {
+        stop: Some(&STOP),
+        progress: Some(&mut hook),
+    };
+    let summary = match &args.resume {
+        Some(dir) => rsddpg_trainer::resume(dir, &mut env, opts),
+        None => rsddpg_trainer::train(&cfg, &mut env, &out, opts),
+    };
+    reporter.finish();
+    let summary = summary.with_context(|| format!("training into {}", out.display()))?;
+    print_summary(&summary);
+    Ok(())
+}
+
+fn print_summary(s: &RunSummary) {
+    let dir = s.out_dir.display();
+    match (&s.best_eval, s.best_episode) {
+        (Some(b), Some(ep)) => eprintln!(
+            "best evaluation: return {:.1} at episode {ep}, success {:.0} %, median settling {} -> {dir}/policy.json",
+            b.mean_return,
+            100.0 * b.success,
+            fmt_time(b.median_settling_time)
+        ),
+        _ => eprintln!("no evaluation yet"),
+    }
+    if s.stopped {
+        eprintln!(
+            "stopped after episode {}; continue with `rsddpg train --resume {dir}`",
+            s.episodes
+        );
+    } else {
+        eprintln!(
+            "done: {} episodes, {} steps, {} updates; curve in {dir}/curve.csv",
+            s.episodes, s.total_steps, s.critic_updates
+        );
+    }
+}
+
+fn fmt_time(t: f64) -> String {
+    if t.is_finite() {
+        format!("{t:.2} s")
+    } else {
+        "never".into()
+    }
+}
+
+/// The progress bar on a terminal, periodic plain lines otherwise.
+struct Reporter {
+    bar: Option<ProgressBar>,
+    eval_every: usize,
+    last: Option<(Instant, u64)>,
+    ups: f64,
+}
+
+impl Reporter {
+    fn new(cfg: &Config) -> Self {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let b = ProgressBar::with_draw_target(
+                Some(cfg.episodes as u64),
+                ProgressDrawTarget::stderr(),
+            );
+            b.set_style(
+                ProgressStyle::with_template(
+                    "{bar:30} ep {pos}/{len} {msg} [{elapsed_precise} ETA {eta}]",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
+            b
+        });
+        Reporter {
+            bar,
+            eval_every: cfg.eval_every,
+            last: None,
+            ups: 0.0,
+        }
+    }
+
+    fn update(&mut self, p: &Progress<'_>) {
+        let now = Instant::now();
+        if let Some((t, u)) = self.last {
+            let dt = now.duration_since(t).as_secs_f64();
+            if dt > 0.0 && p.critic_updates > u {
+                self.ups = (p.critic_updates - u) as f64 / dt;
+            }
+        }
+        self.last = Some((now, p.critic_updates));
+        let eval = p
+            .last_eval
+            .map(|e| format!("eval {:.1} ({:.0} %)", e.mean_return, 100.0 * e.success))
+            .unwrap_or_else(|| "eval -".into());
+        let best = p
+            .best
+            .map(|(ep, e)| format!(" best {:.1}@{ep}", e.mean_return))
+            .unwrap_or_default();
+        let msg = format!(
+            "ret {:.1} λ {:.2} {eval}{best} {:.0} upd/s",
+            p.train_return, p.lambda, self.ups
+        );
+        match &self.bar {
+            Some(b) => {
+                b.set_position(p.episode as u64);
+                b.set_message(msg);
+            }
+            None => {
+                if p.eval.is_some()
+                    || p.episode.is_multiple_of(self.eval_every.max(1))
+                    || p.episode == 1
+                {
+                    eprintln!("ep {}/{} {msg}", p.episode, p.episodes);
+                }
+            }
+        }
+    }
+
+    fn finish(&mut self) {
+        if let Some(b) = self.bar.take() {
+            b.abandon();
+        }
+    }
+}

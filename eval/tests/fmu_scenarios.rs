@@ -1,0 +1,210 @@
+//! Every scenario through the real QuadrotorAttitude FMU, for PD and for a
+//! small saved policy; the summaries have the fields `evaluate --json`
+//! promises.
+//!
+//! The FMU is `$RSDDPG_FMU`, else `<workspace>/target/fmu/QuadrotorAttitude.fmu`,
+//! built with `cargo xtask fmu` when missing.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use rsddpg_controller::{Activation, Layer, PolicyFile};
+use rsddpg_eval::figures::{record_for_figures, scenario_figures};
+use rsddpg_eval::fmu::evaluate;
+use rsddpg_eval::scenario::STATE_SCALE;
+use rsddpg_eval::sweep::{run_sweep, SweepOptions};
+use rsddpg_eval::{ControllerSource, FmuPlant, Scenario, ScenarioOptions};
+use rsddpg_harness::Fmu;
+
+fn fmu() -> Fmu {
+    let path = match std::env::var_os("RSDDPG_FMU") {
+        Some(p) => PathBuf::from(p),
+        None => {
+            let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+            let p = root.join("target/fmu/QuadrotorAttitude.fmu");
+            if !p.is_file() {
+                let st = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()))
+                    .args(["xtask", "fmu"])
+                    .current_dir(&root)
+                    .status()
+                    .expect("running cargo xtask fmu");
+                assert!(st.success(), "cargo xtask fmu failed");
+            }
+            p
+        }
+    };
+    FmuPlant::open_fmu(&path).unwrap()
+}
+
+/// A one-layer policy u = tanh(W·(x/c)) with W = −(Kp, Kd)·c: PD through
+/// a tanh, small enough to write by hand.
+fn tiny_policy_file() -> PolicyFile {
+    let kp = [2.4, 2.4, 8.32];
+    let kd = [0.6, 0.6, 2.08];
+    let mut w = vec![0.0f32; 3 * 6];
+    for i in 0..3 {
+        w[i * 6 + i] = (-kp[i] * STATE_SCALE[i]) as f32;
+        w[i * 6 + i + 3] = (-kd[i] * STATE_SCALE[i + 3]) as f32;
+    }
+    PolicyFile {
+        format: rsddpg_controller::policy::FORMAT.into(),
+        obs_scale: STATE_SCALE.to_vec(),
+        layers: vec![Layer {
+            inputs: 6,
+            outputs: 3,
+            activation: Activation::Tanh,
+            weights: w,
+            bias: vec![0.0; 3],
+        }],
+        meta: serde_json::json!({"preset": "tiny-test"}),
+    }
+}
+
+fn small(sc: Scenario) -> ScenarioOptions {
+    ScenarioOptions {
+        runs: Some(match sc {
+            Scenario::MonteCarlo => 16,
+            _ => 2,
+        }),
+        ..ScenarioOptions::default()
+    }
+}
+
+const FIELDS: [&str; 9] = [
+    "scenario",
+    "runs",
+    "success_rate",
+    "settling_time_median",
+    "settling_time_p95",
+    "settling_time_max",
+    "rms_after",
+    "peak_after",
+    "success_rate_2deg",
+];
+
+#[test]
+fn every_scenario_runs_for_pd_and_for_a_saved_policy() {
+    let fmu = fmu();
+    let dir = tempfile::tempdir().unwrap();
+    let policy_path = dir.path().join("tiny.json");
+    std::fs::write(
+        &policy_path,
+        serde_json::to_string(&tiny_policy_file()).unwrap(),
+    )
+    .unwrap();
+    for spec in ["pd", policy_path.to_str().unwrap()] {
+        let ctrl = ControllerSource::from_spec(spec).unwrap();
+        for sc in Scenario::ALL {
+            let (s, results) = evaluate(&fmu, &ctrl, sc, &small(sc), 2, &|i| {
+                record_for_figures(sc, i)
+            })
+            .unwrap();
+            let v = serde_json::to_value(&s).unwrap();
+            for f in FIELDS {
+                assert!(v.get(f).is_some(), "{spec} {sc}: no {f}");
+            }
+            assert_eq!(v["scenario"], sc.name());
+            let expect_runs = match sc {
+                Scenario::Nominal | Scenario::PeriodicDisturbance => 1,
+                Scenario::MonteCarlo => 16,
+                Scenario::RandomDisturbance => 2,
+                Scenario::Inertia => 4 + 2,
+            };
+            assert_eq!(s.runs, expect_runs, "{spec} {sc}");
+            assert_eq!(results.len(), expect_runs);
+            // Both controllers stabilise every case from these states.
+            assert_eq!(s.success_rate, 1.0, "{spec} {sc}: {s:?}");
+            assert!(s.settling_time_median.unwrap() < 2.0, "{spec} {sc}");
+            let figs =
+                scenario_figures(&dir.path().join(sc.name()), sc, &[("x", &results)]).unwrap();
+            assert!(!figs.is_empty(), "{spec} {sc}: no figure");
+        }
+    }
+}
+
+#[test]
+fn pd_matches_the_spec_on_the_nominal_state() {
+    // SPEC §4: PD settles the nominal state in about 0.7 / 0.87 / 0.91 s per axis.
+    let (s, _) = evaluate(
+        &fmu(),
+        &ControllerSource::from_spec("pd").unwrap(),
+        Scenario::Nominal,
+        &ScenarioOptions::default(),
+        1,
+        &|_| false,
+    )
+    .unwrap();
+    let axes = s.settling_time_axis_median.map(Option::unwrap);
+    for (got, want) in axes.iter().zip([0.7, 0.87, 0.91]) {
+        assert!((got - want).abs() <= 0.03, "{axes:?}");
+    }
+}
+
+#[test]
+fn disturbances_and_inertia_reach_the_fmu() {
+    let fmu = fmu();
+    let pd = ControllerSource::from_spec("pd").unwrap();
+    let quiet = evaluate(
+        &fmu,
+        &pd,
+        Scenario::Nominal,
+        &ScenarioOptions::default(),
+        1,
+        &|_| false,
+    )
+    .unwrap()
+    .0;
+    let noisy = evaluate(
+        &fmu,
+        &pd,
+        Scenario::RandomDisturbance,
+        &small(Scenario::RandomDisturbance),
+        1,
+        &|_| false,
+    )
+    .unwrap()
+    .0;
+    let periodic = evaluate(
+        &fmu,
+        &pd,
+        Scenario::PeriodicDisturbance,
+        &ScenarioOptions::default(),
+        1,
+        &|_| false,
+    )
+    .unwrap()
+    .0;
+    assert!(quiet.rms_after < 1e-3, "{}", quiet.rms_after);
+    assert!(noisy.rms_after > 0.05, "{}", noisy.rms_after);
+    assert!(periodic.peak_after > 1.0, "{}", periodic.peak_after);
+    // The two random-disturbance runs have different seeds.
+    assert_ne!(noisy.cases[0].rms_after, noisy.cases[1].rms_after);
+    let inertia = evaluate(
+        &fmu,
+        &pd,
+        Scenario::Inertia,
+        &small(Scenario::Inertia),
+        2,
+        &|_| false,
+    )
+    .unwrap()
+    .0;
+    let x3 = inertia.cases.iter().find(|c| c.label == "x3").unwrap();
+    assert!(x3.settling_time.unwrap() > quiet.settling_time_median.unwrap());
+}
+
+#[test]
+fn a_small_sweep_runs_through_the_fmu() {
+    let fmu = fmu();
+    let pd = ControllerSource::from_spec("pd").unwrap();
+    let opts = SweepOptions {
+        ixx_iyy_scales: vec![1.0, 2.0],
+        izz_scales: vec![1.0],
+        runs: 4,
+        ..SweepOptions::default()
+    };
+    let pts = run_sweep(&opts, 2, || FmuPlant::new(&fmu), || Ok(pd.build())).unwrap();
+    assert_eq!(pts.len(), 2);
+    assert!(pts.iter().all(|p| p.success_rate == 1.0));
+    assert!(pts[1].settling_time_median > pts[0].settling_time_median);
+}

@@ -1,0 +1,613 @@
+//! The training loop: episodes through an [`Env`], evaluation and
+//! best-policy selection, the run directory, checkpoints and resume.
+//!
+//! # The loop ([`train`], [`resume`])
+//! For each episode k = 0, 1, …, `episodes` − 1:
+//! 1. **Start.** λ = [`Config::lambda`]`(k)`; x₀ = λ·c ⊙ U(−1, 1)ⁿ from the
+//!    environment RNG; `env.reset(x₀)`.
+//! 2. **Act.** For `episode_steps` steps: during the first `warmup_steps`
+//!    steps of the run a ~ U(−1, 1)ᵐ, afterwards a = clip(π(s) + N(0, σ²),
+//!    −1, 1) with π through the controller crate's single-sample forward.
+//! 3. **Step and store.** `env.step(a)`; r = reward(s′) (SPEC §2); store
+//!    (s, a, r, s′, done = false): an episode only ends at its time limit,
+//!    a truncation, so the target bootstraps there.
+//! 4. **Learn.** From the `warmup_steps`-th step on, one [`Agent::update`]
+//!    per environment step (critic every step, actor and targets every
+//!    `policy_delay`-th). A non-finite loss stops the run with
+//!    [`TrainError::Diverged`]; the last checkpoint stays as it was.
+//! 5. **Evaluate.** Every `eval_every` episodes (and after the last): the
+//!    deterministic actor from the fixed evaluation states
+//!    ([`crate::evaluate`]); a better mean return than any before makes it
+//!    the selected policy (`policy.json`).
+//! 6. **Record.** Append the episode's row to `curve.csv`; at every
+//!    evaluation, write a checkpoint. On a stop request (Ctrl-C), write a
+//!    checkpoint at the end of the episode and return.
+//!
+//! At the end: `final_policy.json` (the last actor) and `summary.json`.
+//!
+//! Invariant: nothing here reads the clock or depends on timing: the same
+//! config and seed give byte-identical `curve.csv` and policies, and a run
+//! resumed from a checkpoint continues exactly as if never interrupted.
+
+use crate::agent::{Agent, AgentParams};
+use crate::checkpoint::{atomic_write, Checkpoint};
+use crate::config::Config;
+use crate::evaluate::{eval_states, evaluate, EvalResult};
+use crate::replay::ReplayBuffer;
+use crate::task::{clip_unit, reward, scale_obs};
+use crate::TrainError;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use rsddpg_controller::policy::{PolicyFile, FORMAT};
+use rsddpg_harness::Env;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// File names inside a run directory.
+pub mod files {
+    /// The full resolved config.
+    pub const CONFIG: &str = "config.json";
+    /// The learning curve.
+    pub const CURVE: &str = "curve.csv";
+    /// The selected (best-evaluation) policy.
+    pub const POLICY: &str = "policy.json";
+    /// The last policy.
+    pub const FINAL_POLICY: &str = "final_policy.json";
+    /// The checkpoint.
+    pub const CHECKPOINT: &str = "checkpoint.bin";
+    /// The run summary, written when the run completes.
+    pub const SUMMARY: &str = "summary.json";
+}
+
+/// The header of `curve.csv`.
+pub const CURVE_HEADER: &str =
+    "episode,train_return,lambda,critic_loss,actor_loss,eval_return,eval_success,eval_settling_time";
+
+/// Hooks into a running training.
+#[derive(Default)]
+pub struct TrainOptions<'a> {
+    /// When set (e.g. by a Ctrl-C handler), the run stops after the current
+    /// episode, writing a checkpoint first.
+    pub stop: Option<&'a AtomicBool>,
+    /// Called after every episode.
+    pub progress: Option<&'a mut dyn FnMut(&Progress<'_>)>,
+}
+
+impl std::fmt::Debug for TrainOptions<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TrainOptions")
+            .field("stop", &self.stop)
+            .field("progress", &self.progress.is_some())
+            .finish()
+    }
+}
+
+/// What a progress hook sees after an episode.
+#[derive(Debug, Clone)]
+pub struct Progress<'a> {
+    /// Episodes completed (1-based number of the episode just finished).
+    pub episode: usize,
+    /// Episodes in the run.
+    pub episodes: usize,
+    /// The episode's return (with exploration).
+    pub train_return: f64,
+    /// The episode's curriculum factor.
+    pub lambda: f64,
+    /// Mean critic loss over the episode's updates.
+    pub critic_loss: Option<f64>,
+    /// Mean actor loss over the episode's actor updates.
+    pub actor_loss: Option<f64>,
+    /// Environment steps so far.
+    pub total_steps: u64,
+    /// Critic updates so far.
+    pub critic_updates: u64,
+    /// The evaluation of this episode, if it had one.
+    pub eval: Option<&'a EvalResult>,
+    /// The latest evaluation so far.
+    pub last_eval: Option<&'a EvalResult>,
+    /// The best evaluation so far and its episode.
+    pub best: Option<(usize, &'a EvalResult)>,
+}
+
+/// The outcome of a run (also written as `summary.json` when complete).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// The run directory.
+    pub out_dir: PathBuf,
+    /// Preset name.
+    pub preset: String,
+    /// Seed.
+    pub seed: u64,
+    /// Episodes completed.
+    pub episodes: usize,
+    /// Environment steps.
+    pub total_steps: u64,
+    /// Critic updates.
+    pub critic_updates: u64,
+    /// Actor updates.
+    pub actor_updates: u64,
+    /// Episode of the selected policy.
+    pub best_episode: Option<usize>,
+    /// Evaluation of the selected policy.
+    pub best_eval: Option<EvalResult>,
+    /// The last evaluation.
+    pub final_eval: Option<EvalResult>,
+    /// True when the run stopped early on request (resume to continue).
+    pub stopped: bool,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Best {
+    episode: usize,
+    eval: EvalResult,
+}
+
+/// Everything that evolves during a run (what a checkpoint holds).
+struct State {
+    cfg: Config,
+    agent: Agent<f32>,
+    replay: ReplayBuffer,
+    rng_env: ChaCha8Rng,
+    rng_upd: ChaCha8Rng,
+    episode: usize,
+    total_steps: u64,
+    best: Option<Best>,
+    best_params: Vec<f32>,
+    last_eval: Option<EvalResult>,
+    curve: String,
+}
+
+impl State {
+    /// A fresh run: networks from stream 0 of the seed, the environment
+    /// (initial states, exploration) from stream 1, the updates (minibatch
+    /// indices, target smoothing) from stream 2.
+    fn new(cfg: Config, od: usize, ad: usize) -> Self {
+        let mut rng_init = ChaCha8Rng::seed_from_u64(cfg.seed);
+        let agent = Agent::new(AgentParams::from_config(&cfg, od, ad), &mut rng_init);
+        let mut rng_env = ChaCha8Rng::seed_from_u64(cfg.seed);
+        rng_env.set_stream(1);
+        let mut rng_upd = ChaCha8Rng::seed_from_u64(cfg.seed);
+        rng_upd.set_stream(2);
+        let cap = cfg
+            .buffer_size
+            .min(cfg.episodes.saturating_mul(cfg.episode_steps))
+            .max(1);
+        State {
+            replay: ReplayBuffer::new(cap, od, ad),
+            agent,
+            rng_env,
+            rng_upd,
+            episode: 0,
+            total_steps: 0,
+            best: None,
+            best_params: Vec::new(),
+            last_eval: None,
+            curve: format!("{CURVE_HEADER}\n"),
+            cfg,
+        }
+    }
+
+    fn to_checkpoint(&self) -> Checkpoint {
+        let a = &self.agent;
+        let (pos, rb) = self.replay.parts();
+        let header = serde_json::json!({
+            "format": "rsddpg-checkpoint/1",
+            "config": self.cfg,
+            "obs_dim": a.p.obs_dim,
+            "act_dim": a.p.act_dim,
+            "episode": self.episode,
+            "total_steps": self.total_steps,
+            "critic_updates": a.critic_updates,
+            "actor_updates": a.actor_updates,
+            "actor_opt_t": a.actor_opt.t,
+            "critic_opt_t": a.critic_opts.iter().map(|o| o.t).collect::<Vec<_>>(),
+            "rng_env": rng_to_json(&self.rng_env),
+            "rng_upd": rng_to_json(&self.rng_upd),
+            "best": self.best,
+            "last_eval": self.last_eval,
+            "curve": self.curve,
+            "replay": { "capacity": self.replay.capacity(), "pos": pos },
+        });
+        let mut arrays: Vec<(String, Vec<f32>)> = vec![
+            ("actor".into(), a.actor.params.clone()),
+            ("actor_target".into(), a.actor_target.params.clone()),
+            ("actor_m".into(), a.actor_opt.m.clone()),
+            ("actor_v".into(), a.actor_opt.v.clone()),
+        ];
+        for i in 0..a.critics.len() {
+            arrays.push((format!("critic{i}"), a.critics[i].params.clone()));
+            arrays.push((
+                format!("critic{i}_target"),
+                a.critic_targets[i].params.clone(),
+            ));
+            arrays.push((format!("critic{i}_m"), a.critic_opts[i].m.clone()));
+            arrays.push((format!("critic{i}_v"), a.critic_opts[i].v.clone()));
+        }
+        arrays.push(("best_actor".into(), self.best_params.clone()));
+        for (name, data) in [
+            "replay_obs",
+            "replay_act",
+            "replay_rew",
+            "replay_next_obs",
+            "replay_done",
+        ]
+        .into_iter()
+        .zip(rb)
+        {
+            arrays.push((name.into(), data.to_vec()));
+        }
+        Checkpoint { header, arrays }
+    }
+
+    fn from_checkpoint(mut ck: Checkpoint, od: usize, ad: usize) -> Result<Self, TrainError> {
+        let bad = |m: &str| TrainError::Checkpoint(m.to_owned());
+        let h = ck.header.clone();
+        let get = |k: &str| {
+            h.get(k)
+                .cloned()
+                .ok_or_else(|| bad(&format!("header lacks {k:?}")))
+        };
+        let de = |k: &str| -> Result<serde_json::Value, TrainError> { get(k) };
+        let cfg: Config =
+            serde_json::from_value(de("config")?).map_err(|e| bad(&format!("config: {e}")))?;
+        cfg.validate()?;
+        cfg.check_env(od, ad)?;
+        let num = |k: &str| -> Result<u64, TrainError> {
+            get(k)?
+                .as_u64()
+                .ok_or_else(|| bad(&format!("{k:?} is not a count")))
+        };
+        if num("obs_dim")? != od as u64 || num("act_dim")? != ad as u64 {
+            return Err(bad(
+                "the checkpoint's dimensions differ from the environment's",
+            ));
+        }
+        let mut st = State::new(cfg, od, ad);
+        let take = |ck: &mut Checkpoint, name: &str, len: usize| -> Result<Vec<f32>, TrainError> {
+            let v = ck.take(name)?;
+            if v.len() != len {
+                return Err(bad(&format!(
+                    "array {name} has {} values, expected {len}",
+                    v.len()
+                )));
+            }
+            Ok(v)
+        };
+        {
+            let a = &mut st.agent;
+            let (na, nc) = (a.actor.len(), a.critics[0].len());
+            a.actor.params = take(&mut ck, "actor", na)?;
+            a.actor_target.params = take(&mut ck, "actor_target", na)?;
+            a.actor_opt.m = take(&mut ck, "actor_m", na)?;
+            a.actor_opt.v = take(&mut ck, "actor_v", na)?;
+            a.actor_opt.t = num("actor_opt_t")?;
+            let ts: Vec<u64> =
+                serde_json::from_value(get("critic_opt_t")?).map_err(|e| bad(&e.to_string()))?;
+            if ts.len() != a.critics.len() {
+                return Err(bad("critic count differs"));
+            }
+            for (i, &t) in ts.iter().enumerate() {
+                a.critics[i].params = take(&mut ck, &format!("critic{i}"), nc)?;
+                a.critic_targets[i].params = take(&mut ck, &format!("critic{i}_target"), nc)?;
+                a.critic_opts[i].m = take(&mut ck, &format!("critic{i}_m"), nc)?;
+                a.critic_opts[i].v = take(&mut ck, &format!("critic{i}_v"), nc)?;
+                a.critic_opts[i].t = t;
+            }
+            a.critic_updates = num("critic_updates")?;
+            a.actor_updates = num("actor_updates")?;
+        }
+        st.best = serde_json::from_value(get("best")?).map_err(|e| bad(&format!("best: {e}")))?;
+        st.best_params = ck.take("best_actor")?;
+        if st.best.is_some() && st.best_params.len() != st.agent.actor.len() {
+            return Err(bad("best_actor has the wrong size"));
+        }
+        st.last_eval = serde_json::from_value(get("last_eval")?)
+            .map_err(|e| bad(&format!("last_eval: {e}")))?;
+        st.curve = get("curve")?
+            .as_str()
+            .ok_or_else(|| bad("curve is not text"))?
+            .to_owned();
+        st.episode = num("episode")? as usize;
+        st.total_steps = num("total_steps")?;
+        st.rng_env = rng_from_json(&get("rng_env")?).ok_or_else(|| bad("rng_env"))?;
+        st.rng_upd = rng_from_json(&get("rng_upd")?).ok_or_else(|| bad("rng_upd"))?;
+        let rp = get("replay")?;
+        let cap = rp
+            .get("capacity")
+            .and_then(|v| v.as_u64())
+            .ok_or_else(|| bad("replay capacity"))? as usize;
+        let pos = rp
+            .get("pos")
+            .and_then(|v| v.as_u64())
+            .ok_or_else(|| bad("replay pos"))? as usize;
+        let parts = [
+            ck.take("replay_obs")?,
+            ck.take("replay_act")?,
+            ck.take("replay_rew")?,
+            ck.take("replay_next_obs")?,
+            ck.take("replay_done")?,
+        ];
+        st.replay = ReplayBuffer::from_parts(cap, od, ad, pos, parts)
+            .ok_or_else(|| bad("inconsistent replay buffer"))?;
+        Ok(st)
+    }
+
+    fn summary(&self, out: &Path, stopped: bool) -> RunSummary {
+        RunSummary {
+            out_dir: out.to_owned(),
+            preset: self.cfg.preset.clone(),
+            seed: self.cfg.seed,
+            episodes: self.episode,
+            total_steps: self.total_steps,
+            critic_updates: self.agent.critic_updates,
+            actor_updates: self.agent.actor_updates,
+            best_episode: self.best.as_ref().map(|b| b.episode),
+            best_eval: self.best.as_ref().map(|b| b.eval.clone()),
+            final_eval: self.last_eval.clone(),
+            stopped,
+        }
+    }
+}
+
+fn rng_to_json(r: &ChaCha8Rng) -> serde_json::Value {
+    serde_json::json!({
+        "seed": r.get_seed().to_vec(),
+        "stream": r.get_stream(),
+        "word_pos": r.get_word_pos().to_string(),
+    })
+}
+
+fn rng_from_json(v: &serde_json::Value) -> Option<ChaCha8Rng> {
+    let seed: Vec<u8> = serde_json::from_value(v.get("seed")?.clone()).ok()?;
+    let seed: [u8; 32] = seed.try_into().ok()?;
+    let mut r = ChaCha8Rng::from_seed(seed);
+    r.set_stream(v.get("stream")?.as_u64()?);
+    r.set_word_pos(v.get("word_pos")?.as_str()?.parse().ok()?);
+    Some(r)
+}
+
+/// The policy file of an actor, with provenance in `meta`.
+pub fn policy_file(
+    cfg: &Config,
+    actor: &crate::nn::Mlp<f32>,
+    episode: usize,
+    eval: Option<&EvalResult>,
+) -> PolicyFile {
+    PolicyFile {
+        format: FORMAT.to_owned(),
+        obs_scale: cfg.obs_scale.clone(),
+        layers: actor.to_layers(),
+        meta: serde_json::json!({
+            "preset": cfg.preset,
+            "seed": cfg.seed,
+            "episode": episode,
+            "eval_return": eval.map(|e| e.mean_return),
+            "eval_success": eval.map(|e| e.success),
+            "eval_settling_time": eval.map(|e| e.median_settling_time),
+            "config": cfg,
+        }),
+    }
+}
+
+fn write_json(path: &Path, v: &impl Serialize) -> Result<(), TrainError> {
+    let mut text =
+        serde_json::to_vec_pretty(v).map_err(|e| TrainError::Checkpoint(e.to_string()))?;
+    text.push(b'\n');
+    atomic_write(path, &text)
+}
+
+/// Starts a new run in `out_dir` (created if needed; refused if it already
+/// holds a checkpoint — resume that instead) and trains to the end or to a
+/// stop request. See the module documentation for the steps.
+pub fn train<E: Env>(
+    cfg: &Config,
+    env: &mut E,
+    out_dir: &Path,
+    opts: TrainOptions<'_>,
+) -> Result<RunSummary, TrainError> {
+    cfg.validate()?;
+    let (od, ad) = (env.obs_dim(), env.act_dim());
+    cfg.check_env(od, ad)?;
+    std::fs::create_dir_all(out_dir).map_err(|e| TrainError::Io {
+        path: out_dir.to_owned(),
+        source: e,
+    })?;
+    if out_dir.join(files::CHECKPOINT).exists() {
+        return Err(TrainError::Config(format!(
+            "{} already holds a run (resume it, or choose another output folder)",
+            out_dir.display()
+        )));
+    }
+    write_json(&out_dir.join(files::CONFIG), cfg)?;
+    let st = State::new(cfg.clone(), od, ad);
+    atomic_write(&out_dir.join(files::CURVE), st.curve.as_bytes())?;
+    run(st, env, out_dir, opts)
+}
+
+/// Continues the run in `out_dir` from its checkpoint (`curve.csv` is cut
+/// back to the checkpoint's episode first), exactly as if it had never
+/// stopped.
+pub fn resume<E: Env>(
+    out_dir: &Path,
+    env: &mut E,
+    opts: TrainOptions<'_>,
+) -> Result<RunSummary, TrainError> {
+    let ck = Checkpoint::read(&out_dir.join(files::CHECKPOINT))?;
+    let st = State::from_checkpoint(ck, env.obs_dim(), env.act_dim())?;
+    atomic_write(&out_dir.join(files::CURVE), st.curve.as_bytes())?;
+    run(st, env, out_dir, opts)
+}
+
+/// The config of the run in `out_dir` (from its checkpoint, else its
+/// config.json).
+pub fn run_config(out_dir: &Path) -> Result<Config, TrainError> {
+    let ck = out_dir.join(files::CHECKPOINT);
+    if ck.exists() {
+        let c = Checkpoint::read(&ck)?;
+        let v = c
+            .header
+            .get("config")
+            .cloned()
+            .ok_or_else(|| TrainError::Checkpoint("no config".into()))?;
+        return serde_json::from_value(v).map_err(|e| TrainError::Checkpoint(e.to_string()));
+    }
+    let p = out_dir.join(files::CONFIG);
+    let text = std::fs::read_to_string(&p).map_err(|e| TrainError::Io {
+        path: p.clone(),
+        source: e,
+    })?;
+    serde_json::from_str(&text).map_err(|e| TrainError::Config(format!("{}: {e}", p.display())))
+}
+
+fn opt_cell(v: Option<f64>) -> String {
+    v.map(|x| x.to_string()).unwrap_or_default()
+}
+
+fn run<E: Env>(
+    mut st: State,
+    env: &mut E,
+    out: &Path,
+    mut opts: TrainOptions<'_>,
+) -> Result<RunSummary, TrainError> {
+    let cfg = st.cfg.clone();
+    let (od, ad) = (env.obs_dim(), env.act_dim());
+    let env_err = |e: E::Error| TrainError::Env(Box::new(e));
+    let states = eval_states(&cfg);
+    let width = st.agent.actor.max_width();
+    let mut bufs = [vec![0.0f32; width], vec![0.0f32; width]];
+    let (mut x0, mut obs) = (vec![0.0f64; od], vec![0.0f64; od]);
+    let (mut x, mut x2) = (vec![0.0f32; od], vec![0.0f32; od]);
+    let mut a = vec![0.0f32; ad];
+    let mut u = vec![0.0f64; ad];
+    let mut stopped = false;
+    while st.episode < cfg.episodes {
+        // 1. Start.
+        let k = st.episode;
+        let lambda = cfg.lambda(k);
+        for (xi, c) in x0.iter_mut().zip(&cfg.obs_scale) {
+            *xi = lambda * c * st.rng_env.gen_range(-1.0..1.0);
+        }
+        env.reset(&x0, &[], &mut obs).map_err(env_err)?;
+        scale_obs(&obs, &cfg.obs_scale, &mut x);
+        let mut ret = 0.0;
+        let (mut closs, mut nc, mut aloss, mut na) = (0.0, 0u64, 0.0, 0u64);
+        for t in 0..cfg.episode_steps {
+            // 2. Act.
+            if st.total_steps < cfg.warmup_steps as u64 {
+                for ai in a.iter_mut() {
+                    *ai = st.rng_env.gen_range(-1.0f32..1.0);
+                }
+            } else {
+                st.agent.act(&x, &mut bufs, &mut a);
+                for ai in a.iter_mut() {
+                    let e: f64 = st.rng_env.sample(StandardNormal);
+                    *ai = clip_unit(f64::from(*ai) + cfg.exploration_noise * e) as f32;
+                }
+            }
+            for (ui, ai) in u.iter_mut().zip(&a) {
+                *ui = f64::from(*ai);
+            }
+            // 3. Step and store (a time limit is not a terminal state).
+            env.step(&u, &mut obs).map_err(env_err)?;
+            let r = reward(&cfg, &obs);
+            ret += r;
+            scale_obs(&obs, &cfg.obs_scale, &mut x2);
+            st.replay.push(&x, &a, r as f32, &x2, false);
+            st.total_steps += 1;
+            // 4. Learn.
+            if st.total_steps >= cfg.warmup_steps as u64 && st.replay.len() >= cfg.batch_size {
+                let s = st.agent.update(&st.replay, &mut st.rng_upd);
+                let diverged = |what: &str, value: f64| TrainError::Diverged {
+                    episode: k + 1,
+                    step: t + 1,
+                    what: what.to_owned(),
+                    value,
+                };
+                if !s.critic_loss.is_finite() {
+                    return Err(diverged("critic loss", s.critic_loss));
+                }
+                closs += s.critic_loss;
+                nc += 1;
+                if let Some(l) = s.actor_loss {
+                    if !l.is_finite() {
+                        return Err(diverged("actor loss", l));
+                    }
+                    aloss += l;
+                    na += 1;
+                }
+            }
+            std::mem::swap(&mut x, &mut x2);
+        }
+        st.episode += 1;
+        // 5. Evaluate.
+        let evaluated = st.episode.is_multiple_of(cfg.eval_every) || st.episode == cfg.episodes;
+        let mut eval = None;
+        if evaluated {
+            let ev = evaluate(&cfg, &st.agent.actor, env, &states)?;
+            let better = ev.mean_return.is_finite()
+                && st
+                    .best
+                    .as_ref()
+                    .is_none_or(|b| ev.mean_return > b.eval.mean_return);
+            if better {
+                st.best = Some(Best {
+                    episode: st.episode,
+                    eval: ev.clone(),
+                });
+                st.best_params.clone_from(&st.agent.actor.params);
+                let pf = policy_file(&cfg, &st.agent.actor, st.episode, Some(&ev));
+                write_json(&out.join(files::POLICY), &pf)?;
+            }
+            st.last_eval = Some(ev.clone());
+            eval = Some(ev);
+        }
+        // 6. Record.
+        let mean = |s: f64, n: u64| (n > 0).then(|| s / n as f64);
+        let row = format!(
+            "{},{},{},{},{},{},{},{}\n",
+            st.episode,
+            ret,
+            lambda,
+            opt_cell(mean(closs, nc)),
+            opt_cell(mean(aloss, na)),
+            opt_cell(eval.as_ref().map(|e| e.mean_return)),
+            opt_cell(eval.as_ref().map(|e| e.success)),
+            opt_cell(eval.as_ref().map(|e| e.median_settling_time)),
+        );
+        st.curve.push_str(&row);
+        atomic_write(&out.join(files::CURVE), st.curve.as_bytes())?;
+        if evaluated {
+            st.to_checkpoint().write(&out.join(files::CHECKPOINT))?;
+        }
+        if let Some(p) = opts.progress.as_deref_mut() {
+            p(&Progress {
+                episode: st.episode,
+                episodes: cfg.episodes,
+                train_return: ret,
+                lambda,
+                critic_loss: mean(closs, nc),
+                actor_loss: mean(aloss, na),
+                total_steps: st.total_steps,
+                critic_updates: st.agent.critic_updates,
+                eval: eval.as_ref(),
+                last_eval: st.last_eval.as_ref(),
+                best: st.best.as_ref().map(|b| (b.episode, &b.eval)),
+            });
+        }
+        if opts.stop.is_some_and(|s| s.load(Ordering::SeqCst)) && st.episode < cfg.episodes {
+            if !evaluated {
+                st.to_checkpoint().write(&out.join(files::CHECKPOINT))?;
+            }
+            stopped = true;
+            break;
+        }
+    }
+    if !stopped {
+        let pf = policy_file(&cfg, &st.agent.actor, st.episode, st.last_eval.as_ref());
+        write_json(&out.join(files::FINAL_POLICY), &pf)?;
+        write_json(&out.join(files::SUMMARY), &st.summary(out, false))?;
+    }
+    Ok(st.summary(out, stopped))
+}

@@ -1,0 +1,77 @@
+//! A short rs-ddpg run on the real QuadrotorAttitude FMU raises the
+//! evaluation return above the random policy's.
+//!
+//! The FMU is `$RSDDPG_FMU`, else `target/fmu/QuadrotorAttitude.fmu` of the
+//! workspace (built by `cargo xtask fmu`); without one the test says so and
+//! passes vacuously.
+
+use rand::{Rng, SeedableRng};
+use rsddpg_harness::{Env, EnvSpec, Fmu, FmuEnv};
+use rsddpg_trainer::evaluate::eval_states;
+use rsddpg_trainer::task::reward;
+use rsddpg_trainer::{train, Config, TrainOptions};
+use std::path::PathBuf;
+
+fn fmu_path() -> Option<PathBuf> {
+    if let Some(p) = std::env::var_os("RSDDPG_FMU") {
+        return Some(PathBuf::from(p));
+    }
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/QuadrotorAttitude.fmu");
+    p.is_file().then_some(p)
+}
+
+fn open_env() -> Option<FmuEnv> {
+    let Some(path) = fmu_path() else {
+        eprintln!("SKIPPED: no QuadrotorAttitude.fmu (run `cargo xtask fmu` or set RSDDPG_FMU)");
+        return None;
+    };
+    let fmu = Fmu::open(&path).expect("open the FMU");
+    Some(FmuEnv::new(&fmu, EnvSpec::quadrotor()).expect("instantiate the FMU"))
+}
+
+/// Mean return of uniformly random actions from the evaluation states.
+fn random_policy_return(cfg: &Config, env: &mut FmuEnv) -> f64 {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(99);
+    let states = eval_states(cfg);
+    let mut obs = [0.0; 6];
+    let mut total = 0.0;
+    for x0 in &states {
+        env.reset(x0, &[], &mut obs).unwrap();
+        for _ in 0..cfg.episode_steps {
+            let u: [f64; 3] = std::array::from_fn(|_| rng.gen_range(-1.0..1.0));
+            env.step(&u, &mut obs).unwrap();
+            total += reward(cfg, &obs);
+        }
+    }
+    total / states.len() as f64
+}
+
+#[test]
+fn short_rs_ddpg_run_beats_the_random_policy() {
+    let Some(mut env) = open_env() else { return };
+    let cfg = Config::resolve(
+        Some("rs-ddpg"),
+        None,
+        &[
+            "episodes=20".into(),
+            "episode_steps=300".into(),
+            "eval_every=5".into(),
+        ],
+    )
+    .unwrap();
+    let random = random_policy_return(&cfg, &mut env);
+    let dir = tempfile::tempdir().unwrap();
+    let s = train(&cfg, &mut env, dir.path(), TrainOptions::default()).unwrap();
+    let best = s.best_eval.unwrap();
+    eprintln!(
+        "random policy {random:.1}, best evaluation {:.1} at episode {:?}",
+        best.mean_return, s.best_episode
+    );
+    assert!(
+        best.mean_return > random + 50.0,
+        "best {} vs random {random}",
+        best.mean_return
+    );
+    // The selected policy loads in the controller crate.
+    rsddpg_controller::Policy::load(dir.path().join("policy.json")).unwrap();
+}

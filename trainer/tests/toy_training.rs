@@ -1,0 +1,293 @@
+//! End-to-end training on the toy double integrator through the `Env`
+//! trait: learning, reproducibility, resume, and policy-file parity with the
+//! controller crate.
+
+use rand::{Rng, SeedableRng};
+use rsddpg_controller::{Controller, Policy};
+use rsddpg_trainer::toy::DoubleIntegrator;
+use rsddpg_trainer::train::files;
+use rsddpg_trainer::{resume, train, Config, Progress, TrainOptions};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// A small, fast rs-ddpg configuration for the double integrator.
+fn toy_config(episodes: usize) -> Config {
+    Config::resolve(
+        Some("rs-ddpg"),
+        None,
+        &[
+            format!("episodes={episodes}"),
+            "episode_steps=100".into(),
+            "obs_scale=[1.0,1.0]".into(),
+            "eval_nominal=[0.8,0.0]".into(),
+            "eval_states=8".into(),
+            "eval_every=5".into(),
+            "actor_hidden=[64,64]".into(),
+            "critic_hidden=[64,64]".into(),
+            "batch_size=64".into(),
+            "warmup_steps=500".into(),
+            "gamma=0.95".into(),
+            "tau=0.01".into(),
+            "actor_lr=0.001".into(),
+            "curriculum_episodes=10".into(),
+            "settle_floor_deg=3.0".into(),
+        ],
+    )
+    .expect("toy config")
+}
+
+fn read(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn toy_double_integrator_learns() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = toy_config(60);
+    let mut env = DoubleIntegrator::default();
+    let mut first = None;
+    let mut hook = |p: &Progress<'_>| {
+        if let (Some(e), None) = (p.eval, first) {
+            first = Some(e.mean_return);
+        }
+    };
+    let s = train(
+        &cfg,
+        &mut env,
+        dir.path(),
+        TrainOptions {
+            stop: None,
+            progress: Some(&mut hook),
+        },
+    )
+    .unwrap();
+    let first = first.unwrap();
+    let best = s.best_eval.as_ref().unwrap();
+    // Untrained (≈ zero action) returns are well below the maximum of
+    // 2 per step; a learned policy drives x and v to zero.
+    let untrained = untrained_return(&cfg);
+    eprintln!(
+        "untrained {untrained:.1}, first eval {first:.1}, best {:.1} at {:?}, success {}",
+        best.mean_return, s.best_episode, best.success
+    );
+    assert!(
+        best.mean_return > untrained + 20.0,
+        "best {} vs untrained {untrained}",
+        best.mean_return
+    );
+    assert!(
+        best.mean_return > first + 20.0,
+        "best {} vs first evaluation {first}",
+        best.mean_return
+    );
+    for f in [
+        files::CONFIG,
+        files::CURVE,
+        files::POLICY,
+        files::FINAL_POLICY,
+        files::CHECKPOINT,
+        files::SUMMARY,
+    ] {
+        assert!(dir.path().join(f).exists(), "{f} missing");
+    }
+    let curve = String::from_utf8(read(&dir.path().join(files::CURVE))).unwrap();
+    assert_eq!(curve.lines().count(), 61);
+    assert!(curve.starts_with("episode,train_return,lambda,critic_loss,actor_loss,eval_return,eval_success,eval_settling_time\n"));
+}
+
+/// Mean evaluation return of the zero-action policy on the same states.
+fn untrained_return(cfg: &Config) -> f64 {
+    use rsddpg_harness::Env;
+    let mut env = DoubleIntegrator::default();
+    let states = rsddpg_trainer::evaluate::eval_states(cfg);
+    let mut total = 0.0;
+    let mut obs = [0.0; 2];
+    for x0 in &states {
+        env.reset(x0, &[], &mut obs).unwrap();
+        for _ in 0..cfg.episode_steps {
+            env.step(&[0.0], &mut obs).unwrap();
+            total += rsddpg_trainer::task::reward(cfg, &obs);
+        }
+    }
+    total / states.len() as f64
+}
+
+#[test]
+fn same_seed_gives_byte_identical_runs() {
+    let (d1, d2) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let cfg = toy_config(12);
+    for d in [&d1, &d2] {
+        train(
+            &cfg,
+            &mut DoubleIntegrator::default(),
+            d.path(),
+            TrainOptions::default(),
+        )
+        .unwrap();
+    }
+    for f in [
+        files::CURVE,
+        files::POLICY,
+        files::FINAL_POLICY,
+        files::CONFIG,
+        files::SUMMARY,
+    ] {
+        let (a, b) = (read(&d1.path().join(f)), read(&d2.path().join(f)));
+        if f == files::SUMMARY {
+            // The summary names its own folder; compare everything else.
+            let strip = |v: &[u8]| {
+                let mut j: serde_json::Value = serde_json::from_slice(v).unwrap();
+                j["out_dir"] = serde_json::Value::Null;
+                j
+            };
+            assert_eq!(strip(&a), strip(&b));
+        } else {
+            assert_eq!(a, b, "{f} differs");
+        }
+    }
+    // A different seed gives a different run.
+    let d3 = tempfile::tempdir().unwrap();
+    let cfg3 = Config { seed: 1, ..cfg };
+    train(
+        &cfg3,
+        &mut DoubleIntegrator::default(),
+        d3.path(),
+        TrainOptions::default(),
+    )
+    .unwrap();
+    assert_ne!(
+        read(&d1.path().join(files::CURVE)),
+        read(&d3.path().join(files::CURVE))
+    );
+}
+
+#[test]
+fn resumed_run_equals_uninterrupted_run() {
+    let cfg = toy_config(15);
+    let full = tempfile::tempdir().unwrap();
+    train(
+        &cfg,
+        &mut DoubleIntegrator::default(),
+        full.path(),
+        TrainOptions::default(),
+    )
+    .unwrap();
+
+    // (a) Stopped on request right after the evaluation at episode 10.
+    let part = tempfile::tempdir().unwrap();
+    let stop = AtomicBool::new(false);
+    let mut hook = |p: &Progress<'_>| {
+        if p.episode == 10 {
+            stop.store(true, Ordering::SeqCst);
+        }
+    };
+    let s = train(
+        &cfg,
+        &mut DoubleIntegrator::default(),
+        part.path(),
+        TrainOptions {
+            stop: Some(&stop),
+            progress: Some(&mut hook),
+        },
+    )
+    .unwrap();
+    assert!(s.stopped && s.episodes == 10);
+    assert!(!part.path().join(files::FINAL_POLICY).exists());
+    let s = resume(
+        part.path(),
+        &mut DoubleIntegrator::default(),
+        TrainOptions::default(),
+    )
+    .unwrap();
+    assert!(!s.stopped && s.episodes == 15);
+    for f in [files::CURVE, files::POLICY, files::FINAL_POLICY] {
+        assert_eq!(
+            read(&full.path().join(f)),
+            read(&part.path().join(f)),
+            "{f} differs after a stop at 10"
+        );
+    }
+
+    // (b) Killed at episode 13: only the checkpoint of the evaluation at 5
+    // is kept (copied aside when it was written), curve.csv has rows past it.
+    let killed = tempfile::tempdir().unwrap();
+    let kdir = killed.path().to_owned();
+    let saved = kdir.join("ck-at-5");
+    let stop = AtomicBool::new(false);
+    let mut hook = |p: &Progress<'_>| {
+        if p.episode == 5 {
+            std::fs::copy(kdir.join(files::CHECKPOINT), &saved).unwrap();
+        }
+        if p.episode == 13 {
+            stop.store(true, Ordering::SeqCst);
+        }
+    };
+    train(
+        &cfg,
+        &mut DoubleIntegrator::default(),
+        &kdir,
+        TrainOptions {
+            stop: Some(&stop),
+            progress: Some(&mut hook),
+        },
+    )
+    .unwrap();
+    std::fs::rename(&saved, kdir.join(files::CHECKPOINT)).unwrap();
+    resume(
+        &kdir,
+        &mut DoubleIntegrator::default(),
+        TrainOptions::default(),
+    )
+    .unwrap();
+    for f in [files::CURVE, files::POLICY, files::FINAL_POLICY] {
+        assert_eq!(
+            read(&full.path().join(f)),
+            read(&kdir.join(f)),
+            "{f} differs after a kill at 13"
+        );
+    }
+}
+
+#[test]
+fn saved_policy_acts_exactly_like_the_trainer_actor() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = toy_config(5);
+    train(
+        &cfg,
+        &mut DoubleIntegrator::default(),
+        dir.path(),
+        TrainOptions::default(),
+    )
+    .unwrap();
+    let mut policy = Policy::load(dir.path().join(files::FINAL_POLICY)).unwrap();
+    // Rebuild the trainer-side actor from the checkpoint's actor weights.
+    let mut ck =
+        rsddpg_trainer::checkpoint::Checkpoint::read(&dir.path().join(files::CHECKPOINT)).unwrap();
+    let params = ck.take("actor").unwrap();
+    let mut actor = rsddpg_trainer::nn::Mlp::<f32>::zeros(rsddpg_trainer::nn::mlp_shapes(
+        2,
+        &cfg.actor_hidden,
+        1,
+        rsddpg_controller::Activation::Tanh,
+    ));
+    actor.params = params;
+    assert_eq!(
+        policy.file().layers,
+        actor.to_layers(),
+        "weights round-trip exactly through JSON"
+    );
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let mut bufs = [vec![0.0f32; 64], vec![0.0f32; 64]];
+    for _ in 0..200 {
+        let obs = [rng.gen_range(-2.0..2.0), rng.gen_range(-2.0..2.0)];
+        let mut u = [0.0f64];
+        policy.act(&obs, &mut u);
+        let mut x = [0.0f32; 2];
+        rsddpg_trainer::task::scale_obs(&obs, &cfg.obs_scale, &mut x);
+        let y = actor.forward_one(&x, &mut bufs);
+        assert_eq!(
+            u[0].to_bits(),
+            rsddpg_trainer::task::clip_unit(f64::from(y[0])).to_bits()
+        );
+    }
+}
