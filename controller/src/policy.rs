@@ -83,7 +83,7 @@ pub struct PolicyFile {
 #[derive(Debug, thiserror::Error)]
 pub enum PolicyError {
     /// The file could not be read.
-    #[error("cannot read policy file {path}: {source}")]
+    #[error("cannot read policy file {path}")]
     Io {
         /// The file.
         path: PathBuf,
@@ -91,7 +91,7 @@ pub enum PolicyError {
         source: std::io::Error,
     },
     /// The file is not valid JSON of the policy format.
-    #[error("{path} is not a policy file: {source}")]
+    #[error("{path} is not a policy file")]
     Parse {
         /// The file.
         path: PathBuf,
@@ -135,7 +135,11 @@ impl PolicyFile {
                 first.inputs
             ));
         }
-        if let Some(bad) = self.obs_scale.iter().find(|c| !(c.is_finite() && **c > 0.0)) {
+        if let Some(bad) = self
+            .obs_scale
+            .iter()
+            .find(|c| !(c.is_finite() && **c > 0.0))
+        {
             return Err(format!("obs_scale value {bad} is not a positive number"));
         }
         for (k, l) in self.layers.iter().enumerate() {
@@ -221,7 +225,8 @@ pub struct Policy {
 impl Policy {
     /// Validates a policy file's contents.
     pub fn new(file: PolicyFile) -> Result<Self, PolicyError> {
-        file.validate().map_err(|reason| PolicyError::Invalid { path: None, reason })?;
+        file.validate()
+            .map_err(|reason| PolicyError::Invalid { path: None, reason })?;
         let width = file
             .layers
             .iter()
@@ -289,7 +294,10 @@ impl Controller for Policy {
     fn act(&mut self, obs: &[f64], u: &mut [f64]) {
         let mut x = [0.0f32; 16];
         let n = obs.len();
-        assert!(n <= x.len() && n == self.obs_dim(), "policy: observation width");
+        assert!(
+            n <= x.len() && n == self.obs_dim(),
+            "policy: observation width"
+        );
         for i in 0..n {
             x[i] = (obs[i] / self.file.obs_scale[i]) as f32;
         }
@@ -366,7 +374,11 @@ mod tests {
     fn dot_matches_plain_sum_closely() {
         let a: Vec<f32> = (0..37).map(|i| (i as f32 * 0.37).sin()).collect();
         let b: Vec<f32> = (0..37).map(|i| (i as f32 * 0.11).cos()).collect();
-        let plain: f64 = a.iter().zip(&b).map(|(x, y)| f64::from(*x) * f64::from(*y)).sum();
+        let plain: f64 = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| f64::from(*x) * f64::from(*y))
+            .sum();
         assert!((f64::from(dot(&a, &b)) - plain).abs() < 1e-5);
     }
 }

@@ -31,7 +31,7 @@
 use std::ffi::{CStr, CString};
 
 use crate::model::{time_tolerance, Model, Params};
-use crate::variables::{self, Causality, VarType, Variability, VARIABLES};
+use crate::variables::{self, Causality, VarId, VarType, Variability, VARIABLES};
 
 /// FMI 2.0 status codes (`fmi2Status`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -443,12 +443,20 @@ impl Instance {
         for &vr in vrs {
             Self::lookup("fmi2GetReal", vr, VarType::Real)?;
         }
+        // The outputs (Euler angles from the quaternion, torques) are computed
+        // once per call, however many of them are asked for.
+        let mut outputs: Option<[f64; 9]> = None;
+        let first_output = VarId::Phi as usize;
         for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
             let id = variables::by_vr(vr).map(|v| v.id).expect("checked above");
-            *o = self
-                .model
-                .get_real(id)
-                .map_err(|e| Refused(format!("fmi2GetReal: {e}")))?;
+            let k = (id as usize).wrapping_sub(first_output);
+            *o = if k < 9 {
+                outputs.get_or_insert_with(|| self.model.outputs())[k]
+            } else {
+                self.model
+                    .get_real(id)
+                    .map_err(|e| Refused(format!("fmi2GetReal: {e}")))?
+            };
         }
         Ok(())
     }
