@@ -10,6 +10,7 @@ mod bench;
 mod evaluate;
 /// Shared by every subcommand that takes `--fmu`: `fmu_path::resolve(args.fmu.as_deref())`.
 mod fmu_path;
+mod plot;
 mod reproduce;
 mod simulate;
 mod sweep;
@@ -38,6 +39,8 @@ enum Command {
     Sweep(sweep::Args),
     /// Train every preset × seed, evaluate everything, write results/ (figures, REPORT.md)
     Reproduce(reproduce::Args),
+    /// Figures from existing files (`plot curves RUN_DIR...`: learning curves)
+    Plot(plot::Args),
     /// Train RS-DDPG / DDPG / TD3 (a preset) through the FMU into a run folder
     Train(train::Args),
     /// Benchmarks (`bench train`: updates/s, FLOPs, GFLOP/s, env steps/s)
@@ -65,6 +68,7 @@ fn main() {
         Command::Evaluate(args) => evaluate::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Reproduce(args) => reproduce::run(args),
+        Command::Plot(args) => plot::run(args),
         Command::Train(args) => train::run(args),
         Command::Bench(args) => bench::run(args),
     };

@@ -2,9 +2,10 @@
 //!
 //! 1. **Train** every selected preset × seed into `OUT/runs/<preset>/seed<k>/`,
 //!    `--jobs` runs side by side (one FMU instance each). A run with a
-//!    complete `summary.json` is skipped, one with a checkpoint is resumed,
-//!    so an interrupted reproduce continues where it stopped; `--skip-train`
-//!    skips this step.
+//!    complete `summary.json` is skipped (whatever `--episodes` says), one
+//!    with a checkpoint is resumed, one with only a `policy.json` is taken
+//!    as it is; so an interrupted reproduce continues where it stopped.
+//!    `--skip-train` skips this step.
 //! 2. **Evaluate** every run's selected policy and the pd and cascade
 //!    baselines on every scenario, select the best rs-ddpg policy, draw the
 //!    figures, run the inertia sweeps ([`rsddpg_eval::pipeline`]).
@@ -121,6 +122,12 @@ fn train_one(job: &Job, args: &Args, fmu: &Fmu, stop: &AtomicBool, log: &Mutex<(
         say("already trained: skipped");
         return Outcome::Skipped;
     }
+    if job.dir.join(files::POLICY).is_file() && !job.dir.join(files::CHECKPOINT).is_file() {
+        // A policy without a checkpoint cannot be resumed, and training anew
+        // would overwrite it: take it as it is.
+        say("has a policy.json but no checkpoint: taken as it is");
+        return Outcome::Skipped;
+    }
     let mut env = match FmuEnv::new(fmu, EnvSpec::quadrotor()) {
         Ok(e) => e,
         Err(e) => return Outcome::Failed(format!("instantiating the FMU: {e}")),
@@ -214,6 +221,7 @@ pub fn run(args: Args) -> Result<()> {
         ".",
         &exclude,
     ])
+    .or_else(|| git(&["status", "--porcelain", "--untracked-files=no"]))
     .map(|s| !s.is_empty());
     let revision = git(&["rev-parse", "HEAD"]);
     let presets = presets(args.presets.as_deref())?;

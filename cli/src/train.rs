@@ -95,7 +95,6 @@ fn fresh_dir(cfg: &Config) -> PathBuf {
 
 /// Runs `rsddpg train`.
 pub fn run(args: Args) -> Result<()> {
-    let mut env = open_env(args.fmu.as_deref())?;
     let (cfg, out) = match &args.resume {
         Some(dir) => (rsddpg_trainer::run_config(dir)?, dir.clone()),
         None => {
@@ -104,6 +103,7 @@ pub fn run(args: Args) -> Result<()> {
             (cfg, out)
         }
     };
+    let mut env = open_env(args.fmu.as_deref())?;
     ctrlc::set_handler(|| {
         if INTERRUPTS.fetch_add(1, Ordering::SeqCst) == 0 {
             STOP.store(true, Ordering::SeqCst);

@@ -234,3 +234,40 @@ fn reproduce_skip_train_evaluates_existing_runs_and_writes_the_report() {
     assert!(root.join("sweep/pd.csv").is_file());
     assert!(root.join("figures/sweep_rs-ddpg.png").is_file());
 }
+
+#[test]
+fn plot_curves_groups_runs_by_preset() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut runs = Vec::new();
+    for (preset, seed) in [("rs-ddpg", 0), ("rs-ddpg", 1), ("ddpg", 0)] {
+        let d = dir.path().join(format!("{preset}-{seed}"));
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(
+            d.join("config.json"),
+            format!("{{\"preset\": \"{preset}\"}}"),
+        )
+        .unwrap();
+        let score = if preset == "ddpg" {
+            -1e5
+        } else {
+            1500.0 + seed as f64
+        };
+        std::fs::write(
+            d.join("curve.csv"),
+            format!("episode,train_return,lambda,critic_loss,actor_loss,eval_return,eval_success,eval_settling_time\n1,1,0.1,1,1,,,\n10,2,0.2,1,1,{score},0.5,1.5\n20,3,0.3,1,1,{score},0.7,1.2\n"),
+        )
+        .unwrap();
+        runs.push(d);
+    }
+    let out = dir.path().join("c.png");
+    let o = Command::new(env!("CARGO_BIN_EXE_rsddpg"))
+        .args(["plot", "curves"])
+        .args(&runs)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("rs-ddpg: 2 runs"));
+    assert!(out.is_file());
+}

@@ -632,7 +632,8 @@ pub fn fig_learning_curves(
     };
     for (j, (preset, curves)) in presets.iter().enumerate() {
         let c = color(j);
-        let label = format!("{preset} ({} seeds)", curves.len());
+        let n = curves.len();
+        let label = format!("{preset} ({n} seed{})", if n == 1 { "" } else { "s" });
         let b = band(curves, CurveColumn::EvalReturn);
         let target = if quadratic_reward(preset) {
             &mut quad
@@ -695,7 +696,7 @@ pub struct Heatmap {
     pub x_desc: String,
     /// Y axis description.
     pub y_desc: String,
-    /// values[row][col].
+    /// `values[row][col]`.
     pub values: Vec<Vec<Option<f64>>>,
     /// Colour scale range (low, high).
     pub range: (f64, f64),

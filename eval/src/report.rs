@@ -375,7 +375,10 @@ enum Row<'a> {
 impl Row<'_> {
     fn name(&self) -> String {
         match self {
-            Row::Preset(p, runs) => format!("{p} ({} seeds)", runs.len()),
+            Row::Preset(p, runs) => {
+                let n = runs.len();
+                format!("{p} ({n} seed{})", if n == 1 { "" } else { "s" })
+            }
             Row::Baseline(b, _) => format!("{b} (classical)"),
         }
     }

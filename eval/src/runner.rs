@@ -90,7 +90,7 @@ pub trait Plant: Env {
 pub struct RunSpec {
     /// A short label for tables and plot legends ("nominal", "x2", "mc 17").
     pub label: String,
-    /// Initial state (φ, θ, ψ [rad], p, q, r [rad/s]).
+    /// Initial state (φ, θ, ψ in rad; p, q, r in rad/s).
     pub x0: [f64; OBS_DIM],
     /// FMU parameter overrides by name (Integer parameters as whole numbers).
     pub params: Vec<(String, f64)>,

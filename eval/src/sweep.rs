@@ -193,11 +193,6 @@ pub fn plot_sweep(
             })
             .collect()
     };
-    let medians: Vec<f64> = points
-        .iter()
-        .filter_map(|p| p.settling_time_median)
-        .collect();
-    let hi = medians.iter().copied().fold(0.0f64, f64::max).max(1.0);
     let base = Heatmap {
         title: String::new(),
         x_labels: labels(&opts.izz_scales),
@@ -215,9 +210,9 @@ pub fn plot_sweep(
         ..base.clone()
     };
     let median = Heatmap {
-        title: "median settling time [s] (— never)".into(),
+        title: "median settling time [s] (colour: 0 … 3 s; — never)".into(),
         values: grid(&|p| p.settling_time_median),
-        range: (0.0, hi),
+        range: (0.0, SUCCESS_TIME),
         high_is_good: false,
         format: |v| v.map_or("—".into(), |v| format!("{v:.2}")),
         ..base

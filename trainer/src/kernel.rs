@@ -442,39 +442,15 @@ mod avx512 {
     /// tiles sweep over it.
     const KC: usize = 128;
 
-    fn variant() -> (usize, usize, usize) {
-        use std::sync::OnceLock;
-        static V: OnceLock<(usize, usize, usize)> = OnceLock::new();
-        *V.get_or_init(|| {
-            let v = std::env::var("RSDDPG_TILE").unwrap_or_default();
-            let p: Vec<usize> = v.split(',').filter_map(|x| x.parse().ok()).collect();
-            if p.len() == 3 {
-                (p[0], p[1], p[2])
-            } else {
-                (6, 4, KC)
-            }
-        })
-    }
-
     /// # Safety
     /// The CPU supports avx512f and `g.check(a, b, c)` passed.
     #[target_feature(enable = "avx512f")]
     pub unsafe fn gemm(g: &Gemm, a: &[f32], b: &[f32], c: &mut [f32]) {
-        let (mr, nv, kc) = variant();
+        // 6×64 tiles: 24 zmm accumulators, 4 loads of B and 6 broadcasts of
+        // A per 24 FMAs. (8×48 and 12×32 measured the same within noise on
+        // the training shapes; 4×96 and 3×128 were slower.)
         // SAFETY: forwarded contract.
-        unsafe {
-            match (mr, nv) {
-                (4, 6) => gemm_t::<4, 6>(g, a, b, c, kc),
-                (3, 8) => gemm_t::<3, 8>(g, a, b, c, kc),
-                (8, 3) => gemm_t::<8, 3>(g, a, b, c, kc),
-                (12, 2) => gemm_t::<12, 2>(g, a, b, c, kc),
-                (8, 2) => gemm_t::<8, 2>(g, a, b, c, kc),
-                (7, 4) => gemm_t::<7, 4>(g, a, b, c, kc),
-                (5, 4) => gemm_t::<5, 4>(g, a, b, c, kc),
-                (4, 4) => gemm_t::<4, 4>(g, a, b, c, kc),
-                _ => gemm_t::<6, 4>(g, a, b, c, kc),
-            }
-        }
+        unsafe { gemm_t::<6, 4>(g, a, b, c, KC) }
     }
 
     #[target_feature(enable = "avx512f")]
@@ -485,6 +461,7 @@ mod avx512 {
         c: &mut [f32],
         kcmax: usize,
     ) {
+        const { assert!(NVM <= 4, "tiles of at most 4 vectors (see the match below)") };
         let (ap, bp, cp) = (a.as_ptr(), b.as_ptr(), c.as_mut_ptr());
         let mut j0 = 0;
         while j0 < g.n {
@@ -506,18 +483,6 @@ mod avx512 {
                         let bt = bp.add(p0 * g.ldb + j0);
                         let ct = cp.add(i0 * g.ldc + j0);
                         match nv {
-                            8 => tile::<MR, 8>(
-                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
-                            ),
-                            7 => tile::<MR, 7>(
-                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
-                            ),
-                            6 => tile::<MR, 6>(
-                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
-                            ),
-                            5 => tile::<MR, 5>(
-                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
-                            ),
                             4 => tile::<MR, 4>(
                                 kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
                             ),

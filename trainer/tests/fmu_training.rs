@@ -2,8 +2,7 @@
 //! evaluation return above the random policy's.
 //!
 //! The FMU is `$RSDDPG_FMU`, else `target/fmu/QuadrotorAttitude.fmu` of the
-//! workspace (built by `cargo xtask fmu`); without one the test says so and
-//! passes vacuously.
+//! workspace (built by `cargo xtask fmu`, as for the CLI tests).
 
 use rand::{Rng, SeedableRng};
 use rsddpg_harness::{Env, EnvSpec, Fmu, FmuEnv};
@@ -12,21 +11,19 @@ use rsddpg_trainer::task::reward;
 use rsddpg_trainer::{train, Config, TrainOptions};
 use std::path::PathBuf;
 
-fn fmu_path() -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os("RSDDPG_FMU") {
-        return Some(PathBuf::from(p));
-    }
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/QuadrotorAttitude.fmu");
-    p.is_file().then_some(p)
-}
-
-fn open_env() -> Option<FmuEnv> {
-    let Some(path) = fmu_path() else {
-        eprintln!("SKIPPED: no QuadrotorAttitude.fmu (run `cargo xtask fmu` or set RSDDPG_FMU)");
-        return None;
-    };
+fn open_env() -> FmuEnv {
+    let path = std::env::var_os("RSDDPG_FMU")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/QuadrotorAttitude.fmu")
+        });
+    assert!(
+        path.is_file(),
+        "{} missing: run `cargo xtask fmu`",
+        path.display()
+    );
     let fmu = Fmu::open(&path).expect("open the FMU");
-    Some(FmuEnv::new(&fmu, EnvSpec::quadrotor()).expect("instantiate the FMU"))
+    FmuEnv::new(&fmu, EnvSpec::quadrotor()).expect("instantiate the FMU")
 }
 
 /// Mean return of uniformly random actions from the evaluation states.
@@ -48,7 +45,7 @@ fn random_policy_return(cfg: &Config, env: &mut FmuEnv) -> f64 {
 
 #[test]
 fn short_rs_ddpg_run_beats_the_random_policy() {
-    let Some(mut env) = open_env() else { return };
+    let mut env = open_env();
     let cfg = Config::resolve(
         Some("rs-ddpg"),
         None,

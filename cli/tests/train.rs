@@ -1,0 +1,151 @@
+//! `rsddpg train` and `rsddpg bench train` end to end on the packaged FMU:
+//! the run folder, resume, the benchmark's JSON line, one-line errors.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn fmu() -> PathBuf {
+    let p = std::env::var_os("RSDDPG_FMU")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/QuadrotorAttitude.fmu")
+        });
+    assert!(
+        p.is_file(),
+        "{} missing: run `cargo xtask fmu`",
+        p.display()
+    );
+    p
+}
+
+fn rsddpg(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rsddpg"))
+        .args(args)
+        .arg("--fmu")
+        .arg(fmu())
+        .output()
+        .unwrap()
+}
+
+const QUICK: [&str; 8] = [
+    "--set",
+    "episode_steps=50",
+    "--set",
+    "eval_every=2",
+    "--set",
+    "warmup_steps=60",
+    "--set",
+    "eval_states=3",
+];
+
+fn train(out: &Path, episodes: &str) -> Output {
+    let mut args = vec![
+        "train",
+        "--preset",
+        "td3",
+        "--seed",
+        "3",
+        "--episodes",
+        episodes,
+        "--out",
+    ];
+    let out = out.to_str().unwrap();
+    args.push(out);
+    args.extend(QUICK);
+    rsddpg(&args)
+}
+
+#[test]
+fn train_writes_the_run_folder_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let o = train(&out, "4");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "config.json",
+        "curve.csv",
+        "policy.json",
+        "final_policy.json",
+        "checkpoint.bin",
+        "summary.json",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let cfg: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("config.json")).unwrap()).unwrap();
+    assert_eq!(
+        (
+            cfg["preset"].as_str(),
+            cfg["seed"].as_u64(),
+            cfg["critics"].as_u64()
+        ),
+        (Some("td3"), Some(3), Some(2))
+    );
+    assert_eq!(cfg["episode_steps"], 50);
+    let curve = std::fs::read_to_string(out.join("curve.csv")).unwrap();
+    assert_eq!(curve.lines().count(), 5);
+    assert_eq!(curve.lines().nth(2).unwrap().split(',').count(), 8);
+    rsddpg_controller::Policy::load(out.join("policy.json")).unwrap();
+
+    // A second run into the same folder is refused; --resume of a finished
+    // run changes nothing.
+    let o = train(&out, "4");
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("already holds a run"));
+    let o = rsddpg(&["train", "--resume", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read_to_string(out.join("curve.csv")).unwrap(),
+        curve
+    );
+}
+
+#[test]
+fn bad_overrides_are_one_line_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = rsddpg(&[
+        "train",
+        "--set",
+        "episods=3",
+        "--out",
+        dir.path().join("x").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("unknown config key \"episods\""), "{err}");
+    let o = rsddpg(&[
+        "train",
+        "--preset",
+        "sac",
+        "--out",
+        dir.path().join("y").to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown preset"));
+}
+
+#[test]
+fn bench_train_prints_one_json_line() {
+    let o = rsddpg(&[
+        "bench",
+        "train",
+        "--updates",
+        "20",
+        "--env-steps",
+        "300",
+        "--fill",
+        "1000",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert_eq!(text.lines().count(), 1);
+    let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    for k in [
+        "updates_per_s",
+        "flops_per_update",
+        "gflops",
+        "env_steps_per_s",
+    ] {
+        assert!(v[k].as_f64().is_some_and(|x| x > 0.0), "{k} in {text}");
+    }
+    assert_eq!(v["preset"], "rs-ddpg");
+}
