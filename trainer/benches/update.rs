@@ -30,7 +30,10 @@ fn updates(c: &mut Criterion) {
     g.sample_size(20);
     for preset in [Preset::RsDdpg, Preset::Td3] {
         for be in [Backend::Hand, Backend::MatrixMultiply, Backend::Gemm] {
-            let cfg = rsddpg_trainer::Config { backend: be, ..preset.config() };
+            let cfg = rsddpg_trainer::Config {
+                backend: be,
+                ..preset.config()
+            };
             let mut agent = Agent::<f32>::new(AgentParams::from_config(&cfg, 6, 3), &mut rng);
             g.throughput(Throughput::Elements(1));
             g.bench_function(format!("{}/{}", preset.name(), be.name()), |b| {
@@ -47,11 +50,22 @@ fn gemm_256x128(c: &mut Criterion) {
     let a = vec![0.5f32; m * k];
     let b = vec![0.25f32; k * n];
     let mut out = vec![0.0f32; m * n];
-    let gm = Gemm { m, n, k, rsa: k, csa: 1, ldb: n, ldc: n, acc: false };
+    let gm = Gemm {
+        m,
+        n,
+        k,
+        rsa: k,
+        csa: 1,
+        ldb: n,
+        ldc: n,
+        acc: false,
+    };
     let mut g = c.benchmark_group("gemm 128x128x256");
     g.throughput(Throughput::Elements((2 * m * n * k) as u64));
     for be in Backend::ALL {
-        g.bench_function(be.name(), |bch| bch.iter(|| f32::gemm(be, &gm, &a, &b, &mut out)));
+        g.bench_function(be.name(), |bch| {
+            bch.iter(|| f32::gemm(be, &gm, &a, &b, &mut out))
+        });
     }
     g.finish();
 }

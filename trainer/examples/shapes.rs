@@ -1,5 +1,5 @@
-//! GFLOP/s of each backend on each GEMM shape of an rs-ddpg update.
-use rsddpg_trainer::bench::thread_cpu_ns;
+//! GFLOP/s of each backend on each matrix-product shape of an rs-ddpg update
+//! (best of 9 timings): `cargo run --release -p rsddpg-trainer --example shapes [BACKEND]`.
 use rsddpg_trainer::kernel::{Backend, Gemm, Scalar};
 fn main() {
     let b = 128;
@@ -48,7 +48,6 @@ fn main() {
                 best = best.min(t0.elapsed().as_secs_f64());
             }
             let dt = best;
-            let _ = thread_cpu_ns;
             let gf = 2.0 * (m * n * k) as f64 * reps as f64 / dt / 1e9;
             println!(
                 "{:>15} {:<16} {:7.1} GFLOP/s  {:8.2} us",

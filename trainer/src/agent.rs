@@ -141,14 +141,23 @@ struct Workspace<T> {
     d_sa: Vec<T>,
     /// ∂J/∂a, act × B.
     d_a: Vec<T>,
-    actor_grad: Vec<T>,
-    critic_grads: Vec<Vec<T>>,
+    /// Gradient buffers, one per critic; the actor's gradient reuses the
+    /// first (the critics' are consumed before the actor step), which keeps
+    /// the update's working set smaller.
+    grads: Vec<Vec<T>>,
 }
 
 impl<T: Scalar> Agent<T> {
     /// Fresh networks drawn from `rng` (actor, then each critic; targets are
     /// copies) and zero optimiser state.
+    ///
+    /// Panics unless `p.critics` is 1 or 2 and `p.policy_delay` ≥ 1
+    /// ([`Config::validate`] checks both for user input).
     pub fn new(p: AgentParams, rng: &mut impl Rng) -> Self {
+        assert!(
+            (1..=2).contains(&p.critics) && p.policy_delay >= 1,
+            "agent: 1 or 2 critics, delay ≥ 1"
+        );
         let (od, ad) = (p.obs_dim, p.act_dim);
         let actor = Mlp::init(
             mlp_shapes(od, &p.actor_hidden, ad, Activation::Tanh),
@@ -177,8 +186,20 @@ impl<T: Scalar> Agent<T> {
             s_pi: vec![T::ZERO; (od + ad) * b],
             d_sa: vec![T::ZERO; (od + ad) * b],
             d_a: vec![T::ZERO; ad * b],
-            actor_grad: vec![T::ZERO; actor.len()],
-            critic_grads: critics.iter().map(|c| vec![T::ZERO; c.len()]).collect(),
+            grads: critics
+                .iter()
+                .enumerate()
+                .map(|(i, c)| {
+                    vec![
+                        T::ZERO;
+                        if i == 0 {
+                            c.len().max(actor.len())
+                        } else {
+                            c.len()
+                        }
+                    ]
+                })
+                .collect(),
         };
         let actor_opt = Adam::new(
             AdamConfig {
@@ -314,7 +335,7 @@ impl<T: Scalar> Agent<T> {
                 &ws.tape_critics[i],
                 &mut ws.scratch,
                 &mut ws.dq,
-                Some(&mut ws.critic_grads[i]),
+                Some(&mut ws.grads[i][..c.len()]),
                 None,
             );
         }
@@ -323,23 +344,27 @@ impl<T: Scalar> Agent<T> {
 
     fn critic_step(&mut self) -> f64 {
         let loss = self.critic_loss_grad();
+        let nc = self.critics[0].len();
         if let Some(maxn) = self.p.grad_clip {
-            let mut gs: Vec<&mut [T]> = Vec::with_capacity(0);
-            // One critic (the common case) needs no vector of views.
-            if self.ws.critic_grads.len() == 1 {
-                clip_grad_norm(&mut [&mut self.ws.critic_grads[0][..]], maxn);
-            } else {
-                gs.extend(self.ws.critic_grads.iter_mut().map(|g| &mut g[..]));
-                clip_grad_norm(&mut gs, maxn);
+            // One global norm over every critic's gradient (no allocation:
+            // there are one or two).
+            match self.ws.grads.as_mut_slice() {
+                [g0] => {
+                    clip_grad_norm(&mut [&mut g0[..nc]], maxn);
+                }
+                [g0, g1] => {
+                    clip_grad_norm(&mut [&mut g0[..nc], &mut g1[..nc]], maxn);
+                }
+                _ => unreachable!("1 or 2 critics (checked by the config)"),
             }
         }
         for ((c, opt), g) in self
             .critics
             .iter_mut()
             .zip(&mut self.critic_opts)
-            .zip(&self.ws.critic_grads)
+            .zip(&self.ws.grads)
         {
-            opt.step(&mut c.params, g);
+            opt.step(&mut c.params, &g[..nc]);
         }
         loss
     }
@@ -375,7 +400,7 @@ impl<T: Scalar> Agent<T> {
             &ws.tape_actor,
             &mut ws.scratch,
             &mut ws.d_a,
-            Some(&mut ws.actor_grad),
+            Some(&mut ws.grads[0][..self.actor.len()]),
             None,
         );
         loss
@@ -384,21 +409,23 @@ impl<T: Scalar> Agent<T> {
     fn actor_step(&mut self) -> f64 {
         let loss = self.actor_loss_grad();
         if let Some(maxn) = self.p.grad_clip {
-            clip_grad_norm(&mut [&mut self.ws.actor_grad[..]], maxn);
+            clip_grad_norm(&mut [&mut self.ws.grads[0][..self.actor.len()]], maxn);
         }
+        let na = self.actor.len();
         self.actor_opt
-            .step(&mut self.actor.params, &self.ws.actor_grad);
+            .step(&mut self.actor.params, &self.ws.grads[0][..na]);
         loss
     }
 
     /// The actor gradient of the last `actor_loss_grad`.
     pub fn actor_grad(&self) -> &[T] {
-        &self.ws.actor_grad
+        &self.ws.grads[0][..self.actor.len()]
     }
 
-    /// The critic gradients of the last `critic_loss_grad`.
-    pub fn critic_grads(&self) -> &[Vec<T>] {
-        &self.ws.critic_grads
+    /// The gradient of critic `i` from the last `critic_loss_grad` (until
+    /// the next `actor_loss_grad`, which reuses the first buffer).
+    pub fn critic_grad(&self, i: usize) -> &[T] {
+        &self.ws.grads[i][..self.critics[i].len()]
     }
 
     /// Floating-point operations of one update, counted: GEMMs (2·m·n·k),
@@ -615,7 +642,7 @@ mod tests {
             ag.td_targets(&mut rng);
             ag.critic_loss_grad();
             for i in 0..critics {
-                let g = ag.critic_grads()[i].clone();
+                let g = ag.critic_grad(i).to_vec();
                 let mut fd = vec![0.0; g.len()];
                 let h = 1e-6;
                 for k in 0..g.len() {
@@ -695,13 +722,10 @@ mod tests {
         a64.td_targets(&mut r64);
         a32.critic_loss_grad();
         a64.critic_loss_grad();
+        let g32: Vec<f64> = a32.critic_grad(0).iter().map(|v| f64::from(*v)).collect();
+        assert!(compare(&g32, a64.critic_grad(0)) < 1e-4);
         a32.actor_loss_grad();
         a64.actor_loss_grad();
-        let g32: Vec<f64> = a32.critic_grads()[0]
-            .iter()
-            .map(|v| f64::from(*v))
-            .collect();
-        assert!(compare(&g32, &a64.critic_grads()[0]) < 1e-4);
         let g32: Vec<f64> = a32.actor_grad().iter().map(|v| f64::from(*v)).collect();
         assert!(compare(&g32, a64.actor_grad()) < 1e-4);
     }

@@ -6,19 +6,24 @@
 //! implementations ([`Backend`]) share this interface so that the benchmark
 //! can compare them on the real training shapes:
 //!
-//! - [`Backend::Hand`]: a register-blocked AVX-512 kernel written here (6×64
-//!   tiles of fused multiply-adds, masked edges, k-blocked for L1), chosen
-//!   at run time when the CPU has `avx512f`; otherwise the portable kernel.
-//! - [`Backend::Portable`]: the same blocking in plain Rust (what LLVM
-//!   vectorizes for the compile target), used for f64 and as the fallback.
+//! - [`Backend::Hand`] (the default): a register-blocked AVX-512 kernel
+//!   written here — 6×64 tiles of C in 24 zmm accumulators, k-blocks of 128,
+//!   the B panel packed contiguously when four or more row tiles reuse it,
+//!   masked edges — chosen at run time when the CPU has `avx512f` (and
+//!   `RSDDPG_NO_AVX512` is unset); otherwise the portable kernel.
+//! - [`Backend::Portable`]: plain Rust (what LLVM vectorizes for the compile
+//!   target), used for f64 and as the fallback.
 //! - [`Backend::MatrixMultiply`], [`Backend::Gemm`], [`Backend::Nalgebra`]:
-//!   the `matrixmultiply` 0.3, `gemm` 0.17 and `nalgebra` 0.33 products,
-//!   single-threaded, for comparison (see `rsddpg bench train --backend`).
+//!   the `matrixmultiply` 0.3 (its AVX-512 sgemm), `gemm` 0.17 (AVX2+FMA:
+//!   its AVX-512 kernels need nightly Rust) and `nalgebra` 0.33 (which hands
+//!   products with every dimension > 5 to matrixmultiply) products,
+//!   single-threaded, for comparison (`rsddpg bench train --backend all`).
 //!
 //! Invariant: every backend is single-threaded and deterministic: the same
-//! inputs on the same machine give the same bits (the summation order is
-//! fixed per backend, so runs are reproducible; different backends may
-//! differ in the last bits).
+//! inputs on the same machine give the same bits (each output element is
+//! accumulated over k in a fixed order, whatever the blocking or packing),
+//! so runs are reproducible; different backends, or a CPU without
+//! AVX-512, may differ in the last bits.
 
 use serde::{Deserialize, Serialize};
 
@@ -462,39 +467,71 @@ mod avx512 {
         kcmax: usize,
     ) {
         const { assert!(NVM <= 4, "tiles of at most 4 vectors (see the match below)") };
+        assert!(kcmax <= KC, "k-block larger than the packing buffer");
         let (ap, bp, cp) = (a.as_ptr(), b.as_ptr(), c.as_mut_ptr());
+        // The B panel (kc × 16·nv) is copied into a contiguous, zero-padded
+        // buffer when four or more row tiles reuse it: strided panel rows (512 B
+        // apart for a batch of 128) only use half of L1's sets and thrash.
+        let mut panel = std::mem::MaybeUninit::<Panel>::uninit();
+        let pp = panel.as_mut_ptr().cast::<f32>();
+        let pack = g.m >= 4 * MR;
         let mut j0 = 0;
         while j0 < g.n {
             let rem = g.n - j0;
             let nv = rem.div_ceil(16).min(NVM);
             let ncols = rem.min(16 * NVM);
+            let w = 16 * nv;
             let mut p0 = 0;
             while p0 < g.k {
                 let kc = kcmax.min(g.k - p0);
                 let acc = g.acc || p0 > 0;
+                let (bt, ldb, padded) = if pack {
+                    for p in 0..kc {
+                        // SAFETY: row p0+p of B, columns j0..j0+ncols, is in
+                        // bounds (checked); the panel holds KC·64 ≥ kc·w values.
+                        unsafe {
+                            std::ptr::copy_nonoverlapping(
+                                bp.add((p0 + p) * g.ldb + j0),
+                                pp.add(p * w),
+                                ncols,
+                            );
+                            std::ptr::write_bytes(pp.add(p * w + ncols), 0, w - ncols);
+                        }
+                    }
+                    (pp.cast_const(), w, true)
+                } else {
+                    // SAFETY: row p0 of B exists (p0 < k).
+                    (unsafe { bp.add(p0 * g.ldb + j0) }, g.ldb, false)
+                };
                 let mut i0 = 0;
                 while i0 < g.m {
                     let mr = MR.min(g.m - i0);
                     // SAFETY: the tile reads A rows i0..i0+mr, columns
-                    // p0..p0+kc, B rows p0..p0+kc, columns j0..j0+ncols,
-                    // and writes the same block of C: all checked in bounds.
+                    // p0..p0+kc, B panel rows 0..kc (columns 0..ncols, or the
+                    // padded width when packed), and writes rows i0..i0+mr,
+                    // columns j0..j0+ncols of C: all checked in bounds.
                     unsafe {
                         let at = ap.add(i0 * g.rsa + p0 * g.csa);
-                        let bt = bp.add(p0 * g.ldb + j0);
                         let ct = cp.add(i0 * g.ldc + j0);
+                        let t = Tile {
+                            kc,
+                            a: at,
+                            rsa: g.rsa,
+                            csa: g.csa,
+                            b: bt,
+                            ldb,
+                            c: ct,
+                            ldc: g.ldc,
+                            mr,
+                            ncols,
+                            acc,
+                            padded,
+                        };
                         match nv {
-                            4 => tile::<MR, 4>(
-                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
-                            ),
-                            3 => tile::<MR, 3>(
-                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
-                            ),
-                            2 => tile::<MR, 2>(
-                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
-                            ),
-                            _ => tile::<MR, 1>(
-                                kc, at, g.rsa, g.csa, bt, g.ldb, ct, g.ldc, mr, ncols, acc,
-                            ),
+                            4 => tile::<MR, 4>(&t),
+                            3 => tile::<MR, 3>(&t),
+                            2 => tile::<MR, 2>(&t),
+                            _ => tile::<MR, 1>(&t),
                         }
                     }
                     i0 += mr;
@@ -503,6 +540,27 @@ mod avx512 {
             }
             j0 += ncols;
         }
+    }
+
+    /// The packing buffer of one B panel (KC rows of up to 64 values).
+    #[repr(C, align(64))]
+    struct Panel([f32; KC * 64]);
+
+    /// Arguments of one tile.
+    struct Tile {
+        kc: usize,
+        a: *const f32,
+        rsa: usize,
+        csa: usize,
+        b: *const f32,
+        ldb: usize,
+        c: *mut f32,
+        ldc: usize,
+        mr: usize,
+        ncols: usize,
+        acc: bool,
+        /// B rows hold NV·16 readable values (zero past `ncols`).
+        padded: bool,
     }
 
     #[inline(always)]
@@ -519,38 +577,27 @@ mod avx512 {
 
     /// One MR×(NV·16) tile of C over kc steps of k. Rows past `mr` repeat
     /// the last valid row of A (never stored), so A is never read out of
-    /// bounds; columns past `ncols` are masked.
-    #[allow(clippy::too_many_arguments)]
+    /// bounds; columns past `ncols` are masked (or zero padding when the
+    /// panel is packed).
     #[inline]
     #[target_feature(enable = "avx512f")]
-    unsafe fn tile<const MR: usize, const NV: usize>(
-        kc: usize,
-        a: *const f32,
-        rsa: usize,
-        csa: usize,
-        b: *const f32,
-        ldb: usize,
-        c: *mut f32,
-        ldc: usize,
-        mr: usize,
-        ncols: usize,
-        acc: bool,
-    ) {
+    unsafe fn tile<const MR: usize, const NV: usize>(t: &Tile) {
         let mut m = [0 as __mmask16; NV];
         for (v, mv) in m.iter_mut().enumerate() {
-            *mv = mask(ncols, v);
+            *mv = mask(t.ncols, v);
         }
-        let mut rows = [a; MR];
+        let mut rows = [t.a; MR];
         for (r, row) in rows.iter_mut().enumerate() {
             // SAFETY: row min(r, mr-1) of the tile exists.
-            *row = unsafe { a.add(r.min(mr - 1) * rsa) };
+            *row = unsafe { t.a.add(r.min(t.mr - 1) * t.rsa) };
         }
         let mut cr = [[_mm512_setzero_ps(); NV]; MR];
-        let full = ncols >= NV * 16;
-        for p in 0..kc {
-            // SAFETY: row p of the B panel, masked to the valid columns.
+        let full = t.padded || t.ncols >= NV * 16;
+        for p in 0..t.kc {
+            // SAFETY: row p of the B panel, masked to the valid columns
+            // unless the row is padded to NV·16 readable values.
             let bv: [__m512; NV] = unsafe {
-                let brow = b.add(p * ldb);
+                let brow = t.b.add(p * t.ldb);
                 let mut bv = [_mm512_setzero_ps(); NV];
                 for v in 0..NV {
                     bv[v] = if full {
@@ -563,19 +610,19 @@ mod avx512 {
             };
             for r in 0..MR {
                 // SAFETY: element (r', p) of A for a valid row r'.
-                let av = unsafe { _mm512_set1_ps(*rows[r].add(p * csa)) };
+                let av = unsafe { _mm512_set1_ps(*rows[r].add(p * t.csa)) };
                 for v in 0..NV {
                     cr[r][v] = _mm512_fmadd_ps(av, bv[v], cr[r][v]);
                 }
             }
         }
-        for (r, crow) in cr.iter().enumerate().take(mr) {
+        for (r, crow) in cr.iter().enumerate().take(t.mr) {
             // SAFETY: row r < mr of the C tile, masked to the valid columns.
             unsafe {
-                let cp = c.add(r * ldc);
+                let cp = t.c.add(r * t.ldc);
                 for v in 0..NV {
                     let mut x = crow[v];
-                    if acc {
+                    if t.acc {
                         x = _mm512_add_ps(x, _mm512_maskz_loadu_ps(m[v], cp.add(16 * v)));
                     }
                     _mm512_mask_storeu_ps(cp.add(16 * v), m[v], x);
@@ -641,6 +688,8 @@ mod tests {
             (1, 5, 3, false),
             (20, 16, 129, true),
             (6, 64, 1, false),
+            (30, 70, 200, true),
+            (25, 33, 130, false),
         ] {
             let (rsa, csa) = if trans { (1, m) } else { (k, 1) };
             let a: Vec<f32> = (0..m * k).map(|_| rng.gen_range(-1.0..1.0)).collect();

@@ -25,7 +25,7 @@
 //! - [`task`]: rewards, observation scaling, settling time.
 //! - [`evaluate`]: evaluation episodes and the task metrics.
 //! - [`checkpoint`]: the binary checkpoint format and atomic writes.
-//! - [`bench`]: throughput measurements for `rsddpg bench train`.
+//! - [`bench`](mod@bench): throughput measurements for `rsddpg bench train`.
 //! - [`toy`]: a 1-D double integrator behind the `Env` trait.
 //!
 //! Invariants: the actor acts and is evaluated through the controller

@@ -291,3 +291,38 @@ fn saved_policy_acts_exactly_like_the_trainer_actor() {
         );
     }
 }
+
+#[test]
+fn a_diverging_run_stops_with_a_clear_error_and_keeps_its_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    // Learning starts at step 500 (episode 6); evaluations (and checkpoints)
+    // at 2 and 4; the absurd critic learning rate then blows the loss up.
+    let mut cfg = toy_config(20);
+    cfg.eval_every = 2;
+    cfg.critic_lr = 1e30;
+    cfg.grad_clip = None;
+    let err = train(
+        &cfg,
+        &mut DoubleIntegrator::default(),
+        dir.path(),
+        TrainOptions::default(),
+    )
+    .unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        matches!(err, rsddpg_trainer::TrainError::Diverged { .. }),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("training diverged") && msg.contains("last good checkpoint"),
+        "{msg}"
+    );
+    let ck =
+        rsddpg_trainer::checkpoint::Checkpoint::read(&dir.path().join(files::CHECKPOINT)).unwrap();
+    let ep = ck.header["episode"].as_u64().unwrap();
+    assert!(
+        (4..=20).contains(&ep) && ep.is_multiple_of(2),
+        "checkpoint at episode {ep}"
+    );
+    assert!(!dir.path().join(files::FINAL_POLICY).exists());
+}
