@@ -237,10 +237,11 @@ pub fn run(args: Args) -> Result<()> {
         notes.push("Training skipped (`--skip-train`): the runs found under `runs/` were evaluated as they are.".into());
     } else {
         let out = &args.out;
-        let jobs: Vec<Job> = presets
-            .iter()
-            .flat_map(|p| {
-                (0..args.seeds).map(move |seed| Job {
+        // Seed-major order: a reproduce stopped part-way has every preset at
+        // the same number of seeds.
+        let jobs: Vec<Job> = (0..args.seeds)
+            .flat_map(|seed| {
+                presets.iter().map(move |p| Job {
                     preset: p.clone(),
                     seed,
                     dir: out.join(RUNS_DIR).join(p).join(format!("seed{seed}")),
