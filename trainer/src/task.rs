@@ -65,8 +65,8 @@ pub fn settling_time(eta_norm: &[f64], dt: f64, floor: f64) -> f64 {
         return f64::INFINITY;
     };
     let band = (0.02 * first).max(floor);
-    // `!(e <= band)`: a NaN counts as outside the band, as in rsddpg-eval.
-    match eta_norm.iter().rposition(|&e| !(e <= band)) {
+    // A NaN counts as outside the band, as in rsddpg-eval.
+    match eta_norm.iter().rposition(|&e| e > band || e.is_nan()) {
         None => 0.0,
         Some(i) if i + 1 == eta_norm.len() => f64::INFINITY,
         Some(i) => (i + 1) as f64 * dt,
