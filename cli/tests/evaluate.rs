@@ -1,22 +1,11 @@
 //! `rsddpg evaluate`, `sweep` and `reproduce --skip-train` end to end on the
 //! packaged FMU (small run counts; no training).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
-fn fmu() -> PathBuf {
-    let p = std::env::var_os("RSDDPG_FMU")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/QuadrotorAttitude.fmu")
-        });
-    assert!(
-        p.is_file(),
-        "{} missing: run `cargo xtask fmu`",
-        p.display()
-    );
-    p
-}
+mod common;
+use common::fmu;
 
 fn rsddpg(cmd: &str, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_rsddpg"))

@@ -1,22 +1,10 @@
 //! `rsddpg simulate` end to end on the packaged FMU: traces, sidecar,
 //! input tables with a controller, and one-line errors for bad arguments.
 
-use std::path::PathBuf;
 use std::process::{Command, Output};
 
-fn fmu() -> PathBuf {
-    let p = std::env::var_os("RSDDPG_FMU")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/QuadrotorAttitude.fmu")
-        });
-    assert!(
-        p.is_file(),
-        "{} missing: run `cargo xtask fmu`",
-        p.display()
-    );
-    p
-}
+mod common;
+use common::fmu;
 
 fn rsddpg(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_rsddpg"))
