@@ -188,14 +188,7 @@ impl Scalar for f32 {
         f32::is_finite(self)
     }
     fn gemm(backend: Backend, g: &Gemm, a: &[f32], b: &[f32], c: &mut [f32]) {
-        g.check(a, b, c);
-        if g.m == 0 || g.n == 0 {
-            return;
-        }
-        if g.k == 0 {
-            if !g.acc {
-                zero_c(g, c);
-            }
+        if checked_trivial(g, a, b, c) {
             return;
         }
         match backend {
@@ -291,18 +284,28 @@ impl Scalar for f64 {
         f64::is_finite(self)
     }
     fn gemm(_backend: Backend, g: &Gemm, a: &[f64], b: &[f64], c: &mut [f64]) {
-        g.check(a, b, c);
-        if g.m == 0 || g.n == 0 {
-            return;
-        }
-        if g.k == 0 {
-            if !g.acc {
-                zero_c(g, c);
-            }
+        if checked_trivial(g, a, b, c) {
             return;
         }
         portable(g, a, b, c);
     }
+}
+
+/// Checks the operand shapes and handles the products with nothing to
+/// multiply (m, n or k = 0: C is left alone, or zeroed when not
+/// accumulating). Returns true when `c` is final.
+fn checked_trivial<T: Scalar>(g: &Gemm, a: &[T], b: &[T], c: &mut [T]) -> bool {
+    g.check(a, b, c);
+    if g.m == 0 || g.n == 0 {
+        return true;
+    }
+    if g.k == 0 {
+        if !g.acc {
+            zero_c(g, c);
+        }
+        return true;
+    }
+    false
 }
 
 fn zero_c<T: Scalar>(g: &Gemm, c: &mut [T]) {
