@@ -26,12 +26,56 @@ pub trait Controller {
 }
 
 /// Builds a controller from a command-line word: `zero`, `pd`, `cascade`,
-/// or a path to a policy JSON file.
+/// or a path to a policy JSON file. A word that cannot be meant as a path
+/// (no path separator, no `.json`, no such file) is an unknown controller
+/// name, not an I/O error: `--controller cascde` says so.
 pub fn from_spec(spec: &str) -> Result<Box<dyn Controller + Send>, PolicyError> {
     Ok(match spec {
         "zero" => Box::new(Zero),
         "pd" => Box::new(Pd::default()),
         "cascade" => Box::new(Cascade::default()),
+        word if !word.contains(std::path::is_separator)
+            && !word.to_ascii_lowercase().ends_with(".json")
+            && !std::path::Path::new(word).exists() =>
+        {
+            return Err(PolicyError::Invalid {
+                path: None,
+                reason: format!(
+                    "unknown controller '{word}' (pd, cascade, zero, or a policy file)"
+                ),
+            })
+        }
         path => Box::new(Policy::load(path)?),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_misspelt_controller_name_is_unknown_not_an_io_error() {
+        let err = from_spec("cascde").err().expect("cascde is no controller");
+        let msg = err.to_string();
+        assert!(
+            msg.contains("unknown controller 'cascde' (pd, cascade, zero, or a policy file)"),
+            "{msg}"
+        );
+        assert!(matches!(err, PolicyError::Invalid { path: None, .. }));
+    }
+
+    #[test]
+    fn a_missing_policy_path_is_still_an_io_error() {
+        for spec in ["no-such-dir/policy", "missing-policy.json"] {
+            let err = from_spec(spec).err().expect("no such file");
+            assert!(matches!(err, PolicyError::Io { .. }), "{spec}: {err}");
+        }
+    }
+
+    #[test]
+    fn the_builtin_names_build() {
+        for spec in ["zero", "pd", "cascade"] {
+            assert!(from_spec(spec).is_ok(), "{spec}");
+        }
+    }
 }
