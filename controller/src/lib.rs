@@ -12,7 +12,7 @@ pub mod classical;
 pub mod policy;
 
 pub use classical::{Cascade, Pd, Zero};
-pub use policy::{Activation, Layer, Policy, PolicyError, PolicyFile};
+pub use policy::{Activation, ActorZero, Layer, Policy, PolicyError, PolicyFile, ZeroForm};
 
 /// A feedback controller: observation in, command out.
 pub trait Controller {

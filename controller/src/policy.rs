@@ -1,12 +1,15 @@
 //! The learned policy: an MLP actor loaded from a policy file.
 //!
-//! # Policy file (`rsddpg-policy/1`, JSON)
+//! # Policy file (`rsddpg-policy/2`, JSON)
 //!
 //! ```json
-//! { "format": "rsddpg-policy/1",
+//! { "format": "rsddpg-policy/2",
 //!   "obs_scale": [0.5236, 0.5236, 0.7854, 1, 1, 1],
 //!   "layers": [ { "inputs": 6, "outputs": 256, "activation": "relu",
-//!                 "weights": [...], "bias": [...] }, ... ],
+//!                 "weights": [...], "bias": [...] }, ...,
+//!               { "inputs": 128, "outputs": 3, "activation": "linear", ... } ],
+//!   "actor_zero": { "form": "subtract", "x_ref": [0, 0, 0, 0, 0, 0],
+//!                   "activation": "tanh" },
 //!   "meta": { ... free-form: preset, seed, episode, eval score, config ... } }
 //! ```
 //!
@@ -14,17 +17,92 @@
 //! The network input is `obs[i] / obs_scale[i]` (SPEC §2: the observation
 //! divided elementwise by c), computed in f64 and rounded to f32.
 //!
+//! With `layers` computing g(x), `actor_zero` says how the output is made
+//! exact at the setpoint input `x_ref` (the scaled setpoint observation; 0
+//! for level hover), with `activation` (tanh) applied last:
+//! - `subtract`: π(x) = act(g(x) − g(x_ref));
+//! - `odd`: π(x) = act(½·(g(x) − g(2·x_ref − x))), odd about x_ref;
+//! - absent (or `none`, or a `rsddpg-policy/1` file): π(x) = g(x), the last
+//!   layer's activation being the output's.
+//!
+//! In both corrected forms π(x_ref) = act(0) = 0 exactly: g(x_ref) − g(x_ref)
+//! is an exact zero in floating point. `/1` files (no `actor_zero`) load and
+//! behave as they always did.
+//!
 //! Invariant: [`dense`] is the one implementation of a layer's forward pass
-//! for a single input; the trainer acts and evaluates through it, so a saved
-//! policy behaves here exactly (bit for bit) as it did in training.
+//! for a single input, and [`ZeroForm::finish`] the one implementation of
+//! the setpoint correction; the trainer acts and evaluates through both, so
+//! a saved policy behaves here exactly (bit for bit) as it did in training.
 
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 use crate::Controller;
 
-/// The format tag written into every policy file.
-pub const FORMAT: &str = "rsddpg-policy/1";
+/// The format tag written into every new policy file.
+pub const FORMAT: &str = "rsddpg-policy/2";
+
+/// The first format (no `actor_zero`); still read.
+pub const FORMAT_V1: &str = "rsddpg-policy/1";
+
+/// How an actor is made exact at the setpoint (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ZeroForm {
+    /// No correction: π(x) = g(x).
+    None,
+    /// π(x) = act(g(x) − g(x_ref)).
+    Subtract,
+    /// π(x) = act(½·(g(x) − g(2·x_ref − x))).
+    Odd,
+}
+
+impl ZeroForm {
+    /// Whether the form corrects the network's output (not `None`).
+    pub fn is_corrected(self) -> bool {
+        self != ZeroForm::None
+    }
+
+    /// The mirrored input 2·x_ref − x of the odd form.
+    #[inline]
+    pub fn mirror(x: &[f32], x_ref: &[f32], out: &mut [f32]) {
+        for ((o, &xi), &r) in out.iter_mut().zip(x).zip(x_ref) {
+            *o = 2.0 * r - xi;
+        }
+    }
+
+    /// The corrected output from the raw network outputs: `g` = g(x) and
+    /// `other` = g(x_ref) (subtract) or g(2·x_ref − x) (odd); `y` =
+    /// act(g − other) or act(½·(g − other)). For `None`, `y` = g.
+    #[inline]
+    pub fn finish(self, act: Activation, g: &[f32], other: &[f32], y: &mut [f32]) {
+        match self {
+            ZeroForm::None => y.copy_from_slice(g),
+            ZeroForm::Subtract => {
+                for ((yi, &gi), &oi) in y.iter_mut().zip(g).zip(other) {
+                    *yi = act.apply(gi - oi);
+                }
+            }
+            ZeroForm::Odd => {
+                for ((yi, &gi), &oi) in y.iter_mut().zip(g).zip(other) {
+                    *yi = act.apply(0.5 * (gi - oi));
+                }
+            }
+        }
+    }
+}
+
+/// The setpoint correction of a `/2` policy file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActorZero {
+    /// The correction's form.
+    pub form: ZeroForm,
+    /// The network input at the setpoint (the scaled setpoint observation).
+    pub x_ref: Vec<f32>,
+    /// Applied after the correction (tanh for the actor).
+    pub activation: Activation,
+}
 
 /// A layer's activation function.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -68,12 +146,15 @@ pub struct Layer {
 /// The on-disk policy file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PolicyFile {
-    /// Always [`FORMAT`].
+    /// [`FORMAT`] (or [`FORMAT_V1`] for a file written before it).
     pub format: String,
     /// Observation scale c: the network sees `obs / obs_scale`.
     pub obs_scale: Vec<f64>,
     /// The layers, input first.
     pub layers: Vec<Layer>,
+    /// The setpoint correction (`/2` only; absent = none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actor_zero: Option<ActorZero>,
     /// Free-form provenance (preset, seed, episode, evaluation score, config).
     #[serde(default)]
     pub meta: serde_json::Value,
@@ -124,10 +205,35 @@ impl PolicyFile {
 
     /// Checks the format tag, the layer chain and that every number is finite.
     pub fn validate(&self) -> Result<(), String> {
-        if self.format != FORMAT {
-            return Err(format!("format is {:?}, expected {FORMAT:?}", self.format));
+        if self.format != FORMAT && self.format != FORMAT_V1 {
+            return Err(format!(
+                "format is {:?}, expected {FORMAT:?} or {FORMAT_V1:?}",
+                self.format
+            ));
         }
         let first = self.layers.first().ok_or("no layers")?;
+        if let Some(z) = &self.actor_zero {
+            if self.format == FORMAT_V1 {
+                return Err(format!("{FORMAT_V1:?} files have no actor_zero"));
+            }
+            if z.x_ref.len() != first.inputs {
+                return Err(format!(
+                    "actor_zero.x_ref has {} values but the first layer takes {} inputs",
+                    z.x_ref.len(),
+                    first.inputs
+                ));
+            }
+            if z.x_ref.iter().any(|v| !v.is_finite()) {
+                return Err("actor_zero.x_ref has a non-finite value".into());
+            }
+            let last = self.layers.last().map(|l| l.activation);
+            if z.form.is_corrected() && last != Some(Activation::Linear) {
+                return Err(format!(
+                    "actor_zero {:?} needs a linear last layer (its activation is applied after the correction)",
+                    z.form
+                ));
+            }
+        }
         if first.inputs != self.obs_scale.len() {
             return Err(format!(
                 "obs_scale has {} values but the first layer takes {} inputs",
@@ -220,6 +326,13 @@ pub struct Policy {
     file: PolicyFile,
     name: String,
     bufs: [Vec<f32>; 2],
+    /// g(x_ref) for the subtract form, computed once at load (the same
+    /// `dense` arithmetic as every step, so the same bits).
+    offset: Vec<f32>,
+    /// g(x) and the mirrored input / g(mirror) of the odd form.
+    g: Vec<f32>,
+    mirror: Vec<f32>,
+    y: Vec<f32>,
 }
 
 impl Policy {
@@ -239,11 +352,24 @@ impl Policy {
             .and_then(|p| p.as_str())
             .unwrap_or("policy")
             .to_owned();
-        Ok(Self {
-            file,
+        let out = file.layers.last().map_or(0, |l| l.outputs);
+        let mut p = Self {
             name,
             bufs: [vec![0.0; width], vec![0.0; width]],
-        })
+            offset: vec![0.0; out],
+            g: vec![0.0; out],
+            mirror: vec![0.0; file.obs_scale.len()],
+            y: vec![0.0; out],
+            file,
+        };
+        if let Some(z) = &p.file.actor_zero {
+            if z.form == ZeroForm::Subtract {
+                let x_ref = z.x_ref.clone();
+                let g = raw_forward(&p.file.layers, &mut p.bufs, &x_ref);
+                p.offset.copy_from_slice(g);
+            }
+        }
+        Ok(p)
     }
 
     /// Reads, parses and validates a policy file.
@@ -273,18 +399,50 @@ impl Policy {
         self.file.layers.last().map_or(0, |l| l.outputs)
     }
 
-    /// The network output (f32) for an already scaled input.
-    pub fn forward_scaled(&mut self, x: &[f32]) -> &[f32] {
-        let [a, b] = &mut self.bufs;
-        a[..x.len()].copy_from_slice(x);
-        let mut width = x.len();
-        for layer in &self.file.layers {
-            dense(layer, &a[..width], &mut b[..layer.outputs]);
-            width = layer.outputs;
-            std::mem::swap(a, b);
-        }
-        &a[..width]
+    /// The setpoint correction's form.
+    pub fn zero_form(&self) -> ZeroForm {
+        self.file
+            .actor_zero
+            .as_ref()
+            .map_or(ZeroForm::None, |z| z.form)
     }
+
+    /// The policy output π(x) (f32) for an already scaled input, with the
+    /// setpoint correction applied.
+    pub fn forward_scaled(&mut self, x: &[f32]) -> &[f32] {
+        let Some(z) = &self.file.actor_zero else {
+            return raw_forward(&self.file.layers, &mut self.bufs, x);
+        };
+        match z.form {
+            ZeroForm::None => raw_forward(&self.file.layers, &mut self.bufs, x),
+            ZeroForm::Subtract => {
+                let g = raw_forward(&self.file.layers, &mut self.bufs, x);
+                ZeroForm::Subtract.finish(z.activation, g, &self.offset, &mut self.y);
+                &self.y
+            }
+            ZeroForm::Odd => {
+                ZeroForm::mirror(x, &z.x_ref, &mut self.mirror);
+                let g = raw_forward(&self.file.layers, &mut self.bufs, x);
+                self.g.copy_from_slice(g);
+                let gm = raw_forward(&self.file.layers, &mut self.bufs, &self.mirror);
+                ZeroForm::Odd.finish(z.activation, &self.g, gm, &mut self.y);
+                &self.y
+            }
+        }
+    }
+}
+
+/// g(x): the layers' single-sample forward pass through [`dense`].
+fn raw_forward<'b>(layers: &[Layer], bufs: &'b mut [Vec<f32>; 2], x: &[f32]) -> &'b [f32] {
+    let [a, b] = bufs;
+    a[..x.len()].copy_from_slice(x);
+    let mut width = x.len();
+    for layer in layers {
+        dense(layer, &a[..width], &mut b[..layer.outputs]);
+        width = layer.outputs;
+        std::mem::swap(a, b);
+    }
+    &a[..width]
 }
 
 impl Controller for Policy {
@@ -332,8 +490,68 @@ mod tests {
                     bias: vec![0.0],
                 },
             ],
+            actor_zero: None,
             meta: serde_json::json!({"preset": "tiny"}),
         }
+    }
+
+    /// `tiny` with a linear last layer and a setpoint correction.
+    fn tiny_zero(form: ZeroForm) -> PolicyFile {
+        let mut f = tiny();
+        f.layers[1].activation = Activation::Linear;
+        f.layers[1].bias = vec![0.3];
+        f.actor_zero = Some(ActorZero {
+            form,
+            x_ref: vec![0.0, 0.0],
+            activation: Activation::Tanh,
+        });
+        f
+    }
+
+    #[test]
+    fn corrected_forms_are_exactly_zero_at_the_setpoint() {
+        for form in [ZeroForm::Subtract, ZeroForm::Odd] {
+            let mut p = Policy::new(tiny_zero(form)).unwrap();
+            let mut u = [1.0];
+            p.act(&[0.0, 0.0], &mut u);
+            assert_eq!(u[0], 0.0, "{form:?}");
+            // Away from it the output is the corrected network.
+            // scaled x = (1, 1): g = 1 + 0.3; g(0) = relu(0, 0.25)·1 + 0.3 = 0.55;
+            // mirror (−1, −1): h = relu(−1, 1 − 0.5 + 0.25) = (0, 0.75) → g = 1.05
+            p.act(&[2.0, 1.0], &mut u);
+            let want = match form {
+                ZeroForm::Subtract => (1.3f32 - 0.55f32).tanh(),
+                _ => (0.5 * (1.3f32 - 1.05f32)).tanh(),
+            };
+            assert!((u[0] - f64::from(want)).abs() < 1e-6, "{form:?}: {}", u[0]);
+        }
+    }
+
+    #[test]
+    fn version_1_files_still_load_and_version_2_rules_are_checked() {
+        let mut f = tiny();
+        f.format = FORMAT_V1.into();
+        let mut p = Policy::new(f.clone()).unwrap();
+        let mut u = [0.0];
+        p.act(&[2.0, 1.0], &mut u);
+        assert_eq!(u[0], f64::from(1.0f32.tanh()));
+        assert_eq!(p.zero_form(), ZeroForm::None);
+        // A /1 file with a correction, a tanh last layer under a correction,
+        // and a wrong-width x_ref are refused.
+        let mut bad = tiny_zero(ZeroForm::Subtract);
+        bad.format = FORMAT_V1.into();
+        assert!(Policy::new(bad).is_err());
+        let mut bad = tiny_zero(ZeroForm::Odd);
+        bad.layers[1].activation = Activation::Tanh;
+        assert!(Policy::new(bad).is_err());
+        let mut bad = tiny_zero(ZeroForm::Subtract);
+        bad.actor_zero.as_mut().unwrap().x_ref = vec![0.0];
+        assert!(Policy::new(bad).is_err());
+        let text = serde_json::to_string(&tiny_zero(ZeroForm::Odd)).unwrap();
+        assert!(text.contains("\"form\":\"odd\""), "{text}");
+        assert!(!serde_json::to_string(&tiny())
+            .unwrap()
+            .contains("actor_zero"));
     }
 
     #[test]

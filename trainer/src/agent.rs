@@ -11,9 +11,14 @@
 //!    (through the just-updated critic), gradient clipped, Adam step; then
 //!    every target network moves by Polyak averaging with τ.
 //!
+//! π and π′ are the actor networks under their output head
+//! ([`crate::actor`]): with `actor_zero` they are exact at the setpoint,
+//! and the gradient of step 3 flows through the correction.
+//!
 //! Invariant: `update` allocates nothing; its arithmetic is deterministic for
 //! a given kernel backend, so a seeded run is reproducible bit for bit.
 
+use crate::actor::{ActBuffers, ActorHead};
 use crate::config::Config;
 use crate::kernel::{Backend, Scalar};
 use crate::nn::{mlp_shapes, Mlp, Scratch, Tape};
@@ -21,6 +26,7 @@ use crate::optim::{clip_grad_norm, polyak, Adam, AdamConfig};
 use crate::replay::{Batch, ReplayBuffer};
 use rand::Rng;
 use rand_distr::StandardNormal;
+use rsddpg_controller::policy::ZeroForm;
 use rsddpg_controller::Activation;
 
 /// Hyperparameters of the update (the agent's part of [`Config`]).
@@ -58,6 +64,10 @@ pub struct AgentParams {
     pub actor_out_init: f64,
     /// Kernel backend.
     pub backend: Backend,
+    /// How the actor is made exact at the setpoint.
+    pub actor_zero: ZeroForm,
+    /// The actor's input at the setpoint (the scaled setpoint observation).
+    pub x_ref: Vec<f32>,
 }
 
 impl AgentParams {
@@ -80,6 +90,8 @@ impl AgentParams {
             batch_size: cfg.batch_size,
             actor_out_init: cfg.actor_out_init,
             backend: cfg.backend,
+            actor_zero: cfg.actor_zero,
+            x_ref: crate::task::setpoint_input(cfg, obs_dim),
         }
     }
 }
@@ -115,6 +127,8 @@ pub struct Agent<T> {
     pub critic_updates: u64,
     /// Actor (and target) steps taken.
     pub actor_updates: u64,
+    /// The actor's output head (π from the network g).
+    pub head: ActorHead,
     ws: Workspace<T>,
 }
 
@@ -122,9 +136,16 @@ pub struct Agent<T> {
 struct Workspace<T> {
     /// The current minibatch.
     batch: Batch<T>,
-    /// Tapes of the actor and the critics; the target networks borrow the
-    /// actor's and the first critic's (their outputs are consumed at once).
+    /// Tapes of the actor (`head.columns(B)` columns) and the critics; the
+    /// target networks borrow the actor's and the first critic's (their
+    /// outputs are consumed at once).
     tape_actor: Tape<T>,
+    /// The actor's input with the head's extra columns, obs × columns.
+    actor_in: Vec<T>,
+    /// π(s) of the last batched actor pass, act × B.
+    pi: Vec<T>,
+    /// ∂J/∂g over the actor's columns, act × columns.
+    d_g: Vec<T>,
     tape_critics: Vec<Tape<T>>,
     scratch: Scratch<T>,
     /// Target smoothing noise, act_dim × B.
@@ -159,8 +180,13 @@ impl<T: Scalar> Agent<T> {
             "agent: 1 or 2 critics, delay ≥ 1"
         );
         let (od, ad) = (p.obs_dim, p.act_dim);
+        assert_eq!(p.x_ref.len(), od, "agent: x_ref width");
+        let head = ActorHead {
+            form: p.actor_zero,
+            x_ref: p.x_ref.clone(),
+        };
         let actor = Mlp::init(
-            mlp_shapes(od, &p.actor_hidden, ad, Activation::Tanh),
+            mlp_shapes(od, &p.actor_hidden, ad, head.out_activation()),
             Some(p.actor_out_init),
             rng,
         );
@@ -174,11 +200,15 @@ impl<T: Scalar> Agent<T> {
             })
             .collect();
         let b = p.batch_size;
+        let cols = head.columns(b);
         let ws = Workspace {
             batch: Batch::new(b, od, ad),
-            tape_actor: Tape::new(&actor, b, p.backend),
+            tape_actor: Tape::new(&actor, cols, p.backend),
+            actor_in: vec![T::ZERO; od * cols],
+            pi: vec![T::ZERO; ad * b],
+            d_g: vec![T::ZERO; ad * cols],
             tape_critics: critics.iter().map(|c| Tape::new(c, b, p.backend)).collect(),
-            scratch: Scratch::new(actor.max_width().max(critics[0].max_width()), b),
+            scratch: Scratch::new(actor.max_width().max(critics[0].max_width()), cols),
             noise: vec![T::ZERO; ad * b],
             y: vec![T::ZERO; b],
             qmin: vec![T::ZERO; b],
@@ -229,6 +259,7 @@ impl<T: Scalar> Agent<T> {
             critic_opts,
             critic_updates: 0,
             actor_updates: 0,
+            head,
             p,
             ws,
         }
@@ -251,9 +282,16 @@ impl<T: Scalar> Agent<T> {
         let (od, ad, b) = (self.p.obs_dim, self.p.act_dim, self.p.batch_size);
         let ws = &mut self.ws;
         let s2 = &ws.batch.next_obs_act[..od * b];
-        let a2 = self.actor_target.forward(s2, &mut ws.tape_actor);
+        self.head.forward_batch(
+            &self.actor_target,
+            s2,
+            b,
+            &mut ws.actor_in,
+            &mut ws.tape_actor,
+            &mut ws.pi,
+        );
         let (_, a2_slot) = ws.batch.next_obs_act.split_at_mut(od * b);
-        a2_slot.copy_from_slice(a2);
+        a2_slot.copy_from_slice(&ws.pi);
         if self.p.target_policy_noise > 0.0 {
             let c = self.p.target_noise_clip;
             for (n, a) in ws.noise.iter_mut().zip(a2_slot.iter_mut()) {
@@ -375,9 +413,16 @@ impl<T: Scalar> Agent<T> {
         let (od, ad, b) = (self.p.obs_dim, self.p.act_dim, self.p.batch_size);
         let ws = &mut self.ws;
         let s = &ws.batch.obs_act[..od * b];
-        let a = self.actor.forward(s, &mut ws.tape_actor);
+        self.head.forward_batch(
+            &self.actor,
+            s,
+            b,
+            &mut ws.actor_in,
+            &mut ws.tape_actor,
+            &mut ws.pi,
+        );
         ws.s_pi[..od * b].copy_from_slice(s);
-        ws.s_pi[od * b..].copy_from_slice(a);
+        ws.s_pi[od * b..].copy_from_slice(&ws.pi);
         let q = self.critics[0].forward(&ws.s_pi, &mut ws.tape_critics[0]);
         let mut sum = T::ZERO;
         for &v in q {
@@ -394,12 +439,18 @@ impl<T: Scalar> Agent<T> {
             Some(&mut ws.d_sa),
         );
         ws.d_a.copy_from_slice(&ws.d_sa[od * b..(od + ad) * b]);
-        let s = &ws.batch.obs_act[..od * b];
+        let cols = self.head.columns(b);
+        self.head.backward_batch(&ws.pi, &ws.d_a, b, &mut ws.d_g);
+        let x = if self.head.form.is_corrected() {
+            &ws.actor_in[..od * cols]
+        } else {
+            &ws.batch.obs_act[..od * b]
+        };
         self.actor.backward(
-            s,
+            x,
             &ws.tape_actor,
             &mut ws.scratch,
-            &mut ws.d_a,
+            &mut ws.d_g[..ad * cols],
             Some(&mut ws.grads[0][..self.actor.len()]),
             None,
         );
@@ -461,16 +512,18 @@ impl<T: Scalar> Agent<T> {
         };
         let a = &self.actor;
         let c = &self.critics[0];
+        // The actor's passes run over the head's extra columns too.
+        let acols = self.head.columns(self.p.batch_size) as f64 / b;
         let nc = self.critics.len() as f64;
         let (na, ncp) = (a.len() as f64, c.len() as f64);
         let clip = if self.p.grad_clip.is_some() { 3.0 } else { 0.0 };
-        let critic = fwd(a) + nc * fwd(c) // targets
+        let critic = acols * fwd(a) + nc * fwd(c) // targets
             + nc * (fwd(c) + bwd(c, true, false)) // critic loss and gradient
             + nc * ncp * (12.0 + clip);
-        let actor = fwd(a)
+        let actor = acols * fwd(a)
             + fwd(c)
             + bwd(c, false, true)
-            + bwd(a, true, false)
+            + acols * bwd(a, true, false)
             + na * (12.0 + clip)
             + 3.0 * (na + nc * ncp);
         critic + actor / self.p.policy_delay as f64
@@ -479,10 +532,15 @@ impl<T: Scalar> Agent<T> {
 
 impl Agent<f32> {
     /// The deterministic action π(x) for one scaled observation, through the
-    /// controller crate's `dense_raw` (bit-identical to the saved policy).
-    pub fn act(&self, x: &[f32], bufs: &mut [Vec<f32>; 2], out: &mut [f32]) {
-        let y = self.actor.forward_one(x, bufs);
-        out.copy_from_slice(y);
+    /// controller crate's `dense_raw` and setpoint correction (bit-identical
+    /// to the saved policy).
+    pub fn act(&self, x: &[f32], buf: &mut ActBuffers, out: &mut [f32]) {
+        self.head.act_one(&self.actor, x, buf, None, out);
+    }
+
+    /// Scratch for [`Agent::act`].
+    pub fn act_buffers(&self) -> ActBuffers {
+        ActBuffers::new(&self.actor)
     }
 }
 
@@ -511,6 +569,8 @@ mod tests {
             batch_size: 7,
             actor_out_init: 0.5,
             backend: Backend::Portable,
+            actor_zero: ZeroForm::None,
+            x_ref: vec![0.0; 3],
         }
     }
 
@@ -684,6 +744,95 @@ mod tests {
             g.iter().any(|v| v.abs() > 1e-6),
             "gradient is not trivially zero"
         );
+    }
+
+    #[test]
+    fn corrected_actor_gradients_match_finite_differences() {
+        for form in [ZeroForm::Subtract, ZeroForm::Odd] {
+            let mut rng = ChaCha8Rng::seed_from_u64(16);
+            let p = AgentParams {
+                actor_zero: form,
+                // A non-zero setpoint input exercises the reference term.
+                x_ref: vec![0.1, -0.2, 0.3],
+                ..small_params(1, 1)
+            };
+            let mut ag = Agent::<f64>::new(p, &mut rng);
+            fill_batch(&mut ag, &mut rng, 1.0);
+            ag.actor_loss_grad();
+            let g = ag.actor_grad().to_vec();
+            let h = 1e-6;
+            let mut fd = vec![0.0; g.len()];
+            for k in 0..g.len() {
+                let p0 = ag.actor.params[k];
+                ag.actor.params[k] = p0 + h;
+                let lp = ag.actor_loss_grad();
+                ag.actor.params[k] = p0 - h;
+                let lm = ag.actor_loss_grad();
+                ag.actor.params[k] = p0;
+                fd[k] = (lp - lm) / (2.0 * h);
+            }
+            let err = compare(&g, &fd);
+            assert!(err < 1e-4, "{form:?}: relative error {err}");
+            // The last layer's bias cancels in both forms: its gradient is 0.
+            let nl = ag.actor.shapes().len();
+            let (_, bo) = ag.actor.offs_of(nl - 1);
+            assert!(
+                g[bo..].iter().all(|v| v.abs() < 1e-12),
+                "{form:?}: {:?}",
+                &g[bo..]
+            );
+            assert!(g.iter().any(|v| v.abs() > 1e-6), "{form:?}: trivially zero");
+        }
+    }
+
+    #[test]
+    fn corrected_actors_are_exactly_zero_at_the_setpoint() {
+        for form in [ZeroForm::Subtract, ZeroForm::Odd] {
+            for seed in 0..20 {
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                let p = AgentParams {
+                    actor_zero: form,
+                    actor_out_init: 1.0,
+                    ..small_params(1, 1)
+                };
+                let mut ag = Agent::<f32>::new(p, &mut rng);
+                // Weights far from their initialisation, biases included.
+                for v in ag.actor.params.iter_mut() {
+                    *v += rng.gen_range(-1.0f32..1.0);
+                }
+                let mut buf = ag.act_buffers();
+                let mut out = [1.0f32; 2];
+                ag.act(&[0.0; 3], &mut buf, &mut out);
+                assert_eq!(out, [0.0, 0.0], "{form:?} seed {seed}");
+                // Away from the setpoint it is not trivially zero, and the
+                // batched pass agrees with the single-sample one.
+                ag.act(&[0.5, -0.3, 0.8], &mut buf, &mut out);
+                assert!(out.iter().any(|v| v.abs() > 1e-4), "{form:?}");
+                let b = ag.p.batch_size;
+                let mut s = vec![0.0f32; 3 * b];
+                for j in 0..b {
+                    s[j] = 0.5;
+                    s[b + j] = -0.3;
+                    s[2 * b + j] = 0.8;
+                }
+                s[0] = 0.0;
+                s[b] = 0.0;
+                s[2 * b] = 0.0;
+                let ws = &mut ag.ws;
+                ag.head.forward_batch(
+                    &ag.actor,
+                    &s,
+                    b,
+                    &mut ws.actor_in,
+                    &mut ws.tape_actor,
+                    &mut ws.pi,
+                );
+                assert_eq!((ws.pi[0], ws.pi[b]), (0.0, 0.0), "{form:?} batched π(0)");
+                for (i, o) in out.iter().enumerate() {
+                    assert!((ws.pi[i * b + 1] - o).abs() < 1e-5, "{form:?}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -124,10 +124,7 @@ pub fn bench_env_steps<E: Env>(
     let mut x2 = vec![0.0f32; od];
     let mut a = vec![0.0f32; ad];
     let mut u = vec![0.0f64; ad];
-    let mut bufs = [
-        vec![0.0f32; agent.actor.max_width()],
-        vec![0.0f32; agent.actor.max_width()],
-    ];
+    let mut bufs = agent.act_buffers();
     let x0 = vec![0.0f64; od];
     let env_err = |e: E::Error| TrainError::Env(Box::new(e));
     env.reset(&x0, &[], &mut obs).map_err(env_err)?;

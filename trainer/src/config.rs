@@ -7,6 +7,7 @@
 
 use crate::kernel::Backend;
 use crate::TrainError;
+pub use rsddpg_controller::policy::ZeroForm;
 use serde::{Deserialize, Serialize};
 
 /// Degrees to radians.
@@ -21,6 +22,17 @@ pub enum RewardKind {
     Exponential,
     /// r = −(q_η‖η‖² + q_ω‖ω‖²) (the DDPG / TD3 baselines).
     Quadratic,
+}
+
+/// Which evaluation becomes a run's selected policy (SPEC §3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SelectOn {
+    /// The highest evaluation success rate, ties broken by the lower median
+    /// settling time, then by the higher mean return.
+    Task,
+    /// The highest mean evaluation return (the paper's rule).
+    Return,
 }
 
 /// The named configurations: the paper's systems (SPEC §3 table) plus
@@ -200,6 +212,12 @@ pub struct Config {
     pub exploration_noise: f64,
     /// The actor's output layer is initialised U(±actor_out_init).
     pub actor_out_init: f64,
+    /// How the actor is made exact at the setpoint ([`crate::actor`]):
+    /// `subtract` π = tanh(g(x) − g(x_ref)), `odd` π = tanh(½(g(x) −
+    /// g(2x_ref − x))), `none` (the paper's plain tanh actor). A config.json
+    /// written before the key existed reads as `none`.
+    #[serde(default = "legacy_actor_zero")]
+    pub actor_zero: ZeroForm,
 
     /// Evaluate every this many episodes.
     pub eval_every: usize,
@@ -214,6 +232,11 @@ pub struct Config {
     pub settle_floor_deg: f64,
     /// An evaluation episode succeeds when it settles within this time, s.
     pub success_time: f64,
+    /// Which evaluation is selected: `task` (success, then median settling
+    /// time, then return) or `return`. A config.json written before the key
+    /// existed reads as `return`.
+    #[serde(default = "legacy_select_on")]
+    pub select_on: SelectOn,
 
     /// Observation scale c: the network input is obs / c; the initial
     /// states are λ·c ⊙ U(−1, 1).
@@ -255,16 +278,28 @@ impl Default for Config {
             warmup_steps: 1000,
             exploration_noise: 0.1,
             actor_out_init: 3e-3,
+            actor_zero: ZeroForm::Subtract,
             eval_every: 10,
             eval_states: 20,
             eval_seed: 12345,
             eval_nominal: Some(vec![30.0 * DEG, -20.0 * DEG, 45.0 * DEG, 0.0, 0.0, 0.0]),
             settle_floor_deg: 0.5,
             success_time: 3.0,
+            select_on: SelectOn::Task,
             obs_scale: vec![30.0 * DEG, 30.0 * DEG, 45.0 * DEG, 1.0, 1.0, 1.0],
             backend: Backend::Hand,
         }
     }
+}
+
+/// What a config.json without `actor_zero` meant: no correction.
+fn legacy_actor_zero() -> ZeroForm {
+    ZeroForm::None
+}
+
+/// What a config.json without `select_on` meant: the best return.
+fn legacy_select_on() -> SelectOn {
+    SelectOn::Return
 }
 
 impl Config {
@@ -349,6 +384,13 @@ impl Config {
         }
         if self.eval_every == 0 {
             return bad("eval_every must be ≥ 1".into());
+        }
+        if !self.backend.is_compiled() {
+            return bad(format!(
+                "backend \"{}\" is not compiled into this build (rebuild with \
+                 `--features bench-backends`)",
+                self.backend.name()
+            ));
         }
         if self.eval_states == 0 && self.eval_nominal.is_none() {
             return bad("no evaluation states (eval_states = 0 and no eval_nominal)".into());

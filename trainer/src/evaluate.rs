@@ -3,7 +3,8 @@
 //! scored by the run's reward and by the reward-independent task metrics of
 //! SPEC §4 (success = settled within `success_time`; median settling time).
 
-use crate::config::Config;
+use crate::actor::{ActBuffers, ActorHead};
+use crate::config::{Config, SelectOn};
 use crate::nn::Mlp;
 use crate::task::{angle_error, clip_unit, median, reward, scale_obs, settling_time};
 use crate::TrainError;
@@ -97,12 +98,69 @@ pub fn eval_states(cfg: &Config) -> Vec<Vec<f64>> {
     v
 }
 
+/// Whether evaluation `new` should replace the selected `old` under the
+/// rule `on` (SPEC §3): `task` — higher success, then lower median settling
+/// time, then higher mean return; `return` — higher mean return. A NaN
+/// return never wins.
+pub fn is_better(on: SelectOn, new: &EvalResult, old: Option<&EvalResult>) -> bool {
+    use std::cmp::Ordering::*;
+    if !new.mean_return.is_finite() {
+        return false;
+    }
+    let Some(old) = old else { return true };
+    match on {
+        SelectOn::Return => new.mean_return > old.mean_return,
+        SelectOn::Task => match new.success.partial_cmp(&old.success) {
+            Some(Greater) => true,
+            Some(Less) | None => false,
+            Some(Equal) => match old
+                .median_settling_time
+                .partial_cmp(&new.median_settling_time)
+            {
+                Some(Greater) => true,
+                Some(Equal) => new.mean_return > old.mean_return,
+                _ => false,
+            },
+        },
+    }
+}
+
+/// One line on why `eval` (from `episode`) is the selected evaluation.
+pub fn selection_reason(
+    on: SelectOn,
+    episode: usize,
+    eval: &EvalResult,
+    evaluations: usize,
+) -> String {
+    let ts = if eval.median_settling_time.is_finite() {
+        format!("{:.2} s", eval.median_settling_time)
+    } else {
+        "never".into()
+    };
+    match on {
+        SelectOn::Task => format!(
+            "select_on = task: episode {episode} of {evaluations} evaluations has the highest \
+             success ({:.1} %), then the lowest median settling time ({ts}), then the highest \
+             return ({:.1})",
+            100.0 * eval.success,
+            eval.mean_return
+        ),
+        SelectOn::Return => format!(
+            "select_on = return: episode {episode} of {evaluations} evaluations has the highest \
+             mean return ({:.1}; success {:.1} %, median settling time {ts})",
+            eval.mean_return,
+            100.0 * eval.success
+        ),
+    }
+}
+
 /// Runs one deterministic `episode_steps`-long episode per state with the
-/// actor's single-sample forward (the controller crate's `dense_raw`, so
-/// exactly what the saved policy does).
+/// policy's single-sample forward (the controller crate's `dense_raw` and
+/// setpoint correction, so exactly what the saved policy does).
 pub fn evaluate<E: Env>(
     cfg: &Config,
     actor: &Mlp<f32>,
+    head: &ActorHead,
     env: &mut E,
     states: &[Vec<f64>],
 ) -> Result<EvalResult, TrainError> {
@@ -110,10 +168,9 @@ pub fn evaluate<E: Env>(
     let mut obs = vec![0.0f64; od];
     let mut x = vec![0.0f32; od];
     let mut u = vec![0.0f64; ad];
-    let mut bufs = [
-        vec![0.0f32; actor.max_width()],
-        vec![0.0f32; actor.max_width()],
-    ];
+    let mut y = vec![0.0f32; ad];
+    let mut buf = ActBuffers::new(actor);
+    let offset = head.offset(actor, &mut buf);
     let mut eta = Vec::with_capacity(cfg.episode_steps + 1);
     let floor = cfg.settle_floor_deg.to_radians();
     let mut returns = Vec::with_capacity(states.len());
@@ -126,8 +183,8 @@ pub fn evaluate<E: Env>(
         let mut ret = 0.0;
         for _ in 0..cfg.episode_steps {
             scale_obs(&obs, &cfg.obs_scale, &mut x);
-            let y = actor.forward_one(&x, &mut bufs);
-            for (ui, yi) in u.iter_mut().zip(y) {
+            head.act_one(actor, &x, &mut buf, offset.as_deref(), &mut y);
+            for (ui, yi) in u.iter_mut().zip(&y) {
                 *ui = clip_unit(f64::from(*yi));
             }
             env.step(&u, &mut obs)
@@ -146,4 +203,53 @@ pub fn evaluate<E: Env>(
         returns,
         settling_times: settling,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ev(success: f64, median: f64, ret: f64) -> EvalResult {
+        EvalResult {
+            mean_return: ret,
+            success,
+            median_settling_time: median,
+            returns: vec![],
+            settling_times: vec![],
+        }
+    }
+
+    /// The index a rule selects from a sequence of evaluations.
+    fn select(on: SelectOn, seq: &[EvalResult]) -> usize {
+        let mut best: Option<usize> = None;
+        for (i, e) in seq.iter().enumerate() {
+            if is_better(on, e, best.map(|b| &seq[b])) {
+                best = Some(i);
+            }
+        }
+        best.unwrap()
+    }
+
+    #[test]
+    fn task_selection_prefers_success_then_settling_then_return() {
+        let inf = f64::INFINITY;
+        let seq = [
+            ev(0.0, inf, 1500.0),
+            ev(0.6, 2.5, 1900.0), // best return
+            ev(0.9, 1.8, 1700.0),
+            ev(0.9, 1.2, 1650.0), // same success, faster: the task's pick
+            ev(0.9, 1.2, 1640.0), // a full tie but a lower return: not it
+            ev(0.8, 0.5, 1800.0), // faster but less successful
+            ev(f64::NAN, 0.1, f64::NAN),
+        ];
+        assert_eq!(select(SelectOn::Task, &seq), 3);
+        assert_eq!(select(SelectOn::Return, &seq), 1);
+        // A full tie on success and settling goes to the higher return.
+        let tie = [ev(1.0, 1.0, 10.0), ev(1.0, 1.0, 11.0), ev(1.0, 1.0, 10.5)];
+        assert_eq!(select(SelectOn::Task, &tie), 1);
+        // Never-settling medians tie, then the return decides.
+        let never = [ev(0.2, inf, 5.0), ev(0.2, inf, 6.0)];
+        assert_eq!(select(SelectOn::Task, &never), 1);
+        assert!(selection_reason(SelectOn::Task, 30, &seq[3], 30).contains("episode 30"));
+    }
 }

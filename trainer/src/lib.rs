@@ -18,6 +18,7 @@
 //! - [`config`]: `Config` (every hyperparameter, SPEC defaults) and the presets.
 //! - [`train`](mod@train): the loop (numbered steps), run directory, resume.
 //! - [`agent`]: networks, targets, optimisers, one update.
+//! - [`actor`]: the actor's output head (exact at the setpoint).
 //! - [`nn`]: MLP parameters, batched forward/backward, single-sample forward.
 //! - [`kernel`]: the matrix-product backends (AVX-512 kernel by default).
 //! - [`optim`]: Adam, gradient clipping, Polyak averaging.
@@ -33,6 +34,7 @@
 //! training; a run is a pure function of its config and seed (no clock,
 //! deterministic single-threaded kernels).
 
+pub mod actor;
 pub mod agent;
 pub mod bench;
 pub mod checkpoint;
@@ -46,7 +48,7 @@ pub mod task;
 pub mod toy;
 pub mod train;
 
-pub use config::{Config, Preset, RewardKind};
+pub use config::{Config, Preset, RewardKind, SelectOn};
 pub use evaluate::EvalResult;
 pub use kernel::Backend;
 pub use train::{resume, run_config, train, Progress, RunSummary, TrainOptions};

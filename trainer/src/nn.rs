@@ -137,6 +137,11 @@ impl<T: Scalar> Mlp<T> {
             .unwrap_or(0)
     }
 
+    /// Offsets of (W, b) of layer `l` in `params`.
+    pub fn offs_of(&self, l: usize) -> (usize, usize) {
+        self.offs[l]
+    }
+
     /// (W, b) of layer `l`.
     pub fn layer(&self, l: usize) -> (&[T], &[T]) {
         let s = self.shapes[l];

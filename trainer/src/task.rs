@@ -36,6 +36,20 @@ pub fn reward(cfg: &Config, obs: &[f64]) -> f64 {
     }
 }
 
+/// The setpoint observation: level hover, every output zero (SPEC §2).
+/// The one place that names the setpoint: the actor's exact-zero correction
+/// ([`crate::actor`]) is taken about [`setpoint_input`] of it.
+pub fn setpoint(obs_dim: usize) -> Vec<f64> {
+    vec![0.0; obs_dim]
+}
+
+/// The network input at the setpoint: [`scale_obs`] of [`setpoint`].
+pub fn setpoint_input(cfg: &Config, obs_dim: usize) -> Vec<f32> {
+    let mut x = vec![0.0f32; obs_dim];
+    scale_obs(&setpoint(obs_dim), &cfg.obs_scale, &mut x);
+    x
+}
+
 /// The network input: `obs / c` computed in f64 and rounded to f32, exactly
 /// as the controller crate's `Policy::act` does.
 #[inline]

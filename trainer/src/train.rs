@@ -17,8 +17,10 @@
 //!    [`TrainError::Diverged`]; the last checkpoint stays as it was.
 //! 5. **Evaluate.** Every `eval_every` episodes (and after the last): the
 //!    deterministic actor from the fixed evaluation states
-//!    ([`crate::evaluate`]); a better mean return than any before makes it
-//!    the selected policy (`policy.json`).
+//!    ([`crate::evaluate`]); a better evaluation than any before under the
+//!    config's `select_on` rule ([`crate::evaluate::is_better`]: success,
+//!    then median settling time, then return; or the return alone) makes
+//!    it the selected policy (`policy.json`).
 //! 6. **Record.** Append the episode's row to `curve.csv`; at every
 //!    evaluation, write a checkpoint. On a stop request (Ctrl-C), write a
 //!    checkpoint at the end of the episode and return.
@@ -31,8 +33,8 @@
 
 use crate::agent::{Agent, AgentParams};
 use crate::checkpoint::{atomic_write, Checkpoint};
-use crate::config::Config;
-use crate::evaluate::{eval_states, evaluate, EvalResult};
+use crate::config::{Config, SelectOn};
+use crate::evaluate::{eval_states, evaluate, is_better, selection_reason, EvalResult};
 use crate::replay::ReplayBuffer;
 use crate::task::{clip_unit, reward, scale_obs};
 use crate::TrainError;
@@ -132,6 +134,12 @@ pub struct RunSummary {
     pub best_episode: Option<usize>,
     /// Evaluation of the selected policy.
     pub best_eval: Option<EvalResult>,
+    /// The selection rule (absent in summaries written before it existed).
+    #[serde(default)]
+    pub select_on: Option<SelectOn>,
+    /// Why the selected evaluation was chosen.
+    #[serde(default)]
+    pub selection: Option<String>,
     /// The last evaluation.
     pub final_eval: Option<EvalResult>,
     /// True when the run stopped early on request (resume to continue).
@@ -345,6 +353,12 @@ impl State {
             actor_updates: self.agent.actor_updates,
             best_episode: self.best.as_ref().map(|b| b.episode),
             best_eval: self.best.as_ref().map(|b| b.eval.clone()),
+            select_on: Some(self.cfg.select_on),
+            selection: self.best.as_ref().map(|b| {
+                let evaluations = self.episode / self.cfg.eval_every.max(1)
+                    + usize::from(!self.episode.is_multiple_of(self.cfg.eval_every.max(1)));
+                selection_reason(self.cfg.select_on, b.episode, &b.eval, evaluations)
+            }),
             final_eval: self.last_eval.clone(),
             stopped,
         }
@@ -368,10 +382,11 @@ fn rng_from_json(v: &serde_json::Value) -> Option<ChaCha8Rng> {
     Some(r)
 }
 
-/// The policy file of an actor, with provenance in `meta`.
+/// The policy file of an actor under its head, with provenance in `meta`.
 pub fn policy_file(
     cfg: &Config,
     actor: &crate::nn::Mlp<f32>,
+    head: &crate::actor::ActorHead,
     episode: usize,
     eval: Option<&EvalResult>,
 ) -> PolicyFile {
@@ -379,6 +394,7 @@ pub fn policy_file(
         format: FORMAT.to_owned(),
         obs_scale: cfg.obs_scale.clone(),
         layers: actor.to_layers(),
+        actor_zero: head.policy_zero(),
         meta: serde_json::json!({
             "preset": cfg.preset,
             "seed": cfg.seed,
@@ -475,8 +491,7 @@ fn run<E: Env>(
     let (od, ad) = (env.obs_dim(), env.act_dim());
     let env_err = |e: E::Error| TrainError::Env(Box::new(e));
     let states = eval_states(&cfg);
-    let width = st.agent.actor.max_width();
-    let mut bufs = [vec![0.0f32; width], vec![0.0f32; width]];
+    let mut abuf = st.agent.act_buffers();
     let (mut x0, mut obs) = (vec![0.0f64; od], vec![0.0f64; od]);
     let (mut x, mut x2) = (vec![0.0f32; od], vec![0.0f32; od]);
     let mut a = vec![0.0f32; ad];
@@ -500,7 +515,7 @@ fn run<E: Env>(
                     *ai = st.rng_env.gen_range(-1.0f32..1.0);
                 }
             } else {
-                st.agent.act(&x, &mut bufs, &mut a);
+                st.agent.act(&x, &mut abuf, &mut a);
                 for ai in a.iter_mut() {
                     let e: f64 = st.rng_env.sample(StandardNormal);
                     *ai = clip_unit(f64::from(*ai) + cfg.exploration_noise * e) as f32;
@@ -545,19 +560,14 @@ fn run<E: Env>(
         let evaluated = st.episode.is_multiple_of(cfg.eval_every) || st.episode == cfg.episodes;
         let mut eval = None;
         if evaluated {
-            let ev = evaluate(&cfg, &st.agent.actor, env, &states)?;
-            let better = ev.mean_return.is_finite()
-                && st
-                    .best
-                    .as_ref()
-                    .is_none_or(|b| ev.mean_return > b.eval.mean_return);
-            if better {
+            let ev = evaluate(&cfg, &st.agent.actor, &st.agent.head, env, &states)?;
+            if is_better(cfg.select_on, &ev, st.best.as_ref().map(|b| &b.eval)) {
                 st.best = Some(Best {
                     episode: st.episode,
                     eval: ev.clone(),
                 });
                 st.best_params.clone_from(&st.agent.actor.params);
-                let pf = policy_file(&cfg, &st.agent.actor, st.episode, Some(&ev));
+                let pf = policy_file(&cfg, &st.agent.actor, &st.agent.head, st.episode, Some(&ev));
                 write_json(&out.join(files::POLICY), &pf)?;
             }
             st.last_eval = Some(ev.clone());
@@ -605,7 +615,13 @@ fn run<E: Env>(
         }
     }
     if !stopped {
-        let pf = policy_file(&cfg, &st.agent.actor, st.episode, st.last_eval.as_ref());
+        let pf = policy_file(
+            &cfg,
+            &st.agent.actor,
+            &st.agent.head,
+            st.episode,
+            st.last_eval.as_ref(),
+        );
         write_json(&out.join(files::FINAL_POLICY), &pf)?;
         write_json(&out.join(files::SUMMARY), &st.summary(out, false))?;
     }

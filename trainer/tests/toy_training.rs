@@ -250,45 +250,70 @@ fn resumed_run_equals_uninterrupted_run() {
 
 #[test]
 fn saved_policy_acts_exactly_like_the_trainer_actor() {
-    let dir = tempfile::tempdir().unwrap();
-    let cfg = toy_config(5);
-    train(
-        &cfg,
-        &mut DoubleIntegrator::default(),
-        dir.path(),
-        TrainOptions::default(),
-    )
-    .unwrap();
-    let mut policy = Policy::load(dir.path().join(files::FINAL_POLICY)).unwrap();
-    // Rebuild the trainer-side actor from the checkpoint's actor weights.
-    let mut ck =
-        rsddpg_trainer::checkpoint::Checkpoint::read(&dir.path().join(files::CHECKPOINT)).unwrap();
-    let params = ck.take("actor").unwrap();
-    let mut actor = rsddpg_trainer::nn::Mlp::<f32>::zeros(rsddpg_trainer::nn::mlp_shapes(
-        2,
-        &cfg.actor_hidden,
-        1,
-        rsddpg_controller::Activation::Tanh,
-    ));
-    actor.params = params;
-    assert_eq!(
-        policy.file().layers,
-        actor.to_layers(),
-        "weights round-trip exactly through JSON"
-    );
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let mut bufs = [vec![0.0f32; 64], vec![0.0f32; 64]];
-    for _ in 0..200 {
-        let obs = [rng.gen_range(-2.0..2.0), rng.gen_range(-2.0..2.0)];
-        let mut u = [0.0f64];
-        policy.act(&obs, &mut u);
-        let mut x = [0.0f32; 2];
-        rsddpg_trainer::task::scale_obs(&obs, &cfg.obs_scale, &mut x);
-        let y = actor.forward_one(&x, &mut bufs);
+    use rsddpg_controller::policy::{ZeroForm, FORMAT};
+    use rsddpg_trainer::actor::{ActBuffers, ActorHead};
+    for form in ["none", "subtract", "odd"] {
+        let dir = tempfile::tempdir().unwrap();
+        let mut cfg = toy_config(5);
+        cfg.actor_zero = serde_json::from_value(serde_json::json!(form)).unwrap();
+        train(
+            &cfg,
+            &mut DoubleIntegrator::default(),
+            dir.path(),
+            TrainOptions::default(),
+        )
+        .unwrap();
+        let mut policy = Policy::load(dir.path().join(files::FINAL_POLICY)).unwrap();
+        assert_eq!(policy.file().format, FORMAT);
         assert_eq!(
-            u[0].to_bits(),
-            rsddpg_trainer::task::clip_unit(f64::from(y[0])).to_bits()
+            policy.zero_form(),
+            cfg.actor_zero,
+            "{form}: the file says its form"
         );
+        // Rebuild the trainer-side actor from the checkpoint's actor weights.
+        let mut ck =
+            rsddpg_trainer::checkpoint::Checkpoint::read(&dir.path().join(files::CHECKPOINT))
+                .unwrap();
+        let params = ck.take("actor").unwrap();
+        let head = ActorHead {
+            form: cfg.actor_zero,
+            x_ref: rsddpg_trainer::task::setpoint_input(&cfg, 2),
+        };
+        let mut actor = rsddpg_trainer::nn::Mlp::<f32>::zeros(rsddpg_trainer::nn::mlp_shapes(
+            2,
+            &cfg.actor_hidden,
+            1,
+            head.out_activation(),
+        ));
+        actor.params = params;
+        assert_eq!(
+            policy.file().layers,
+            actor.to_layers(),
+            "weights round-trip exactly through JSON"
+        );
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut buf = ActBuffers::new(&actor);
+        let mut y = [0.0f32];
+        for k in 0..200 {
+            let obs = if k == 0 {
+                [0.0, 0.0]
+            } else {
+                [rng.gen_range(-2.0..2.0), rng.gen_range(-2.0..2.0)]
+            };
+            let mut u = [0.0f64];
+            policy.act(&obs, &mut u);
+            let mut x = [0.0f32; 2];
+            rsddpg_trainer::task::scale_obs(&obs, &cfg.obs_scale, &mut x);
+            head.act_one(&actor, &x, &mut buf, None, &mut y);
+            assert_eq!(
+                u[0].to_bits(),
+                rsddpg_trainer::task::clip_unit(f64::from(y[0])).to_bits(),
+                "{form} at {obs:?}"
+            );
+            if k == 0 && cfg.actor_zero != ZeroForm::None {
+                assert_eq!(u[0], 0.0, "{form}: π(setpoint) = 0 exactly");
+            }
+        }
     }
 }
 
