@@ -1,0 +1,57 @@
+//! `package-attitude-controller --so LIB.so --out FILE.fmu [--law pd|cascade]`:
+//! writes an AttitudeController.fmu for a classical law around a built
+//! library. `cargo xtask fmu` runs it for the template
+//! (`target/fmu/AttitudeController.fmu`, law pd); a policy export is
+//! `rsddpg export-fmu --controller POLICY.json`. (A separate binary because
+//! xtask links the plant crate, whose `fmi2*` symbols would collide with
+//! this crate's.)
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use attitude_controller::package::write_fmu;
+use attitude_controller::variables::{Law, DEFAULT_LAW};
+
+fn main() -> ExitCode {
+    let mut so = None;
+    let mut out = None;
+    let mut law = DEFAULT_LAW;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        let v = args.next();
+        match (a.as_str(), v) {
+            ("--so", Some(v)) => so = Some(PathBuf::from(v)),
+            ("--out", Some(v)) => out = Some(PathBuf::from(v)),
+            ("--law", Some(v)) => match Law::from_word(&v) {
+                Some(l) if l != Law::Policy => law = l,
+                _ => {
+                    eprintln!("error: --law must be pd or cascade, got {v:?}");
+                    return ExitCode::from(2);
+                }
+            },
+            _ => {
+                eprintln!("usage: package-attitude-controller --so LIB.so --out FILE.fmu [--law pd|cascade]");
+                return ExitCode::from(2);
+            }
+        }
+    }
+    let (Some(so), Some(out)) = (so, out) else {
+        eprintln!(
+            "usage: package-attitude-controller --so LIB.so --out FILE.fmu [--law pd|cascade]"
+        );
+        return ExitCode::from(2);
+    };
+    let result = std::fs::read(&so)
+        .map_err(|e| format!("reading {}: {e}", so.display()))
+        .and_then(|bytes| write_fmu(&out, &bytes, law, None));
+    match result {
+        Ok(()) => {
+            println!("{}", out.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,31 @@
+//! The AttitudeController FMU: any rsddpg controller — a trained policy
+//! file, PD or the cascade — as an FMI 2.0 Co-Simulation FMU, so that a
+//! co-simulation master (fmpy, OMSimulator, OSP libcosim, …) can close the
+//! loop around `QuadrotorAttitude.fmu`.
+//!
+//! Layers (dependencies point down):
+//! - [`fmi2`]: the 34 exported `fmi2*` functions; each body is one
+//!   delegation into a panic guard and an [`instance`] method.
+//! - [`instance`]: one instance — state machine, argument checks, logging,
+//!   the law (through `rsddpg_controller::Controller::act`), the resources
+//!   (`controller.json`, `policy.json`) read at fmi2Instantiate, FMU-state
+//!   snapshots and their serialisation.
+//! - [`model_description`]: `modelDescription.xml` from the variable table.
+//! - [`variables`]: the one variable table (inputs `phi theta psi p q r`,
+//!   outputs `u_x u_y u_z`, the `law` parameter and the classical gains,
+//!   whose defaults are read from the controller crate) and the GUID.
+//! - [`package`]: writing/reading the `.fmu` archive.
+//!
+//! Sampling semantics: [`instance`] (module docs).
+//!
+//! Builds as a `cdylib` (the FMU binary) and an `rlib`. Never link the rlib
+//! into a binary that also links `rsddpg-fmu` (the plant): both export the
+//! `fmi2*` symbols and the link fails with duplicate symbols.
+
+pub mod fmi2;
+pub mod instance;
+pub mod model_description;
+pub mod package;
+pub mod variables;
+
+pub use variables::Law;

@@ -1,0 +1,124 @@
+//! Writing and reading `AttitudeController.fmu` archives.
+//!
+//! An archive holds `modelDescription.xml` (generated for the chosen law),
+//! `binaries/linux64/AttitudeController.so`, `resources/controller.json`
+//! (`{"law": …}`: the export's law, which fmi2Instantiate reads) and, for a
+//! policy export, `resources/policy.json` (the policy file, byte for byte).
+//! Used by `cargo xtask fmu` (through the `package-attitude-controller`
+//! binary) and by `rsddpg export-fmu` / `export-ssp`.
+
+use std::io::{Read, Write};
+use std::path::Path;
+
+use crate::instance::{MANIFEST, POLICY_FILE};
+use crate::model_description::{model_description_xml, MODEL_IDENTIFIER};
+use crate::variables::Law;
+
+/// The library's path inside the archive.
+pub fn binary_entry() -> String {
+    format!("binaries/linux64/{MODEL_IDENTIFIER}.so")
+}
+
+const README: &str = "\
+AttitudeController FMU (FMI 2.0 Co-Simulation), built from Rust by the rsddpg
+project. A sampled attitude law u = law(phi, theta, psi, p, q, r) with direct
+feedthrough. controller.json names the law this export selects (the `law`
+parameter's start value); policy.json, when present, is the learned policy
+(rsddpg-policy JSON) read by fmi2Instantiate. License: MIT OR Apache-2.0.
+";
+
+/// The archive bytes for `law` with the library `so` and, for
+/// [`Law::Policy`], the policy file's bytes (validated by the caller).
+pub fn fmu_bytes(so: &[u8], law: Law, policy: Option<&[u8]>) -> Result<Vec<u8>, String> {
+    if (law == Law::Policy) != policy.is_some() {
+        return Err("a policy file is needed exactly for the policy law".into());
+    }
+    let write = || -> zip::result::ZipResult<Vec<u8>> {
+        let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+        let opts = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated)
+            .last_modified_time(zip::DateTime::default())
+            .unix_permissions(0o644);
+        zip.start_file("modelDescription.xml", opts)?;
+        zip.write_all(model_description_xml(law).as_bytes())?;
+        zip.start_file(binary_entry(), opts.unix_permissions(0o755))?;
+        zip.write_all(so)?;
+        zip.start_file(format!("resources/{MANIFEST}"), opts)?;
+        zip.write_all(format!("{{\"law\": \"{}\"}}\n", law.word()).as_bytes())?;
+        if let Some(p) = policy {
+            zip.start_file(format!("resources/{POLICY_FILE}"), opts)?;
+            zip.write_all(p)?;
+        }
+        zip.start_file("resources/README.txt", opts)?;
+        zip.write_all(README.as_bytes())?;
+        Ok(zip.finish()?.into_inner())
+    };
+    write().map_err(|e| format!("writing the FMU archive: {e}"))
+}
+
+/// Writes [`fmu_bytes`] to `out` atomically (a temporary file beside it,
+/// then a rename): on any error nothing is left at `out`.
+pub fn write_fmu(out: &Path, so: &[u8], law: Law, policy: Option<&[u8]>) -> Result<(), String> {
+    let bytes = fmu_bytes(so, law, policy)?;
+    write_atomically(out, &bytes)
+}
+
+/// Writes `bytes` to `out` through a temporary file and a rename.
+pub fn write_atomically(out: &Path, bytes: &[u8]) -> Result<(), String> {
+    let dir = out
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = out
+        .file_name()
+        .ok_or_else(|| format!("{} is not a file path", out.display()))?;
+    let tmp = dir.join(format!(
+        ".{}.tmp-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let r = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, out));
+    if let Err(e) = r {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(format!("writing {}: {e}", out.display()));
+    }
+    Ok(())
+}
+
+/// The library inside an existing AttitudeController.fmu (the template).
+pub fn read_binary(fmu: &Path) -> Result<Vec<u8>, String> {
+    let f = std::fs::File::open(fmu).map_err(|e| format!("opening {}: {e}", fmu.display()))?;
+    let mut z = zip::ZipArchive::new(f)
+        .map_err(|e| format!("{} is not a zip archive: {e}", fmu.display()))?;
+    let mut entry = z
+        .by_name(&binary_entry())
+        .map_err(|e| format!("{}: no {}: {e}", fmu.display(), binary_entry()))?;
+    let mut so = Vec::new();
+    entry
+        .read_to_end(&mut so)
+        .map_err(|e| format!("reading {} from {}: {e}", binary_entry(), fmu.display()))?;
+    Ok(so)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn archive_layout_and_policy_rule() {
+        let b = fmu_bytes(b"ELF", Law::Cascade, None).unwrap();
+        let mut z = zip::ZipArchive::new(std::io::Cursor::new(b)).unwrap();
+        let names: Vec<_> = z.file_names().map(String::from).collect();
+        assert!(names.contains(&"modelDescription.xml".to_string()));
+        assert!(names.contains(&binary_entry()));
+        let mut m = String::new();
+        z.by_name("resources/controller.json")
+            .unwrap()
+            .read_to_string(&mut m)
+            .unwrap();
+        assert!(m.contains("\"cascade\""));
+        assert!(!names.iter().any(|n| n.ends_with("policy.json")));
+        assert!(fmu_bytes(b"ELF", Law::Policy, None).is_err());
+        assert!(fmu_bytes(b"ELF", Law::Pd, Some(b"{}")).is_err());
+    }
+}

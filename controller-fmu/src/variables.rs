@@ -1,0 +1,407 @@
+//! The one variable table of the AttitudeController FMU.
+//!
+//! `modelDescription.xml` ([`crate::model_description`]), the
+//! value-reference dispatch of [`crate::instance`] and the GUID ([`guid`])
+//! are all derived from [`variables`], so they cannot drift apart.
+//!
+//! Invariants (tested below): the value reference of a variable is its
+//! 0-based position in the table and its 1-based `ScalarVariable` index is
+//! that plus one; the classical gains' start values are the controller
+//! crate's defaults ([`Pd::default`], [`Cascade::default`]): they are read
+//! from there, not restated.
+
+use std::sync::OnceLock;
+
+use rsddpg_controller::{Cascade, Pd};
+
+/// FMI base type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VarType {
+    Real,
+    Integer,
+}
+
+/// FMI 2.0 causality.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    Input,
+    Output,
+    Parameter,
+}
+
+/// FMI 2.0 variability.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variability {
+    Fixed,
+    Tunable,
+    Continuous,
+}
+
+/// The control law (the `law` parameter's values).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(i32)]
+pub enum Law {
+    /// 0: the learned policy in `resources/policy.json`.
+    Policy = 0,
+    /// 1: PD on the Euler angles (gains `Kp_*`, `Kd_*`).
+    Pd = 1,
+    /// 2: the PX4-style cascade (gains `k_angle_*`, `k_rate_*`, `rate_max_*`).
+    Cascade = 2,
+}
+
+impl Law {
+    /// From the `law` parameter's integer value.
+    pub fn from_i32(v: i32) -> Option<Law> {
+        match v {
+            0 => Some(Law::Policy),
+            1 => Some(Law::Pd),
+            2 => Some(Law::Cascade),
+            _ => None,
+        }
+    }
+
+    /// The word used on the command line and in `resources/controller.json`.
+    pub fn word(self) -> &'static str {
+        match self {
+            Law::Policy => "policy",
+            Law::Pd => "pd",
+            Law::Cascade => "cascade",
+        }
+    }
+
+    /// From [`Law::word`].
+    pub fn from_word(w: &str) -> Option<Law> {
+        [Law::Policy, Law::Pd, Law::Cascade]
+            .into_iter()
+            .find(|l| l.word() == w)
+    }
+}
+
+/// The `law` parameter's start value in the template FMU (`cargo xtask fmu`).
+pub const DEFAULT_LAW: Law = Law::Pd;
+
+/// Value references (= table positions) of the variables the code names.
+pub mod vr {
+    /// First input (`phi`); the six inputs are `PHI..PHI + 6`.
+    pub const PHI: u32 = 0;
+    /// First output (`u_x`); the three outputs are `U_X..U_X + 3`.
+    pub const U_X: u32 = 6;
+    /// The `law` parameter (Integer).
+    pub const LAW: u32 = 9;
+    /// First PD gain: `Kp_x, Kp_y, Kp_z, Kd_x, Kd_y, Kd_z`.
+    pub const KP_X: u32 = 10;
+    /// First cascade gain: `k_angle_*`, `k_rate_*`, `rate_max_*` (x, y, z each).
+    pub const K_ANGLE_X: u32 = 16;
+    /// Number of variables.
+    pub const COUNT: u32 = 25;
+}
+
+/// One row of the variable table.
+#[derive(Debug, Clone)]
+pub struct Variable {
+    pub name: &'static str,
+    pub vr: u32,
+    pub ty: VarType,
+    pub causality: Causality,
+    pub variability: Variability,
+    /// Start value (`None` for the outputs, which are `initial="calculated"`).
+    pub start: Option<f64>,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    pub unit: Option<&'static str>,
+    pub description: String,
+}
+
+impl Variable {
+    /// 1-based `ScalarVariable` index (what `<ModelStructure>` refers to).
+    pub fn index(&self) -> usize {
+        self.vr as usize + 1
+    }
+}
+
+/// Units used by the table: (name, exponents of kg, m, s, rad).
+pub const UNITS: &[(&str, [i32; 4])] = &[
+    ("rad", [0, 0, 0, 1]),
+    ("rad/s", [0, 0, -1, 1]),
+    ("1", [0, 0, 0, 0]),
+    ("1/rad", [0, 0, 0, -1]),
+    ("s/rad", [0, 0, 1, -1]),
+    ("1/s", [0, 0, -1, 0]),
+];
+
+const AXES: [&str; 3] = ["x", "y", "z"];
+const INPUTS: [(&str, &str, &str); 6] = [
+    ("phi", "rad", "Roll angle (the plant's phi)"),
+    ("theta", "rad", "Pitch angle (the plant's theta)"),
+    ("psi", "rad", "Yaw angle (the plant's psi)"),
+    ("p", "rad/s", "Body roll rate (the plant's p)"),
+    ("q", "rad/s", "Body pitch rate (the plant's q)"),
+    ("r", "rad/s", "Body yaw rate (the plant's r)"),
+];
+const OUTPUTS: [&str; 3] = ["u_x", "u_y", "u_z"];
+const GAIN_NAMES: [&str; 15] = [
+    "Kp_x",
+    "Kp_y",
+    "Kp_z",
+    "Kd_x",
+    "Kd_y",
+    "Kd_z",
+    "k_angle_x",
+    "k_angle_y",
+    "k_angle_z",
+    "k_rate_x",
+    "k_rate_y",
+    "k_rate_z",
+    "rate_max_x",
+    "rate_max_y",
+    "rate_max_z",
+];
+
+/// The gains in table order (`Kp`, `Kd`, `k_angle`, `k_rate`, `rate_max`).
+pub fn gains_of(pd: &Pd, cascade: &Cascade) -> [f64; 15] {
+    let mut g = [0.0; 15];
+    for i in 0..3 {
+        g[i] = pd.kp[i];
+        g[3 + i] = pd.kd[i];
+        g[6 + i] = cascade.k_angle[i];
+        g[9 + i] = cascade.k_rate[i];
+        g[12 + i] = cascade.rate_max[i];
+    }
+    g
+}
+
+/// The inverse of [`gains_of`].
+pub fn controllers_of(g: &[f64; 15]) -> (Pd, Cascade) {
+    let mut pd = Pd::default();
+    let mut c = Cascade::default();
+    for i in 0..3 {
+        pd.kp[i] = g[i];
+        pd.kd[i] = g[3 + i];
+        c.k_angle[i] = g[6 + i];
+        c.k_rate[i] = g[9 + i];
+        c.rate_max[i] = g[12 + i];
+    }
+    (pd, c)
+}
+
+fn build(law_start: Law) -> Vec<Variable> {
+    let mut t = Vec::with_capacity(vr::COUNT as usize);
+    let mut push =
+        |name, ty, causality, variability, start, min, max, unit, description: String| {
+            let vr = t.len() as u32;
+            t.push(Variable {
+                name,
+                vr,
+                ty,
+                causality,
+                variability,
+                start,
+                min,
+                max,
+                unit,
+                description,
+            });
+        };
+    for (name, unit, d) in INPUTS {
+        push(
+            name,
+            VarType::Real,
+            Causality::Input,
+            Variability::Continuous,
+            Some(0.0),
+            None,
+            None,
+            Some(unit),
+            format!("{d}, sampled at each communication point"),
+        );
+    }
+    for (i, name) in OUTPUTS.into_iter().enumerate() {
+        push(
+            name,
+            VarType::Real,
+            Causality::Output,
+            Variability::Continuous,
+            None,
+            Some(-1.0),
+            Some(1.0),
+            Some("1"),
+            format!(
+                "Command for the plant's {name}, axis {}: law(inputs set at the current communication point), in [-1, 1]",
+                AXES[i]
+            ),
+        );
+    }
+    push(
+        "law",
+        VarType::Integer,
+        Causality::Parameter,
+        Variability::Fixed,
+        Some(f64::from(law_start as i32)),
+        Some(0.0),
+        Some(2.0),
+        None,
+        "Control law: 0 the policy in resources/policy.json, 1 PD, 2 cascade".into(),
+    );
+    let defaults = gains_of(&Pd::default(), &Cascade::default());
+    for (k, name) in GAIN_NAMES.into_iter().enumerate() {
+        let axis = AXES[k % 3];
+        let (unit, description) = match k / 3 {
+            0 => (
+                "1/rad",
+                format!("PD proportional gain, axis {axis} (law 1)"),
+            ),
+            1 => ("s/rad", format!("PD derivative gain, axis {axis} (law 1)")),
+            2 => (
+                "1/s",
+                format!("Cascade angle-loop gain, axis {axis} (law 2)"),
+            ),
+            3 => (
+                "s/rad",
+                format!("Cascade rate-loop gain, axis {axis} (law 2)"),
+            ),
+            _ => (
+                "rad/s",
+                format!("Cascade rate-setpoint limit, axis {axis} (law 2), > 0"),
+            ),
+        };
+        push(
+            name,
+            VarType::Real,
+            Causality::Parameter,
+            Variability::Tunable,
+            Some(defaults[k]),
+            Some(0.0),
+            None,
+            Some(unit),
+            description,
+        );
+    }
+    t
+}
+
+/// The variable table with the `law` parameter's start value `law_start`
+/// (the only entry that differs between exported FMUs; not part of the GUID).
+pub fn table(law_start: Law) -> Vec<Variable> {
+    build(law_start)
+}
+
+/// The table of this binary (`law` start = [`DEFAULT_LAW`]).
+pub fn variables() -> &'static [Variable] {
+    static T: OnceLock<Vec<Variable>> = OnceLock::new();
+    T.get_or_init(|| build(DEFAULT_LAW))
+}
+
+/// The variable with value reference `vr`.
+pub fn by_vr(vr: u32) -> Option<&'static Variable> {
+    variables().get(vr as usize)
+}
+
+/// The variable named `name`.
+pub fn by_name(name: &str) -> Option<&'static Variable> {
+    variables().iter().find(|v| v.name == name)
+}
+
+/// 64-bit FNV-1a (the table hash and the serialized-state checksum).
+#[derive(Debug, Clone, Copy)]
+pub struct Fnv64(u64);
+
+impl Default for Fnv64 {
+    fn default() -> Self {
+        Fnv64(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv64 {
+    pub fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= u64::from(b);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    pub fn finish(self) -> u64 {
+        self.0
+    }
+}
+
+/// FNV-1a over the interface (names, value references, types, causalities,
+/// variabilities, units, gain defaults; not the `law` start value, which
+/// exports change). Feeds [`guid`] and the serialized-state header.
+pub fn table_hash() -> u64 {
+    static HASH: OnceLock<u64> = OnceLock::new();
+    *HASH.get_or_init(|| {
+        let mut h = Fnv64::default();
+        h.write(b"AttitudeController/fmi2/cs/v1");
+        for v in variables() {
+            h.write(v.name.as_bytes());
+            h.write(&v.vr.to_le_bytes());
+            h.write(&[v.ty as u8, v.causality as u8, v.variability as u8]);
+            if v.vr != vr::LAW {
+                h.write(&v.start.map_or(u64::MAX, f64::to_bits).to_le_bytes());
+            }
+            h.write(v.unit.unwrap_or("").as_bytes());
+            h.write(&[0]);
+        }
+        h.finish()
+    })
+}
+
+/// The FMU's GUID, derived from [`table_hash`]: written into every
+/// exported `modelDescription.xml` and checked by `fmi2Instantiate`.
+pub fn guid() -> &'static str {
+    static GUID: OnceLock<String> = OnceLock::new();
+    GUID.get_or_init(|| {
+        let a = table_hash();
+        let mut h = Fnv64::default();
+        h.write(&a.to_le_bytes());
+        h.write(b"guid");
+        let b = h.finish();
+        format!(
+            "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
+            a >> 32,
+            (a >> 16) & 0xffff,
+            a & 0xffff,
+            b >> 48,
+            b & 0xffff_ffff_ffff
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn positions_are_value_references_and_named_vrs_agree() {
+        let t = variables();
+        assert_eq!(t.len(), vr::COUNT as usize);
+        for (i, v) in t.iter().enumerate() {
+            assert_eq!(v.vr as usize, i);
+            assert_eq!(by_name(v.name).unwrap().vr, v.vr);
+        }
+        assert_eq!(t[vr::PHI as usize].name, "phi");
+        assert_eq!(t[vr::U_X as usize].name, "u_x");
+        assert_eq!(t[vr::LAW as usize].name, "law");
+        assert_eq!(t[vr::KP_X as usize].name, "Kp_x");
+        assert_eq!(t[vr::K_ANGLE_X as usize].name, "k_angle_x");
+    }
+
+    #[test]
+    fn gain_starts_are_the_controller_crate_defaults() {
+        let g = gains_of(&Pd::default(), &Cascade::default());
+        for k in 0..15 {
+            assert_eq!(variables()[vr::KP_X as usize + k].start, Some(g[k]));
+        }
+        let (pd, c) = controllers_of(&g);
+        assert_eq!(pd.kp, Pd::default().kp);
+        assert_eq!(c.rate_max, Cascade::default().rate_max);
+    }
+
+    #[test]
+    fn the_law_start_is_not_part_of_the_interface() {
+        let h = table_hash();
+        assert_eq!(table(Law::Policy)[vr::LAW as usize].start, Some(0.0));
+        assert_eq!(table(Law::Cascade)[vr::LAW as usize].start, Some(2.0));
+        assert_eq!(table_hash(), h);
+        assert!(guid().starts_with('{') && guid().len() == 38);
+    }
+}
