@@ -1,0 +1,336 @@
+//! One job's run folder: its state, its lock and its attempt record.
+//!
+//! States (decided from the files, never from the clock):
+//! - **complete**: `summary.json` says `stopped: false`;
+//! - **resumable**: a `checkpoint.bin` and no complete summary;
+//! - **fresh**: nothing, or only files written before the first checkpoint
+//!   (`config.json`, `curve.csv`, `policy.json`): started over, which
+//!   rewrites them with the same bytes (same config and seed).
+//!
+//! In every state but fresh-and-empty, the folder's config (its checkpoint's,
+//! else its config.json, parsed through today's `Config`) must equal the
+//! planned one; otherwise the job refuses and names the differing keys, and
+//! nothing is overwritten.
+//!
+//! Lock: `study.lock` in the run folder, made with `create_new` (O_CREAT |
+//! O_EXCL), holding `{pid, host}`; removed when the job ends. A lock whose
+//! pid is dead on this host is stale (a killed job) and is taken over;
+//! a lock from another host is only taken over with `--force-unlock`.
+//!
+//! Attempt record: `DIR/jobs/<variant>/seed<k>.json`, outside the run
+//! folder: wall clock and host never enter a run folder.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use rsddpg_trainer::train::files;
+use rsddpg_trainer::{Config, RunSummary};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use super::{host_name, json_hash, unix_now};
+
+/// The lock file's name inside a run folder.
+pub const LOCK_FILE: &str = "study.lock";
+/// The attempt records' folder in the study folder.
+pub const JOBS_DIR: &str = "jobs";
+
+/// What a run folder holds.
+#[derive(Debug, Clone)]
+pub enum State {
+    /// Trained to the end.
+    Complete(Box<RunSummary>),
+    /// A checkpoint after `episode` episodes: resume.
+    Resumable {
+        /// Episodes in the checkpoint.
+        episode: usize,
+    },
+    /// Nothing to keep: (re)start from scratch.
+    Fresh,
+}
+
+/// The summary of a finished run, if it finished.
+pub fn completed_summary(dir: &Path) -> Option<RunSummary> {
+    std::fs::read_to_string(dir.join(files::SUMMARY))
+        .ok()
+        .and_then(|t| serde_json::from_str::<RunSummary>(&t).ok())
+        .filter(|s| !s.stopped)
+}
+
+/// Keys whose values differ between two configs (as JSON objects).
+fn differing_keys(a: &Value, b: &Value) -> Vec<String> {
+    let (Some(a), Some(b)) = (a.as_object(), b.as_object()) else {
+        return vec!["(not objects)".into()];
+    };
+    let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
+    keys.sort();
+    keys.dedup();
+    keys.into_iter()
+        .filter(|k| a.get(*k) != b.get(*k))
+        .map(|k| {
+            format!(
+                "{k}: {} (run) vs {} (plan)",
+                a.get(k).map_or("missing".into(), Value::to_string),
+                b.get(k).map_or("missing".into(), Value::to_string)
+            )
+        })
+        .collect()
+}
+
+/// Checks that the config of the run in `dir` equals `planned`.
+fn check_config(dir: &Path, planned: &Config, what: &str) -> Result<()> {
+    let found = rsddpg_trainer::run_config(dir).with_context(|| {
+        format!(
+            "{}: its {what} config does not parse as today's Config; it is left as it is (list it as an external run, or move it away)",
+            dir.display()
+        )
+    })?;
+    if json_hash(&found)? != json_hash(planned)? {
+        let diff = differing_keys(
+            &serde_json::to_value(&found)?,
+            &serde_json::to_value(planned)?,
+        );
+        bail!(
+            "{} holds a run whose config differs from the plan ({}); refusing to overwrite it (move it away, or plan a study that matches it)",
+            dir.display(),
+            diff.join("; ")
+        );
+    }
+    Ok(())
+}
+
+/// The state of the run folder `dir` against the planned config.
+pub fn inspect(dir: &Path, planned: &Config) -> Result<State> {
+    if let Some(s) = completed_summary(dir) {
+        // A finished run: its config.json is the config it trained with.
+        let p = dir.join(files::CONFIG);
+        let text = std::fs::read_to_string(&p)
+            .with_context(|| format!("{}: a summary.json but no config.json", dir.display()))?;
+        let found: Config = serde_json::from_str(&text).with_context(|| {
+            format!(
+                "{}: config.json does not parse as today's Config (made under older config keys?); it is left as it is — list it as an external run",
+                p.display()
+            )
+        })?;
+        if json_hash(&found)? != json_hash(planned)? {
+            let diff = differing_keys(
+                &serde_json::to_value(&found)?,
+                &serde_json::to_value(planned)?,
+            );
+            bail!(
+                "{} holds a finished run whose config differs from the plan ({}); refusing to overwrite it",
+                dir.display(),
+                diff.join("; ")
+            );
+        }
+        return Ok(State::Complete(Box::new(s)));
+    }
+    let ck = dir.join(files::CHECKPOINT);
+    if ck.is_file() {
+        check_config(dir, planned, "checkpoint's")?;
+        let c = rsddpg_trainer::checkpoint::Checkpoint::read(&ck)
+            .with_context(|| format!("reading {}", ck.display()))?;
+        let episode = c.header.get("episode").and_then(Value::as_u64).unwrap_or(0) as usize;
+        return Ok(State::Resumable { episode });
+    }
+    if dir.join(files::CONFIG).is_file() {
+        check_config(dir, planned, "config.json")?;
+        return Ok(State::Fresh);
+    }
+    // No config: the folder must hold nothing of a run.
+    if let Ok(rd) = std::fs::read_dir(dir) {
+        let foreign: Vec<String> = rd
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n != LOCK_FILE)
+            .collect();
+        if !foreign.is_empty() {
+            bail!(
+                "{} holds files but no config.json ({}); refusing to train over them",
+                dir.display(),
+                foreign.join(", ")
+            );
+        }
+    }
+    Ok(State::Fresh)
+}
+
+/// Who holds a lock.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LockInfo {
+    /// Process id.
+    pub pid: u32,
+    /// Host name.
+    pub host: String,
+}
+
+/// A held lock; removed on drop.
+#[derive(Debug)]
+pub struct Lock {
+    path: PathBuf,
+}
+
+impl Drop for Lock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+fn pid_alive(pid: u32) -> bool {
+    Path::new("/proc").join(pid.to_string()).exists()
+}
+
+/// Takes the lock of run folder `dir` (created if needed). A stale lock (a
+/// dead pid on this host) is taken over; `force` takes over any lock.
+pub fn lock(dir: &Path, force: bool) -> Result<Lock> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let path = dir.join(LOCK_FILE);
+    let me = LockInfo {
+        pid: std::process::id(),
+        host: host_name(),
+    };
+    for _ in 0..2 {
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+        {
+            Ok(mut f) => {
+                f.write_all(serde_json::to_string(&me)?.as_bytes())
+                    .and_then(|_| f.write_all(b"\n"))
+                    .with_context(|| format!("writing {}", path.display()))?;
+                return Ok(Lock { path });
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                let holder: Option<LockInfo> = std::fs::read_to_string(&path)
+                    .ok()
+                    .and_then(|t| serde_json::from_str(&t).ok());
+                let stale = match &holder {
+                    Some(h) => h.host == me.host && !pid_alive(h.pid),
+                    // Unreadable: a writer that died between create and write.
+                    None => false,
+                };
+                if force || stale {
+                    eprintln!(
+                        "{}: taking over a {} lock ({})",
+                        dir.display(),
+                        if stale { "stale" } else { "forced" },
+                        holder.map_or("unreadable".into(), |h| format!(
+                            "pid {} on {}",
+                            h.pid, h.host
+                        ))
+                    );
+                    std::fs::remove_file(&path)
+                        .with_context(|| format!("removing {}", path.display()))?;
+                    continue;
+                }
+                bail!(
+                    "{} is locked by {} (another runner is training this job); if that process is gone, remove {} or re-run with --force-unlock",
+                    dir.display(),
+                    holder.map_or("an unreadable lock file".into(), |h| format!(
+                        "pid {} on host {}",
+                        h.pid, h.host
+                    )),
+                    path.display()
+                );
+            }
+            Err(e) => return Err(e).with_context(|| format!("creating {}", path.display())),
+        }
+    }
+    bail!("{}: could not take the lock", dir.display())
+}
+
+/// One attempt at a job.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Attempt {
+    /// Host name.
+    pub host: String,
+    /// Process id.
+    pub pid: u32,
+    /// Start, s since the Unix epoch.
+    pub start_unix: f64,
+    /// End, s since the Unix epoch (None: still running, or killed).
+    pub end_unix: Option<f64>,
+    /// Episodes already in the folder when the attempt started.
+    pub from_episode: usize,
+    /// `running`, `completed`, `stopped` or `failed: …`.
+    pub outcome: String,
+}
+
+/// `DIR/jobs/<variant>/seed<k>.json`.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct JobRecord {
+    /// Variant.
+    pub variant: String,
+    /// Seed.
+    pub seed: u64,
+    /// Every attempt, oldest first.
+    pub attempts: Vec<Attempt>,
+}
+
+impl JobRecord {
+    /// The record's path.
+    pub fn path(study: &Path, variant: &str, seed: u64) -> PathBuf {
+        study
+            .join(JOBS_DIR)
+            .join(variant)
+            .join(format!("seed{seed}.json"))
+    }
+
+    /// Reads the record (empty if none).
+    pub fn load(study: &Path, variant: &str, seed: u64) -> JobRecord {
+        std::fs::read_to_string(Self::path(study, variant, seed))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or_else(|| JobRecord {
+                variant: variant.into(),
+                seed,
+                attempts: Vec::new(),
+            })
+    }
+
+    /// Writes the record (only the lock holder does).
+    pub fn save(&self, study: &Path) -> Result<()> {
+        let p = Self::path(study, &self.variant, self.seed);
+        if let Some(d) = p.parent() {
+            std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+        }
+        let mut text = serde_json::to_vec_pretty(self)?;
+        text.push(b'\n');
+        rsddpg_trainer::checkpoint::atomic_write(&p, &text)
+            .with_context(|| format!("writing {}", p.display()))
+    }
+
+    /// Starts an attempt.
+    pub fn begin(&mut self, from_episode: usize) {
+        self.attempts.push(Attempt {
+            host: host_name(),
+            pid: std::process::id(),
+            start_unix: unix_now(),
+            end_unix: None,
+            from_episode,
+            outcome: "running".into(),
+        });
+    }
+
+    /// Ends the last attempt.
+    pub fn end(&mut self, outcome: &str) {
+        if let Some(a) = self.attempts.last_mut() {
+            a.end_unix = Some(unix_now());
+            a.outcome = outcome.into();
+        }
+    }
+
+    /// Training wall time: the sum over attempts that ended (a killed
+    /// attempt has no end and is not counted), s; None without any.
+    pub fn wall_seconds(&self) -> Option<f64> {
+        let ended: Vec<f64> = self
+            .attempts
+            .iter()
+            .filter(|a| a.outcome != "skipped")
+            .filter_map(|a| a.end_unix.map(|e| e - a.start_unix))
+            .collect();
+        (!ended.is_empty()).then(|| ended.iter().sum())
+    }
+}

@@ -1,0 +1,468 @@
+//! `rsddpg study plan STUDY.json --out DIR`: the study file and the plan.
+//!
+//! A study file (JSON):
+//!
+//! ```json
+//! {
+//!   "name": "k-eta",
+//!   "description": "the exponential reward's angle decay",
+//!   "preset": "rs-ddpg",
+//!   "set": {"episode_steps": 1000},
+//!   "episodes": 300,
+//!   "seeds": [0, 1, 2, 3, 4],
+//!   "variants": [
+//!     {"name": "k_eta-5", "set": {"k_eta": 5}},
+//!     {"name": "k_eta-20", "set": {"k_eta": 20}},
+//!     {"name": "old-k_eta-20", "runs": {"0": "runs/old/seed0"}}
+//!   ],
+//!   "evaluation": {"mc_runs": 1000, "mc_seed": 2027}
+//! }
+//! ```
+//!
+//! A variant's config is the preset (the variant's `"preset"`, else the
+//! study's), then the study's `set`, then the variant's `set` (the keys of
+//! `rsddpg train --set`, with exact JSON types), then `seed` and `episodes`.
+//! A variant with `"runs"` (seed → run folder, relative to the study file)
+//! is *external*: already trained elsewhere, summarised as it is, never
+//! trained (how runs made under older defaults join a study honestly).
+//!
+//! Jobs are numbered seed-major (all variants of the first seed, then the
+//! next seed), so a study stopped part-way has every variant at the same
+//! number of seeds. `plan.json` holds each job's full resolved config: the
+//! runners train exactly that, whatever the defaults are when they run.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use rsddpg_trainer::train::files;
+use rsddpg_trainer::Config;
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+
+use super::json_hash;
+
+/// The plan's format tag.
+pub const FORMAT: &str = "rsddpg-study-plan/1";
+/// The plan's file name in the study folder.
+pub const PLAN_FILE: &str = "plan.json";
+/// The run folders' parent in the study folder.
+pub const RUNS_DIR: &str = "runs";
+/// The default Monte Carlo seed of a study's summary: not the trainer's
+/// evaluation seed (12345), so the summary's starts are not the states the
+/// policy was selected on.
+pub const DEFAULT_MC_SEED: u64 = 2027;
+
+/// Arguments of `rsddpg study plan`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The study file (JSON).
+    #[arg(value_name = "STUDY.json")]
+    pub study: PathBuf,
+    /// The study folder (plan.json, runs/, jobs/, eval/, STUDY.md).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+/// A study file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyFile {
+    /// The study's name (the report's title).
+    pub name: String,
+    /// What the study asks.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub description: String,
+    /// The base preset of every variant (default rs-ddpg).
+    #[serde(default = "default_preset")]
+    pub preset: String,
+    /// Config overrides of every variant (the keys of `--set`).
+    #[serde(default, skip_serializing_if = "Map::is_empty")]
+    pub set: Map<String, Value>,
+    /// Training episodes per job (default: the preset's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub episodes: Option<usize>,
+    /// The seeds of every trained variant.
+    #[serde(default)]
+    pub seeds: Vec<u64>,
+    /// The variants.
+    pub variants: Vec<Variant>,
+    /// How `study summarize` evaluates the selected policies.
+    #[serde(default)]
+    pub evaluation: Evaluation,
+}
+
+fn default_preset() -> String {
+    "rs-ddpg".into()
+}
+
+/// One variant: a name and its config overrides, or external runs.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Variant {
+    /// The variant's name (a folder name: letters, digits, `-`, `_`, `.`).
+    pub name: String,
+    /// What the variant changes.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub description: String,
+    /// The variant's preset (default: the study's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<String>,
+    /// Config overrides, applied after the study's.
+    #[serde(default, skip_serializing_if = "Map::is_empty")]
+    pub set: Map<String, Value>,
+    /// External runs, seed → run folder (relative to the study file):
+    /// summarised, never trained.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub runs: Option<BTreeMap<String, PathBuf>>,
+}
+
+/// The summary's evaluation protocol.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Evaluation {
+    /// Monte Carlo runs per policy (SPEC §4: 1000 as our bar).
+    #[serde(default = "default_mc_runs")]
+    pub mc_runs: usize,
+    /// Seed of the Monte Carlo starts; must differ from every job's
+    /// `eval_seed` (the training evaluation states).
+    #[serde(default = "default_mc_seed")]
+    pub mc_seed: u64,
+}
+
+fn default_mc_runs() -> usize {
+    1000
+}
+
+fn default_mc_seed() -> u64 {
+    DEFAULT_MC_SEED
+}
+
+impl Default for Evaluation {
+    fn default() -> Self {
+        Evaluation {
+            mc_runs: default_mc_runs(),
+            mc_seed: default_mc_seed(),
+        }
+    }
+}
+
+/// The resolved study (`DIR/plan.json`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Plan {
+    /// [`FORMAT`].
+    pub format: String,
+    /// The study's name.
+    pub name: String,
+    /// The study's description.
+    #[serde(default)]
+    pub description: String,
+    /// The study file as it was read.
+    pub study: StudyFile,
+    /// The variants in order (trained and external).
+    pub variants: Vec<String>,
+    /// The jobs to train, by index.
+    pub jobs: Vec<Job>,
+    /// The external runs (summarised, never trained).
+    #[serde(default)]
+    pub external: Vec<ExternalRun>,
+}
+
+/// One trained job.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Job {
+    /// Position in `jobs` (the `--index` of `study run`).
+    pub index: usize,
+    /// Variant name.
+    pub variant: String,
+    /// Seed.
+    pub seed: u64,
+    /// The run folder, relative to the study folder.
+    pub run: String,
+    /// [`super::json_hash`] of the resolved config when planned.
+    pub config_hash: String,
+    /// The resolved config (as JSON; parsed through `Config` when used).
+    pub config: Value,
+}
+
+/// A run trained outside the study.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ExternalRun {
+    /// Variant name.
+    pub variant: String,
+    /// Seed.
+    pub seed: u64,
+    /// The run folder: relative to the study folder when inside it, else
+    /// absolute.
+    pub run: String,
+    /// Hash of the run's config.json as JSON (not parsed through `Config`:
+    /// runs made under older defaults stay readable).
+    pub config_hash: String,
+}
+
+impl Job {
+    /// The job's config, parsed through today's `Config`.
+    pub fn config(&self) -> Result<Config> {
+        serde_json::from_value(self.config.clone()).with_context(|| {
+            format!(
+                "job {} ({} seed{}): its planned config no longer parses as a Config (the config keys changed since the plan was made; plan the study again)",
+                self.index, self.variant, self.seed
+            )
+        })
+    }
+
+    /// A short label: `variant seedK`.
+    pub fn label(&self) -> String {
+        format!("{} seed{}", self.variant, self.seed)
+    }
+}
+
+impl Plan {
+    /// Reads `DIR/plan.json`.
+    pub fn load(dir: &Path) -> Result<Plan> {
+        let p = dir.join(PLAN_FILE);
+        let text = std::fs::read_to_string(&p).with_context(|| {
+            format!(
+                "reading {} (make it with `rsddpg study plan STUDY.json --out {}`)",
+                p.display(),
+                dir.display()
+            )
+        })?;
+        let plan: Plan =
+            serde_json::from_str(&text).with_context(|| format!("parsing {}", p.display()))?;
+        if plan.format != FORMAT {
+            bail!(
+                "{}: format {:?}, expected {FORMAT:?}",
+                p.display(),
+                plan.format
+            );
+        }
+        Ok(plan)
+    }
+
+    /// Writes `DIR/plan.json` (atomically).
+    pub fn write(&self, dir: &Path) -> Result<PathBuf> {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let p = dir.join(PLAN_FILE);
+        let mut text = serde_json::to_vec_pretty(self)?;
+        text.push(b'\n');
+        rsddpg_trainer::checkpoint::atomic_write(&p, &text)
+            .with_context(|| format!("writing {}", p.display()))?;
+        Ok(p)
+    }
+}
+
+/// The run folder of (variant, seed), relative to the study folder.
+pub fn run_folder(variant: &str, seed: u64) -> String {
+    format!("{RUNS_DIR}/{variant}/seed{seed}")
+}
+
+fn check_name(name: &str) -> Result<()> {
+    let ok = !name.is_empty()
+        && name != "."
+        && name != ".."
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
+    if !ok {
+        bail!("variant name {name:?}: use letters, digits, '-', '_' or '.' (it names a folder)");
+    }
+    Ok(())
+}
+
+/// `path` relative to `base` when it lies inside it, else absolute.
+fn relative_to(path: &Path, base: &Path) -> Result<String> {
+    let p = path
+        .canonicalize()
+        .with_context(|| format!("{}", path.display()))?;
+    let b = base
+        .canonicalize()
+        .with_context(|| format!("{}", base.display()))?;
+    Ok(match p.strip_prefix(&b) {
+        Ok(r) => r.to_string_lossy().into_owned(),
+        Err(_) => p.to_string_lossy().into_owned(),
+    })
+}
+
+/// Resolves a study into its plan. `study_dir` is the folder external run
+/// paths are relative to; `out` the study folder (it must exist when there
+/// are external runs).
+pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> {
+    if study.name.trim().is_empty() {
+        bail!("the study has no name");
+    }
+    if study.variants.is_empty() {
+        bail!("the study has no variants");
+    }
+    for key in ["preset", "seed", "episodes"] {
+        if study.set.contains_key(key) {
+            bail!("study \"set\" must not hold {key:?}: use the study's own \"{key}\"");
+        }
+    }
+    let mut names = BTreeSet::new();
+    for v in &study.variants {
+        check_name(&v.name)?;
+        if !names.insert(v.name.as_str()) {
+            bail!("two variants are named {:?}", v.name);
+        }
+    }
+    let mut seen = BTreeSet::new();
+    for s in &study.seeds {
+        if !seen.insert(*s) {
+            bail!("seed {s} is listed twice");
+        }
+    }
+    if study.evaluation.mc_runs == 0 {
+        bail!("evaluation.mc_runs must be at least 1");
+    }
+    let trained: Vec<&Variant> = study.variants.iter().filter(|v| v.runs.is_none()).collect();
+    if !trained.is_empty() && study.seeds.is_empty() {
+        bail!("the study has no seeds");
+    }
+    // Resolve every trained variant × seed; errors name the variant.
+    let mut configs: BTreeMap<(usize, u64), Config> = BTreeMap::new();
+    for (vi, v) in trained.iter().enumerate() {
+        for key in ["preset", "seed", "episodes"] {
+            if v.set.contains_key(key) {
+                bail!(
+                    "variant {:?}: \"set\" must not hold {key:?} (use the variant's \"preset\", the study's \"seeds\" and \"episodes\")",
+                    v.name
+                );
+            }
+        }
+        let preset = v.preset.as_deref().unwrap_or(&study.preset);
+        for &seed in &study.seeds {
+            let mut file = study.set.clone();
+            file.extend(v.set.clone());
+            file.insert("seed".into(), Value::from(seed));
+            if let Some(e) = study.episodes {
+                file.insert("episodes".into(), Value::from(e));
+            }
+            let cfg = Config::resolve(Some(preset), Some(&Value::Object(file)), &[])
+                .with_context(|| format!("variant {:?}", v.name))?;
+            if cfg.eval_seed == study.evaluation.mc_seed {
+                bail!(
+                    "variant {:?}: evaluation.mc_seed {} equals the training evaluation seed (eval_seed): the summary must use other states than the ones the policy was selected on",
+                    v.name,
+                    cfg.eval_seed
+                );
+            }
+            configs.insert((vi, seed), cfg);
+        }
+    }
+    let mut jobs = Vec::new();
+    for &seed in &study.seeds {
+        for (vi, v) in trained.iter().enumerate() {
+            let cfg = &configs[&(vi, seed)];
+            jobs.push(Job {
+                index: jobs.len(),
+                variant: v.name.clone(),
+                seed,
+                run: run_folder(&v.name, seed),
+                config_hash: json_hash(cfg)?,
+                config: serde_json::to_value(cfg)?,
+            });
+        }
+    }
+    let mut external = Vec::new();
+    for v in &study.variants {
+        let Some(runs) = &v.runs else { continue };
+        if v.preset.is_some() || !v.set.is_empty() {
+            bail!(
+                "variant {:?}: external runs (\"runs\") take their config from their folders; drop \"preset\" and \"set\"",
+                v.name
+            );
+        }
+        if runs.is_empty() {
+            bail!("variant {:?}: \"runs\" is empty", v.name);
+        }
+        let mut by_seed = BTreeMap::new();
+        for (s, p) in runs {
+            let seed: u64 = s
+                .parse()
+                .with_context(|| format!("variant {:?}: runs key {s:?} is not a seed", v.name))?;
+            if by_seed.insert(seed, p).is_some() {
+                bail!("variant {:?}: seed {seed} is listed twice", v.name);
+            }
+        }
+        for (seed, p) in by_seed {
+            let dir = study_dir.join(p);
+            let cfg_path = dir.join(files::CONFIG);
+            let text = std::fs::read_to_string(&cfg_path).with_context(|| {
+                format!(
+                    "variant {:?} seed {seed}: reading {}",
+                    v.name,
+                    cfg_path.display()
+                )
+            })?;
+            let cfg: Value = serde_json::from_str(&text)
+                .with_context(|| format!("parsing {}", cfg_path.display()))?;
+            if cfg.get("eval_seed").and_then(Value::as_u64) == Some(study.evaluation.mc_seed) {
+                bail!(
+                    "variant {:?} seed {seed}: evaluation.mc_seed equals the run's eval_seed",
+                    v.name
+                );
+            }
+            external.push(ExternalRun {
+                variant: v.name.clone(),
+                seed,
+                run: relative_to(&dir, out)?,
+                config_hash: json_hash(&cfg)?,
+            });
+        }
+    }
+    Ok(Plan {
+        format: FORMAT.into(),
+        name: study.name.clone(),
+        description: study.description.clone(),
+        study: study.clone(),
+        variants: study.variants.iter().map(|v| v.name.clone()).collect(),
+        jobs,
+        external,
+    })
+}
+
+/// Reads a study file.
+pub fn read_study(path: &Path) -> Result<StudyFile> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text)
+        .with_context(|| format!("parsing the study file {}", path.display()))
+}
+
+/// Runs `rsddpg study plan`.
+pub fn run(args: Args) -> Result<()> {
+    let study = read_study(&args.study)?;
+    let study_dir = args
+        .study
+        .parent()
+        .map(Path::to_owned)
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or_else(|| PathBuf::from("."));
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let plan = resolve(&study, &study_dir, &args.out)
+        .with_context(|| format!("study {}", args.study.display()))?;
+    let p = plan.write(&args.out)?;
+    eprintln!(
+        "study {}: {} jobs ({} trained variants × {} seeds){} -> {}",
+        plan.name,
+        plan.jobs.len(),
+        plan.jobs.len() / study.seeds.len().max(1),
+        study.seeds.len(),
+        if plan.external.is_empty() {
+            String::new()
+        } else {
+            format!(", {} external runs", plan.external.len())
+        },
+        p.display()
+    );
+    if !plan.jobs.is_empty() {
+        eprintln!(
+            "run them with `rsddpg study run {dir} --jobs N`, or one by one with `rsddpg study run {dir} --index I` (I = 0..{})",
+            plan.jobs.len() - 1,
+            dir = args.out.display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,646 @@
+//! `rsddpg study summarize DIR`: evaluates every finished job and writes
+//! the study's report.
+//!
+//! For each finished run (trained jobs and external runs) its selected
+//! policy (`policy.json`) is evaluated through the FMU on the Monte Carlo
+//! scenario (the study's `evaluation.mc_runs` starts from
+//! `evaluation.mc_seed`, not the training evaluation states) and on the
+//! nominal scenario, with the eval crate (as `rsddpg evaluate`). The
+//! summaries are cached in `DIR/eval/<variant>/seed<k>/{monte-carlo,nominal}.json`,
+//! keyed on the policy file's FNV-1a hash and the protocol, so summarising
+//! again is cheap.
+//!
+//! Writes `DIR/STUDY.md` (generated: the command, the git revision,
+//! per-variant mean ± sd over seeds, per-seed rows, the missing jobs),
+//! `DIR/study.csv` (one row per run) and `DIR/study.png` (per variant:
+//! success and median t_s, one point per seed). A partly finished study is
+//! summarised over what is finished, and the report lists what is missing.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use plotters::prelude::*;
+use rsddpg_controller::policy::PolicyFile;
+use rsddpg_eval::{fmu::evaluate, ControllerSource, FmuPlant, Scenario, ScenarioOptions, Summary};
+use rsddpg_trainer::train::files;
+use serde::{Deserialize, Serialize};
+
+use super::fnv1a64;
+use super::job::{self, JobRecord, State};
+use super::plan::{Evaluation, Plan, PLAN_FILE};
+use crate::fmu_path;
+
+/// The evaluation cache's folder in the study folder.
+pub const EVAL_DIR: &str = "eval";
+
+/// Arguments of `rsddpg study summarize`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The study folder (with plan.json).
+    #[arg(value_name = "DIR")]
+    pub dir: PathBuf,
+    /// Parallel plants per evaluation (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    pub workers: usize,
+    /// The FMU (default: target/fmu/QuadrotorAttitude.fmu, built if missing).
+    #[arg(long, value_name = "PATH")]
+    pub fmu: Option<PathBuf>,
+}
+
+/// A cached evaluation.
+#[derive(Debug, Serialize, Deserialize)]
+struct Cached {
+    policy_hash: String,
+    scenario: String,
+    runs: usize,
+    seed: u64,
+    summary: Summary,
+}
+
+/// One run of the study, finished or not.
+#[derive(Debug)]
+struct Entry {
+    variant: String,
+    seed: u64,
+    /// `job I`, or `external`.
+    source: String,
+    run: PathBuf,
+    result: Option<RunResult>,
+    /// Why there is no result.
+    missing: Option<String>,
+}
+
+#[derive(Debug)]
+struct RunResult {
+    mc: Summary,
+    nominal: Summary,
+    best_return: Option<f64>,
+    best_episode: Option<usize>,
+    episodes: usize,
+    wall_seconds: Option<f64>,
+}
+
+fn git(args: &[&str], dir: &Path) -> Option<String> {
+    let out = std::process::Command::new("git")
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_owned())
+}
+
+fn cached_eval(
+    fmu: &rsddpg_harness::Fmu,
+    policy: &Path,
+    cache: &Path,
+    scenario: Scenario,
+    ev: &Evaluation,
+    workers: usize,
+    name: &str,
+) -> Result<Summary> {
+    let bytes = std::fs::read(policy).with_context(|| format!("reading {}", policy.display()))?;
+    let hash = fnv1a64(&bytes);
+    let runs = if scenario == Scenario::MonteCarlo {
+        ev.mc_runs
+    } else {
+        1
+    };
+    let path = cache.join(format!("{scenario}.json"));
+    if let Some(c) = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Cached>(&t).ok())
+    {
+        if c.policy_hash == hash
+            && c.runs == runs
+            && c.seed == ev.mc_seed
+            && c.scenario == scenario.to_string()
+        {
+            return Ok(c.summary);
+        }
+    }
+    let file: PolicyFile =
+        serde_json::from_slice(&bytes).with_context(|| format!("parsing {}", policy.display()))?;
+    let ctrl = ControllerSource::from_policy_file(file, name)?;
+    let opts = ScenarioOptions {
+        runs: Some(runs),
+        seed: ev.mc_seed,
+        ..ScenarioOptions::default()
+    };
+    let (summary, _) = evaluate(fmu, &ctrl, scenario, &opts, workers, &|_| false)
+        .with_context(|| format!("evaluating {} on {scenario}", policy.display()))?;
+    std::fs::create_dir_all(cache).with_context(|| format!("creating {}", cache.display()))?;
+    let c = Cached {
+        policy_hash: hash,
+        scenario: scenario.to_string(),
+        runs,
+        seed: ev.mc_seed,
+        summary,
+    };
+    let mut text = serde_json::to_vec_pretty(&c)?;
+    text.push(b'\n');
+    rsddpg_trainer::checkpoint::atomic_write(&path, &text)
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(c.summary)
+}
+
+/// Runs `rsddpg study summarize`.
+pub fn run(args: Args) -> Result<()> {
+    let command = std::iter::once("rsddpg".to_owned())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let dir = args.dir.clone();
+    let plan = Plan::load(&dir)?;
+    let path = fmu_path::resolve(args.fmu.as_deref())?;
+    let fmu = FmuPlant::open_fmu(&path).with_context(|| format!("opening {}", path.display()))?;
+    let ev = &plan.study.evaluation;
+
+    // 1. Every run and its state.
+    let mut entries = Vec::new();
+    for j in &plan.jobs {
+        let run = dir.join(&j.run);
+        let (done, missing) = match j.config().and_then(|c| job::inspect(&run, &c)) {
+            Ok(State::Complete(_)) => (true, None),
+            Ok(State::Resumable { episode }) => (
+                false,
+                Some(format!(
+                    "in progress: checkpoint after episode {episode} of {}",
+                    j.config
+                        .get("episodes")
+                        .map_or("?".into(), |v| v.to_string())
+                )),
+            ),
+            Ok(State::Fresh) => (false, Some("not started".into())),
+            Err(e) => (false, Some(format!("cannot be used: {e:#}"))),
+        };
+        let _ = done;
+        entries.push(Entry {
+            variant: j.variant.clone(),
+            seed: j.seed,
+            source: format!("job {}", j.index),
+            run,
+            result: None,
+            missing,
+        });
+    }
+    for x in &plan.external {
+        let run = dir.join(&x.run);
+        let missing = job::completed_summary(&run)
+            .is_none()
+            .then(|| "external run without a complete summary.json".to_owned());
+        entries.push(Entry {
+            variant: x.variant.clone(),
+            seed: x.seed,
+            source: "external".into(),
+            run,
+            result: None,
+            missing,
+        });
+    }
+
+    // 2. Evaluate the finished ones.
+    let total = entries.iter().filter(|e| e.missing.is_none()).count();
+    let mut k = 0;
+    for e in entries.iter_mut().filter(|e| e.missing.is_none()) {
+        k += 1;
+        let policy = e.run.join(files::POLICY);
+        if !policy.is_file() {
+            e.missing = Some("finished but has no policy.json".into());
+            continue;
+        }
+        let name = format!("{} seed{}", e.variant, e.seed);
+        eprintln!("study summarize: [{k}/{total}] {name}");
+        let cache = dir
+            .join(EVAL_DIR)
+            .join(&e.variant)
+            .join(format!("seed{}", e.seed));
+        let mc = cached_eval(
+            &fmu,
+            &policy,
+            &cache,
+            Scenario::MonteCarlo,
+            ev,
+            args.workers,
+            &name,
+        )?;
+        let nominal = cached_eval(
+            &fmu,
+            &policy,
+            &cache,
+            Scenario::Nominal,
+            ev,
+            args.workers,
+            &name,
+        )?;
+        let s = job::completed_summary(&e.run);
+        let record = JobRecord::load(&dir, &e.variant, e.seed);
+        e.result = Some(RunResult {
+            mc,
+            nominal,
+            best_return: s
+                .as_ref()
+                .and_then(|s| s.best_eval.as_ref().map(|b| b.mean_return)),
+            best_episode: s.as_ref().and_then(|s| s.best_episode),
+            episodes: s.as_ref().map_or(0, |s| s.episodes),
+            wall_seconds: record.wall_seconds(),
+        });
+    }
+    // Order: the plan's variants, then seeds.
+    let order = |v: &str| {
+        plan.variants
+            .iter()
+            .position(|n| n == v)
+            .unwrap_or(usize::MAX)
+    };
+    entries.sort_by_key(|e| (order(&e.variant), e.seed));
+
+    // 3. Outputs.
+    write_csv(&dir.join("study.csv"), &entries)?;
+    let fig = dir.join("study.png");
+    figure(&fig, &plan, &entries)?;
+    let revision = git(&["rev-parse", "HEAD"], &dir).unwrap_or_else(|| "unknown".into());
+    let dirty = git(&["status", "--porcelain", "--untracked-files=no"], &dir)
+        .is_some_and(|s| !s.is_empty());
+    let md = render(&plan, &entries, &command, &revision, dirty);
+    let md_path = dir.join("STUDY.md");
+    std::fs::write(&md_path, md).with_context(|| format!("writing {}", md_path.display()))?;
+    let missing = entries.iter().filter(|e| e.result.is_none()).count();
+    eprintln!(
+        "study summarize: {} of {} runs evaluated{} -> {}, study.csv, study.png",
+        entries.len() - missing,
+        entries.len(),
+        if missing > 0 {
+            format!(" ({missing} missing: see STUDY.md)")
+        } else {
+            String::new()
+        },
+        md_path.display()
+    );
+    Ok(())
+}
+
+fn pct(x: f64) -> String {
+    if x.is_finite() {
+        format!("{:.1} %", 100.0 * x)
+    } else {
+        "—".into()
+    }
+}
+
+fn secs(x: Option<f64>) -> String {
+    x.filter(|t| t.is_finite())
+        .map_or("never".into(), |t| format!("{t:.2} s"))
+}
+
+/// Mean and sample standard deviation.
+fn mean_sd(xs: &[f64]) -> Option<(f64, Option<f64>)> {
+    if xs.is_empty() {
+        return None;
+    }
+    let n = xs.len() as f64;
+    let m = xs.iter().sum::<f64>() / n;
+    let sd = (xs.len() > 1)
+        .then(|| (xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt());
+    Some((m, sd))
+}
+
+fn fmt_mean_sd(xs: &[f64], f: impl Fn(f64) -> String) -> String {
+    match mean_sd(xs) {
+        None => "—".into(),
+        Some((m, None)) => f(m),
+        Some((m, Some(sd))) => format!("{} ± {}", f(m), f(sd)),
+    }
+}
+
+fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: bool) -> String {
+    let ev = &plan.study.evaluation;
+    let mut s = String::new();
+    let _ = writeln!(s, "# Study: {}", plan.name);
+    let _ = writeln!(s);
+    if !plan.description.is_empty() {
+        let _ = writeln!(s, "{}", plan.description);
+        let _ = writeln!(s);
+    }
+    let _ = writeln!(
+        s,
+        "Generated by `{command}` at git revision `{revision}`{} from `{PLAN_FILE}` ({} jobs, {} external runs). Do not edit: run the command again.",
+        if dirty { " (with uncommitted changes)" } else { "" },
+        plan.jobs.len(),
+        plan.external.len()
+    );
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "Each run's selected policy (`policy.json`) is evaluated through the FMU on {} Monte Carlo starts (seed {}, not the training evaluation states) and on the nominal state. Success: settled within 3 s, 0.5° floor (and 2° floor); t_s: settling time over the Monte Carlo starts (0.5° floor; \"never\" when too few settle); best return: the training evaluation's best mean return; wall time: the training's, summed over the attempts that ended (from `jobs/`).",
+        ev.mc_runs, ev.mc_seed
+    );
+    let _ = writeln!(s);
+    let _ = writeln!(s, "## Variants (mean ± sd over seeds)");
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "| variant | seeds | success (0.5°) | success (2°) | median t_s | p95 t_s | nominal t_s | best return | wall time |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    for v in &plan.variants {
+        let rs: Vec<&RunResult> = entries
+            .iter()
+            .filter(|e| &e.variant == v)
+            .filter_map(|e| e.result.as_ref())
+            .collect();
+        let planned = entries.iter().filter(|e| &e.variant == v).count();
+        let finite = |f: &dyn Fn(&RunResult) -> Option<f64>| -> (Vec<f64>, usize) {
+            let xs: Vec<f64> = rs
+                .iter()
+                .filter_map(|r| f(r))
+                .filter(|x| x.is_finite())
+                .collect();
+            let n = xs.len();
+            (xs, n)
+        };
+        let times = |f: &dyn Fn(&RunResult) -> Option<f64>| -> String {
+            let (xs, n) = finite(f);
+            let body = fmt_mean_sd(&xs, |t| format!("{t:.2}"));
+            if n == rs.len() {
+                format!("{body} s")
+            } else if n == 0 {
+                "never".into()
+            } else {
+                format!("{body} s ({n} of {} seeds)", rs.len())
+            }
+        };
+        let succ: Vec<f64> = rs.iter().map(|r| r.mc.success_rate).collect();
+        let succ2: Vec<f64> = rs.iter().map(|r| r.mc.success_rate_2deg).collect();
+        let (ret, _) = finite(&|r| r.best_return);
+        let (wall, nw) = finite(&|r| r.wall_seconds);
+        let _ = writeln!(
+            s,
+            "| {v} | {}{} | {} | {} | {} | {} | {} | {} | {} |",
+            rs.len(),
+            if rs.len() < planned {
+                format!(" of {planned}")
+            } else {
+                String::new()
+            },
+            fmt_mean_sd(&succ, |x| format!("{:.1}", 100.0 * x)) + " %",
+            fmt_mean_sd(&succ2, |x| format!("{:.1}", 100.0 * x)) + " %",
+            times(&|r| r.mc.settling_time_median),
+            times(&|r| r.mc.settling_time_p95),
+            times(&|r| r.nominal.settling_time_median),
+            fmt_mean_sd(&ret, |x| format!("{x:.1}")),
+            if nw == 0 {
+                "—".into()
+            } else {
+                fmt_mean_sd(&wall, |x| format!("{x:.1}")) + " s"
+            },
+        );
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "![per-variant success and median t_s, one point per seed](study.png)"
+    );
+    let _ = writeln!(s);
+    let _ = writeln!(s, "## Runs");
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "| variant | seed | job | success (0.5°) | success (2°) | median t_s | p95 t_s | nominal t_s | best return (episode) | episodes | wall time | run folder |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for e in entries {
+        let folder = e
+            .run
+            .strip_prefix(".")
+            .unwrap_or(&e.run)
+            .display()
+            .to_string();
+        match &e.result {
+            Some(r) => {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | `{folder}` |",
+                    e.variant,
+                    e.seed,
+                    e.source,
+                    pct(r.mc.success_rate),
+                    pct(r.mc.success_rate_2deg),
+                    secs(r.mc.settling_time_median),
+                    secs(r.mc.settling_time_p95),
+                    secs(r.nominal.settling_time_median),
+                    match (r.best_return, r.best_episode) {
+                        (Some(x), Some(ep)) => format!("{x:.1} ({ep})"),
+                        (Some(x), None) => format!("{x:.1}"),
+                        _ => "—".into(),
+                    },
+                    r.episodes,
+                    r.wall_seconds.map_or("—".into(), |w| format!("{w:.1} s")),
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | missing | | | | | | | | `{folder}` |",
+                    e.variant, e.seed, e.source
+                );
+            }
+        }
+    }
+    let missing: Vec<&Entry> = entries.iter().filter(|e| e.result.is_none()).collect();
+    let _ = writeln!(s);
+    if missing.is_empty() {
+        let _ = writeln!(s, "Every job is complete.");
+    } else {
+        let _ = writeln!(s, "## Missing ({} of {})", missing.len(), entries.len());
+        let _ = writeln!(s);
+        for e in missing {
+            let _ = writeln!(
+                s,
+                "- {} seed{} ({}): {}",
+                e.variant,
+                e.seed,
+                e.source,
+                e.missing.as_deref().unwrap_or("missing")
+            );
+        }
+        let _ = writeln!(s);
+        let _ = writeln!(
+            s,
+            "Run them with `rsddpg study run DIR --jobs N` (or `--index I`), then summarise again."
+        );
+    }
+    s
+}
+
+fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
+    let opt = |x: Option<f64>| {
+        x.filter(|v| v.is_finite())
+            .map_or(String::new(), |v| v.to_string())
+    };
+    let mut s = String::from(
+        "variant,seed,job,status,mc_success,mc_success_2deg,mc_settling_median,mc_settling_p95,nominal_settling,best_return,best_episode,episodes,wall_seconds\n",
+    );
+    for e in entries {
+        match &e.result {
+            Some(r) => {
+                let _ = writeln!(
+                    s,
+                    "{},{},{},complete,{},{},{},{},{},{},{},{},{}",
+                    e.variant,
+                    e.seed,
+                    e.source,
+                    r.mc.success_rate,
+                    r.mc.success_rate_2deg,
+                    opt(r.mc.settling_time_median),
+                    opt(r.mc.settling_time_p95),
+                    opt(r.nominal.settling_time_median),
+                    opt(r.best_return),
+                    r.best_episode.map_or(String::new(), |x| x.to_string()),
+                    r.episodes,
+                    opt(r.wall_seconds),
+                );
+            }
+            None => {
+                let _ = writeln!(s, "{},{},{},missing,,,,,,,,,", e.variant, e.seed, e.source);
+            }
+        }
+    }
+    std::fs::write(path, s).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Two panels: Monte Carlo success (0.5° filled, 2° hollow) and median t_s
+/// (a cross at the top: never settled), one point per seed, variants on x.
+fn figure(path: &Path, plan: &Plan, entries: &[Entry]) -> Result<()> {
+    rsddpg_eval::plot::init_font()?;
+    let n = plan.variants.len().max(1);
+    let width = (220 * n as u32).clamp(700, 1800);
+    let root = BitMapBackend::new(path, (width, 760)).into_drawing_area();
+    let pe = |e: String| anyhow::anyhow!("drawing {}: {e}", path.display());
+    root.fill(&WHITE).map_err(|e| pe(e.to_string()))?;
+    let root = root
+        .titled(
+            &format!("Study {}: one point per seed", plan.name),
+            ("sans-serif", 22),
+        )
+        .map_err(|e| pe(e.to_string()))?;
+    let panels = root.split_evenly((2, 1));
+    let x_of = |e: &Entry| {
+        let vi = plan
+            .variants
+            .iter()
+            .position(|v| v == &e.variant)
+            .unwrap_or(0);
+        let seeds: Vec<u64> = entries
+            .iter()
+            .filter(|x| x.variant == e.variant)
+            .map(|x| x.seed)
+            .collect();
+        let k = seeds.iter().position(|s| *s == e.seed).unwrap_or(0);
+        let m = seeds.len().max(1);
+        vi as f64
+            + if m > 1 {
+                -0.25 + 0.5 * k as f64 / (m - 1) as f64
+            } else {
+                0.0
+            }
+    };
+    let label = |x: &f64| {
+        let i = x.round();
+        if (x - i).abs() < 1e-9 && i >= 0.0 {
+            plan.variants.get(i as usize).cloned().unwrap_or_default()
+        } else {
+            String::new()
+        }
+    };
+    // Success.
+    {
+        let mut c = ChartBuilder::on(&panels[0])
+            .margin(12)
+            .x_label_area_size(30)
+            .y_label_area_size(60)
+            .caption(
+                "Monte Carlo success (● 0.5° floor, ○ 2° floor)",
+                ("sans-serif", 16),
+            )
+            .build_cartesian_2d(-0.6f64..(n as f64 - 0.4), 0f64..105f64)
+            .map_err(|e| pe(e.to_string()))?;
+        c.configure_mesh()
+            .x_labels(n + 1)
+            .x_label_formatter(&label)
+            .disable_x_mesh()
+            .y_desc("success, %")
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| pe(e.to_string()))?;
+        for e in entries {
+            let Some(r) = &e.result else { continue };
+            let vi = plan
+                .variants
+                .iter()
+                .position(|v| v == &e.variant)
+                .unwrap_or(0);
+            let col = rsddpg_eval::plot::color(vi);
+            let x = x_of(e);
+            c.draw_series([Circle::new((x, 100.0 * r.mc.success_rate), 6, col.filled())])
+                .map_err(|e| pe(e.to_string()))?;
+            c.draw_series([Circle::new(
+                (x, 100.0 * r.mc.success_rate_2deg),
+                6,
+                col.stroke_width(2),
+            )])
+            .map_err(|e| pe(e.to_string()))?;
+        }
+    }
+    // Median settling time.
+    {
+        let tmax = entries
+            .iter()
+            .filter_map(|e| e.result.as_ref())
+            .filter_map(|r| r.mc.settling_time_median)
+            .filter(|t| t.is_finite())
+            .fold(3.0f64, f64::max)
+            * 1.15;
+        let mut c = ChartBuilder::on(&panels[1])
+            .margin(12)
+            .x_label_area_size(30)
+            .y_label_area_size(60)
+            .caption(
+                "Monte Carlo median t_s (0.5° floor; × at the top: never)",
+                ("sans-serif", 16),
+            )
+            .build_cartesian_2d(-0.6f64..(n as f64 - 0.4), 0f64..tmax)
+            .map_err(|e| pe(e.to_string()))?;
+        c.configure_mesh()
+            .x_labels(n + 1)
+            .x_label_formatter(&label)
+            .disable_x_mesh()
+            .y_desc("median t_s, s")
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| pe(e.to_string()))?;
+        for e in entries {
+            let Some(r) = &e.result else { continue };
+            let vi = plan
+                .variants
+                .iter()
+                .position(|v| v == &e.variant)
+                .unwrap_or(0);
+            let col = rsddpg_eval::plot::color(vi);
+            let x = x_of(e);
+            match r.mc.settling_time_median.filter(|t| t.is_finite()) {
+                Some(t) => c
+                    .draw_series([Circle::new((x, t), 6, col.filled())])
+                    .map(|_| ()),
+                None => c
+                    .draw_series([Cross::new((x, tmax * 0.97), 7, col.stroke_width(2))])
+                    .map(|_| ()),
+            }
+            .map_err(|e| pe(e.to_string()))?;
+        }
+    }
+    root.present().map_err(|e| pe(e.to_string()))?;
+    Ok(())
+}
