@@ -13,6 +13,7 @@ mod fmu_path;
 mod plot;
 mod reproduce;
 mod simulate;
+mod study;
 mod sweep;
 mod train;
 
@@ -45,6 +46,8 @@ enum Command {
     Train(train::Args),
     /// Benchmarks (`bench train`: updates/s, FLOPs, GFLOP/s, env steps/s)
     Bench(bench::Args),
+    /// Configs × seeds as independent jobs: `study plan`, `study run`, `study summarize`
+    Study(study::Args),
 }
 
 fn main() {
@@ -71,6 +74,7 @@ fn main() {
         Command::Plot(args) => plot::run(args),
         Command::Train(args) => train::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Study(args) => study::run(args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
