@@ -3,17 +3,25 @@
 //! - `cargo xtask fmu`: builds the FMU library in release mode and packages
 //!   `<workspace>/target/fmu/QuadrotorAttitude.fmu` (modelDescription.xml
 //!   generated from the variable table, `binaries/linux64/QuadrotorAttitude.so`,
-//!   `resources/`), written atomically; prints its path.
+//!   `resources/`), written atomically; then the controller FMU template
+//!   `target/fmu/AttitudeController.fmu` (law pd; `rsddpg export-fmu`
+//!   writes copies with another law or a policy); prints both paths.
 //! - `cargo xtask test [--skip-cargo] [-- PYTEST-ARGS…]`: the one command
 //!   that runs the whole suite on a fresh machine: packages the FMU, builds
 //!   the `model_trace` reference binary, creates `.venv` and installs
 //!   `requirements-test.txt` when missing or changed, runs
 //!   `cargo test --workspace`, `pytest tests/fmpy` and `fmpy validate`.
-//!   Exits non-zero if anything failed.
+//!   Also the Ray runner's test: `tools/ray/setup.sh` makes `.venv-ray`
+//!   (pinned Ray from PyPI), then `pytest tests/ray`. Exits non-zero if anything failed.
 //!
 //! Tests find their inputs through environment variables set here:
 //! `RSDDPG_FMU` (the .fmu), `RSDDPG_PYTHON` (the venv's python, with fmpy),
-//! `RSDDPG_MODEL_TRACE` (the reference binary), `RSDDPG_ROOT`.
+//! `RSDDPG_MODEL_TRACE` (the reference binary), `RSDDPG_ROOT`,
+//! `RSDDPG_CONTROLLER_FMU` (the controller template), `RSDDPG_ACT_GRID`
+//! (its `Controller::act` reference binary), `RSDDPG_BIN` (the release
+//! `rsddpg` binary). `test` also makes sure the system's `libatomic.so.1`
+//! (needed by libcosimpy) is present, installing `libatomic1` with apt-get
+//! when running as root.
 //!
 //! The package always goes to `<workspace>/target/fmu/` (found from this
 //! crate's manifest dir) whatever `CARGO_TARGET_DIR` says; the built
@@ -46,7 +54,9 @@ fn run() -> Result<ExitCode> {
         Some("fmu") => {
             let built = build(false)?;
             let fmu = package(&built.library)?;
+            let controller = build_controller(false)?;
             println!("{}", fmu.display());
+            println!("{}", controller.fmu.display());
             Ok(ExitCode::SUCCESS)
         }
         Some("test") => test(&args[1..]),
@@ -88,28 +98,24 @@ struct Built {
     model_trace: Option<PathBuf>,
 }
 
-/// `cargo build --release -p rsddpg-fmu` (plus the `model_trace` example),
-/// reading artifact paths from cargo's JSON messages.
-fn build(with_example: bool) -> Result<Built> {
+/// One artifact from cargo's JSON messages.
+struct Artifact {
+    name: String,
+    kinds: Vec<String>,
+    filenames: Vec<PathBuf>,
+    executable: Option<PathBuf>,
+}
+
+/// `cargo build --release ARGS…`, returning the artifacts cargo reports.
+fn cargo_build(args: &[&str]) -> Result<Vec<Artifact>> {
     let mut cmd = cargo();
-    cmd.args(["build", "--release", "-p", "rsddpg-fmu", "--lib"]);
-    if with_example {
-        cmd.args(["--example", "model_trace"]);
-    }
+    cmd.args(["build", "--release"]).args(args);
     cmd.arg("--message-format=json-render-diagnostics");
     cmd.stdout(Stdio::piped()).stderr(Stdio::inherit());
-    eprintln!(
-        "xtask: cargo build --release -p rsddpg-fmu{}",
-        if with_example {
-            " --example model_trace"
-        } else {
-            ""
-        }
-    );
+    eprintln!("xtask: cargo build --release {}", args.join(" "));
     let mut child = cmd.spawn().context("running cargo build")?;
     let stdout = child.stdout.take().expect("piped");
-    let mut library = None;
-    let mut model_trace = None;
+    let mut out = Vec::new();
     for line in BufReader::new(stdout).lines() {
         let line = line?;
         let Ok(msg) = serde_json::from_str::<serde_json::Value>(&line) else {
@@ -118,34 +124,55 @@ fn build(with_example: bool) -> Result<Built> {
         if msg["reason"] != "compiler-artifact" {
             continue;
         }
-        let target = &msg["target"];
-        let kinds: Vec<&str> = target["kind"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .filter_map(|k| k.as_str())
-            .collect();
-        if target["name"] == "quadrotor_attitude" && kinds.contains(&"cdylib") {
-            for f in msg["filenames"]
-                .as_array()
+        let strs = |v: &serde_json::Value| -> Vec<String> {
+            v.as_array()
                 .into_iter()
                 .flatten()
-                .filter_map(|f| f.as_str())
-            {
-                if f.ends_with(".so") {
-                    library = Some(PathBuf::from(f));
-                }
-            }
-        }
-        if target["name"] == "model_trace" && kinds.contains(&"example") {
-            model_trace = msg["executable"].as_str().map(PathBuf::from);
-        }
+                .filter_map(|k| k.as_str().map(String::from))
+                .collect()
+        };
+        out.push(Artifact {
+            name: msg["target"]["name"].as_str().unwrap_or_default().to_string(),
+            kinds: strs(&msg["target"]["kind"]),
+            filenames: strs(&msg["filenames"]).into_iter().map(PathBuf::from).collect(),
+            executable: msg["executable"].as_str().map(PathBuf::from),
+        });
     }
     let status = child.wait()?;
     if !status.success() {
         bail!("cargo build failed ({status})");
     }
-    let library = library.context("cargo did not report the cdylib libquadrotor_attitude.so")?;
+    Ok(out)
+}
+
+/// The `.so` of the cdylib `name` among `artifacts`.
+fn cdylib(artifacts: &[Artifact], name: &str) -> Option<PathBuf> {
+    artifacts
+        .iter()
+        .filter(|a| a.name == name && a.kinds.iter().any(|k| k == "cdylib"))
+        .flat_map(|a| a.filenames.iter())
+        .find(|f| f.extension().is_some_and(|e| e == "so"))
+        .cloned()
+}
+
+/// The executable of the bin or example `name` among `artifacts`.
+fn executable(artifacts: &[Artifact], name: &str) -> Option<PathBuf> {
+    artifacts
+        .iter()
+        .find(|a| a.name == name && a.executable.is_some())
+        .and_then(|a| a.executable.clone())
+}
+
+/// `cargo build --release -p rsddpg-fmu` (plus the `model_trace` example).
+fn build(with_example: bool) -> Result<Built> {
+    let mut args = vec!["-p", "rsddpg-fmu", "--lib"];
+    if with_example {
+        args.extend(["--example", "model_trace"]);
+    }
+    let artifacts = cargo_build(&args)?;
+    let library = cdylib(&artifacts, "quadrotor_attitude")
+        .context("cargo did not report the cdylib libquadrotor_attitude.so")?;
+    let model_trace = executable(&artifacts, "model_trace");
     if with_example && model_trace.is_none() {
         bail!("cargo did not report the model_trace example executable");
     }
@@ -153,6 +180,85 @@ fn build(with_example: bool) -> Result<Built> {
         library,
         model_trace,
     })
+}
+
+/// The controller FMU's build products.
+struct BuiltController {
+    /// The packaged template, `target/fmu/AttitudeController.fmu` (law pd).
+    fmu: PathBuf,
+    /// The `act_grid` reference example (Controller::act on a grid).
+    act_grid: Option<PathBuf>,
+}
+
+/// Builds `rsddpg-controller-fmu` (the cdylib and the packaging binary,
+/// optionally the `act_grid` example) and packages the template
+/// `target/fmu/AttitudeController.fmu`. The packaging runs in that crate's
+/// own binary: xtask links the plant crate, whose `fmi2*` symbols would
+/// collide with the controller crate's.
+fn build_controller(with_example: bool) -> Result<BuiltController> {
+    let mut args = vec!["-p", "rsddpg-controller-fmu", "--lib", "--bins"];
+    if with_example {
+        args.extend(["--example", "act_grid"]);
+    }
+    let artifacts = cargo_build(&args)?;
+    let library = cdylib(&artifacts, "attitude_controller")
+        .context("cargo did not report the cdylib libattitude_controller.so")?;
+    let packager = executable(&artifacts, "package-attitude-controller")
+        .context("cargo did not report the package-attitude-controller binary")?;
+    let act_grid = executable(&artifacts, "act_grid");
+    if with_example && act_grid.is_none() {
+        bail!("cargo did not report the act_grid example executable");
+    }
+    let fmu = fmu_path().with_file_name(format!("{CONTROLLER_IDENTIFIER}.fmu"));
+    let st = Command::new(&packager)
+        .arg("--so")
+        .arg(&library)
+        .arg("--out")
+        .arg(&fmu)
+        .stdout(Stdio::null())
+        .status()
+        .with_context(|| format!("running {}", packager.display()))?;
+    if !st.success() {
+        bail!("packaging {} failed ({st})", fmu.display());
+    }
+    eprintln!("xtask: wrote {}", fmu.display());
+    Ok(BuiltController { fmu, act_grid })
+}
+
+/// The controller FMU's modelIdentifier (`attitude_controller::model_description`;
+/// restated because xtask cannot link that crate, see [`build_controller`]).
+const CONTROLLER_IDENTIFIER: &str = "AttitudeController";
+
+/// libcosimpy's `libcosimc.so` needs the system's `libatomic.so.1`: when it
+/// is missing, install it (`apt-get install -y libatomic1`) if we are root
+/// on a Debian-like system, else say what to install.
+fn ensure_libatomic() -> Result<()> {
+    let has = |dir: &str| Path::new(dir).join("libatomic.so.1").exists();
+    let found = ["/lib/x86_64-linux-gnu", "/usr/lib/x86_64-linux-gnu", "/usr/lib64", "/lib64", "/usr/lib"]
+        .iter()
+        .any(|d| has(d))
+        || Command::new("ldconfig")
+            .arg("-p")
+            .output()
+            .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).contains("libatomic.so.1"));
+    if found {
+        return Ok(());
+    }
+    let root = Command::new("id")
+        .arg("-u")
+        .output()
+        .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).trim() == "0");
+    if root && Path::new("/usr/bin/apt-get").exists() {
+        eprintln!("xtask: libatomic.so.1 is missing (libcosimpy needs it): apt-get install -y libatomic1");
+        let st = Command::new("apt-get")
+            .args(["install", "-y", "-q", "libatomic1"])
+            .status()
+            .context("running apt-get")?;
+        if st.success() {
+            return Ok(());
+        }
+    }
+    bail!("libatomic.so.1 is missing: libcosimpy (the libcosim closed-loop tests) needs it; install the libatomic1 package")
 }
 
 const RESOURCES_README: &str = "\
@@ -266,12 +372,20 @@ fn test(args: &[String]) -> Result<ExitCode> {
     let built = build(true)?;
     let fmu = package(&built.library)?;
     let trace = built.model_trace.expect("built with example");
+    let controller = build_controller(true)?;
+    let act_grid = controller.act_grid.clone().expect("built with example");
+    let cli = executable(&cargo_build(&["-p", "rsddpg", "--bin", "rsddpg"])?, "rsddpg")
+        .context("cargo did not report the rsddpg executable")?;
+    ensure_libatomic()?;
     let python = ensure_venv()?;
     let envs = [
         ("RSDDPG_ROOT", root.clone()),
         ("RSDDPG_FMU", fmu.clone()),
         ("RSDDPG_PYTHON", python.clone()),
         ("RSDDPG_MODEL_TRACE", trace),
+        ("RSDDPG_CONTROLLER_FMU", controller.fmu.clone()),
+        ("RSDDPG_ACT_GRID", act_grid),
+        ("RSDDPG_BIN", cli),
     ];
 
     let mut failed = Vec::new();
@@ -297,17 +411,64 @@ fn test(args: &[String]) -> Result<ExitCode> {
         failed.push("pytest tests/fmpy");
     }
 
-    eprintln!("xtask: fmpy validate {}", fmu.display());
     let fmpy = python.with_file_name("fmpy");
-    let st = Command::new(&fmpy)
-        .arg("validate")
-        .arg(&fmu)
-        .status()
-        .context("running fmpy validate")?;
-    if st.success() {
-        println!("fmpy validate: no problems");
+    for path in [&fmu, &controller.fmu] {
+        eprintln!("xtask: fmpy validate {}", path.display());
+        let st = Command::new(&fmpy)
+            .arg("validate")
+            .arg(path)
+            .status()
+            .context("running fmpy validate")?;
+        if st.success() {
+            println!("fmpy validate {}: no problems", path.display());
+        } else {
+            failed.push("fmpy validate");
+        }
+    }
+
+    // The Ray runner (tools/ray/): its own venv with the pinned Ray, and
+    // its test on a local Ray instance bound to 127.0.0.1. A machine where
+    // Ray does not install fails here; it is never skipped.
+    eprintln!("xtask: tools/ray/setup.sh (.venv-ray)");
+    let ray_python = Command::new("bash")
+        .arg(root.join("tools").join("ray").join("setup.sh"))
+        .stderr(Stdio::inherit())
+        .output()
+        .context("running tools/ray/setup.sh")?;
+    if ray_python.status.success() {
+        let ray_python = PathBuf::from(String::from_utf8_lossy(&ray_python.stdout).trim());
+        eprintln!("xtask: cargo build --release -p rsddpg --bin rsddpg");
+        if !cargo()
+            .args(["build", "--release", "-p", "rsddpg", "--bin", "rsddpg"])
+            .status()
+            .context("running cargo build")?
+            .success()
+        {
+            bail!("cargo build --release -p rsddpg failed");
+        }
+        let target =
+            env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
+        let rsddpg = root.join(target).join("release").join("rsddpg");
+        let timing = root.join("target").join("ray-study-timing.json");
+        eprintln!("xtask: pytest tests/ray");
+        let st = Command::new(&ray_python)
+            .args(["-m", "pytest", "tests/ray", "-q", "-p", "no:cacheprovider"])
+            .current_dir(&root)
+            .envs(envs.iter().map(|(k, v)| (k, v)))
+            .env("RSDDPG_BIN", &rsddpg)
+            .env("RSDDPG_RAY_TIMING", &timing)
+            .status()
+            .context("running pytest tests/ray")?;
+        if st.success() {
+            if let Ok(t) = fs::read_to_string(&timing) {
+                eprintln!("xtask: tiny study, local vs Ray: {}", t.trim());
+            }
+        } else {
+            failed.push("pytest tests/ray");
+        }
     } else {
-        failed.push("fmpy validate");
+        eprintln!("xtask: Ray could not be installed into .venv-ray: the Ray runner is untested");
+        failed.push("tools/ray/setup.sh (Ray venv)");
     }
 
     if failed.is_empty() {
