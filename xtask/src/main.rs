@@ -437,25 +437,12 @@ fn test(args: &[String]) -> Result<ExitCode> {
         .context("running tools/ray/setup.sh")?;
     if ray_python.status.success() {
         let ray_python = PathBuf::from(String::from_utf8_lossy(&ray_python.stdout).trim());
-        eprintln!("xtask: cargo build --release -p rsddpg --bin rsddpg");
-        if !cargo()
-            .args(["build", "--release", "-p", "rsddpg", "--bin", "rsddpg"])
-            .status()
-            .context("running cargo build")?
-            .success()
-        {
-            bail!("cargo build --release -p rsddpg failed");
-        }
-        let target =
-            env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
-        let rsddpg = root.join(target).join("release").join("rsddpg");
         let timing = root.join("target").join("ray-study-timing.json");
         eprintln!("xtask: pytest tests/ray");
         let st = Command::new(&ray_python)
             .args(["-m", "pytest", "tests/ray", "-q", "-p", "no:cacheprovider"])
             .current_dir(&root)
             .envs(envs.iter().map(|(k, v)| (k, v)))
-            .env("RSDDPG_BIN", &rsddpg)
             .env("RSDDPG_RAY_TIMING", &timing)
             .status()
             .context("running pytest tests/ray")?;
