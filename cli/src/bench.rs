@@ -34,7 +34,7 @@ pub struct TrainArgs {
     #[arg(long, value_name = "N", default_value_t = 3000)]
     pub updates: usize,
     /// Kernel backend: hand, portable, matrixmultiply, gemm, nalgebra, or
-    /// all (one line each)
+    /// all (one line each; the last three need `--features bench-backends`)
     #[arg(long, value_name = "NAME", default_value = "hand")]
     pub backend: String,
     /// Transitions in the replay buffer
@@ -63,7 +63,11 @@ fn train(a: TrainArgs) -> Result<()> {
         Backend::ALL.to_vec()
     } else {
         match Backend::from_name(&a.backend) {
-            Some(b) => vec![b],
+            Some(b) if b.is_compiled() => vec![b],
+            Some(b) => bail!(
+                "backend {:?} is not compiled in: build with `--features bench-backends`",
+                b.name()
+            ),
             None => bail!(
                 "unknown backend {:?} (hand, portable, matrixmultiply, gemm, nalgebra, all)",
                 a.backend

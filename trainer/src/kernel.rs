@@ -18,6 +18,10 @@
 //!   its AVX-512 kernels need nightly Rust) and `nalgebra` 0.33 (which hands
 //!   products with every dimension > 5 to matrixmultiply) products,
 //!   single-threaded, for comparison (`rsddpg bench train --backend all`).
+//!   They are compiled only with the trainer's `bench-backends` feature
+//!   (the names stay valid config values; [`Backend::is_compiled`] says
+//!   whether this build has one, and `Config::validate` refuses one that
+//!   is missing).
 //!
 //! Invariant: every backend is single-threaded and deterministic: the same
 //! inputs on the same machine give the same bits (each output element is
@@ -36,7 +40,10 @@ pub enum Backend {
     Hand,
     /// Plain Rust, vectorized by the compiler for the build target.
     Portable,
-    /// `matrixmultiply::sgemm` / `dgemm` (AVX2+FMA at best).
+    /// `matrixmultiply::sgemm` / `dgemm` (AVX2+FMA at best). Serialised
+    /// as "matrix-multiply" (as config.json has always written it); the
+    /// command-line name "matrixmultiply" is accepted too.
+    #[serde(alias = "matrixmultiply")]
     MatrixMultiply,
     /// `gemm::gemm` with `Parallelism::None` (AVX2+FMA on stable Rust).
     Gemm,
@@ -45,14 +52,24 @@ pub enum Backend {
 }
 
 impl Backend {
-    /// All backends, for benchmarks.
-    pub const ALL: [Backend; 5] = [
+    /// Every backend, compiled in or not (the names `config.json` accepts).
+    pub const EVERY: [Backend; 5] = [
         Backend::Hand,
         Backend::Portable,
         Backend::MatrixMultiply,
         Backend::Gemm,
         Backend::Nalgebra,
     ];
+
+    /// The backends compiled into this build, for benchmarks: the
+    /// comparison crates need the `bench-backends` feature.
+    #[cfg(feature = "bench-backends")]
+    pub const ALL: [Backend; 5] = Backend::EVERY;
+
+    /// The backends compiled into this build, for benchmarks: the
+    /// comparison crates need the `bench-backends` feature.
+    #[cfg(not(feature = "bench-backends"))]
+    pub const ALL: [Backend; 2] = [Backend::Hand, Backend::Portable];
 
     /// The kebab-case name.
     pub fn name(self) -> &'static str {
@@ -65,9 +82,16 @@ impl Backend {
         }
     }
 
-    /// Parses a kebab-case name.
+    /// Parses a kebab-case name (any backend, compiled in or not: see
+    /// [`Backend::is_compiled`]).
     pub fn from_name(s: &str) -> Option<Backend> {
-        Backend::ALL.into_iter().find(|b| b.name() == s)
+        Backend::EVERY.into_iter().find(|b| b.name() == s)
+    }
+
+    /// Whether this build can run the backend (`matrixmultiply`, `gemm` and
+    /// `nalgebra` need the trainer's `bench-backends` feature).
+    pub fn is_compiled(self) -> bool {
+        Backend::ALL.contains(&self)
     }
 }
 
@@ -95,27 +119,50 @@ pub struct Gemm {
 impl Gemm {
     /// Panics unless the slices hold every element the product touches
     /// (a programming error: shapes come from the network definition).
+    /// Every extent is computed with checked arithmetic and every stride
+    /// must fit an `isize`, so no stride that wraps around can pass: the
+    /// unsafe kernels rely on this check alone.
     fn check<T>(&self, a: &[T], b: &[T], c: &[T]) {
-        if self.m == 0 || self.n == 0 {
+        let Gemm {
+            m,
+            n,
+            k,
+            rsa,
+            csa,
+            ldb,
+            ldc,
+            ..
+        } = *self;
+        if m == 0 || n == 0 {
             return;
         }
-        if self.k > 0 {
+        assert!(ldb >= n && ldc >= n, "gemm: leading dims");
+        assert!(
+            [rsa, csa, ldb, ldc]
+                .iter()
+                .all(|&s| isize::try_from(s).is_ok()),
+            "gemm: stride exceeds isize::MAX"
+        );
+        if k > 0 {
+            // Index of the last element of A: (m−1)·rsa + (k−1)·csa.
+            let a_last = (m - 1)
+                .checked_mul(rsa)
+                .zip((k - 1).checked_mul(csa))
+                .and_then(|(x, y)| x.checked_add(y));
             assert!(
-                (self.m - 1) * self.rsa + (self.k - 1) * self.csa < a.len(),
-                "gemm: A too short"
+                a_last.is_some_and(|i| i < a.len()),
+                "gemm: A too short (or its strides overflow)"
             );
+            let b_end = (k - 1).checked_mul(ldb).and_then(|x| x.checked_add(n));
             assert!(
-                (self.k - 1) * self.ldb + self.n <= b.len(),
-                "gemm: B too short"
+                b_end.is_some_and(|e| e <= b.len()),
+                "gemm: B too short (or ldb overflows)"
             );
         }
+        let c_end = (m - 1).checked_mul(ldc).and_then(|x| x.checked_add(n));
         assert!(
-            (self.m - 1) * self.ldc + self.n <= c.len(),
-            "gemm: C too short"
-        );
-        assert!(
-            self.ldb >= self.n && self.ldc >= self.n,
-            "gemm: leading dims"
+            c_end.is_some_and(|e| e <= c.len()),
+            "gemm: C too short (or ldc overflows)"
         );
     }
 }
@@ -203,6 +250,7 @@ impl Scalar for f32 {
                 portable(g, a, b, c);
             }
             Backend::Portable => portable(g, a, b, c),
+            #[cfg(feature = "bench-backends")]
             Backend::MatrixMultiply => {
                 let beta = if g.acc { 1.0 } else { 0.0 };
                 // SAFETY: strides and extents were checked by `check`.
@@ -225,6 +273,7 @@ impl Scalar for f32 {
                     )
                 }
             }
+            #[cfg(feature = "bench-backends")]
             Backend::Gemm => {
                 // SAFETY: strides and extents were checked by `check`.
                 unsafe {
@@ -251,7 +300,14 @@ impl Scalar for f32 {
                     )
                 }
             }
+            #[cfg(feature = "bench-backends")]
             Backend::Nalgebra => nalgebra_gemm(g, a, b, c),
+            #[cfg(not(feature = "bench-backends"))]
+            Backend::MatrixMultiply | Backend::Gemm | Backend::Nalgebra => panic!(
+                "gemm: backend {:?} is not compiled in (trainer feature `bench-backends`; \
+                 Config::validate refuses it)",
+                backend.name()
+            ),
         }
     }
 }
@@ -408,6 +464,7 @@ fn portable<T: Scalar>(g: &Gemm, a: &[T], b: &[T], c: &mut [T]) {
 /// dimension is ≤ 5, as for the 1- and 3-wide output layers — indexes past
 /// the view and corrupts memory.) For dimensions > 5 nalgebra delegates to
 /// `matrixmultiply`.
+#[cfg(feature = "bench-backends")]
 fn nalgebra_gemm(g: &Gemm, a: &[f32], b: &[f32], c: &mut [f32]) {
     use nalgebra::{Dyn, MatrixView, MatrixViewMut};
     let a_len = (g.m - 1) * g.rsa + (g.k - 1) * g.csa + 1;
@@ -736,6 +793,165 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Strides whose extent `(m−1)·rsa + (k−1)·csa` wraps around `usize`
+    /// used to pass the bounds check and let the unsafe kernels read far
+    /// outside A.
+    #[test]
+    fn wrapping_strides_are_refused() {
+        let a = [1.0f32; 4];
+        let b = [1.0f32; 4];
+        let half = 1usize << (usize::BITS - 1);
+        let cases = [
+            // 2·2^63 wraps to 0.
+            Gemm {
+                m: 3,
+                n: 1,
+                k: 1,
+                rsa: half,
+                csa: 1,
+                ldb: 1,
+                ldc: 1,
+                acc: false,
+            },
+            // (m−1)·rsa + (k−1)·csa wraps in the addition.
+            Gemm {
+                m: 2,
+                n: 1,
+                k: 2,
+                rsa: usize::MAX,
+                csa: 2,
+                ldb: 1,
+                ldc: 1,
+                acc: false,
+            },
+            // B: (k−1)·ldb + n wraps.
+            Gemm {
+                m: 1,
+                n: 1,
+                k: 2,
+                rsa: 1,
+                csa: 1,
+                ldb: usize::MAX,
+                ldc: 1,
+                acc: false,
+            },
+            // C: (m−1)·ldc wraps.
+            Gemm {
+                m: 3,
+                n: 1,
+                k: 1,
+                rsa: 1,
+                csa: 1,
+                ldb: 1,
+                ldc: half,
+                acc: false,
+            },
+            // A stride unused (m = 1) but not an isize: the library
+            // backends take strides as isize.
+            Gemm {
+                m: 1,
+                n: 1,
+                k: 1,
+                rsa: usize::MAX,
+                csa: 1,
+                ldb: 1,
+                ldc: 1,
+                acc: false,
+            },
+        ];
+        for g in cases {
+            for be in Backend::ALL {
+                let r = std::panic::catch_unwind(|| {
+                    let mut c = [0.0f32; 4];
+                    f32::gemm(be, &g, &a, &b, &mut c);
+                });
+                let msg = r.expect_err(&format!("{be:?} accepted {g:?}"));
+                let msg = msg
+                    .downcast_ref::<&str>()
+                    .copied()
+                    .map(str::to_owned)
+                    .or_else(|| msg.downcast_ref::<String>().cloned())
+                    .unwrap_or_default();
+                assert!(msg.starts_with("gemm: "), "{be:?} {g:?}: {msg}");
+            }
+            let r = std::panic::catch_unwind(|| {
+                let mut c = [0.0f64; 4];
+                f64::gemm(Backend::Portable, &g, &[1.0; 4], &[1.0; 4], &mut c);
+            });
+            assert!(r.is_err(), "f64 accepted {g:?}");
+        }
+    }
+
+    #[test]
+    fn exact_extents_are_accepted() {
+        // The last element of every operand is the last element of its slice.
+        let (m, n, k) = (3, 2, 4);
+        let a = vec![1.0f32; (m - 1) * 5 + (k - 1) + 1];
+        let b = vec![1.0f32; (k - 1) * 3 + n];
+        let mut c = vec![0.0f32; (m - 1) * 2 + n];
+        let g = Gemm {
+            m,
+            n,
+            k,
+            rsa: 5,
+            csa: 1,
+            ldb: 3,
+            ldc: 2,
+            acc: false,
+        };
+        for be in Backend::ALL {
+            f32::gemm(be, &g, &a, &b, &mut c);
+            assert!(c.iter().all(|&x| x == k as f32), "{be:?}: {c:?}");
+        }
+    }
+
+    #[test]
+    fn backend_names_are_stable() {
+        let names: Vec<&str> = Backend::EVERY.iter().map(|b| b.name()).collect();
+        assert_eq!(
+            names,
+            ["hand", "portable", "matrixmultiply", "gemm", "nalgebra"]
+        );
+        // config.json's names (serde kebab-case): stable, whatever `name` says.
+        let serialised: Vec<String> = Backend::EVERY
+            .iter()
+            .map(|b| {
+                serde_json::to_value(b)
+                    .unwrap()
+                    .as_str()
+                    .unwrap()
+                    .to_owned()
+            })
+            .collect();
+        assert_eq!(
+            serialised,
+            ["hand", "portable", "matrix-multiply", "gemm", "nalgebra"]
+        );
+        for b in Backend::EVERY {
+            assert_eq!(Backend::from_name(b.name()), Some(b));
+            let back: Backend = serde_json::from_value(b.name().into()).unwrap();
+            assert_eq!(back, b, "the command-line name parses as a config value");
+        }
+    }
+
+    #[cfg(not(feature = "bench-backends"))]
+    #[test]
+    fn a_backend_not_compiled_in_is_a_config_error() {
+        for b in [Backend::MatrixMultiply, Backend::Gemm, Backend::Nalgebra] {
+            assert!(!b.is_compiled());
+            let cfg = crate::Config {
+                backend: b,
+                ..crate::Config::default()
+            };
+            let err = cfg.validate().unwrap_err().to_string();
+            assert!(
+                err.contains(b.name()) && err.contains("bench-backends"),
+                "{err}"
+            );
+        }
+        assert!(Backend::Hand.is_compiled() && Backend::Portable.is_compiled());
     }
 
     #[test]
