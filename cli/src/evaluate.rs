@@ -13,7 +13,7 @@ use anyhow::{Context, Result};
 use rsddpg_eval::figures::{record_for_figures, scenario_figures};
 use rsddpg_eval::scenario::parse_override;
 use rsddpg_eval::summary::{print_summary, write_runs_csv, write_traces_csv};
-use rsddpg_eval::{fmu::evaluate, ControllerSource, FmuPlant, Scenario, ScenarioOptions};
+use rsddpg_eval::{fmu::evaluate, ControllerSource, Scenario, ScenarioOptions};
 
 use crate::fmu_path;
 
@@ -71,7 +71,7 @@ pub fn run(args: Args) -> Result<()> {
     let ctrl = ControllerSource::from_spec(&args.controller)
         .with_context(|| format!("loading controller {:?}", args.controller))?;
     let path = fmu_path::resolve(args.fmu.as_deref())?;
-    let fmu = FmuPlant::open_fmu(&path).with_context(|| format!("opening {}", path.display()))?;
+    let fmu = fmu_path::open(&path)?;
     let mut summaries = Vec::new();
     for sc in scenarios {
         let opts = ScenarioOptions {

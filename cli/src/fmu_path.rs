@@ -3,9 +3,10 @@
 //! The default is `target/fmu/QuadrotorAttitude.fmu` under the workspace (or
 //! the current directory). When it is missing and we are inside the rsddpg
 //! workspace, it is built with `cargo xtask fmu`; otherwise the error says
-//! how to build it.
+//! how to build it. [`open`] opens it with the tool's instance options.
 
 use anyhow::{bail, Context, Result};
+use rsddpg_harness::{Fmu, InstanceOptions};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -44,6 +45,20 @@ pub fn resolve(explicit: Option<&Path>) -> Result<PathBuf> {
         bail!("`cargo xtask fmu` failed; fix the build or pass --fmu PATH");
     }
     Ok(path)
+}
+
+/// Opens the .fmu at `path` with the command line's instance options:
+/// `RSDDPG_FMU_LOG=1` (any value but empty or `0`) echoes every message
+/// the FMU logs to stderr. (The harness library reads no environment
+/// variable; this is where the tool turns the option on.)
+pub fn open(path: &Path) -> Result<Fmu> {
+    let options = InstanceOptions {
+        echo_log: std::env::var_os("RSDDPG_FMU_LOG").is_some_and(|v| !v.is_empty() && v != "0"),
+        ..InstanceOptions::default()
+    };
+    Ok(Fmu::open(path)
+        .with_context(|| format!("opening {}", path.display()))?
+        .with_instance_options(options))
 }
 
 /// The rsddpg workspace root: the nearest ancestor of the current directory

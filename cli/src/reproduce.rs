@@ -20,7 +20,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use rsddpg_eval::pipeline::{evaluate_results, PipelineOptions};
 use rsddpg_eval::report::{write_report, ReportMeta, RUNS_DIR};
 use rsddpg_eval::sweep::SweepOptions;
@@ -229,7 +229,7 @@ pub fn run(args: Args) -> Result<()> {
         bail!("--jobs must be at least 1");
     }
     let path = fmu_path::resolve(args.fmu.as_deref())?;
-    let fmu = Fmu::open(&path).with_context(|| format!("opening {}", path.display()))?;
+    let fmu = fmu_path::open(&path)?;
     let mut notes = Vec::new();
 
     // 1. Training.

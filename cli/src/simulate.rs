@@ -12,7 +12,7 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use rsddpg_harness::{simulate, EnvSpec, Feedback, Fmu, InputTable, SimOptions};
+use rsddpg_harness::{simulate, EnvSpec, Feedback, InputTable, SimOptions};
 
 use crate::fmu_path;
 
@@ -80,7 +80,7 @@ pub fn run(args: Args) -> Result<()> {
         .map(InputTable::from_csv)
         .transpose()?;
     let path = fmu_path::resolve(args.fmu.as_deref())?;
-    let fmu = Fmu::open(&path)?;
+    let fmu = fmu_path::open(&path)?;
 
     let mut opts = SimOptions::from_default_experiment(&fmu);
     if let Some(t) = args.t_end {

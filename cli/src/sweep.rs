@@ -78,7 +78,7 @@ pub fn run(args: Args) -> Result<()> {
     let ctrl = ControllerSource::from_spec(&args.controller)
         .with_context(|| format!("loading controller {:?}", args.controller))?;
     let path = fmu_path::resolve(args.fmu.as_deref())?;
-    let fmu = FmuPlant::open_fmu(&path).with_context(|| format!("opening {}", path.display()))?;
+    let fmu = fmu_path::open(&path)?;
     let start = Instant::now();
     let points = run_sweep(
         &opts,

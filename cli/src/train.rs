@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use rsddpg_harness::{EnvSpec, Fmu, FmuEnv};
+use rsddpg_harness::{EnvSpec, FmuEnv};
 use rsddpg_trainer::{Config, Progress, RunSummary, TrainOptions};
 
 use crate::fmu_path;
@@ -52,7 +52,7 @@ static INTERRUPTS: AtomicUsize = AtomicUsize::new(0);
 /// Opens the FMU as SPEC §2's environment.
 pub fn open_env(fmu: Option<&Path>) -> Result<FmuEnv> {
     let path = fmu_path::resolve(fmu)?;
-    let fmu = Fmu::open(&path).with_context(|| format!("opening {}", path.display()))?;
+    let fmu = fmu_path::open(&path)?;
     FmuEnv::new(&fmu, EnvSpec::quadrotor())
         .with_context(|| format!("instantiating {}", path.display()))
 }

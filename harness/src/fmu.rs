@@ -12,6 +12,7 @@ use std::sync::Arc;
 
 use crate::error::{Error, Result};
 use crate::ffi::Api;
+use crate::instance::InstanceOptions;
 use crate::model_description::ModelDescription;
 
 /// The binaries/ folder of this platform (FMI 2.0 §2.3).
@@ -53,6 +54,8 @@ pub(crate) struct FmuInner {
 #[derive(Clone)]
 pub struct Fmu {
     pub(crate) inner: Arc<FmuInner>,
+    /// What [`Instance::new`](crate::Instance::new) instantiates with.
+    options: InstanceOptions,
 }
 
 impl std::fmt::Debug for Fmu {
@@ -154,7 +157,22 @@ impl Fmu {
                 extracted,
                 _dir: dir,
             }),
+            options: InstanceOptions::default(),
         })
+    }
+
+    /// This handle with `options` for every [`Instance::new`](crate::Instance::new)
+    /// made from it (and so every [`FmuEnv`](crate::FmuEnv) and
+    /// [`simulate`](crate::simulate()) run): e.g. a command-line tool turns on
+    /// `echo_log` once, where it opens the FMU.
+    pub fn with_instance_options(mut self, options: InstanceOptions) -> Self {
+        self.options = options;
+        self
+    }
+
+    /// The options [`Instance::new`](crate::Instance::new) uses.
+    pub fn instance_options(&self) -> InstanceOptions {
+        self.options
     }
 
     /// The parsed model description.

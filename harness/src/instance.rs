@@ -16,8 +16,11 @@ use crate::fmu::Fmu;
 use crate::logger::{LogEnv, LogMessage, LogMessages};
 use crate::model_description::{ScalarVariable, Value, VarType};
 
-/// Options for fmi2Instantiate (both false by default).
-#[derive(Debug, Clone, Copy, Default)]
+/// Options for fmi2Instantiate and the importer's side of the instance
+/// (all false by default). [`Instance::new`] takes them from the [`Fmu`]
+/// handle ([`Fmu::with_instance_options`]), so a tool sets them once where
+/// it opens the FMU.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct InstanceOptions {
     /// `visible`: false (no GUI; batch simulation).
     pub visible: bool,
@@ -25,9 +28,12 @@ pub struct InstanceOptions {
     /// through the logger (the status categories), which is what
     /// [`Error::Call`] attaches; loggingOn adds debug categories (every call,
     /// every event), which costs time on every step. Messages go to a
-    /// bounded per-instance buffer, not to the terminal (set
-    /// `RSDDPG_FMU_LOG=1` to echo them).
+    /// bounded per-instance buffer, not to the terminal (see `echo_log`).
     pub logging_on: bool,
+    /// Also print every message the FMU logs to stderr as it arrives
+    /// (`rsddpg` sets it from `RSDDPG_FMU_LOG=1`; the library reads no
+    /// environment variable).
+    pub echo_log: bool,
 }
 
 /// A saved FMU state (fmi2GetFMUstate). Belongs to the instance that made
@@ -75,9 +81,10 @@ impl std::fmt::Debug for Instance {
 }
 
 impl Instance {
-    /// fmi2Instantiate as Co-Simulation with default options.
+    /// fmi2Instantiate as Co-Simulation with the options of the `fmu`
+    /// handle ([`Fmu::instance_options`]; default: all off).
     pub fn new(fmu: &Fmu, name: &str) -> Result<Self> {
-        Self::with_options(fmu, name, InstanceOptions::default())
+        Self::with_options(fmu, name, fmu.instance_options())
     }
 
     /// fmi2Instantiate as Co-Simulation.
@@ -89,7 +96,7 @@ impl Instance {
             .map_err(|_| Error::InvalidArgument("the GUID contains NUL".into()))?;
         let resources = CString::new(fmu.inner.resource_uri.as_str())
             .map_err(|_| Error::InvalidArgument("the resource path contains NUL".into()))?;
-        let log = LogEnv::new();
+        let log = LogEnv::new(options.echo_log);
         let callbacks = Box::new(Fmi2CallbackFunctions {
             logger: Some(ffi::rsddpg_harness_logger),
             allocate_memory: Some(ffi::rsddpg_harness_calloc),

@@ -61,7 +61,8 @@ impl fmt::Display for LogMessages {
 #[derive(Debug, Default)]
 pub struct LogBuffer {
     messages: Mutex<VecDeque<LogMessage>>,
-    /// Echo every message to stderr as it arrives (env `RSDDPG_FMU_LOG=1`).
+    /// Echo every message to stderr as it arrives
+    /// ([`InstanceOptions::echo_log`](crate::InstanceOptions::echo_log)).
     echo: bool,
 }
 
@@ -93,9 +94,9 @@ pub struct LogEnv {
 }
 
 impl LogEnv {
-    /// A boxed environment whose `ctx` points at its own buffer.
-    pub fn new() -> Box<Self> {
-        let echo = std::env::var_os("RSDDPG_FMU_LOG").is_some_and(|v| v != "0" && !v.is_empty());
+    /// A boxed environment whose `ctx` points at its own buffer; `echo`
+    /// also prints every message to stderr as it arrives.
+    pub fn new(echo: bool) -> Box<Self> {
         let mut env = Box::new(LogEnv {
             sink,
             ctx: std::ptr::null_mut(),
@@ -154,7 +155,7 @@ mod tests {
 
     #[test]
     fn variadic_message_is_formatted_by_the_shim() {
-        let env = LogEnv::new();
+        let env = LogEnv::new(false);
         let p = &*env as *const LogEnv as *mut c_void;
         // SAFETY: p is a live LogEnv.
         unsafe { crate::ffi::rsddpg_harness_logger_selftest(p) };
@@ -169,7 +170,7 @@ mod tests {
 
     #[test]
     fn long_messages_are_not_truncated() {
-        let env = LogEnv::new();
+        let env = LogEnv::new(false);
         let p = &*env as *const LogEnv as *mut c_void;
         let long = "x".repeat(5000);
         let c = std::ffi::CString::new(long.clone()).unwrap();
