@@ -176,6 +176,14 @@ pub struct Config {
     pub k_eta: f64,
     /// Exponential reward: rate decay, s/rad.
     pub k_omega: f64,
+    /// Exponential reward: weight of the narrow precision term
+    /// w_p·exp(−k_p‖η‖) added to it (0 = off, the SPEC reward).
+    #[serde(default)]
+    pub w_prec: f64,
+    /// Exponential reward: decay of the precision term, 1/rad (57.3 = a
+    /// width of 1°).
+    #[serde(default = "default_k_prec")]
+    pub k_prec: f64,
     /// Quadratic penalty: angle weight, 1/rad².
     pub q_eta: f64,
     /// Quadratic penalty: rate weight, s²/rad².
@@ -210,6 +218,19 @@ pub struct Config {
     pub warmup_steps: usize,
     /// Exploration noise σ (action units), clipped to [−1, 1] after adding.
     pub exploration_noise: f64,
+    /// With a value, σ decays linearly from `exploration_noise` at episode
+    /// 0 to this at episode `noise_decay_episodes` and stays there (None =
+    /// constant σ).
+    #[serde(default)]
+    pub exploration_noise_final: Option<f64>,
+    /// Episodes of the exploration-noise decay.
+    #[serde(default = "default_noise_decay_episodes")]
+    pub noise_decay_episodes: usize,
+    /// n of the n-step TD target Σ_{i<n} γ^i r_{t+i} + γ^n Q′(s_{t+n}, ·)
+    /// (1 = the one-step target; at an episode's time limit the tail
+    /// transitions bootstrap from its last state).
+    #[serde(default = "default_n_step")]
+    pub n_step: usize,
     /// The actor's output layer is initialised U(±actor_out_init).
     pub actor_out_init: f64,
     /// How the actor is made exact at the setpoint ([`crate::actor`]):
@@ -261,6 +282,8 @@ impl Default for Config {
             w_omega: 1.0,
             k_eta: 5.0,
             k_omega: 1.0,
+            w_prec: 0.0,
+            k_prec: default_k_prec(),
             q_eta: 10.0,
             q_omega: 1.0,
             grad_clip: Some(1.0),
@@ -277,6 +300,9 @@ impl Default for Config {
             buffer_size: 1_000_000,
             warmup_steps: 1000,
             exploration_noise: 0.1,
+            exploration_noise_final: None,
+            noise_decay_episodes: default_noise_decay_episodes(),
+            n_step: 1,
             actor_out_init: 3e-3,
             actor_zero: ZeroForm::Subtract,
             eval_every: 10,
@@ -290,6 +316,18 @@ impl Default for Config {
             backend: Backend::Hand,
         }
     }
+}
+
+fn default_k_prec() -> f64 {
+    1.0 / DEG
+}
+
+fn default_noise_decay_episodes() -> usize {
+    300
+}
+
+fn default_n_step() -> usize {
+    1
 }
 
 /// What a config.json without `actor_zero` meant: no correction.
@@ -382,6 +420,14 @@ impl Config {
                 self.batch_size, self.buffer_size
             ));
         }
+        if self.n_step == 0 {
+            return bad("n_step must be ≥ 1".into());
+        }
+        if let Some(f) = self.exploration_noise_final {
+            if !(f.is_finite() && f >= 0.0) {
+                return bad(format!("exploration_noise_final must be ≥ 0, found {f}"));
+            }
+        }
         if self.eval_every == 0 {
             return bad("eval_every must be ≥ 1".into());
         }
@@ -427,6 +473,8 @@ impl Config {
             self.w_omega,
             self.k_eta,
             self.k_omega,
+            self.w_prec,
+            self.k_prec,
             self.q_eta,
             self.q_omega,
             self.actor_out_init,
@@ -455,6 +503,22 @@ impl Config {
             ));
         }
         Ok(())
+    }
+
+    /// Exploration σ for episode `k` (0-based): `exploration_noise`, or the
+    /// linear decay to `exploration_noise_final`.
+    pub fn noise(&self, k: usize) -> f64 {
+        match self.exploration_noise_final {
+            None => self.exploration_noise,
+            Some(f) => {
+                let t = if self.noise_decay_episodes == 0 {
+                    1.0
+                } else {
+                    (k as f64 / self.noise_decay_episodes as f64).min(1.0)
+                };
+                self.exploration_noise * (1.0 - t) + f * t
+            }
+        }
     }
 
     /// Curriculum factor λ for episode `k` (0-based):
@@ -570,6 +634,46 @@ mod tests {
         assert_eq!(c.lambda(200), 1.0);
         assert_eq!(c.lambda(299), 1.0);
         assert_eq!(Preset::Ddpg.config().lambda(0), 1.0);
+    }
+
+    #[test]
+    fn noise_decays_linearly_to_its_final_value() {
+        let c = Config::default();
+        assert_eq!((c.noise(0), c.noise(299)), (0.1, 0.1));
+        let d = Config {
+            exploration_noise_final: Some(0.02),
+            noise_decay_episodes: 100,
+            ..Config::default()
+        };
+        assert_eq!(d.noise(0), 0.1);
+        assert!((d.noise(50) - 0.06).abs() < 1e-15);
+        assert_eq!((d.noise(100), d.noise(250)), (0.02, 0.02));
+    }
+
+    #[test]
+    fn a_config_json_from_before_the_new_keys_reads_as_it_meant() {
+        let mut v = serde_json::to_value(Config::default()).unwrap();
+        let m = v.as_object_mut().unwrap();
+        for k in [
+            "actor_zero",
+            "select_on",
+            "w_prec",
+            "k_prec",
+            "exploration_noise_final",
+            "noise_decay_episodes",
+            "n_step",
+        ] {
+            m.remove(k);
+        }
+        let c: Config = serde_json::from_value(v).unwrap();
+        assert_eq!(
+            (c.actor_zero, c.select_on),
+            (ZeroForm::None, SelectOn::Return)
+        );
+        assert_eq!(
+            (c.w_prec, c.n_step, c.exploration_noise_final),
+            (0.0, 1, None)
+        );
     }
 
     #[test]

@@ -23,14 +23,19 @@ pub fn angle_error(obs: &[f64]) -> f64 {
 }
 
 /// The reward for arriving at observation `obs` (SPEC §2):
-/// exponential w_η·exp(−k_η‖η‖) + w_ω·exp(−k_ω‖ω‖), or quadratic
-/// −(q_η‖η‖² + q_ω‖ω‖²).
+/// exponential w_η·exp(−k_η‖η‖) + w_ω·exp(−k_ω‖ω‖) (+ w_p·exp(−k_p‖η‖),
+/// the optional precision term), or quadratic −(q_η‖η‖² + q_ω‖ω‖²).
 #[inline]
 pub fn reward(cfg: &Config, obs: &[f64]) -> f64 {
     let (e, w) = error_norms(obs);
     match cfg.reward {
         RewardKind::Exponential => {
-            cfg.w_eta * (-cfg.k_eta * e).exp() + cfg.w_omega * (-cfg.k_omega * w).exp()
+            let r = cfg.w_eta * (-cfg.k_eta * e).exp() + cfg.w_omega * (-cfg.k_omega * w).exp();
+            if cfg.w_prec > 0.0 {
+                r + cfg.w_prec * (-cfg.k_prec * e).exp()
+            } else {
+                r
+            }
         }
         RewardKind::Quadratic => -(cfg.q_eta * e * e + cfg.q_omega * w * w),
     }
@@ -122,6 +127,25 @@ mod tests {
         let q = Preset::Td3.config();
         assert_eq!(reward(&q, &[0.0; 6]), 0.0);
         assert!((reward(&q, &[0.1, 0.0, 0.0, 0.0, 0.5, 0.0]) + (0.1 + 0.25)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn precision_term_adds_a_narrow_peak_at_zero() {
+        let c = Config {
+            w_prec: 0.5,
+            k_prec: 60.0,
+            ..Preset::RsDdpg.config()
+        };
+        assert_eq!(reward(&c, &[0.0; 6]), 2.5);
+        let r = reward(&c, &[0.01, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        let want = (-0.05f64).exp() + 1.0 + 0.5 * (-0.6f64).exp();
+        assert!((r - want).abs() < 1e-12);
+        // The quadratic penalty (baselines, no-exp ablation) ignores it.
+        let q = Config {
+            w_prec: 0.5,
+            ..Preset::Td3.config()
+        };
+        assert_eq!(reward(&q, &[0.0; 6]), 0.0);
     }
 
     #[test]

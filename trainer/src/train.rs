@@ -7,10 +7,13 @@
 //!    environment RNG; `env.reset(x₀)`.
 //! 2. **Act.** For `episode_steps` steps: during the first `warmup_steps`
 //!    steps of the run a ~ U(−1, 1)ᵐ, afterwards a = clip(π(s) + N(0, σ²),
-//!    −1, 1) with π through the controller crate's single-sample forward.
+//!    −1, 1) with π through the controller crate's single-sample forward
+//!    and σ = [`Config::noise`]`(k)`.
 //! 3. **Step and store.** `env.step(a)`; r = reward(s′) (SPEC §2); store
 //!    (s, a, r, s′, done = false): an episode only ends at its time limit,
-//!    a truncation, so the target bootstraps there.
+//!    a truncation, so the target bootstraps there. With `n_step` > 1 the
+//!    steps go through [`NStep`], which stores n-step transitions and, at
+//!    the episode's end, the shorter tail ones.
 //! 4. **Learn.** From the `warmup_steps`-th step on, one [`Agent::update`]
 //!    per environment step (critic every step, actor and targets every
 //!    `policy_delay`-th). A non-finite loss stops the run with
@@ -35,7 +38,7 @@ use crate::agent::{Agent, AgentParams};
 use crate::checkpoint::{atomic_write, Checkpoint};
 use crate::config::{Config, SelectOn};
 use crate::evaluate::{eval_states, evaluate, is_better, selection_reason, EvalResult};
-use crate::replay::ReplayBuffer;
+use crate::replay::{NStep, ReplayBuffer};
 use crate::task::{clip_unit, reward, scale_obs};
 use crate::TrainError;
 use rand::{Rng, SeedableRng};
@@ -201,7 +204,7 @@ impl State {
         let a = &self.agent;
         let (pos, rb) = self.replay.parts();
         let header = serde_json::json!({
-            "format": "rsddpg-checkpoint/1",
+            "format": CHECKPOINT_FORMAT,
             "config": self.cfg,
             "obs_dim": a.p.obs_dim,
             "act_dim": a.p.act_dim,
@@ -239,7 +242,7 @@ impl State {
             "replay_act",
             "replay_rew",
             "replay_next_obs",
-            "replay_done",
+            "replay_boot",
         ]
         .into_iter()
         .zip(rb)
@@ -335,7 +338,7 @@ impl State {
             ck.take("replay_act")?,
             ck.take("replay_rew")?,
             ck.take("replay_next_obs")?,
-            ck.take("replay_done")?,
+            replay_boot(&mut ck, &h)?,
         ];
         st.replay = ReplayBuffer::from_parts(cap, od, ad, pos, parts)
             .ok_or_else(|| bad("inconsistent replay buffer"))?;
@@ -362,6 +365,24 @@ impl State {
             final_eval: self.last_eval.clone(),
             stopped,
         }
+    }
+}
+
+/// The checkpoint header's format tag. `/2` stores the replay's bootstrap
+/// factors (`replay_boot`); `/1` stored terminal flags (`replay_done`).
+const CHECKPOINT_FORMAT: &str = "rsddpg-checkpoint/2";
+
+/// The replay's bootstrap factors from a `/2` checkpoint, or converted from
+/// a `/1` checkpoint's terminal flags (boot = 1 − done).
+fn replay_boot(ck: &mut Checkpoint, header: &serde_json::Value) -> Result<Vec<f32>, TrainError> {
+    if header.get("format").and_then(|f| f.as_str()) == Some("rsddpg-checkpoint/1") {
+        Ok(ck
+            .take("replay_done")?
+            .into_iter()
+            .map(|d| 1.0 - d)
+            .collect())
+    } else {
+        ck.take("replay_boot")
     }
 }
 
@@ -496,11 +517,13 @@ fn run<E: Env>(
     let (mut x, mut x2) = (vec![0.0f32; od], vec![0.0f32; od]);
     let mut a = vec![0.0f32; ad];
     let mut u = vec![0.0f64; ad];
+    let mut nstep = NStep::new(cfg.n_step, cfg.gamma, od, ad);
     let mut stopped = false;
     while st.episode < cfg.episodes {
         // 1. Start.
         let k = st.episode;
         let lambda = cfg.lambda(k);
+        let sigma = cfg.noise(k);
         for (xi, c) in x0.iter_mut().zip(&cfg.obs_scale) {
             *xi = lambda * c * st.rng_env.gen_range(-1.0..1.0);
         }
@@ -518,7 +541,7 @@ fn run<E: Env>(
                 st.agent.act(&x, &mut abuf, &mut a);
                 for ai in a.iter_mut() {
                     let e: f64 = st.rng_env.sample(StandardNormal);
-                    *ai = clip_unit(f64::from(*ai) + cfg.exploration_noise * e) as f32;
+                    *ai = clip_unit(f64::from(*ai) + sigma * e) as f32;
                 }
             }
             for (ui, ai) in u.iter_mut().zip(&a) {
@@ -529,7 +552,7 @@ fn run<E: Env>(
             let r = reward(&cfg, &obs);
             ret += r;
             scale_obs(&obs, &cfg.obs_scale, &mut x2);
-            st.replay.push(&x, &a, r as f32, &x2, false);
+            nstep.push(&x, &a, r as f32, &x2, &mut st.replay);
             st.total_steps += 1;
             // 4. Learn.
             if st.total_steps >= cfg.warmup_steps as u64 && st.replay.len() >= cfg.batch_size {
@@ -555,6 +578,9 @@ fn run<E: Env>(
             }
             std::mem::swap(&mut x, &mut x2);
         }
+        // The time limit: the pending n-step tail bootstraps from the last
+        // state (x, after the swap).
+        nstep.flush(&x, &mut st.replay);
         st.episode += 1;
         // 5. Evaluate.
         let evaluated = st.episode.is_multiple_of(cfg.eval_every) || st.episode == cfg.episodes;
