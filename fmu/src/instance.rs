@@ -388,17 +388,26 @@ impl Instance {
         }
     }
 
-    fn set_values(&mut self, fname: &str, vrs: &[u32], values: &[Value], ty: VarType) -> FmiResult {
+    /// Writes `values` (converted by `value`) to `vrs`: all or nothing.
+    /// Allocation-free unless call logging is on or the write is refused
+    /// (the importer's hot loop sets inputs every step).
+    fn set_values<T: Copy + std::fmt::Debug>(
+        &mut self,
+        fname: &str,
+        vrs: &[u32],
+        values: &[T],
+        ty: VarType,
+        value: fn(T) -> Value,
+    ) -> FmiResult {
         self.require(fname, SET_STATES)?;
         if self.logs_calls() {
             self.log_call(&format!("{fname}(vr={vrs:?}, value={values:?})"));
         }
         // Validate everything first: all-or-nothing.
-        let mut vars = Vec::with_capacity(vrs.len());
-        for (&vr, &value) in vrs.iter().zip(values) {
+        for (&vr, &v) in vrs.iter().zip(values) {
             let var = Self::lookup(fname, vr, ty)?;
             self.check_writable(fname, var)?;
-            let x = match value {
+            let x = match value(v) {
                 Value::Real(x) => x,
                 Value::Integer(n) => f64::from(n),
             };
@@ -413,11 +422,12 @@ impl Instance {
                     return refuse(format!("{fname}: {e}; not stored"));
                 }
             }
-            vars.push(var);
         }
         let backup = (self.params, self.model.clone());
-        for (var, &value) in vars.into_iter().zip(values) {
-            if let Err(e) = self.store(var, value) {
+        for (&vr, &v) in vrs.iter().zip(values) {
+            // Looked up (and checked) in the loop above.
+            let var = Self::lookup(fname, vr, ty)?;
+            if let Err(e) = self.store(var, value(v)) {
                 (self.params, self.model) = backup;
                 return refuse(format!("{fname}: {e}; nothing stored"));
             }
@@ -427,14 +437,18 @@ impl Instance {
 
     /// fmi2SetReal.
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> FmiResult {
-        let v: Vec<Value> = values.iter().map(|&x| Value::Real(x)).collect();
-        self.set_values("fmi2SetReal", vrs, &v, VarType::Real)
+        self.set_values("fmi2SetReal", vrs, values, VarType::Real, Value::Real)
     }
 
     /// fmi2SetInteger.
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> FmiResult {
-        let v: Vec<Value> = values.iter().map(|&x| Value::Integer(x)).collect();
-        self.set_values("fmi2SetInteger", vrs, &v, VarType::Integer)
+        self.set_values(
+            "fmi2SetInteger",
+            vrs,
+            values,
+            VarType::Integer,
+            Value::Integer,
+        )
     }
 
     /// fmi2GetReal: fills `out` (same length as `vrs`) or nothing.
