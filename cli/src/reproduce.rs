@@ -1,11 +1,14 @@
 //! `rsddpg reproduce`: the whole study into one results folder.
 //!
-//! 1. **Train** every selected preset × seed into `OUT/runs/<preset>/seed<k>/`,
-//!    `--jobs` runs side by side (one FMU instance each). A run with a
-//!    complete `summary.json` is skipped (whatever `--episodes` says), one
-//!    with a checkpoint is resumed, one with only a `policy.json` is taken
-//!    as it is; so an interrupted reproduce continues where it stopped.
-//!    `--skip-train` skips this step.
+//! 1. **Train**: reproduce is a predefined study (`crate::study`): the
+//!    selected presets × seeds, planned into `OUT/plan.json` (one job per
+//!    run, `OUT/runs/<preset>/seed<k>/`) and run by the study runner,
+//!    `--jobs` at a time. A complete run is skipped, one with a checkpoint
+//!    resumed, a folder whose config differs from the plan refused (never
+//!    overwritten); so an interrupted reproduce continues where it stopped.
+//!    `--plan-only` writes the plan and stops, for any other runner (a Slurm
+//!    array, Ray: `rsddpg study run OUT --index I`); `--skip-train` skips
+//!    this step.
 //! 2. **Evaluate** every run's selected policy and the pd and cascade
 //!    baselines on every scenario, select the best rs-ddpg policy, draw the
 //!    figures, run the inertia sweeps ([`rsddpg_eval::pipeline`]).
@@ -15,20 +18,18 @@
 //! Ctrl-C stops the training runs at the end of their current episode (with
 //! a checkpoint), then exits; run the same command again to continue.
 
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Result};
 use rsddpg_eval::pipeline::{evaluate_results, PipelineOptions};
-use rsddpg_eval::report::{write_report, ReportMeta, RUNS_DIR};
+use rsddpg_eval::report::{write_report, ReportMeta};
 use rsddpg_eval::sweep::SweepOptions;
-use rsddpg_harness::{EnvSpec, Fmu, FmuEnv};
-use rsddpg_trainer::train::files;
-use rsddpg_trainer::{resume, train, Config, Preset, Progress, RunSummary, TrainOptions};
+use rsddpg_trainer::Preset;
 
 use crate::fmu_path;
+use crate::study::plan::{self as study_plan, StudyFile, Variant};
+use crate::study::run as study_run;
 use crate::sweep::parse_list;
 
 /// Arguments of `rsddpg reproduce`.
@@ -57,6 +58,11 @@ pub struct Args {
     /// figures and the report.
     #[arg(long)]
     pub skip_train: bool,
+    /// Only write OUT/plan.json (the presets × seeds study) and stop: run it
+    /// with `rsddpg study run OUT --jobs N` or `--index I` (Slurm, Ray), then
+    /// `rsddpg reproduce --skip-train`.
+    #[arg(long, conflicts_with = "skip_train")]
+    pub plan_only: bool,
     /// Monte Carlo runs per policy.
     #[arg(long, default_value_t = 1000)]
     pub mc_runs: usize,
@@ -77,21 +83,6 @@ pub struct Args {
     pub fmu: Option<PathBuf>,
 }
 
-/// What happened to one training run.
-#[derive(Debug)]
-enum Outcome {
-    Skipped,
-    Trained,
-    Stopped,
-    Failed(String),
-}
-
-struct Job {
-    preset: String,
-    seed: u64,
-    dir: PathBuf,
-}
-
 fn presets(list: Option<&str>) -> Result<Vec<String>> {
     match list {
         None => Ok(Preset::ALL.iter().map(|p| p.name().to_owned()).collect()),
@@ -104,97 +95,45 @@ fn presets(list: Option<&str>) -> Result<Vec<String>> {
     }
 }
 
-/// Whether the run in `dir` finished (a summary that was not a stop).
-fn finished(dir: &Path) -> bool {
-    std::fs::read_to_string(dir.join(files::SUMMARY))
-        .ok()
-        .and_then(|t| serde_json::from_str::<RunSummary>(&t).ok())
-        .is_some_and(|s| !s.stopped)
+/// A `--set` value as JSON, as `Config::resolve` reads it (JSON when it
+/// parses, else a string).
+fn set_value(raw: &str) -> serde_json::Value {
+    serde_json::from_str(raw.trim())
+        .unwrap_or_else(|_| serde_json::Value::String(raw.trim().to_owned()))
 }
 
-fn train_one(job: &Job, args: &Args, fmu: &Fmu, stop: &AtomicBool, log: &Mutex<()>) -> Outcome {
-    let tag = format!("{} seed{}", job.preset, job.seed);
-    let say = |msg: &str| {
-        let _g = log.lock();
-        eprintln!("[{tag}] {msg}");
-    };
-    if finished(&job.dir) {
-        say("already trained: skipped");
-        return Outcome::Skipped;
+/// The reproduce study: every selected preset (a variant named for it) ×
+/// seeds 0 … N−1, with the common `--set` overrides.
+pub fn study(args: &Args, presets: &[String]) -> Result<StudyFile> {
+    let mut set = serde_json::Map::new();
+    for s in &args.set {
+        let Some((k, v)) = s.split_once('=') else {
+            bail!("--set {s:?}: expected KEY=VALUE");
+        };
+        set.insert(k.trim().to_owned(), set_value(v));
     }
-    if job.dir.join(files::POLICY).is_file() && !job.dir.join(files::CHECKPOINT).is_file() {
-        // A policy without a checkpoint cannot be resumed, and training anew
-        // would overwrite it: take it as it is.
-        say("has a policy.json but no checkpoint: taken as it is");
-        return Outcome::Skipped;
-    }
-    let mut env = match FmuEnv::new(fmu, EnvSpec::quadrotor()) {
-        Ok(e) => e,
-        Err(e) => return Outcome::Failed(format!("instantiating the FMU: {e}")),
-    };
-    let start = Instant::now();
-    let mut hook = |p: &Progress<'_>| {
-        if let Some(e) = p.eval {
-            let best = p.best.map_or(String::new(), |(ep, b)| {
-                format!(", best {:.1} after episode {ep}", b.mean_return)
-            });
-            say(&format!(
-                "episode {}/{}: eval return {:.1}, success {:.0} %, median t_s {}{best} ({:.0} s)",
-                p.episode,
-                p.episodes,
-                e.mean_return,
-                100.0 * e.success,
-                if e.median_settling_time.is_finite() {
-                    format!("{:.2} s", e.median_settling_time)
-                } else {
-                    "never".into()
-                },
-                start.elapsed().as_secs_f64()
-            ));
-        }
-    };
-    let opts = TrainOptions {
-        stop: Some(stop),
-        progress: Some(&mut hook),
-    };
-    let result = if job.dir.join(files::CHECKPOINT).is_file() {
-        say("resuming from its checkpoint");
-        resume(&job.dir, &mut env, opts)
-    } else {
-        let mut sets = vec![
-            format!("episodes={}", args.episodes),
-            format!("seed={}", job.seed),
-        ];
-        sets.extend(args.set.iter().cloned());
-        match Config::resolve(Some(&job.preset), None, &sets) {
-            Ok(cfg) => {
-                say(&format!("training {} episodes", cfg.episodes));
-                train(&cfg, &mut env, &job.dir, opts)
-            }
-            Err(e) => return Outcome::Failed(e.to_string()),
-        }
-    };
-    match result {
-        Ok(s) if s.stopped => {
-            say("stopped (checkpoint written; run again to continue)");
-            Outcome::Stopped
-        }
-        Ok(s) => {
-            say(&format!(
-                "done: {} episodes, best eval return {} ({:.0} s)",
-                s.episodes,
-                s.best_eval
-                    .as_ref()
-                    .map_or("—".into(), |e| format!("{:.1}", e.mean_return)),
-                start.elapsed().as_secs_f64()
-            ));
-            Outcome::Trained
-        }
-        Err(e) => {
-            say(&format!("FAILED: {e}"));
-            Outcome::Failed(e.to_string())
-        }
-    }
+    Ok(StudyFile {
+        name: "reproduce".into(),
+        description: "Every preset × seed of `rsddpg reproduce`.".into(),
+        preset: "rs-ddpg".into(),
+        set,
+        episodes: Some(args.episodes),
+        seeds: (0..args.seeds).collect(),
+        variants: presets
+            .iter()
+            .map(|p| Variant {
+                name: p.clone(),
+                description: String::new(),
+                preset: Some(p.clone()),
+                set: serde_json::Map::new(),
+                runs: None,
+            })
+            .collect(),
+        evaluation: study_plan::Evaluation {
+            mc_runs: args.mc_runs.max(1),
+            mc_seed: args.eval_seed,
+        },
+    })
 }
 
 fn git(args: &[&str]) -> Option<String> {
@@ -232,77 +171,63 @@ pub fn run(args: Args) -> Result<()> {
     let fmu = fmu_path::open(&path)?;
     let mut notes = Vec::new();
 
-    // 1. Training.
+    // 1. Training: the reproduce study, planned into OUT/plan.json (not
+    // with --skip-train: a plan made earlier for another runner stays).
     if args.skip_train {
         notes.push("Training skipped (`--skip-train`): the runs found under `runs/` were evaluated as they are.".into());
     } else {
-        let out = &args.out;
-        // Seed-major order: a reproduce stopped part-way has every preset at
-        // the same number of seeds.
-        let jobs: Vec<Job> = (0..args.seeds)
-            .flat_map(|seed| {
-                presets.iter().map(move |p| Job {
-                    preset: p.clone(),
-                    seed,
-                    dir: out.join(RUNS_DIR).join(p).join(format!("seed{seed}")),
-                })
-            })
-            .collect();
+        std::fs::create_dir_all(&args.out)
+            .map_err(|e| anyhow::anyhow!("creating {}: {e}", args.out.display()))?;
+        let plan = study_plan::resolve(&study(&args, &presets)?, &args.out, &args.out)?;
+        let plan_file = plan.write(&args.out)?;
+        if args.plan_only {
+            eprintln!(
+                "reproduce: {} jobs ({} presets × {} seeds, {} episodes) -> {}",
+                plan.jobs.len(),
+                presets.len(),
+                args.seeds,
+                args.episodes,
+                plan_file.display()
+            );
+            eprintln!(
+                "run them with `rsddpg study run {dir} --jobs N` or `--index I` (I = 0..{}), then `rsddpg reproduce --skip-train --out {dir}`",
+                plan.jobs.len().saturating_sub(1),
+                dir = args.out.display()
+            );
+            return Ok(());
+        }
         eprintln!(
             "reproduce: {} training runs ({} presets × {} seeds, {} episodes), {} at a time",
-            jobs.len(),
+            plan.jobs.len(),
             presets.len(),
             args.seeds,
             args.episodes,
             args.jobs
         );
-        static STOP: AtomicBool = AtomicBool::new(false);
-        if ctrlc::set_handler(|| {
-            eprintln!("\nstopping after the current episodes (checkpoints are written) ...");
-            STOP.store(true, Ordering::SeqCst);
-        })
-        .is_err()
-        {
-            eprintln!(
-                "warning: no Ctrl-C handler; an interrupted run resumes from its last checkpoint"
-            );
-        }
-        let next = AtomicUsize::new(0);
-        let log = Mutex::new(());
-        let outcomes: Mutex<Vec<(usize, Outcome)>> = Mutex::new(Vec::new());
-        std::thread::scope(|s| {
-            for _ in 0..args.jobs.min(jobs.len()) {
-                s.spawn(|| loop {
-                    if STOP.load(Ordering::SeqCst) {
-                        break;
-                    }
-                    let i = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(job) = jobs.get(i) else { break };
-                    let o = train_one(job, &args, &fmu, &STOP, &log);
-                    if let Ok(mut v) = outcomes.lock() {
-                        v.push((i, o));
-                    }
-                });
-            }
-        });
-        let mut outcomes = outcomes.into_inner().unwrap_or_default();
-        outcomes.sort_by_key(|(i, _)| *i);
-        let count = |f: fn(&Outcome) -> bool| outcomes.iter().filter(|(_, o)| f(o)).count();
-        let (trained, skipped, stopped) = (
-            count(|o| matches!(o, Outcome::Trained)),
-            count(|o| matches!(o, Outcome::Skipped)),
-            count(|o| matches!(o, Outcome::Stopped)),
+        study_run::install_stop_handler();
+        let dir = args
+            .out
+            .canonicalize()
+            .map_err(|e| anyhow::anyhow!("{}: {e}", args.out.display()))?;
+        let fmu_abs = path
+            .canonicalize()
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let o = study_run::run_local(&dir, &plan, &fmu_abs, args.jobs, false)?;
+        eprintln!(
+            "training: {} trained, {} already done, {} failed",
+            o.run - o.failed.len(),
+            o.complete,
+            o.failed.len()
         );
-        eprintln!("training: {trained} trained, {skipped} already done, {stopped} stopped");
-        for (i, o) in &outcomes {
-            if let Outcome::Failed(e) = o {
-                let j = &jobs[*i];
-                eprintln!("training FAILED: {} seed{}: {e}", j.preset, j.seed);
-                notes.push(format!("Training of `{}` seed{} failed: {e} (its last selected policy, if any, is evaluated).", j.preset, j.seed));
-            }
-        }
-        if STOP.load(Ordering::SeqCst) {
+        if o.interrupted {
             bail!("interrupted: run the same command again to continue the training runs");
+        }
+        for i in &o.failed {
+            let j = &plan.jobs[*i];
+            notes.push(format!(
+                "Training of `{}` seed{} failed (job {i} of `plan.json`; its last selected policy, if any, is evaluated).",
+                j.variant, j.seed
+            ));
         }
     }
 

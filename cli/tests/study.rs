@@ -426,3 +426,57 @@ fn summarize_names_every_job_and_lists_the_missing_ones() {
     let md2 = std::fs::read_to_string(dir.join("STUDY.md")).unwrap();
     assert_eq!(md, md2);
 }
+
+#[test]
+fn reproduce_plan_only_is_a_study_of_presets_by_seeds() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("results");
+    let o = out.to_str().unwrap();
+    let err = ok(&rsddpg(&[
+        "reproduce",
+        "--plan-only",
+        "--presets",
+        "rs-ddpg,td3",
+        "--seeds",
+        "2",
+        "--episodes",
+        "2",
+        "--set",
+        "episode_steps=50",
+        "--set",
+        "warmup_steps=50",
+        "--set",
+        "batch_size=16",
+        "--set",
+        "eval_states=2",
+        "--set",
+        "actor_hidden=[16,16]",
+        "--set",
+        "critic_hidden=[16,16]",
+        "--out",
+        o,
+    ]));
+    assert!(err.contains("4 jobs (2 presets × 2 seeds"), "{err}");
+    let p = read_plan(&out);
+    let jobs = p["jobs"].as_array().unwrap();
+    let runs: Vec<&str> = jobs.iter().map(|j| j["run"].as_str().unwrap()).collect();
+    assert_eq!(
+        runs,
+        [
+            "runs/rs-ddpg/seed0",
+            "runs/td3/seed0",
+            "runs/rs-ddpg/seed1",
+            "runs/td3/seed1"
+        ]
+    );
+    assert_eq!(jobs[3]["config"]["preset"], "td3");
+    assert_eq!(jobs[3]["config"]["critics"], 2);
+    assert_eq!(
+        jobs[3]["config"]["actor_hidden"],
+        serde_json::json!([16, 16])
+    );
+    assert!(!out.join("runs").exists(), "nothing trained");
+    // Any runner then trains it into reproduce's layout.
+    ok(&rsddpg(&["study", "run", o, "--index", "3"]));
+    assert!(out.join("runs/td3/seed1/summary.json").is_file());
+}

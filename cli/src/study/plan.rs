@@ -46,8 +46,9 @@ use super::json_hash;
 pub const FORMAT: &str = "rsddpg-study-plan/1";
 /// The plan's file name in the study folder.
 pub const PLAN_FILE: &str = "plan.json";
-/// The run folders' parent in the study folder.
-pub const RUNS_DIR: &str = "runs";
+/// The run folders' parent in the study folder (the same as a results
+/// folder's, so `reproduce` is a study).
+pub const RUNS_DIR: &str = rsddpg_eval::report::RUNS_DIR;
 /// The default Monte Carlo seed of a study's summary: not the trainer's
 /// evaluation seed (12345), so the summary's starts are not the states the
 /// policy was selected on.

@@ -55,7 +55,21 @@ pub struct Args {
 
 static STOP: AtomicBool = AtomicBool::new(false);
 
-fn install_stop_handler() {
+/// What [`run_local`] did.
+#[derive(Debug, Default)]
+pub struct LocalOutcome {
+    /// Jobs that were complete before.
+    pub complete: usize,
+    /// Jobs run now.
+    pub run: usize,
+    /// Indices of the jobs that failed (or were held by another runner).
+    pub failed: Vec<usize>,
+    /// Stopped by Ctrl-C (the running jobs wrote checkpoints).
+    pub interrupted: bool,
+}
+
+/// Ctrl-C stops the jobs at the end of their episode (a second one aborts).
+pub fn install_stop_handler() {
     // A second handler in the same process is refused; the first one is fine.
     let _ = ctrlc::set_handler(|| {
         if STOP.swap(true, Ordering::SeqCst) {
@@ -88,7 +102,23 @@ pub fn run(args: Args) -> Result<()> {
             })?;
             run_index(&dir, job, &fmu, args.force_unlock, args.kill_after_episodes)
         }
-        None => run_local(&dir, &plan, &fmu, args.jobs.unwrap_or(1), args.force_unlock),
+        None => {
+            let o = run_local(&dir, &plan, &fmu, args.jobs.unwrap_or(1), args.force_unlock)?;
+            if o.interrupted {
+                bail!("interrupted: run the same command again to continue");
+            }
+            if !o.failed.is_empty() {
+                bail!(
+                    "jobs {} failed (see their messages above)",
+                    o.failed
+                        .iter()
+                        .map(|i| i.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+            }
+            Ok(())
+        }
     }
 }
 
@@ -187,14 +217,15 @@ pub fn run_index(
 }
 
 /// Runs the unfinished jobs of `plan`, `jobs` at a time, each as a child
-/// `rsddpg study run DIR --index I`.
+/// `rsddpg study run DIR --index I`. Refuses to start anything when a job
+/// cannot run (a folder whose config differs from the plan, …).
 pub fn run_local(
     dir: &Path,
     plan: &Plan,
     fmu: &Path,
     jobs: usize,
     force_unlock: bool,
-) -> Result<()> {
+) -> Result<LocalOutcome> {
     if jobs == 0 {
         bail!("--jobs must be at least 1");
     }
@@ -263,18 +294,10 @@ pub fn run_local(
         start.elapsed().as_secs_f64(),
         failed.len()
     );
-    if STOP.load(Ordering::SeqCst) {
-        bail!("interrupted: run the same command again to continue");
-    }
-    if !failed.is_empty() {
-        bail!(
-            "jobs {} failed (see their messages above)",
-            failed
-                .iter()
-                .map(|i| i.to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    }
-    Ok(())
+    Ok(LocalOutcome {
+        complete,
+        run: pending.len(),
+        failed,
+        interrupted: STOP.load(Ordering::SeqCst),
+    })
 }
