@@ -66,6 +66,8 @@ struct Entry {
     /// `job I`, or `external`.
     source: String,
     run: PathBuf,
+    /// The run folder as the plan names it (relative to the study folder).
+    rel: String,
     result: Option<RunResult>,
     /// Why there is no result.
     missing: Option<String>,
@@ -182,6 +184,7 @@ pub fn run(args: Args) -> Result<()> {
             seed: j.seed,
             source: format!("job {}", j.index),
             run,
+            rel: j.run.clone(),
             result: None,
             missing,
         });
@@ -196,6 +199,7 @@ pub fn run(args: Args) -> Result<()> {
             seed: x.seed,
             source: "external".into(),
             run,
+            rel: x.run.clone(),
             result: None,
             missing,
         });
@@ -338,7 +342,36 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
         ev.mc_runs, ev.mc_seed
     );
     let _ = writeln!(s);
-    let _ = writeln!(s, "## Variants (mean ± sd over seeds)");
+    let _ = writeln!(s, "## Variants");
+    let _ = writeln!(s);
+    let base = if plan.study.set.is_empty() {
+        String::new()
+    } else {
+        format!(", with {}", fmt_set(&plan.study.set))
+    };
+    for v in &plan.study.variants {
+        let what = if v.runs.is_some() {
+            "external runs, summarised as they are".to_owned()
+        } else {
+            let preset = v.preset.as_deref().unwrap_or(&plan.study.preset);
+            let mut w = format!("`{preset}`{base}");
+            if !v.set.is_empty() {
+                w.push_str(&format!(", {}", fmt_set(&v.set)));
+            }
+            match plan.study.episodes {
+                Some(e) => format!("{w}; {e} episodes"),
+                None => w,
+            }
+        };
+        let desc = if v.description.is_empty() {
+            String::new()
+        } else {
+            format!("{} — ", v.description)
+        };
+        let _ = writeln!(s, "- **{}**: {desc}{what}", v.name);
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(s, "Mean ± sd over seeds:");
     let _ = writeln!(s);
     let _ = writeln!(
         s,
@@ -352,6 +385,10 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
             .filter_map(|e| e.result.as_ref())
             .collect();
         let planned = entries.iter().filter(|e| &e.variant == v).count();
+        if rs.is_empty() {
+            let _ = writeln!(s, "| {v} | 0 of {planned} | — | — | — | — | — | — | — |");
+            continue;
+        }
         let finite = |f: &dyn Fn(&RunResult) -> Option<f64>| -> (Vec<f64>, usize) {
             let xs: Vec<f64> = rs
                 .iter()
@@ -412,12 +449,7 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     for e in entries {
-        let folder = e
-            .run
-            .strip_prefix(".")
-            .unwrap_or(&e.run)
-            .display()
-            .to_string();
+        let folder = &e.rel;
         match &e.result {
             Some(r) => {
                 let _ = writeln!(
@@ -473,6 +505,14 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
         );
     }
     s
+}
+
+/// `key = value` pairs of a config override map.
+fn fmt_set(m: &serde_json::Map<String, serde_json::Value>) -> String {
+    m.iter()
+        .map(|(k, v)| format!("`{k} = {v}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
