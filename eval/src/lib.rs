@@ -17,7 +17,8 @@
 //! - [`pipeline`]: the evaluation half of `rsddpg reproduce`.
 //! - [`report`]: `REPORT.md`, generated from a results folder.
 //! - [`fmu`]: the QuadrotorAttitude FMU as a [`runner::Plant`].
-//! - [`testenv`]: a small pure-Rust stand-in plant for tests.
+//! - `testenv`: a small pure-Rust stand-in plant for tests (compiled for
+//!   this crate's unit tests, or with the `testenv` feature).
 //!
 //! Invariants: every number in a table, JSON summary or report comes from a
 //! simulation through the same [`runner::run_episode`]; a run's result
@@ -36,6 +37,7 @@ pub mod scenario;
 pub mod stats;
 pub mod summary;
 pub mod sweep;
+#[cfg(any(test, feature = "testenv"))]
 pub mod testenv;
 
 pub use fmu::FmuPlant;

@@ -2,11 +2,8 @@
 //! small saved policy; the summaries have the fields `evaluate --json`
 //! promises.
 //!
-//! The FMU is `$RSDDPG_FMU`, else `<workspace>/target/fmu/QuadrotorAttitude.fmu`,
-//! built with `cargo xtask fmu` when missing.
-
-use std::path::PathBuf;
-use std::process::Command;
+//! The FMU is [`rsddpg_fixtures::plant_fmu`] (`$RSDDPG_FMU`, else
+//! `<workspace>/target/fmu/QuadrotorAttitude.fmu`, built when missing).
 
 use rsddpg_controller::{Activation, Layer, PolicyFile};
 use rsddpg_eval::figures::{record_for_figures, scenario_figures};
@@ -17,23 +14,7 @@ use rsddpg_eval::{ControllerSource, FmuPlant, Scenario, ScenarioOptions};
 use rsddpg_harness::Fmu;
 
 fn fmu() -> Fmu {
-    let path = match std::env::var_os("RSDDPG_FMU") {
-        Some(p) => PathBuf::from(p),
-        None => {
-            let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-            let p = root.join("target/fmu/QuadrotorAttitude.fmu");
-            if !p.is_file() {
-                let st = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()))
-                    .args(["xtask", "fmu"])
-                    .current_dir(&root)
-                    .status()
-                    .expect("running cargo xtask fmu");
-                assert!(st.success(), "cargo xtask fmu failed");
-            }
-            p
-        }
-    };
-    FmuPlant::open_fmu(&path).unwrap()
+    FmuPlant::open_fmu(&rsddpg_fixtures::plant_fmu()).unwrap()
 }
 
 /// A one-layer policy u = tanh(W·(x/c)) with W = −(Kp, Kd)·c: PD through

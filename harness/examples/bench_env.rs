@@ -5,11 +5,11 @@
 //! `simulate()` run (instantiate, initialise, record a trace).
 //!
 //! ```text
-//! cargo xtask fmu
 //! cargo run --release -p rsddpg-harness --example bench_env [-- FMU] [--reps N]
 //! ```
 //!
-//! Prints medians over repetitions. The PD law is SPEC §4's (the same as
+//! (Without an FMU argument: the workspace's packaged FMU, built when
+//! missing by `rsddpg_fixtures::plant_fmu`.) Prints medians over repetitions. The PD law is SPEC §4's (the same as
 //! `rsddpg_controller::Pd`, inlined so the harness does not depend on the
 //! controller crate).
 
@@ -46,19 +46,18 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let mut fmu_path = String::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../target/fmu/QuadrotorAttitude.fmu"
-    ));
+    let mut fmu_path = None;
     let mut reps = 50usize;
     while let Some(a) = args.next() {
         if a == "--reps" {
             reps = args.next().and_then(|s| s.parse().ok()).expect("--reps N");
         } else {
-            fmu_path = a;
+            fmu_path = Some(std::path::PathBuf::from(a));
         }
     }
-    let fmu = Fmu::open(&fmu_path).unwrap_or_else(|e| panic!("{e} (run `cargo xtask fmu`)"));
+    // Default: the workspace's packaged FMU, built when missing.
+    let fmu_path = fmu_path.unwrap_or_else(rsddpg_fixtures::plant_fmu);
+    let fmu = Fmu::open(&fmu_path).unwrap_or_else(|e| panic!("{e}"));
     let mut env = FmuEnv::new(&fmu, EnvSpec::quadrotor()).unwrap();
     let (mut obs, mut u) = ([0.0; 6], [0.0; 3]);
 

@@ -105,6 +105,7 @@ fn write_zoh_csv(path: &std::path::Path, t: &InputTable) {
 }
 
 #[test]
+#[ignore = "needs Python with fmpy: run by cargo xtask test"]
 fn harness_matches_fmpy_to_1e_12() {
     let fmu_path = support::quadrotor_fmu();
     let python = support::python();

@@ -1,28 +1,17 @@
 //! A short rs-ddpg run on the real QuadrotorAttitude FMU raises the
 //! evaluation return above the random policy's.
 //!
-//! The FMU is `$RSDDPG_FMU`, else `target/fmu/QuadrotorAttitude.fmu` of the
-//! workspace (built by `cargo xtask fmu`, as for the CLI tests).
+//! The FMU is [`rsddpg_fixtures::plant_fmu`] (`$RSDDPG_FMU`, else the
+//! workspace's `target/fmu/QuadrotorAttitude.fmu`, built when missing).
 
 use rand::{Rng, SeedableRng};
 use rsddpg_harness::{Env, EnvSpec, Fmu, FmuEnv};
 use rsddpg_trainer::evaluate::eval_states;
 use rsddpg_trainer::task::reward;
 use rsddpg_trainer::{train, Config, TrainOptions};
-use std::path::PathBuf;
 
 fn open_env() -> FmuEnv {
-    let path = std::env::var_os("RSDDPG_FMU")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/QuadrotorAttitude.fmu")
-        });
-    assert!(
-        path.is_file(),
-        "{} missing: run `cargo xtask fmu`",
-        path.display()
-    );
-    let fmu = Fmu::open(&path).expect("open the FMU");
+    let fmu = Fmu::open(rsddpg_fixtures::plant_fmu()).expect("open the FMU");
     FmuEnv::new(&fmu, EnvSpec::quadrotor()).expect("instantiate the FMU")
 }
 

@@ -10,7 +10,11 @@
 //!   that runs the whole suite on a fresh machine: packages the FMU, builds
 //!   the `model_trace` reference binary, creates `.venv` and installs
 //!   `requirements-test.txt` when missing or changed, runs
-//!   `cargo test --workspace`, `pytest tests/fmpy` and `fmpy validate`.
+//!   `cargo test --workspace --features rsddpg-trainer/bench-backends --
+//!   --include-ignored` (the Rust tests that need Python with fmpy are
+//!   `#[ignore]`d so that a plain `cargo test` is green without it; here they
+//!   run, and so do the trainer's comparison GEMM backends),
+//!   `pytest tests/fmpy` and `fmpy validate`.
 //!   Also the Ray runner's test: `tools/ray/setup.sh` makes `.venv-ray`
 //!   (pinned Ray from PyPI), then `pytest tests/ray`. Exits non-zero if anything failed.
 //!
@@ -390,10 +394,19 @@ fn test(args: &[String]) -> Result<ExitCode> {
 
     let mut failed = Vec::new();
     if !skip_cargo {
-        eprintln!("xtask: cargo test --workspace");
+        eprintln!(
+            "xtask: cargo test --workspace --features rsddpg-trainer/bench-backends -- --include-ignored"
+        );
         let mut c = cargo();
-        c.args(["test", "--workspace"])
-            .envs(envs.iter().map(|(k, v)| (k, v)));
+        c.args([
+            "test",
+            "--workspace",
+            "--features",
+            "rsddpg-trainer/bench-backends",
+            "--",
+            "--include-ignored",
+        ])
+        .envs(envs.iter().map(|(k, v)| (k, v)));
         if !c.status().context("running cargo test")?.success() {
             failed.push("cargo test --workspace");
         }

@@ -12,23 +12,17 @@ pub fn root() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".."))
 }
 
-/// The packaged QuadrotorAttitude.fmu: `RSDDPG_FMU`, else
-/// `<root>/target/fmu/QuadrotorAttitude.fmu`. Panics with instructions when
-/// it does not exist.
+/// The packaged QuadrotorAttitude.fmu ([`rsddpg_fixtures::plant_fmu`]:
+/// `RSDDPG_FMU`, else the workspace's `target/fmu/QuadrotorAttitude.fmu`,
+/// built when missing).
 pub fn quadrotor_fmu() -> PathBuf {
-    let p = std::env::var_os("RSDDPG_FMU")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root().join("target/fmu/QuadrotorAttitude.fmu"));
-    assert!(
-        p.is_file(),
-        "{} does not exist: run `cargo xtask fmu` (or the whole suite with `cargo xtask test`)",
-        p.display()
-    );
-    p
+    rsddpg_fixtures::plant_fmu()
 }
 
 /// A python with fmpy: `RSDDPG_PYTHON`, else `<root>/.venv/bin/python`.
-/// Panics with instructions when neither exists.
+/// Panics with instructions when neither exists. Tests that need it are
+/// `#[ignore = "needs Python with fmpy: run by cargo xtask test"]`
+/// (`cargo xtask test` runs them with `--include-ignored`).
 pub fn python() -> PathBuf {
     if let Some(p) = std::env::var_os("RSDDPG_PYTHON") {
         return PathBuf::from(p);
