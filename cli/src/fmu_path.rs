@@ -1,4 +1,5 @@
-//! Where the QuadrotorAttitude.fmu comes from when `--fmu` is not given.
+//! Where the QuadrotorAttitude.fmu comes from when `--fmu` is not given
+//! (and the AttitudeController.fmu template, [`resolve_controller`]).
 //!
 //! The default is `target/fmu/QuadrotorAttitude.fmu` under the workspace (or
 //! the current directory). When it is missing and we are inside the rsddpg
@@ -13,9 +14,23 @@ use std::process::Command;
 /// The packaged FMU's path relative to the workspace root.
 pub const DEFAULT_FMU: &str = "target/fmu/QuadrotorAttitude.fmu";
 
+/// The controller FMU template's path relative to the workspace root
+/// (`cargo xtask fmu` builds it beside the plant; law pd).
+pub const DEFAULT_CONTROLLER_FMU: &str = "target/fmu/AttitudeController.fmu";
+
 /// Returns `explicit` if given (it must exist), else the default FMU,
 /// building it first if needed.
 pub fn resolve(explicit: Option<&Path>) -> Result<PathBuf> {
+    resolve_packaged(explicit, DEFAULT_FMU, "--fmu")
+}
+
+/// As [`resolve`], for the AttitudeController.fmu template that
+/// `rsddpg export-fmu` / `export-ssp` copy the controller binary from.
+pub fn resolve_controller(explicit: Option<&Path>) -> Result<PathBuf> {
+    resolve_packaged(explicit, DEFAULT_CONTROLLER_FMU, "--controller-template")
+}
+
+fn resolve_packaged(explicit: Option<&Path>, default: &str, flag: &str) -> Result<PathBuf> {
     if let Some(p) = explicit {
         if !p.is_file() {
             bail!("FMU {} does not exist", p.display());
@@ -23,13 +38,13 @@ pub fn resolve(explicit: Option<&Path>) -> Result<PathBuf> {
         return Ok(p.to_owned());
     }
     let root = workspace_root();
-    let path = root.as_deref().unwrap_or(Path::new(".")).join(DEFAULT_FMU);
+    let path = root.as_deref().unwrap_or(Path::new(".")).join(default);
     if path.is_file() {
         return Ok(path);
     }
     let Some(root) = root else {
         bail!(
-            "no FMU at {DEFAULT_FMU}; build it in the rsddpg workspace with `cargo xtask fmu` or pass --fmu PATH"
+            "no FMU at {default}; build it in the rsddpg workspace with `cargo xtask fmu` or pass {flag} PATH"
         );
     };
     eprintln!(
@@ -42,7 +57,7 @@ pub fn resolve(explicit: Option<&Path>) -> Result<PathBuf> {
         .status()
         .context("running `cargo xtask fmu`")?;
     if !status.success() || !path.is_file() {
-        bail!("`cargo xtask fmu` failed; fix the build or pass --fmu PATH");
+        bail!("`cargo xtask fmu` failed; fix the build or pass {flag} PATH");
     }
     Ok(path)
 }

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 
 mod bench;
 mod evaluate;
+mod export;
 /// Shared by every subcommand that takes `--fmu`: `fmu_path::resolve(args.fmu.as_deref())`.
 mod fmu_path;
 mod plot;
@@ -46,6 +47,10 @@ enum Command {
     Train(train::Args),
     /// Benchmarks (`bench train`: updates/s, FLOPs, GFLOP/s, env steps/s)
     Bench(bench::Args),
+    /// Export a controller (policy file, pd, cascade) as AttitudeController.fmu (FMI 2.0 CS)
+    ExportFmu(export::FmuArgs),
+    /// Export the closed loop (plant + controller FMUs) as an SSP 1.0 archive
+    ExportSsp(export::SspArgs),
     /// Configs × seeds as independent jobs: `study plan`, `study run`, `study summarize`
     Study(study::Args),
 }
@@ -74,6 +79,8 @@ fn main() {
         Command::Plot(args) => plot::run(args),
         Command::Train(args) => train::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::ExportFmu(args) => export::run_fmu(args),
+        Command::ExportSsp(args) => export::run_ssp(args),
         Command::Study(args) => study::run(args),
     };
     if let Err(e) = result {

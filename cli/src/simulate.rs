@@ -12,7 +12,7 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use rsddpg_harness::{simulate, EnvSpec, Feedback, InputTable, SimOptions};
+use rsddpg_harness::{simulate_on_grid, EnvSpec, Feedback, InputTable, SimOptions, StepGrid};
 
 use crate::fmu_path;
 
@@ -40,13 +40,103 @@ pub struct Args {
     /// Communication step, s [default: the FMU's DefaultExperiment stepSize, else 0.01]
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub dt: Option<f64>,
+    /// Delay the controller by N communication steps: u_k = law(y_(k-N)),
+    /// held on [t_k, t_k+1). 0 applies law(y_k) at once (a Gauss-Seidel
+    /// master); 1 reproduces a Jacobi master (fmpy's simulate_ssp, OSP
+    /// libcosim) running the plant with the AttitudeController FMU
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub controller_delay: usize,
+    /// With --controller-delay N: the commands before the first delayed
+    /// sample. `initial`: law(y_0), as a master that exchanges the initial
+    /// values in initialization mode (libcosim); `zero`: the start values,
+    /// u = 0 and the law first sees zero inputs instead of y_0 (fmpy's
+    /// simulate_ssp, whose connections all start at 0.0)
+    #[arg(
+        long,
+        value_enum,
+        value_name = "initial|zero",
+        default_value = "initial"
+    )]
+    pub controller_delay_fill: DelayFill,
+    /// Communication grid. `regular`: t_k = k·dt, h = t_k+1 − t_k (as
+    /// fmpy's simulate_fmu); `constant`: every step h = dt exactly, the time
+    /// accumulated (as fmpy's simulate_ssp); `nanoseconds`: an integer
+    /// nanosecond clock, t_k = k·dt_ns/1e9 (as OSP libcosim). With the
+    /// master's grid and --controller-delay 1 the traces equal the master's
+    /// run of `rsddpg export-ssp`'s archive bit for bit
+    #[arg(
+        long,
+        value_enum,
+        value_name = "regular|constant|nanoseconds",
+        default_value = "regular"
+    )]
+    pub step_grid: Grid,
     /// The trace CSV to write (the sidecar goes beside it, .json)
     #[arg(long, value_name = "TRACE.csv")]
     pub out: PathBuf,
 }
 
+/// `--step-grid` (harness [`StepGrid`]).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Grid {
+    Regular,
+    Constant,
+    Nanoseconds,
+}
+
+/// What a delayed controller outputs before N samples exist.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DelayFill {
+    /// u_k = law(y_0) for k < N.
+    Initial,
+    /// u_k = 0 for k < N, and y_0 reads as zeros.
+    Zero,
+}
+
+/// A control law delayed by `n` communication steps (see [`Args`]):
+/// call k receives y_k and returns u_k = law(y_(k-n)).
+struct Delayed<L> {
+    law: L,
+    n: usize,
+    fill: DelayFill,
+    /// y_(k-n) … y_k (at most n + 1 rows), oldest first.
+    history: std::collections::VecDeque<Vec<f64>>,
+    k: usize,
+}
+
+impl<L: FnMut(&[f64], &mut [f64])> Delayed<L> {
+    fn new(law: L, n: usize, fill: DelayFill) -> Self {
+        Delayed {
+            law,
+            n,
+            fill,
+            history: std::collections::VecDeque::with_capacity(n + 1),
+            k: 0,
+        }
+    }
+
+    fn act(&mut self, obs: &[f64], u: &mut [f64]) {
+        let k = self.k;
+        self.k += 1;
+        if self.n == 0 {
+            return (self.law)(obs, u);
+        }
+        if self.history.len() == self.n + 1 {
+            self.history.pop_front();
+        }
+        self.history.push_back(obs.to_vec());
+        match (k < self.n, self.fill) {
+            // history[0] is y_0 while k < n.
+            (true, DelayFill::Initial) => (self.law)(&self.history[0], u),
+            (true, DelayFill::Zero) => u.fill(0.0),
+            (false, DelayFill::Zero) if k == self.n => (self.law)(&vec![0.0; obs.len()], u),
+            (false, _) => (self.law)(&self.history[0], u),
+        }
+    }
+}
+
 /// Parses `NAME=VALUE` (VALUE a number, or true/false).
-fn parse_set(s: &str) -> Result<(String, f64)> {
+pub(crate) fn parse_set(s: &str) -> Result<(String, f64)> {
     let Some((name, value)) = s.split_once('=') else {
         bail!("--set {s:?}: expected NAME=VALUE");
     };
@@ -109,17 +199,28 @@ pub fn run(args: Args) -> Result<()> {
         })
         .transpose()?;
     let controller_name = controller.as_ref().map(|c| c.name().to_string());
+    if controller.is_none() && args.controller_delay > 0 {
+        bail!("--controller-delay needs --controller");
+    }
+    let (delay, fill) = (args.controller_delay, args.controller_delay_fill);
     let feedback = controller.as_mut().map(|c| {
         let spec = EnvSpec::quadrotor();
         c.reset();
+        let mut delayed =
+            Delayed::new(move |obs: &[f64], u: &mut [f64]| c.act(obs, u), delay, fill);
         Feedback {
             obs: spec.obs,
             act: spec.act,
-            law: Box::new(move |obs: &[f64], u: &mut [f64]| c.act(obs, u)),
+            law: Box::new(move |obs: &[f64], u: &mut [f64]| delayed.act(obs, u)),
         }
     });
 
-    let mut trace = simulate(&fmu, &opts, feedback)
+    let grid = match args.step_grid {
+        Grid::Regular => StepGrid::Regular,
+        Grid::Constant => StepGrid::Constant,
+        Grid::Nanoseconds => StepGrid::Nanoseconds,
+    };
+    let mut trace = simulate_on_grid(&fmu, &opts, feedback, grid)
         .with_context(|| format!("simulating {}", path.display()))?;
     trace.meta.insert(
         "controller".into(),
@@ -135,6 +236,21 @@ pub fn run(args: Args) -> Result<()> {
             .unwrap_or(serde_json::Value::Null),
     );
     trace.meta.insert("set".into(), args.set.clone().into());
+    if args.step_grid != Grid::Regular {
+        let grid = format!("{:?}", args.step_grid).to_lowercase();
+        trace.meta.insert("step_grid".into(), grid.into());
+    }
+    if args.controller.is_some() {
+        trace
+            .meta
+            .insert("controller_delay".into(), args.controller_delay.into());
+        if args.controller_delay > 0 {
+            let fill = format!("{:?}", args.controller_delay_fill).to_lowercase();
+            trace
+                .meta
+                .insert("controller_delay_fill".into(), fill.into());
+        }
+    }
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
@@ -150,7 +266,30 @@ pub fn run(args: Args) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use super::parse_set;
+    use super::{parse_set, DelayFill, Delayed};
+
+    /// law(y) = 10·y + 1 (so law(0) ≠ 0 shows where zeros were read).
+    fn run(n: usize, fill: DelayFill) -> Vec<f64> {
+        let mut d = Delayed::new(|y: &[f64], u: &mut [f64]| u[0] = 10.0 * y[0] + 1.0, n, fill);
+        (0..5)
+            .map(|k| {
+                let mut u = [f64::NAN];
+                d.act(&[k as f64 + 1.0], &mut u);
+                u[0]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn delayed_law_reproduces_the_masters_exchanges() {
+        // y_k = k + 1.
+        assert_eq!(run(0, DelayFill::Initial), [11.0, 21.0, 31.0, 41.0, 51.0]);
+        // libcosim: u_0 = law(y_0), u_k = law(y_(k-1)).
+        assert_eq!(run(1, DelayFill::Initial), [11.0, 11.0, 21.0, 31.0, 41.0]);
+        // fmpy simulate_ssp: u_0 = 0, u_1 = law(0), u_k = law(y_(k-1)).
+        assert_eq!(run(1, DelayFill::Zero), [0.0, 1.0, 21.0, 31.0, 41.0]);
+        assert_eq!(run(2, DelayFill::Initial), [11.0, 11.0, 11.0, 21.0, 31.0]);
+    }
 
     #[test]
     fn set_parses_numbers_and_booleans() {

@@ -36,4 +36,7 @@ pub use fmu_env::{EnvSnapshot, EnvSpec, FmuEnv};
 pub use instance::{FmuState, Instance, InstanceOptions};
 pub use logger::{LogMessage, LogMessages};
 pub use model_description::ModelDescription;
-pub use simulate::{simulate, simulate_instance, Feedback, InputTable, Law, SimOptions, Trace};
+pub use simulate::{
+    simulate, simulate_instance, simulate_instance_on_grid, simulate_on_grid, Feedback, InputTable,
+    Law, SimOptions, StepGrid, Trace,
+};

@@ -355,11 +355,37 @@ fn settable_start(v: &ScalarVariable) -> std::result::Result<(), String> {
     Ok(())
 }
 
+/// How the communication points are laid out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StepGrid {
+    /// t_k = k·dt, each fmi2DoStep of h = t_k+1 − t_k (fmpy's `simulate_fmu`).
+    #[default]
+    Regular,
+    /// Every fmi2DoStep of h = dt exactly, the time accumulated (t_k+1 =
+    /// t_k + dt), as co-simulation masters step an SSP (fmpy's
+    /// `simulate_ssp`, OSP libcosim's fixed-step algorithm); the last step is
+    /// shortened to hit the stop time when it would overshoot.
+    Constant,
+    /// An integer-nanosecond clock, as OSP libcosim keeps time: t_k =
+    /// (k·dt_ns) / 10⁹ with dt_ns = round(dt·10⁹), h = t_k+1 − t_k.
+    Nanoseconds,
+}
+
 /// Instantiates `fmu` and simulates it (see the module docs).
 pub fn simulate(fmu: &Fmu, opts: &SimOptions, feedback: Option<Feedback<'_>>) -> Result<Trace> {
+    simulate_on_grid(fmu, opts, feedback, StepGrid::Regular)
+}
+
+/// [`simulate`] with a choice of communication grid.
+pub fn simulate_on_grid(
+    fmu: &Fmu,
+    opts: &SimOptions,
+    feedback: Option<Feedback<'_>>,
+    grid: StepGrid,
+) -> Result<Trace> {
     let name = fmu.model_description().model_name.clone();
     let mut inst = Instance::new(fmu, &name)?;
-    simulate_instance(&mut inst, opts, feedback)
+    simulate_instance_on_grid(&mut inst, opts, feedback, grid)
 }
 
 /// Simulates a freshly instantiated (or reset) instance; terminates it at
@@ -367,7 +393,17 @@ pub fn simulate(fmu: &Fmu, opts: &SimOptions, feedback: Option<Feedback<'_>>) ->
 pub fn simulate_instance(
     inst: &mut Instance,
     opts: &SimOptions,
+    feedback: Option<Feedback<'_>>,
+) -> Result<Trace> {
+    simulate_instance_on_grid(inst, opts, feedback, StepGrid::Regular)
+}
+
+/// [`simulate_instance`] with a choice of communication grid.
+pub fn simulate_instance_on_grid(
+    inst: &mut Instance,
+    opts: &SimOptions,
     mut feedback: Option<Feedback<'_>>,
+    grid: StepGrid,
 ) -> Result<Trace> {
     let fmu = inst.fmu().clone();
     let md = fmu.model_description();
@@ -622,7 +658,14 @@ pub fn simulate_instance(
         if t >= opts.t_end || time_close(t, opts.t_end) {
             break;
         }
-        let mut t_next = (k + 1) as f64 * opts.dt;
+        let mut t_next = match grid {
+            StepGrid::Regular => (k + 1) as f64 * opts.dt,
+            StepGrid::Constant => t + opts.dt,
+            StepGrid::Nanoseconds => {
+                let dt_ns = (opts.dt * 1e9).round() as i64;
+                ((k + 1) as i64 * dt_ns) as f64 / 1e9
+            }
+        };
         if t_next > opts.t_end && !time_close(t_next, opts.t_end) {
             if !variable_step {
                 break;
@@ -640,7 +683,14 @@ pub fn simulate_instance(
                 }
             }
         }
-        inst.do_step(tc, t_next - tc, true)?;
+        // On the constant grid an unsplit, unshortened step is h = dt exactly
+        // ((t + dt) − t need not be dt in floating point).
+        let h = if grid == StepGrid::Constant && tc == t && t_next == t + opts.dt {
+            opts.dt
+        } else {
+            t_next - tc
+        };
+        inst.do_step(tc, h, true)?;
         t = t_next;
         k += 1;
     }

@@ -136,9 +136,15 @@ fn cargo_build(args: &[&str]) -> Result<Vec<Artifact>> {
                 .collect()
         };
         out.push(Artifact {
-            name: msg["target"]["name"].as_str().unwrap_or_default().to_string(),
+            name: msg["target"]["name"]
+                .as_str()
+                .unwrap_or_default()
+                .to_string(),
             kinds: strs(&msg["target"]["kind"]),
-            filenames: strs(&msg["filenames"]).into_iter().map(PathBuf::from).collect(),
+            filenames: strs(&msg["filenames"])
+                .into_iter()
+                .map(PathBuf::from)
+                .collect(),
             executable: msg["executable"].as_str().map(PathBuf::from),
         });
     }
@@ -238,9 +244,15 @@ const CONTROLLER_IDENTIFIER: &str = "AttitudeController";
 /// on a Debian-like system, else say what to install.
 fn ensure_libatomic() -> Result<()> {
     let has = |dir: &str| Path::new(dir).join("libatomic.so.1").exists();
-    let found = ["/lib/x86_64-linux-gnu", "/usr/lib/x86_64-linux-gnu", "/usr/lib64", "/lib64", "/usr/lib"]
-        .iter()
-        .any(|d| has(d))
+    let found = [
+        "/lib/x86_64-linux-gnu",
+        "/usr/lib/x86_64-linux-gnu",
+        "/usr/lib64",
+        "/lib64",
+        "/usr/lib",
+    ]
+    .iter()
+    .any(|d| has(d))
         || Command::new("ldconfig")
             .arg("-p")
             .output()
@@ -253,7 +265,9 @@ fn ensure_libatomic() -> Result<()> {
         .output()
         .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).trim() == "0");
     if root && Path::new("/usr/bin/apt-get").exists() {
-        eprintln!("xtask: libatomic.so.1 is missing (libcosimpy needs it): apt-get install -y libatomic1");
+        eprintln!(
+            "xtask: libatomic.so.1 is missing (libcosimpy needs it): apt-get install -y libatomic1"
+        );
         let st = Command::new("apt-get")
             .args(["install", "-y", "-q", "libatomic1"])
             .status()
@@ -378,8 +392,11 @@ fn test(args: &[String]) -> Result<ExitCode> {
     let trace = built.model_trace.expect("built with example");
     let controller = build_controller(true)?;
     let act_grid = controller.act_grid.clone().expect("built with example");
-    let cli = executable(&cargo_build(&["-p", "rsddpg", "--bin", "rsddpg"])?, "rsddpg")
-        .context("cargo did not report the rsddpg executable")?;
+    let cli = executable(
+        &cargo_build(&["-p", "rsddpg", "--bin", "rsddpg"])?,
+        "rsddpg",
+    )
+    .context("cargo did not report the rsddpg executable")?;
     ensure_libatomic()?;
     let python = ensure_venv()?;
     let envs = [

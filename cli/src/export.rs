@@ -1,0 +1,334 @@
+//! `rsddpg export-fmu` and `rsddpg export-ssp`: the controller as an FMU,
+//! and the closed loop (plant + controller) as an SSP 1.0 archive that
+//! standard co-simulation masters run.
+//!
+//! - `export-fmu --controller POLICY.json|pd|cascade --out X.fmu`: a copy of
+//!   the AttitudeController.fmu template (its binary) with a model
+//!   description generated for the chosen law (the `law` parameter's start
+//!   value) and, for a policy, `resources/policy.json` (the file byte for
+//!   byte, validated first).
+//! - `export-ssp --controller … --out closed-loop.ssp [--set NAME=VALUE]…`:
+//!   `SystemStructure.ssd` connecting the plant's `phi theta psi p q r` to
+//!   the controller's inputs and the controller's `u_x u_y u_z` back to the
+//!   plant, both FMUs under `resources/`, the default experiment (0–10 s;
+//!   the 0.01 s step as an OSP `FixedStepAlgorithm` annotation, which
+//!   libcosim reads) and the plant's start values as an inline
+//!   ParameterBinding.
+//!
+//! Nothing is written unless everything checked out: inputs are validated
+//! first and the output is written to a temporary file and renamed.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use attitude_controller::package::{fmu_bytes, read_binary, write_atomically};
+use attitude_controller::Law;
+use rsddpg_controller::Policy;
+use rsddpg_harness::model_description::{Causality, Initial, VarType};
+
+use crate::fmu_path;
+
+/// Arguments of `rsddpg export-fmu`.
+#[derive(clap::Args, Debug)]
+pub struct FmuArgs {
+    /// The law: pd, cascade, or a policy JSON file
+    #[arg(long, value_name = "POLICY.json|pd|cascade")]
+    pub controller: String,
+    /// The AttitudeController.fmu template to take the binary from
+    /// [default: target/fmu/AttitudeController.fmu, built if missing]
+    #[arg(long, value_name = "PATH")]
+    pub controller_template: Option<PathBuf>,
+    /// The .fmu to write
+    #[arg(long, value_name = "AttitudeController.fmu")]
+    pub out: PathBuf,
+}
+
+/// Arguments of `rsddpg export-ssp`.
+#[derive(clap::Args, Debug)]
+pub struct SspArgs {
+    /// The law: pd, cascade, or a policy JSON file
+    #[arg(long, value_name = "POLICY.json|pd|cascade")]
+    pub controller: String,
+    /// The plant .fmu [default: target/fmu/QuadrotorAttitude.fmu, built if missing]
+    #[arg(long, value_name = "PATH")]
+    pub fmu: Option<PathBuf>,
+    /// The AttitudeController.fmu template [default: target/fmu/AttitudeController.fmu]
+    #[arg(long, value_name = "PATH")]
+    pub controller_template: Option<PathBuf>,
+    /// A plant parameter's start value (repeatable), as in `simulate`, e.g.
+    /// --set phi0=0.5236 --set disturbance_mode=1
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    /// The .ssp to write
+    #[arg(long, value_name = "closed-loop.ssp")]
+    pub out: PathBuf,
+}
+
+/// The plant's observed outputs = the controller's inputs.
+const OBSERVATIONS: [&str; 6] = ["phi", "theta", "psi", "p", "q", "r"];
+/// The controller's outputs = the plant's command inputs.
+const COMMANDS: [&str; 3] = ["u_x", "u_y", "u_z"];
+/// Component names in the SSD.
+const PLANT: &str = "plant";
+const CONTROLLER: &str = "controller";
+/// The default experiment (s): the plant's.
+const START: f64 = 0.0;
+const STOP: f64 = 10.0;
+const STEP: f64 = 0.01;
+
+/// The law and, for a policy, the validated file's bytes.
+fn parse_controller(spec: &str) -> Result<(Law, Option<Vec<u8>>)> {
+    match spec {
+        "pd" => return Ok((Law::Pd, None)),
+        "cascade" => return Ok((Law::Cascade, None)),
+        _ => {}
+    }
+    let path = Path::new(spec);
+    if !path.exists() && !spec.ends_with(".json") {
+        bail!(
+            "--controller {spec}: unknown controller (expected pd, cascade or a policy .json file)"
+        );
+    }
+    let policy = Policy::load(path).with_context(|| format!("--controller {spec}"))?;
+    if policy.obs_dim() != 6 || policy.act_dim() != 3 {
+        bail!(
+            "--controller {spec}: the policy maps {} observations to {} actions; the controller FMU needs 6 → 3",
+            policy.obs_dim(),
+            policy.act_dim()
+        );
+    }
+    let bytes = std::fs::read(path).with_context(|| format!("reading {spec}"))?;
+    Ok((Law::Policy, Some(bytes)))
+}
+
+/// The controller FMU's bytes for `spec`.
+fn controller_fmu(spec: &str, template: Option<&Path>) -> Result<(Law, Vec<u8>)> {
+    let (law, policy) = parse_controller(spec)?;
+    let template = fmu_path::resolve_controller(template)?;
+    let so = read_binary(&template).map_err(anyhow::Error::msg)?;
+    let bytes = fmu_bytes(&so, law, policy.as_deref()).map_err(anyhow::Error::msg)?;
+    Ok((law, bytes))
+}
+
+/// Runs `export-fmu`.
+pub fn run_fmu(args: FmuArgs) -> Result<()> {
+    let (law, bytes) = controller_fmu(&args.controller, args.controller_template.as_deref())?;
+    write_atomically(&args.out, &bytes).map_err(anyhow::Error::msg)?;
+    eprintln!("wrote {} (law {})", args.out.display(), law.word());
+    Ok(())
+}
+
+/// A start value bound in the SSD.
+struct Binding {
+    name: String,
+    integer: bool,
+    value: f64,
+}
+
+/// Checks `--set` against the plant's model description: parameters only,
+/// Real or Integer, not calculated.
+fn bindings(plant: &Path, set: &[String]) -> Result<Vec<Binding>> {
+    let fmu = fmu_path::open(plant)?;
+    let md = fmu.model_description();
+    let mut out: Vec<Binding> = Vec::new();
+    for s in set {
+        let (name, value) = crate::simulate::parse_set(s)?;
+        let v = md
+            .variable(&name)
+            .with_context(|| format!("--set {name}: not a variable of {}", plant.display()))?;
+        if v.causality != Causality::Parameter || v.initial == Some(Initial::Calculated) {
+            bail!(
+                "--set {name}: only the plant's parameters can be bound in the SSP (it is {:?})",
+                v.causality
+            );
+        }
+        let integer = match v.ty {
+            VarType::Real => false,
+            VarType::Integer => true,
+            other => bail!("--set {name}: {other:?} parameters are not supported"),
+        };
+        if integer && (value.fract() != 0.0 || value.abs() > f64::from(i32::MAX)) {
+            bail!("--set {name}: {value} is not an integer");
+        }
+        out.retain(|b| b.name != name);
+        out.push(Binding {
+            name,
+            integer,
+            value,
+        });
+    }
+    Ok(out)
+}
+
+fn esc(s: &str) -> String {
+    attitude_controller::model_description::esc(s)
+}
+
+/// The `SystemStructure.ssd` text (SSP 1.0).
+fn ssd_xml(plant_source: &str, controller_source: &str, law: Law, bindings: &[Binding]) -> String {
+    use std::fmt::Write as _;
+    let mut x = String::with_capacity(8 * 1024);
+    let w = &mut x;
+    let _ = writeln!(w, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let _ = writeln!(
+        w,
+        r#"<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations" version="1.0" name="closed-loop" generationTool="rsddpg {}">"#,
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = writeln!(
+        w,
+        r#"  <ssd:System name="ClosedLoop" description="QuadrotorAttitude plant in closed loop with the rsddpg {} controller (a sampled law with direct feedthrough)">"#,
+        law.word()
+    );
+    let _ = writeln!(w, "    <ssd:Elements>");
+    let connectors = |w: &mut String, inputs: &[&str], outputs: &[&str]| {
+        let _ = writeln!(w, "        <ssd:Connectors>");
+        for (kind, names) in [("input", inputs), ("output", outputs)] {
+            for n in names {
+                let _ = writeln!(
+                    w,
+                    r#"          <ssd:Connector name="{n}" kind="{kind}"><ssc:Real/></ssd:Connector>"#
+                );
+            }
+        }
+        let _ = writeln!(w, "        </ssd:Connectors>");
+    };
+    let _ = writeln!(
+        w,
+        r#"      <ssd:Component name="{PLANT}" type="application/x-fmu-sharedlibrary" source="{}">"#,
+        esc(plant_source)
+    );
+    connectors(w, &COMMANDS, &OBSERVATIONS);
+    if !bindings.is_empty() {
+        let _ = writeln!(w, "        <ssd:ParameterBindings>");
+        let _ = writeln!(w, "          <ssd:ParameterBinding>");
+        let _ = writeln!(w, "            <ssd:ParameterValues>");
+        let _ = writeln!(
+            w,
+            r#"              <ssv:ParameterSet version="1.0" name="start-values">"#
+        );
+        let _ = writeln!(w, "                <ssv:Parameters>");
+        for b in bindings {
+            let value = if b.integer {
+                format!(r#"<ssv:Integer value="{}"/>"#, b.value as i32)
+            } else {
+                // Rust prints the shortest string that parses back to the same f64.
+                format!(r#"<ssv:Real value="{:?}"/>"#, b.value)
+            };
+            let _ = writeln!(
+                w,
+                r#"                  <ssv:Parameter name="{}">{value}</ssv:Parameter>"#,
+                esc(&b.name)
+            );
+        }
+        let _ = writeln!(w, "                </ssv:Parameters>");
+        let _ = writeln!(w, "              </ssv:ParameterSet>");
+        let _ = writeln!(w, "            </ssd:ParameterValues>");
+        let _ = writeln!(w, "          </ssd:ParameterBinding>");
+        let _ = writeln!(w, "        </ssd:ParameterBindings>");
+    }
+    let _ = writeln!(w, "      </ssd:Component>");
+    let _ = writeln!(
+        w,
+        r#"      <ssd:Component name="{CONTROLLER}" type="application/x-fmu-sharedlibrary" source="{}">"#,
+        esc(controller_source)
+    );
+    connectors(w, &OBSERVATIONS, &COMMANDS);
+    let _ = writeln!(w, "      </ssd:Component>");
+    let _ = writeln!(w, "    </ssd:Elements>");
+    let _ = writeln!(w, "    <ssd:Connections>");
+    for n in OBSERVATIONS {
+        let _ = writeln!(
+            w,
+            r#"      <ssd:Connection startElement="{PLANT}" startConnector="{n}" endElement="{CONTROLLER}" endConnector="{n}"/>"#
+        );
+    }
+    for n in COMMANDS {
+        let _ = writeln!(
+            w,
+            r#"      <ssd:Connection startElement="{CONTROLLER}" startConnector="{n}" endElement="{PLANT}" endConnector="{n}"/>"#
+        );
+    }
+    let _ = writeln!(w, "    </ssd:Connections>");
+    let _ = writeln!(w, "  </ssd:System>");
+    let _ = writeln!(
+        w,
+        r#"  <ssd:DefaultExperiment startTime="{START:?}" stopTime="{STOP:?}">"#
+    );
+    let _ = writeln!(w, "    <ssd:Annotations>");
+    let _ = writeln!(
+        w,
+        r#"      <ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{STEP:?}"/></osp:Algorithm></ssc:Annotation>"#
+    );
+    let _ = writeln!(w, "    </ssd:Annotations>");
+    let _ = writeln!(w, "  </ssd:DefaultExperiment>");
+    let _ = writeln!(w, "</ssd:SystemStructureDescription>");
+    x
+}
+
+/// Runs `export-ssp`.
+pub fn run_ssp(args: SspArgs) -> Result<()> {
+    let (law, controller) = controller_fmu(&args.controller, args.controller_template.as_deref())?;
+    let plant_path = fmu_path::resolve(args.fmu.as_deref())?;
+    let bindings = bindings(&plant_path, &args.set)?;
+    let plant =
+        std::fs::read(&plant_path).with_context(|| format!("reading {}", plant_path.display()))?;
+    let plant_source = "resources/QuadrotorAttitude.fmu";
+    let controller_source = "resources/AttitudeController.fmu";
+    let ssd = ssd_xml(plant_source, controller_source, law, &bindings);
+    let write = || -> zip::result::ZipResult<Vec<u8>> {
+        let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+        let opts = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated)
+            .last_modified_time(zip::DateTime::default())
+            .unix_permissions(0o644);
+        zip.start_file("SystemStructure.ssd", opts)?;
+        zip.write_all(ssd.as_bytes())?;
+        // The FMUs are zip archives already: stored, not deflated again.
+        let stored = opts.compression_method(zip::CompressionMethod::Stored);
+        zip.start_file(plant_source, stored)?;
+        zip.write_all(&plant)?;
+        zip.start_file(controller_source, stored)?;
+        zip.write_all(&controller)?;
+        Ok(zip.finish()?.into_inner())
+    };
+    let bytes = write().context("writing the SSP archive")?;
+    write_atomically(&args.out, &bytes).map_err(anyhow::Error::msg)?;
+    eprintln!(
+        "wrote {} (plant {}, controller law {}, {} start value(s))",
+        args.out.display(),
+        plant_path.display(),
+        law.word(),
+        bindings.len()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_laws_are_refused_before_anything_is_read() {
+        let e = parse_controller("zero").unwrap_err().to_string();
+        assert!(e.contains("unknown controller"), "{e}");
+        let e = format!("{:#}", parse_controller("/nonexistent/p.json").unwrap_err());
+        assert!(e.contains("cannot read policy file"), "{e}");
+        assert_eq!(parse_controller("cascade").unwrap().0, Law::Cascade);
+    }
+
+    #[test]
+    fn ssd_connects_both_ways_and_binds_start_values() {
+        let b = [Binding {
+            name: "phi0".into(),
+            integer: false,
+            value: 30f64.to_radians(),
+        }];
+        let x = ssd_xml("resources/P.fmu", "resources/C.fmu", Law::Pd, &b);
+        assert_eq!(x.matches("<ssd:Connection ").count(), 9);
+        assert!(x.contains(r#"startElement="controller" startConnector="u_x" endElement="plant" endConnector="u_x""#));
+        assert!(x.contains(&format!(r#"<ssv:Real value="{:?}"/>"#, 30f64.to_radians())));
+        assert!(x.contains(r#"baseStepSize="0.01""#));
+    }
+}

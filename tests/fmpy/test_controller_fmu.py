@@ -1,0 +1,410 @@
+"""The AttitudeController FMU (issue #11) in other tools.
+
+- fmpy validate: no problems (template, pd, cascade, policy exports);
+- the FMU's outputs on a grid of inputs equal the controller crate's
+  `Controller::act` bit for bit (reference: the `act_grid` example);
+- bad input: NaN inputs → fmi2Error, recovery after a good SetReal; a missing
+  or malformed resources/policy.json → fmi2Instantiate returns NULL, the
+  reason logged; FMU state get/set/serialise;
+- the closed loop as an SSP in fmpy's `simulate_ssp` and in OSP libcosim
+  (libcosimpy) from the nominal state equals `rsddpg simulate --controller …
+  --controller-delay 1` (fill `zero` for fmpy, `initial` for libcosim) to
+  ≤ 1e-12, and PD and the cascade settle.
+
+Environment (set by `cargo xtask test`; built on demand otherwise):
+RSDDPG_CONTROLLER_FMU (the template .fmu), RSDDPG_BIN (the `rsddpg` binary),
+RSDDPG_ACT_GRID (the act_grid example), plus conftest's RSDDPG_FMU / RSDDPG_ROOT.
+"""
+
+import json
+import math
+import os
+import pathlib
+import shutil
+import subprocess
+import zipfile
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+
+NOMINAL = {  # SPEC §4 nominal state: (30°, −20°, 45°, 0, 0, 0)
+    "phi0": math.radians(30.0),
+    "theta0": math.radians(-20.0),
+    "psi0": math.radians(45.0),
+}
+OBS = ["phi", "theta", "psi", "p", "q", "r"]
+CMD = ["u_x", "u_y", "u_z"]
+PLANT_Y_VR = list(range(6, 12))  # QuadrotorAttitude: phi..r
+PLANT_U_VR = [0, 1, 2]  # QuadrotorAttitude: u_x..u_z
+CTRL_U_VR = [6, 7, 8]  # AttitudeController: u_x..u_z
+SAVED_POLICY = ROOT / "results" / "rs-ddpg-policy.json"
+TOL = 1e-12  # the issue's bar; measured: 0 (bit for bit) on the constant grid
+
+
+def _cargo_artifact(args, name):
+    cmd = ["cargo", "build", "--release", *args, "--message-format=json-render-diagnostics"]
+    out = subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.PIPE, text=True).stdout
+    for line in out.splitlines():
+        try:
+            msg = json.loads(line)
+        except ValueError:
+            continue
+        if msg.get("reason") == "compiler-artifact" and msg["target"]["name"] == name and msg.get("executable"):
+            return msg["executable"]
+    raise RuntimeError(f"cargo did not report {name}")
+
+
+@pytest.fixture(scope="session")
+def rsddpg():
+    return os.environ.get("RSDDPG_BIN") or _cargo_artifact(["-p", "rsddpg", "--bin", "rsddpg"], "rsddpg")
+
+
+@pytest.fixture(scope="session")
+def act_grid():
+    return os.environ.get("RSDDPG_ACT_GRID") or _cargo_artifact(
+        ["-p", "rsddpg-controller-fmu", "--example", "act_grid"], "act_grid")
+
+
+@pytest.fixture(scope="session")
+def template():
+    path = pathlib.Path(os.environ.get("RSDDPG_CONTROLLER_FMU",
+                                       ROOT / "target" / "fmu" / "AttitudeController.fmu"))
+    if not path.exists():
+        pytest.fail(f"{path} does not exist: run `cargo xtask fmu` (or `cargo xtask test`)")
+    return path
+
+
+@pytest.fixture(scope="session")
+def workdir(tmp_path_factory):
+    return tmp_path_factory.mktemp("controller_fmu")
+
+
+@pytest.fixture(scope="session")
+def tiny_policy(workdir):
+    """A small random policy (6 → 8 relu → 3 tanh), format /1."""
+    rng = np.random.default_rng(11)
+
+    def layer(i, o, act):
+        return {"inputs": i, "outputs": o, "activation": act,
+                "weights": [float(np.float32(x)) for x in rng.normal(0, 0.8, i * o)],
+                "bias": [float(np.float32(x)) for x in rng.normal(0, 0.1, o)]}
+
+    path = workdir / "tiny-policy.json"
+    path.write_text(json.dumps({
+        "format": "rsddpg-policy/1",
+        "obs_scale": [0.5235987755982988, 0.5235987755982988, 0.7853981633974483, 1.0, 1.0, 1.0],
+        "layers": [layer(6, 8, "relu"), layer(8, 3, "tanh")],
+        "meta": {"preset": "tiny-random"},
+    }))
+    return path
+
+
+def controller_spec(name, tiny_policy):
+    return {"pd": "pd", "cascade": "cascade", "saved-policy": str(SAVED_POLICY),
+            "tiny-policy": str(tiny_policy)}[name]
+
+
+@pytest.fixture(scope="session")
+def export(rsddpg, template, workdir):
+    """export(spec) -> path of an exported AttitudeController.fmu (cached)."""
+    cache = {}
+
+    def run(spec):
+        if spec not in cache:
+            out = workdir / f"ctrl-{len(cache)}.fmu"
+            subprocess.run([rsddpg, "export-fmu", "--controller", spec, "--controller-template",
+                            str(template), "--out", str(out)], check=True)
+            cache[spec] = out
+        return cache[spec]
+
+    return run
+
+
+class Slave:
+    """An instantiated, initialised controller FMU (fmpy's FMU2Slave)."""
+
+    def __init__(self, path, unzip_to):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+        self.md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.dir = extract(str(path), unzipdir=str(unzip_to))
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="c")
+        self.fmu.instantiate()
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+
+    def act(self, y):
+        self.fmu.setReal([self.vr[n] for n in OBS], [float(x) for x in y])
+        return self.fmu.getReal([self.vr[n] for n in CMD])
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+def input_grid():
+    """Zeros, each axis alone, saturating values and random states."""
+    rng = np.random.default_rng(7)
+    rows = [np.zeros(6)]
+    for i in range(6):
+        for v in (-2.0, -0.3, 1e-9, 0.3, 2.0):
+            r = np.zeros(6)
+            r[i] = v
+            rows.append(r)
+    c = np.array([0.5236, 0.5236, 0.7854, 1, 1, 1])
+    rows += list(c * rng.uniform(-1, 1, (150, 6)))
+    rows += list(4 * c * rng.uniform(-1, 1, (50, 6)))
+    return np.array(rows)
+
+
+def act_reference(act_grid, spec, grid):
+    text = "\n".join(",".join(repr(float(x)) for x in row) for row in grid) + "\n"
+    out = subprocess.run([act_grid, spec], input=text, check=True, stdout=subprocess.PIPE, text=True).stdout
+    return np.array([[float(x) for x in line.split(",")] for line in out.splitlines()])
+
+
+# ----- the FMU itself ---------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["template", "pd", "cascade", "saved-policy", "tiny-policy"])
+def test_fmpy_validate_no_problems(name, template, export, tiny_policy):
+    from fmpy.validation import validate_fmu
+    path = template if name == "template" else export(controller_spec(name, tiny_policy))
+    assert validate_fmu(str(path)) == []
+
+
+@pytest.mark.parametrize("name", ["pd", "cascade", "saved-policy", "tiny-policy"])
+def test_outputs_equal_controller_act_bit_for_bit(name, export, act_grid, tiny_policy, tmp_path):
+    spec = controller_spec(name, tiny_policy)
+    grid = input_grid()
+    ref = act_reference(act_grid, spec, grid)
+    s = Slave(export(spec), tmp_path / "x")
+    try:
+        got = np.array([s.act(y) for y in grid])
+    finally:
+        s.close()
+    assert got.shape == ref.shape == (len(grid), 3)
+    mismatch = np.nonzero((got != ref).any(axis=1))[0]
+    assert mismatch.size == 0, f"rows {mismatch[:5]}: FMU {got[mismatch[:1]]} vs act {ref[mismatch[:1]]}"
+
+
+def test_law_parameter_start_and_template_default(template, export, tiny_policy):
+    from fmpy import read_model_description
+    start = lambda p: next(v.start for v in read_model_description(str(p)).modelVariables if v.name == "law")
+    assert start(template) == "1"
+    assert start(export("cascade")) == "2"
+    assert start(export(str(tiny_policy))) == "0"
+    guids = {read_model_description(str(p)).guid for p in [template, export("cascade"), export(str(tiny_policy))]}
+    assert len(guids) == 1, "one binary serves every law: the GUID does not depend on the law"
+
+
+def test_nan_input_is_an_error_and_the_fmu_recovers(export, act_grid, tmp_path):
+    s = Slave(export("pd"), tmp_path / "x")
+    try:
+        good = [0.1, -0.2, 0.3, 0.05, 0.0, -0.1]
+        u_good = s.act(good)
+        with pytest.raises(Exception, match="status 3|fmi2Error"):
+            s.fmu.setReal([s.vr["phi"], s.vr["q"]], [0.5, float("nan")])
+        # nothing was set: the outputs still hold law(last good inputs)
+        assert s.fmu.getReal([s.vr[n] for n in CMD]) == u_good
+        other = [-0.3, 0.2, 0.0, 0.0, 0.4, 0.0]
+        assert s.act(other) == list(act_reference(act_grid, "pd", [other])[0])
+    finally:
+        s.close()
+
+
+def test_fmu_state_get_set_and_serialise(export, tmp_path):
+    s = Slave(export("cascade"), tmp_path / "x")
+    try:
+        y0 = [0.2, 0.1, -0.3, 0.0, 0.5, 0.0]
+        u0 = s.act(y0)
+        s.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+        state = s.fmu.getFMUstate()
+        blob = s.fmu.serializeFMUstate(state)
+        s.act([0.0] * 6)
+        s.fmu.doStep(currentCommunicationPoint=0.01, communicationStepSize=0.01)
+        s.fmu.setFMUstate(state)
+        assert s.fmu.getReal([s.vr[n] for n in CMD]) == u0
+        s.act([0.0] * 6)
+        restored = s.fmu.deSerializeFMUstate(blob)
+        s.fmu.setFMUstate(restored)
+        assert s.fmu.getReal([s.vr[n] for n in CMD]) == u0
+        s.fmu.doStep(currentCommunicationPoint=0.01, communicationStepSize=0.01)  # time restored too
+        s.fmu.freeFMUstate(state)
+        s.fmu.freeFMUstate(restored)
+    finally:
+        s.close()
+
+
+@pytest.mark.parametrize("damage", ["missing", "malformed", "wrong-shape"])
+def test_bad_policy_resource_makes_instantiate_return_null(damage, export, tiny_policy, tmp_path, capfd):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    path = export(str(tiny_policy))
+    md = read_model_description(str(path))
+    d = pathlib.Path(extract(str(path), unzipdir=str(tmp_path / "x")))
+    policy = d / "resources" / "policy.json"
+    if damage == "missing":
+        policy.unlink()
+    elif damage == "malformed":
+        policy.write_text('{"format": "rsddpg-policy/1", "layers": [')
+    else:
+        p = json.loads(policy.read_text())
+        p["obs_scale"] = p["obs_scale"][:5]
+        p["layers"][0]["inputs"] = 5
+        p["layers"][0]["weights"] = p["layers"][0]["weights"][:5 * p["layers"][0]["outputs"]]
+        policy.write_text(json.dumps(p))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(d), modelIdentifier="AttitudeController",
+                    instanceName="bad")
+    with pytest.raises(Exception, match="[Ff]ailed to instantiate"):
+        fmu.instantiate()
+    log = capfd.readouterr().out
+    assert "policy.json" in log, log
+    shutil.rmtree(d)
+
+
+# ----- the closed loop as an SSP in two masters -------------------------------
+
+def simulate_cli(rsddpg, spec, delay, fill, out, grid="constant"):
+    cmd = [rsddpg, "simulate", "--controller", spec, "--controller-delay", str(delay),
+           "--controller-delay-fill", fill, "--step-grid", grid, "--t-end", "10", "--dt", "0.01",
+           "--out", str(out)]
+    for k, v in NOMINAL.items():
+        cmd += ["--set", f"{k}={v!r}"]
+    subprocess.run(cmd, check=True)
+    return np.genfromtxt(out, delimiter=",", names=True)
+
+
+@pytest.fixture(scope="session")
+def ssp(rsddpg, template, fmu_path, workdir):
+    """ssp(spec) -> closed-loop.ssp with the nominal start values (cached)."""
+    cache = {}
+
+    def run(spec):
+        if spec not in cache:
+            out = workdir / f"loop-{len(cache)}.ssp"
+            cmd = [rsddpg, "export-ssp", "--controller", spec, "--fmu", fmu_path,
+                   "--controller-template", str(template), "--out", str(out)]
+            for k, v in NOMINAL.items():
+                cmd += ["--set", f"{k}={v!r}"]
+            subprocess.run(cmd, check=True)
+            cache[spec] = out
+        return cache[spec]
+
+    return run
+
+
+def fmpy_closed_loop(path):
+    """fmpy's simulate_ssp with the SSD's plant start values (simulate_ssp
+    ignores ParameterBindings; its parameter_set takes `component.name`)."""
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import read_ssd
+    ssd = read_ssd(str(path))
+    plant = next(e for e in ssd.system.elements if e.name == "plant")
+    params = plant.parameterBindings[0].parameterValues[0]
+    for p in params.parameters:
+        p.name = "plant." + p.name
+    return simulate_ssp(str(path), stop_time=10.0, step_size=0.01, parameter_set=params)
+
+
+def libcosim_closed_loop(path, steps=1000):
+    """(y, u) for each of `steps` libcosim steps: the plant outputs after
+    step k (y_k+1) and the plant inputs applied during step k (u_k: the
+    last-value observer samples after the step, before the transfer)."""
+    from libcosimpy.CosimEnums import CosimVariableType  # noqa: F401  (import check)
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    log_output_level(CosimLogLevel.WARNING)
+    ex = CosimExecution.from_ssp_file(str(path))
+    idx = {(i.name.decode() if isinstance(i.name, bytes) else i.name): i.index for i in ex.slave_infos()}
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    ys, us = [], []
+    for _ in range(steps):
+        assert ex.step()
+        ys.append(obs.last_real_values(idx["plant"], PLANT_Y_VR))
+        us.append(obs.last_real_values(idx["plant"], PLANT_U_VR))
+    ex.stop()
+    return np.array(ys), np.array(us)
+
+
+def trace_matrix(trace, names, rows):
+    return np.column_stack([trace[n][rows] for n in names])
+
+
+def assert_settles(trace, name):
+    eta = np.sqrt(trace["phi"] ** 2 + trace["theta"] ** 2 + trace["psi"] ** 2)
+    tail = eta[trace["time"] >= 5.0]
+    assert tail.max() < math.radians(0.5), f"{name}: max |eta| over 5-10 s = {math.degrees(tail.max())} deg"
+
+
+LOOP_CASES = ["pd", "cascade", "saved-policy", "tiny-policy"]
+
+
+@pytest.mark.parametrize("name", LOOP_CASES)
+def test_closed_loop_fmpy_simulate_ssp_equals_rsddpg_simulate_delay_1_zero(
+        name, ssp, rsddpg, tiny_policy, tmp_path):
+    """fmpy's simulate_ssp is Jacobi: every FMU steps with the values of the
+    previous exchange, connections start at 0.0 and no initial values are
+    exchanged; row k holds the values after step k (time label t_k)."""
+    spec = controller_spec(name, tiny_policy)
+    res = fmpy_closed_loop(ssp(spec))
+    tr = simulate_cli(rsddpg, spec, 1, "zero", tmp_path / "t.csv")
+    n = 1000
+    assert len(res) >= n and len(tr) == n + 1
+    got_y = np.column_stack([res["plant." + v][:n] for v in OBS])
+    got_u = np.column_stack([res["plant." + v][:n] for v in CMD])
+    want_y = trace_matrix(tr, OBS, slice(1, n + 1))
+    want_u = trace_matrix(tr, CMD, slice(1, n + 1))
+    err = max(np.abs(got_y - want_y).max(), np.abs(got_u - want_u).max())
+    print(f"fmpy simulate_ssp vs rsddpg simulate --controller-delay 1 --controller-delay-fill zero [{name}]: "
+          f"max |diff| = {err:.3g}")
+    assert err <= TOL
+    if name in ("pd", "cascade"):
+        assert_settles(tr, name)
+
+
+@pytest.mark.parametrize("name", LOOP_CASES)
+def test_closed_loop_libcosim_equals_rsddpg_simulate_delay_1_initial(name, ssp, rsddpg, tiny_policy, tmp_path):
+    """libcosim's fixed-step algorithm is Jacobi too (all slaves step in
+    parallel, then outputs are transferred), but it iterates the connections
+    in initialization mode, so the first command is law(y_0)."""
+    spec = controller_spec(name, tiny_policy)
+    ys, us = libcosim_closed_loop(ssp(spec))
+    tr = simulate_cli(rsddpg, spec, 1, "initial", tmp_path / "t.csv", grid="nanoseconds")
+    n = 1000
+    want_y = trace_matrix(tr, OBS, slice(1, n + 1))
+    want_u = trace_matrix(tr, CMD, slice(0, n))
+    err = max(np.abs(ys - want_y).max(), np.abs(us - want_u).max())
+    print(f"libcosim vs rsddpg simulate --controller-delay 1 [{name}]: max |diff| = {err:.3g}")
+    assert err <= TOL
+    if name in ("pd", "cascade"):
+        assert_settles(tr, name)
+
+
+def test_the_delay_matters_and_the_saved_policy_stays_bounded(rsddpg, tmp_path):
+    """Without the delay option the traces differ (so the equality above is
+    not vacuous); the saved policy stays within 2 degrees under the Jacobi
+    delay (it settles without it)."""
+    spec = str(SAVED_POLICY)
+    t0 = simulate_cli(rsddpg, spec, 0, "initial", tmp_path / "a.csv")
+    t1 = simulate_cli(rsddpg, spec, 1, "initial", tmp_path / "b.csv")
+    assert np.abs(t0["phi"] - t1["phi"]).max() > 1e-3
+    for tr in (t0, t1):
+        eta = np.sqrt(tr["phi"] ** 2 + tr["theta"] ** 2 + tr["psi"] ** 2)
+        assert eta[tr["time"] >= 5.0].max() < math.radians(2.0)
+
+
+def test_ssp_archive_layout(ssp):
+    with zipfile.ZipFile(ssp("pd")) as z:
+        names = set(z.namelist())
+        ssd = z.read("SystemStructure.ssd").decode()
+    assert {"SystemStructure.ssd", "resources/QuadrotorAttitude.fmu", "resources/AttitudeController.fmu"} <= names
+    assert 'version="1.0"' in ssd and 'stopTime="10.0"' in ssd and 'baseStepSize="0.01"' in ssd
+    for k, v in NOMINAL.items():
+        assert f'<ssv:Parameter name="{k}"><ssv:Real value="{v!r}"/>' in ssd
