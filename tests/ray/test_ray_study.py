@@ -1,6 +1,7 @@
 """The Ray runner (tools/ray/run_study.py) on a local Ray instance bound to
-127.0.0.1: the tiny study (2 variants x 2 seeds) gives run folders
-byte-identical to the local runner's (`rsddpg study run DIR --jobs 1`).
+127.0.0.1: the tiny study (2 variants x 2 seeds, one job killed before)
+gives run folders byte-identical to the local runner's
+(`rsddpg study run DIR --jobs 1`).
 
 Run by `cargo xtask test` with the .venv-ray python (tools/ray/setup.sh) and
 RSDDPG_BIN / RSDDPG_FMU set. Without Ray this test fails: it never skips.
@@ -61,6 +62,15 @@ def test_ray_runner_matches_the_local_runner(tmp_path):
     t0 = time.monotonic()
     subprocess.run([rsddpg, "study", "run", dirs["local"], "--jobs", "1", "--fmu", fmu], check=True)
     local_s = time.monotonic() - t0
+
+    # Job 1 of the Ray study was killed after 3 episodes (a checkpoint after
+    # episode 2, a stale lock): the Ray task resumes it.
+    killed = subprocess.run(
+        [rsddpg, "study", "run", dirs["ray"], "--index", "1", "--kill-after-episodes", "3", "--fmu", fmu],
+        stderr=subprocess.PIPE, text=True,
+    )
+    assert killed.returncode != 0 and "simulated kill" in killed.stderr, killed.stderr
+    assert (dirs["ray"] / "runs" / "sharp" / "seed0" / "study.lock").is_file()
 
     t0 = time.monotonic()
     proc = subprocess.run(
