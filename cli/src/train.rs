@@ -11,6 +11,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rsddpg_harness::{EnvSpec, FmuEnv};
+use rsddpg_trainer::train::files;
 use rsddpg_trainer::{Config, Progress, RunSummary, TrainOptions};
 
 use crate::fmu_path;
@@ -35,11 +36,18 @@ pub struct Args {
     /// --seed/--episodes), e.g. --set episode_steps=300 --set grad_clip=null
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Fix an FMU parameter for every training episode (repeatable), e.g.
+    /// --fmu-set Ixx=0.015 --fmu-set disturbance_mode=1: the same as
+    /// --set fmu_set.NAME=VALUE. Per-episode draws: --set
+    /// 'randomize.Ixx={"scale":[0.5,1.5]}'; the evaluation's own overrides:
+    /// --set eval_fmu_set.NAME=VALUE
+    #[arg(long = "fmu-set", value_name = "NAME=VALUE")]
+    pub fmu_set: Vec<String>,
     /// Run folder [default: a fresh results/runs/<preset>-s<seed>-<n>]
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Continue the run in DIR from its last checkpoint
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["preset", "seed", "episodes", "config", "set", "out"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["preset", "seed", "episodes", "config", "set", "fmu_set", "out"])]
     pub resume: Option<PathBuf>,
     /// The .fmu to train on [default: target/fmu/QuadrotorAttitude.fmu, built if missing]
     #[arg(long, value_name = "PATH")]
@@ -71,6 +79,12 @@ fn resolve_config(args: &Args) -> Result<Config> {
         None => None,
     };
     let mut sets = args.set.clone();
+    for s in &args.fmu_set {
+        let (name, value) = s
+            .split_once('=')
+            .with_context(|| format!("--fmu-set {s:?}: expected NAME=VALUE"))?;
+        sets.push(format!("fmu_set.{}={}", name.trim(), value.trim()));
+    }
     if let Some(s) = args.seed {
         sets.push(format!("seed={s}"));
     }
@@ -96,7 +110,14 @@ fn fresh_dir(cfg: &Config) -> PathBuf {
 /// Runs `rsddpg train`.
 pub fn run(args: Args) -> Result<()> {
     let (cfg, out) = match &args.resume {
-        Some(dir) => (rsddpg_trainer::run_config(dir)?, dir.clone()),
+        Some(dir) => {
+            if !dir.is_dir() {
+                anyhow::bail!("--resume {}: no such run folder", dir.display());
+            }
+            let cfg = rsddpg_trainer::run_config(dir)
+                .with_context(|| format!("--resume {}", dir.display()))?;
+            (cfg, dir.clone())
+        }
         None => {
             let cfg = resolve_config(&args)?;
             let out = args.out.clone().unwrap_or_else(|| fresh_dir(&cfg));
@@ -130,7 +151,17 @@ pub fn run(args: Args) -> Result<()> {
         progress: Some(&mut hook),
     };
     let summary = match &args.resume {
-        Some(dir) => rsddpg_trainer::resume(dir, &mut env, opts),
+        Some(dir) if dir.join(files::CHECKPOINT).is_file() => {
+            rsddpg_trainer::resume(dir, &mut env, opts)
+        }
+        Some(dir) => {
+            // Killed before its first checkpoint: nothing was learned yet.
+            eprintln!(
+                "{} has no checkpoint yet (stopped before its first evaluation): starting the run over from its config.json",
+                dir.display()
+            );
+            rsddpg_trainer::train(&cfg, &mut env, dir, opts)
+        }
         None => rsddpg_trainer::train(&cfg, &mut env, &out, opts),
     };
     reporter.finish();

@@ -90,6 +90,88 @@ fn train_writes_the_run_folder_and_resumes() {
 }
 
 #[test]
+fn resume_before_the_first_checkpoint_starts_over_and_a_missing_folder_is_one_error() {
+    let dir = tempfile::tempdir().unwrap();
+    // A run killed before its first checkpoint leaves only config.json.
+    let out = dir.path().join("run");
+    let o = train(&out, "2");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let curve = std::fs::read_to_string(out.join("curve.csv")).unwrap();
+    for f in [
+        "curve.csv",
+        "policy.json",
+        "final_policy.json",
+        "checkpoint.bin",
+        "summary.json",
+    ] {
+        std::fs::remove_file(out.join(f)).unwrap();
+    }
+    let o = rsddpg(&["train", "--resume", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("starting the run over"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("curve.csv")).unwrap(),
+        curve
+    );
+    // A folder that does not exist: one clear line, the OS error not repeated.
+    let o = rsddpg(&[
+        "train",
+        "--resume",
+        dir.path().join("nope").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("no such run folder"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    // A folder without config.json: the cause appears once.
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let o = rsddpg(&["train", "--resume", empty.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert_eq!(err.matches("os error 2").count(), 1, "{err}");
+}
+
+#[test]
+fn fmu_set_reaches_the_config_and_bad_names_fail_before_training() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let mut args = vec![
+        "train",
+        "--episodes",
+        "2",
+        "--fmu-set",
+        "Ixx=0.015",
+        "--fmu-set",
+        "disturbance_mode=1",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(QUICK);
+    let o = rsddpg(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cfg: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("config.json")).unwrap()).unwrap();
+    assert_eq!(
+        cfg["fmu_set"],
+        serde_json::json!({"Ixx": 0.015, "disturbance_mode": 1.0})
+    );
+    let bad = dir.path().join("bad");
+    let o = rsddpg(&[
+        "train",
+        "--fmu-set",
+        "phi=1",
+        "--out",
+        bad.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("\"phi\" is an output"), "{err}");
+    assert!(!bad.join("config.json").exists());
+}
+
+#[test]
 fn bad_overrides_are_one_line_errors() {
     let dir = tempfile::tempdir().unwrap();
     let o = rsddpg(&[

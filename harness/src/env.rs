@@ -9,6 +9,21 @@
 //! Invariant: implementations write into caller-provided slices, so a training
 //! loop can run without allocating per step.
 
+/// What an environment says about a parameter that an episode reset may
+/// override ([`Env::param_info`]): enough to check a value before training.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamInfo {
+    /// A Real parameter (else Integer, Enumeration or Boolean: whole
+    /// numbers only).
+    pub real: bool,
+    /// The default value (the model description's start).
+    pub start: Option<f64>,
+    /// The declared minimum.
+    pub min: Option<f64>,
+    /// The declared maximum.
+    pub max: Option<f64>,
+}
+
 /// A fixed-size, deterministic control environment.
 pub trait Env {
     /// The error type of a failed reset or step.
@@ -34,4 +49,11 @@ pub trait Env {
     /// Holds `action` (`act_dim()` values) for one step of `dt()` and writes
     /// the next observation into `obs`.
     fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Result<(), Self::Error>;
+
+    /// Describes the parameter `name` that [`Env::reset`] may override, or
+    /// says why it cannot be overridden (unknown, not a parameter, …). The
+    /// default: an environment without parameters.
+    fn param_info(&self, name: &str) -> Result<ParamInfo, String> {
+        Err(format!("the environment has no parameter {name:?}"))
+    }
 }

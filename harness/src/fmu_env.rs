@@ -17,11 +17,11 @@
 //! [`FmuEnv::new`]. Communication point k is at `k as f64 * dt` (no
 //! accumulated drift), as fmpy computes it.
 
-use crate::env::Env;
+use crate::env::{Env, ParamInfo};
 use crate::error::{Error, Result};
 use crate::fmu::Fmu;
 use crate::instance::{FmuState, Instance};
-use crate::model_description::VarType;
+use crate::model_description::{Causality, VarType};
 
 /// Which variables an [`FmuEnv`] observes, actuates and initialises.
 #[derive(Debug, Clone, PartialEq)]
@@ -247,6 +247,39 @@ impl Env for FmuEnv {
         self.try_reset(x0, params, obs)?;
         self.running = true;
         Ok(())
+    }
+
+    /// A parameter of the model description (causality "parameter"),
+    /// other than the initial-state parameters the episode sets itself.
+    fn param_info(&self, name: &str) -> std::result::Result<ParamInfo, String> {
+        let v = self.inst.variable(name).map_err(|e| e.to_string())?;
+        let what = match v.causality {
+            Causality::Parameter => None,
+            Causality::CalculatedParameter => Some("a calculated parameter"),
+            Causality::Input => Some("an input"),
+            Causality::Output => Some("an output"),
+            Causality::Local => Some("a local variable"),
+            Causality::Independent => Some("the independent variable"),
+        };
+        if let Some(what) = what {
+            return Err(format!("{name:?} is {what}, not a parameter"));
+        }
+        if self.spec.x0_params.iter().any(|p| p == name) {
+            return Err(format!(
+                "{name:?} is part of the initial state, which each episode sets itself"
+            ));
+        }
+        let real = match v.ty {
+            VarType::Real => true,
+            VarType::Integer | VarType::Enumeration | VarType::Boolean => false,
+            VarType::String => return Err(format!("{name:?} is a String parameter")),
+        };
+        Ok(ParamInfo {
+            real,
+            start: v.start.as_ref().and_then(|s| s.as_f64()),
+            min: v.min,
+            max: v.max,
+        })
     }
 
     fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Result<()> {

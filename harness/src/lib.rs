@@ -29,7 +29,7 @@ mod logger;
 pub mod model_description;
 pub mod simulate;
 
-pub use env::Env;
+pub use env::{Env, ParamInfo};
 pub use error::{Error, Result, Status};
 pub use fmu::Fmu;
 pub use fmu_env::{EnvSnapshot, EnvSpec, FmuEnv};

@@ -151,7 +151,7 @@ pub fn atomic_write_with(
 ) -> Result<(), TrainError> {
     let io = |e: std::io::Error| TrainError::Io {
         path: path.to_owned(),
-        source: e,
+        cause: e,
     };
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");

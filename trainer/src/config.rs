@@ -6,9 +6,11 @@
 //! are errors, so a typo never silently trains the wrong thing.
 
 use crate::kernel::Backend;
+use crate::plant::Draw;
 use crate::TrainError;
 pub use rsddpg_controller::policy::ZeroForm;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Degrees to radians.
 const DEG: f64 = std::f64::consts::PI / 180.0;
@@ -264,6 +266,19 @@ pub struct Config {
     pub obs_scale: Vec<f64>,
     /// Matrix-product kernel of the batched training passes.
     pub backend: Backend,
+
+    /// FMU parameters fixed for every training episode, e.g.
+    /// `{"Izz": 0.02, "disturbance_mode": 1}` ([`crate::plant`]).
+    #[serde(default)]
+    pub fmu_set: BTreeMap<String, f64>,
+    /// FMU parameters drawn afresh at every training episode's reset, e.g.
+    /// `{"Ixx": {"scale": [0.5, 1.5]}, "Iyy": {"same_as": "Ixx"}}`.
+    #[serde(default)]
+    pub randomize: BTreeMap<String, Draw>,
+    /// FMU parameters of the evaluation episodes during training (default:
+    /// none, the nominal plant, so selection is comparable across variants).
+    #[serde(default)]
+    pub eval_fmu_set: BTreeMap<String, f64>,
 }
 
 impl Default for Config {
@@ -314,6 +329,9 @@ impl Default for Config {
             select_on: SelectOn::Task,
             obs_scale: vec![30.0 * DEG, 30.0 * DEG, 45.0 * DEG, 1.0, 1.0, 1.0],
             backend: Backend::Hand,
+            fmu_set: BTreeMap::new(),
+            randomize: BTreeMap::new(),
+            eval_fmu_set: BTreeMap::new(),
         }
     }
 }
@@ -349,7 +367,9 @@ impl Config {
     /// Resolves a run's config: the preset (`preset`, else the file's
     /// `"preset"` key, else `rs-ddpg`), then the file's keys, then the
     /// `key=value` overrides (a value is JSON when it parses, else a
-    /// string: `reward=quadratic`, `grad_clip=null`, `actor_hidden=[64,64]`).
+    /// string: `reward=quadratic`, `grad_clip=null`, `actor_hidden=[64,64]`;
+    /// a dotted key sets one entry of a map: `fmu_set.Ixx=0.015`,
+    /// `randomize.Ixx={"scale":[0.5,1.5]}`).
     pub fn resolve(
         preset: Option<&str>,
         file: Option<&serde_json::Value>,
@@ -536,6 +556,18 @@ fn set_key(
     key: &str,
     val: serde_json::Value,
 ) -> Result<(), TrainError> {
+    if let Some((map, entry)) = key.split_once('.') {
+        return match obj.get_mut(map) {
+            Some(serde_json::Value::Object(m)) => {
+                m.insert(entry.to_owned(), val);
+                Ok(())
+            }
+            Some(_) => Err(TrainError::Config(format!(
+                "{key:?}: {map:?} is not a map (only fmu_set, randomize and eval_fmu_set take KEY.NAME)"
+            ))),
+            None => set_key(obj, map, serde_json::Value::Null),
+        };
+    }
     match obj.get_mut(key) {
         Some(slot) => {
             *slot = val;

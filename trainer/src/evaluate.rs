@@ -156,13 +156,15 @@ pub fn selection_reason(
 
 /// Runs one deterministic `episode_steps`-long episode per state with the
 /// policy's single-sample forward (the controller crate's `dense_raw` and
-/// setpoint correction, so exactly what the saved policy does).
+/// setpoint correction, so exactly what the saved policy does), on the
+/// plant with the parameter overrides `params`.
 pub fn evaluate<E: Env>(
     cfg: &Config,
     actor: &Mlp<f32>,
     head: &ActorHead,
     env: &mut E,
     states: &[Vec<f64>],
+    params: &[(&str, f64)],
 ) -> Result<EvalResult, TrainError> {
     let (od, ad) = (env.obs_dim(), env.act_dim());
     let mut obs = vec![0.0f64; od];
@@ -176,7 +178,7 @@ pub fn evaluate<E: Env>(
     let mut returns = Vec::with_capacity(states.len());
     let mut settling = Vec::with_capacity(states.len());
     for x0 in states {
-        env.reset(x0, &[], &mut obs)
+        env.reset(x0, params, &mut obs)
             .map_err(|e| TrainError::Env(Box::new(e)))?;
         eta.clear();
         eta.push(angle_error(&obs));

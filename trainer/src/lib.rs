@@ -24,6 +24,7 @@
 //! - [`optim`]: Adam, gradient clipping, Polyak averaging.
 //! - [`replay`]: the ring buffer and minibatch sampling.
 //! - [`task`]: rewards, observation scaling, settling time.
+//! - [`plant`]: training on a variant of the plant (fixed and randomised FMU parameters).
 //! - [`evaluate`]: evaluation episodes and the task metrics.
 //! - [`checkpoint`]: the binary checkpoint format and atomic writes.
 //! - [`bench`](mod@bench): throughput measurements for `rsddpg bench train`.
@@ -43,6 +44,7 @@ pub mod evaluate;
 pub mod kernel;
 pub mod nn;
 pub mod optim;
+pub mod plant;
 pub mod replay;
 pub mod task;
 pub mod toy;
@@ -64,13 +66,14 @@ pub enum TrainError {
     /// The environment failed.
     #[error("environment: {0}")]
     Env(Box<dyn std::error::Error + Send + Sync>),
-    /// A file could not be written or read.
-    #[error("{}: {source}", .path.display())]
+    /// A file could not be written or read. (The cause is in the message,
+    /// not chained as a `source`, so `{:#}` prints it once.)
+    #[error("{}: {cause}", .path.display())]
     Io {
         /// The file.
         path: PathBuf,
         /// The cause.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// A checkpoint is unreadable or inconsistent.
     #[error("checkpoint: {0}")]

@@ -4,7 +4,8 @@
 //! # The loop ([`train`], [`resume`])
 //! For each episode k = 0, 1, …, `episodes` − 1:
 //! 1. **Start.** λ = [`Config::lambda`]`(k)`; x₀ = λ·c ⊙ U(−1, 1)ⁿ from the
-//!    environment RNG; `env.reset(x₀)`.
+//!    environment RNG; the plant variant's parameters ([`crate::plant`]:
+//!    `fmu_set`, and episode k's `randomize` draws); `env.reset(x₀, params)`.
 //! 2. **Act.** For `episode_steps` steps: during the first `warmup_steps`
 //!    steps of the run a ~ U(−1, 1)ᵐ, afterwards a = clip(π(s) + N(0, σ²),
 //!    −1, 1) with π through the controller crate's single-sample forward
@@ -38,6 +39,7 @@ use crate::agent::{Agent, AgentParams};
 use crate::checkpoint::{atomic_write, Checkpoint};
 use crate::config::{Config, SelectOn};
 use crate::evaluate::{eval_states, evaluate, is_better, selection_reason, EvalResult};
+use crate::plant::PlantVariant;
 use crate::replay::{NStep, ReplayBuffer};
 use crate::task::{clip_unit, reward, scale_obs};
 use crate::TrainError;
@@ -66,9 +68,21 @@ pub mod files {
     pub const SUMMARY: &str = "summary.json";
 }
 
-/// The header of `curve.csv`.
+/// The header of `curve.csv` (a run with `randomize` adds one column
+/// `param:NAME` per randomised parameter: the value its episode drew).
 pub const CURVE_HEADER: &str =
     "episode,train_return,lambda,critic_loss,actor_loss,eval_return,eval_success,eval_settling_time";
+
+/// The header line of a run's `curve.csv`.
+fn curve_header(variant: &PlantVariant) -> String {
+    let mut h = CURVE_HEADER.to_owned();
+    for n in variant.random_names() {
+        h.push_str(",param:");
+        h.push_str(n);
+    }
+    h.push('\n');
+    h
+}
 
 /// Hooks into a running training.
 #[derive(Default)]
@@ -174,7 +188,7 @@ impl State {
     /// A fresh run: networks from stream 0 of the seed, the environment
     /// (initial states, exploration) from stream 1, the updates (minibatch
     /// indices, target smoothing) from stream 2.
-    fn new(cfg: Config, od: usize, ad: usize) -> Self {
+    fn new(cfg: Config, od: usize, ad: usize, variant: &PlantVariant) -> Self {
         let mut rng_init = ChaCha8Rng::seed_from_u64(cfg.seed);
         let agent = Agent::new(AgentParams::from_config(&cfg, od, ad), &mut rng_init);
         let mut rng_env = ChaCha8Rng::seed_from_u64(cfg.seed);
@@ -195,7 +209,7 @@ impl State {
             best: None,
             best_params: Vec::new(),
             last_eval: None,
-            curve: format!("{CURVE_HEADER}\n"),
+            curve: curve_header(variant),
             cfg,
         }
     }
@@ -252,7 +266,12 @@ impl State {
         Checkpoint { header, arrays }
     }
 
-    fn from_checkpoint(mut ck: Checkpoint, od: usize, ad: usize) -> Result<Self, TrainError> {
+    fn from_checkpoint(
+        mut ck: Checkpoint,
+        od: usize,
+        ad: usize,
+        env: &impl Env,
+    ) -> Result<(Self, PlantVariant), TrainError> {
         let bad = |m: &str| TrainError::Checkpoint(m.to_owned());
         let h = ck.header.clone();
         let get = |k: &str| {
@@ -265,6 +284,7 @@ impl State {
             serde_json::from_value(de("config")?).map_err(|e| bad(&format!("config: {e}")))?;
         cfg.validate()?;
         cfg.check_env(od, ad)?;
+        let variant = PlantVariant::resolve(&cfg, env)?;
         let num = |k: &str| -> Result<u64, TrainError> {
             get(k)?
                 .as_u64()
@@ -275,7 +295,7 @@ impl State {
                 "the checkpoint's dimensions differ from the environment's",
             ));
         }
-        let mut st = State::new(cfg, od, ad);
+        let mut st = State::new(cfg, od, ad, &variant);
         let take = |ck: &mut Checkpoint, name: &str, len: usize| -> Result<Vec<f32>, TrainError> {
             let v = ck.take(name)?;
             if v.len() != len {
@@ -342,7 +362,7 @@ impl State {
         ];
         st.replay = ReplayBuffer::from_parts(cap, od, ad, pos, parts)
             .ok_or_else(|| bad("inconsistent replay buffer"))?;
-        Ok(st)
+        Ok((st, variant))
     }
 
     fn summary(&self, out: &Path, stopped: bool) -> RunSummary {
@@ -447,9 +467,11 @@ pub fn train<E: Env>(
     cfg.validate()?;
     let (od, ad) = (env.obs_dim(), env.act_dim());
     cfg.check_env(od, ad)?;
+    let variant = PlantVariant::resolve(cfg, env)?;
+    variant.probe(env)?;
     std::fs::create_dir_all(out_dir).map_err(|e| TrainError::Io {
         path: out_dir.to_owned(),
-        source: e,
+        cause: e,
     })?;
     if out_dir.join(files::CHECKPOINT).exists() {
         return Err(TrainError::Config(format!(
@@ -458,9 +480,9 @@ pub fn train<E: Env>(
         )));
     }
     write_json(&out_dir.join(files::CONFIG), cfg)?;
-    let st = State::new(cfg.clone(), od, ad);
+    let st = State::new(cfg.clone(), od, ad, &variant);
     atomic_write(&out_dir.join(files::CURVE), st.curve.as_bytes())?;
-    run(st, env, out_dir, opts)
+    run(st, &variant, env, out_dir, opts)
 }
 
 /// Continues the run in `out_dir` from its checkpoint (`curve.csv` is cut
@@ -472,9 +494,10 @@ pub fn resume<E: Env>(
     opts: TrainOptions<'_>,
 ) -> Result<RunSummary, TrainError> {
     let ck = Checkpoint::read(&out_dir.join(files::CHECKPOINT))?;
-    let st = State::from_checkpoint(ck, env.obs_dim(), env.act_dim())?;
+    let (od, ad) = (env.obs_dim(), env.act_dim());
+    let (st, variant) = State::from_checkpoint(ck, od, ad, env)?;
     atomic_write(&out_dir.join(files::CURVE), st.curve.as_bytes())?;
-    run(st, env, out_dir, opts)
+    run(st, &variant, env, out_dir, opts)
 }
 
 /// The config of the run in `out_dir` (from its checkpoint, else its
@@ -493,7 +516,7 @@ pub fn run_config(out_dir: &Path) -> Result<Config, TrainError> {
     let p = out_dir.join(files::CONFIG);
     let text = std::fs::read_to_string(&p).map_err(|e| TrainError::Io {
         path: p.clone(),
-        source: e,
+        cause: e,
     })?;
     serde_json::from_str(&text).map_err(|e| TrainError::Config(format!("{}: {e}", p.display())))
 }
@@ -504,6 +527,7 @@ fn opt_cell(v: Option<f64>) -> String {
 
 fn run<E: Env>(
     mut st: State,
+    variant: &PlantVariant,
     env: &mut E,
     out: &Path,
     mut opts: TrainOptions<'_>,
@@ -518,6 +542,8 @@ fn run<E: Env>(
     let mut a = vec![0.0f32; ad];
     let mut u = vec![0.0f64; ad];
     let mut nstep = NStep::new(cfg.n_step, cfg.gamma, od, ad);
+    let eval_params = variant.eval_params();
+    let (mut drawn, mut params) = (Vec::new(), Vec::new());
     let mut stopped = false;
     while st.episode < cfg.episodes {
         // 1. Start.
@@ -527,7 +553,9 @@ fn run<E: Env>(
         for (xi, c) in x0.iter_mut().zip(&cfg.obs_scale) {
             *xi = lambda * c * st.rng_env.gen_range(-1.0..1.0);
         }
-        env.reset(&x0, &[], &mut obs).map_err(env_err)?;
+        variant.draw(cfg.seed, k, &mut drawn);
+        variant.training_params(&drawn, &mut params);
+        env.reset(&x0, &params, &mut obs).map_err(env_err)?;
         scale_obs(&obs, &cfg.obs_scale, &mut x);
         let mut ret = 0.0;
         let (mut closs, mut nc, mut aloss, mut na) = (0.0, 0u64, 0.0, 0u64);
@@ -586,7 +614,14 @@ fn run<E: Env>(
         let evaluated = st.episode.is_multiple_of(cfg.eval_every) || st.episode == cfg.episodes;
         let mut eval = None;
         if evaluated {
-            let ev = evaluate(&cfg, &st.agent.actor, &st.agent.head, env, &states)?;
+            let ev = evaluate(
+                &cfg,
+                &st.agent.actor,
+                &st.agent.head,
+                env,
+                &states,
+                &eval_params,
+            )?;
             if is_better(cfg.select_on, &ev, st.best.as_ref().map(|b| &b.eval)) {
                 st.best = Some(Best {
                     episode: st.episode,
@@ -601,8 +636,8 @@ fn run<E: Env>(
         }
         // 6. Record.
         let mean = |s: f64, n: u64| (n > 0).then(|| s / n as f64);
-        let row = format!(
-            "{},{},{},{},{},{},{},{}\n",
+        let mut row = format!(
+            "{},{},{},{},{},{},{},{}",
             st.episode,
             ret,
             lambda,
@@ -612,6 +647,10 @@ fn run<E: Env>(
             opt_cell(eval.as_ref().map(|e| e.success)),
             opt_cell(eval.as_ref().map(|e| e.median_settling_time)),
         );
+        for v in &drawn {
+            row.push_str(&format!(",{v}"));
+        }
+        row.push('\n');
         st.curve.push_str(&row);
         atomic_write(&out.join(files::CURVE), st.curve.as_bytes())?;
         if evaluated {

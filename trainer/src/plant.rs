@@ -1,0 +1,245 @@
+//! Training on a variant of the plant: FMU parameters fixed for a run
+//! (`fmu_set`), drawn afresh at every training episode (`randomize`), and
+//! the evaluation's own overrides (`eval_fmu_set`, default none: the nominal
+//! plant, so selection stays comparable across variants).
+//!
+//! # Draws
+//! `randomize` maps a parameter name to one of
+//! - `{"uniform": [lo, hi]}`: U(lo, hi);
+//! - `{"scale": [lo, hi]}`: the nominal value (its `fmu_set` value, else the
+//!   model description's start) times U(lo, hi);
+//! - `{"same_as": "Ixx"}`: the value drawn for another randomised parameter
+//!   (linked draws, e.g. Iyy = Ixx).
+//!
+//! Episode k's draws come from `ChaCha8Rng::seed_from_u64(seed)` on stream
+//! [`DRAW_STREAM_BASE`] + k (their own stream, independent of the
+//! initialisation, exploration and minibatch streams): one
+//! `gen_range(lo..hi)` per non-linked parameter, in name order. So every
+//! episode's values follow from the config and seed alone (and a resumed
+//! run draws exactly what it would have); `curve.csv` records them.
+//!
+//! Every name is checked against the environment ([`Env::param_info`]: the
+//! FMU's model description) before the first episode: an unknown name, an
+//! output or input, a non-Real randomised parameter, a non-whole value for
+//! an Integer, or a value outside the declared [min, max] is an error. Then
+//! [`PlantVariant::probe`] lets the FMU itself judge the extremes (its own
+//! checks at initialisation, e.g. Ixx > 0, which a model description cannot
+//! declare): one reset with every range at its low end, one at its high
+//! end, one with the evaluation's overrides, all from the setpoint.
+
+use crate::config::Config;
+use crate::TrainError;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rsddpg_harness::Env;
+use serde::{Deserialize, Serialize};
+
+/// The first ChaCha stream of the per-episode draws (episode k uses this + k).
+pub const DRAW_STREAM_BASE: u64 = 1 << 32;
+
+/// How a randomised parameter is drawn at each training episode's reset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Draw {
+    /// U(lo, hi).
+    Uniform([f64; 2]),
+    /// nominal · U(lo, hi).
+    Scale([f64; 2]),
+    /// The value drawn for the named parameter.
+    SameAs(String),
+}
+
+/// The resolved, checked overrides of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantVariant {
+    /// Fixed training overrides, in name order.
+    fixed: Vec<(String, f64)>,
+    /// Randomised parameters in name order: (name, range, linked index).
+    random: Vec<(String, [f64; 2], Option<usize>)>,
+    /// The evaluation's overrides.
+    eval: Vec<(String, f64)>,
+}
+
+impl PlantVariant {
+    /// Resolves and checks the config's `fmu_set`, `randomize` and
+    /// `eval_fmu_set` against `env`.
+    pub fn resolve<E: Env>(cfg: &Config, env: &E) -> Result<Self, TrainError> {
+        let bad = |m: String| TrainError::Config(m);
+        // The name and type, then (with a range) the values.
+        let check = |key: &str, name: &str, range: Option<(f64, f64)>, need_real: bool| {
+            let info = env
+                .param_info(name)
+                .map_err(|e| bad(format!("{key}: {e}")))?;
+            if need_real && !info.real {
+                return Err(bad(format!(
+                    "{key}: {name:?} is not a Real parameter (only Real parameters can be randomised)"
+                )));
+            }
+            let Some((lo, hi)) = range else {
+                return Ok(info);
+            };
+            if !(lo.is_finite() && hi.is_finite()) {
+                return Err(bad(format!("{key}: {name:?}: {lo}..{hi} is not finite")));
+            }
+            if !info.real && (lo.fract() != 0.0 || hi.fract() != 0.0) {
+                return Err(bad(format!(
+                    "{key}: {name:?} is an Integer parameter; {lo} is not a whole number"
+                )));
+            }
+            let below = info.min.filter(|m| lo < *m);
+            let above = info.max.filter(|m| hi > *m);
+            if below.is_some() || above.is_some() {
+                return Err(bad(format!(
+                    "{key}: {name:?} = {} is outside its declared range [{}, {}]",
+                    if below.is_some() { lo } else { hi },
+                    info.min.map_or("-inf".into(), |v| v.to_string()),
+                    info.max.map_or("inf".into(), |v| v.to_string()),
+                )));
+            }
+            Ok(info)
+        };
+        let mut fixed = Vec::new();
+        for (name, &v) in &cfg.fmu_set {
+            check("fmu_set", name, Some((v, v)), false)?;
+            fixed.push((name.clone(), v));
+        }
+        let mut eval = Vec::new();
+        for (name, &v) in &cfg.eval_fmu_set {
+            check("eval_fmu_set", name, Some((v, v)), false)?;
+            eval.push((name.clone(), v));
+        }
+        // Pass 1: the ranges of the parameters drawn themselves.
+        let names: Vec<&String> = cfg.randomize.keys().collect();
+        let mut ranges: Vec<Option<[f64; 2]>> = Vec::with_capacity(names.len());
+        for (name, draw) in &cfg.randomize {
+            let range = match draw {
+                Draw::Uniform([lo, hi]) => Some([*lo, *hi]),
+                Draw::Scale([lo, hi]) => {
+                    let nominal = match cfg.fmu_set.get(name) {
+                        Some(v) => *v,
+                        None => check("randomize", name, None, true)?.start.ok_or_else(|| {
+                            bad(format!("randomize: {name:?} has no start value to scale"))
+                        })?,
+                    };
+                    let (a, b) = (nominal * lo, nominal * hi);
+                    Some([a.min(b), a.max(b)])
+                }
+                Draw::SameAs(_) => None,
+            };
+            if let Some([lo, hi]) = range {
+                if lo > hi {
+                    return Err(bad(format!(
+                        "randomize: {name:?}: the range [{lo}, {hi}] is empty"
+                    )));
+                }
+            }
+            ranges.push(range);
+        }
+        // Pass 2: links, and every value against its declared range (a
+        // linked parameter takes its target's values).
+        let mut random = Vec::with_capacity(names.len());
+        for (k, (name, draw)) in cfg.randomize.iter().enumerate() {
+            let (range, link) = match draw {
+                Draw::SameAs(other) => {
+                    let i = names.iter().position(|n| *n == other).ok_or_else(|| {
+                        bad(format!(
+                            "randomize: {name:?} is the same as {other:?}, which is not randomised"
+                        ))
+                    })?;
+                    let r = ranges[i].ok_or_else(|| {
+                        bad(format!(
+                            "randomize: {name:?} links to {other:?}, which is itself linked"
+                        ))
+                    })?;
+                    (r, Some(i))
+                }
+                _ => (ranges[k].expect("pass 1 set every drawn range"), None),
+            };
+            check("randomize", name, Some((range[0], range[1])), true)?;
+            random.push((name.clone(), range, link));
+        }
+        Ok(PlantVariant {
+            fixed,
+            random,
+            eval,
+        })
+    }
+
+    /// Resets `env` (from the setpoint state) with the extremes of the
+    /// training overrides and with the evaluation's, so that the FMU refuses
+    /// a bad variant before anything is trained (see the module docs).
+    pub fn probe<E: Env>(&self, env: &mut E) -> Result<(), TrainError> {
+        let x0 = vec![0.0; env.obs_dim()];
+        let mut obs = vec![0.0; env.obs_dim()];
+        let mut try_reset = |what: &str, params: &[(&str, f64)]| {
+            env.reset(&x0, params, &mut obs).map_err(|e| {
+                TrainError::Config(format!("the FMU refuses the plant variant ({what}): {e}"))
+            })
+        };
+        if !self.fixed.is_empty() || !self.random.is_empty() {
+            let mut params = Vec::new();
+            for (end, what) in [(0, "every range at its low end"), (1, "at its high end")] {
+                let drawn: Vec<f64> = self.random.iter().map(|(_, r, _)| r[end]).collect();
+                self.training_params(&drawn, &mut params);
+                try_reset(what, &params)?;
+            }
+        }
+        if !self.eval.is_empty() {
+            try_reset("eval_fmu_set", &self.eval_params())?;
+        }
+        Ok(())
+    }
+
+    /// Whether a training episode draws any parameter.
+    pub fn is_randomized(&self) -> bool {
+        !self.random.is_empty()
+    }
+
+    /// The names of the randomised parameters, in draw (name) order.
+    pub fn random_names(&self) -> impl Iterator<Item = &str> {
+        self.random.iter().map(|(n, _, _)| n.as_str())
+    }
+
+    /// The draws of training episode `k` (0-based), one value per
+    /// randomised parameter in name order.
+    pub fn draw(&self, seed: u64, k: usize, out: &mut Vec<f64>) {
+        out.clear();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(DRAW_STREAM_BASE + k as u64);
+        for (_, [lo, hi], link) in &self.random {
+            out.push(match link {
+                Some(_) => f64::NAN,
+                None if lo == hi => *lo,
+                None => rng.gen_range(*lo..*hi),
+            });
+        }
+        for (k, (_, _, link)) in self.random.iter().enumerate() {
+            if let Some(i) = link {
+                out[k] = out[*i];
+            }
+        }
+    }
+
+    /// The overrides of a training episode: the fixed ones, then the
+    /// `drawn` values (which win over a fixed value of the same name).
+    pub fn training_params<'a>(&'a self, drawn: &[f64], out: &mut Vec<(&'a str, f64)>) {
+        out.clear();
+        out.extend(
+            self.fixed
+                .iter()
+                .filter(|(n, _)| !self.random.iter().any(|(r, _, _)| r == n))
+                .map(|(n, v)| (n.as_str(), *v)),
+        );
+        out.extend(
+            self.random
+                .iter()
+                .zip(drawn)
+                .map(|((n, _, _), v)| (n.as_str(), *v)),
+        );
+    }
+
+    /// The evaluation's overrides.
+    pub fn eval_params(&self) -> Vec<(&str, f64)> {
+        self.eval.iter().map(|(n, v)| (n.as_str(), *v)).collect()
+    }
+}
