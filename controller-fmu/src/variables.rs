@@ -160,12 +160,17 @@ const GAIN_NAMES: [&str; 15] = [
 /// The gains in table order (`Kp`, `Kd`, `k_angle`, `k_rate`, `rate_max`).
 pub fn gains_of(pd: &Pd, cascade: &Cascade) -> [f64; 15] {
     let mut g = [0.0; 15];
-    for i in 0..3 {
-        g[i] = pd.kp[i];
-        g[3 + i] = pd.kd[i];
-        g[6 + i] = cascade.k_angle[i];
-        g[9 + i] = cascade.k_rate[i];
-        g[12 + i] = cascade.rate_max[i];
+    for (k, part) in [
+        pd.kp,
+        pd.kd,
+        cascade.k_angle,
+        cascade.k_rate,
+        cascade.rate_max,
+    ]
+    .iter()
+    .enumerate()
+    {
+        g[3 * k..3 * k + 3].copy_from_slice(part);
     }
     g
 }
@@ -174,13 +179,12 @@ pub fn gains_of(pd: &Pd, cascade: &Cascade) -> [f64; 15] {
 pub fn controllers_of(g: &[f64; 15]) -> (Pd, Cascade) {
     let mut pd = Pd::default();
     let mut c = Cascade::default();
-    for i in 0..3 {
-        pd.kp[i] = g[i];
-        pd.kd[i] = g[3 + i];
-        c.k_angle[i] = g[6 + i];
-        c.k_rate[i] = g[9 + i];
-        c.rate_max[i] = g[12 + i];
-    }
+    let axes = |k: usize| -> [f64; 3] { [g[3 * k], g[3 * k + 1], g[3 * k + 2]] };
+    pd.kp = axes(0);
+    pd.kd = axes(1);
+    c.k_angle = axes(2);
+    c.k_rate = axes(3);
+    c.rate_max = axes(4);
     (pd, c)
 }
 
@@ -388,8 +392,8 @@ mod tests {
     #[test]
     fn gain_starts_are_the_controller_crate_defaults() {
         let g = gains_of(&Pd::default(), &Cascade::default());
-        for k in 0..15 {
-            assert_eq!(variables()[vr::KP_X as usize + k].start, Some(g[k]));
+        for (k, gk) in g.iter().enumerate() {
+            assert_eq!(variables()[vr::KP_X as usize + k].start, Some(*gk));
         }
         let (pd, c) = controllers_of(&g);
         assert_eq!(pd.kp, Pd::default().kp);

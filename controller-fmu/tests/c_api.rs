@@ -1,0 +1,383 @@
+//! The exported FMI 2.0 functions called in-process, as an importer would:
+//! resources read at fmi2Instantiate (NULL with the reason logged for a
+//! missing or malformed policy), outputs equal to `Controller::act` bit for
+//! bit on a grid, NaN inputs refused and recovered from, the state machine,
+//! and FMU state get/set/serialise.
+
+use std::f64::consts::{FRAC_PI_4, FRAC_PI_6};
+use std::ffi::{c_char, c_void, CStr, CString};
+use std::path::Path;
+use std::ptr;
+use std::sync::Mutex;
+
+use attitude_controller::fmi2::*;
+use attitude_controller::variables::{guid, vr};
+use rsddpg_controller::{Cascade, Controller, Pd, Policy};
+
+type Log = Mutex<Vec<String>>;
+
+/// The test logger, declared with exactly the arguments the FMU passes
+/// (`env, name, status, category, "%s", message`): stable Rust cannot define
+/// a C-variadic function; on x86_64 System V this call uses the same
+/// registers as the variadic one (the plant's tests/c_api.rs explains).
+extern "C" fn test_logger(
+    env: *mut c_void,
+    _name: *const c_char,
+    _status: i32,
+    _category: *const c_char,
+    fmt: *const c_char,
+    msg: *const c_char,
+) {
+    // SAFETY: env is the &Log passed as componentEnvironment; the strings
+    // are NUL-terminated and live for the call.
+    unsafe {
+        assert_eq!(CStr::from_ptr(fmt).to_bytes(), b"%s");
+        let log = &*(env as *const Log);
+        log.lock()
+            .unwrap()
+            .push(CStr::from_ptr(msg).to_string_lossy().into_owned());
+    }
+}
+
+#[cfg(not(all(target_arch = "x86_64", unix)))]
+compile_error!("the test logger's ABI argument is made for x86_64 System V only");
+
+fn callbacks(log: &Log) -> fmi2CallbackFunctions {
+    type Fixed =
+        extern "C" fn(*mut c_void, *const c_char, i32, *const c_char, *const c_char, *const c_char);
+    type Variadic = unsafe extern "C" fn(
+        fmi2ComponentEnvironment,
+        fmi2String,
+        fmi2Status,
+        fmi2String,
+        fmi2String,
+        ...
+    );
+    // SAFETY: see `test_logger`.
+    let logger = unsafe { std::mem::transmute::<Fixed, Variadic>(test_logger as Fixed) };
+    fmi2CallbackFunctions {
+        logger: Some(logger),
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: log as *const Log as *mut c_void,
+    }
+}
+
+/// An instance (or a failed instantiation) plus its log; freed on drop.
+struct Fmu {
+    c: fmi2Component,
+    log: Box<Log>,
+    _cb: Box<fmi2CallbackFunctions>,
+}
+
+impl Fmu {
+    fn new(resources: Option<&Path>, guid_: &str) -> Fmu {
+        let log: Box<Log> = Box::default();
+        let cb = Box::new(callbacks(&log));
+        let name = CString::new("ctrl").unwrap();
+        let g = CString::new(guid_).unwrap();
+        let uri = resources.map(|d| CString::new(format!("file://{}/", d.display())).unwrap());
+        // SAFETY: valid C strings and callbacks that outlive the instance.
+        let c = unsafe {
+            fmi2Instantiate(
+                name.as_ptr(),
+                fmi2CoSimulation,
+                g.as_ptr(),
+                uri.as_ref().map_or(ptr::null(), |u| u.as_ptr()),
+                &*cb,
+                0,
+                0,
+            )
+        };
+        Fmu { c, log, _cb: cb }
+    }
+
+    fn init(self) -> Fmu {
+        // SAFETY: a live instance.
+        unsafe {
+            assert_eq!(fmi2SetupExperiment(self.c, 0, 0.0, 0.0, 0, 0.0), fmi2OK);
+            assert_eq!(fmi2EnterInitializationMode(self.c), fmi2OK);
+            assert_eq!(fmi2ExitInitializationMode(self.c), fmi2OK);
+        }
+        self
+    }
+
+    fn set(&self, vrs: &[u32], x: &[f64]) -> fmi2Status {
+        // SAFETY: equal lengths, live instance.
+        unsafe { fmi2SetReal(self.c, vrs.as_ptr(), vrs.len(), x.as_ptr()) }
+    }
+
+    fn get(&self, vrs: &[u32]) -> (fmi2Status, Vec<f64>) {
+        let mut out = vec![f64::NAN; vrs.len()];
+        // SAFETY: equal lengths, live instance.
+        let st = unsafe { fmi2GetReal(self.c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr()) };
+        (st, out)
+    }
+
+    fn act(&self, y: &[f64; 6]) -> [f64; 3] {
+        assert_eq!(self.set(&[0, 1, 2, 3, 4, 5], y), fmi2OK);
+        let (st, u) = self.get(&[vr::U_X, vr::U_X + 1, vr::U_X + 2]);
+        assert_eq!(st, fmi2OK);
+        [u[0], u[1], u[2]]
+    }
+
+    fn log_text(&self) -> String {
+        self.log.lock().unwrap().join("\n")
+    }
+}
+
+impl Drop for Fmu {
+    fn drop(&mut self) {
+        // SAFETY: NULL or a live instance, freed once.
+        unsafe { fmi2FreeInstance(self.c) };
+    }
+}
+
+/// A resources directory holding `controller.json` for `law` and, if given,
+/// `policy.json`.
+fn resources(law: &str, policy: Option<&str>) -> tempfile::TempDir {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(
+        d.path().join("controller.json"),
+        format!("{{\"law\": \"{law}\"}}"),
+    )
+    .unwrap();
+    if let Some(p) = policy {
+        std::fs::write(d.path().join("policy.json"), p).unwrap();
+    }
+    d
+}
+
+/// A small deterministic policy (6 → 5 relu → 3 tanh), format /1.
+fn tiny_policy() -> String {
+    let w = |n: usize, s: f32| -> Vec<f32> {
+        (0..n)
+            .map(|i| ((i * 7919 % 23) as f32 / 11.5 - 1.0) * s)
+            .collect()
+    };
+    serde_json::json!({
+        "format": "rsddpg-policy/1",
+        "obs_scale": [FRAC_PI_6, FRAC_PI_6, FRAC_PI_4, 1.0, 1.0, 1.0],
+        "layers": [
+            {"inputs": 6, "outputs": 5, "activation": "relu", "weights": w(30, 0.9), "bias": w(5, 0.1)},
+            {"inputs": 5, "outputs": 3, "activation": "tanh", "weights": w(15, 1.3), "bias": w(3, 0.05)}
+        ],
+        "meta": {"preset": "tiny"}
+    })
+    .to_string()
+}
+
+fn grid() -> Vec<[f64; 6]> {
+    let mut g = vec![[0.0; 6]];
+    let mut s: u64 = 0x2545_f491_4f6c_dd1d;
+    for i in 0..400 {
+        let mut y = [0.0; 6];
+        for (j, yj) in y.iter_mut().enumerate() {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let r = (s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+            let c = [FRAC_PI_6, FRAC_PI_6, FRAC_PI_4, 1.0, 1.0, 1.0][j];
+            *yj = r * c * if i % 4 == 0 { 5.0 } else { 1.0 };
+        }
+        g.push(y);
+    }
+    g
+}
+
+fn assert_bit_for_bit(fmu: &Fmu, c: &mut dyn Controller) {
+    for y in grid() {
+        let mut want = [0.0; 3];
+        c.act(&y, &mut want);
+        let got = fmu.act(&y);
+        assert_eq!(
+            got.map(f64::to_bits),
+            want.map(f64::to_bits),
+            "y = {y:?}: FMU {got:?} vs act {want:?}"
+        );
+    }
+}
+
+#[test]
+fn outputs_equal_controller_act_bit_for_bit_for_every_law() {
+    let d = resources("pd", None);
+    assert_bit_for_bit(&Fmu::new(Some(d.path()), guid()).init(), &mut Pd::default());
+    let d = resources("cascade", None);
+    assert_bit_for_bit(
+        &Fmu::new(Some(d.path()), guid()).init(),
+        &mut Cascade::default(),
+    );
+    let p = tiny_policy();
+    let d = resources("policy", Some(&p));
+    let mut policy = Policy::load(d.path().join("policy.json")).unwrap();
+    assert_bit_for_bit(&Fmu::new(Some(d.path()), guid()).init(), &mut policy);
+    let saved = Path::new(env!("CARGO_MANIFEST_DIR")).join("../results/rs-ddpg-policy.json");
+    if saved.exists() {
+        let d = resources("policy", Some(&std::fs::read_to_string(&saved).unwrap()));
+        let mut policy = Policy::load(&saved).unwrap();
+        assert_bit_for_bit(&Fmu::new(Some(d.path()), guid()).init(), &mut policy);
+    }
+}
+
+#[test]
+fn the_law_and_gains_are_parameters() {
+    let d = resources("pd", None);
+    let fmu = Fmu::new(Some(d.path()), guid());
+    // SAFETY: live instance; one value.
+    unsafe {
+        assert_eq!(
+            fmi2SetInteger(fmu.c, [vr::LAW].as_ptr(), 1, [2].as_ptr()),
+            fmi2OK
+        );
+        // law 0 without a policy: refused, nothing changed
+        assert_eq!(
+            fmi2SetInteger(fmu.c, [vr::LAW].as_ptr(), 1, [0].as_ptr()),
+            fmi2Error
+        );
+    }
+    assert!(fmu.log_text().contains("policy.json"), "{}", fmu.log_text());
+    let mut c = Cascade::default();
+    c.k_rate[1] = 1.5;
+    assert_eq!(fmu.set(&[vr::K_ANGLE_X + 4], &[1.5]), fmi2OK);
+    let fmu = fmu.init();
+    assert_bit_for_bit(&fmu, &mut c);
+    // law is fixed: no change after initialization
+    // SAFETY: live instance; one value.
+    let st = unsafe { fmi2SetInteger(fmu.c, [vr::LAW].as_ptr(), 1, [1].as_ptr()) };
+    assert_eq!(st, fmi2Error);
+    // gains are tunable, rate_max must stay > 0
+    assert_eq!(fmu.set(&[vr::K_ANGLE_X + 6], &[0.0]), fmi2Error);
+    assert_eq!(fmu.set(&[vr::KP_X], &[-1.0]), fmi2Error);
+}
+
+#[test]
+fn missing_or_malformed_policy_gives_null_with_the_reason_logged() {
+    let cases: [(Option<&str>, &str); 4] = [
+        (None, "cannot read policy file"),
+        (
+            Some("{\"format\": \"rsddpg-policy/1\", \"layers\": ["),
+            "is not a policy file",
+        ),
+        (
+            Some("{\"format\": \"nope\", \"obs_scale\": [], \"layers\": []}"),
+            "invalid policy",
+        ),
+        (
+            Some(
+                r#"{"format": "rsddpg-policy/1", "obs_scale": [1, 1],
+                   "layers": [{"inputs": 2, "outputs": 3, "activation": "tanh",
+                               "weights": [0, 0, 0, 0, 0, 0], "bias": [0, 0, 0]}]}"#,
+            ),
+            "this FMU needs 6 → 3",
+        ),
+    ];
+    for (policy, reason) in cases {
+        let d = resources("policy", policy);
+        let fmu = Fmu::new(Some(d.path()), guid());
+        assert!(fmu.c.is_null(), "{reason}");
+        let log = fmu.log_text();
+        assert!(
+            log.contains("fmi2Instantiate") && log.contains(reason),
+            "{reason}: {log}"
+        );
+    }
+    let d = resources("pd", None);
+    let fmu = Fmu::new(Some(d.path()), "{not-the-guid}");
+    assert!(fmu.c.is_null() && fmu.log_text().contains("GUID mismatch"));
+    let fmu = Fmu::new(None, guid()).init();
+    assert_bit_for_bit(&fmu, &mut Pd::default());
+}
+
+#[test]
+fn nan_input_is_an_error_and_a_good_set_recovers() {
+    let fmu = Fmu::new(None, guid()).init();
+    let y = [0.1, -0.2, 0.3, 0.05, 0.0, -0.1];
+    let u = fmu.act(&y);
+    assert_eq!(fmu.set(&[0, 4], &[0.5, f64::NAN]), fmi2Error);
+    assert_eq!(fmu.set(&[2], &[f64::INFINITY]), fmi2Error);
+    assert!(fmu.log_text().contains("not finite"));
+    assert_eq!(fmu.get(&[6, 7, 8]).1, u);
+    assert_eq!(fmu.get(&[0, 4]).1, vec![0.1, 0.0]);
+    let y2 = [-0.3, 0.2, 0.0, 0.0, 0.4, 0.0];
+    let mut want = [0.0; 3];
+    Pd::default().act(&y2, &mut want);
+    assert_eq!(fmu.act(&y2), want);
+    // SAFETY: live instance.
+    assert_eq!(unsafe { fmi2DoStep(fmu.c, 0.0, 0.01, 1) }, fmi2OK);
+}
+
+#[test]
+fn state_machine_refusals_leave_the_instance_usable() {
+    let fmu = Fmu::new(None, guid());
+    assert_eq!(fmu.get(&[6]).0, fmi2Error, "GetReal before initialization");
+    assert_eq!(fmu.set(&[6], &[0.5]), fmi2Error, "an output");
+    assert_eq!(fmu.set(&[99], &[0.5]), fmi2Error, "unknown vr");
+    let fmu = fmu.init();
+    // SAFETY: live instance.
+    unsafe {
+        assert_eq!(fmi2DoStep(fmu.c, 0.5, 0.01, 1), fmi2Error, "wrong time");
+        assert_eq!(fmi2DoStep(fmu.c, 0.0, 0.0, 1), fmi2Error, "h = 0");
+        assert_eq!(fmi2DoStep(fmu.c, 0.0, 0.01, 1), fmi2OK);
+        assert_eq!(
+            fmi2DoStep(fmu.c, 0.01 + 1e-12, 0.01, 1),
+            fmi2OK,
+            "drift tolerated"
+        );
+        assert_eq!(fmi2Terminate(fmu.c), fmi2OK);
+        assert_eq!(
+            fmi2DoStep(fmu.c, 0.02, 0.01, 1),
+            fmi2Error,
+            "after terminate"
+        );
+        assert_eq!(fmi2Reset(fmu.c), fmi2OK);
+        assert_eq!(fmi2EnterInitializationMode(fmu.c), fmi2OK);
+    }
+}
+
+#[test]
+fn fmu_state_get_set_and_serialise_round_trip() {
+    let fmu = Fmu::new(None, guid()).init();
+    let y = [0.2, 0.1, -0.3, 0.0, 0.5, 0.0];
+    let u = fmu.act(&y);
+    // SAFETY: live instance; states created and freed here.
+    unsafe {
+        assert_eq!(fmi2DoStep(fmu.c, 0.0, 0.01, 1), fmi2OK);
+        let mut s: fmi2FMUstate = ptr::null_mut();
+        assert_eq!(fmi2GetFMUstate(fmu.c, &mut s), fmi2OK);
+        let mut n = 0usize;
+        assert_eq!(fmi2SerializedFMUstateSize(fmu.c, s, &mut n), fmi2OK);
+        let mut bytes = vec![0 as fmi2Byte; n];
+        assert_eq!(
+            fmi2SerializeFMUstate(fmu.c, s, bytes.as_mut_ptr(), n),
+            fmi2OK
+        );
+        fmu.act(&[0.0; 6]);
+        assert_eq!(fmi2DoStep(fmu.c, 0.01, 0.01, 1), fmi2OK);
+        assert_eq!(fmi2SetFMUstate(fmu.c, s), fmi2OK);
+        assert_eq!(fmu.get(&[6, 7, 8]).1, u);
+        fmu.act(&[0.0; 6]);
+        let mut s2: fmi2FMUstate = ptr::null_mut();
+        assert_eq!(
+            fmi2DeSerializeFMUstate(fmu.c, bytes.as_ptr(), n, &mut s2),
+            fmi2OK
+        );
+        assert_eq!(fmi2SetFMUstate(fmu.c, s2), fmi2OK);
+        assert_eq!(fmu.get(&[6, 7, 8]).1, u);
+        assert_eq!(
+            fmi2DoStep(fmu.c, 0.01, 0.01, 1),
+            fmi2OK,
+            "the time is restored"
+        );
+        bytes[30] ^= 1;
+        let mut s3: fmi2FMUstate = ptr::null_mut();
+        assert_eq!(
+            fmi2DeSerializeFMUstate(fmu.c, bytes.as_ptr(), n, &mut s3),
+            fmi2Error
+        );
+        assert!(s3.is_null());
+        assert_eq!(fmi2FreeFMUstate(fmu.c, &mut s), fmi2OK);
+        assert_eq!(fmi2FreeFMUstate(fmu.c, &mut s2), fmi2OK);
+        assert!(s.is_null() && s2.is_null());
+    }
+}
