@@ -380,16 +380,23 @@ unsafe fn instantiate(
         logger,
         env: callbacks.componentEnvironment,
     };
+    // The instance name the importer gave ("?" only when it gave none), so
+    // that a refusal is reported under the name the importer knows.
+    let given = if name.is_null() {
+        c"?"
+    } else {
+        // SAFETY: non-NULL, NUL-terminated (contract).
+        unsafe { CStr::from_ptr(name) }
+    };
     let fail = |msg: &str| {
         let m = std::ffi::CString::new(msg).unwrap_or_default();
-        sink.log(c"?", Status::Error, c"logStatusError", &m);
+        sink.log(given, Status::Error, c"logStatusError", &m);
         ptr::null_mut()
     };
     if name.is_null() {
         return fail("fmi2Instantiate: instanceName is NULL");
     }
-    // SAFETY: non-NULL, NUL-terminated (contract).
-    let name = unsafe { CStr::from_ptr(name) };
+    let name = given;
     // SAFETY: NULL checked inside; NUL-terminated otherwise (contract).
     let guid = match unsafe { c_str(guid, "fmi2Instantiate: fmuGUID") } {
         Ok(g) => g,
