@@ -212,7 +212,13 @@ pub fn run(args: Args) -> Result<()> {
         let fmu_abs = path
             .canonicalize()
             .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        let o = study_run::run_local(&dir, &plan, &fmu_abs, args.jobs, false)?;
+        let o = study_run::run_local(
+            &dir,
+            &plan,
+            &fmu_abs,
+            args.jobs,
+            study_run::Locking::default(),
+        )?;
         eprintln!(
             "training: {} trained, {} already done, {} failed",
             o.run - o.failed.len(),

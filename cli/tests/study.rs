@@ -335,6 +335,25 @@ fn a_locked_job_refuses_and_a_mismatched_folder_is_never_overwritten() {
     assert!(run0.join("summary.json").is_file());
     assert!(!run0.join("study.lock").exists(), "released");
 
+    // A lock from another node: refused while fresh, stale once untouched
+    // for --stale-after seconds (default 30 min).
+    let run3 = dir.join("runs/sharp/seed1");
+    std::fs::create_dir_all(&run3).unwrap();
+    let other = serde_json::json!({"pid": 1, "host": "another-node"}).to_string();
+    std::fs::write(run3.join("study.lock"), &other).unwrap();
+    let err = fails(&rsddpg(&["study", "run", s, "--index", "3"]));
+    assert!(err.contains("pid 1 on host another-node"), "{err}");
+    let f = std::fs::File::options()
+        .append(true)
+        .open(run3.join("study.lock"))
+        .unwrap();
+    let two_hours = std::time::Duration::from_secs(7200);
+    f.set_modified(std::time::SystemTime::now() - two_hours)
+        .unwrap();
+    let err = ok(&rsddpg(&["study", "run", s, "--index", "3"]));
+    assert!(err.contains("taking over a stale lock"), "{err}");
+    assert!(run3.join("summary.json").is_file());
+
     // Pre-trained with `rsddpg train` and the planned config: complete.
     let p = read_plan(&dir);
     let cfg1 = dir.join("job1.json");

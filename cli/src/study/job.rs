@@ -13,9 +13,12 @@
 //! nothing is overwritten.
 //!
 //! Lock: `study.lock` in the run folder, made with `create_new` (O_CREAT |
-//! O_EXCL), holding `{pid, host}`; removed when the job ends. A lock whose
-//! pid is dead on this host is stale (a killed job) and is taken over;
-//! a lock from another host is only taken over with `--force-unlock`.
+//! O_EXCL), holding `{pid, host}`; removed when the job ends. The holder
+//! touches it after every episode (a heartbeat). A lock is stale, and taken
+//! over, when its pid is dead on this host (a killed job) or when it has
+//! not been touched for `stale_after` seconds (a job killed on another
+//! node, e.g. a preempted Slurm task requeued elsewhere); `--force-unlock`
+//! takes over any lock.
 //!
 //! Attempt record: `DIR/jobs/<variant>/seed<k>.json`, outside the run
 //! folder: wall clock and host never enter a run folder.
@@ -171,6 +174,25 @@ pub struct Lock {
     path: PathBuf,
 }
 
+impl Lock {
+    /// The heartbeat: sets the lock file's modification time to now.
+    pub fn touch(&self) {
+        if let Ok(f) = std::fs::OpenOptions::new().append(true).open(&self.path) {
+            let _ = f.set_modified(std::time::SystemTime::now());
+        }
+    }
+}
+
+/// Seconds since the file at `path` was last modified.
+fn age_seconds(path: &Path) -> Option<f64> {
+    let m = std::fs::metadata(path).ok()?.modified().ok()?;
+    Some(
+        std::time::SystemTime::now()
+            .duration_since(m)
+            .map_or(0.0, |d| d.as_secs_f64()),
+    )
+}
+
 impl Drop for Lock {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.path);
@@ -182,8 +204,9 @@ fn pid_alive(pid: u32) -> bool {
 }
 
 /// Takes the lock of run folder `dir` (created if needed). A stale lock (a
-/// dead pid on this host) is taken over; `force` takes over any lock.
-pub fn lock(dir: &Path, force: bool) -> Result<Lock> {
+/// dead pid on this host, or untouched for `stale_after` seconds) is taken
+/// over; `force` takes over any lock.
+pub fn lock(dir: &Path, force: bool, stale_after: f64) -> Result<Lock> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let path = dir.join(LOCK_FILE);
     let me = LockInfo {
@@ -206,11 +229,14 @@ pub fn lock(dir: &Path, force: bool) -> Result<Lock> {
                 let holder: Option<LockInfo> = std::fs::read_to_string(&path)
                     .ok()
                     .and_then(|t| serde_json::from_str(&t).ok());
-                let stale = match &holder {
-                    Some(h) => h.host == me.host && !pid_alive(h.pid),
-                    // Unreadable: a writer that died between create and write.
-                    None => false,
-                };
+                let age = age_seconds(&path).unwrap_or(0.0);
+                let stale = age > stale_after
+                    || match &holder {
+                        Some(h) => h.host == me.host && !pid_alive(h.pid),
+                        // Unreadable: a writer that died between create and
+                        // write, or one still writing.
+                        None => false,
+                    };
                 if force || stale {
                     eprintln!(
                         "{}: taking over a {} lock ({})",
@@ -226,13 +252,12 @@ pub fn lock(dir: &Path, force: bool) -> Result<Lock> {
                     continue;
                 }
                 bail!(
-                    "{} is locked by {} (another runner is training this job); if that process is gone, remove {} or re-run with --force-unlock",
+                    "{} is locked by {} (another runner is training this job; its lock was touched {age:.0} s ago); if that process is gone, re-run with --force-unlock",
                     dir.display(),
                     holder.map_or("an unreadable lock file".into(), |h| format!(
                         "pid {} on host {}",
                         h.pid, h.host
                     )),
-                    path.display()
                 );
             }
             Err(e) => return Err(e).with_context(|| format!("creating {}", path.display())),

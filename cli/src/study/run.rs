@@ -44,6 +44,10 @@ pub struct Args {
     /// another host). Only when you know its holder is gone.
     #[arg(long)]
     pub force_unlock: bool,
+    /// A lock not touched for this long is stale (its holder touches it
+    /// after every episode), s.
+    #[arg(long, value_name = "SECS", default_value_t = DEFAULT_STALE_AFTER)]
+    pub stale_after: f64,
     /// The FMU (default: target/fmu/QuadrotorAttitude.fmu, built if missing).
     #[arg(long, value_name = "PATH")]
     pub fmu: Option<PathBuf>,
@@ -54,6 +58,10 @@ pub struct Args {
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
+
+/// Default of `--stale-after`: 30 min, far longer than an episode (≈ 1 s)
+/// plus an evaluation.
+pub const DEFAULT_STALE_AFTER: f64 = 1800.0;
 
 /// What [`run_local`] did.
 #[derive(Debug, Default)]
@@ -100,10 +108,18 @@ pub fn run(args: Args) -> Result<()> {
                     plan.jobs.len().saturating_sub(1)
                 )
             })?;
-            run_index(&dir, job, &fmu, args.force_unlock, args.kill_after_episodes)
+            let locking = Locking {
+                force: args.force_unlock,
+                stale_after: args.stale_after,
+            };
+            run_index(&dir, job, &fmu, locking, args.kill_after_episodes)
         }
         None => {
-            let o = run_local(&dir, &plan, &fmu, args.jobs.unwrap_or(1), args.force_unlock)?;
+            let locking = Locking {
+                force: args.force_unlock,
+                stale_after: args.stale_after,
+            };
+            let o = run_local(&dir, &plan, &fmu, args.jobs.unwrap_or(1), locking)?;
             if o.interrupted {
                 bail!("interrupted: run the same command again to continue");
             }
@@ -122,19 +138,38 @@ pub fn run(args: Args) -> Result<()> {
     }
 }
 
+/// How a job takes its lock.
+#[derive(Debug, Clone, Copy)]
+pub struct Locking {
+    /// Take over any lock (`--force-unlock`).
+    pub force: bool,
+    /// A lock untouched for this long is stale, s.
+    pub stale_after: f64,
+}
+
+impl Default for Locking {
+    fn default() -> Self {
+        Locking {
+            force: false,
+            stale_after: DEFAULT_STALE_AFTER,
+        }
+    }
+}
+
 /// Runs one job in this process (see the module documentation).
 pub fn run_index(
     dir: &Path,
     job: &Job,
     fmu: &Path,
-    force_unlock: bool,
+    locking: Locking,
     kill_after: Option<usize>,
 ) -> Result<()> {
     let tag = format!("[job {} {}]", job.index, job.label());
     let cfg = job.config()?;
     std::env::set_current_dir(dir).with_context(|| format!("entering {}", dir.display()))?;
     let run_dir = PathBuf::from(&job.run);
-    let _lock = job::lock(&run_dir, force_unlock).with_context(|| format!("job {}", job.index))?;
+    let lock = job::lock(&run_dir, locking.force, locking.stale_after)
+        .with_context(|| format!("job {}", job.index))?;
     let state = job::inspect(&run_dir, &cfg).with_context(|| format!("job {}", job.index))?;
     let from_episode = match &state {
         State::Complete(s) => {
@@ -154,6 +189,7 @@ pub fn run_index(
     let mut done_here = 0usize;
     let mut hook = |p: &Progress<'_>| {
         done_here += 1;
+        lock.touch();
         if let Some(e) = p.eval {
             eprintln!(
                 "{tag} episode {}/{}: eval return {:.1}, success {:.0} % ({:.0} s)",
@@ -224,7 +260,7 @@ pub fn run_local(
     plan: &Plan,
     fmu: &Path,
     jobs: usize,
-    force_unlock: bool,
+    locking: Locking,
 ) -> Result<LocalOutcome> {
     if jobs == 0 {
         bail!("--jobs must be at least 1");
@@ -273,9 +309,10 @@ pub fn run_local(
                     .arg(j.index.to_string())
                     .arg("--fmu")
                     .arg(fmu);
-                if force_unlock {
+                if locking.force {
                     c.arg("--force-unlock");
                 }
+                c.arg("--stale-after").arg(locking.stale_after.to_string());
                 let ok = c.status().map(|st| st.success()).unwrap_or(false);
                 if !ok {
                     if let Ok(mut f) = failed.lock() {
