@@ -1,0 +1,237 @@
+//! `rsddpg export-fmu` / `export-ssp` end to end (the controller template
+//! is built with `cargo xtask fmu` when missing), and `simulate
+//! --controller-delay`: archives as documented; bad input gives a one-line
+//! error, a non-zero exit and writes nothing.
+
+use std::io::Read;
+use std::path::Path;
+use std::process::{Command, Output};
+
+mod common;
+use common::fmu;
+
+fn rsddpg(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rsddpg"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn entries(path: &Path) -> Vec<String> {
+    let z = zip::ZipArchive::new(std::fs::File::open(path).unwrap()).unwrap();
+    let mut v: Vec<String> = z.file_names().map(String::from).collect();
+    v.sort();
+    v
+}
+
+fn entry(path: &Path, name: &str) -> String {
+    let mut z = zip::ZipArchive::new(std::fs::File::open(path).unwrap()).unwrap();
+    let mut s = String::new();
+    z.by_name(name).unwrap().read_to_string(&mut s).unwrap();
+    s
+}
+
+fn policy_path() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../results/rs-ddpg-policy.json")
+}
+
+/// The `law` ScalarVariable's Integer start in a model description.
+fn law_start(md: &str) -> &str {
+    let at = md.find(r#"name="law""#).expect("law variable");
+    let rest = &md[at..];
+    let s = rest.find("start=\"").unwrap() + 7;
+    &rest[s..s + rest[s..].find('"').unwrap()]
+}
+
+#[test]
+fn export_fmu_writes_the_law_and_the_policy() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("c.fmu");
+    let o = rsddpg(&[
+        "export-fmu",
+        "--controller",
+        "cascade",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        entries(&out),
+        [
+            "binaries/linux64/AttitudeController.so",
+            "modelDescription.xml",
+            "resources/README.txt",
+            "resources/controller.json"
+        ]
+    );
+    assert_eq!(law_start(&entry(&out, "modelDescription.xml")), "2");
+
+    let policy = policy_path();
+    let out = dir.path().join("p.fmu");
+    let o = rsddpg(&[
+        "export-fmu",
+        "--controller",
+        policy.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(law_start(&entry(&out, "modelDescription.xml")), "0");
+    assert_eq!(
+        entry(&out, "resources/policy.json"),
+        std::fs::read_to_string(&policy).unwrap(),
+        "the policy file is copied byte for byte"
+    );
+}
+
+#[test]
+fn export_fmu_bad_input_is_a_one_line_error_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let malformed = dir.path().join("malformed.json");
+    std::fs::write(
+        &malformed,
+        "{\"format\": \"rsddpg-policy/1\", \"layers\": [",
+    )
+    .unwrap();
+    let shape = dir.path().join("shape.json");
+    std::fs::write(
+        &shape,
+        r#"{"format": "rsddpg-policy/1", "obs_scale": [1, 1],
+            "layers": [{"inputs": 2, "outputs": 3, "activation": "tanh",
+                        "weights": [0, 0, 0, 0, 0, 0], "bias": [0, 0, 0]}]}"#,
+    )
+    .unwrap();
+    let missing = dir.path().join("missing.json");
+    let cases = [
+        (missing.to_str().unwrap(), "cannot read policy file"),
+        (malformed.to_str().unwrap(), "is not a policy file"),
+        (shape.to_str().unwrap(), "6 → 3"),
+        ("zero", "unknown controller"),
+        ("lqr", "unknown controller"),
+    ];
+    for (spec, why) in cases {
+        for cmd in ["export-fmu", "export-ssp"] {
+            let out = dir.path().join("out.bin");
+            let o = rsddpg(&[cmd, "--controller", spec, "--out", out.to_str().unwrap()]);
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(1), "{cmd} {spec}: {err}");
+            assert_eq!(err.lines().count(), 1, "{cmd} {spec}: one line: {err}");
+            assert!(
+                err.starts_with("error: ") && err.contains(why),
+                "{cmd} {spec}: {err}"
+            );
+            assert!(!out.exists(), "{cmd} {spec}: nothing written");
+        }
+    }
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("tmp"))
+        .collect();
+    assert!(left.is_empty(), "temporary files left: {left:?}");
+}
+
+#[test]
+fn export_ssp_connects_both_fmus_and_binds_start_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("loop.ssp");
+    let plant = fmu();
+    let o = rsddpg(&[
+        "export-ssp",
+        "--controller",
+        "pd",
+        "--fmu",
+        plant.to_str().unwrap(),
+        "--set",
+        "phi0=0.5235987755982988",
+        "--set",
+        "disturbance_mode=2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        entries(&out),
+        [
+            "SystemStructure.ssd",
+            "resources/AttitudeController.fmu",
+            "resources/QuadrotorAttitude.fmu"
+        ]
+    );
+    let ssd = entry(&out, "SystemStructure.ssd");
+    assert!(ssd.contains(r#"<ssv:Parameter name="phi0"><ssv:Real value="0.5235987755982988"/>"#));
+    assert!(ssd.contains(r#"<ssv:Parameter name="disturbance_mode"><ssv:Integer value="2"/>"#));
+    assert_eq!(ssd.matches("<ssd:Connection ").count(), 9);
+
+    for (set, why) in [
+        ("nope=1", "not a variable"),
+        ("phi=0.1", "only the plant's parameters"),
+        ("disturbance_mode=1.5", "not an integer"),
+    ] {
+        let bad = dir.path().join("bad.ssp");
+        let o = rsddpg(&[
+            "export-ssp",
+            "--controller",
+            "pd",
+            "--fmu",
+            plant.to_str().unwrap(),
+            "--set",
+            set,
+            "--out",
+            bad.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(why), "{set}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(!bad.exists());
+    }
+}
+
+#[test]
+fn simulate_controller_delay_holds_the_previous_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let plant = fmu();
+    let run = |delay: &str, fill: &str, name: &str| -> Vec<Vec<f64>> {
+        let out = dir.path().join(name);
+        let o = rsddpg(&[
+            "simulate",
+            "--fmu",
+            plant.to_str().unwrap(),
+            "--controller",
+            "pd",
+            "--set",
+            "phi0=0.5",
+            "--t-end",
+            "0.05",
+            "--controller-delay",
+            delay,
+            "--controller-delay-fill",
+            fill,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read_to_string(&out)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect()
+    };
+    let u_x = 10; // time, 9 outputs, then u_x
+    let d0 = run("0", "initial", "d0.csv");
+    let d1 = run("1", "initial", "d1.csv");
+    let z1 = run("1", "zero", "z1.csv");
+    assert_eq!(d1[0][u_x], d0[0][u_x], "u_0 = law(y_0)");
+    assert_eq!(d1[1][u_x], d0[0][u_x], "u_1 = law(y_0)");
+    assert_ne!(d1[2][u_x], d0[2][u_x]);
+    assert_eq!(z1[0][u_x], 0.0, "u_0 = 0 (start value)");
+    assert_eq!(z1[1][u_x], 0.0, "u_1 = law(0) = 0 for PD");
+
+    let o = rsddpg(&["simulate", "--controller-delay", "1", "--out", "x.csv"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("needs --controller"),
+        "{err}"
+    );
+}
