@@ -76,8 +76,8 @@ fn plan(tmp: &Path, name: &str, study: &serde_json::Value) -> PathBuf {
     dir
 }
 
-/// Every file under DIR/runs, relative path → bytes.
-fn run_files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+/// Every file under `root`, relative path → bytes.
+fn files_under(root: &Path) -> BTreeMap<String, Vec<u8>> {
     fn walk(base: &Path, d: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
         for e in std::fs::read_dir(d).unwrap() {
             let p = e.unwrap().path();
@@ -90,8 +90,13 @@ fn run_files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
         }
     }
     let mut out = BTreeMap::new();
-    walk(&dir.join("runs"), &dir.join("runs"), &mut out);
+    walk(root, root, &mut out);
     out
+}
+
+/// Every file under DIR/runs.
+fn run_files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    files_under(&dir.join("runs"))
 }
 
 fn assert_same_runs(a: &Path, b: &Path) {
@@ -498,4 +503,70 @@ fn reproduce_plan_only_is_a_study_of_presets_by_seeds() {
     // Any runner then trains it into reproduce's layout.
     ok(&rsddpg(&["study", "run", o, "--index", "3"]));
     assert!(out.join("runs/td3/seed1/summary.json").is_file());
+}
+
+#[test]
+fn external_runs_are_summarised_and_never_trained() {
+    let tmp = tempfile::tempdir().unwrap();
+    // A run trained elsewhere (here: a tiny `rsddpg train`).
+    let prior = tmp.path().join("elsewhere/seed3");
+    ok(&rsddpg(&[
+        "train",
+        "--seed",
+        "3",
+        "--episodes",
+        "2",
+        "--set",
+        "episode_steps=50",
+        "--set",
+        "warmup_steps=50",
+        "--set",
+        "batch_size=16",
+        "--set",
+        "eval_states=2",
+        "--set",
+        "actor_hidden=[16,16]",
+        "--set",
+        "critic_hidden=[16,16]",
+        "--out",
+        prior.to_str().unwrap(),
+    ]));
+    let before = files_under(&tmp.path().join("elsewhere"));
+    let mut study = tiny_study();
+    study["seeds"] = serde_json::json!([0]);
+    study["variants"] = serde_json::json!([
+        {"name": "base"},
+        {"name": "prior", "runs": {"3": "../elsewhere/seed3"}}
+    ]);
+    let dir = plan(tmp.path(), "x", &study);
+    let p = read_plan(&dir);
+    assert_eq!(p["jobs"].as_array().unwrap().len(), 1);
+    let ext = &p["external"][0];
+    assert_eq!(
+        (ext["variant"].as_str(), ext["seed"].as_u64()),
+        (Some("prior"), Some(3))
+    );
+    assert!(ext["run"].as_str().unwrap().ends_with("elsewhere/seed3"));
+    let s = dir.to_str().unwrap();
+    let err = ok(&rsddpg(&["study", "run", s, "--jobs", "2"]));
+    assert!(err.contains("1 jobs, 0 complete, 1 to run"), "{err}");
+    ok(&rsddpg(&["study", "summarize", s]));
+    let md = std::fs::read_to_string(dir.join("STUDY.md")).unwrap();
+    assert!(md.contains("| prior | 3 | external | "), "{md}");
+    assert!(md.contains("| base | 0 | job 0 | "), "{md}");
+    assert!(md.contains("Every job is complete."), "{md}");
+    // The external run is read, never written.
+    assert!(before == files_under(&tmp.path().join("elsewhere")));
+
+    // A missing external folder is a plan error.
+    study["variants"][1]["runs"]["4"] = "../elsewhere/seed4".into();
+    let src = write_study(&tmp.path().join("y-src"), &study);
+    let err = fails(&rsddpg(&[
+        "study",
+        "plan",
+        src.to_str().unwrap(),
+        "--out",
+        tmp.path().join("y").to_str().unwrap(),
+    ]));
+    assert!(err.contains("variant \"prior\" seed 4"), "{err}");
 }
