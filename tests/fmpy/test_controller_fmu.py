@@ -337,10 +337,23 @@ def trace_matrix(trace, names, rows):
     return np.column_stack([trace[n][rows] for n in names])
 
 
-def assert_settles(trace, name):
+def settling_time(trace):
+    """SPEC §4: the first time after which |eta| stays within
+    max(2 % of |eta(0)|, 0.5 deg) (inf if it never does)."""
     eta = np.sqrt(trace["phi"] ** 2 + trace["theta"] ** 2 + trace["psi"] ** 2)
-    tail = eta[trace["time"] >= 5.0]
-    assert tail.max() < math.radians(0.5), f"{name}: max |eta| over 5-10 s = {math.degrees(tail.max())} deg"
+    band = max(0.02 * eta[0], math.radians(0.5))
+    outside = np.nonzero(eta > band)[0]
+    if len(outside) == 0:
+        return 0.0
+    if outside[-1] + 1 >= len(eta):
+        return math.inf
+    return float(trace["time"][outside[-1] + 1])
+
+
+def assert_settles(trace, name):
+    ts = settling_time(trace)
+    print(f"{name}: settling time {ts:.2f} s")
+    assert ts <= 3.0, f"{name}: settling time {ts} s"
 
 
 LOOP_CASES = ["pd", "cascade", "saved-policy", "tiny-policy"]
@@ -365,7 +378,7 @@ def test_closed_loop_fmpy_simulate_ssp_equals_rsddpg_simulate_delay_1_zero(
     print(f"fmpy simulate_ssp vs rsddpg simulate --controller-delay 1 --controller-delay-fill zero [{name}]: "
           f"max |diff| = {err:.3g}")
     assert err <= TOL
-    if name in ("pd", "cascade"):
+    if name in ("pd", "cascade", "saved-policy"):
         assert_settles(tr, name)
 
 
@@ -383,21 +396,18 @@ def test_closed_loop_libcosim_equals_rsddpg_simulate_delay_1_initial(name, ssp, 
     err = max(np.abs(ys - want_y).max(), np.abs(us - want_u).max())
     print(f"libcosim vs rsddpg simulate --controller-delay 1 [{name}]: max |diff| = {err:.3g}")
     assert err <= TOL
-    if name in ("pd", "cascade"):
+    if name in ("pd", "cascade", "saved-policy"):
         assert_settles(tr, name)
 
 
-def test_the_delay_matters_and_the_saved_policy_stays_bounded(rsddpg, tmp_path):
-    """Without the delay option the traces differ (so the equality above is
-    not vacuous); the saved policy stays within 2 degrees under the Jacobi
-    delay (it settles without it)."""
-    spec = str(SAVED_POLICY)
-    t0 = simulate_cli(rsddpg, spec, 0, "initial", tmp_path / "a.csv")
-    t1 = simulate_cli(rsddpg, spec, 1, "initial", tmp_path / "b.csv")
-    assert np.abs(t0["phi"] - t1["phi"]).max() > 1e-3
-    for tr in (t0, t1):
-        eta = np.sqrt(tr["phi"] ** 2 + tr["theta"] ** 2 + tr["psi"] ** 2)
-        assert eta[tr["time"] >= 5.0].max() < math.radians(2.0)
+def test_the_delay_matters(rsddpg, tmp_path):
+    """Without the delay option the traces differ (so the equalities above
+    are not vacuous); PD and the saved policy settle either way."""
+    for spec in ("pd", str(SAVED_POLICY)):
+        t0 = simulate_cli(rsddpg, spec, 0, "initial", tmp_path / "a.csv", grid="regular")
+        t1 = simulate_cli(rsddpg, spec, 1, "initial", tmp_path / "b.csv", grid="regular")
+        assert np.abs(t0["phi"] - t1["phi"]).max() > 1e-3
+        assert settling_time(t0) <= 3.0 and settling_time(t1) <= 3.0
 
 
 def test_ssp_archive_layout(ssp):
