@@ -338,7 +338,7 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
     let _ = writeln!(s);
     let _ = writeln!(
         s,
-        "Each run's selected policy (`policy.json`) is evaluated through the FMU on {} Monte Carlo starts (seed {}, not the training evaluation states) and on the nominal state. Success: settled within 3 s, 0.5° floor (and 2° floor); t_s: settling time over the Monte Carlo starts (0.5° floor; \"never\" when too few settle); best return: the training evaluation's best mean return; wall time: the training's, summed over the attempts that ended (from `jobs/`).",
+        "Each run's selected policy (`policy.json`) is evaluated through the FMU on {} Monte Carlo starts (seed {}, not the training evaluation states) and on the nominal state. Success: settled within 3 s, 0.5° floor (and 2° floor); t_s: settling time over the Monte Carlo starts (0.5° floor; \"never\" when too few settle); best return: the mean return of the selected policy in its training evaluation (and its episode); wall time: the training's, summed over the attempts that ended (from `jobs/`).",
         ev.mc_runs, ev.mc_seed
     );
     let _ = writeln!(s);
