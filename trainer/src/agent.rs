@@ -21,7 +21,7 @@
 use crate::actor::{ActBuffers, ActorHead};
 use crate::config::Config;
 use crate::kernel::{Backend, Scalar};
-use crate::nn::{mlp_shapes, Mlp, Scratch, Tape};
+use crate::nn::{mlp_shapes, with_hidden_norm, Mlp, Scratch, Tape};
 use crate::optim::{clip_grad_norm, polyak, Adam, AdamConfig};
 use crate::replay::{Batch, ReplayBuffer};
 use rand::Rng;
@@ -40,6 +40,8 @@ pub struct AgentParams {
     pub actor_hidden: Vec<usize>,
     /// Critic hidden widths.
     pub critic_hidden: Vec<usize>,
+    /// Layer normalisation in the critics' hidden layers.
+    pub critic_layernorm: bool,
     /// 1 or 2.
     pub critics: usize,
     /// Actor/target steps once per this many critic steps.
@@ -78,6 +80,7 @@ impl AgentParams {
             act_dim,
             actor_hidden: cfg.actor_hidden.clone(),
             critic_hidden: cfg.critic_hidden.clone(),
+            critic_layernorm: cfg.critic_layernorm,
             critics: cfg.critics,
             policy_delay: cfg.policy_delay,
             target_policy_noise: cfg.target_policy_noise,
@@ -192,11 +195,13 @@ impl<T: Scalar> Agent<T> {
         );
         let critics: Vec<Mlp<T>> = (0..p.critics)
             .map(|_| {
-                Mlp::init(
-                    mlp_shapes(od + ad, &p.critic_hidden, 1, Activation::Linear),
-                    None,
-                    rng,
-                )
+                let shapes = mlp_shapes(od + ad, &p.critic_hidden, 1, Activation::Linear);
+                let shapes = if p.critic_layernorm {
+                    with_hidden_norm(shapes)
+                } else {
+                    shapes
+                };
+                Mlp::init(shapes, None, rng)
             })
             .collect();
         let b = p.batch_size;
@@ -557,6 +562,7 @@ mod tests {
             act_dim: 2,
             actor_hidden: vec![5, 4],
             critic_hidden: vec![6, 4],
+            critic_layernorm: false,
             critics,
             policy_delay: delay,
             target_policy_noise: 0.0,
@@ -695,10 +701,22 @@ mod tests {
 
     #[test]
     fn critic_td_loss_gradient_matches_finite_differences() {
-        for critics in [1, 2] {
+        // One and two critics, with and without LayerNorm, with one-step
+        // (bootstrap factor 1) and n-step (γ^(m−1) = 0.81) targets.
+        for (critics, critic_layernorm, boot) in [
+            (1, false, 1.0),
+            (2, false, 1.0),
+            (1, true, 1.0),
+            (2, true, 0.81),
+            (1, false, 0.81),
+        ] {
             let mut rng = ChaCha8Rng::seed_from_u64(5);
-            let mut ag = Agent::<f64>::new(small_params(critics, 1), &mut rng);
-            fill_batch(&mut ag, &mut rng, 1.0);
+            let p = AgentParams {
+                critic_layernorm,
+                ..small_params(critics, 1)
+            };
+            let mut ag = Agent::<f64>::new(p, &mut rng);
+            fill_batch(&mut ag, &mut rng, boot);
             ag.td_targets(&mut rng);
             ag.critic_loss_grad();
             for i in 0..critics {
@@ -715,15 +733,28 @@ mod tests {
                     fd[k] = (lp - lm) / (2.0 * h);
                 }
                 let err = compare(&g, &fd);
-                assert!(err < 1e-4, "critic {i}: relative error {err}");
+                assert!(
+                    err < 1e-4,
+                    "critic {i} (layernorm {critic_layernorm}, boot {boot}): relative error {err}"
+                );
             }
         }
     }
 
     #[test]
     fn actor_loss_gradient_matches_finite_differences() {
+        for critic_layernorm in [false, true] {
+            actor_gradient_case(critic_layernorm);
+        }
+    }
+
+    fn actor_gradient_case(critic_layernorm: bool) {
         let mut rng = ChaCha8Rng::seed_from_u64(6);
-        let mut ag = Agent::<f64>::new(small_params(1, 1), &mut rng);
+        let p = AgentParams {
+            critic_layernorm,
+            ..small_params(1, 1)
+        };
+        let mut ag = Agent::<f64>::new(p, &mut rng);
         fill_batch(&mut ag, &mut rng, 1.0);
         ag.actor_loss_grad();
         let g = ag.actor_grad().to_vec();

@@ -204,6 +204,9 @@ pub struct Config {
     pub actor_hidden: Vec<usize>,
     /// Critic hidden widths (ReLU); output linear.
     pub critic_hidden: Vec<usize>,
+    /// Layer normalisation in the critics' hidden layers (before the ReLU).
+    #[serde(default)]
+    pub critic_layernorm: bool,
     /// Actor Adam learning rate.
     pub actor_lr: f64,
     /// Critic Adam learning rate.
@@ -307,6 +310,7 @@ impl Default for Config {
             curriculum_episodes: 200,
             actor_hidden: vec![256, 128],
             critic_hidden: vec![256, 128],
+            critic_layernorm: false,
             actor_lr: 1e-4,
             critic_lr: 1e-3,
             gamma: 0.99,

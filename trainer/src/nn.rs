@@ -12,6 +12,13 @@
 //!   is then `Y = W·X` (bias per row), and the batch dimension (128) is the
 //!   contiguous, SIMD-friendly one.
 //!
+//! A layer may be layer-normalised (`norm`, the critic's hidden layers with
+//! `critic_layernorm`): y = act(γ ⊙ (z − μ)/√(σ² + ε) + β) with z = W·x + b
+//! and μ, σ² over the layer's outputs of each sample (ε = 1e-5, PyTorch's);
+//! its γ, β follow its `b` in `params` (γ = 1, β = 0 at initialisation).
+//! Normalised layers exist in the batched passes only (critics are never
+//! deployed).
+//!
 //! Invariant: the batched passes allocate nothing; every buffer lives in a
 //! [`Tape`] sized once for a batch size.
 
@@ -29,6 +36,20 @@ pub struct LayerShape {
     pub outputs: usize,
     /// Activation.
     pub act: Activation,
+    /// Layer normalisation before the activation.
+    pub norm: bool,
+}
+
+/// LayerNorm's ε (PyTorch's default).
+const LN_EPS: f64 = 1e-5;
+
+/// `shapes` with every hidden (not the last) layer layer-normalised.
+pub fn with_hidden_norm(mut shapes: Vec<LayerShape>) -> Vec<LayerShape> {
+    let n = shapes.len();
+    for s in &mut shapes[..n.saturating_sub(1)] {
+        s.norm = true;
+    }
+    shapes
 }
 
 /// Shapes of an MLP with `hidden` ReLU layers and an `out_act` output layer.
@@ -45,6 +66,7 @@ pub fn mlp_shapes(
             inputs: w,
             outputs: h,
             act: Activation::Relu,
+            norm: false,
         });
         w = h;
     }
@@ -52,6 +74,7 @@ pub fn mlp_shapes(
         inputs: w,
         outputs,
         act: out_act,
+        norm: false,
     });
     v
 }
@@ -74,6 +97,9 @@ impl<T: Scalar> Mlp<T> {
         for s in &shapes {
             offs.push((n, n + s.inputs * s.outputs));
             n += s.inputs * s.outputs + s.outputs;
+            if s.norm {
+                n += 2 * s.outputs;
+            }
         }
         Mlp {
             shapes,
@@ -98,6 +124,10 @@ impl<T: Scalar> Mlp<T> {
             let (wo, bo) = net.offs[l];
             for p in &mut net.params[wo..bo + s.outputs] {
                 *p = T::from_f64(rng.gen_range(-bound..bound));
+            }
+            if s.norm {
+                let g = bo + s.outputs;
+                net.params[g..g + s.outputs].fill(T::ONE);
             }
         }
         net
@@ -142,6 +172,17 @@ impl<T: Scalar> Mlp<T> {
         self.offs[l]
     }
 
+    /// (γ, β) of the normalised layer `l`.
+    pub fn norm_params(&self, l: usize) -> (&[T], &[T]) {
+        let s = self.shapes[l];
+        assert!(s.norm, "layer {l} is not normalised");
+        let g = self.offs[l].1 + s.outputs;
+        (
+            &self.params[g..g + s.outputs],
+            &self.params[g + s.outputs..g + 2 * s.outputs],
+        )
+    }
+
     /// (W, b) of layer `l`.
     pub fn layer(&self, l: usize) -> (&[T], &[T]) {
         let s = self.shapes[l];
@@ -177,7 +218,16 @@ impl<T: Scalar> Mlp<T> {
                 acc: false,
             };
             T::gemm(tape.backend, &g, w, input, y);
-            bias_act(y, b, bsz, s.act);
+            if s.norm {
+                bias_act(y, b, bsz, Activation::Linear);
+                let (gamma, beta) = self.norm_params(l);
+                let xhat = &mut tape.xhat[l][..s.outputs * bsz];
+                let rstd = &mut tape.rstd[l][..bsz];
+                layer_norm(y, bsz, gamma, beta, xhat, rstd);
+                bias_act(y, &tape.zero_bias[..s.outputs], bsz, s.act);
+            } else {
+                bias_act(y, b, bsz, s.act);
+            }
         }
         &tape.ys[self.shapes.len() - 1]
     }
@@ -207,8 +257,20 @@ impl<T: Scalar> Mlp<T> {
         if let Some(g) = grads.as_deref() {
             assert_eq!(g.len(), self.len(), "backward: grads size");
         }
-        let Tape { ys, backend, .. } = tape;
-        let Scratch { xt, g0, g1 } = scratch;
+        let Tape {
+            ys,
+            backend,
+            xhat,
+            rstd,
+            ..
+        } = tape;
+        let Scratch {
+            xt,
+            g0,
+            g1,
+            col_a,
+            col_b,
+        } = scratch;
         let backend = *backend;
         // The gradient w.r.t. the current layer's output is `dout` for the
         // last layer, then alternates between the two tape buffers.
@@ -225,6 +287,34 @@ impl<T: Scalar> Mlp<T> {
             let y = &ys[l][..s.outputs * bsz];
             // dZ = dY ⊙ act'(Y)
             act_grad(cur, y, s.act);
+            if s.norm {
+                // Through y = γ·x̂ + β and x̂ = (z − μ)·rstd: dγ, dβ, then
+                // dz = rstd·(dx̂ − mean(dx̂) − x̂·mean(dx̂ ⊙ x̂)) per sample.
+                let (gamma, _) = self.norm_params(l);
+                let xh = &xhat[l][..s.outputs * bsz];
+                if let Some(grads) = grads.as_deref_mut() {
+                    let g = self.offs[l].1 + s.outputs;
+                    let (gg, gb) = grads[g..g + 2 * s.outputs].split_at_mut(s.outputs);
+                    for o in 0..s.outputs {
+                        let (d, x) = (&cur[o * bsz..(o + 1) * bsz], &xh[o * bsz..(o + 1) * bsz]);
+                        let mut sg = T::ZERO;
+                        for j in 0..bsz {
+                            sg += d[j] * x[j];
+                        }
+                        gg[o] = sg;
+                        gb[o] = row_sum(d);
+                    }
+                }
+                layer_norm_backward(
+                    cur,
+                    bsz,
+                    gamma,
+                    xh,
+                    &rstd[l][..bsz],
+                    &mut col_a[..bsz],
+                    &mut col_b[..bsz],
+                );
+            }
             let input: &[T] = if l == 0 {
                 x
             } else {
@@ -288,6 +378,7 @@ impl Mlp<f32> {
         let mut width = x.len();
         for l in 0..self.shapes.len() {
             let s = self.shapes[l];
+            assert!(!s.norm, "forward_one: normalised layers are batched-only");
             let (w, bias) = self.layer(l);
             dense_raw(w, bias, s.inputs, s.act, &a[..width], &mut b[..s.outputs]);
             width = s.outputs;
@@ -301,6 +392,7 @@ impl Mlp<f32> {
         (0..self.shapes.len())
             .map(|l| {
                 let s = self.shapes[l];
+                assert!(!s.norm, "to_layers: a policy file has no normalised layers");
                 let (w, b) = self.layer(l);
                 Layer {
                     inputs: s.inputs,
@@ -322,6 +414,12 @@ pub struct Tape<T> {
     batch: usize,
     backend: Backend,
     ys: Vec<Vec<T>>,
+    /// x̂ of each normalised layer (empty for the others).
+    xhat: Vec<Vec<T>>,
+    /// 1/√(σ² + ε) per sample of each normalised layer.
+    rstd: Vec<Vec<T>>,
+    /// Zeros, the bias of a normalised layer's activation pass.
+    zero_bias: Vec<T>,
 }
 
 /// Scratch of the backward pass (a transposed input and two gradient
@@ -332,6 +430,9 @@ pub struct Scratch<T> {
     xt: Vec<T>,
     g0: Vec<T>,
     g1: Vec<T>,
+    /// Two per-sample buffers of the LayerNorm backward pass.
+    col_a: Vec<T>,
+    col_b: Vec<T>,
 }
 
 impl<T: Scalar> Scratch<T> {
@@ -342,6 +443,8 @@ impl<T: Scalar> Scratch<T> {
             xt: vec![T::ZERO; w],
             g0: vec![T::ZERO; w],
             g1: vec![T::ZERO; w],
+            col_a: vec![T::ZERO; batch],
+            col_b: vec![T::ZERO; batch],
         }
     }
 }
@@ -349,6 +452,12 @@ impl<T: Scalar> Scratch<T> {
 impl<T: Scalar> Tape<T> {
     /// Buffers for `net` at batch size `batch`.
     pub fn new(net: &Mlp<T>, batch: usize, backend: Backend) -> Self {
+        let per = |f: &dyn Fn(&LayerShape) -> usize| {
+            net.shapes()
+                .iter()
+                .map(|s| vec![T::ZERO; if s.norm { f(s) } else { 0 }])
+                .collect()
+        };
         Tape {
             batch,
             backend,
@@ -357,6 +466,9 @@ impl<T: Scalar> Tape<T> {
                 .iter()
                 .map(|s| vec![T::ZERO; s.outputs * batch])
                 .collect(),
+            xhat: per(&|s| s.outputs * batch),
+            rstd: per(&|_| batch),
+            zero_bias: vec![T::ZERO; net.max_width()],
         }
     }
 
@@ -397,6 +509,93 @@ fn act_grad_impl<T: Scalar>(d: &mut [T], y: &[T], act: Activation) {
             .for_each(|(g, &v)| *g = if v > T::ZERO { *g } else { T::ZERO }),
         Activation::Tanh => d.iter_mut().zip(y).for_each(|(g, &v)| *g *= T::ONE - v * v),
         Activation::Linear => {}
+    }
+}
+
+/// y ← γ ⊙ x̂ + β with x̂ = (y − μ)·rstd, rstd = 1/√(σ² + ε), μ and σ² over
+/// the rows of each column (feature-major: a column is a sample); keeps x̂
+/// and rstd for the backward pass. `rstd` holds μ, then σ², on the way.
+fn layer_norm<T: Scalar>(
+    y: &mut [T],
+    bsz: usize,
+    gamma: &[T],
+    beta: &[T],
+    xhat: &mut [T],
+    rstd: &mut [T],
+) {
+    let inv_n = T::from_f64(1.0 / gamma.len() as f64);
+    let eps = T::from_f64(LN_EPS);
+    // μ per column.
+    rstd.fill(T::ZERO);
+    for row in y.chunks_exact(bsz) {
+        for (m, &v) in rstd.iter_mut().zip(row) {
+            *m += v;
+        }
+    }
+    // x̂ ← y − μ.
+    for (xr, yr) in xhat.chunks_exact_mut(bsz).zip(y.chunks_exact(bsz)) {
+        for ((x, &v), &m) in xr.iter_mut().zip(yr).zip(rstd.iter()) {
+            *x = v - m * inv_n;
+        }
+    }
+    // σ² per column, then rstd.
+    rstd.fill(T::ZERO);
+    for xr in xhat.chunks_exact(bsz) {
+        for (r, &x) in rstd.iter_mut().zip(xr) {
+            *r += x * x;
+        }
+    }
+    for r in rstd.iter_mut() {
+        *r = T::ONE / (*r * inv_n + eps).sqrt();
+    }
+    // x̂ ← (y − μ)·rstd; y ← γ·x̂ + β.
+    for (o, (xr, yr)) in xhat
+        .chunks_exact_mut(bsz)
+        .zip(y.chunks_exact_mut(bsz))
+        .enumerate()
+    {
+        for ((x, v), &r) in xr.iter_mut().zip(yr.iter_mut()).zip(rstd.iter()) {
+            *x *= r;
+            *v = gamma[o] * *x + beta[o];
+        }
+    }
+}
+
+/// d ← ∂L/∂z from d = ∂L/∂(γ·x̂ + β) in place (see [`layer_norm`]).
+fn layer_norm_backward<T: Scalar>(
+    d: &mut [T],
+    bsz: usize,
+    gamma: &[T],
+    xhat: &[T],
+    rstd: &[T],
+    m1: &mut [T],
+    m2: &mut [T],
+) {
+    let inv_n = T::from_f64(1.0 / gamma.len() as f64);
+    m1.fill(T::ZERO);
+    m2.fill(T::ZERO);
+    // dx̂ = d·γ; m1 = mean(dx̂), m2 = mean(dx̂ ⊙ x̂) per column.
+    for (o, (dr, xr)) in d
+        .chunks_exact_mut(bsz)
+        .zip(xhat.chunks_exact(bsz))
+        .enumerate()
+    {
+        for (((dv, &x), a), b) in dr.iter_mut().zip(xr).zip(m1.iter_mut()).zip(m2.iter_mut()) {
+            *dv *= gamma[o];
+            *a += *dv;
+            *b += *dv * x;
+        }
+    }
+    for (dr, xr) in d.chunks_exact_mut(bsz).zip(xhat.chunks_exact(bsz)) {
+        for ((((dv, &x), &a), &b), &r) in dr
+            .iter_mut()
+            .zip(xr)
+            .zip(m1.iter())
+            .zip(m2.iter())
+            .zip(rstd)
+        {
+            *dv = r * (*dv - a * inv_n - x * b * inv_n);
+        }
     }
 }
 
@@ -448,6 +647,12 @@ mod tests {
     fn check(shapes: Vec<LayerShape>, seed: u64) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut net = Mlp::<f64>::init(shapes, None, &mut rng);
+        if net.shapes().iter().any(|s| s.norm) {
+            // γ, β off their initial 1 and 0.
+            for p in net.params.iter_mut() {
+                *p += rng.gen_range(-0.2..0.2);
+            }
+        }
         // Move biases off zero so ReLU kinks are not hit exactly.
         let bsz = 5;
         let x: Vec<f64> = (0..net.inputs() * bsz)
@@ -509,6 +714,7 @@ mod tests {
                     inputs: 4,
                     outputs: 3,
                     act,
+                    norm: false,
                 }],
                 i as u64,
             );
@@ -520,20 +726,80 @@ mod tests {
                     inputs: 3,
                     outputs: 6,
                     act: Activation::Tanh,
+                    norm: false,
                 },
                 LayerShape {
                     inputs: 6,
                     outputs: 4,
                     act: Activation::Relu,
+                    norm: false,
                 },
                 LayerShape {
                     inputs: 4,
                     outputs: 2,
                     act: Activation::Linear,
+                    norm: false,
                 },
             ],
             20,
         );
+    }
+
+    #[test]
+    fn layer_norm_layers_match_finite_differences() {
+        // Hidden layers normalised (the critic's form), and a normalised
+        // tanh layer; γ and β moved off their initial 1 and 0.
+        for (seed, shapes) in [
+            (
+                30,
+                with_hidden_norm(mlp_shapes(5, &[7, 6], 1, Activation::Linear)),
+            ),
+            (
+                31,
+                vec![
+                    LayerShape {
+                        inputs: 3,
+                        outputs: 4,
+                        act: Activation::Tanh,
+                        norm: true,
+                    },
+                    LayerShape {
+                        inputs: 4,
+                        outputs: 2,
+                        act: Activation::Linear,
+                        norm: false,
+                    },
+                ],
+            ),
+        ] {
+            check(shapes, seed);
+        }
+    }
+
+    #[test]
+    fn layer_norm_normalises_each_sample() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let net = Mlp::<f64>::init(
+            with_hidden_norm(mlp_shapes(3, &[8], 1, Activation::Linear)),
+            None,
+            &mut rng,
+        );
+        assert_eq!(net.len(), 3 * 8 + 8 + 2 * 8 + 8 + 1);
+        let (g, b) = net.norm_params(0);
+        assert!(g.iter().all(|v| *v == 1.0) && b.iter().all(|v| *v == 0.0));
+        let bsz = 4;
+        let x: Vec<f64> = (0..3 * bsz).map(|_| rng.gen_range(-2.0..2.0)).collect();
+        let mut tape = Tape::new(&net, bsz, Backend::Portable);
+        net.forward(&x, &mut tape);
+        for j in 0..bsz {
+            let col: Vec<f64> = (0..8).map(|o| tape.xhat[0][o * bsz + j]).collect();
+            let mean = col.iter().sum::<f64>() / 8.0;
+            let var = col.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 8.0;
+            assert!(
+                mean.abs() < 1e-12 && (var - 1.0).abs() < 1e-3,
+                "{mean} {var}"
+            );
+        }
     }
 
     #[test]
