@@ -159,11 +159,6 @@ pub(crate) fn parse_set(s: &str) -> Result<(String, f64)> {
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
-    let start_values = args
-        .set
-        .iter()
-        .map(|s| parse_set(s))
-        .collect::<Result<Vec<_>>>()?;
     let input = args
         .input
         .as_deref()
@@ -171,6 +166,21 @@ pub fn run(args: Args) -> Result<()> {
         .transpose()?;
     let path = fmu_path::resolve(args.fmu.as_deref())?;
     let fmu = fmu_path::open(&path)?;
+    // `--set NAME=TEXT` sets a String variable as text; everything else is a number.
+    let (mut start_values, mut start_strings) = (Vec::new(), Vec::new());
+    for s in &args.set {
+        let md = fmu.model_description();
+        match s.split_once('=') {
+            Some((name, text))
+                if md
+                    .variable(name.trim())
+                    .is_ok_and(|v| v.ty == rsddpg_harness::model_description::VarType::String) =>
+            {
+                start_strings.push((name.trim().to_string(), text.to_string()))
+            }
+            _ => start_values.push(parse_set(s)?),
+        }
+    }
 
     let mut opts = SimOptions::from_default_experiment(&fmu);
     if let Some(t) = args.t_end {
@@ -189,6 +199,7 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     opts.start_values = start_values;
+    opts.start_strings = start_strings;
     opts.input = input;
 
     let mut controller = args
@@ -255,6 +266,9 @@ pub fn run(args: Args) -> Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     trace.write(&args.out)?;
+    if let Some(stop) = &trace.stopped_early {
+        eprintln!("simulate: stopped early: {}", stop.message);
+    }
     eprintln!(
         "wrote {} ({} rows) and {}",
         args.out.display(),

@@ -177,6 +177,7 @@ fn main() {
             ("theta0".into(), x0()[1]),
             ("psi0".into(), x0()[2]),
         ],
+        start_strings: Vec::new(),
         input: None,
         tolerance: None,
     };

@@ -137,6 +137,21 @@ pub enum Error {
         /// What the FMU logged meanwhile.
         log: LogMessages,
     },
+    /// The FMU declares canBeInstantiatedOnlyOncePerProcess="true" and an
+    /// instance of it is alive in this process.
+    #[error(
+        "{model} can be instantiated only once per process \
+         (canBeInstantiatedOnlyOncePerProcess=\"true\"): instance '{live}' is still alive, \
+         so '{instance}' was not created"
+    )]
+    OncePerProcess {
+        /// The model name.
+        model: String,
+        /// The requested instance name.
+        instance: String,
+        /// The instance that is alive.
+        live: String,
+    },
     /// No variable of that name in the model description.
     #[error("unknown variable '{name}' in {model}")]
     UnknownVariable {

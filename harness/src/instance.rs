@@ -9,6 +9,7 @@
 use std::ffi::{CStr, CString};
 use std::os::raw::c_void;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
 
 use crate::error::{Error, Result, Status};
 use crate::ffi::{self, Fmi2CallbackFunctions, Fmi2Component, Fmi2FmuState, Fmi2StatusRaw};
@@ -51,6 +52,46 @@ unsafe impl Send for FmuState {}
 
 static NEXT_ID: AtomicU64 = AtomicU64::new(1);
 
+/// (GUID, instance name) of every live instance of an FMU that declares
+/// canBeInstantiatedOnlyOncePerProcess="true" (such FMUs keep global state:
+/// a second instance would corrupt the first).
+static ONCE_PER_PROCESS: Mutex<Vec<(String, String)>> = Mutex::new(Vec::new());
+
+/// Holds an FMU's once-per-process slot; frees it on drop (after
+/// fmi2FreeInstance: it is a field of [`Instance`]).
+#[derive(Debug)]
+struct OncePerProcessSlot {
+    guid: String,
+}
+
+impl OncePerProcessSlot {
+    fn take(fmu: &Fmu, name: &str) -> Result<Option<Self>> {
+        let md = &fmu.inner.md;
+        if !md.co_simulation.can_be_instantiated_only_once_per_process {
+            return Ok(None);
+        }
+        let mut live = ONCE_PER_PROCESS.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some((_, other)) = live.iter().find(|(g, _)| *g == md.guid) {
+            return Err(Error::OncePerProcess {
+                model: md.model_name.clone(),
+                instance: name.to_string(),
+                live: other.clone(),
+            });
+        }
+        live.push((md.guid.clone(), name.to_string()));
+        Ok(Some(Self {
+            guid: md.guid.clone(),
+        }))
+    }
+}
+
+impl Drop for OncePerProcessSlot {
+    fn drop(&mut self) {
+        let mut live = ONCE_PER_PROCESS.lock().unwrap_or_else(|p| p.into_inner());
+        live.retain(|(g, _)| *g != self.guid);
+    }
+}
+
 /// One FMI 2.0 Co-Simulation instance.
 pub struct Instance {
     fmu: Fmu,
@@ -63,6 +104,8 @@ pub struct Instance {
     // addresses) and dropped after it (see Drop).
     _callbacks: Box<Fmi2CallbackFunctions>,
     log: Box<LogEnv>,
+    // Released after fmi2FreeInstance (fields drop after `Drop::drop`).
+    _once: Option<OncePerProcessSlot>,
 }
 
 // SAFETY: FMI 2.0 allows an instance to be used from any thread as long as
@@ -87,7 +130,9 @@ impl Instance {
         Self::with_options(fmu, name, fmu.instance_options())
     }
 
-    /// fmi2Instantiate as Co-Simulation.
+    /// fmi2Instantiate as Co-Simulation. An FMU that declares
+    /// canBeInstantiatedOnlyOncePerProcess="true" gets at most one live
+    /// instance per process ([`Error::OncePerProcess`] otherwise).
     pub fn with_options(fmu: &Fmu, name: &str, options: InstanceOptions) -> Result<Self> {
         let md = &fmu.inner.md;
         let cname = CString::new(name)
@@ -96,6 +141,7 @@ impl Instance {
             .map_err(|_| Error::InvalidArgument("the GUID contains NUL".into()))?;
         let resources = CString::new(fmu.inner.resource_uri.as_str())
             .map_err(|_| Error::InvalidArgument("the resource path contains NUL".into()))?;
+        let once = OncePerProcessSlot::take(fmu, name)?;
         let log = LogEnv::new(options.echo_log);
         let callbacks = Box::new(Fmi2CallbackFunctions {
             logger: Some(ffi::rsddpg_harness_logger),
@@ -134,6 +180,7 @@ impl Instance {
             bool_scratch: Vec::new(),
             _callbacks: callbacks,
             log,
+            _once: once,
         })
     }
 

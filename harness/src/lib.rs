@@ -37,6 +37,6 @@ pub use instance::{FmuState, Instance, InstanceOptions};
 pub use logger::{LogMessage, LogMessages};
 pub use model_description::ModelDescription;
 pub use simulate::{
-    simulate, simulate_instance, simulate_instance_on_grid, simulate_on_grid, Feedback, InputTable,
-    Law, SimOptions, StepGrid, Trace,
+    simulate, simulate_instance, simulate_instance_on_grid, simulate_on_grid, EarlyStop, Feedback,
+    InputTable, Law, SimOptions, StepGrid, Trace,
 };

@@ -23,7 +23,7 @@ use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Status};
 use crate::fmu::Fmu;
 use crate::instance::Instance;
 use crate::model_description::{Causality, Initial, ScalarVariable, Value, VarType, Variability};
@@ -194,6 +194,9 @@ pub struct SimOptions {
     /// Start values and parameters by name, set before
     /// fmi2EnterInitializationMode.
     pub start_values: Vec<(String, f64)>,
+    /// Start values and parameters of String variables by name, set (after
+    /// `start_values`) before fmi2EnterInitializationMode.
+    pub start_strings: Vec<(String, String)>,
     /// A zero-order-hold input table.
     pub input: Option<InputTable>,
     /// Relative tolerance passed to fmi2SetupExperiment (None: undefined).
@@ -212,6 +215,7 @@ impl SimOptions {
             t_end: de.stop_time.unwrap_or(10.0),
             dt: de.step_size.unwrap_or(0.01),
             start_values: Vec::new(),
+            start_strings: Vec::new(),
             input: None,
             tolerance: None,
         }
@@ -229,6 +233,11 @@ pub struct Trace {
     pub n_outputs: usize,
     /// rows × columns, row-major.
     pub data: Vec<f64>,
+    /// The String outputs (FMI names): written after the numeric columns in
+    /// the CSV.
+    pub string_columns: Vec<String>,
+    /// rows × string_columns, row-major.
+    pub string_data: Vec<String>,
     /// Every parameter's value after initialisation.
     pub parameters: Vec<(String, Value)>,
     /// modelName.
@@ -243,6 +252,18 @@ pub struct Trace {
     pub dt: f64,
     /// Free-form extra metadata for the sidecar (e.g. the controller).
     pub meta: serde_json::Map<String, serde_json::Value>,
+    /// Set when the FMU ended the run before `t_end` (fmi2Discard with
+    /// fmi2Terminated): the trace's last row is at [`EarlyStop::time`].
+    pub stopped_early: Option<EarlyStop>,
+}
+
+/// An FMU's request to end the simulation early (FMI 2.0 §4.2.3).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EarlyStop {
+    /// fmi2LastSuccessfulTime, s: the time of the trace's last row.
+    pub time: f64,
+    /// What happened, with the FMU's log, for the user.
+    pub message: String,
 }
 
 impl Trace {
@@ -263,6 +284,17 @@ impl Trace {
         Some((0..self.n_rows()).map(|i| self.row(i)[j]).collect())
     }
 
+    /// The String output named `name`, one value per row.
+    pub fn string_column(&self, name: &str) -> Option<Vec<&str>> {
+        let j = self.string_columns.iter().position(|c| c == name)?;
+        let w = self.string_columns.len();
+        Some(
+            (0..self.n_rows())
+                .map(|i| self.string_data[i * w + j].as_str())
+                .collect(),
+        )
+    }
+
     /// Writes the CSV (header row, then numbers in shortest round-trip form).
     pub fn write_csv(&self, path: &Path) -> Result<()> {
         let io = |source| Error::Io {
@@ -271,7 +303,14 @@ impl Trace {
         };
         let f = std::fs::File::create(path).map_err(io)?;
         let mut w = std::io::BufWriter::new(f);
-        writeln!(w, "{}", self.columns.join(",")).map_err(io)?;
+        let header: Vec<std::borrow::Cow<'_, str>> = self
+            .columns
+            .iter()
+            .chain(&self.string_columns)
+            .map(|c| csv_field(c))
+            .collect();
+        writeln!(w, "{}", header.join(",")).map_err(io)?;
+        let sw = self.string_columns.len();
         let mut line = String::new();
         for i in 0..self.n_rows() {
             line.clear();
@@ -280,6 +319,10 @@ impl Trace {
                     line.push(',');
                 }
                 line.push_str(&format!("{x:?}"));
+            }
+            for text in &self.string_data[i * sw..(i + 1) * sw] {
+                line.push(',');
+                line.push_str(&csv_field(text));
             }
             writeln!(w, "{line}").map_err(io)?;
         }
@@ -318,10 +361,15 @@ impl Trace {
             "rows": self.n_rows(),
             "columns": self.columns,
             "outputs": self.columns[1..1 + self.n_outputs],
+            "string_outputs": self.string_columns,
             "inputs": self.columns[1 + self.n_outputs..],
             "units": units,
             "parameters": params,
             "meta": self.meta,
+            "stopped_early": self.stopped_early.as_ref().map(|s| json!({
+                "time": s.time,
+                "message": s.message,
+            })),
             "convention": "row k: outputs at t_k before the inputs of step k are set; inputs applied on [t_k, t_k+1)",
         })
     }
@@ -332,6 +380,16 @@ impl Trace {
         let side = Self::sidecar_path(csv);
         let text = serde_json::to_string_pretty(&self.sidecar()).unwrap_or_default();
         std::fs::write(&side, text + "\n").map_err(|source| Error::Io { path: side, source })
+    }
+}
+
+/// A CSV field: quoted (with doubled quotes) when it holds a comma, a quote
+/// or a line break.
+fn csv_field(s: &str) -> std::borrow::Cow<'_, str> {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\"")).into()
+    } else {
+        s.into()
     }
 }
 
@@ -452,6 +510,22 @@ pub fn simulate_instance_on_grid(
             input_values[i] = *value;
         }
     }
+    for (name, _) in &opts.start_strings {
+        let v = md.variable(name)?;
+        if v.ty != VarType::String {
+            return Err(Error::WrongType {
+                name: name.clone(),
+                message: format!("is {:?}; a text start value needs a String variable", v.ty),
+            });
+        }
+        settable_start(v)
+            .map_err(|why| Error::InvalidArgument(format!("cannot set '{name}': {why}")))?;
+    }
+    let string_out: Vec<u32> = md
+        .with_causality(Causality::Output)
+        .filter(|v| v.ty == VarType::String)
+        .map(|v| v.value_reference)
+        .collect();
 
     // Feedback wiring.
     let mut fb_obs_vr = Vec::new();
@@ -564,6 +638,10 @@ pub fn simulate_instance_on_grid(
     for (name, value) in &opts.start_values {
         inst.set_number(name, *value)?;
     }
+    for (name, value) in &opts.start_strings {
+        let vr = md.variable(name)?.value_reference;
+        inst.set_string(&[vr], &[value.as_str()])?;
+    }
     inst.enter_initialization_mode()?;
     apply_table(inst, 0.0, &mut input_values)?;
     inst.exit_initialization_mode()?;
@@ -620,10 +698,14 @@ pub fn simulate_instance_on_grid(
     let n_full = (opts.t_end / opts.dt).floor() as u64;
     let width = 1 + outputs.len() + inputs.len();
     let mut data = Vec::with_capacity((n_full as usize + 2) * width);
+    let mut string_data = Vec::new();
 
     let mut k: u64 = 0;
     let mut t = 0.0;
-    loop {
+    // Set when the FMU asks to stop (fmi2Discard + fmi2Terminated): one last
+    // row at fmi2LastSuccessfulTime, as fmpy records it, then the end.
+    let mut stopped: Option<EarlyStop> = None;
+    'steps: loop {
         // Outputs at t_k.
         inst.get_real(&real_vr, &mut real_buf)?;
         inst.get_integer(&int_vr, &mut int_buf)?;
@@ -637,9 +719,12 @@ pub fn simulate_instance_on_grid(
         for (&(i, _), &x) in bool_out.iter().zip(&bool_buf) {
             out_row[i] = if x { 1.0 } else { 0.0 };
         }
+        if !string_out.is_empty() {
+            string_data.extend(inst.get_string(&string_out)?);
+        }
 
         // Inputs for [t_k, t_k+1).
-        if let Some(fb) = feedback.as_mut() {
+        if let (None, Some(fb)) = (&stopped, feedback.as_mut()) {
             inst.get_real(&fb_obs_vr, &mut fb_obs)?;
             (fb.law)(&fb_obs, &mut fb_u);
             inst.set_real(&fb_act_vr, &fb_u)?;
@@ -647,7 +732,7 @@ pub fn simulate_instance_on_grid(
                 input_values[i] = x;
             }
         }
-        if k > 0 {
+        if k > 0 && stopped.is_none() {
             apply_table(inst, t, &mut input_values)?;
         }
 
@@ -655,7 +740,7 @@ pub fn simulate_instance_on_grid(
         data.extend_from_slice(&out_row);
         data.extend_from_slice(&input_values);
 
-        if t >= opts.t_end || time_close(t, opts.t_end) {
+        if stopped.is_some() || t >= opts.t_end || time_close(t, opts.t_end) {
             break;
         }
         let mut t_next = match grid {
@@ -677,7 +762,11 @@ pub fn simulate_instance_on_grid(
             if let Some(table) = &opts.input {
                 let edges: Vec<f64> = table.edges_between(t, t_next).collect();
                 for e in edges {
-                    inst.do_step(tc, e - tc, true)?;
+                    if let Some(stop) = step_or_stop(inst, tc, e - tc)? {
+                        t = stop.time;
+                        stopped = Some(stop);
+                        continue 'steps;
+                    }
                     tc = e;
                     apply_table(inst, tc, &mut input_values)?;
                 }
@@ -690,7 +779,11 @@ pub fn simulate_instance_on_grid(
         } else {
             t_next - tc
         };
-        inst.do_step(tc, h, true)?;
+        if let Some(stop) = step_or_stop(inst, tc, h)? {
+            t = stop.time;
+            stopped = Some(stop);
+            continue;
+        }
         t = t_next;
         k += 1;
     }
@@ -707,6 +800,12 @@ pub fn simulate_instance_on_grid(
         units,
         n_outputs: outputs.len(),
         data,
+        string_columns: md
+            .with_causality(Causality::Output)
+            .filter(|v| v.ty == VarType::String)
+            .map(|v| v.name.clone())
+            .collect(),
+        string_data,
         parameters,
         model_name: md.model_name.clone(),
         guid: md.guid.clone(),
@@ -714,7 +813,47 @@ pub fn simulate_instance_on_grid(
         t_end: opts.t_end,
         dt: opts.dt,
         meta: serde_json::Map::new(),
+        stopped_early: stopped,
     })
+}
+
+/// fmi2DoStep from `t` over `h`. `Ok(None)`: the step was done. `Ok(Some)`:
+/// the FMU returned fmi2Discard and fmi2GetBooleanStatus(fmi2Terminated)
+/// says it wants the simulation to end (FMI 2.0 §4.2.3; the Reference
+/// FMUs' Stair does this); the stop time is fmi2LastSuccessfulTime (or `t`
+/// when the FMU cannot report it). A Discard without fmi2Terminated (the
+/// step could not be completed; retrying with a smaller step is not
+/// supported here) and every worse status stay errors.
+fn step_or_stop(inst: &mut Instance, t: f64, h: f64) -> Result<Option<EarlyStop>> {
+    let err = match inst.do_step(t, h, true) {
+        Ok(()) => return Ok(None),
+        Err(
+            e @ Error::Call {
+                status: Status::Discard,
+                ..
+            },
+        ) => e,
+        Err(e) => return Err(e),
+    };
+    if !inst.terminated().unwrap_or(false) {
+        return Err(err);
+    }
+    let time = inst
+        .last_successful_time()
+        .ok()
+        .filter(|x| x.is_finite())
+        .unwrap_or(t);
+    let log = match &err {
+        Error::Call { log, .. } if !log.0.is_empty() => format!(": {log}"),
+        _ => String::new(),
+    };
+    Ok(Some(EarlyStop {
+        time,
+        message: format!(
+            "the FMU asked to stop at t = {time} (fmi2DoStep from t = {t} returned \
+             fmi2Discard with fmi2Terminated){log}"
+        ),
+    }))
 }
 
 #[cfg(test)]

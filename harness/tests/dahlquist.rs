@@ -63,6 +63,7 @@ fn free_decay_matches_exp() {
             t_end: 5.0,
             dt,
             start_values: vec![("k".into(), k), ("x".into(), x0)],
+            start_strings: Vec::new(),
             input: None,
             tolerance: None,
         };
@@ -86,6 +87,7 @@ fn coarse_internal_step_is_still_within_the_rk4_bound() {
         t_end: 5.0,
         dt: 0.1,
         start_values: vec![("internal_step".into(), 0.1)],
+        start_strings: Vec::new(),
         input: None,
         tolerance: None,
     };
@@ -118,6 +120,7 @@ fn staircase_input_with_edges_off_the_grid_is_a_true_zero_order_hold() {
         t_end: 4.0,
         dt: 0.1,
         start_values: vec![("k".into(), k)],
+        start_strings: Vec::new(),
         input: Some(table),
         tolerance: None,
     };
@@ -176,6 +179,7 @@ fn feedback_closes_the_loop() {
         t_end: 2.0,
         dt: 0.001,
         start_values: vec![],
+        start_strings: Vec::new(),
         input: None,
         tolerance: None,
     };
@@ -199,6 +203,7 @@ fn controller_and_table_on_the_same_input_is_an_error() {
         t_end: 1.0,
         dt: 0.1,
         start_values: vec![],
+        start_strings: Vec::new(),
         input: Some(InputTable::new(vec!["u".into()], vec![0.0], vec![vec![1.0]]).unwrap()),
         tolerance: None,
     };
@@ -415,6 +420,7 @@ fn trace_files_have_header_rows_and_sidecar() {
         t_end: 1.0,
         dt: 0.25,
         start_values: vec![("k".into(), 2.0)],
+        start_strings: Vec::new(),
         input: None,
         tolerance: None,
     };

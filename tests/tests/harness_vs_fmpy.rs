@@ -123,6 +123,7 @@ fn harness_matches_fmpy_to_1e_12() {
                     .iter()
                     .map(|(n, v)| (n.to_string(), *v))
                     .collect(),
+                start_strings: Vec::new(),
                 input: case.input.clone(),
                 tolerance: None,
             };

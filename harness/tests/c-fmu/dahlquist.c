@@ -11,6 +11,17 @@
  *
  * Self-contained: the FMI 2.0 types are declared here (same ABI as the
  * standard's headers). All 34 fmi2* functions of the CS API are exported.
+ *
+ * Variants for the importer's tests (compile-time defines):
+ * - STOP_AT=<t>: like the Reference FMUs' Stair, a step that reaches t >= STOP_AT
+ *   completes, then returns fmi2Discard with fmi2GetBooleanStatus(fmi2Terminated)
+ *   true and fmi2LastSuccessfulTime = the time reached: the FMU asks to stop.
+ * - ONCE_PER_PROCESS: a second live instance is refused (as an FMU with
+ *   canBeInstantiatedOnlyOncePerProcess="true" and global state would break).
+ * - OMIT_DO_STEP: fmi2DoStep is not exported.
+ * Every build also has a String output `phase` (value reference 9: "high"
+ * while x > 0.5, else "low"), declared only in the tests' variant of the
+ * model description.
  */
 #include <math.h>
 #include <stdarg.h>
@@ -47,15 +58,20 @@ typedef struct {
 
 #define GUID "{8c4e810f-3df3-4a00-8276-176fa3c9f000}"
 
-enum { VR_X = 1, VR_K = 2, VR_U = 3, VR_STEPS = 4, VR_ENABLED = 5, VR_LABEL = 6, VR_H = 7, VR_DER_X = 8 };
+enum { VR_X = 1, VR_K = 2, VR_U = 3, VR_STEPS = 4, VR_ENABLED = 5, VR_LABEL = 6, VR_H = 7, VR_DER_X = 8, VR_PHASE = 9 };
 
 typedef enum { S_INSTANTIATED, S_INIT, S_STEP, S_TERMINATED, S_ERROR } State;
 
 typedef struct {
     double time, x, k, u, h_int, x_start;
     int steps, enabled;
+    int terminated; /* the FMU asked to end the simulation (STOP_AT) */
     State state;
 } Values;
+
+#ifdef ONCE_PER_PROCESS
+static int g_live = 0; /* an instance is alive (process-wide state) */
+#endif
 
 typedef struct {
     Values v;
@@ -72,7 +88,7 @@ static void log_msg(Instance *c, fmi2Status status, const char *category, const 
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
-    if (c->logger && (c->logging_on || status >= fmi2Error))
+    if (c->logger && (c->logging_on || status >= fmi2Discard))
         c->logger(c->env, c->name, status, category, "%s", buf);
 }
 
@@ -112,6 +128,14 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
                   "wrong GUID \"%s\"", guid ? guid : "(null)");
         return NULL;
     }
+#ifdef ONCE_PER_PROCESS
+    if (g_live) {
+        f->logger(f->componentEnvironment, instanceName, fmi2Error, "logStatusError", "%s",
+                  "this FMU can be instantiated only once per process");
+        return NULL;
+    }
+    g_live = 1;
+#endif
     Instance *c = (Instance *)calloc(1, sizeof(Instance));
     if (!c) return NULL;
     snprintf(c->name, sizeof c->name, "%s", instanceName ? instanceName : "");
@@ -122,7 +146,12 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     return c;
 }
 
-EXPORT void fmi2FreeInstance(fmi2Component c) { free(c); }
+EXPORT void fmi2FreeInstance(fmi2Component c) {
+#ifdef ONCE_PER_PROCESS
+    if (c) g_live = 0;
+#endif
+    free(c);
+}
 
 EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
     (void)n;
@@ -268,8 +297,12 @@ EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], 
     Instance *m = (Instance *)c;
     if (!get_allowed(m)) return fail(m, "fmi2GetString", "not allowed before fmi2EnterInitializationMode");
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] != VR_LABEL) return fail(m, "fmi2GetString", "unknown value reference");
-        v[i] = m->label;
+        if (vr[i] == VR_LABEL)
+            v[i] = m->label;
+        else if (vr[i] == VR_PHASE)
+            v[i] = m->v.x > 0.5 ? "high" : "low";
+        else
+            return fail(m, "fmi2GetString", "unknown value reference");
     }
     return fmi2OK;
 }
@@ -288,6 +321,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
     Instance *m = (Instance *)c;
     (void)noSetPrior;
     if (m->v.state != S_STEP) return fail(m, "fmi2DoStep", "not allowed in this state");
+    if (m->v.terminated) return fail(m, "fmi2DoStep", "the simulation was terminated by the FMU");
     if (!(h > 0.0)) {
         log_msg(m, fmi2Error, "logStatusError", "fmi2DoStep: communication step %g must be > 0", h);
         return fmi2Error;
@@ -309,6 +343,13 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
     m->v.x = x;
     m->v.steps += n;
     m->v.time = t + h;
+#ifdef STOP_AT
+    if (m->v.time >= STOP_AT - 1e-9) {
+        m->v.terminated = 1;
+        log_msg(m, fmi2Discard, "logStatusDiscard", "stop requested at t = %g", m->v.time);
+        return fmi2Discard;
+    }
+#endif
     return fmi2OK;
 }
 
@@ -336,7 +377,7 @@ EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, 
 EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v) {
     Instance *m = (Instance *)c;
     if (s != fmi2Terminated) return fail(m, "fmi2GetBooleanStatus", "bad kind");
-    *v = 0;
+    *v = m->v.terminated;
     return fmi2OK;
 }
 EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *v) {
