@@ -48,6 +48,8 @@ def main(argv=None):
 
     # No usage reporting, no dashboard: a local instance talks to nobody.
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    # Keep today's accelerator handling and its warning quiet (no GPUs used).
+    os.environ.setdefault("RAY_ACCEL_ENV_VAR_OVERRIDE_ON_ZERO", "0")
     import ray
 
     t0 = time.monotonic()
