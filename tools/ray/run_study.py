@@ -56,7 +56,9 @@ def main(argv=None):
     if args.address:
         ray.init(address=args.address, include_dashboard=False, log_to_driver=True)
     else:
+        # "local": always a new instance, never one found on the machine.
         ray.init(
+            address="local",
             num_cpus=args.num_cpus,
             include_dashboard=False,
             _node_ip_address="127.0.0.1",
