@@ -12,7 +12,9 @@ pub mod classical;
 pub mod policy;
 
 pub use classical::{Cascade, Pd, Zero};
-pub use policy::{Activation, ActorZero, Layer, Policy, PolicyError, PolicyFile, ZeroForm};
+pub use policy::{
+    Activation, ActorZero, BaseLaw, Layer, Policy, PolicyError, PolicyFile, ZeroForm,
+};
 
 /// A feedback controller: observation in, command out.
 pub trait Controller {

@@ -29,6 +29,11 @@
 //! is an exact zero in floating point. `/1` files (no `actor_zero`) load and
 //! behave as they always did.
 //!
+//! A residual policy (`"base": "cascade"` or `"pd"`, `/2` only) adds its
+//! output to a classical law with the default gains: u = clip(base(obs) +
+//! π(x), −1, 1) ([`BaseLaw::add`], the one implementation, shared with
+//! the trainer).
+//!
 //! Invariant: [`dense`] is the one implementation of a layer's forward pass
 //! for a single input, and [`ZeroForm::finish`] the one implementation of
 //! the setpoint correction; the trainer acts and evaluates through both, so
@@ -88,6 +93,30 @@ impl ZeroForm {
                     *yi = act.apply(0.5 * (gi - oi));
                 }
             }
+        }
+    }
+}
+
+/// The classical law a residual policy adds to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BaseLaw {
+    /// [`crate::Pd`] with the default (SPEC §4) gains.
+    Pd,
+    /// [`crate::Cascade`] with the default gains.
+    Cascade,
+}
+
+impl BaseLaw {
+    /// u = clip(base(obs) + a, −1, 1) for the residual `a` (a NaN residual
+    /// counts as 0).
+    pub fn add(self, obs: &[f64], a: &[f64], u: &mut [f64]) {
+        match self {
+            BaseLaw::Pd => crate::Pd::default().act(obs, u),
+            BaseLaw::Cascade => crate::Cascade::default().act(obs, u),
+        }
+        for (ui, &ai) in u.iter_mut().zip(a) {
+            *ui = crate::classical::clip_unit(*ui + crate::classical::clip_unit(ai));
         }
     }
 }
@@ -155,6 +184,9 @@ pub struct PolicyFile {
     /// The setpoint correction (`/2` only; absent = none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub actor_zero: Option<ActorZero>,
+    /// The law a residual policy adds to (`/2` only; absent = none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base: Option<BaseLaw>,
     /// Free-form provenance (preset, seed, episode, evaluation score, config).
     #[serde(default)]
     pub meta: serde_json::Value,
@@ -212,6 +244,18 @@ impl PolicyFile {
             ));
         }
         let first = self.layers.first().ok_or("no layers")?;
+        if self.base.is_some() {
+            if self.format == FORMAT_V1 {
+                return Err(format!("{FORMAT_V1:?} files have no base law"));
+            }
+            let out = self.layers.last().map_or(0, |l| l.outputs);
+            if first.inputs != 6 || out != 3 {
+                return Err(format!(
+                    "a residual policy acts on the quadrotor (6 observations, 3 commands), not {} → {out}",
+                    first.inputs
+                ));
+            }
+        }
         if let Some(z) = &self.actor_zero {
             if self.format == FORMAT_V1 {
                 return Err(format!("{FORMAT_V1:?} files have no actor_zero"));
@@ -459,9 +503,21 @@ impl Controller for Policy {
         for i in 0..n {
             x[i] = (obs[i] / self.file.obs_scale[i]) as f32;
         }
+        let base = self.file.base;
         let y = self.forward_scaled(&x[..n]);
-        for (ui, yi) in u.iter_mut().zip(y) {
-            *ui = crate::classical::clip_unit(f64::from(*yi));
+        match base {
+            None => {
+                for (ui, yi) in u.iter_mut().zip(y) {
+                    *ui = crate::classical::clip_unit(f64::from(*yi));
+                }
+            }
+            Some(law) => {
+                let mut a = [0.0f64; 3];
+                for (ai, yi) in a.iter_mut().zip(y) {
+                    *ai = f64::from(*yi);
+                }
+                law.add(obs, &a, u);
+            }
         }
     }
 }
@@ -491,6 +547,7 @@ mod tests {
                 },
             ],
             actor_zero: None,
+            base: None,
             meta: serde_json::json!({"preset": "tiny"}),
         }
     }
@@ -525,6 +582,32 @@ mod tests {
             };
             assert!((u[0] - f64::from(want)).abs() < 1e-6, "{form:?}: {}", u[0]);
         }
+    }
+
+    #[test]
+    fn a_residual_policy_adds_to_its_base_law() {
+        let mut f = tiny_zero(ZeroForm::Subtract);
+        // A 6 → 3 network: the first layer reads φ and θ only.
+        f.obs_scale = vec![1.0; 6];
+        f.layers[0].inputs = 6;
+        f.layers[0].weights = vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.5, 0.0, 0.0, 0.0, 0.0];
+        f.layers[1].outputs = 3;
+        f.layers[1].weights = vec![1.0, 1.0, 0.5, 0.0, -0.2, 0.3];
+        f.layers[1].bias = vec![0.3, 0.0, 0.1];
+        f.actor_zero.as_mut().unwrap().x_ref = vec![0.0; 6];
+        f.base = Some(BaseLaw::Cascade);
+        let mut p = Policy::new(f.clone()).unwrap();
+        let mut plain = Policy::new(PolicyFile { base: None, ..f }).unwrap();
+        let obs = [0.1, -0.05, 0.2, 0.3, 0.0, -0.4];
+        let (mut u, mut a, mut c) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+        p.act(&obs, &mut u);
+        plain.act(&obs, &mut a);
+        crate::Cascade::default().act(&obs, &mut c);
+        for i in 0..3 {
+            assert_eq!(u[i], (c[i] + a[i]).clamp(-1.0, 1.0), "axis {i}");
+        }
+        p.act(&[0.0; 6], &mut u);
+        assert_eq!(u, [0.0; 3]);
     }
 
     #[test]

@@ -37,6 +37,8 @@ fn tiny_policy_file() -> PolicyFile {
             weights: w,
             bias: vec![0.0; 3],
         }],
+        actor_zero: None,
+        base: None,
         meta: serde_json::json!({"preset": "tiny-test"}),
     }
 }

@@ -8,7 +8,7 @@
 use crate::kernel::Backend;
 use crate::plant::Draw;
 use crate::TrainError;
-pub use rsddpg_controller::policy::ZeroForm;
+pub use rsddpg_controller::policy::{BaseLaw, ZeroForm};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -56,11 +56,14 @@ pub enum Preset {
     RsDdpgNoCurriculum,
     /// td3 with the exponential reward.
     Td3Exp,
+    /// rs-ddpg as a residual on the cascade: u = clip(cascade(s) + π(s))
+    /// (beyond the paper).
+    RsDdpgResidual,
 }
 
 impl Preset {
     /// Every preset, in the SPEC's order.
-    pub const ALL: [Preset; 7] = [
+    pub const ALL: [Preset; 8] = [
         Preset::RsDdpg,
         Preset::Ddpg,
         Preset::Td3,
@@ -68,6 +71,7 @@ impl Preset {
         Preset::RsDdpgNoExp,
         Preset::RsDdpgNoCurriculum,
         Preset::Td3Exp,
+        Preset::RsDdpgResidual,
     ];
 
     /// The kebab-case name (`rs-ddpg`, `td3-exp`, …).
@@ -80,6 +84,7 @@ impl Preset {
             Preset::RsDdpgNoExp => "rs-ddpg-no-exp",
             Preset::RsDdpgNoCurriculum => "rs-ddpg-no-curriculum",
             Preset::Td3Exp => "td3-exp",
+            Preset::RsDdpgResidual => "rs-ddpg-residual",
         }
     }
 
@@ -121,6 +126,10 @@ impl Preset {
             },
             Preset::RsDdpgNoCurriculum => Config {
                 curriculum: false,
+                ..base
+            },
+            Preset::RsDdpgResidual => Config {
+                base_law: Some(BaseLaw::Cascade),
                 ..base
             },
             Preset::Ddpg => Config {
@@ -238,6 +247,10 @@ pub struct Config {
     pub n_step: usize,
     /// The actor's output layer is initialised U(±actor_out_init).
     pub actor_out_init: f64,
+    /// A classical law the policy is a residual on: the command is
+    /// clip(base(obs) + a) (None: the policy alone).
+    #[serde(default)]
+    pub base_law: Option<BaseLaw>,
     /// How the actor is made exact at the setpoint ([`crate::actor`]):
     /// `subtract` π = tanh(g(x) − g(x_ref)), `odd` π = tanh(½(g(x) −
     /// g(2x_ref − x))), `none` (the paper's plain tanh actor). A config.json
@@ -323,6 +336,7 @@ impl Default for Config {
             noise_decay_episodes: default_noise_decay_episodes(),
             n_step: 1,
             actor_out_init: 3e-3,
+            base_law: None,
             actor_zero: ZeroForm::Subtract,
             eval_every: 10,
             eval_states: 20,
@@ -519,6 +533,11 @@ impl Config {
             return Err(TrainError::Config(format!(
                 "obs_scale has {} values but the environment observes {obs_dim}",
                 self.obs_scale.len()
+            )));
+        }
+        if self.base_law.is_some() && (obs_dim, act_dim) != (6, 3) {
+            return Err(TrainError::Config(format!(
+                "base_law needs the quadrotor's 6 observations and 3 commands, not {obs_dim} and {act_dim}"
             )));
         }
         if act_dim == 0 || obs_dim == 0 {

@@ -171,6 +171,7 @@ pub fn evaluate<E: Env>(
     let mut x = vec![0.0f32; od];
     let mut u = vec![0.0f64; ad];
     let mut y = vec![0.0f32; ad];
+    let mut a = vec![0.0f64; ad];
     let mut buf = ActBuffers::new(actor);
     let offset = head.offset(actor, &mut buf);
     let mut eta = Vec::with_capacity(cfg.episode_steps + 1);
@@ -186,8 +187,18 @@ pub fn evaluate<E: Env>(
         for _ in 0..cfg.episode_steps {
             scale_obs(&obs, &cfg.obs_scale, &mut x);
             head.act_one(actor, &x, &mut buf, offset.as_deref(), &mut y);
-            for (ui, yi) in u.iter_mut().zip(&y) {
-                *ui = clip_unit(f64::from(*yi));
+            match cfg.base_law {
+                None => {
+                    for (ui, yi) in u.iter_mut().zip(&y) {
+                        *ui = clip_unit(f64::from(*yi));
+                    }
+                }
+                Some(law) => {
+                    for (ai, yi) in a.iter_mut().zip(&y) {
+                        *ai = f64::from(*yi);
+                    }
+                    law.add(&obs, &a, &mut u);
+                }
             }
             env.step(&u, &mut obs)
                 .map_err(|e| TrainError::Env(Box::new(e)))?;

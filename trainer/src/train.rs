@@ -9,7 +9,8 @@
 //! 2. **Act.** For `episode_steps` steps: during the first `warmup_steps`
 //!    steps of the run a ~ U(−1, 1)ᵐ, afterwards a = clip(π(s) + N(0, σ²),
 //!    −1, 1) with π through the controller crate's single-sample forward
-//!    and σ = [`Config::noise`]`(k)`.
+//!    and σ = [`Config::noise`]`(k)`. The command is a, or with `base_law`
+//!    clip(base(s) + a) (a residual policy; a is what is stored).
 //! 3. **Step and store.** `env.step(a)`; r = reward(s′) (SPEC §2); store
 //!    (s, a, r, s′, done = false): an episode only ends at its time limit,
 //!    a truncation, so the target bootstraps there. With `n_step` > 1 the
@@ -436,6 +437,7 @@ pub fn policy_file(
         obs_scale: cfg.obs_scale.clone(),
         layers: actor.to_layers(),
         actor_zero: head.policy_zero(),
+        base: cfg.base_law,
         meta: serde_json::json!({
             "preset": cfg.preset,
             "seed": cfg.seed,
@@ -541,6 +543,7 @@ fn run<E: Env>(
     let (mut x, mut x2) = (vec![0.0f32; od], vec![0.0f32; od]);
     let mut a = vec![0.0f32; ad];
     let mut u = vec![0.0f64; ad];
+    let mut a64 = vec![0.0f64; ad];
     let mut nstep = NStep::new(cfg.n_step, cfg.gamma, od, ad);
     let eval_params = variant.eval_params();
     let (mut drawn, mut params) = (Vec::new(), Vec::new());
@@ -572,8 +575,18 @@ fn run<E: Env>(
                     *ai = clip_unit(f64::from(*ai) + sigma * e) as f32;
                 }
             }
-            for (ui, ai) in u.iter_mut().zip(&a) {
-                *ui = f64::from(*ai);
+            match cfg.base_law {
+                None => {
+                    for (ui, ai) in u.iter_mut().zip(&a) {
+                        *ui = f64::from(*ai);
+                    }
+                }
+                Some(law) => {
+                    for (di, ai) in a64.iter_mut().zip(&a) {
+                        *di = f64::from(*ai);
+                    }
+                    law.add(&obs, &a64, &mut u);
+                }
             }
             // 3. Step and store (a time limit is not a terminal state).
             env.step(&u, &mut obs).map_err(env_err)?;

@@ -61,3 +61,44 @@ fn short_rs_ddpg_run_beats_the_random_policy() {
     // The selected policy loads in the controller crate.
     rsddpg_controller::Policy::load(dir.path().join("policy.json")).unwrap();
 }
+
+#[test]
+fn residual_preset_starts_at_the_cascade_and_saves_its_base_law() {
+    use rsddpg_controller::{BaseLaw, Cascade, Controller, Policy};
+    let mut env = open_env();
+    // One episode of warm-up only: the actor is still its initialisation.
+    let cfg = Config::resolve(
+        Some("rs-ddpg-residual"),
+        None,
+        &["episodes=1".into(), "episode_steps=200".into()],
+    )
+    .unwrap();
+    assert_eq!(cfg.base_law, Some(BaseLaw::Cascade));
+    let dir = tempfile::tempdir().unwrap();
+    train(&cfg, &mut env, dir.path(), TrainOptions::default()).unwrap();
+    let mut policy = Policy::load(dir.path().join("policy.json")).unwrap();
+    assert_eq!(policy.file().base, Some(BaseLaw::Cascade));
+    let mut cascade = Cascade::default();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let (mut u, mut uc) = ([0.0; 3], [0.0; 3]);
+    policy.act(&[0.0; 6], &mut u);
+    assert_eq!(u, [0.0; 3], "exactly zero at the setpoint");
+    for _ in 0..200 {
+        let obs: [f64; 6] = std::array::from_fn(|i| cfg.obs_scale[i] * rng.gen_range(-1.0..1.0));
+        policy.act(&obs, &mut u);
+        cascade.act(&obs, &mut uc);
+        for i in 0..3 {
+            // The residual's output layer starts at U(±3e-3).
+            assert!((u[i] - uc[i]).abs() < 0.02, "{obs:?}: {u:?} vs {uc:?}");
+        }
+    }
+    // The toy double integrator has no cascade: the config is refused.
+    let mut toy = rsddpg_trainer::toy::DoubleIntegrator::default();
+    let toy_cfg = Config {
+        obs_scale: vec![1.0, 1.0],
+        eval_nominal: None,
+        ..cfg
+    };
+    let err = train(&toy_cfg, &mut toy, dir.path(), TrainOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("base_law"), "{err}");
+}
