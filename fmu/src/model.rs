@@ -124,30 +124,96 @@ pub struct Params {
     pub disturbance_start: f64,
 }
 
+/// Which field holds each Real parameter: the one map from [`VarId`] to a
+/// [`Params`] field, used for reading ([`Params::real`]), writing
+/// ([`Params::set_real`]) and the defaults. (The two Integer parameters are
+/// [`Params::integer`] / [`Params::set_integer`]: `disturbance_mode` is held
+/// as an enum.)
+macro_rules! real_param_fields {
+    ($($rid:ident => $rf:ident),* $(,)?) => {
+        impl Params {
+            /// The field of Real parameter `id` (`None` if `id` is not a Real parameter).
+            fn real_field(&mut self, id: VarId) -> Option<&mut f64> {
+                match id {
+                    $(VarId::$rid => Some(&mut self.$rf),)*
+                    _ => None,
+                }
+            }
+
+            /// The value of Real parameter `id` (`None` if `id` is not a Real parameter).
+            pub fn real(&self, id: VarId) -> Option<f64> {
+                match id {
+                    $(VarId::$rid => Some(self.$rf),)*
+                    _ => None,
+                }
+            }
+        }
+    };
+}
+
+real_param_fields! {
+        Ixx => ixx,
+        Iyy => iyy,
+        Izz => izz,
+        TauMaxX => tau_max_x,
+        TauMaxY => tau_max_y,
+        TauMaxZ => tau_max_z,
+        Phi0 => phi0,
+        Theta0 => theta0,
+        Psi0 => psi0,
+        P0 => p0,
+        Q0 => q0,
+        R0 => r0,
+        InternalStep => internal_step,
+        DisturbanceStd => disturbance_std,
+        DisturbanceHold => disturbance_hold,
+        PeriodicAmplitude => periodic_amplitude,
+        PeriodicFrequency => periodic_frequency,
+        DisturbanceStart => disturbance_start,
+}
+
+/// The defaults are the variable table's start values
+/// ([`crate::variables::VARIABLES`], the one home of SPEC §1's defaults).
 impl Default for Params {
     fn default() -> Self {
-        Params {
-            ixx: 7.5e-3,
-            iyy: 7.5e-3,
-            izz: 1.3e-2,
-            tau_max_x: 0.2,
-            tau_max_y: 0.2,
-            tau_max_z: 0.1,
+        let mut p = Params {
+            ixx: 0.0,
+            iyy: 0.0,
+            izz: 0.0,
+            tau_max_x: 0.0,
+            tau_max_y: 0.0,
+            tau_max_z: 0.0,
             phi0: 0.0,
             theta0: 0.0,
             psi0: 0.0,
             p0: 0.0,
             q0: 0.0,
             r0: 0.0,
-            internal_step: 0.0025,
+            internal_step: 0.0,
             disturbance_mode: DisturbanceMode::None,
-            disturbance_std: 0.1,
-            disturbance_hold: 0.01,
+            disturbance_std: 0.0,
+            disturbance_hold: 0.0,
             disturbance_seed: 0,
-            periodic_amplitude: 1.0,
-            periodic_frequency: 1.0,
+            periodic_amplitude: 0.0,
+            periodic_frequency: 0.0,
             disturbance_start: 0.0,
+        };
+        for v in crate::variables::VARIABLES.iter() {
+            if v.causality != crate::variables::Causality::Parameter {
+                continue;
+            }
+            let start = v.start.expect("every parameter has a start value");
+            match v.ty {
+                VarType::Real => {
+                    *p.real_field(v.id)
+                        .expect("every Real parameter has a field") = start;
+                }
+                VarType::Integer => p
+                    .set_integer(v.id, start as i32)
+                    .expect("the table's Integer starts are valid"),
+            }
         }
+        p
     }
 }
 
@@ -267,31 +333,6 @@ impl Params {
         Ok(())
     }
 
-    /// The value of Real parameter `id` (`None` if `id` is not a Real parameter).
-    pub fn real(&self, id: VarId) -> Option<f64> {
-        Some(match id {
-            VarId::Ixx => self.ixx,
-            VarId::Iyy => self.iyy,
-            VarId::Izz => self.izz,
-            VarId::TauMaxX => self.tau_max_x,
-            VarId::TauMaxY => self.tau_max_y,
-            VarId::TauMaxZ => self.tau_max_z,
-            VarId::Phi0 => self.phi0,
-            VarId::Theta0 => self.theta0,
-            VarId::Psi0 => self.psi0,
-            VarId::P0 => self.p0,
-            VarId::Q0 => self.q0,
-            VarId::R0 => self.r0,
-            VarId::InternalStep => self.internal_step,
-            VarId::DisturbanceStd => self.disturbance_std,
-            VarId::DisturbanceHold => self.disturbance_hold,
-            VarId::PeriodicAmplitude => self.periodic_amplitude,
-            VarId::PeriodicFrequency => self.periodic_frequency,
-            VarId::DisturbanceStart => self.disturbance_start,
-            _ => return None,
-        })
-    }
-
     /// The value of Integer parameter `id` (`None` if not an Integer parameter).
     pub fn integer(&self, id: VarId) -> Option<i32> {
         match id {
@@ -306,39 +347,17 @@ impl Params {
     /// parameters are checked together by [`Params::validate`]).
     pub fn set_real(&mut self, id: VarId, value: f64) -> Result<(), ModelError> {
         let name = id.name();
-        if self.real(id).is_none() {
-            return Err(if id.var().ty == VarType::Integer {
-                ModelError::WrongType { name }
-            } else {
-                ModelError::NotSettable { name }
-            });
-        }
-        if !value.is_finite() {
+        if !value.is_finite() && self.real(id).is_some() {
             return Err(ModelError::NotFinite { name });
         }
-        let slot = match id {
-            VarId::Ixx => &mut self.ixx,
-            VarId::Iyy => &mut self.iyy,
-            VarId::Izz => &mut self.izz,
-            VarId::TauMaxX => &mut self.tau_max_x,
-            VarId::TauMaxY => &mut self.tau_max_y,
-            VarId::TauMaxZ => &mut self.tau_max_z,
-            VarId::Phi0 => &mut self.phi0,
-            VarId::Theta0 => &mut self.theta0,
-            VarId::Psi0 => &mut self.psi0,
-            VarId::P0 => &mut self.p0,
-            VarId::Q0 => &mut self.q0,
-            VarId::R0 => &mut self.r0,
-            VarId::InternalStep => &mut self.internal_step,
-            VarId::DisturbanceStd => &mut self.disturbance_std,
-            VarId::DisturbanceHold => &mut self.disturbance_hold,
-            VarId::PeriodicAmplitude => &mut self.periodic_amplitude,
-            VarId::PeriodicFrequency => &mut self.periodic_frequency,
-            VarId::DisturbanceStart => &mut self.disturbance_start,
-            _ => unreachable!("real() returned Some"),
-        };
-        *slot = value;
-        Ok(())
+        match self.real_field(id) {
+            Some(slot) => {
+                *slot = value;
+                Ok(())
+            }
+            None if id.var().ty == VarType::Integer => Err(ModelError::WrongType { name }),
+            None => Err(ModelError::NotSettable { name }),
+        }
     }
 
     /// Sets Integer parameter `id`; `disturbance_mode` must be 0, 1 or 2
@@ -896,8 +915,16 @@ mod tests {
         p.validate().unwrap();
         assert_eq!((p.ixx, p.iyy, p.izz), (7.5e-3, 7.5e-3, 1.3e-2));
         assert_eq!(p.internal_step, 0.0025);
-        // the table's start values are the Params defaults
+        // Every parameter of the table has a field, whose default is the
+        // table's start value (Default reads them from the table).
         for v in crate::variables::VARIABLES.iter() {
+            let is_param = v.causality == crate::variables::Causality::Parameter;
+            assert_eq!(
+                is_param,
+                p.real(v.id).is_some() || p.integer(v.id).is_some(),
+                "{}",
+                v.name
+            );
             if let Some(x) = p.real(v.id) {
                 assert_eq!(Some(x), v.start, "{}", v.name);
             }
