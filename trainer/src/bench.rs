@@ -79,7 +79,7 @@ pub fn bench_updates(
     let ups = updates as f64 / secs;
     let flops = agent.flops_per_update();
     UpdateBench {
-        preset: cfg.preset.clone(),
+        preset: cfg.preset.name().to_owned(),
         backend: cfg.backend.name().to_owned(),
         kernel: match cfg.backend {
             Backend::Hand => hand_kernel_name().to_owned(),

@@ -61,6 +61,12 @@ pub enum Preset {
     RsDdpgResidual,
 }
 
+impl std::fmt::Display for Preset {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 impl Preset {
     /// Every preset, in the SPEC's order.
     pub const ALL: [Preset; 8] = [
@@ -105,7 +111,7 @@ impl Preset {
     /// The preset's full configuration.
     pub fn config(self) -> Config {
         let base = Config {
-            preset: self.name().to_owned(),
+            preset: self,
             ..Config::default()
         };
         let quadratic_baseline = Config {
@@ -148,7 +154,7 @@ impl Preset {
                 reward: RewardKind::Exponential,
                 ..Preset::Td3.config()
             }
-            .renamed(self.name()),
+            .renamed(self),
         }
     }
 }
@@ -159,7 +165,7 @@ impl Preset {
 #[serde(deny_unknown_fields)]
 pub struct Config {
     /// The preset this config was built from (a label; the fields decide).
-    pub preset: String,
+    pub preset: Preset,
     /// Seed of the network initialisation, exploration and replay sampling.
     pub seed: u64,
     /// Training episodes (300).
@@ -300,7 +306,7 @@ pub struct Config {
 impl Default for Config {
     fn default() -> Self {
         Config {
-            preset: "rs-ddpg".into(),
+            preset: Preset::RsDdpg,
             seed: 0,
             episodes: 300,
             episode_steps: 1000,
@@ -377,8 +383,8 @@ fn legacy_select_on() -> SelectOn {
 }
 
 impl Config {
-    fn renamed(mut self, name: &str) -> Self {
-        self.preset = name.to_owned();
+    fn renamed(mut self, preset: Preset) -> Self {
+        self.preset = preset;
         self
     }
 
@@ -646,12 +652,16 @@ mod tests {
         assert!(!Preset::RsDdpgNoCurriculum.config().curriculum);
         let te = Preset::Td3Exp.config();
         assert_eq!(
-            (te.critics, te.reward, te.preset.as_str()),
-            (2, RewardKind::Exponential, "td3-exp")
+            (te.critics, te.reward, te.preset),
+            (2, RewardKind::Exponential, Preset::Td3Exp)
         );
         for p in Preset::ALL {
             assert_eq!(Preset::from_name(p.name()).unwrap(), p);
-            assert_eq!(p.config().preset, p.name());
+            assert_eq!(p.config().preset, p);
+            assert_eq!(
+                serde_json::to_value(p).unwrap(),
+                serde_json::json!(p.name())
+            );
             assert_eq!(p.config().actor_lr, 1e-4, "shared hyperparameters");
         }
     }
@@ -670,7 +680,7 @@ mod tests {
             ],
         )
         .unwrap();
-        assert_eq!((c.preset.as_str(), c.episodes, c.gamma), ("td3", 3, 0.9));
+        assert_eq!((c.preset, c.episodes, c.gamma), (Preset::Td3, 3, 0.9));
         assert_eq!(
             (c.reward, c.grad_clip, c.actor_hidden.clone()),
             (RewardKind::Exponential, None, vec![8, 4])

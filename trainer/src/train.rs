@@ -134,7 +134,9 @@ pub struct Progress<'a> {
 /// The outcome of a run (also written as `summary.json` when complete).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RunSummary {
-    /// The run directory.
+    /// The run directory (not written into summary.json, so that a run
+    /// folder's bytes do not depend on where it was trained).
+    #[serde(skip)]
     pub out_dir: PathBuf,
     /// Preset name.
     pub preset: String,
@@ -218,24 +220,28 @@ impl State {
     fn to_checkpoint(&self) -> Checkpoint {
         let a = &self.agent;
         let (pos, rb) = self.replay.parts();
-        let header = serde_json::json!({
-            "format": CHECKPOINT_FORMAT,
-            "config": self.cfg,
-            "obs_dim": a.p.obs_dim,
-            "act_dim": a.p.act_dim,
-            "episode": self.episode,
-            "total_steps": self.total_steps,
-            "critic_updates": a.critic_updates,
-            "actor_updates": a.actor_updates,
-            "actor_opt_t": a.actor_opt.t,
-            "critic_opt_t": a.critic_opts.iter().map(|o| o.t).collect::<Vec<_>>(),
-            "rng_env": rng_to_json(&self.rng_env),
-            "rng_upd": rng_to_json(&self.rng_upd),
-            "best": self.best,
-            "last_eval": self.last_eval,
-            "curve": self.curve,
-            "replay": { "capacity": self.replay.capacity(), "pos": pos },
-        });
+        let header = CheckpointHeader {
+            format: CHECKPOINT_FORMAT.to_owned(),
+            config: self.cfg.clone(),
+            obs_dim: a.p.obs_dim,
+            act_dim: a.p.act_dim,
+            episode: self.episode,
+            total_steps: self.total_steps,
+            critic_updates: a.critic_updates,
+            actor_updates: a.actor_updates,
+            actor_opt_t: a.actor_opt.t,
+            critic_opt_t: a.critic_opts.iter().map(|o| o.t).collect(),
+            rng_env: RngState::of(&self.rng_env),
+            rng_upd: RngState::of(&self.rng_upd),
+            best: self.best.clone(),
+            last_eval: self.last_eval.clone(),
+            curve: self.curve.clone(),
+            replay: ReplayHeader {
+                capacity: self.replay.capacity(),
+                pos,
+            },
+        };
+        let header = serde_json::to_value(&header).expect("a checkpoint header serialises");
         let mut arrays: Vec<(String, Vec<f32>)> = vec![
             ("actor".into(), a.actor.params.clone()),
             ("actor_target".into(), a.actor_target.params.clone()),
@@ -274,24 +280,13 @@ impl State {
         env: &impl Env,
     ) -> Result<(Self, PlantVariant), TrainError> {
         let bad = |m: &str| TrainError::Checkpoint(m.to_owned());
-        let h = ck.header.clone();
-        let get = |k: &str| {
-            h.get(k)
-                .cloned()
-                .ok_or_else(|| bad(&format!("header lacks {k:?}")))
-        };
-        let de = |k: &str| -> Result<serde_json::Value, TrainError> { get(k) };
-        let cfg: Config =
-            serde_json::from_value(de("config")?).map_err(|e| bad(&format!("config: {e}")))?;
+        let h: CheckpointHeader =
+            serde_json::from_value(ck.header.clone()).map_err(|e| bad(&format!("header: {e}")))?;
+        let cfg = h.config.clone();
         cfg.validate()?;
         cfg.check_env(od, ad)?;
         let variant = PlantVariant::resolve(&cfg, env)?;
-        let num = |k: &str| -> Result<u64, TrainError> {
-            get(k)?
-                .as_u64()
-                .ok_or_else(|| bad(&format!("{k:?} is not a count")))
-        };
-        if num("obs_dim")? != od as u64 || num("act_dim")? != ad as u64 {
+        if (h.obs_dim, h.act_dim) != (od, ad) {
             return Err(bad(
                 "the checkpoint's dimensions differ from the environment's",
             ));
@@ -314,9 +309,8 @@ impl State {
             a.actor_target.params = take(&mut ck, "actor_target", na)?;
             a.actor_opt.m = take(&mut ck, "actor_m", na)?;
             a.actor_opt.v = take(&mut ck, "actor_v", na)?;
-            a.actor_opt.t = num("actor_opt_t")?;
-            let ts: Vec<u64> =
-                serde_json::from_value(get("critic_opt_t")?).map_err(|e| bad(&e.to_string()))?;
+            a.actor_opt.t = h.actor_opt_t;
+            let ts = &h.critic_opt_t;
             if ts.len() != a.critics.len() {
                 return Err(bad("critic count differs"));
             }
@@ -327,39 +321,27 @@ impl State {
                 a.critic_opts[i].v = take(&mut ck, &format!("critic{i}_v"), nc)?;
                 a.critic_opts[i].t = t;
             }
-            a.critic_updates = num("critic_updates")?;
-            a.actor_updates = num("actor_updates")?;
+            a.critic_updates = h.critic_updates;
+            a.actor_updates = h.actor_updates;
         }
-        st.best = serde_json::from_value(get("best")?).map_err(|e| bad(&format!("best: {e}")))?;
+        st.best = h.best;
         st.best_params = ck.take("best_actor")?;
         if st.best.is_some() && st.best_params.len() != st.agent.actor.len() {
             return Err(bad("best_actor has the wrong size"));
         }
-        st.last_eval = serde_json::from_value(get("last_eval")?)
-            .map_err(|e| bad(&format!("last_eval: {e}")))?;
-        st.curve = get("curve")?
-            .as_str()
-            .ok_or_else(|| bad("curve is not text"))?
-            .to_owned();
-        st.episode = num("episode")? as usize;
-        st.total_steps = num("total_steps")?;
-        st.rng_env = rng_from_json(&get("rng_env")?).ok_or_else(|| bad("rng_env"))?;
-        st.rng_upd = rng_from_json(&get("rng_upd")?).ok_or_else(|| bad("rng_upd"))?;
-        let rp = get("replay")?;
-        let cap = rp
-            .get("capacity")
-            .and_then(|v| v.as_u64())
-            .ok_or_else(|| bad("replay capacity"))? as usize;
-        let pos = rp
-            .get("pos")
-            .and_then(|v| v.as_u64())
-            .ok_or_else(|| bad("replay pos"))? as usize;
+        st.last_eval = h.last_eval;
+        st.curve = h.curve;
+        st.episode = h.episode;
+        st.total_steps = h.total_steps;
+        st.rng_env = h.rng_env.rng().ok_or_else(|| bad("rng_env"))?;
+        st.rng_upd = h.rng_upd.rng().ok_or_else(|| bad("rng_upd"))?;
+        let (cap, pos) = (h.replay.capacity, h.replay.pos);
         let parts = [
             ck.take("replay_obs")?,
             ck.take("replay_act")?,
             ck.take("replay_rew")?,
             ck.take("replay_next_obs")?,
-            replay_boot(&mut ck, &h)?,
+            replay_boot(&mut ck, &h.format)?,
         ];
         st.replay = ReplayBuffer::from_parts(cap, od, ad, pos, parts)
             .ok_or_else(|| bad("inconsistent replay buffer"))?;
@@ -369,7 +351,7 @@ impl State {
     fn summary(&self, out: &Path, stopped: bool) -> RunSummary {
         RunSummary {
             out_dir: out.to_owned(),
-            preset: self.cfg.preset.clone(),
+            preset: self.cfg.preset.name().to_owned(),
             seed: self.cfg.seed,
             episodes: self.episode,
             total_steps: self.total_steps,
@@ -395,8 +377,8 @@ const CHECKPOINT_FORMAT: &str = "rsddpg-checkpoint/2";
 
 /// The replay's bootstrap factors from a `/2` checkpoint, or converted from
 /// a `/1` checkpoint's terminal flags (boot = 1 − done).
-fn replay_boot(ck: &mut Checkpoint, header: &serde_json::Value) -> Result<Vec<f32>, TrainError> {
-    if header.get("format").and_then(|f| f.as_str()) == Some("rsddpg-checkpoint/1") {
+fn replay_boot(ck: &mut Checkpoint, format: &str) -> Result<Vec<f32>, TrainError> {
+    if format == "rsddpg-checkpoint/1" {
         Ok(ck
             .take("replay_done")?
             .into_iter()
@@ -407,21 +389,59 @@ fn replay_boot(ck: &mut Checkpoint, header: &serde_json::Value) -> Result<Vec<f3
     }
 }
 
-fn rng_to_json(r: &ChaCha8Rng) -> serde_json::Value {
-    serde_json::json!({
-        "seed": r.get_seed().to_vec(),
-        "stream": r.get_stream(),
-        "word_pos": r.get_word_pos().to_string(),
-    })
+/// The JSON header of a checkpoint: everything but the arrays.
+#[derive(Debug, Serialize, Deserialize)]
+struct CheckpointHeader {
+    /// [`CHECKPOINT_FORMAT`] (or `/1`).
+    format: String,
+    config: Config,
+    obs_dim: usize,
+    act_dim: usize,
+    episode: usize,
+    total_steps: u64,
+    critic_updates: u64,
+    actor_updates: u64,
+    actor_opt_t: u64,
+    critic_opt_t: Vec<u64>,
+    rng_env: RngState,
+    rng_upd: RngState,
+    best: Option<Best>,
+    last_eval: Option<EvalResult>,
+    curve: String,
+    replay: ReplayHeader,
 }
 
-fn rng_from_json(v: &serde_json::Value) -> Option<ChaCha8Rng> {
-    let seed: Vec<u8> = serde_json::from_value(v.get("seed")?.clone()).ok()?;
-    let seed: [u8; 32] = seed.try_into().ok()?;
-    let mut r = ChaCha8Rng::from_seed(seed);
-    r.set_stream(v.get("stream")?.as_u64()?);
-    r.set_word_pos(v.get("word_pos")?.as_str()?.parse().ok()?);
-    Some(r)
+#[derive(Debug, Serialize, Deserialize)]
+struct ReplayHeader {
+    capacity: usize,
+    pos: usize,
+}
+
+/// A ChaCha8 generator's position (the word position as a decimal string:
+/// it is a u128).
+#[derive(Debug, Serialize, Deserialize)]
+struct RngState {
+    seed: Vec<u8>,
+    stream: u64,
+    word_pos: String,
+}
+
+impl RngState {
+    fn of(r: &ChaCha8Rng) -> Self {
+        RngState {
+            seed: r.get_seed().to_vec(),
+            stream: r.get_stream(),
+            word_pos: r.get_word_pos().to_string(),
+        }
+    }
+
+    fn rng(&self) -> Option<ChaCha8Rng> {
+        let seed: [u8; 32] = self.seed.clone().try_into().ok()?;
+        let mut r = ChaCha8Rng::from_seed(seed);
+        r.set_stream(self.stream);
+        r.set_word_pos(self.word_pos.parse().ok()?);
+        Some(r)
+    }
 }
 
 /// The policy file of an actor under its head, with provenance in `meta`.
@@ -508,12 +528,9 @@ pub fn run_config(out_dir: &Path) -> Result<Config, TrainError> {
     let ck = out_dir.join(files::CHECKPOINT);
     if ck.exists() {
         let c = Checkpoint::read(&ck)?;
-        let v = c
-            .header
-            .get("config")
-            .cloned()
-            .ok_or_else(|| TrainError::Checkpoint("no config".into()))?;
-        return serde_json::from_value(v).map_err(|e| TrainError::Checkpoint(e.to_string()));
+        let h: CheckpointHeader = serde_json::from_value(c.header)
+            .map_err(|e| TrainError::Checkpoint(format!("{}: header: {e}", ck.display())))?;
+        return Ok(h.config);
     }
     let p = out_dir.join(files::CONFIG);
     let text = std::fs::read_to_string(&p).map_err(|e| TrainError::Io {
