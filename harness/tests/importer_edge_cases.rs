@@ -150,3 +150,22 @@ fn an_fmu_that_can_be_instantiated_only_once_per_process_gets_one_instance() {
         simulate(&fmu, &options(0.2, 0.1), None).unwrap();
     }
 }
+
+#[test]
+fn instance_options_travel_with_the_fmu_handle() {
+    use rsddpg_harness::InstanceOptions;
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = Fmu::open(common::dahlquist_fmu(dir.path())).unwrap();
+    // The library reads no environment variable: off unless asked.
+    assert_eq!(fmu.instance_options(), InstanceOptions::default());
+    let on = InstanceOptions {
+        echo_log: true,
+        ..InstanceOptions::default()
+    };
+    let fmu = fmu.with_instance_options(on);
+    assert_eq!(fmu.instance_options(), on);
+    assert_eq!(fmu.clone().instance_options(), on, "clones keep them");
+    // Instance::new uses them (echoing to stderr does not change results).
+    let trace = simulate(&fmu, &options(0.2, 0.1), None).unwrap();
+    assert_eq!(trace.n_rows(), 3);
+}
