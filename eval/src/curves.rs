@@ -5,7 +5,9 @@
 //! lambda, critic_loss, actor_loss, eval_return, eval_success,
 //! eval_settling_time; evaluation columns are empty on episodes without an
 //! evaluation. Columns are found by name, so extra or reordered columns are
-//! fine, and a missing column reads as empty.
+//! fine, and a missing column reads as empty. The run's reward family is
+//! read from the `config.json` beside `curve.csv` (its `reward` field,
+//! "exponential" or "quadratic").
 
 use std::path::Path;
 
@@ -26,10 +28,42 @@ pub struct Curve {
     pub eval_success: Vec<Option<f64>>,
     /// Evaluation settling time, s.
     pub eval_settling_time: Vec<Option<f64>>,
+    /// The reward the run was trained on (`None`: no config.json beside
+    /// the curve, or no `reward` in it).
+    pub reward: Option<Reward>,
+}
+
+/// The reward family of a run (SPEC §2), as its config.json names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reward {
+    /// "exponential": returns in [0, 2000] (more is better).
+    Exponential,
+    /// "quadratic": a penalty, returns ≤ 0.
+    Quadratic,
+}
+
+/// The `reward` field of a run's config.json; `None` when the file or the
+/// field is missing.
+pub fn read_reward(config: &Path) -> Result<Option<Reward>, EvalError> {
+    let text = match std::fs::read_to_string(config) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(EvalError::io(config)(e)),
+    };
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(EvalError::json(config))?;
+    match v.get("reward").and_then(|r| r.as_str()) {
+        None => Ok(None),
+        Some("exponential") => Ok(Some(Reward::Exponential)),
+        Some("quadratic") => Ok(Some(Reward::Quadratic)),
+        Some(other) => Err(EvalError::Invalid(format!(
+            "{}: unknown reward {other:?} (exponential or quadratic)",
+            config.display()
+        ))),
+    }
 }
 
 impl Curve {
-    /// Reads a `curve.csv`.
+    /// Reads a `curve.csv`, and the reward from the `config.json` beside it.
     pub fn read(path: &Path) -> Result<Self, EvalError> {
         let mut r = csv::ReaderBuilder::new()
             .flexible(true)
@@ -69,6 +103,9 @@ impl Curve {
             c.eval_return.push(get(er));
             c.eval_success.push(get(es));
             c.eval_settling_time.push(get(et));
+        }
+        if let Some(dir) = path.parent() {
+            c.reward = read_reward(&dir.join("config.json"))?;
         }
         Ok(c)
     }
@@ -181,6 +218,23 @@ mod tests {
             b,
             vec![(9.0, 75.0, 50.0, 100.0), (19.0, 400.0, 300.0, 500.0)]
         );
+    }
+
+    #[test]
+    fn the_reward_comes_from_the_config_beside_the_curve() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("curve.csv");
+        std::fs::write(&p, "episode,train_return\n0,1\n").unwrap();
+        assert_eq!(Curve::read(&p).unwrap().reward, None);
+        let cfg = dir.path().join("config.json");
+        std::fs::write(&cfg, r#"{"preset": "rs-ddpg", "reward": "quadratic"}"#).unwrap();
+        assert_eq!(Curve::read(&p).unwrap().reward, Some(Reward::Quadratic));
+        std::fs::write(&cfg, r#"{"preset": "ddpg", "reward": "exponential"}"#).unwrap();
+        assert_eq!(Curve::read(&p).unwrap().reward, Some(Reward::Exponential));
+        std::fs::write(&cfg, r#"{"preset": "ddpg"}"#).unwrap();
+        assert_eq!(Curve::read(&p).unwrap().reward, None);
+        std::fs::write(&cfg, r#"{"reward": "cubic"}"#).unwrap();
+        assert!(Curve::read(&p).is_err());
     }
 
     #[test]

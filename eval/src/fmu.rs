@@ -1,7 +1,7 @@
 //! The QuadrotorAttitude FMU as a [`Plant`]: an [`FmuEnv`] with
-//! [`EnvSpec::quadrotor`] that also reads the applied torque (tau_x..tau_z).
+//! [`rsddpg_task::quadrotor::env_spec`] that also reads the applied torque (tau_x..tau_z).
 
-use rsddpg_harness::{Env, EnvSpec, Fmu, FmuEnv};
+use rsddpg_harness::{Env, Fmu, FmuEnv};
 
 use crate::runner::{run_all, ControllerSource, Plant, RunResult};
 use crate::scenario::{Scenario, ScenarioOptions};
@@ -21,7 +21,7 @@ pub struct FmuPlant {
 impl FmuPlant {
     /// Instantiates the (already opened) FMU.
     pub fn new(fmu: &Fmu) -> Result<Self, EvalError> {
-        let env = FmuEnv::new(fmu, EnvSpec::quadrotor()).map_err(EvalError::env)?;
+        let env = FmuEnv::new(fmu, rsddpg_task::quadrotor::env_spec()).map_err(EvalError::env)?;
         let tau_vr = env.resolve(&TORQUE_OUTPUTS).map_err(EvalError::env)?;
         Ok(Self { env, tau_vr })
     }

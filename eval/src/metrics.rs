@@ -4,6 +4,9 @@
 //! - `t` holds the sample times in s, strictly increasing; a signal has one
 //!   value per sample time.
 //! - Angles are in rad (the tables convert to degrees at the edge).
+//! - Settling time, its band and floors, and success are the task crate's
+//!   ([`rsddpg_task::settling`], their one home); this module applies them
+//!   to ‖η‖ and to single channels.
 //! - "Never settles" is `None`: the signal is outside its band at the last
 //!   sample, so no time after which it stays inside exists in the record.
 //!   Statistics over runs treat `None` as +∞ (see [`crate::stats`]).
@@ -12,15 +15,9 @@
 //!   (zero-order hold, as the plant applies it), so `u[k]` acts on
 //!   `[t[k], t[k+1])`.
 
-/// 0.5° in rad: the settling floor without noise (SPEC §4).
-pub const FLOOR_NOMINAL: f64 = 0.5 * std::f64::consts::PI / 180.0;
-/// 2° in rad: the settling floor under random disturbance, and the second
-/// floor every table reports (SPEC §4).
-pub const FLOOR_NOISY: f64 = 2.0 * std::f64::consts::PI / 180.0;
-/// The relative settling band: 2 % of the initial error.
-pub const SETTLING_FRACTION: f64 = 0.02;
-/// A run succeeds when it settles within this time, s (SPEC §4).
-pub const SUCCESS_TIME: f64 = 3.0;
+pub use rsddpg_task::settling::{
+    settling_band, time_inside_band, FLOOR_NOISY, FLOOR_NOMINAL, SETTLING_FRACTION, SUCCESS_TIME,
+};
 
 /// Euclidean norm of a 3-vector.
 #[inline]
@@ -28,36 +25,11 @@ pub fn norm3(x: &[f64; 3]) -> f64 {
     (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt()
 }
 
-/// The settling band for an initial size `initial` (≥ 0): max(2 % of it, floor).
-#[inline]
-pub fn settling_band(initial: f64, floor: f64) -> f64 {
-    (SETTLING_FRACTION * initial.abs()).max(floor)
-}
-
-/// The first sample time after which `|e|` stays ≤ `band` up to the last
-/// sample; `None` when the last sample is outside the band (never settles).
-///
-/// A signal inside the band from the start settles at `t[0]`.
-pub fn time_inside_band(t: &[f64], e: &[f64], band: f64) -> Option<f64> {
-    assert_eq!(t.len(), e.len(), "time_inside_band: one value per sample");
-    // Walk back from the end while inside the band; NaN counts as outside.
-    let mut first_inside = None;
-    for k in (0..e.len()).rev() {
-        if e[k].abs() <= band {
-            first_inside = Some(k);
-        } else {
-            break;
-        }
-    }
-    first_inside.map(|k| t[k])
-}
-
 /// Settling time of the attitude error (SPEC §4): the first t after which
 /// ‖η(t)‖ stays ≤ max(0.02·‖η(0)‖, floor) to the end of the record.
 pub fn settling_time(t: &[f64], eta: &[[f64; 3]], floor: f64) -> Option<f64> {
     let norms: Vec<f64> = eta.iter().map(norm3).collect();
-    let initial = norms.first().copied().unwrap_or(0.0);
-    time_inside_band(t, &norms, settling_band(initial, floor))
+    rsddpg_task::settling_time(t, &norms, floor)
 }
 
 /// The reference size of one channel for its per-axis band and overshoot:
@@ -214,12 +186,12 @@ impl RunMetrics {
 
     /// Success with the 0.5° floor: t_s ≤ 3 s.
     pub fn success(&self) -> bool {
-        self.settling_time.is_some_and(|t| t <= SUCCESS_TIME)
+        rsddpg_task::success(self.settling_time)
     }
 
     /// Success with the 2° floor.
     pub fn success_2deg(&self) -> bool {
-        self.settling_time_2deg.is_some_and(|t| t <= SUCCESS_TIME)
+        rsddpg_task::success(self.settling_time_2deg)
     }
 }
 
@@ -256,20 +228,6 @@ mod tests {
         assert!((ts - 0.5).abs() < 1e-9, "{ts}");
         // And with the 2° floor it is inside from the start.
         assert_eq!(settling_time(&t, &eta, FLOOR_NOISY), Some(0.0));
-    }
-
-    #[test]
-    fn leaving_the_band_again_resets_settling() {
-        let t = grid(11, 1.0);
-        // Inside at 2..4, out at 5, inside again from 6.
-        let e = [1.0, 0.5, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0];
-        assert_eq!(time_inside_band(&t, &e, 0.1), Some(6.0));
-        // Outside at the last sample: never settles.
-        let e2 = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5];
-        assert_eq!(time_inside_band(&t, &e2, 0.1), None);
-        // NaN is outside.
-        let e3 = [0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
-        assert_eq!(time_inside_band(&t, &e3, 0.1), Some(3.0));
     }
 
     #[test]

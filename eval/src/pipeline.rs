@@ -30,14 +30,12 @@ use crate::sweep::{plot_sweep, run_sweep, write_sweep_csv, SweepOptions};
 use crate::EvalError;
 
 /// Presets of Fig 1 (the paper's comparison, plus td3-exp).
-pub const FIG1_PRESETS: [&str; 4] = ["rs-ddpg", "ddpg", "td3", "td3-exp"];
-/// Presets of Fig 2 (the ablations).
-pub const FIG2_PRESETS: [&str; 4] = [
-    "rs-ddpg",
-    "rs-ddpg-no-delay",
-    "rs-ddpg-no-exp",
-    "rs-ddpg-no-curriculum",
-];
+pub const FIG1_PRESETS: [&str; 4] = rsddpg_task::presets::ALGORITHMS;
+/// Presets of Fig 2: rs-ddpg and its ablations.
+pub const FIG2_PRESETS: [&str; 4] = {
+    let a = rsddpg_task::presets::ABLATIONS;
+    [rsddpg_task::presets::RS_DDPG, a[0], a[1], a[2]]
+};
 
 /// Options of [`evaluate_results`].
 #[derive(Debug, Clone)]

@@ -16,7 +16,7 @@ use std::sync::Once;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
 
-use crate::curves::{band, smooth, Curve, CurveColumn};
+use crate::curves::{band, smooth, Curve, CurveColumn, Reward};
 use crate::runner::Trace;
 use crate::EvalError;
 
@@ -591,9 +591,19 @@ pub fn fig_error_norms(
     Figure::new(title, "time t [s]", vec![lin, panel]).draw(path)
 }
 
-/// Whether a preset is trained on the quadratic penalty (SPEC §3).
-pub fn quadratic_reward(preset: &str) -> bool {
-    matches!(preset, "ddpg" | "td3" | "rs-ddpg-no-exp")
+/// Whether a group of runs was trained on the quadratic penalty: the
+/// `reward` of their config.json ([`Curve::reward`]); for curves without
+/// one, whether a return is negative (the exponential reward is never
+/// negative, the quadratic penalty never positive).
+pub fn quadratic_reward(curves: &[Curve]) -> bool {
+    match curves.iter().find_map(|c| c.reward) {
+        Some(r) => r == Reward::Quadratic,
+        None => curves
+            .iter()
+            .flat_map(|c| c.eval_return.iter().chain(&c.train_return))
+            .flatten()
+            .any(|v| *v < 0.0),
+    }
 }
 
 /// Learning curves (Figs 1–2): evaluation return per reward family (the
@@ -635,12 +645,9 @@ pub fn fig_learning_curves(
         let n = curves.len();
         let label = format!("{preset} ({n} seed{})", if n == 1 { "" } else { "s" });
         let b = band(curves, CurveColumn::EvalReturn);
-        let target = if quadratic_reward(preset) {
-            &mut quad
-        } else {
-            &mut exp
-        };
-        let sign = if quadratic_reward(preset) { -1.0 } else { 1.0 };
+        let quadratic = quadratic_reward(curves);
+        let target = if quadratic { &mut quad } else { &mut exp };
+        let sign = if quadratic { -1.0 } else { 1.0 };
         let fix = |v: f64| if sign < 0.0 { (-v).max(1e-3) } else { v };
         let lo_hi: Vec<(f64, f64, f64)> = b
             .iter()
@@ -668,7 +675,7 @@ pub fn fig_learning_curves(
             s.iter().map(|(e, m, ..)| (*e, 100.0 * m)).collect(),
             c,
         ));
-        if !quadratic_reward(preset) {
+        if !quadratic {
             let tb: Vec<(f64, f64)> = band(curves, CurveColumn::TrainReturn)
                 .iter()
                 .map(|(e, m, ..)| (*e, *m))
@@ -985,6 +992,11 @@ mod tests {
                 c.eval_success.push(ev.then_some(v / scale));
                 c.eval_settling_time.push(ev.then_some(1.0));
             }
+            c.reward = Some(if neg {
+                Reward::Quadratic
+            } else {
+                Reward::Exponential
+            });
             c
         };
         let p = dir.join("curves.png");
@@ -998,6 +1010,15 @@ mod tests {
         )
         .unwrap();
         assert!(is_png(&p));
+        // The reward is the run's (its config.json), not its preset's name;
+        // without one, the sign of the returns tells.
+        let mut renamed = curve(1800.0, false);
+        assert!(!quadratic_reward(std::slice::from_ref(&renamed)));
+        renamed.reward = Some(Reward::Quadratic);
+        assert!(quadratic_reward(&[renamed]));
+        let mut bare = curve(10.0, true);
+        bare.reward = None;
+        assert!(quadratic_reward(&[bare]));
         let p = dir.join("heat.png");
         let m = Heatmap {
             title: "success".into(),

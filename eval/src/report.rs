@@ -40,17 +40,11 @@ pub const FIG_DIR: &str = "figures";
 pub const SWEEP_DIR: &str = "sweep";
 /// The classical baselines evaluated beside the learned policies.
 pub const BASELINES: [&str; 2] = ["pd", "cascade"];
-/// The presets in the report's order (others follow alphabetically).
-pub const PRESET_ORDER: [&str; 7] = [
-    "rs-ddpg",
-    "ddpg",
-    "td3",
-    "td3-exp",
-    "rs-ddpg-no-delay",
-    "rs-ddpg-no-exp",
-    "rs-ddpg-no-curriculum",
-];
-
+/// The presets in the report's order (others follow alphabetically): the
+/// task crate's [`rsddpg_task::presets::table_order`].
+pub fn preset_order() -> Vec<&'static str> {
+    rsddpg_task::presets::table_order()
+}
 /// One training run and the evaluations of its selected policy.
 #[derive(Debug, Clone)]
 pub struct SeedRun {
@@ -90,7 +84,7 @@ impl SeedRun {
 pub struct ResultsIndex {
     /// The folder.
     pub root: PathBuf,
-    /// Training runs per preset, presets in [`PRESET_ORDER`].
+    /// Training runs per preset, presets in [`preset_order`].
     pub presets: Vec<(String, Vec<SeedRun>)>,
     /// Baseline evaluations by controller name.
     pub baselines: Vec<(String, BTreeMap<Scenario, Summary>)>,
@@ -142,12 +136,10 @@ fn natural_key(s: &str) -> (String, u64) {
 pub fn scan(root: &Path) -> Result<ResultsIndex, EvalError> {
     let runs = root.join(RUNS_DIR);
     let mut names = sorted_names(&runs, |p| p.is_dir())?;
+    let order = preset_order();
     names.sort_by_key(|n| {
         (
-            PRESET_ORDER
-                .iter()
-                .position(|p| p == n)
-                .unwrap_or(PRESET_ORDER.len()),
+            order.iter().position(|p| p == n).unwrap_or(order.len()),
             n.clone(),
         )
     });

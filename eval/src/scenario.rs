@@ -28,12 +28,9 @@ use crate::metrics::{FLOOR_NOISY, FLOOR_NOMINAL};
 use crate::runner::{EpisodeOptions, RunSpec};
 use crate::EvalError;
 
-const DEG: f64 = std::f64::consts::PI / 180.0;
-
-/// The nominal initial state (30°, −20°, 45°, 0, 0, 0) of SPEC §4.
-pub const NOMINAL_X0: [f64; 6] = [30.0 * DEG, -20.0 * DEG, 45.0 * DEG, 0.0, 0.0, 0.0];
-/// The initial-state scale c = (30°, 30°, 45°, 1, 1, 1 rad/s) of SPEC §2.
-pub const STATE_SCALE: [f64; 6] = [30.0 * DEG, 30.0 * DEG, 45.0 * DEG, 1.0, 1.0, 1.0];
+/// The nominal initial state of SPEC §4 and the initial-state scale c of
+/// SPEC §2: the task crate's.
+pub use rsddpg_task::quadrotor::{NOMINAL_X0, STATE_SCALE};
 /// The FMU's default inertia (Ixx, Iyy, Izz), kg·m² (SPEC §1).
 pub const DEFAULT_INERTIA: [f64; 3] = [7.5e-3, 7.5e-3, 1.3e-2];
 /// The inertia names of the FMU.

@@ -164,7 +164,7 @@ impl Summary {
                     settling_time_2deg: r.metrics.settling_time_2deg,
                     settling_time_axis: r.metrics.settling_time_axis,
                     overshoot: r.metrics.overshoot,
-                    success: head(r).is_some_and(|t| t <= SUCCESS_TIME),
+                    success: rsddpg_task::success(head(r)),
                     rms_after: r.metrics.rms_after * DEG,
                     peak_after: r.metrics.peak_after * DEG,
                     iae: r.metrics.iae,

@@ -5,14 +5,15 @@
 mod support;
 
 use rsddpg_controller::{Cascade, Controller, Pd};
-use rsddpg_harness::{Env, EnvSpec, Fmu, FmuEnv};
+use rsddpg_harness::{Env, Fmu, FmuEnv};
+use rsddpg_task::quadrotor;
 
 fn settle(ctrl: &mut dyn Controller) -> f64 {
     let fmu = Fmu::open(support::quadrotor_fmu()).unwrap();
-    let mut env = FmuEnv::new(&fmu, EnvSpec::quadrotor()).unwrap();
+    let mut env = FmuEnv::new(&fmu, quadrotor::env_spec()).unwrap();
     let mut obs = [0.0; 6];
     let mut u = [0.0; 3];
-    env.reset(&support::nominal_x0(), &[], &mut obs).unwrap();
+    env.reset(&quadrotor::NOMINAL_X0, &[], &mut obs).unwrap();
     ctrl.reset();
     let (mut t, mut e) = (vec![0.0], vec![norm3(&obs)]);
     for _ in 0..1000 {
@@ -22,7 +23,7 @@ fn settle(ctrl: &mut dyn Controller) -> f64 {
         e.push(norm3(&obs));
     }
     assert!((env.time() - 10.0).abs() < 1e-9);
-    support::settling_time(&t, &e, 0.5f64.to_radians()).expect("never settles")
+    rsddpg_task::settling_time(&t, &e, rsddpg_task::FLOOR_NOMINAL).expect("never settles")
 }
 
 fn norm3(obs: &[f64]) -> f64 {
@@ -55,7 +56,7 @@ fn parallel_environments_match_a_sequential_run() {
         })
         .collect();
     let run = |fmu: &Fmu, x0: [f64; 6]| {
-        let mut env = FmuEnv::new(fmu, EnvSpec::quadrotor()).unwrap();
+        let mut env = FmuEnv::new(fmu, quadrotor::env_spec()).unwrap();
         let mut pd = Pd::default();
         let (mut obs, mut u) = ([0.0; 6], [0.0; 3]);
         env.reset(&x0, &[("Izz", 0.02)], &mut obs).unwrap();

@@ -78,39 +78,18 @@ pub fn clip_unit(x: f64) -> f64 {
 /// Settling time (SPEC §4) of a sampled trajectory of ‖η‖ at times
 /// 0, dt, 2dt, …: the first t after which ‖η‖ stays within
 /// max(0.02·‖η(0)‖, floor) until the end; `f64::INFINITY` if the last
-/// sample is outside.
+/// sample is outside (a NaN counts as outside). The one implementation is
+/// [`rsddpg_task::settling_time_dt`], shared with rsddpg-eval.
+#[inline]
 pub fn settling_time(eta_norm: &[f64], dt: f64, floor: f64) -> f64 {
-    let Some(&first) = eta_norm.first() else {
-        return f64::INFINITY;
-    };
-    let band = (0.02 * first).max(floor);
-    // A NaN counts as outside the band, as in rsddpg-eval.
-    match eta_norm.iter().rposition(|&e| e > band || e.is_nan()) {
-        None => 0.0,
-        Some(i) if i + 1 == eta_norm.len() => f64::INFINITY,
-        Some(i) => (i + 1) as f64 * dt,
-    }
+    rsddpg_task::settling_time_dt(eta_norm, dt, floor)
 }
 
 /// The median (mean of the middle two for an even count); NaN if empty.
-/// Infinite values (unsettled runs) sort last.
+/// Infinite values (unsettled runs) sort last. [`rsddpg_task::stats::median`].
+#[inline]
 pub fn median(values: &[f64]) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        let (a, b) = (v[n / 2 - 1], v[n / 2]);
-        if a == b {
-            a
-        } else {
-            0.5 * (a + b)
-        }
-    }
+    rsddpg_task::stats::median(values)
 }
 
 #[cfg(test)]
@@ -161,5 +140,11 @@ mod tests {
             median(&[1.0, f64::INFINITY, f64::INFINITY, 2.0]),
             f64::INFINITY
         );
+    }
+
+    #[test]
+    fn the_preset_enum_is_the_task_crates_list() {
+        let names: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
+        assert_eq!(names, rsddpg_task::PRESETS);
     }
 }

@@ -1,5 +1,6 @@
 //! Shared by the end-to-end tests: where the packaged FMU and the fmpy
-//! python are, and SPEC §4's settling time.
+//! python are. (The task's definitions, settling time and the nominal
+//! state among them, are the `rsddpg-task` crate's.)
 
 #![allow(dead_code)]
 
@@ -33,23 +34,4 @@ pub fn python() -> PathBuf {
         "no python with fmpy: set RSDDPG_PYTHON or run `cargo xtask test` (it creates .venv)"
     );
     venv
-}
-
-/// SPEC §4 nominal initial state: (30°, −20°, 45°, 0, 0, 0).
-pub fn nominal_x0() -> [f64; 6] {
-    let d = std::f64::consts::PI / 180.0;
-    [30.0 * d, -20.0 * d, 45.0 * d, 0.0, 0.0, 0.0]
-}
-
-/// SPEC §4 settling time: the first t after which ‖η(t)‖ stays ≤
-/// max(0.02·‖η(0)‖, floor) until the end. `None` if it never settles
-/// (the last sample is outside the band).
-pub fn settling_time(t: &[f64], eta_norm: &[f64], floor: f64) -> Option<f64> {
-    let band = (0.02 * eta_norm[0]).max(floor);
-    let last_out = eta_norm.iter().rposition(|&e| e > band);
-    match last_out {
-        None => Some(t[0]),
-        Some(i) if i + 1 < t.len() => Some(t[i + 1]),
-        Some(_) => None,
-    }
 }

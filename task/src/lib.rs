@@ -1,0 +1,29 @@
+//! rsddpg-task: the control task of SPEC §2 and §4, defined once, below the
+//! trainer and the evaluation that both use it.
+//!
+//! Code map:
+//! - [`quadrotor`]: the QuadrotorAttitude variables the MDP observes,
+//!   actuates and initialises, the control step, the nominal initial state
+//!   and the state scale c; [`quadrotor::env_spec`] as a harness `EnvSpec`.
+//! - [`settling`]: settling time (the band, the floors, NaN counts as
+//!   outside) and success.
+//! - [`stats`]: the statistics over runs and seeds (percentiles, median,
+//!   mean, sample standard deviation; a never-settled run is +∞).
+//! - [`presets`]: the preset names as data, and the groups the paper's
+//!   figures compare.
+//!
+//! Invariant: these are the only definitions of these things in the
+//! workspace; `rsddpg-trainer` (learning curves, selection) and
+//! `rsddpg-eval` (tables, report) call the same functions, so a training
+//! curve's success and settling time are the evaluation's, by construction.
+
+pub mod presets;
+pub mod quadrotor;
+pub mod settling;
+pub mod stats;
+
+pub use presets::PRESETS;
+pub use settling::{
+    settling_band, settling_time, settling_time_dt, success, time_inside_band, FLOOR_NOISY,
+    FLOOR_NOMINAL, SETTLING_FRACTION, SUCCESS_TIME,
+};
