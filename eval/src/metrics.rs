@@ -47,17 +47,22 @@ pub fn settling_time_axis(t: &[f64], x: &[f64], floor: f64) -> Option<f64> {
     time_inside_band(t, x, settling_band(channel_reference(x), floor))
 }
 
-/// Overshoot of a channel that starts away from 0, in % of |x(0)|: how far
-/// it goes past 0 to the other side, max over the record of −sign(x0)·x(t),
-/// never negative. `None` for a channel that starts at 0 (no reference).
-pub fn overshoot_percent(x: &[f64]) -> Option<f64> {
-    let x0 = *x.first()?;
-    if x0 == 0.0 {
-        return None;
-    }
-    let s = x0.signum();
-    let past = x.iter().fold(0.0f64, |m, v| m.max(-s * v));
-    Some(100.0 * past / x0.abs())
+/// Overshoot of a channel, in the channel's unit (rad for an angle): the
+/// largest excursion past zero to the side opposite its start, max over
+/// the record of −sign(x0)·x(t), never negative. A channel that starts at
+/// exactly 0 takes the side of its first nonzero sample as its start; one
+/// that stays at 0 has none.
+///
+/// An absolute size rather than SPEC §4's "% of |x_i(0)|": in per cent a
+/// channel that starts near 0 (any Monte Carlo start has one) divides a
+/// small excursion by almost nothing (PD showed 59,158 %), so the number
+/// meant nothing for exactly the channels that need it.
+pub fn overshoot(x: &[f64]) -> f64 {
+    let Some(&start) = x.iter().find(|v| **v != 0.0 && !v.is_nan()) else {
+        return 0.0;
+    };
+    let s = start.signum();
+    x.iter().fold(0.0f64, |m, v| m.max(-s * v))
 }
 
 /// Trapezoidal ∫ f dt over the samples.
@@ -124,8 +129,9 @@ pub struct RunMetrics {
     pub settling_time_2deg: Option<f64>,
     /// Per-axis t_s (φ, θ, ψ) with the scenario's floor, s.
     pub settling_time_axis: [Option<f64>; 3],
-    /// Per-axis overshoot in % of |x_i(0)| (`None` where x_i(0) = 0).
-    pub overshoot: [Option<f64>; 3],
+    /// Per-axis overshoot (φ, θ, ψ), rad: the largest excursion past zero
+    /// opposite to the start ([`overshoot`]).
+    pub overshoot: [f64; 3],
     /// ∫ Σ|η_i| dt, rad·s.
     pub iae: f64,
     /// ∫ t Σ|η_i| dt, rad·s².
@@ -173,7 +179,7 @@ impl RunMetrics {
             settling_time_2deg: guard(settling_time(ts, es, FLOOR_NOISY)),
             settling_time_axis: [0, 1, 2]
                 .map(|i| guard(settling_time_axis(ts, &axes[i], axis_floor))),
-            overshoot: [0, 1, 2].map(|i| overshoot_percent(&axes[i])),
+            overshoot: [0, 1, 2].map(|i| overshoot(&axes[i])),
             iae: iae(t, eta),
             itae: itae(t, eta),
             effort: effort(t, u),
@@ -243,11 +249,26 @@ mod tests {
     }
 
     #[test]
-    fn overshoot_in_percent_of_the_start() {
-        assert_eq!(overshoot_percent(&[2.0, 1.0, -0.5, 0.1, 0.0]), Some(25.0));
-        assert_eq!(overshoot_percent(&[-2.0, -1.0, 0.0]), Some(0.0));
-        assert_eq!(overshoot_percent(&[-1.0, 0.3, 0.1]), Some(30.0));
-        assert_eq!(overshoot_percent(&[0.0, 1.0]), None);
+    fn overshoot_is_the_excursion_past_zero_opposite_to_the_start() {
+        // A hand-made signal in degrees: starts at +20°, swings to −3°,
+        // back up through 0 to +1° (same side as the start: not overshoot).
+        let deg = std::f64::consts::PI / 180.0;
+        let x: Vec<f64> = [20.0, 8.0, -1.0, -3.0, -0.5, 1.0, 0.0]
+            .iter()
+            .map(|d| d * deg)
+            .collect();
+        assert!((overshoot(&x) / deg - 3.0).abs() < 1e-12);
+        // Starting negative, the excursion above zero counts.
+        assert_eq!(overshoot(&[-1.0, 0.3, 0.1]), 0.3);
+        assert_eq!(overshoot(&[-2.0, -1.0, 0.0]), 0.0);
+        assert_eq!(overshoot(&[2.0, 1.0, -0.5, 0.1, 0.0]), 0.5);
+        // A channel that starts near 0 has a size, not a blown-up ratio
+        // (in % of |x(0)| this was 2.5e7 %).
+        assert_eq!(overshoot(&[1e-8, -0.25, 0.0]), 0.25);
+        // Exactly 0 at the start: the first excursion is the start side.
+        assert_eq!(overshoot(&[0.0, 1.0, -0.2, 0.0]), 0.2);
+        assert_eq!(overshoot(&[0.0; 4]), 0.0);
+        assert_eq!(overshoot(&[]), 0.0);
     }
 
     #[test]
@@ -317,7 +338,7 @@ mod tests {
         assert!(m.success() && m.success_2deg());
         let exact2 = (0.34f64.sqrt() / FLOOR_NOISY).ln() / 3.0;
         assert!((m.settling_time_2deg.unwrap() - exact2).abs() < 0.011);
-        assert_eq!(m.overshoot, [Some(0.0), Some(0.0), None]);
+        assert_eq!(m.overshoot, [0.0; 3]);
         assert_eq!(m.settling_time_axis[2], Some(0.0));
         assert!((m.effort - 2.5).abs() < 1e-9);
         assert!(m.rms_after < 1e-6 && m.peak_after < 1e-6);

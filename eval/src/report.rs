@@ -968,6 +968,9 @@ fn definitions(w: &mut String) {
          |x_i(0)| (or the channel's peak where it starts at 0).\n\
          - Success: t_s ≤ 3 s. Both floors are reported: residual errors of 0.2–0.6° fail the 0.5° floor while \
          being good control.\n\
+         - Overshoot (in the per-run tables `runs.csv` and the JSON summaries): per axis, the largest excursion \
+         past zero to the side opposite the start, in degrees — not SPEC §4's % of |x_i(0)|, which divides by \
+         almost nothing for a channel that starts near 0 (PD's Monte Carlo maximum read 59,158 %).\n\
          - Returns of presets trained on different rewards (exponential, max 2000; quadratic penalty, ≤ 0) are \
          not comparable with each other; the success rate and settling time are.\n\
          - Statistics over runs count a never-settled run as +∞; a median or p95 that is infinite is shown as \"never\".\n"
@@ -994,7 +997,7 @@ mod tests {
             settling_time: ok.then_some(1.2),
             settling_time_2deg: Some(1.0),
             settling_time_axis: [Some(1.0); 3],
-            overshoot: [Some(1.0); 3],
+            overshoot_deg: [1.0; 3],
             success: ok,
             rms_after: 0.1,
             peak_after: 0.3,
@@ -1027,7 +1030,7 @@ mod tests {
             itae_mean: 1.0,
             effort_mean: 1.0,
             settling_time_axis_median: [median; 3],
-            overshoot_max: [Some(3.0); 3],
+            overshoot_max_deg: [Some(3.0); 3],
             overrides: vec![],
             cases: if sc == Scenario::Inertia {
                 vec![

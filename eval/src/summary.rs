@@ -33,8 +33,10 @@ pub struct CaseSummary {
     pub settling_time_2deg: Option<f64>,
     /// Per-axis settling time (φ, θ, ψ), scenario floor, s.
     pub settling_time_axis: [Option<f64>; 3],
-    /// Per-axis overshoot, % of |x_i(0)|.
-    pub overshoot: [Option<f64>; 3],
+    /// Per-axis overshoot (largest excursion past zero opposite to the
+    /// start), deg. (Read as 0 from summaries written before it existed.)
+    #[serde(default)]
+    pub overshoot_deg: [f64; 3],
     /// Success with the scenario's floor.
     pub success: bool,
     /// RMS of ‖η‖ over the after window, deg.
@@ -100,8 +102,11 @@ pub struct Summary {
     pub effort_mean: f64,
     /// Median per-axis settling time (φ, θ, ψ), scenario floor, s.
     pub settling_time_axis_median: [Option<f64>; 3],
-    /// Largest per-axis overshoot, % of |x_i(0)|.
-    pub overshoot_max: [Option<f64>; 3],
+    /// Largest per-axis overshoot over the runs, deg (see
+    /// [`crate::metrics::overshoot`]; `None` without runs, and in summaries
+    /// written before it existed).
+    #[serde(default)]
+    pub overshoot_max_deg: [Option<f64>; 3],
     /// The user's FMU parameter overrides.
     pub overrides: Vec<(String, f64)>,
     /// Every run, for scenarios of at most [`Summary::MAX_CASES`] runs.
@@ -149,10 +154,10 @@ impl Summary {
                 results.iter().map(|r| r.metrics.settling_time_axis[i]),
             )))
         });
-        let overshoot_max = std::array::from_fn(|i| {
+        let overshoot_max_deg = std::array::from_fn(|i| {
             results
                 .iter()
-                .filter_map(|r| r.metrics.overshoot[i])
+                .map(|r| r.metrics.overshoot[i] * DEG)
                 .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
         });
         let cases = if n <= Self::MAX_CASES {
@@ -163,7 +168,7 @@ impl Summary {
                     settling_time: head(r),
                     settling_time_2deg: r.metrics.settling_time_2deg,
                     settling_time_axis: r.metrics.settling_time_axis,
-                    overshoot: r.metrics.overshoot,
+                    overshoot_deg: r.metrics.overshoot.map(|v| v * DEG),
                     success: rsddpg_task::success(head(r)),
                     rms_after: r.metrics.rms_after * DEG,
                     peak_after: r.metrics.peak_after * DEG,
@@ -205,7 +210,7 @@ impl Summary {
             itae_mean: mean(&each(&|r| r.metrics.itae)),
             effort_mean: mean(&each(&|r| r.metrics.effort)),
             settling_time_axis_median: axis_median,
-            overshoot_max,
+            overshoot_max_deg,
             overrides: overrides.to_vec(),
             cases,
         }
@@ -255,9 +260,9 @@ pub fn write_runs_csv(path: &Path, results: &[RunResult]) -> Result<(), EvalErro
         "settling_time_phi",
         "settling_time_theta",
         "settling_time_psi",
-        "overshoot_phi",
-        "overshoot_theta",
-        "overshoot_psi",
+        "overshoot_phi_deg",
+        "overshoot_theta_deg",
+        "overshoot_psi_deg",
         "success",
         "success_2deg",
         "iae",
@@ -284,7 +289,7 @@ pub fn write_runs_csv(path: &Path, results: &[RunResult]) -> Result<(), EvalErro
         row.push(opt(m.settling_time));
         row.push(opt(m.settling_time_2deg));
         row.extend(m.settling_time_axis.iter().map(|v| opt(*v)));
-        row.extend(m.overshoot.iter().map(|v| opt(*v)));
+        row.extend(m.overshoot.iter().map(|v| (v * DEG).to_string()));
         row.push(u8::from(m.success()).to_string());
         row.push(u8::from(m.success_2deg()).to_string());
         for v in [
