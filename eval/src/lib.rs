@@ -1,9 +1,11 @@
 //! rsddpg-eval: the evaluation protocol of SPEC §4 and the evidence it makes.
 //!
 //! Code map:
-//! - [`metrics`]: settling time, overshoot, IAE/ITAE, effort, windowed RMS
-//!   and peak — pure functions on sampled signals.
-//! - [`stats`]: percentiles and means over runs (a never-settled run is +∞).
+//! - [`metrics`]: settling time (the task crate's, applied to ‖η‖ and to
+//!   single axes), overshoot, IAE/ITAE, effort, windowed RMS and peak —
+//!   pure functions on sampled signals.
+//! - [`stats`]: percentiles and means over runs (a never-settled run is
+//!   +∞): `rsddpg_task::stats`, re-exported.
 //! - [`runner`]: one episode of a controller on a [`runner::Plant`], and the
 //!   parallel runner (one plant and one controller per worker thread).
 //! - [`scenario`]: the named scenarios (nominal, monte-carlo,
@@ -11,11 +13,16 @@
 //!   states, FMU parameters and metric windows.
 //! - [`summary`]: the per-scenario JSON summary and the CSV tables.
 //! - [`sweep`]: the inertia-uncertainty grid.
-//! - [`curves`]: reading training runs (`curve.csv`, `config.json`).
-//! - [`figures`]: the scenario figures (Figs 3–11) from results.
-//! - [`plot`]: the figure building blocks as PNG, drawn with a vendored font.
+//! - [`curves`]: reading training runs (`curve.csv`, and the reward from
+//!   `config.json`).
+//! - [`figures`]: the paper's figures: `learning` (Figs 1–2 from training
+//!   runs), `scenario` (Figs 3–11 from evaluation results).
+//! - [`plot`]: the figure building blocks (figure, panel, heatmap) as PNG,
+//!   drawn with a vendored font.
 //! - [`pipeline`]: the evaluation half of `rsddpg reproduce`.
-//! - [`report`]: `REPORT.md`, generated from a results folder.
+//! - [`report`]: `REPORT.md`, generated from a results folder (`layout`:
+//!   the folder and its scan; `format`; `tables`; `claims` against
+//!   [`report::Verdicts`]).
 //! - [`fmu`]: the QuadrotorAttitude FMU as a [`runner::Plant`].
 //! - `testenv`: a small pure-Rust stand-in plant for tests (compiled for
 //!   this crate's unit tests, or with the `testenv` feature).

@@ -14,28 +14,18 @@
 //! 5. The inertia sweep of the selected policy and the baselines (`sweep/`).
 //! 6. `eval/summary.csv`: one row per controller and scenario.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use rsddpg_harness::Fmu;
 
-use crate::curves::Curve;
-use crate::figures::{record_for_figures, scenario_figures};
+use crate::figures::{learning_curve_figures, record_for_figures, scenario_figures};
 use crate::fmu::{evaluate, FmuPlant};
-use crate::plot::fig_learning_curves;
 use crate::report::{scan, ResultsIndex, BASELINES, EVAL_DIR, FIG_DIR, SWEEP_DIR};
 use crate::runner::{ControllerSource, RunResult};
 use crate::scenario::{Scenario, ScenarioOptions};
 use crate::summary::{write_runs_csv, write_traces_csv, Summary};
 use crate::sweep::{plot_sweep, run_sweep, write_sweep_csv, SweepOptions};
 use crate::EvalError;
-
-/// Presets of Fig 1 (the paper's comparison, plus td3-exp).
-pub const FIG1_PRESETS: [&str; 4] = rsddpg_task::presets::ALGORITHMS;
-/// Presets of Fig 2: rs-ddpg and its ablations.
-pub const FIG2_PRESETS: [&str; 4] = {
-    let a = rsddpg_task::presets::ABLATIONS;
-    [rsddpg_task::presets::RS_DDPG, a[0], a[1], a[2]]
-};
 
 /// Options of [`evaluate_results`].
 #[derive(Debug, Clone)]
@@ -214,48 +204,6 @@ pub fn evaluate_results(
     let idx = scan(root)?;
     write_summary_csv(&root.join(EVAL_DIR).join("summary.csv"), &idx)?;
     Ok(idx)
-}
-
-/// Figs 1 and 2 from the curves of a results folder (presets without runs
-/// are left out; a figure without any is not drawn).
-pub fn learning_curve_figures(
-    idx: &ResultsIndex,
-    figdir: &Path,
-) -> Result<Vec<PathBuf>, EvalError> {
-    let mut out = Vec::new();
-    for (file, title, presets) in [
-        (
-            "fig01_learning_curves.png",
-            "Fig 1: learning curves, RS-DDPG against DDPG and TD3",
-            &FIG1_PRESETS,
-        ),
-        (
-            "fig02_ablations.png",
-            "Fig 2: learning curves, RS-DDPG against its ablations",
-            &FIG2_PRESETS,
-        ),
-    ] {
-        let groups: Vec<(&str, Vec<Curve>)> = presets
-            .iter()
-            .map(|p| {
-                (
-                    *p,
-                    idx.preset(p)
-                        .iter()
-                        .filter_map(|r| r.curve.clone())
-                        .collect::<Vec<_>>(),
-                )
-            })
-            .filter(|(_, c)| !c.is_empty())
-            .collect();
-        if groups.is_empty() {
-            continue;
-        }
-        let p = figdir.join(file);
-        fig_learning_curves(&p, title, &groups)?;
-        out.push(p);
-    }
-    Ok(out)
 }
 
 /// One row per (controller, scenario) with the headline numbers.

@@ -1,4 +1,5 @@
-//! The paper's figures as PNG, drawn with plotters.
+//! The figure building blocks, drawn as PNG with plotters (the figures
+//! themselves are [`crate::figures`]'s).
 //!
 //! Text is drawn with DejaVu Sans, vendored in `eval/assets/` (with its
 //! license) and compiled into the binary, registered with plotters' ab_glyph
@@ -7,8 +8,7 @@
 //!
 //! The building blocks are [`Figure`] (panels stacked vertically, sharing
 //! the x axis label), [`Panel`] (lines, min–max bands, reference lines,
-//! optionally a log y axis) and [`heatmaps`]; the `fig_*` functions make
-//! the paper's figures from traces and curves.
+//! optionally a log y axis) and [`heatmaps`].
 
 use std::path::Path;
 use std::sync::Once;
@@ -16,13 +16,10 @@ use std::sync::Once;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
 
-use crate::curves::{band, smooth, Curve, CurveColumn, Reward};
-use crate::runner::Trace;
 use crate::EvalError;
 
 const FONT_BYTES: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 const FONT: &str = "sans-serif";
-const DEG: f64 = 180.0 / std::f64::consts::PI;
 
 /// A qualitative palette (Tableau 10), for series in a fixed order.
 pub const PALETTE: [RGBColor; 10] = [
@@ -417,279 +414,6 @@ fn dashes_v(x: f64, lo: f64, hi: f64, n: usize) -> Vec<Vec<(f64, f64)>> {
         .collect()
 }
 
-/// What the three panels of a trace figure show.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TraceKind {
-    /// φ, θ, ψ in degrees.
-    Angles,
-    /// p, q, r in deg/s.
-    Rates,
-    /// τx, τy, τz in N·m.
-    Torques,
-    /// u_x, u_y, u_z (dimensionless).
-    Commands,
-}
-
-/// Three panels (one per axis) of one quantity, one line per labelled
-/// trace, with an optional dashed marker at time `vline` (e.g. an onset).
-pub fn fig_traces(
-    path: &Path,
-    title: &str,
-    kind: TraceKind,
-    traces: &[(&str, &Trace)],
-    vline: Option<(f64, &str)>,
-) -> Result<(), EvalError> {
-    let (names, unit): ([&str; 3], &str) = match kind {
-        TraceKind::Angles => (["roll φ", "pitch θ", "yaw ψ"], "deg"),
-        TraceKind::Rates => (["roll rate p", "pitch rate q", "yaw rate r"], "deg/s"),
-        TraceKind::Torques => (["torque τx", "torque τy", "torque τz"], "N·m"),
-        TraceKind::Commands => (
-            ["command u_x", "command u_y", "command u_z"],
-            "1 (full authority)",
-        ),
-    };
-    let panels = (0..3)
-        .map(|i| Panel {
-            title: names[i].to_string(),
-            y_label: format!("{} [{unit}]", names[i].split(' ').next_back().unwrap_or("")),
-            series: traces
-                .iter()
-                .enumerate()
-                .map(|(j, (label, tr))| Series::new(*label, trace_channel(tr, kind, i), color(j)))
-                .collect(),
-            vlines: vline.map(|(x, l)| (x, l.to_owned())).into_iter().collect(),
-            ..Panel::default()
-        })
-        .collect();
-    Figure::new(title, "time t [s]", panels).draw(path)
-}
-
-/// One channel of a trace as (t, value) in the figure's units.
-pub fn trace_channel(tr: &Trace, kind: TraceKind, i: usize) -> Vec<(f64, f64)> {
-    match kind {
-        TraceKind::Angles => {
-            tr.t.iter()
-                .zip(&tr.obs)
-                .map(|(t, o)| (*t, o[i] * DEG))
-                .collect()
-        }
-        TraceKind::Rates => {
-            tr.t.iter()
-                .zip(&tr.obs)
-                .map(|(t, o)| (*t, o[i + 3] * DEG))
-                .collect()
-        }
-        TraceKind::Torques => tr.t.iter().zip(&tr.tau).map(|(t, v)| (*t, v[i])).collect(),
-        TraceKind::Commands => tr.t.iter().zip(&tr.u).map(|(t, v)| (*t, v[i])).collect(),
-    }
-}
-
-/// ‖η(t)‖ in degrees (floored at 1e-4° so it fits a log axis).
-pub fn eta_norm_deg(tr: &Trace) -> Vec<(f64, f64)> {
-    tr.t.iter()
-        .zip(&tr.obs)
-        .map(|(t, o)| {
-            (
-                *t,
-                ((o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt() * DEG).max(1e-4),
-            )
-        })
-        .collect()
-}
-
-/// The Monte Carlo overlay (Fig 6): ‖η(t)‖ of every run on a log axis, one
-/// panel per controller, with the 0.5° and 2° floors.
-pub fn fig_monte_carlo(
-    path: &Path,
-    title: &str,
-    groups: &[(&str, Vec<&Trace>)],
-) -> Result<(), EvalError> {
-    let panels = groups
-        .iter()
-        .enumerate()
-        .map(|(j, (label, traces))| Panel {
-            title: format!("{label}: {} runs", traces.len()),
-            y_label: "attitude error ‖η‖ [deg]".into(),
-            series: traces
-                .iter()
-                .map(|tr| Series {
-                    label: None,
-                    points: eta_norm_deg(tr),
-                    color: color(j),
-                    alpha: 0.35,
-                    width: 1,
-                })
-                .collect(),
-            hlines: vec![(0.5, "0.5° floor".into()), (2.0, "2° floor".into())],
-            log_y: true,
-            y_range: Some((1e-3, 100.0)),
-            ..Panel::default()
-        })
-        .collect();
-    Figure::new(title, "time t [s]", panels).draw(path)
-}
-
-/// ‖η(t)‖ on a log axis, one panel per group (controller), one labelled
-/// line per case (the inertia figures).
-pub fn fig_norm_panels(
-    path: &Path,
-    title: &str,
-    groups: &[(&str, Vec<(String, &Trace)>)],
-) -> Result<(), EvalError> {
-    let panels = groups
-        .iter()
-        .map(|(g, cases)| Panel {
-            title: g.to_string(),
-            y_label: "‖η‖ [deg]".into(),
-            series: cases
-                .iter()
-                .enumerate()
-                .map(|(j, (l, tr))| Series::new(l.clone(), eta_norm_deg(tr), color(j)))
-                .collect(),
-            hlines: vec![(0.5, "0.5° floor".into()), (2.0, "2° floor".into())],
-            log_y: true,
-            y_range: Some((1e-3, 100.0)),
-            ..Panel::default()
-        })
-        .collect();
-    let mut fig = Figure::new(title, "time t [s]", panels);
-    fig.panel_height = 360;
-    fig.draw(path)
-}
-
-/// ‖η(t)‖ of labelled traces, linear and log (a quick overview figure).
-pub fn fig_error_norms(
-    path: &Path,
-    title: &str,
-    traces: &[(&str, &Trace)],
-    vline: Option<(f64, &str)>,
-) -> Result<(), EvalError> {
-    let series = traces
-        .iter()
-        .enumerate()
-        .map(|(j, (l, tr))| Series::new(*l, eta_norm_deg(tr), color(j)))
-        .collect();
-    let mut panel = Panel {
-        title: "attitude error norm".into(),
-        y_label: "‖η‖ [deg]".into(),
-        series,
-        hlines: vec![(0.5, "0.5° floor".into()), (2.0, "2° floor".into())],
-        log_y: true,
-        y_range: Some((1e-3, 100.0)),
-        ..Panel::default()
-    };
-    let mut lin = Panel {
-        title: "attitude error norm (linear)".into(),
-        y_label: "‖η‖ [deg]".into(),
-        series: panel.series.clone(),
-        ..Panel::default()
-    };
-    if let Some((x, l)) = vline {
-        panel.vlines.push((x, l.to_owned()));
-        lin.vlines.push((x, l.to_owned()));
-    }
-    Figure::new(title, "time t [s]", vec![lin, panel]).draw(path)
-}
-
-/// Whether a group of runs was trained on the quadratic penalty: the
-/// `reward` of their config.json ([`Curve::reward`]); for curves without
-/// one, whether a return is negative (the exponential reward is never
-/// negative, the quadratic penalty never positive).
-pub fn quadratic_reward(curves: &[Curve]) -> bool {
-    match curves.iter().find_map(|c| c.reward) {
-        Some(r) => r == Reward::Quadratic,
-        None => curves
-            .iter()
-            .flat_map(|c| c.eval_return.iter().chain(&c.train_return))
-            .flatten()
-            .any(|v| *v < 0.0),
-    }
-}
-
-/// Learning curves (Figs 1–2): evaluation return per reward family (the
-/// exponential reward on a linear axis, the quadratic penalty as a cost on
-/// a log axis), and the reward-independent evaluation success rate; mean
-/// over seeds with the min–max band.
-pub fn fig_learning_curves(
-    path: &Path,
-    title: &str,
-    presets: &[(&str, Vec<Curve>)],
-) -> Result<(), EvalError> {
-    let mut exp = Panel {
-        title: "evaluation return, exponential reward (max 2000)".into(),
-        y_label: "return".into(),
-        legend: Some(SeriesLabelPosition::LowerRight),
-        ..Panel::default()
-    };
-    let mut quad = Panel {
-        title: "evaluation cost, quadratic penalty (−return, log scale)".into(),
-        y_label: "−return".into(),
-        log_y: true,
-        ..Panel::default()
-    };
-    let mut success = Panel {
-        title: "evaluation success (t_s ≤ 3 s, 0.5° floor), reward-independent".into(),
-        y_label: "success [%]".into(),
-        y_range: Some((-2.0, 102.0)),
-        legend: Some(SeriesLabelPosition::UpperLeft),
-        ..Panel::default()
-    };
-    let mut train = Panel {
-        title: "training return, exponential-reward presets (smoothed over 10 episodes)".into(),
-        y_label: "return".into(),
-        legend: Some(SeriesLabelPosition::LowerRight),
-        ..Panel::default()
-    };
-    for (j, (preset, curves)) in presets.iter().enumerate() {
-        let c = color(j);
-        let n = curves.len();
-        let label = format!("{preset} ({n} seed{})", if n == 1 { "" } else { "s" });
-        let b = band(curves, CurveColumn::EvalReturn);
-        let quadratic = quadratic_reward(curves);
-        let target = if quadratic { &mut quad } else { &mut exp };
-        let sign = if quadratic { -1.0 } else { 1.0 };
-        let fix = |v: f64| if sign < 0.0 { (-v).max(1e-3) } else { v };
-        let lo_hi: Vec<(f64, f64, f64)> = b
-            .iter()
-            .map(|(e, _, lo, hi)| {
-                let (a, z) = (fix(*lo), fix(*hi));
-                (*e, a.min(z), a.max(z))
-            })
-            .collect();
-        let mean: Vec<(f64, f64)> = b.iter().map(|(e, m, ..)| (*e, fix(*m))).collect();
-        target.bands.push(Band {
-            points: lo_hi,
-            color: c,
-        });
-        target.series.push(Series::new(label.clone(), mean, c));
-        let s = band(curves, CurveColumn::EvalSuccess);
-        success.bands.push(Band {
-            points: s
-                .iter()
-                .map(|(e, _, lo, hi)| (*e, 100.0 * lo, 100.0 * hi))
-                .collect(),
-            color: c,
-        });
-        success.series.push(Series::new(
-            label.clone(),
-            s.iter().map(|(e, m, ..)| (*e, 100.0 * m)).collect(),
-            c,
-        ));
-        if !quadratic {
-            let tb: Vec<(f64, f64)> = band(curves, CurveColumn::TrainReturn)
-                .iter()
-                .map(|(e, m, ..)| (*e, *m))
-                .collect();
-            train.series.push(Series::new(label, smooth(&tb, 10), c));
-        }
-    }
-    let panels: Vec<Panel> = [exp, quad, success, train]
-        .into_iter()
-        .filter(|p| !p.series.is_empty())
-        .collect();
-    Figure::new(title, "episode", panels).draw(path)
-}
-
 /// A grid of values over (x, y) labels; `None` cells are drawn grey.
 #[derive(Debug, Clone)]
 pub struct Heatmap {
@@ -820,92 +544,13 @@ pub fn heatmaps(path: &Path, title: &str, maps: &[Heatmap]) -> Result<(), EvalEr
     root.present().map_err(|e| pe(e.to_string()))
 }
 
-/// A histogram of settling times per controller (never-settled runs in
-/// the last bin, labelled in the legend).
-pub fn fig_settling_histogram(
-    path: &Path,
-    title: &str,
-    groups: &[(&str, Vec<Option<f64>>)],
-) -> Result<(), EvalError> {
-    let bin = 0.05;
-    let t_max = 3.5;
-    let nb = (t_max / bin) as usize;
-    let series = groups
-        .iter()
-        .enumerate()
-        .map(|(j, (label, ts))| {
-            let mut counts = vec![0usize; nb];
-            let mut never = 0;
-            for t in ts {
-                match t {
-                    Some(t) if *t < t_max => counts[((t / bin) as usize).min(nb - 1)] += 1,
-                    _ => never += 1,
-                }
-            }
-            let n = ts.len().max(1) as f64;
-            // A step outline of the histogram, in % of runs.
-            let mut pts = vec![(0.0, 0.0)];
-            for (k, c) in counts.iter().enumerate() {
-                let y = 100.0 * *c as f64 / n;
-                pts.push((k as f64 * bin, y));
-                pts.push(((k + 1) as f64 * bin, y));
-            }
-            pts.push((t_max, 0.0));
-            Series::new(
-                format!(
-                    "{label} ({never} of {} beyond {t_max} s or never)",
-                    ts.len()
-                ),
-                pts,
-                color(j),
-            )
-        })
-        .collect();
-    let panel = Panel {
-        title: format!("settling time distribution ({bin} s bins)"),
-        y_label: "runs [%]".into(),
-        series,
-        vlines: vec![(3.0, "success limit 3 s".into())],
-        ..Panel::default()
-    };
-    let mut fig = Figure::new(title, "settling time t_s [s] (0.5° floor)", vec![panel]);
-    fig.panel_height = 420;
-    fig.draw(path)
-}
-
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn trace(k: f64) -> Trace {
-        let t: Vec<f64> = (0..=500).map(|i| i as f64 * 0.01).collect();
-        let obs = t
-            .iter()
-            .map(|tk| {
-                let d = (-k * tk).exp();
-                [
-                    0.5 * d,
-                    -0.3 * d * (3.0 * tk).cos(),
-                    0.7 * d,
-                    -k * 0.5 * d,
-                    0.1,
-                    0.0,
-                ]
-            })
-            .collect();
-        let u = t[..500]
-            .iter()
-            .map(|tk| [-(tk * 2.0).cos(), 0.2, 0.0])
-            .collect();
-        let tau = t[..500]
-            .iter()
-            .map(|tk| [0.2 * (tk * 2.0).sin(), 0.0, -0.05])
-            .collect();
-        Trace { t, obs, u, tau }
-    }
+pub(crate) mod testing {
+    //! Shared by the figure tests.
+    use std::path::Path;
 
     /// A temp folder, or RSDDPG_TEST_PLOT_DIR to keep the PNGs for a look.
-    fn out_dir() -> (Option<tempfile::TempDir>, std::path::PathBuf) {
+    pub(crate) fn out_dir() -> (Option<tempfile::TempDir>, std::path::PathBuf) {
         match std::env::var_os("RSDDPG_TEST_PLOT_DIR") {
             Some(d) => (None, d.into()),
             None => {
@@ -916,109 +561,20 @@ mod tests {
         }
     }
 
-    fn is_png(p: &Path) -> bool {
+    pub(crate) fn is_png(p: &Path) -> bool {
         let b = std::fs::read(p).unwrap();
         b.len() > 1000 && b[..8] == [0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a]
     }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::testing::{is_png, out_dir};
+    use super::*;
 
     #[test]
-    fn figures_render_to_png() {
+    fn heatmaps_render() {
         let (_keep, dir) = out_dir();
-        let (a, b) = (trace(3.0), trace(5.0));
-        let p = dir.join("angles.png");
-        fig_traces(
-            &p,
-            "Nominal: angles",
-            TraceKind::Angles,
-            &[("pd", &a), ("cascade", &b)],
-            Some((1.0, "onset")),
-        )
-        .unwrap();
-        assert!(is_png(&p));
-        let p = dir.join("tau.png");
-        fig_traces(
-            &p,
-            "Nominal: torques",
-            TraceKind::Torques,
-            &[("pd", &a)],
-            None,
-        )
-        .unwrap();
-        let p = dir.join("cases.png");
-        fig_norm_panels(
-            &p,
-            "Inertia",
-            &[("pd", vec![("x2".into(), &a), ("x3".into(), &b)])],
-        )
-        .unwrap();
-        assert!(is_png(&p));
-        assert!(is_png(&p));
-        let p = dir.join("mc.png");
-        fig_monte_carlo(
-            &p,
-            "Monte Carlo",
-            &[("pd", vec![&a, &b]), ("cascade", vec![&b])],
-        )
-        .unwrap();
-        assert!(is_png(&p));
-        let p = dir.join("norms.png");
-        fig_error_norms(
-            &p,
-            "Inertia",
-            &[("x1", &a), ("x2", &b)],
-            Some((2.0, "onset")),
-        )
-        .unwrap();
-        assert!(is_png(&p));
-        let p = dir.join("hist.png");
-        fig_settling_histogram(&p, "t_s", &[("pd", vec![Some(0.8), Some(0.9), None])]).unwrap();
-        assert!(is_png(&p));
-    }
-
-    #[test]
-    fn learning_curves_and_heatmaps_render() {
-        let (_keep, dir) = out_dir();
-        let curve = |scale: f64, neg: bool| {
-            let mut c = Curve::default();
-            for e in 0..30 {
-                let v = scale * (1.0 - (-(e as f64) / 10.0).exp());
-                c.episode.push(e as f64);
-                c.train_return
-                    .push(Some(if neg { -1e4 / (1.0 + v) } else { v }));
-                c.lambda.push(Some(0.5));
-                let ev = e % 10 == 9;
-                c.eval_return
-                    .push(ev.then_some(if neg { -1e5 / (1.0 + v) } else { v }));
-                c.eval_success.push(ev.then_some(v / scale));
-                c.eval_settling_time.push(ev.then_some(1.0));
-            }
-            c.reward = Some(if neg {
-                Reward::Quadratic
-            } else {
-                Reward::Exponential
-            });
-            c
-        };
-        let p = dir.join("curves.png");
-        fig_learning_curves(
-            &p,
-            "Fig 1",
-            &[
-                ("rs-ddpg", vec![curve(1800.0, false), curve(1900.0, false)]),
-                ("ddpg", vec![curve(10.0, true), curve(20.0, true)]),
-            ],
-        )
-        .unwrap();
-        assert!(is_png(&p));
-        // The reward is the run's (its config.json), not its preset's name;
-        // without one, the sign of the returns tells.
-        let mut renamed = curve(1800.0, false);
-        assert!(!quadratic_reward(std::slice::from_ref(&renamed)));
-        renamed.reward = Some(Reward::Quadratic);
-        assert!(quadratic_reward(&[renamed]));
-        let mut bare = curve(10.0, true);
-        bare.reward = None;
-        assert!(quadratic_reward(&[bare]));
         let p = dir.join("heat.png");
         let m = Heatmap {
             title: "success".into(),
