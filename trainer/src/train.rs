@@ -477,6 +477,14 @@ fn write_json(path: &Path, v: &impl Serialize) -> Result<(), TrainError> {
     atomic_write(path, &text)
 }
 
+/// A policy file on one line (serde_json writes the shortest float that
+/// round-trips, so the weights are exact): a third of the pretty size.
+fn write_policy(path: &Path, pf: &PolicyFile) -> Result<(), TrainError> {
+    let mut text = serde_json::to_vec(pf).map_err(|e| TrainError::Checkpoint(e.to_string()))?;
+    text.push(b'\n');
+    atomic_write(path, &text)
+}
+
 /// Starts a new run in `out_dir` (created if needed; refused if it already
 /// holds a checkpoint — resume that instead) and trains to the end or to a
 /// stop request. See the module documentation for the steps.
@@ -659,7 +667,7 @@ fn run<E: Env>(
                 });
                 st.best_params.clone_from(&st.agent.actor.params);
                 let pf = policy_file(&cfg, &st.agent.actor, &st.agent.head, st.episode, Some(&ev));
-                write_json(&out.join(files::POLICY), &pf)?;
+                write_policy(&out.join(files::POLICY), &pf)?;
             }
             st.last_eval = Some(ev.clone());
             eval = Some(ev);
@@ -717,7 +725,7 @@ fn run<E: Env>(
             st.episode,
             st.last_eval.as_ref(),
         );
-        write_json(&out.join(files::FINAL_POLICY), &pf)?;
+        write_policy(&out.join(files::FINAL_POLICY), &pf)?;
         write_json(&out.join(files::SUMMARY), &st.summary(out, false))?;
     }
     Ok(st.summary(out, stopped))

@@ -271,7 +271,9 @@ fn check_name(name: &str) -> Result<()> {
     Ok(())
 }
 
-/// `path` relative to `base` when it lies inside it, else absolute.
+/// `path` relative to `base` (with `..` steps when it lies beside it, so a
+/// committed plan names no machine's folders), or absolute when the two
+/// share no ancestor but the root.
 fn relative_to(path: &Path, base: &Path) -> Result<String> {
     let p = path
         .canonicalize()
@@ -279,10 +281,22 @@ fn relative_to(path: &Path, base: &Path) -> Result<String> {
     let b = base
         .canonicalize()
         .with_context(|| format!("{}", base.display()))?;
-    Ok(match p.strip_prefix(&b) {
-        Ok(r) => r.to_string_lossy().into_owned(),
-        Err(_) => p.to_string_lossy().into_owned(),
-    })
+    let common = p
+        .components()
+        .zip(b.components())
+        .take_while(|(x, y)| x == y)
+        .count();
+    if common <= 1 {
+        return Ok(p.to_string_lossy().into_owned());
+    }
+    let mut rel = std::path::PathBuf::new();
+    for _ in b.components().skip(common) {
+        rel.push("..");
+    }
+    for c in p.components().skip(common) {
+        rel.push(c);
+    }
+    Ok(rel.to_string_lossy().into_owned())
 }
 
 /// Resolves a study into its plan. `study_dir` is the folder external run

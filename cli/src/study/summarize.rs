@@ -81,6 +81,20 @@ struct RunResult {
     best_episode: Option<usize>,
     episodes: usize,
     wall_seconds: Option<f64>,
+    /// max |u| of the policy at the setpoint (level hover): 0 for an actor
+    /// exact at the setpoint.
+    u_at_setpoint: f64,
+}
+
+/// max_i |π(0)_i|: the command a policy file gives at the setpoint, through
+/// the controller crate (exactly what the policy does in deployment).
+fn command_at_setpoint(policy: &Path) -> Result<f64> {
+    let mut p = rsddpg_controller::Policy::load(policy)
+        .with_context(|| format!("loading {}", policy.display()))?;
+    let mut u = vec![0.0; p.act_dim()];
+    let obs = vec![0.0; p.obs_dim()];
+    rsddpg_controller::Controller::act(&mut p, &obs, &mut u);
+    Ok(u.iter().fold(0.0f64, |m, v| m.max(v.abs())))
 }
 
 fn git(args: &[&str], dir: &Path) -> Option<String> {
@@ -250,6 +264,7 @@ pub fn run(args: Args) -> Result<()> {
             best_episode: s.as_ref().and_then(|s| s.best_episode),
             episodes: s.as_ref().map_or(0, |s| s.episodes),
             wall_seconds: record.wall_seconds(),
+            u_at_setpoint: command_at_setpoint(&policy)?,
         });
     }
     // Order: the plan's variants, then seeds.
@@ -291,6 +306,15 @@ fn pct(x: f64) -> String {
         format!("{:.1} %", 100.0 * x)
     } else {
         "—".into()
+    }
+}
+
+/// A command magnitude (an exact 0 shown as 0).
+fn fmt_u(u: f64) -> String {
+    if u == 0.0 {
+        "0".into()
+    } else {
+        format!("{u:.3}")
     }
 }
 
@@ -445,24 +469,29 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
     let _ = writeln!(s);
     let _ = writeln!(
         s,
-        "| variant | seed | job | success (0.5°) | success (2°) | median t_s | p95 t_s | nominal t_s | best return (episode) | episodes | wall time | run folder |"
+        "| variant | seed | job | success (0.5°) | success (2°) | never settled | median t_s | p95 t_s | nominal t_s | max abs π(0) | best return (episode) | episodes | wall time | run folder |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     for e in entries {
         let folder = &e.rel;
         match &e.result {
             Some(r) => {
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | `{folder}` |",
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | `{folder}` |",
                     e.variant,
                     e.seed,
                     e.source,
                     pct(r.mc.success_rate),
                     pct(r.mc.success_rate_2deg),
+                    r.mc.never_settled,
                     secs(r.mc.settling_time_median),
                     secs(r.mc.settling_time_p95),
                     secs(r.nominal.settling_time_median),
+                    fmt_u(r.u_at_setpoint),
                     match (r.best_return, r.best_episode) {
                         (Some(x), Some(ep)) => format!("{x:.1} ({ep})"),
                         (Some(x), None) => format!("{x:.1}"),
@@ -475,7 +504,7 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
             None => {
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {} | missing | | | | | | | | `{folder}` |",
+                    "| {} | {} | {} | missing | | | | | | | | | | `{folder}` |",
                     e.variant, e.seed, e.source
                 );
             }
@@ -521,22 +550,24 @@ fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
             .map_or(String::new(), |v| v.to_string())
     };
     let mut s = String::from(
-        "variant,seed,job,status,mc_success,mc_success_2deg,mc_settling_median,mc_settling_p95,nominal_settling,best_return,best_episode,episodes,wall_seconds\n",
+        "variant,seed,job,status,mc_success,mc_success_2deg,mc_never_settled,mc_settling_median,mc_settling_p95,nominal_settling,u_at_setpoint,best_return,best_episode,episodes,wall_seconds\n",
     );
     for e in entries {
         match &e.result {
             Some(r) => {
                 let _ = writeln!(
                     s,
-                    "{},{},{},complete,{},{},{},{},{},{},{},{},{}",
+                    "{},{},{},complete,{},{},{},{},{},{},{},{},{},{},{}",
                     e.variant,
                     e.seed,
                     e.source,
                     r.mc.success_rate,
                     r.mc.success_rate_2deg,
+                    r.mc.never_settled,
                     opt(r.mc.settling_time_median),
                     opt(r.mc.settling_time_p95),
                     opt(r.nominal.settling_time_median),
+                    r.u_at_setpoint,
                     opt(r.best_return),
                     r.best_episode.map_or(String::new(), |x| x.to_string()),
                     r.episodes,
@@ -544,7 +575,11 @@ fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
                 );
             }
             None => {
-                let _ = writeln!(s, "{},{},{},missing,,,,,,,,,", e.variant, e.seed, e.source);
+                let _ = writeln!(
+                    s,
+                    "{},{},{},missing,,,,,,,,,,,",
+                    e.variant, e.seed, e.source
+                );
             }
         }
     }
