@@ -12,7 +12,7 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use rsddpg_harness::{simulate_on_grid, EnvSpec, Feedback, InputTable, SimOptions, StepGrid};
+use rsddpg_harness::{simulate_on_grid, Feedback, InputTable, SimOptions, StepGrid};
 
 use crate::fmu_path;
 
@@ -215,7 +215,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let (delay, fill) = (args.controller_delay, args.controller_delay_fill);
     let feedback = controller.as_mut().map(|c| {
-        let spec = EnvSpec::quadrotor();
+        let spec = rsddpg_task::quadrotor::env_spec();
         c.reset();
         let mut delayed =
             Delayed::new(move |obs: &[f64], u: &mut [f64]| c.act(obs, u), delay, fill);
