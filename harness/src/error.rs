@@ -101,7 +101,7 @@ pub enum Error {
         /// The .fmu or XML file.
         path: PathBuf,
     },
-    /// binaries/<platform>/<modelIdentifier>.<ext> is missing.
+    /// `binaries/<platform>/<modelIdentifier>.<ext>` is missing.
     #[error("{fmu}: no binary for platform {platform}: {expected} is not in the archive")]
     MissingBinary {
         /// The .fmu.

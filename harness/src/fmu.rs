@@ -78,7 +78,7 @@ unsafe impl Sync for FmuInner {}
 
 impl Fmu {
     /// Opens a .fmu: extracts it into a fresh temporary directory, parses
-    /// modelDescription.xml, loads binaries/<platform>/<modelIdentifier>.<ext>
+    /// modelDescription.xml, loads `binaries/<platform>/<modelIdentifier>.<ext>`
     /// and resolves the FMI 2.0 functions.
     pub fn open(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();

@@ -10,7 +10,7 @@
 //!   in C, collected per instance in Rust.
 //! - [`instance`]: [`Instance`] — RAII over one component; FMI status becomes
 //!   `Result` here, once.
-//! - [`env`]: the [`Env`] trait; [`fmu_env`]: [`FmuEnv`], an `Env` over an
+//! - [`env`](mod@env): the [`Env`] trait; [`fmu_env`]: [`FmuEnv`], an `Env` over an
 //!   instance, configured by [`EnvSpec`].
 //! - [`simulate`](mod@simulate): whole runs with feedback, a zero-order-hold
 //!   input table and start values → a [`Trace`] (CSV + JSON sidecar).
