@@ -21,6 +21,9 @@ use crate::EvalError;
 
 /// A controller to build once per worker: a classical one or a loaded
 /// policy (read and validated once, cloned per worker).
+// A few hundred bytes, built once per evaluation and cloned once per
+// worker: boxing the policy would buy nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum ControllerSource {
     /// The zero command.
