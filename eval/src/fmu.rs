@@ -8,8 +8,8 @@ use crate::scenario::{Scenario, ScenarioOptions};
 use crate::summary::Summary;
 use crate::EvalError;
 
-/// The torque outputs of the plant (SPEC §1), N·m.
-pub const TORQUE_OUTPUTS: [&str; 3] = ["tau_x", "tau_y", "tau_z"];
+/// The torque outputs of the plant (SPEC §1), N·m: the task crate's.
+pub use rsddpg_task::quadrotor::TORQUE as TORQUE_OUTPUTS;
 
 /// One instance of the FMU, observed and actuated as in SPEC §2.
 #[derive(Debug)]

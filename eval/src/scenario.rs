@@ -28,13 +28,13 @@ use crate::metrics::{FLOOR_NOISY, FLOOR_NOMINAL};
 use crate::runner::{EpisodeOptions, RunSpec};
 use crate::EvalError;
 
+/// The FMU's default inertia (Ixx, Iyy, Izz), kg·m² (SPEC §1): the task crate's.
+pub use rsddpg_task::quadrotor::DEFAULT_INERTIA;
+/// The inertia names of the FMU: the task crate's.
+pub use rsddpg_task::quadrotor::INERTIA as INERTIA_NAMES;
 /// The nominal initial state of SPEC §4 and the initial-state scale c of
 /// SPEC §2: the task crate's.
 pub use rsddpg_task::quadrotor::{NOMINAL_X0, STATE_SCALE};
-/// The FMU's default inertia (Ixx, Iyy, Izz), kg·m² (SPEC §1).
-pub const DEFAULT_INERTIA: [f64; 3] = [7.5e-3, 7.5e-3, 1.3e-2];
-/// The inertia names of the FMU.
-pub const INERTIA_NAMES: [&str; 3] = ["Ixx", "Iyy", "Izz"];
 /// The inertia scenario's uniform scales.
 pub const INERTIA_SCALES: [f64; 4] = [0.5, 1.5, 2.0, 3.0];
 /// Onset of the periodic disturbance, s.

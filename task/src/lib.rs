@@ -3,8 +3,8 @@
 //!
 //! Code map:
 //! - [`quadrotor`]: the QuadrotorAttitude variables the MDP observes,
-//!   actuates and initialises, the control step, the nominal initial state
-//!   and the state scale c; [`quadrotor::env_spec`] as a harness `EnvSpec`.
+//!   actuates and initialises (and the torque and inertia names), the
+//!   control step, the nominal initial state and the state scale c; [`quadrotor::env_spec`] as a harness `EnvSpec`.
 //! - [`settling`]: settling time (the band, the floors, NaN counts as
 //!   outside) and success.
 //! - [`stats`]: the statistics over runs and seeds (percentiles, median,

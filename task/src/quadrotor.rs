@@ -14,6 +14,12 @@ pub const OBS: [&str; 6] = ["phi", "theta", "psi", "p", "q", "r"];
 pub const ACT: [&str; 3] = ["u_x", "u_y", "u_z"];
 /// The parameters that receive the initial state x0, in x0 (= observation) order.
 pub const X0_PARAMS: [&str; 6] = ["phi0", "theta0", "psi0", "p0", "q0", "r0"];
+/// The applied-torque outputs τ (N·m), in axis order.
+pub const TORQUE: [&str; 3] = ["tau_x", "tau_y", "tau_z"];
+/// The inertia parameters (kg·m²), in axis order.
+pub const INERTIA: [&str; 3] = ["Ixx", "Iyy", "Izz"];
+/// The plant's default inertia (Ixx, Iyy, Izz), kg·m² (SPEC §1).
+pub const DEFAULT_INERTIA: [f64; 3] = [7.5e-3, 7.5e-3, 1.3e-2];
 /// The control (communication) step of the MDP, s.
 pub const DT: f64 = 0.01;
 /// The episode length, s (1000 control steps; no early termination).
