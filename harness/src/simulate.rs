@@ -787,7 +787,12 @@ pub fn simulate_instance_on_grid(
         t = t_next;
         k += 1;
     }
-    inst.terminate()?;
+    match (inst.terminate(), stopped.as_mut()) {
+        (Ok(()), _) => {}
+        // The FMU already ended the run: keep its trace, say what followed.
+        (Err(e), Some(stop)) => stop.message.push_str(&format!("; then {e}")),
+        (Err(e), None) => return Err(e),
+    }
 
     let mut columns = vec!["time".to_string()];
     let mut units = vec![Some("s".to_string())];

@@ -50,6 +50,20 @@ fn an_fmu_that_asks_to_stop_ends_the_run_with_its_trace() {
 }
 
 #[test]
+fn a_failing_terminate_after_the_stop_keeps_the_trace() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = common::dahlquist_fmu_with(
+        dir.path(),
+        &common::dahlquist_xml(),
+        &["STOP_AT=0.45", "REFUSE_TERMINATE_AFTER_STOP"],
+    );
+    let trace = simulate(&Fmu::open(path).unwrap(), &options(2.0, 0.1), None).unwrap();
+    assert_eq!(trace.n_rows(), 6);
+    let stop = trace.stopped_early.unwrap();
+    assert!(stop.message.contains("fmi2Terminate"), "{}", stop.message);
+}
+
+#[test]
 fn a_run_that_ends_before_the_stop_is_unchanged() {
     let dir = tempfile::tempdir().unwrap();
     let path = common::dahlquist_fmu_with(dir.path(), &common::dahlquist_xml(), &["STOP_AT=5"]);

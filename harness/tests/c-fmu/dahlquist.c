@@ -16,6 +16,7 @@
  * - STOP_AT=<t>: like the Reference FMUs' Stair, a step that reaches t >= STOP_AT
  *   completes, then returns fmi2Discard with fmi2GetBooleanStatus(fmi2Terminated)
  *   true and fmi2LastSuccessfulTime = the time reached: the FMU asks to stop.
+ * - REFUSE_TERMINATE_AFTER_STOP (with STOP_AT): fmi2Terminate then fails.
  * - ONCE_PER_PROCESS: a second live instance is refused (as an FMU with
  *   canBeInstantiatedOnlyOncePerProcess="true" and global state would break).
  * - OMIT_DO_STEP: fmi2DoStep is not exported.
@@ -200,6 +201,9 @@ EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
 EXPORT fmi2Status fmi2Terminate(fmi2Component c) {
     Instance *m = (Instance *)c;
     if (m->v.state != S_STEP) return fail(m, "fmi2Terminate", "not allowed in this state");
+#ifdef REFUSE_TERMINATE_AFTER_STOP
+    if (m->v.terminated) return fail(m, "fmi2Terminate", "refused after the stop request (test variant)");
+#endif
     m->v.state = S_TERMINATED;
     return fmi2OK;
 }
