@@ -327,8 +327,12 @@ impl Default for Config {
             curriculum: true,
             lambda0: 0.1,
             curriculum_episodes: 200,
-            actor_hidden: vec![256, 128],
-            critic_hidden: vec![256, 128],
+            // SPEC Table 1 says 256→128; 64×64 won over seeds
+            // (results/studies/screen-64 against results/studies/actor-zero):
+            // every seed 100 % where 256×128 gave 77.8 ± 37.3 %, and faster
+            // updates. README: "Deviations from SPEC".
+            actor_hidden: vec![64, 64],
+            critic_hidden: vec![64, 64],
             critic_layernorm: false,
             actor_lr: 1e-4,
             critic_lr: 1e-3,
