@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use rsddpg_harness::{EnvSpec, FmuEnv};
+use rsddpg_harness::FmuEnv;
 use rsddpg_trainer::train::files;
 use rsddpg_trainer::{Config, Progress, RunSummary, TrainOptions};
 
@@ -61,7 +61,7 @@ static INTERRUPTS: AtomicUsize = AtomicUsize::new(0);
 pub fn open_env(fmu: Option<&Path>) -> Result<FmuEnv> {
     let path = fmu_path::resolve(fmu)?;
     let fmu = fmu_path::open(&path)?;
-    FmuEnv::new(&fmu, EnvSpec::quadrotor())
+    FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec())
         .with_context(|| format!("instantiating {}", path.display()))
 }
 

@@ -12,8 +12,7 @@ pub use rsddpg_controller::policy::{BaseLaw, ZeroForm};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// Degrees to radians.
-const DEG: f64 = std::f64::consts::PI / 180.0;
+use rsddpg_task::quadrotor::{DEG, NOMINAL_X0, STATE_SCALE};
 
 /// The reward function (SPEC §2). η is the first half of the observation
 /// (the angles), ω the second half (the rates).
@@ -351,11 +350,11 @@ impl Default for Config {
             eval_every: 10,
             eval_states: 20,
             eval_seed: 12345,
-            eval_nominal: Some(vec![30.0 * DEG, -20.0 * DEG, 45.0 * DEG, 0.0, 0.0, 0.0]),
+            eval_nominal: Some(NOMINAL_X0.to_vec()),
             settle_floor_deg: 0.5,
             success_time: 3.0,
             select_on: SelectOn::Task,
-            obs_scale: vec![30.0 * DEG, 30.0 * DEG, 45.0 * DEG, 1.0, 1.0, 1.0],
+            obs_scale: STATE_SCALE.to_vec(),
             backend: Backend::Hand,
             fmu_set: BTreeMap::new(),
             randomize: BTreeMap::new(),

@@ -5,14 +5,14 @@
 //! workspace's `target/fmu/QuadrotorAttitude.fmu`, built when missing).
 
 use rand::{Rng, SeedableRng};
-use rsddpg_harness::{Env, EnvSpec, Fmu, FmuEnv};
+use rsddpg_harness::{Env, Fmu, FmuEnv};
 use rsddpg_trainer::evaluate::eval_states;
 use rsddpg_trainer::task::reward;
 use rsddpg_trainer::{train, Config, TrainOptions};
 
 fn open_env() -> FmuEnv {
     let fmu = Fmu::open(rsddpg_fixtures::plant_fmu()).expect("open the FMU");
-    FmuEnv::new(&fmu, EnvSpec::quadrotor()).expect("instantiate the FMU")
+    FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).expect("instantiate the FMU")
 }
 
 /// Mean return of uniformly random actions from the evaluation states.

@@ -3,7 +3,7 @@
 //! exactly the asked values at every reset, draws follow the seed, and every
 //! bad input is refused before the first episode.
 
-use rsddpg_harness::{Env, EnvSpec, Fmu, FmuEnv, ParamInfo};
+use rsddpg_harness::{Env, Fmu, FmuEnv, ParamInfo};
 use rsddpg_trainer::train::files;
 use rsddpg_trainer::{train, Config, TrainError, TrainOptions};
 
@@ -56,7 +56,7 @@ impl Env for Recording {
 fn env() -> Recording {
     let fmu = Fmu::open(rsddpg_fixtures::plant_fmu()).expect("open the FMU");
     Recording {
-        env: FmuEnv::new(&fmu, EnvSpec::quadrotor()).expect("instantiate"),
+        env: FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).expect("instantiate"),
         seen: Vec::new(),
         resets: 0,
     }

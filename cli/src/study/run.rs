@@ -21,7 +21,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use rsddpg_harness::{EnvSpec, Fmu, FmuEnv};
+use rsddpg_harness::{Fmu, FmuEnv};
 use rsddpg_trainer::{Progress, TrainOptions};
 
 use super::job::{self, JobRecord, State};
@@ -184,7 +184,8 @@ pub fn run_index(
     record.save(Path::new("."))?;
 
     let fmu = Fmu::open(fmu).with_context(|| format!("opening {}", fmu.display()))?;
-    let mut env = FmuEnv::new(&fmu, EnvSpec::quadrotor()).context("instantiating the FMU")?;
+    let mut env =
+        FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).context("instantiating the FMU")?;
     let start = Instant::now();
     let mut done_here = 0usize;
     let mut hook = |p: &Progress<'_>| {
