@@ -132,6 +132,7 @@ pub fn study(args: &Args, presets: &[String]) -> Result<StudyFile> {
         evaluation: study_plan::Evaluation {
             mc_runs: args.mc_runs.max(1),
             mc_seed: args.eval_seed,
+            ..study_plan::Evaluation::default()
         },
     })
 }

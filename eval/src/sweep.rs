@@ -43,7 +43,7 @@ impl Default for SweepOptions {
 }
 
 /// The result at one grid point.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SweepPoint {
     /// Ixx = Iyy scale.
     pub ixx_iyy_scale: f64,

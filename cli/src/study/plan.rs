@@ -129,6 +129,15 @@ pub struct Evaluation {
     /// `eval_seed` (the training evaluation states).
     #[serde(default = "default_mc_seed")]
     pub mc_seed: u64,
+    /// Also evaluate the inertia scenario (the nominal start with I ×0.5,
+    /// ×1.5, ×2, ×3 and this many random ±50 % per-axis draws, seed
+    /// `mc_seed`); None: not evaluated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia_draws: Option<usize>,
+    /// Also run the inertia sweep (Ixx = Iyy and Izz scales 0.5…3, SPEC §4)
+    /// with this many Monte Carlo starts per grid point; None: not run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep_runs: Option<usize>,
 }
 
 fn default_mc_runs() -> usize {
@@ -144,6 +153,8 @@ impl Default for Evaluation {
         Evaluation {
             mc_runs: default_mc_runs(),
             mc_seed: default_mc_seed(),
+            inertia_draws: None,
+            sweep_runs: None,
         }
     }
 }

@@ -8,7 +8,9 @@
 //! nominal scenario, with the eval crate (as `rsddpg evaluate`). The
 //! summaries are cached in `DIR/eval/<variant>/seed<k>/{monte-carlo,nominal}.json`,
 //! keyed on the policy file's FNV-1a hash and the protocol, so summarising
-//! again is cheap.
+//! again is cheap. With `evaluation.inertia_draws` / `evaluation.sweep_runs`
+//! the inertia scenario and the inertia sweep grid are evaluated (and
+//! cached) too, and the report gains a robustness table.
 //!
 //! Writes `DIR/STUDY.md` (generated: the command, the git revision,
 //! per-variant mean ± sd over seeds, per-seed rows, the missing jobs),
@@ -22,6 +24,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use plotters::prelude::*;
 use rsddpg_controller::policy::PolicyFile;
+use rsddpg_eval::sweep::{run_sweep, SweepOptions, SweepPoint};
 use rsddpg_eval::{fmu::evaluate, ControllerSource, FmuPlant, Scenario, ScenarioOptions, Summary};
 use rsddpg_trainer::train::files;
 use serde::{Deserialize, Serialize};
@@ -58,6 +61,60 @@ struct Cached {
     summary: Summary,
 }
 
+/// A cached inertia sweep.
+#[derive(Debug, Serialize, Deserialize)]
+struct CachedSweep {
+    policy_hash: String,
+    runs: usize,
+    seed: u64,
+    points: Vec<SweepPoint>,
+}
+
+/// The inertia sweep of a policy (cached like [`cached_eval`]).
+fn cached_sweep(
+    fmu: &rsddpg_harness::Fmu,
+    policy: &Path,
+    cache: &Path,
+    runs: usize,
+    seed: u64,
+    workers: usize,
+    name: &str,
+) -> Result<Vec<SweepPoint>> {
+    let bytes = std::fs::read(policy).with_context(|| format!("reading {}", policy.display()))?;
+    let hash = fnv1a64(&bytes);
+    let path = cache.join("sweep.json");
+    if let Some(c) = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<CachedSweep>(&t).ok())
+    {
+        if c.policy_hash == hash && c.runs == runs && c.seed == seed {
+            return Ok(c.points);
+        }
+    }
+    let file: PolicyFile =
+        serde_json::from_slice(&bytes).with_context(|| format!("parsing {}", policy.display()))?;
+    let ctrl = ControllerSource::from_policy_file(file, name)?;
+    let opts = SweepOptions {
+        runs,
+        seed,
+        ..SweepOptions::default()
+    };
+    let points = run_sweep(&opts, workers, || FmuPlant::new(fmu), || Ok(ctrl.build()))
+        .with_context(|| format!("the inertia sweep of {}", policy.display()))?;
+    std::fs::create_dir_all(cache).with_context(|| format!("creating {}", cache.display()))?;
+    let c = CachedSweep {
+        policy_hash: hash,
+        runs,
+        seed,
+        points,
+    };
+    let mut text = serde_json::to_vec_pretty(&c)?;
+    text.push(b'\n');
+    rsddpg_trainer::checkpoint::atomic_write(&path, &text)
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(c.points)
+}
+
 /// One run of the study, finished or not.
 #[derive(Debug)]
 struct Entry {
@@ -84,6 +141,23 @@ struct RunResult {
     /// max |u| of the policy at the setpoint (level hover): 0 for an actor
     /// exact at the setpoint.
     u_at_setpoint: f64,
+    /// The inertia scenario, when the study asks for it.
+    inertia: Option<Summary>,
+    /// The inertia sweep grid, when the study asks for it.
+    sweep: Option<Vec<SweepPoint>>,
+}
+
+impl RunResult {
+    /// (mean, worst) success at 0.5° over the sweep grid's points.
+    fn sweep_success(&self) -> Option<(f64, f64)> {
+        let pts = self.sweep.as_ref().filter(|p| !p.is_empty())?;
+        let mean = pts.iter().map(|p| p.success_rate).sum::<f64>() / pts.len() as f64;
+        let worst = pts
+            .iter()
+            .map(|p| p.success_rate)
+            .fold(f64::INFINITY, f64::min);
+        Some((mean, worst))
+    }
 }
 
 /// max_i |π(0)_i|: the command a policy file gives at the setpoint, through
@@ -119,10 +193,10 @@ fn cached_eval(
 ) -> Result<Summary> {
     let bytes = std::fs::read(policy).with_context(|| format!("reading {}", policy.display()))?;
     let hash = fnv1a64(&bytes);
-    let runs = if scenario == Scenario::MonteCarlo {
-        ev.mc_runs
-    } else {
-        1
+    // The Monte Carlo starts, or the inertia scenario's random draws.
+    let runs = match scenario {
+        Scenario::MonteCarlo | Scenario::Inertia => ev.mc_runs,
+        _ => 1,
     };
     let path = cache.join(format!("{scenario}.json"));
     if let Some(c) = std::fs::read_to_string(&path)
@@ -253,6 +327,36 @@ pub fn run(args: Args) -> Result<()> {
             args.workers,
             &name,
         )?;
+        let inertia = match ev.inertia_draws {
+            Some(n) => {
+                let iev = Evaluation {
+                    mc_runs: n,
+                    ..ev.clone()
+                };
+                Some(cached_eval(
+                    &fmu,
+                    &policy,
+                    &cache,
+                    Scenario::Inertia,
+                    &iev,
+                    args.workers,
+                    &name,
+                )?)
+            }
+            None => None,
+        };
+        let sweep = match ev.sweep_runs {
+            Some(n) => Some(cached_sweep(
+                &fmu,
+                &policy,
+                &cache,
+                n,
+                ev.mc_seed,
+                args.workers,
+                &name,
+            )?),
+            None => None,
+        };
         let s = job::completed_summary(&e.run);
         let record = JobRecord::load(&dir, &e.variant, e.seed);
         e.result = Some(RunResult {
@@ -265,6 +369,8 @@ pub fn run(args: Args) -> Result<()> {
             episodes: s.as_ref().map_or(0, |s| s.episodes),
             wall_seconds: record.wall_seconds(),
             u_at_setpoint: command_at_setpoint(&policy)?,
+            inertia,
+            sweep,
         });
     }
     // Order: the plan's variants, then seeds.
@@ -464,6 +570,7 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
         s,
         "![per-variant success and median t_s, one point per seed](study.png)"
     );
+    render_robustness(&mut s, plan, entries);
     let _ = writeln!(s);
     let _ = writeln!(s, "## Runs");
     let _ = writeln!(s);
@@ -536,6 +643,82 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
     s
 }
 
+/// The robustness table (inertia scenario, inertia sweep), when the study
+/// evaluates them: per variant mean ± sd over seeds, then per seed.
+fn render_robustness(s: &mut String, plan: &Plan, entries: &[Entry]) {
+    let ev = &plan.study.evaluation;
+    if ev.inertia_draws.is_none() && ev.sweep_runs.is_none() {
+        return;
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(s, "## Robustness to inertia");
+    let _ = writeln!(s);
+    let mut what = Vec::new();
+    if let Some(n) = ev.inertia_draws {
+        what.push(format!(
+            "**inertia**: the nominal start with I ×0.5, ×1.5, ×2, ×3 and {n} random ±50 % per-axis draws (seed {}): the share of these {} cases that succeed (0.5° floor, 3 s)",
+            ev.mc_seed,
+            4 + n
+        ));
+    }
+    if let Some(n) = ev.sweep_runs {
+        what.push(format!(
+            "**sweep**: Ixx = Iyy and Izz each scaled 0.5, 1, 1.5, 2, 2.5, 3 (36 points), {n} Monte Carlo starts per point (seed {}): Monte Carlo success (0.5°) averaged over the points, and at the worst point",
+            ev.mc_seed
+        ));
+    }
+    let _ = writeln!(s, "{}.", what.join("; "));
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "| variant | seed | inertia cases | sweep mean | sweep worst point |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|");
+    let cell = |r: &RunResult| {
+        (
+            r.inertia.as_ref().map(|i| i.success_rate),
+            r.sweep_success(),
+        )
+    };
+    for v in &plan.variants {
+        let rs: Vec<&RunResult> = entries
+            .iter()
+            .filter(|e| &e.variant == v)
+            .filter_map(|e| e.result.as_ref())
+            .collect();
+        let inertia: Vec<f64> = rs.iter().filter_map(|r| cell(r).0).collect();
+        let mean: Vec<f64> = rs.iter().filter_map(|r| cell(r).1.map(|x| x.0)).collect();
+        let worst: Vec<f64> = rs.iter().filter_map(|r| cell(r).1.map(|x| x.1)).collect();
+        let p = |xs: &[f64]| {
+            if xs.is_empty() {
+                "—".into()
+            } else {
+                fmt_mean_sd(xs, |x| format!("{:.1}", 100.0 * x)) + " %"
+            }
+        };
+        let _ = writeln!(
+            s,
+            "| **{v}** | mean ± sd | {} | {} | {} |",
+            p(&inertia),
+            p(&mean),
+            p(&worst)
+        );
+        for e in entries.iter().filter(|e| &e.variant == v) {
+            if let Some(r) = &e.result {
+                let (i, sw) = cell(r);
+                let _ = writeln!(
+                    s,
+                    "| {v} | {} | {} | {} | {} |",
+                    e.seed,
+                    i.map_or("—".into(), pct),
+                    sw.map_or("—".into(), |x| pct(x.0)),
+                    sw.map_or("—".into(), |x| pct(x.1)),
+                );
+            }
+        }
+    }
+}
+
 /// `key = value` pairs of a config override map.
 fn fmt_set(m: &serde_json::Map<String, serde_json::Value>) -> String {
     m.iter()
@@ -550,14 +733,14 @@ fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
             .map_or(String::new(), |v| v.to_string())
     };
     let mut s = String::from(
-        "variant,seed,job,status,mc_success,mc_success_2deg,mc_never_settled,mc_settling_median,mc_settling_p95,nominal_settling,u_at_setpoint,best_return,best_episode,episodes,wall_seconds\n",
+        "variant,seed,job,status,mc_success,mc_success_2deg,mc_never_settled,mc_settling_median,mc_settling_p95,nominal_settling,u_at_setpoint,inertia_success,sweep_success_mean,sweep_success_worst,best_return,best_episode,episodes,wall_seconds\n",
     );
     for e in entries {
         match &e.result {
             Some(r) => {
                 let _ = writeln!(
                     s,
-                    "{},{},{},complete,{},{},{},{},{},{},{},{},{},{},{}",
+                    "{},{},{},complete,{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                     e.variant,
                     e.seed,
                     e.source,
@@ -568,6 +751,9 @@ fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
                     opt(r.mc.settling_time_p95),
                     opt(r.nominal.settling_time_median),
                     r.u_at_setpoint,
+                    opt(r.inertia.as_ref().map(|i| i.success_rate)),
+                    opt(r.sweep_success().map(|x| x.0)),
+                    opt(r.sweep_success().map(|x| x.1)),
                     opt(r.best_return),
                     r.best_episode.map_or(String::new(), |x| x.to_string()),
                     r.episodes,
@@ -577,7 +763,7 @@ fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
             None => {
                 let _ = writeln!(
                     s,
-                    "{},{},{},missing,,,,,,,,,,,",
+                    "{},{},{},missing,,,,,,,,,,,,,,",
                     e.variant, e.seed, e.source
                 );
             }
