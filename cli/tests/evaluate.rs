@@ -260,3 +260,21 @@ fn plot_curves_groups_runs_by_preset() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("rs-ddpg: 2 runs"));
     assert!(out.is_file());
 }
+
+#[test]
+fn a_misspelt_controller_is_unknown_in_evaluate_and_sweep() {
+    for cmd in ["evaluate", "sweep"] {
+        let mut args = vec!["--controller", "cascde"];
+        if cmd == "evaluate" {
+            args.extend(["--scenario", "nominal"]);
+        }
+        let o = rsddpg(cmd, &args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{cmd}");
+        assert!(
+            err.contains("unknown controller 'cascde' (pd, cascade, zero, or a policy file)"),
+            "{cmd}: {err}"
+        );
+        assert_eq!(err.lines().count(), 1, "{cmd}: {err}");
+    }
+}

@@ -32,22 +32,44 @@ pub trait Controller {
 /// (no path separator, no `.json`, no such file) is an unknown controller
 /// name, not an I/O error: `--controller cascde` says so.
 pub fn from_spec(spec: &str) -> Result<Box<dyn Controller + Send>, PolicyError> {
+    Ok(match parse_spec(spec)? {
+        ControllerSpec::Zero => Box::new(Zero),
+        ControllerSpec::Pd => Box::new(Pd::default()),
+        ControllerSpec::Cascade => Box::new(Cascade::default()),
+        ControllerSpec::PolicyFile(path) => Box::new(Policy::load(path)?),
+    })
+}
+
+/// What a command-line controller word names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControllerSpec<'a> {
+    /// `zero`.
+    Zero,
+    /// `pd`.
+    Pd,
+    /// `cascade`.
+    Cascade,
+    /// A policy file's path.
+    PolicyFile(&'a str),
+}
+
+/// The one rule for a controller word (every tool that takes
+/// `--controller` uses it): `zero`, `pd`, `cascade`, or a path; a bare word
+/// that is none of these, has no path separator, does not end in `.json`
+/// and is not an existing file is [`PolicyError::UnknownController`], not
+/// an I/O error.
+pub fn parse_spec(spec: &str) -> Result<ControllerSpec<'_>, PolicyError> {
     Ok(match spec {
-        "zero" => Box::new(Zero),
-        "pd" => Box::new(Pd::default()),
-        "cascade" => Box::new(Cascade::default()),
+        "zero" => ControllerSpec::Zero,
+        "pd" => ControllerSpec::Pd,
+        "cascade" => ControllerSpec::Cascade,
         word if !word.contains(std::path::is_separator)
             && !word.to_ascii_lowercase().ends_with(".json")
             && !std::path::Path::new(word).exists() =>
         {
-            return Err(PolicyError::Invalid {
-                path: None,
-                reason: format!(
-                    "unknown controller '{word}' (pd, cascade, zero, or a policy file)"
-                ),
-            })
+            return Err(PolicyError::UnknownController(word.to_owned()))
         }
-        path => Box::new(Policy::load(path)?),
+        path => ControllerSpec::PolicyFile(path),
     })
 }
 
@@ -63,7 +85,8 @@ mod tests {
             msg.contains("unknown controller 'cascde' (pd, cascade, zero, or a policy file)"),
             "{msg}"
         );
-        assert!(matches!(err, PolicyError::Invalid { path: None, .. }));
+        assert!(matches!(err, PolicyError::UnknownController(ref w) if w == "cascde"));
+        assert!(!msg.starts_with("invalid policy"), "{msg}");
     }
 
     #[test]

@@ -211,6 +211,9 @@ pub enum PolicyError {
         /// The cause.
         source: serde_json::Error,
     },
+    /// A controller word that names no controller and no policy file.
+    #[error("unknown controller '{0}' (pd, cascade, zero, or a policy file)")]
+    UnknownController(String),
     /// The file parsed but its contents are inconsistent.
     #[error("invalid policy{}: {reason}", .path.as_ref().map(|p| format!(" {}", p.display())).unwrap_or_default())]
     Invalid {

@@ -40,11 +40,12 @@ impl ControllerSource {
     /// `zero`, `pd`, `cascade` or the path of a policy file (its report
     /// name is the path).
     pub fn from_spec(spec: &str) -> Result<Self, EvalError> {
-        Ok(match spec {
-            "zero" => ControllerSource::Zero,
-            "pd" => ControllerSource::Pd(Pd::default()),
-            "cascade" => ControllerSource::Cascade(Cascade::default()),
-            path => ControllerSource::Policy(Policy::load(path)?, path.to_owned()),
+        use rsddpg_controller::ControllerSpec as S;
+        Ok(match rsddpg_controller::parse_spec(spec)? {
+            S::Zero => ControllerSource::Zero,
+            S::Pd => ControllerSource::Pd(Pd::default()),
+            S::Cascade => ControllerSource::Cascade(Cascade::default()),
+            S::PolicyFile(path) => ControllerSource::Policy(Policy::load(path)?, path.to_owned()),
         })
     }
 
