@@ -28,22 +28,35 @@ use crate::instance::{
     resource_dir, FmiResult, Instance, LogSink, Refused, Resources, Snapshot, Status,
 };
 
+/// FMI 2.0 `fmi2Component`: an opaque pointer to one FMU instance.
 pub type fmi2Component = *mut c_void;
+/// FMI 2.0 `fmi2ComponentEnvironment`: the importer's opaque pointer, passed back to its callbacks.
 pub type fmi2ComponentEnvironment = *mut c_void;
+/// FMI 2.0 `fmi2FMUstate`: an opaque pointer to a saved FMU state.
 pub type fmi2FMUstate = *mut c_void;
+/// FMI 2.0 `fmi2ValueReference` (`unsigned int`): identifies a variable.
 pub type fmi2ValueReference = c_uint;
+/// FMI 2.0 `fmi2Real` (`double`).
 pub type fmi2Real = f64;
+/// FMI 2.0 `fmi2Integer` (`int`).
 pub type fmi2Integer = c_int;
+/// FMI 2.0 `fmi2Boolean` (`int`; `fmi2True` = 1, `fmi2False` = 0).
 pub type fmi2Boolean = c_int;
+/// FMI 2.0 `fmi2String` (`const char*`): a NUL-terminated C string.
 pub type fmi2String = *const c_char;
+/// FMI 2.0 `fmi2Byte` (`char`): one byte of a serialized FMU state.
 pub type fmi2Byte = c_char;
 /// `fmi2Status`, kept as an integer so no foreign value is an invalid enum.
 pub type fmi2Status = c_int;
+/// FMI 2.0 `fmi2OK`: the call succeeded.
 pub const fmi2OK: fmi2Status = 0;
+/// FMI 2.0 `fmi2Error`: the call failed; the instance may still be usable after a reset.
 pub const fmi2Error: fmi2Status = 3;
 /// `fmi2Type`: 1 = fmi2CoSimulation.
 pub type fmi2Type = c_int;
+/// FMI 2.0 `fmi2CoSimulation`: instantiate for Co-Simulation.
 pub const fmi2CoSimulation: fmi2Type = 1;
+/// FMI 2.0 `fmi2StatusKind` (an `int`-sized C enum): what `fmi2Get*Status` asks about.
 pub type fmi2StatusKind = c_int;
 
 /// `fmi2CallbackLogger` (printf-style, variadic): called as
@@ -63,10 +76,16 @@ pub type fmi2CallbackLogger = Option<
 #[repr(C)]
 #[derive(Debug, Clone, Copy)]
 pub struct fmi2CallbackFunctions {
+    /// The importer's message logger (required).
     pub logger: fmi2CallbackLogger,
+    /// The importer's `calloc`-like allocator (FMI 2.0 requires one; unused:
+    /// this FMU allocates with Rust's allocator).
     pub allocateMemory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
+    /// The importer's deallocator, matching `allocateMemory`.
     pub freeMemory: Option<unsafe extern "C" fn(*mut c_void)>,
+    /// Asynchronous-step callback (may be NULL; this FMU steps synchronously).
     pub stepFinished: Option<unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2Status)>,
+    /// Passed back as the first argument of `logger`.
     pub componentEnvironment: fmi2ComponentEnvironment,
 }
 
@@ -248,11 +267,13 @@ unsafe fn c_str<'a>(s: fmi2String, what: &str) -> FmiResult<&'a str> {
 
 // ===== Common functions ====================================================
 
+/// FMI 2.0 `fmi2GetTypesPlatform`: the types platform, `"default"`.
 #[no_mangle]
 pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
     c"default".as_ptr()
 }
 
+/// FMI 2.0 `fmi2GetVersion`: the FMI version, `"2.0"`.
 #[no_mangle]
 pub extern "C" fn fmi2GetVersion() -> *const c_char {
     c"2.0".as_ptr()
@@ -831,8 +852,8 @@ mod tests {
         let inst = Instance::new(c"p", false, Box::new(Null), Resources::none());
         let c: fmi2Component = Box::into_raw(Box::new(inst)).cast();
         assert_eq!(guard(c, "test", |_| panic!("boom")), fmi2Error);
-        // SAFETY: `c` is the live box created above.
         assert_eq!(
+            // SAFETY: `c` is the live box created above.
             unsafe { &*c.cast::<Instance>() }.state(),
             MachineState::Error
         );

@@ -17,23 +17,31 @@ use rsddpg_controller::{Cascade, Pd};
 /// FMI base type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum VarType {
+    /// `<Real>`: an `fmi2Real` (f64).
     Real,
+    /// `<Integer>`: an `fmi2Integer` (i32).
     Integer,
 }
 
 /// FMI 2.0 causality.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Causality {
+    /// `causality="input"`: set by the importer before each step.
     Input,
+    /// `causality="output"`: computed by the FMU.
     Output,
+    /// `causality="parameter"`: set by the importer, constant or tunable.
     Parameter,
 }
 
 /// FMI 2.0 variability.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Variability {
+    /// `variability="fixed"`: settable only before initialization ends.
     Fixed,
+    /// `variability="tunable"`: settable between steps too.
     Tunable,
+    /// `variability="continuous"`: may change at any time (inputs, outputs).
     Continuous,
 }
 
@@ -99,16 +107,25 @@ pub mod vr {
 /// One row of the variable table.
 #[derive(Debug, Clone)]
 pub struct Variable {
+    /// The FMI variable name, e.g. `"Kp_x"`.
     pub name: &'static str,
+    /// The value reference (= 0-based position in the table).
     pub vr: u32,
+    /// The FMI base type (`<Real>` or `<Integer>`).
     pub ty: VarType,
+    /// The FMI `causality` attribute.
     pub causality: Causality,
+    /// The FMI `variability` attribute.
     pub variability: Variability,
     /// Start value (`None` for the outputs, which are `initial="calculated"`).
     pub start: Option<f64>,
+    /// Inclusive lower bound written as `min`, if any.
     pub min: Option<f64>,
+    /// Inclusive upper bound written as `max`, if any.
     pub max: Option<f64>,
+    /// Unit name (one of [`UNITS`]); `None` for the `law` Integer.
     pub unit: Option<&'static str>,
+    /// The `description` attribute written to `modelDescription.xml`.
     pub description: String,
 }
 
@@ -316,12 +333,14 @@ impl Default for Fnv64 {
 }
 
 impl Fnv64 {
+    /// Feeds `bytes` into the hash.
     pub fn write(&mut self, bytes: &[u8]) {
         for &b in bytes {
             self.0 ^= u64::from(b);
             self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
         }
     }
+    /// The hash of everything written so far.
     pub fn finish(self) -> u64 {
         self.0
     }

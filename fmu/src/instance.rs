@@ -37,20 +37,30 @@ use crate::variables::{self, Causality, VarId, VarType, Variability, VARIABLES};
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(i32)]
 pub enum Status {
+    /// `fmi2OK` (0): the call succeeded.
     Ok = 0,
+    /// `fmi2Warning` (1): succeeded, with something worth a message (not returned here).
     Warning = 1,
+    /// `fmi2Discard` (2): the step was not done, the instance still usable (not returned here).
     Discard = 2,
+    /// `fmi2Error` (3): the call failed (refused or a caught panic).
     Error = 3,
+    /// `fmi2Fatal` (4): all instances of the FMU are unusable (not returned here).
     Fatal = 4,
+    /// `fmi2Pending` (5): an asynchronous step is still running (never returned here).
     Pending = 5,
 }
 
 /// The FMI 2.0 Co-Simulation states this FMU distinguishes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MachineState {
+    /// After fmi2Instantiate or fmi2Reset: parameters and start values may be set.
     Instantiated = 0,
+    /// Between fmi2EnterInitializationMode and fmi2ExitInitializationMode.
     InitializationMode = 1,
+    /// Initialized and ready for fmi2DoStep (and after each successful step).
     StepComplete = 2,
+    /// After fmi2Terminate: no more steps; values can still be read, fmi2Reset starts over.
     Terminated = 3,
     /// Unusable after an internal error (a caught panic).
     Error = 4,
@@ -81,6 +91,8 @@ const CATEGORY_CSTR: [&CStr; 4] = [
 
 /// Receives log messages (the importer's logger in the FMU, a recorder in tests).
 pub trait LogSink {
+    /// Delivers `message` from instance `instance_name` with `status`, under the
+    /// log category `category` (one of [`LOG_CATEGORIES`]).
     fn log(&self, instance_name: &CStr, status: Status, category: &CStr, message: &CStr);
 }
 

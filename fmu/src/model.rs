@@ -28,15 +28,24 @@ use std::fmt;
 
 use crate::variables::{VarId, VarType, Variability};
 
-/// Output vector indices of [`Model::outputs`].
+/// Index of `phi`, the roll angle \[rad\], in [`Model::outputs`] (the output
+/// indices below follow the FMU's output order, [`OUTPUT_IDS`]).
 pub const OUT_PHI: usize = 0;
+/// Index of `theta`, the pitch angle \[rad\].
 pub const OUT_THETA: usize = 1;
+/// Index of `psi`, the yaw angle \[rad\].
 pub const OUT_PSI: usize = 2;
+/// Index of `p`, the body roll rate [rad/s].
 pub const OUT_P: usize = 3;
+/// Index of `q`, the body pitch rate [rad/s].
 pub const OUT_Q: usize = 4;
+/// Index of `r`, the body yaw rate [rad/s].
 pub const OUT_R: usize = 5;
+/// Index of `tau_x`, the applied roll torque [N·m].
 pub const OUT_TAU_X: usize = 6;
+/// Index of `tau_y`, the applied pitch torque [N·m].
 pub const OUT_TAU_Y: usize = 7;
+/// Index of `tau_z`, the applied yaw torque [N·m].
 pub const OUT_TAU_Z: usize = 8;
 /// The outputs in [`Model::outputs`] order (same as the FMU's output order).
 pub const OUTPUT_IDS: [VarId; 9] = [
@@ -92,18 +101,27 @@ pub struct Params {
     pub iyy: f64,
     /// Yaw inertia [kg·m²], > 0. Default 1.3e-2.
     pub izz: f64,
-    /// Torque authority per axis [N·m], ≥ 0: τ = τ_max ⊙ (clip(u) + d).
-    /// Defaults 0.2, 0.2, 0.1 (26.7 / 26.7 / 7.7 rad/s² of authority).
+    /// Roll torque authority [N·m], ≥ 0: τ = τ_max ⊙ (clip(u) + d) per axis.
+    /// Default 0.2 (26.7 rad/s² of authority with the default `ixx`).
     pub tau_max_x: f64,
+    /// Pitch torque authority [N·m], ≥ 0. Default 0.2 (26.7 rad/s² with the
+    /// default `iyy`).
     pub tau_max_y: f64,
+    /// Yaw torque authority [N·m], ≥ 0. Default 0.1 (7.7 rad/s² with the
+    /// default `izz`).
     pub tau_max_z: f64,
-    /// Initial ZYX Euler angles [rad] (any value; read back wrapped).
+    /// Initial roll angle φ0 \[rad\]; the initial ZYX Euler angles take any
+    /// value (read back wrapped).
     pub phi0: f64,
+    /// Initial pitch angle θ0 \[rad\].
     pub theta0: f64,
+    /// Initial yaw angle ψ0 \[rad\].
     pub psi0: f64,
-    /// Initial body rates [rad/s].
+    /// Initial body roll rate p0 [rad/s].
     pub p0: f64,
+    /// Initial body pitch rate q0 [rad/s].
     pub q0: f64,
+    /// Initial body yaw rate r0 [rad/s].
     pub r0: f64,
     /// Longest RK4 sub-step [s], in [1e-5, 0.1]. Default 0.0025 (4 sub-steps
     /// per 0.01 s control step: RK4 error far below anything a controller sees).
@@ -222,6 +240,7 @@ impl Default for Params {
 pub struct ParamError {
     /// The FMI variable name, e.g. `"Ixx"`.
     pub name: &'static str,
+    /// The rejected value.
     pub value: f64,
     /// The violated requirement, e.g. `"> 0"`.
     pub requirement: &'static str,
@@ -246,12 +265,21 @@ pub enum ModelError {
     /// A parameter value outside its range.
     Param(ParamError),
     /// A NaN or infinite value for the named variable.
-    NotFinite { name: &'static str },
+    NotFinite {
+        /// The FMI variable name.
+        name: &'static str,
+    },
     /// The variable does not have this type (e.g. `set_real` on an Integer).
-    WrongType { name: &'static str },
+    WrongType {
+        /// The FMI variable name.
+        name: &'static str,
+    },
     /// The variable cannot be set here (an output; a fixed parameter on a
     /// constructed model: build a new one from [`Params`] instead).
-    NotSettable { name: &'static str },
+    NotSettable {
+        /// The FMI variable name.
+        name: &'static str,
+    },
     /// `do_step` with a step size that is not finite and > 0.
     BadStepSize(f64),
 }

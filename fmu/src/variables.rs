@@ -16,23 +16,31 @@ use std::sync::OnceLock;
 /// FMI base type of a variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum VarType {
+    /// `<Real>`: an `fmi2Real` (f64).
     Real,
+    /// `<Integer>`: an `fmi2Integer` (i32).
     Integer,
 }
 
 /// FMI 2.0 causality.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Causality {
+    /// `causality="input"`: set by the importer before each step.
     Input,
+    /// `causality="output"`: computed by the FMU.
     Output,
+    /// `causality="parameter"`: set by the importer, constant or tunable.
     Parameter,
 }
 
 /// FMI 2.0 variability.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Variability {
+    /// `variability="fixed"`: settable only before initialization ends.
     Fixed,
+    /// `variability="tunable"`: settable between steps too.
     Tunable,
+    /// `variability="continuous"`: may change at any time (inputs, outputs).
     Continuous,
 }
 
@@ -40,7 +48,9 @@ pub enum Variability {
 /// as for inputs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Initial {
+    /// `initial="exact"`: the start value is the initial value.
     Exact,
+    /// `initial="calculated"`: computed by the FMU during initialization.
     Calculated,
 }
 
@@ -49,40 +59,75 @@ pub enum Initial {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[repr(u32)]
 pub enum VarId {
+    /// `u_x`: roll torque command, dimensionless (clipped to [-1, 1]; 1 = `tau_max_x`).
     UX = 0,
+    /// `u_y`: pitch torque command, dimensionless (clipped to [-1, 1]; 1 = `tau_max_y`).
     UY,
+    /// `u_z`: yaw torque command, dimensionless (clipped to [-1, 1]; 1 = `tau_max_z`).
     UZ,
+    /// `d_x`: external roll disturbance [command units], added after the clip.
     DX,
+    /// `d_y`: external pitch disturbance [command units], added after the clip.
     DY,
+    /// `d_z`: external yaw disturbance [command units], added after the clip.
     DZ,
+    /// `phi`: roll angle φ (ZYX Euler) \[rad\], in (−π, π].
     Phi,
+    /// `theta`: pitch angle θ (ZYX Euler) \[rad\], in [−π/2, π/2].
     Theta,
+    /// `psi`: yaw angle ψ (ZYX Euler) \[rad\], in (−π, π].
     Psi,
+    /// `p`: body roll rate [rad/s].
     P,
+    /// `q`: body pitch rate [rad/s].
     Q,
+    /// `r`: body yaw rate [rad/s].
     R,
+    /// `tau_x`: applied roll torque τx [N·m] at the current time.
     TauX,
+    /// `tau_y`: applied pitch torque τy [N·m] at the current time.
     TauY,
+    /// `tau_z`: applied yaw torque τz [N·m] at the current time.
     TauZ,
+    /// `Ixx`: roll moment of inertia [kg·m²], > 0.
     Ixx,
+    /// `Iyy`: pitch moment of inertia [kg·m²], > 0.
     Iyy,
+    /// `Izz`: yaw moment of inertia [kg·m²], > 0.
     Izz,
+    /// `tau_max_x`: roll torque authority [N·m], ≥ 0.
     TauMaxX,
+    /// `tau_max_y`: pitch torque authority [N·m], ≥ 0.
     TauMaxY,
+    /// `tau_max_z`: yaw torque authority [N·m], ≥ 0.
     TauMaxZ,
+    /// `phi0`: initial roll angle \[rad\].
     Phi0,
+    /// `theta0`: initial pitch angle \[rad\].
     Theta0,
+    /// `psi0`: initial yaw angle \[rad\].
     Psi0,
+    /// `p0`: initial body roll rate [rad/s].
     P0,
+    /// `q0`: initial body pitch rate [rad/s].
     Q0,
+    /// `r0`: initial body yaw rate [rad/s].
     R0,
+    /// `internal_step`: longest RK4 sub-step \[s\], in [1e-5, 0.1].
     InternalStep,
+    /// `disturbance_mode` (Integer, tunable): 0 none, 1 random, 2 periodic.
     DisturbanceMode,
+    /// `disturbance_std` (tunable): random-mode standard deviation [command units], ≥ 0.
     DisturbanceStd,
+    /// `disturbance_hold`: random-mode hold interval \[s\], ≥ 1e-4.
     DisturbanceHold,
+    /// `disturbance_seed` (Integer): random-mode seed.
     DisturbanceSeed,
+    /// `periodic_amplitude` (tunable): periodic-mode amplitude A [command units].
     PeriodicAmplitude,
+    /// `periodic_frequency` (tunable): periodic-mode frequency f \[Hz\], ≥ 0.
     PeriodicFrequency,
+    /// `disturbance_start` (tunable): onset t_on of disturbance modes 1 and 2 \[s\].
     DisturbanceStart,
 }
 
@@ -107,11 +152,17 @@ impl VarId {
 /// about a `ScalarVariable`.
 #[derive(Debug, Clone, Copy)]
 pub struct Variable {
+    /// Which variable this row describes (also its position and value reference).
     pub id: VarId,
+    /// The FMI variable name (SPEC §1), e.g. `"phi"`.
     pub name: &'static str,
+    /// The FMI base type (`<Real>` or `<Integer>`).
     pub ty: VarType,
+    /// The FMI `causality` attribute.
     pub causality: Causality,
+    /// The FMI `variability` attribute.
     pub variability: Variability,
+    /// The FMI `initial` attribute; `None` = not written (inputs).
     pub initial: Option<Initial>,
     /// Start value (Integer starts are whole numbers); `None` for
     /// `initial="calculated"` variables.
@@ -119,9 +170,11 @@ pub struct Variable {
     /// Inclusive bounds written as `min` / `max` (documentation for tools; the
     /// FMU checks the SPEC ranges itself, including strict ones).
     pub min: Option<f64>,
+    /// Inclusive upper bound written as `max` (see `min`).
     pub max: Option<f64>,
     /// Unit name (defined in `<UnitDefinitions>`); Integers have none.
     pub unit: Option<&'static str>,
+    /// The `description` attribute written to `modelDescription.xml`.
     pub description: &'static str,
     /// For outputs: the inputs it depends on directly (`<Outputs>`
     /// `dependencies`).

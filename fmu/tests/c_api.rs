@@ -97,11 +97,14 @@ impl Fmu {
 
     fn initialized(sets: &[(VarId, f64)]) -> Fmu {
         let f = Fmu::new(false);
+        // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
         f.ok(|c| unsafe { fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) });
         for &(id, v) in sets {
             f.set(id, v).unwrap();
         }
+        // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
         f.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
+        // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
         f.ok(|c| unsafe { fmi2ExitInitializationMode(c) });
         f
     }
@@ -154,8 +157,9 @@ impl Fmu {
     fn outputs(&self) -> [f64; 9] {
         let vrs = OUTPUT_IDS.map(VarId::vr);
         let mut out = [0.0; 9];
-        // SAFETY: 9 value references and room for 9 values.
         assert_eq!(
+            // SAFETY: `self.c` came from fmi2Instantiate and is not yet freed; `vrs` and `out` are
+            // live arrays of the 9 elements passed.
             unsafe { fmi2GetReal(self.c, vrs.as_ptr(), 9, out.as_mut_ptr()) },
             fmi2OK
         );
@@ -164,8 +168,9 @@ impl Fmu {
 
     fn time(&self) -> f64 {
         let mut t = f64::NAN;
-        // SAFETY: valid out-pointer.
         assert_eq!(
+            // SAFETY: `self.c` came from fmi2Instantiate and is not yet freed; `t` is a live local
+            // out-pointer.
             unsafe { fmi2GetRealStatus(self.c, fmi2LastSuccessfulTime, &mut t) },
             fmi2OK
         );
@@ -328,34 +333,50 @@ fn wrong_state_calls_are_refused_and_the_instance_stays_usable() {
     let f = Fmu::new(false);
     let vr = VarId::Phi.vr();
     let mut v = 0.0;
-    // SAFETY (all blocks below): live instance, valid or NULL pointers as stated.
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
+    // live value (n = 1).
     f.refused("not allowed in state Instantiated", |c| unsafe {
         fmi2GetReal(c, &vr, 1, &mut v)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.refused("fmi2DoStep", |c| unsafe { fmi2DoStep(c, 0.0, 0.01, 1) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.refused("fmi2ExitInitializationMode", |c| unsafe {
         fmi2ExitInitializationMode(c)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.refused("fmi2Terminate", |c| unsafe { fmi2Terminate(c) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.refused("fmi2SetupExperiment", |c| unsafe {
         fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.refused("fmi2EnterInitializationMode", |c| unsafe {
         fmi2EnterInitializationMode(c)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.refused("fmi2DoStep", |c| unsafe { fmi2DoStep(c, 0.0, 0.01, 1) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2ExitInitializationMode(c) });
     assert_eq!(f.step(0.01), fmi2OK);
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2Terminate(c) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.refused("fmi2DoStep", |c| unsafe { fmi2DoStep(c, 0.01, 0.01, 1) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
+    // live value (n = 1).
     f.refused("fmi2SetReal", |c| unsafe {
         fmi2SetReal(c, &VarId::UX.vr(), 1, &0.5)
     });
     // outputs can still be read after terminate
     assert!(f.get(VarId::P).is_finite());
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2Reset(c) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
 }
 
@@ -365,38 +386,61 @@ fn null_pointers_are_refused() {
     let vr = VarId::Phi.vr();
     let mut v = 0.0;
     let mut n = 0usize;
-    // SAFETY (all blocks): NULL is checked before use; other pointers are valid.
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; the NULL vr array is refused
+    // first; the value pointer is live.
     f.refused("vr is NULL", |c| unsafe {
         fmi2GetReal(c, ptr::null(), 1, &mut v)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; the NULL value array is refused
+    // first; the vr pointer is live.
     f.refused("value is NULL", |c| unsafe {
         fmi2GetReal(c, &vr, 1, ptr::null_mut())
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; the NULL value array is refused
+    // first; the vr pointer is live.
     f.refused("value is NULL", |c| unsafe {
         fmi2SetReal(c, &vr, 1, ptr::null())
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; the NULL value array is refused
+    // first; the vr pointer is live.
     f.refused("value is NULL", |c| unsafe {
         fmi2GetInteger(c, &VarId::DisturbanceMode.vr(), 1, ptr::null_mut())
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; the NULL out-pointer is refused
+    // before any write.
     f.refused("FMUstate pointer is NULL", |c| unsafe {
         fmi2GetFMUstate(c, ptr::null_mut())
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; the NULL FMUstate is refused
+    // before use.
     f.refused("FMUstate is NULL", |c| unsafe {
         fmi2SetFMUstate(c, ptr::null_mut())
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; the NULL FMUstate is refused
+    // first; `n` is a live out-pointer.
     f.refused("FMUstate is NULL", |c| unsafe {
         fmi2SerializedFMUstateSize(c, ptr::null_mut(), &mut n)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; a live one-element array whose
+    // NULL entry is refused before use.
     f.refused("category is NULL", |c| unsafe {
         fmi2SetDebugLogging(c, 1, 1, [ptr::null()].as_ptr())
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; the NULL out-pointer is refused
+    // before any write.
     f.refused("value is NULL", |c| unsafe {
         fmi2GetRealStatus(c, fmi2LastSuccessfulTime, ptr::null_mut())
     });
     // zero-length calls accept NULL arrays
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; n = 0, so the NULL arrays are
+    // never read.
     f.ok(|c| unsafe { fmi2GetReal(c, ptr::null(), 0, ptr::null_mut()) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; n = 0, so the NULL arrays are
+    // never read.
     f.ok(|c| unsafe { fmi2SetReal(c, ptr::null(), 0, ptr::null()) });
     // FreeFMUstate of NULL is a no-op; NULL component is an error without a crash
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; freeing a NULL FMUstate is a
+    // no-op.
     f.ok(|c| unsafe { fmi2FreeFMUstate(c, ptr::null_mut()) });
     // SAFETY: NULL component is handled first.
     unsafe {
@@ -415,28 +459,41 @@ fn unknown_and_mistyped_value_references_are_refused() {
     let mut v = 0.0;
     let mut i = 0;
     let b = 0;
-    // SAFETY (all blocks): valid pointers for the given lengths.
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
+    // live value (n = 1).
     f.refused("unknown value reference 999", |c| unsafe {
         fmi2SetReal(c, &999, 1, &0.5)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
+    // live value (n = 1).
     f.refused("unknown value reference 35", |c| unsafe {
         fmi2GetReal(c, &35, 1, &mut v)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
+    // live value (n = 1).
     f.refused("is u_x of type Real, not Integer", |c| unsafe {
         fmi2GetInteger(c, &0, 1, &mut i)
     });
     f.refused(
         "is disturbance_mode of type Integer, not Real",
+        // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to
+        // one live value (n = 1).
         |c| unsafe { fmi2GetReal(c, &VarId::DisturbanceMode.vr(), 1, &mut v) },
     );
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
+    // live value (n = 1).
     f.refused("no variables of this type", |c| unsafe {
         fmi2SetBoolean(c, &0, 1, &b)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
+    // live value (n = 1).
     f.refused("output and cannot be set", |c| unsafe {
         fmi2SetReal(c, &VarId::Phi.vr(), 1, &0.5)
     });
     // all-or-nothing: a bad reference in a batch stores nothing
     let vrs = [VarId::UX.vr(), 999];
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value point to live arrays
+    // of n = 2 elements.
     f.refused("unknown value reference 999", |c| unsafe {
         fmi2SetReal(c, vrs.as_ptr(), 2, [0.7, 0.7].as_ptr())
     });
@@ -453,6 +510,8 @@ fn non_finite_values_are_refused_and_not_stored() {
         f.refused("not finite", |c| unsafe {
             fmi2SetReal(c, &VarId::UX.vr(), 1, &bad)
         });
+        // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to
+        // one live value (n = 1).
         f.refused("not finite", |c| unsafe {
             fmi2SetReal(c, &VarId::DisturbanceStd.vr(), 1, &bad)
         });
@@ -465,41 +524,61 @@ fn non_finite_values_are_refused_and_not_stored() {
 #[test]
 fn parameter_rules() {
     let f = Fmu::new(false);
-    // SAFETY (all blocks): live instance, valid pointers.
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
     // fixed parameters out of range are refused at ExitInitializationMode, naming the variable
     f.set(VarId::InternalStep, 0.5).unwrap();
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.refused("internal_step", |c| unsafe {
         fmi2ExitInitializationMode(c)
     });
     f.set(VarId::InternalStep, 0.0025).unwrap();
     f.set(VarId::Izz, -1.0).unwrap();
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.refused("Izz", |c| unsafe { fmi2ExitInitializationMode(c) });
     f.set(VarId::Izz, 0.013).unwrap();
     // tunable parameters are checked on every write
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
+    // live value (n = 1).
     f.refused("disturbance_std", |c| unsafe {
         fmi2SetReal(c, &VarId::DisturbanceStd.vr(), 1, &-0.1)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
+    // live value (n = 1).
     f.refused("disturbance_mode", |c| unsafe {
         fmi2SetInteger(c, &VarId::DisturbanceMode.vr(), 1, &3)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2ExitInitializationMode(c) });
     // after initialization: fixed refused, tunable and inputs accepted
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
+    // live value (n = 1).
     f.refused("fixed parameter", |c| unsafe {
         fmi2SetReal(c, &VarId::Ixx.vr(), 1, &0.01)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
+    // live value (n = 1).
     f.refused("fixed parameter", |c| unsafe {
         fmi2SetInteger(c, &VarId::DisturbanceSeed.vr(), 1, &4)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
+    // live value (n = 1).
     f.ok(|c| unsafe { fmi2SetInteger(c, &VarId::DisturbanceMode.vr(), 1, &2) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
+    // live value (n = 1).
     f.ok(|c| unsafe { fmi2SetReal(c, &VarId::PeriodicFrequency.vr(), 1, &2.0) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
+    // live value (n = 1).
     f.refused("periodic_frequency", |c| unsafe {
         fmi2SetReal(c, &VarId::PeriodicFrequency.vr(), 1, &-2.0)
     });
     assert_eq!(f.get(VarId::Ixx), 7.5e-3);
     assert_eq!(f.get(VarId::PeriodicFrequency), 2.0);
     let mut mode = 0;
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
+    // live value (n = 1).
     f.ok(|c| unsafe { fmi2GetInteger(c, &VarId::DisturbanceMode.vr(), 1, &mut mode) });
     assert_eq!(mode, 2);
     assert_eq!(f.step(0.01), fmi2OK);
@@ -508,26 +587,35 @@ fn parameter_rules() {
 #[test]
 fn step_size_and_communication_point_are_checked() {
     let f = Fmu::new(false);
-    // SAFETY (all blocks): live instance.
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2SetupExperiment(c, 0, 0.0, 0.0, 1, 0.05) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2ExitInitializationMode(c) });
     for h in [0.0, -0.01, f64::NAN, f64::INFINITY] {
+        // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
         f.refused("communicationStepSize", |c| unsafe {
             fmi2DoStep(c, 0.0, h, 1)
         });
     }
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.refused("is not the FMU's time", |c| unsafe {
         fmi2DoStep(c, 0.5, 0.01, 1)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.refused("is not the FMU's time", |c| unsafe {
         fmi2DoStep(c, f64::NAN, 0.01, 1)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2DoStep(c, 0.0, 0.01, 1) });
     // importer float drift is tolerated
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2DoStep(c, 0.010000000000000002, 0.01, 1) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2DoStep(c, 0.019999999999999997, 0.03, 1) });
     // past the stop time (0.05)
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.refused("past the stop time", |c| unsafe {
         fmi2DoStep(c, 0.05, 0.01, 1)
     });
@@ -539,32 +627,49 @@ fn fmu_state_save_restore_and_serialize_replay_bit_for_bit() {
     let f = Fmu::initialized(&[(VarId::Phi0, 0.4), (VarId::R0, 1.5)]);
     f.run(37);
     let mut s: fmi2FMUstate = ptr::null_mut();
-    // SAFETY (all blocks): valid out-pointers; `s` is a live state of this FMU until freed.
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `&mut s` is a live out-pointer,
+    // `s` NULL or a live state of this FMU.
     f.ok(|c| unsafe { fmi2GetFMUstate(c, &mut s) });
     assert!(!s.is_null());
     let a = f.run(60);
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `s` came from fmi2GetFMUstate on
+    // it and is not yet freed.
     f.ok(|c| unsafe { fmi2SetFMUstate(c, s) });
     let b = f.run(60);
     assert_eq!(bits(&a), bits(&b));
     // overwrite in place (non-NULL *state)
     let s_before = s;
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `&mut s` is a live out-pointer,
+    // `s` NULL or a live state of this FMU.
     f.ok(|c| unsafe { fmi2GetFMUstate(c, &mut s) });
     assert_eq!(s, s_before);
 
     // serialize → deserialize into a fresh state → replay
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `s` came from fmi2GetFMUstate on
+    // it and is not yet freed.
     f.ok(|c| unsafe { fmi2SetFMUstate(c, s) });
     let mut size = 0usize;
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `s` is its live FMUstate; `size`
+    // is a live out-pointer.
     f.ok(|c| unsafe { fmi2SerializedFMUstateSize(c, s, &mut size) });
     let mut bytes = vec![0 as c_char; size];
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `s` is its live FMUstate; `bytes`
+    // holds `size` bytes, no fewer than passed.
     f.refused("smaller than", |c| unsafe {
         fmi2SerializeFMUstate(c, s, bytes.as_mut_ptr(), size - 1)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `s` is its live FMUstate; `bytes`
+    // holds `size` bytes, no fewer than passed.
     f.ok(|c| unsafe { fmi2SerializeFMUstate(c, s, bytes.as_mut_ptr(), size) });
     let reference = f.run(60);
     let mut s2: fmi2FMUstate = ptr::null_mut();
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `bytes` holds at least the `size`
+    // bytes passed; `s2` is a live out-pointer.
     f.ok(|c| unsafe { fmi2DeSerializeFMUstate(c, bytes.as_ptr(), size, &mut s2) });
     // restore into a *different* instance
     let g = Fmu::new(false);
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `s2` came from
+    // fmi2DeSerializeFMUstate and is not yet freed.
     g.ok(|c| unsafe { fmi2SetFMUstate(c, s2) });
     assert_eq!(bits(&g.run(60)), bits(&reference));
 
@@ -572,20 +677,32 @@ fn fmu_state_save_restore_and_serialize_replay_bit_for_bit() {
     let mut s3: fmi2FMUstate = ptr::null_mut();
     let mut corrupt = bytes.clone();
     corrupt[40] ^= 1;
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `corrupt` holds at least the
+    // `size` bytes passed; `s3` is a live out-pointer.
     f.refused("checksum", |c| unsafe {
         fmi2DeSerializeFMUstate(c, corrupt.as_ptr(), size, &mut s3)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; the 200-byte temporary array
+    // lives for the call; `s3` is a live out-pointer.
     f.refused("bad magic", |c| unsafe {
         fmi2DeSerializeFMUstate(c, [7 as c_char; 200].as_ptr(), 200, &mut s3)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `bytes` holds at least the `10`
+    // bytes passed; `s3` is a live out-pointer.
     f.refused("too short", |c| unsafe {
         fmi2DeSerializeFMUstate(c, bytes.as_ptr(), 10, &mut s3)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `bytes` holds at least the
+    // `size - 8` bytes passed; `s3` is a live out-pointer.
     f.refused("length mismatch", |c| unsafe {
         fmi2DeSerializeFMUstate(c, bytes.as_ptr(), size - 8, &mut s3)
     });
     assert!(s3.is_null());
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `s` is its live FMUstate, freed
+    // once here (set to NULL).
     f.ok(|c| unsafe { fmi2FreeFMUstate(c, &mut s) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `s2` is its live FMUstate, freed
+    // once here (set to NULL).
     f.ok(|c| unsafe { fmi2FreeFMUstate(c, &mut s2) });
     assert!(s.is_null() && s2.is_null());
     assert_eq!(f.step(0.01), fmi2OK);
@@ -599,11 +716,14 @@ fn reset_replays_a_run() {
     // SAFETY: live instance.
     f.ok(|c| unsafe { fmi2Reset(c) });
     assert_eq!(f.get_after_reset_default(), 7.5e-3);
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) });
     for &(id, v) in &sets {
         f.set(id, v).unwrap();
     }
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2ExitInitializationMode(c) });
     assert_eq!(bits(&f.run(100)), bits(&a));
 }
@@ -614,6 +734,7 @@ impl Fmu {
         // SAFETY: live instance.
         self.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
         let v = self.get(VarId::Ixx);
+        // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
         self.ok(|c| unsafe { fmi2Reset(c) });
         v
     }
@@ -669,7 +790,7 @@ fn logger_gets_env_format_and_categories() {
             )
         );
     }
-    // SAFETY (all blocks): live instance, valid category strings.
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
     assert!(f
         .log
@@ -678,26 +799,35 @@ fn logger_gets_env_format_and_categories() {
         .iter()
         .any(|e| e.1 == "logCalls" && e.3 == "fmi2EnterInitializationMode"));
     // all off: nothing more is logged, not even errors
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; nCategories = 0, so the NULL
+    // array is never read.
     f.ok(|c| unsafe { fmi2SetDebugLogging(c, 0, 0, ptr::null()) });
     let n = f.log.lock().unwrap().len();
     assert_eq!(
+        // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
         f.call(|c| unsafe { fmi2EnterInitializationMode(c) }),
         fmi2Error
     );
     assert_eq!(f.log.lock().unwrap().len(), n);
     // one category back on
     let cat = CString::new("logStatusError").unwrap();
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; a live one-element array holding
+    // the NUL-terminated `cat`.
     f.ok(|c| unsafe { fmi2SetDebugLogging(c, 1, 1, [cat.as_ptr()].as_ptr()) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.refused("fmi2EnterInitializationMode", |c| unsafe {
         fmi2EnterInitializationMode(c)
     });
     let unknown = CString::new("logNonsense").unwrap();
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; a live one-element array holding
+    // the NUL-terminated `unknown`.
     f.refused("unknown log category", |c| unsafe {
         fmi2SetDebugLogging(c, 1, 1, [unknown.as_ptr()].as_ptr())
     });
     // with loggingOn = false, errors are still explained, debug events are not
     let g = Fmu::new(false);
     assert!(g.log.lock().unwrap().is_empty());
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     g.refused("fmi2DoStep", |c| unsafe { fmi2DoStep(c, 0.0, 0.01, 1) });
     for e in f
         .log
@@ -717,7 +847,8 @@ fn unsupported_functions_return_error_with_a_reason() {
     let mut i = 0;
     let mut b = 0;
     let mut s: fmi2String = ptr::null();
-    // SAFETY (all blocks): the FMU reads none of the pointer arguments.
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; the call is refused (unsupported)
+    // before any array is read.
     f.refused("providesDirectionalDerivative", |c| unsafe {
         fmi2GetDirectionalDerivative(
             c,
@@ -729,25 +860,35 @@ fn unsupported_functions_return_error_with_a_reason() {
             ptr::null_mut(),
         )
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; the call is refused (unsupported)
+    // before any array is read.
     f.refused("canInterpolateInputs", |c| unsafe {
         fmi2SetRealInputDerivatives(c, ptr::null(), 0, ptr::null(), ptr::null())
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; the call is refused (unsupported)
+    // before any array is read.
     f.refused("maxOutputDerivativeOrder", |c| unsafe {
         fmi2GetRealOutputDerivatives(c, ptr::null(), 0, ptr::null(), ptr::null_mut())
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
     f.refused("not supported", |c| unsafe { fmi2CancelStep(c) });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `st` is a live local out-pointer.
     f.refused("not supported", |c| unsafe {
         fmi2GetStatus(c, fmi2DoStepStatus, &mut st)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `i` is a live local out-pointer.
     f.refused("not supported", |c| unsafe {
         fmi2GetIntegerStatus(c, fmi2DoStepStatus, &mut i)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `s` is a live local out-pointer.
     f.refused("not supported", |c| unsafe {
         fmi2GetStringStatus(c, fmi2PendingStatus, &mut s)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `b` is a live local out-pointer.
     f.refused("only fmi2Terminated", |c| unsafe {
         fmi2GetBooleanStatus(c, fmi2DoStepStatus, &mut b)
     });
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `b` is a live local out-pointer.
     f.ok(|c| unsafe { fmi2GetBooleanStatus(c, fmi2Terminated, &mut b) });
     assert_eq!(b, fmi2False);
     assert_eq!(f.step(0.01), fmi2OK);

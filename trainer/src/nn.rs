@@ -483,9 +483,19 @@ impl<T: Scalar> Tape<T> {
     }
 }
 
-multiversion!(bias_act => bias_act_impl<T>(y: &mut [T], b: &[T], bsz: usize, act: Activation));
-multiversion!(act_grad => act_grad_impl<T>(d: &mut [T], y: &[T], act: Activation));
-multiversion!(row_sum => row_sum_impl<T>(x: &[T]) -> T);
+multiversion!(
+    /// `y[o, :] = act(y[o, :] + b[o])` for every output row `o` of the
+    /// feature-major batch `y` (`bsz` samples per row).
+    bias_act => bias_act_impl<T>(y: &mut [T], b: &[T], bsz: usize, act: Activation)
+);
+multiversion!(
+    /// `d ← d ⊙ act'(z)`, the derivative written in terms of the output `y = act(z)`.
+    act_grad => act_grad_impl<T>(d: &mut [T], y: &[T], act: Activation)
+);
+multiversion!(
+    /// The sum of the elements of `x`, in 8 fixed lanes (deterministic).
+    row_sum => row_sum_impl<T>(x: &[T]) -> T
+);
 
 /// y[o, :] = act(y[o, :] + b[o])
 #[inline(always)]

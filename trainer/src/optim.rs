@@ -78,7 +78,11 @@ impl<T: Scalar> Adam<T> {
     }
 }
 
-multiversion!(adam_update => adam_impl<T>(params: &mut [T], grads: &[T], m: &mut [T], v: &mut [T], c: &[T; 6]));
+multiversion!(
+    /// One Adam step in place: updates the moments `m`, `v` and `params` from
+    /// `grads` with the step constants `c = [lr·√bc2/bc1, β1, β2, 1−β1, 1−β2, ε·√bc2]`.
+    adam_update => adam_impl<T>(params: &mut [T], grads: &[T], m: &mut [T], v: &mut [T], c: &[T; 6])
+);
 
 #[inline(always)]
 fn adam_impl<T: Scalar>(params: &mut [T], grads: &[T], m: &mut [T], v: &mut [T], c: &[T; 6]) {
@@ -95,7 +99,10 @@ pub fn global_norm<T: Scalar>(grads: &[&[T]]) -> f64 {
     grads.iter().map(|g| sum_sq(g)).sum::<f64>().sqrt()
 }
 
-multiversion!(sum_sq => sum_sq_impl<T>(g: &[T]) -> f64);
+multiversion!(
+    /// Σx² over `g`, accumulated in f64 in four fixed lanes.
+    sum_sq => sum_sq_impl<T>(g: &[T]) -> f64
+);
 
 /// Σx² in f64, four fixed lanes.
 #[inline(always)]
@@ -129,7 +136,10 @@ pub fn clip_grad_norm<T: Scalar>(grads: &mut [&mut [T]], max_norm: f64) -> f64 {
     norm
 }
 
-multiversion!(scale => scale_impl<T>(g: &mut [T], c: T));
+multiversion!(
+    /// `g ← c·g` in place.
+    scale => scale_impl<T>(g: &mut [T], c: T)
+);
 
 #[inline(always)]
 fn scale_impl<T: Scalar>(g: &mut [T], c: T) {
@@ -142,7 +152,10 @@ pub fn polyak<T: Scalar>(target: &mut [T], source: &[T], tau: f64) {
     polyak_update(target, source, T::from_f64(1.0 - tau), T::from_f64(tau));
 }
 
-multiversion!(polyak_update => polyak_impl<T>(target: &mut [T], source: &[T], a: T, b: T));
+multiversion!(
+    /// `target ← a·target + b·source` elementwise (the body of [`polyak`]).
+    polyak_update => polyak_impl<T>(target: &mut [T], source: &[T], a: T, b: T)
+);
 
 #[inline(always)]
 fn polyak_impl<T: Scalar>(target: &mut [T], source: &[T], a: T, b: T) {
