@@ -748,14 +748,9 @@ mod tests {
         }
     }
 
-    fn actor_gradient_case(critic_layernorm: bool) {
-        let mut rng = ChaCha8Rng::seed_from_u64(6);
-        let p = AgentParams {
-            critic_layernorm,
-            ..small_params(1, 1)
-        };
-        let mut ag = Agent::<f64>::new(p, &mut rng);
-        fill_batch(&mut ag, &mut rng, 1.0);
+    /// The actor gradient of `actor_loss_grad` and its f64 central
+    /// differences (h = 1e-6) on the current minibatch.
+    fn actor_grad_and_finite_differences(ag: &mut Agent<f64>) -> (Vec<f64>, Vec<f64>) {
         ag.actor_loss_grad();
         let g = ag.actor_grad().to_vec();
         let h = 1e-6;
@@ -769,6 +764,18 @@ mod tests {
             ag.actor.params[k] = p0;
             fd[k] = (lp - lm) / (2.0 * h);
         }
+        (g, fd)
+    }
+
+    fn actor_gradient_case(critic_layernorm: bool) {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let p = AgentParams {
+            critic_layernorm,
+            ..small_params(1, 1)
+        };
+        let mut ag = Agent::<f64>::new(p, &mut rng);
+        fill_batch(&mut ag, &mut rng, 1.0);
+        let (g, fd) = actor_grad_and_finite_differences(&mut ag);
         let err = compare(&g, &fd);
         assert!(err < 1e-4, "actor: relative error {err}");
         assert!(
@@ -789,19 +796,7 @@ mod tests {
             };
             let mut ag = Agent::<f64>::new(p, &mut rng);
             fill_batch(&mut ag, &mut rng, 1.0);
-            ag.actor_loss_grad();
-            let g = ag.actor_grad().to_vec();
-            let h = 1e-6;
-            let mut fd = vec![0.0; g.len()];
-            for k in 0..g.len() {
-                let p0 = ag.actor.params[k];
-                ag.actor.params[k] = p0 + h;
-                let lp = ag.actor_loss_grad();
-                ag.actor.params[k] = p0 - h;
-                let lm = ag.actor_loss_grad();
-                ag.actor.params[k] = p0;
-                fd[k] = (lp - lm) / (2.0 * h);
-            }
+            let (g, fd) = actor_grad_and_finite_differences(&mut ag);
             let err = compare(&g, &fd);
             assert!(err < 1e-4, "{form:?}: relative error {err}");
             // The last layer's bias cancels in both forms: its gradient is 0.
