@@ -44,6 +44,14 @@ impl Verdicts {
     /// "Bounded" under the periodic disturbance: no divergence and a peak
     /// ‖η‖ after onset below this, deg (beyond 90° the vehicle flips).
     pub const BOUNDED_PEAK_DEG: f64 = 90.0;
+    /// Issue 10: the Monte Carlo success (0.5°) every rs-ddpg seed should
+    /// reach.
+    pub const EVERY_SEED_SUCCESS: f64 = 0.99;
+    /// Issue 10: the best seed's median settling time, s.
+    pub const BEST_SEED_MEDIAN: f64 = 0.55;
+    /// Issue 10: a selected policy "reached" the task on the evaluation
+    /// states at this evaluation success.
+    pub const EVAL_REACHED: f64 = 0.99;
 }
 
 pub(super) fn claims(w: &mut String, idx: &ResultsIndex) {
@@ -231,6 +239,150 @@ pub(super) fn claims(w: &mut String, idx: &ResultsIndex) {
     }
     let _ = writeln!(w);
     goals(w, idx, best);
+    seed_goals(w, idx);
+}
+
+/// The goals over every rs-ddpg seed (issue 10), each with its verdict and,
+/// when missed, by how much.
+fn seed_goals(w: &mut String, idx: &ResultsIndex) {
+    let runs = idx.preset(RS_DDPG);
+    let mcs: Vec<&crate::summary::Summary> = runs.iter().filter_map(|r| r.mc()).collect();
+    if mcs.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        w,
+        "### The goals over every rs-ddpg seed
+"
+    );
+    let yes = |ok: bool| if ok { "met" } else { "**not met**" };
+    let list = |xs: &[String]| xs.join(", ");
+    let succ: Vec<f64> = mcs.iter().map(|s| s.success_rate).collect();
+    let worst = succ.iter().copied().fold(f64::INFINITY, f64::min);
+    let _ = writeln!(
+        w,
+        "- Every seed ≥ {} Monte Carlo success (0.5° floor), mean ≥ {}: per seed {}; mean {} — {}{}",
+        pct(Verdicts::EVERY_SEED_SUCCESS),
+        pct(Verdicts::SUCCESS_GOAL),
+        list(&succ.iter().map(|x| pct(*x)).collect::<Vec<_>>()),
+        pct(mean(&succ)),
+        yes(worst >= Verdicts::EVERY_SEED_SUCCESS && mean(&succ) >= Verdicts::SUCCESS_GOAL),
+        if worst < Verdicts::EVERY_SEED_SUCCESS {
+            format!(
+                " (the worst seed is {:.1} points short)",
+                100.0 * (Verdicts::EVERY_SEED_SUCCESS - worst)
+            )
+        } else {
+            String::new()
+        }
+    );
+    let medians: Vec<f64> = mcs
+        .iter()
+        .map(|s| s.settling_time_median.unwrap_or(f64::INFINITY))
+        .collect();
+    let med = crate::stats::median(&medians);
+    let best = medians.iter().copied().fold(f64::INFINITY, f64::min);
+    let cascade = idx
+        .baseline("cascade")
+        .and_then(|e| e.get(&Scenario::MonteCarlo))
+        .and_then(|s| s.settling_time_median);
+    if let Some(c) = cascade {
+        let _ = writeln!(
+            w,
+            "- Median over the seeds of each seed's median t_s ≤ the cascade's ({}): {} (per seed {}) — {}",
+            secs(Some(c)),
+            secs(Some(med)),
+            list(&medians.iter().map(|t| secs(Some(*t))).collect::<Vec<_>>()),
+            if med <= c {
+                "met".to_owned()
+            } else {
+                format!("**not met** ({:.2} s slower)", med - c)
+            }
+        );
+    }
+    let _ = writeln!(
+        w,
+        "- The best seed's median t_s ≤ {:.2} s: {} — {}",
+        Verdicts::BEST_SEED_MEDIAN,
+        secs(Some(best)),
+        if best <= Verdicts::BEST_SEED_MEDIAN {
+            "met".to_owned()
+        } else {
+            format!(
+                "**not met** ({:.2} s slower)",
+                best - Verdicts::BEST_SEED_MEDIAN
+            )
+        }
+    );
+    let inertia: Vec<(bool, Option<f64>)> = runs
+        .iter()
+        .filter_map(|r| r.evals.get(&Scenario::Inertia))
+        .map(|s| {
+            let x2 = s.cases.iter().any(|c| c.label == "x2" && c.success);
+            (x2, inertia_random_ok(s))
+        })
+        .collect();
+    if !inertia.is_empty() {
+        let ok = inertia
+            .iter()
+            .all(|(x2, r)| *x2 && r.is_some_and(|r| r >= Verdicts::FULL_SUCCESS));
+        let _ = writeln!(
+            w,
+            "- Every seed successful at inertia ×2 and on every ±50 % draw: per seed {} — {}",
+            list(
+                &inertia
+                    .iter()
+                    .map(|(x2, r)| format!(
+                        "×2 {}, draws {}",
+                        if *x2 { "yes" } else { "no" },
+                        r.map_or("—".into(), pct)
+                    ))
+                    .collect::<Vec<_>>()
+            ),
+            yes(ok)
+        );
+    }
+    let periodic: Vec<&crate::summary::Summary> = runs
+        .iter()
+        .filter_map(|r| r.evals.get(&Scenario::PeriodicDisturbance))
+        .collect();
+    if !periodic.is_empty() {
+        let ok = periodic
+            .iter()
+            .all(|p| p.diverged == 0 && p.peak_after < Verdicts::BOUNDED_PEAK_DEG);
+        let _ = writeln!(
+            w,
+            "- Bounded under the periodic disturbance on every seed: peaks {} — {}",
+            list(
+                &periodic
+                    .iter()
+                    .map(|p| format!("{:.2}°", p.peak_after))
+                    .collect::<Vec<_>>()
+            ),
+            yes(ok)
+        );
+    }
+    let reached: Vec<String> = runs
+        .iter()
+        .map(|r| {
+            r.curve
+                .as_ref()
+                .and_then(|c| {
+                    c.episode
+                        .iter()
+                        .zip(&c.eval_success)
+                        .find(|(_, s)| s.is_some_and(|s| s >= Verdicts::EVAL_REACHED))
+                        .map(|(e, _)| format!("{e:.0}"))
+                })
+                .unwrap_or_else(|| "never".into())
+        })
+        .collect();
+    let _ = writeln!(
+        w,
+        "- The first evaluation at ≥ {} success on the training evaluation states, per seed: episode {}\n",
+        pct(Verdicts::EVAL_REACHED),
+        list(&reached)
+    );
 }
 
 fn goals(w: &mut String, idx: &ResultsIndex, best: Option<&SeedRun>) {
