@@ -31,8 +31,8 @@
 //!
 //! A residual policy (`"base": "cascade"` or `"pd"`, `/2` only) adds its
 //! output to a classical law with the default gains: u = clip(base(obs) +
-//! π(x), −1, 1) ([`BaseLaw::add`], the one implementation, shared with
-//! the trainer).
+//! π(x), −1, 1) ([`command`], the one implementation, shared with the
+//! trainer).
 //!
 //! Invariant: [`dense`] is the one implementation of a layer's forward pass
 //! for a single input, and [`ZeroForm::finish`] the one implementation of
@@ -107,16 +107,25 @@ pub enum BaseLaw {
     Cascade,
 }
 
-impl BaseLaw {
-    /// u = clip(base(obs) + a, −1, 1) for the residual `a` (a NaN residual
-    /// counts as 0).
-    pub fn add(self, obs: &[f64], a: &[f64], u: &mut [f64]) {
-        match self {
-            BaseLaw::Pd => crate::Pd::default().act(obs, u),
-            BaseLaw::Cascade => crate::Cascade::default().act(obs, u),
+/// The command from a policy output `a`: u = clip(a), or with a base law
+/// u = clip(base(obs) + clip(a)) (a NaN output counts as 0). The one rule,
+/// used by `Policy::act` and by the trainer's acting and evaluation.
+pub fn command(base: Option<BaseLaw>, obs: &[f64], a: &[f32], u: &mut [f64]) {
+    use crate::classical::clip_unit;
+    match base {
+        None => {
+            for (ui, &ai) in u.iter_mut().zip(a) {
+                *ui = clip_unit(f64::from(ai));
+            }
         }
-        for (ui, &ai) in u.iter_mut().zip(a) {
-            *ui = crate::classical::clip_unit(*ui + crate::classical::clip_unit(ai));
+        Some(law) => {
+            match law {
+                BaseLaw::Pd => crate::Pd::default().act(obs, u),
+                BaseLaw::Cascade => crate::Cascade::default().act(obs, u),
+            }
+            for (ui, &ai) in u.iter_mut().zip(a) {
+                *ui = clip_unit(*ui + clip_unit(f64::from(ai)));
+            }
         }
     }
 }
@@ -508,20 +517,7 @@ impl Controller for Policy {
         }
         let base = self.file.base;
         let y = self.forward_scaled(&x[..n]);
-        match base {
-            None => {
-                for (ui, yi) in u.iter_mut().zip(y) {
-                    *ui = crate::classical::clip_unit(f64::from(*yi));
-                }
-            }
-            Some(law) => {
-                let mut a = [0.0f64; 3];
-                for (ai, yi) in a.iter_mut().zip(y) {
-                    *ai = f64::from(*yi);
-                }
-                law.add(obs, &a, u);
-            }
-        }
+        command(base, obs, y, u);
     }
 }
 

@@ -6,10 +6,11 @@
 use crate::actor::{ActBuffers, ActorHead};
 use crate::config::{Config, SelectOn};
 use crate::nn::Mlp;
-use crate::task::{angle_error, clip_unit, median, reward, scale_obs, settling_time};
+use crate::task::{angle_error, median, reward, scale_obs, settling_time};
 use crate::TrainError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rsddpg_controller::policy::command;
 use rsddpg_harness::Env;
 use serde::{Deserialize, Serialize};
 
@@ -171,7 +172,6 @@ pub fn evaluate<E: Env>(
     let mut x = vec![0.0f32; od];
     let mut u = vec![0.0f64; ad];
     let mut y = vec![0.0f32; ad];
-    let mut a = vec![0.0f64; ad];
     let mut buf = ActBuffers::new(actor);
     let offset = head.offset(actor, &mut buf);
     let mut eta = Vec::with_capacity(cfg.episode_steps + 1);
@@ -187,19 +187,7 @@ pub fn evaluate<E: Env>(
         for _ in 0..cfg.episode_steps {
             scale_obs(&obs, &cfg.obs_scale, &mut x);
             head.act_one(actor, &x, &mut buf, offset.as_deref(), &mut y);
-            match cfg.base_law {
-                None => {
-                    for (ui, yi) in u.iter_mut().zip(&y) {
-                        *ui = clip_unit(f64::from(*yi));
-                    }
-                }
-                Some(law) => {
-                    for (ai, yi) in a.iter_mut().zip(&y) {
-                        *ai = f64::from(*yi);
-                    }
-                    law.add(&obs, &a, &mut u);
-                }
-            }
+            command(cfg.base_law, &obs, &y, &mut u);
             env.step(&u, &mut obs)
                 .map_err(|e| TrainError::Env(Box::new(e)))?;
             ret += reward(cfg, &obs);

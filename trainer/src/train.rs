@@ -47,7 +47,7 @@ use crate::TrainError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
-use rsddpg_controller::policy::{PolicyFile, FORMAT};
+use rsddpg_controller::policy::{command, PolicyFile, FORMAT};
 use rsddpg_harness::Env;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -568,7 +568,6 @@ fn run<E: Env>(
     let (mut x, mut x2) = (vec![0.0f32; od], vec![0.0f32; od]);
     let mut a = vec![0.0f32; ad];
     let mut u = vec![0.0f64; ad];
-    let mut a64 = vec![0.0f64; ad];
     let mut nstep = NStep::new(cfg.n_step, cfg.gamma, od, ad);
     let eval_params = variant.eval_params();
     let (mut drawn, mut params) = (Vec::new(), Vec::new());
@@ -600,19 +599,7 @@ fn run<E: Env>(
                     *ai = clip_unit(f64::from(*ai) + sigma * e) as f32;
                 }
             }
-            match cfg.base_law {
-                None => {
-                    for (ui, ai) in u.iter_mut().zip(&a) {
-                        *ui = f64::from(*ai);
-                    }
-                }
-                Some(law) => {
-                    for (di, ai) in a64.iter_mut().zip(&a) {
-                        *di = f64::from(*ai);
-                    }
-                    law.add(&obs, &a64, &mut u);
-                }
-            }
+            command(cfg.base_law, &obs, &a, &mut u);
             // 3. Step and store (a time limit is not a terminal state).
             env.step(&u, &mut obs).map_err(env_err)?;
             let r = reward(&cfg, &obs);
