@@ -2,6 +2,12 @@
 //! buffer (no environment), the counted FLOPs per update and the achieved
 //! GFLOP/s, plus full training steps per second (act, FMU step, store,
 //! update) through the FMU. One JSON line per kernel backend.
+//!
+//! `rsddpg bench eval`: the Monte Carlo evaluation of a controller through
+//! the FMU, in lockstep (one batched controller call per step for
+//! [`rsddpg_eval::LANES`] plants) and one plant at a time; median wall
+//! times over repeats, their ratio, and whether the two gave the same
+//! metrics bit for bit. One JSON line.
 
 use std::path::PathBuf;
 
@@ -22,6 +28,31 @@ pub struct Args {
 pub enum What {
     /// Training throughput (updates/s, FLOPs, GFLOP/s, env steps/s)
     Train(TrainArgs),
+    /// Monte Carlo evaluation time, lockstep vs one plant at a time
+    Eval(EvalArgs),
+}
+
+/// Arguments of `rsddpg bench eval`.
+#[derive(clap::Args, Debug)]
+pub struct EvalArgs {
+    /// pd, cascade, zero, or a policy JSON file
+    #[arg(long, value_name = "POLICY.json|pd|cascade")]
+    pub controller: String,
+    /// Monte Carlo runs
+    #[arg(long, value_name = "N", default_value_t = 1000)]
+    pub runs: usize,
+    /// Seed of the Monte Carlo draws
+    #[arg(long, value_name = "SEED", default_value_t = 2027)]
+    pub seed: u64,
+    /// Timed repeats of each mode (the median is reported)
+    #[arg(long, value_name = "N", default_value_t = 5)]
+    pub repeats: usize,
+    /// Parallel workers (0: one per core)
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub jobs: usize,
+    /// The .fmu [default: target/fmu/QuadrotorAttitude.fmu, built if missing]
+    #[arg(long, value_name = "PATH")]
+    pub fmu: Option<PathBuf>,
 }
 
 /// Arguments of `rsddpg bench train`.
@@ -55,7 +86,67 @@ pub struct TrainArgs {
 pub fn run(args: Args) -> Result<()> {
     match args.what {
         What::Train(a) => train(a),
+        What::Eval(a) => eval(a),
     }
+}
+
+fn eval(a: EvalArgs) -> Result<()> {
+    use rsddpg_eval::{run_all_lanes, ControllerSource, FmuPlant, Scenario, ScenarioOptions};
+    if a.runs == 0 || a.repeats == 0 {
+        bail!("--runs and --repeats must be at least 1");
+    }
+    let fmu = crate::fmu_path::open(&crate::fmu_path::resolve(a.fmu.as_deref())?)?;
+    let ctrl = ControllerSource::from_spec(&a.controller)?;
+    let plan = Scenario::MonteCarlo.plan(&ScenarioOptions {
+        runs: Some(a.runs),
+        seed: a.seed,
+        ..ScenarioOptions::default()
+    });
+    let timed = |lanes: usize| -> Result<(f64, Vec<rsddpg_eval::RunMetrics>)> {
+        let t0 = std::time::Instant::now();
+        let results = run_all_lanes(
+            &plan.specs,
+            &plan.episode,
+            a.jobs,
+            lanes,
+            &|_| false,
+            || FmuPlant::new(&fmu),
+            || Ok(ctrl.build()),
+        )?;
+        Ok((
+            t0.elapsed().as_secs_f64(),
+            results.into_iter().map(|r| r.metrics).collect(),
+        ))
+    };
+    let (mut lockstep, mut single) = (Vec::new(), Vec::new());
+    let mut identical = true;
+    // Interleaved, so a change in the machine's load hits both modes.
+    for _ in 0..a.repeats {
+        let (tl, ml) = timed(rsddpg_eval::LANES)?;
+        let (ts, ms) = timed(1)?;
+        identical &= ml == ms;
+        lockstep.push(tl);
+        single.push(ts);
+    }
+    let median = |v: &[f64]| rsddpg_task::stats::median(v);
+    let (l, s1) = (median(&lockstep), median(&single));
+    let line = serde_json::json!({
+        "bench": "eval",
+        "controller": ctrl.name(),
+        "runs": a.runs,
+        "jobs": a.jobs,
+        "repeats": a.repeats,
+        "lanes": rsddpg_eval::LANES,
+        "lockstep_median_s": l,
+        "single_median_s": s1,
+        "speedup": s1 / l,
+        "identical_metrics": identical,
+    });
+    println!("{}", serde_json::to_string(&line)?);
+    if !identical {
+        bail!("lockstep and one-at-a-time evaluation disagree");
+    }
+    Ok(())
 }
 
 fn train(a: TrainArgs) -> Result<()> {

@@ -45,7 +45,7 @@ enum Command {
     Plot(plot::Args),
     /// Train RS-DDPG / DDPG / TD3 (a preset) through the FMU into a run folder
     Train(train::Args),
-    /// Benchmarks (`bench train`: updates/s, FLOPs, GFLOP/s, env steps/s)
+    /// Benchmarks (`bench train`: updates/s, FLOPs, GFLOP/s, env steps/s; `bench eval`: Monte Carlo evaluation time)
     Bench(bench::Args),
     /// Export a controller (policy file, pd, cascade) as AttitudeController.fmu (FMI 2.0 CS)
     ExportFmu(export::FmuArgs),

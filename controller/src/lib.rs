@@ -23,6 +23,25 @@ pub trait Controller {
     /// Writes the command for observation `obs` into `u`
     /// (`obs.len()` = 6 and `u.len()` = 3 for the quadrotor).
     fn act(&mut self, obs: &[f64], u: &mut [f64]);
+    /// Writes the commands for `n` observations at once, as for `n`
+    /// independent plants stepped in lockstep: `obs` holds the n
+    /// observations one after the other, `u` the n commands. Each command is
+    /// bit for bit what [`Controller::act`] writes for its observation (a
+    /// controller with state across steps keeps it per plant). The default
+    /// calls `act` on each; [`Policy`] runs one batched forward pass.
+    fn act_batch(&mut self, n: usize, obs: &[f64], u: &mut [f64]) {
+        if n == 0 {
+            return;
+        }
+        let (od, ad) = (obs.len() / n, u.len() / n);
+        assert!(
+            od * n == obs.len() && ad * n == u.len(),
+            "act_batch: batch shapes"
+        );
+        for (o, ui) in obs.chunks_exact(od).zip(u.chunks_exact_mut(ad)) {
+            self.act(o, ui);
+        }
+    }
     /// Clears any internal state before a new episode (default: none).
     fn reset(&mut self) {}
 }

@@ -359,6 +359,11 @@ pub fn dense_raw(w: &[f32], b: &[f32], inputs: usize, act: Activation, x: &[f32]
     }
 }
 
+/// The one summation order of every forward pass here: products accumulate
+/// in 8 fixed lanes (lane k takes the indices ≡ k mod 8), reduced in a fixed
+/// tree, then the tail is added in order; deterministic, and the loop
+/// vectorizes without fast-math. The batched `dense_block_avx2` sums in the
+/// same order.
 #[inline]
 fn dot(a: &[f32], b: &[f32]) -> f32 {
     let mut acc = [0.0f32; 8];
@@ -369,12 +374,29 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
             acc[k] += xa[k] * xb[k];
         }
     }
-    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    let mut s = reduce8(&acc);
     for (xa, xb) in ra.iter().zip(rb) {
         s += xa * xb;
     }
     s
 }
+
+/// The fixed reduction tree of the 8 lanes of [`dot`].
+#[inline(always)]
+fn reduce8<T: Copy + std::ops::Add<Output = T>>(l: &[T; 8]) -> T {
+    ((l[0] + l[4]) + (l[1] + l[5])) + ((l[2] + l[6]) + (l[3] + l[7]))
+}
+
+/// Samples in one block of the batched forward pass.
+pub const BLOCK: usize = 8;
+
+/// Fewer samples than this go through the single-sample pass instead of a
+/// block (measured: one block of eight costs about two single passes).
+const MIN_BLOCK_FILL: usize = 3;
+
+/// A block of [`BLOCK`] samples of one feature: activations are stored
+/// feature-major (`[feature][sample]`), so the samples sit in SIMD lanes.
+pub type Lanes = [f32; BLOCK];
 
 /// A loaded, validated policy with its scratch buffers.
 #[derive(Debug, Clone)]
@@ -389,6 +411,15 @@ pub struct Policy {
     g: Vec<f32>,
     mirror: Vec<f32>,
     y: Vec<f32>,
+    /// Scratch of [`Controller::act_batch`]: one block's activations
+    /// (feature-major, the widest layer each), g(x) of the odd form's
+    /// first pass, and one sample's raw outputs; sized once here.
+    block: [Vec<Lanes>; 2],
+    block_g: Vec<Lanes>,
+    g_one: Vec<f32>,
+    /// Whether this CPU runs the block forward pass with AVX2 (the same
+    /// arithmetic in wider registers).
+    avx2: bool,
 }
 
 impl Policy {
@@ -416,6 +447,10 @@ impl Policy {
             g: vec![0.0; out],
             mirror: vec![0.0; file.obs_scale.len()],
             y: vec![0.0; out],
+            block: [vec![[0.0; BLOCK]; width], vec![[0.0; BLOCK]; width]],
+            block_g: vec![[0.0; BLOCK]; out],
+            g_one: vec![0.0; out],
+            avx2: has_avx2(),
             file,
         };
         if let Some(z) = &p.file.actor_zero {
@@ -501,9 +536,216 @@ fn raw_forward<'b>(layers: &[Layer], bufs: &'b mut [Vec<f32>; 2], x: &[f32]) -> 
     &a[..width]
 }
 
+/// g(x) for a block of scaled inputs (`bufs[0][..inputs]`, feature-major)
+/// through [`dense_block_avx2`]; returns which buffer holds the outputs.
+/// Every sample's outputs are bit for bit [`raw_forward`]'s.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn block_forward_avx2(layers: &[Layer], bufs: &mut [Vec<Lanes>; 2]) -> usize {
+    let mut cur = 0;
+    for layer in layers {
+        let [a, b] = bufs;
+        let (src, dst) = if cur == 0 { (a, b) } else { (b, a) };
+        // SAFETY: the caller guarantees AVX2.
+        unsafe {
+            dense_block_avx2(
+                &layer.weights,
+                &layer.bias,
+                layer.inputs,
+                layer.activation,
+                &src[..layer.inputs],
+                &mut dst[..layer.outputs],
+            )
+        };
+        cur = 1 - cur;
+    }
+    cur
+}
+
+/// [`dense_raw`] on a block of [`BLOCK`] samples stored feature-major
+/// (`x[i][s]`: input i of sample s), in AVX2 registers: one `__m256` holds
+/// one feature of the eight samples, and the weight is broadcast. Sample
+/// s's outputs are bit for bit [`dense_raw`]'s for its input: each sum is
+/// the same sum as [`dot`]'s — a multiply and an add per product (never
+/// fused), lane k of [`dot`] is accumulator k here, the same reduction tree,
+/// the tail added in order, then the bias — and the activation is the scalar
+/// [`Activation::apply`]. No shuffles: the SIMD lanes are samples.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn dense_block_avx2(
+    w: &[f32],
+    b: &[f32],
+    inputs: usize,
+    act: Activation,
+    x: &[Lanes],
+    y: &mut [Lanes],
+) {
+    use std::arch::x86_64::{
+        __m256, _mm256_add_ps, _mm256_loadu_ps, _mm256_mul_ps, _mm256_set1_ps, _mm256_setzero_ps,
+        _mm256_storeu_ps,
+    };
+    assert_eq!(x.len(), inputs, "dense: input width");
+    assert_eq!(w.len(), inputs * y.len(), "dense: weight shape");
+    assert_eq!(b.len(), y.len(), "dense: bias width");
+    const _: () = assert!(BLOCK == 8, "one __m256 per feature");
+    let full = inputs - inputs % 8;
+    for ((row, &bias), out) in w.chunks_exact(inputs).zip(b).zip(y.iter_mut()) {
+        let mut acc: [__m256; 8] = [_mm256_setzero_ps(); 8];
+        for (wc, xc) in row[..full].chunks_exact(8).zip(x[..full].chunks_exact(8)) {
+            for k in 0..8 {
+                // SAFETY: `xc[k]` is a `[f32; 8]`: 8 readable floats.
+                let xv = unsafe { _mm256_loadu_ps(xc[k].as_ptr()) };
+                acc[k] = _mm256_add_ps(acc[k], _mm256_mul_ps(_mm256_set1_ps(wc[k]), xv));
+            }
+        }
+        let mut sum = _mm256_add_ps(
+            _mm256_add_ps(_mm256_add_ps(acc[0], acc[4]), _mm256_add_ps(acc[1], acc[5])),
+            _mm256_add_ps(_mm256_add_ps(acc[2], acc[6]), _mm256_add_ps(acc[3], acc[7])),
+        );
+        for (&wi, xi) in row[full..].iter().zip(&x[full..]) {
+            // SAFETY: `xi` is a `[f32; 8]`.
+            let xv = unsafe { _mm256_loadu_ps(xi.as_ptr()) };
+            sum = _mm256_add_ps(sum, _mm256_mul_ps(_mm256_set1_ps(wi), xv));
+        }
+        sum = _mm256_add_ps(_mm256_set1_ps(bias), sum);
+        let mut lanes = [0.0f32; BLOCK];
+        // SAFETY: `lanes` has room for 8 floats.
+        unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), sum) };
+        for (o, l) in out.iter_mut().zip(lanes) {
+            *o = act.apply(l);
+        }
+    }
+}
+
+/// Whether [`block_forward_avx2`] can run here.
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+impl Policy {
+    /// The block forward pass; only called when `avx2` is set.
+    fn block_forward(&mut self) -> usize {
+        assert!(self.avx2, "policy: the block forward pass needs AVX2");
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: `avx2` is true only when `has_avx2` detected AVX2 on
+            // this CPU at construction (a test may clear it, never set it).
+            unsafe { block_forward_avx2(&self.file.layers, &mut self.block) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        unreachable!("has_avx2 is false off x86_64")
+    }
+
+    /// Loads block input lane `s` with the scaled observation `obs`
+    /// (mirrored about x_ref when `mirror`), as [`Controller::act`] scales it.
+    fn load_lane(&mut self, s: usize, obs: &[f64], mirror: bool) {
+        let mut x = [0.0f32; 16];
+        let n = obs.len();
+        for i in 0..n {
+            x[i] = (obs[i] / self.file.obs_scale[i]) as f32;
+        }
+        if let (true, Some(z)) = (mirror, &self.file.actor_zero) {
+            let mut m = [0.0f32; 16];
+            ZeroForm::mirror(&x[..n], &z.x_ref, &mut m[..n]);
+            x = m;
+        }
+        for (lane, &xi) in self.block[0][..n].iter_mut().zip(&x[..n]) {
+            lane[s] = xi;
+        }
+    }
+}
+
 impl Controller for Policy {
     fn name(&self) -> &str {
         &self.name
+    }
+    /// With AVX2: blocks of [`BLOCK`] observations through one forward pass
+    /// each (eight samples per register); without: [`Policy::act`] on each.
+    /// Either way the commands are bit for bit those of [`Policy::act`], and
+    /// nothing is allocated.
+    fn act_batch(&mut self, n: usize, obs: &[f64], u: &mut [f64]) {
+        let (od, ad) = (self.obs_dim(), self.act_dim());
+        if !self.avx2 {
+            assert_eq!(obs.len(), n * od, "policy: observation batch shape");
+            assert_eq!(u.len(), n * ad, "policy: command batch shape");
+            for (o, ui) in obs.chunks_exact(od).zip(u.chunks_exact_mut(ad)) {
+                self.act(o, ui);
+            }
+            return;
+        }
+        assert!(od <= 16, "policy: observation width");
+        assert_eq!(obs.len(), n * od, "policy: observation batch shape");
+        assert_eq!(u.len(), n * ad, "policy: command batch shape");
+        let form = self.zero_form();
+        let activation = self.file.actor_zero.as_ref().map(|z| z.activation);
+        let base = self.file.base;
+        for (obs_b, u_b) in obs.chunks(BLOCK * od).zip(u.chunks_mut(BLOCK * ad)) {
+            let m = obs_b.len() / od;
+            if m < MIN_BLOCK_FILL {
+                // A block costs about as much as two or three single passes.
+                for (o, ui) in obs_b.chunks_exact(od).zip(u_b.chunks_exact_mut(ad)) {
+                    self.act(o, ui);
+                }
+                continue;
+            }
+            for (s, o) in obs_b.chunks_exact(od).enumerate() {
+                self.load_lane(s, o, false);
+            }
+            let mut out = self.block_forward();
+            if form == ZeroForm::Odd {
+                self.block_g.copy_from_slice(&self.block[out][..ad]);
+                for (s, o) in obs_b.chunks_exact(od).enumerate() {
+                    self.load_lane(s, o, true);
+                }
+                out = self.block_forward();
+            }
+            for s in 0..m {
+                let y: &[f32] = match (form, activation) {
+                    (ZeroForm::Subtract, Some(act)) => {
+                        for (g, lanes) in self.g_one.iter_mut().zip(&self.block[out]) {
+                            *g = lanes[s];
+                        }
+                        ZeroForm::Subtract.finish(act, &self.g_one, &self.offset, &mut self.y);
+                        &self.y
+                    }
+                    (ZeroForm::Odd, Some(act)) => {
+                        for (g, lanes) in self.g.iter_mut().zip(&self.block_g) {
+                            *g = lanes[s];
+                        }
+                        for (gm, lanes) in self.g_one.iter_mut().zip(&self.block[out]) {
+                            *gm = lanes[s];
+                        }
+                        ZeroForm::Odd.finish(act, &self.g, &self.g_one, &mut self.y);
+                        &self.y
+                    }
+                    _ => {
+                        for (g, lanes) in self.g_one.iter_mut().zip(&self.block[out]) {
+                            *g = lanes[s];
+                        }
+                        &self.g_one
+                    }
+                };
+                command(
+                    base,
+                    &obs_b[s * od..(s + 1) * od],
+                    y,
+                    &mut u_b[s * ad..(s + 1) * ad],
+                );
+            }
+        }
     }
     fn act(&mut self, obs: &[f64], u: &mut [f64]) {
         let mut x = [0.0f32; 16];
@@ -562,6 +804,115 @@ mod tests {
             activation: Activation::Tanh,
         });
         f
+    }
+
+    /// A 6 → 37 → 20 → 3 network with pseudo-random weights (widths that
+    /// are not multiples of the 8 summation lanes).
+    fn random_file(seed: u64, form: ZeroForm, base: Option<BaseLaw>) -> PolicyFile {
+        let mut state = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 0.8
+        };
+        let dims = [6, 37, 20, 3];
+        let layers = dims
+            .windows(2)
+            .enumerate()
+            .map(|(i, d)| Layer {
+                inputs: d[0],
+                outputs: d[1],
+                activation: if i == 2 {
+                    Activation::Linear
+                } else {
+                    Activation::Relu
+                },
+                weights: (0..d[0] * d[1]).map(|_| next()).collect(),
+                bias: (0..d[1]).map(|_| next()).collect(),
+            })
+            .collect();
+        PolicyFile {
+            format: FORMAT.into(),
+            obs_scale: vec![0.52, 0.52, 0.79, 1.0, 1.0, 1.0],
+            layers,
+            actor_zero: form.is_corrected().then(|| ActorZero {
+                form,
+                x_ref: vec![0.0; 6],
+                activation: Activation::Tanh,
+            }),
+            base,
+            meta: serde_json::json!({}),
+        }
+    }
+
+    #[test]
+    fn a_batch_acts_bit_for_bit_as_one_observation_at_a_time() {
+        for (k, (form, base)) in [
+            (ZeroForm::None, None),
+            (ZeroForm::Subtract, None),
+            (ZeroForm::Odd, None),
+            (ZeroForm::Subtract, Some(BaseLaw::Cascade)),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let single_file = random_file(k as u64, form, base);
+            let mut single = Policy::new(single_file.clone()).unwrap();
+            // The AVX2 path where the CPU has it, and the portable one.
+            let fast = Policy::new(single_file).unwrap();
+            let mut portable = fast.clone();
+            portable.avx2 = false;
+            let runs: Vec<(Policy, usize)> = [1usize, 3, 7, 8, 9, 16, 21, 2]
+                .into_iter()
+                .flat_map(|n| [(fast.clone(), n), (portable.clone(), n)])
+                .collect();
+            for (mut p, n) in runs {
+                let obs: Vec<f64> = (0..n * 6)
+                    .map(|i| ((i * 7 + n) as f64 * 0.37).sin() * (1 + i % 3) as f64)
+                    .collect();
+                let mut u = vec![f64::NAN; n * 3];
+                p.act_batch(n, &obs, &mut u);
+                for i in 0..n {
+                    let mut one = [0.0; 3];
+                    single.act(&obs[i * 6..(i + 1) * 6], &mut one);
+                    for a in 0..3 {
+                        assert_eq!(
+                            u[i * 3 + a].to_bits(),
+                            one[a].to_bits(),
+                            "{form:?} {base:?}: batch {n}, sample {i}, axis {a}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn a_block_layer_equals_the_single_sample_layer_bit_for_bit() {
+        if !has_avx2() {
+            eprintln!("no AVX2 on this CPU: the block layer is never used");
+            return;
+        }
+        let f = random_file(9, ZeroForm::None, None);
+        let l = &f.layers[1];
+        let x: Vec<Lanes> = (0..l.inputs)
+            .map(|i| std::array::from_fn(|s| ((i * BLOCK + s) as f32 * 0.13).cos()))
+            .collect();
+        let mut y = vec![[0.0; BLOCK]; l.outputs];
+        // SAFETY: AVX2 was detected above.
+        unsafe { dense_block_avx2(&l.weights, &l.bias, l.inputs, l.activation, &x, &mut y) };
+        for s in 0..BLOCK {
+            let xs: Vec<f32> = x.iter().map(|lanes| lanes[s]).collect();
+            let mut one = vec![0.0; l.outputs];
+            dense(l, &xs, &mut one);
+            for (o, (a, b)) in y.iter().zip(&one).enumerate() {
+                assert_eq!(a[s].to_bits(), b.to_bits(), "sample {s}, output {o}");
+            }
+        }
     }
 
     #[test]

@@ -50,7 +50,8 @@ pub mod testenv;
 pub use fmu::FmuPlant;
 pub use metrics::RunMetrics;
 pub use runner::{
-    run_all, run_episode, ControllerSource, EpisodeOptions, Plant, RunResult, RunSpec, Trace,
+    run_all, run_all_lanes, run_episode, run_lockstep, ControllerSource, EpisodeOptions, Plant,
+    RunResult, RunSpec, Trace, LANES,
 };
 pub use scenario::{Scenario, ScenarioOptions, ScenarioPlan};
 pub use summary::Summary;

@@ -168,74 +168,147 @@ pub fn run_episode<E: Plant>(
     opts: &EpisodeOptions,
     record: bool,
 ) -> Result<(RunMetrics, Option<Trace>), EvalError> {
-    if env.obs_dim() != OBS_DIM || env.act_dim() != ACT_DIM {
+    let mut out = run_lockstep(std::slice::from_mut(env), ctrl, &[spec], opts, &[record])?;
+    Ok(out.pop().expect("one lane, one result"))
+}
+
+/// Plants a worker of [`run_all`] steps in lockstep: one batched
+/// controller call per step for all of them.
+pub const LANES: usize = 32;
+
+/// Runs `specs.len()` episodes side by side, episode i on `envs[i]`: at
+/// every step one [`Controller::act_batch`] call commands all of them, so a
+/// learned policy runs one batched forward pass per step instead of one per
+/// plant. Each episode's record is exactly the one [`run_episode`] gives
+/// for it alone (the batched commands equal the single ones bit for bit).
+pub fn run_lockstep<E: Plant>(
+    envs: &mut [E],
+    ctrl: &mut dyn Controller,
+    specs: &[&RunSpec],
+    opts: &EpisodeOptions,
+    record: &[bool],
+) -> Result<Vec<(RunMetrics, Option<Trace>)>, EvalError> {
+    let n = specs.len();
+    assert!(
+        envs.len() >= n && record.len() == n,
+        "run_lockstep: a plant and a record flag per run"
+    );
+    let envs = &mut envs[..n];
+    let Some(first) = envs.first() else {
+        return Ok(Vec::new());
+    };
+    if first.obs_dim() != OBS_DIM || first.act_dim() != ACT_DIM {
         return Err(EvalError::Invalid(format!(
             "the plant has {} observations and {} actions; the quadrotor evaluation needs {OBS_DIM} and {ACT_DIM}",
-            env.obs_dim(),
-            env.act_dim()
+            first.obs_dim(),
+            first.act_dim()
         )));
     }
-    let dt = env.dt();
+    let dt = first.dt();
     let steps = (opts.duration / dt).round() as usize;
-    let params: Vec<(&str, f64)> = spec.params.iter().map(|(n, v)| (n.as_str(), *v)).collect();
-    let mut obs = [0.0; OBS_DIM];
+    let mut obs = vec![0.0; n * OBS_DIM];
+    let mut u = vec![0.0; n * ACT_DIM];
     ctrl.reset();
-    env.reset(&spec.x0, &params, &mut obs)
-        .map_err(EvalError::env)?;
+    for ((env, spec), o) in envs
+        .iter_mut()
+        .zip(specs)
+        .zip(obs.chunks_exact_mut(OBS_DIM))
+    {
+        let params: Vec<(&str, f64)> = spec.params.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+        env.reset(&spec.x0, &params, o).map_err(EvalError::env)?;
+    }
 
-    let mut t = Vec::with_capacity(steps + 1);
-    let mut eta = Vec::with_capacity(steps + 1);
-    let mut u_all = Vec::with_capacity(steps);
-    let mut trace = record.then(|| Trace {
-        t: Vec::with_capacity(steps + 1),
-        obs: Vec::with_capacity(steps + 1),
-        u: Vec::with_capacity(steps),
-        tau: Vec::with_capacity(steps),
-    });
-    let mut u = [0.0; ACT_DIM];
+    let t: Vec<f64> = (0..=steps).map(|k| k as f64 * dt).collect();
+    let mut eta: Vec<Vec<[f64; 3]>> = (0..n).map(|_| Vec::with_capacity(steps + 1)).collect();
+    let mut u_all: Vec<Vec<[f64; ACT_DIM]>> = (0..n).map(|_| Vec::with_capacity(steps)).collect();
+    let mut traces: Vec<Option<Trace>> = record
+        .iter()
+        .map(|&r| {
+            r.then(|| Trace {
+                t: t.clone(),
+                obs: Vec::with_capacity(steps + 1),
+                u: Vec::with_capacity(steps),
+                tau: Vec::with_capacity(steps),
+            })
+        })
+        .collect();
     let mut tau = [0.0; ACT_DIM];
     for k in 0..=steps {
-        let tk = k as f64 * dt;
-        t.push(tk);
-        eta.push([obs[0], obs[1], obs[2]]);
-        if let Some(tr) = trace.as_mut() {
-            tr.t.push(tk);
-            tr.obs.push(obs);
+        for (i, o) in obs.chunks_exact(OBS_DIM).enumerate() {
+            eta[i].push([o[0], o[1], o[2]]);
+            if let Some(tr) = traces[i].as_mut() {
+                tr.obs.push(o.try_into().expect("OBS_DIM values"));
+            }
         }
         if k == steps {
             break;
         }
-        ctrl.act(&obs, &mut u);
-        env.step(&u, &mut obs).map_err(EvalError::env)?;
-        u_all.push(u);
-        if let Some(tr) = trace.as_mut() {
-            env.torque(&mut tau).map_err(EvalError::env)?;
-            tr.u.push(u);
-            tr.tau.push(tau);
+        ctrl.act_batch(n, &obs, &mut u);
+        for (i, ((env, o), ui)) in envs
+            .iter_mut()
+            .zip(obs.chunks_exact_mut(OBS_DIM))
+            .zip(u.chunks_exact(ACT_DIM))
+            .enumerate()
+        {
+            env.step(ui, o).map_err(EvalError::env)?;
+            let ui: [f64; ACT_DIM] = ui.try_into().expect("ACT_DIM values");
+            u_all[i].push(ui);
+            if let Some(tr) = traces[i].as_mut() {
+                env.torque(&mut tau).map_err(EvalError::env)?;
+                tr.u.push(ui);
+                tr.tau.push(tau);
+            }
         }
     }
-    let metrics = RunMetrics::compute(
-        &t,
-        &eta,
-        &u_all,
-        opts.settle_until,
-        opts.window_from,
-        opts.axis_floor,
-    );
-    Ok((metrics, trace))
+    Ok(eta
+        .iter()
+        .zip(&u_all)
+        .zip(traces)
+        .map(|((eta, u), trace)| {
+            let metrics = RunMetrics::compute(
+                &t,
+                eta,
+                u,
+                opts.settle_until,
+                opts.window_from,
+                opts.axis_floor,
+            );
+            (metrics, trace)
+        })
+        .collect())
 }
 
 /// Runs every spec in parallel on up to `workers` threads of the current
 /// rayon pool (0: as many as the pool has), recording the trace of the runs
-/// for which `record(index)` is true. Each worker builds its own plant with
-/// `make_env` and its own controller with `make_ctrl`.
+/// for which `record(index)` is true. Each worker builds up to [`LANES`]
+/// plants with `make_env` and one controller with `make_ctrl`, takes the
+/// next block of runs from a shared counter and runs it in lockstep
+/// ([`run_lockstep`]) until none is left.
 ///
-/// Stops at the first error (other workers finish their current run) and
+/// Stops at the first error (other workers finish their current block) and
 /// returns it.
 pub fn run_all<E, FE, FC>(
     specs: &[RunSpec],
     opts: &EpisodeOptions,
     workers: usize,
+    record: &(dyn Fn(usize) -> bool + Sync),
+    make_env: FE,
+    make_ctrl: FC,
+) -> Result<Vec<RunResult>, EvalError>
+where
+    E: Plant,
+    FE: Fn() -> Result<E, EvalError> + Sync,
+    FC: Fn() -> Result<Box<dyn Controller + Send>, EvalError> + Sync,
+{
+    run_all_lanes(specs, opts, workers, LANES, record, make_env, make_ctrl)
+}
+
+/// [`run_all`] with at most `lanes` plants per worker.
+pub fn run_all_lanes<E, FE, FC>(
+    specs: &[RunSpec],
+    opts: &EpisodeOptions,
+    workers: usize,
+    lanes: usize,
     record: &(dyn Fn(usize) -> bool + Sync),
     make_env: FE,
     make_ctrl: FC,
@@ -252,6 +325,8 @@ where
     let workers = if workers == 0 { pool } else { workers }
         .min(specs.len())
         .max(1);
+    // Blocks small enough that every worker gets work, at most `lanes`.
+    let block = specs.len().div_ceil(workers).clamp(1, lanes.max(1));
     let next = AtomicUsize::new(0);
     let failed = AtomicBool::new(false);
     let per_worker: Vec<Result<Vec<RunResult>, EvalError>> = (0..workers)
@@ -262,23 +337,32 @@ where
                 return Ok(Vec::new());
             }
             let work = || -> Result<Vec<RunResult>, EvalError> {
-                let mut env = make_env()?;
+                let mut envs: Vec<E> = Vec::with_capacity(block);
                 let mut ctrl = make_ctrl()?;
                 let mut out = Vec::new();
                 loop {
                     if failed.load(Ordering::Relaxed) {
                         break;
                     }
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(spec) = specs.get(i) else { break };
-                    let (metrics, trace) =
-                        run_episode(&mut env, ctrl.as_mut(), spec, opts, record(i))?;
-                    out.push(RunResult {
-                        index: i,
-                        spec: spec.clone(),
-                        metrics,
-                        trace,
-                    });
+                    let from = next.fetch_add(block, Ordering::Relaxed);
+                    if from >= specs.len() {
+                        break;
+                    }
+                    let to = (from + block).min(specs.len());
+                    while envs.len() < to - from {
+                        envs.push(make_env()?);
+                    }
+                    let these: Vec<&RunSpec> = specs[from..to].iter().collect();
+                    let flags: Vec<bool> = (from..to).map(record).collect();
+                    let results = run_lockstep(&mut envs, ctrl.as_mut(), &these, opts, &flags)?;
+                    for (i, (metrics, trace)) in (from..to).zip(results) {
+                        out.push(RunResult {
+                            index: i,
+                            spec: specs[i].clone(),
+                            metrics,
+                            trace,
+                        });
+                    }
                 }
                 Ok(out)
             };
@@ -362,6 +446,34 @@ mod tests {
             assert_eq!(a.metrics, b.metrics);
         }
         assert!(two[4].trace.is_some() && two[3].trace.is_none());
+    }
+
+    #[test]
+    fn lockstep_runs_equal_runs_one_at_a_time() {
+        let specs: Vec<RunSpec> = (0..11).map(spec).collect();
+        let opts = EpisodeOptions::default();
+        let go = |lanes| {
+            run_all_lanes(
+                &specs,
+                &opts,
+                1,
+                lanes,
+                &|i| i % 4 == 1,
+                || Ok(ToyPlant::default()),
+                || Ok(Box::new(Pd::default()) as Box<dyn Controller + Send>),
+            )
+            .unwrap()
+        };
+        let one = go(1);
+        for lanes in [3, 32] {
+            let many = go(lanes);
+            for (a, b) in one.iter().zip(&many) {
+                assert_eq!(a.index, b.index);
+                assert_eq!(a.metrics, b.metrics, "lanes {lanes}, run {}", a.index);
+                assert_eq!(a.trace, b.trace, "lanes {lanes}, run {}", a.index);
+            }
+        }
+        assert!(one[5].trace.is_some() && one[6].trace.is_none());
     }
 
     #[test]

@@ -43,6 +43,70 @@ fn tiny_policy_file() -> PolicyFile {
     }
 }
 
+/// A 6 → 24 → 3 policy with fixed pseudo-random weights and the subtract
+/// correction: enough width for the batched forward's blocks.
+fn hidden_policy_file() -> PolicyFile {
+    let w = |n: usize, k: f32| -> Vec<f32> { (0..n).map(|i| (i as f32 * k).sin() * 0.6).collect() };
+    PolicyFile {
+        format: rsddpg_controller::policy::FORMAT.into(),
+        obs_scale: STATE_SCALE.to_vec(),
+        layers: vec![
+            Layer {
+                inputs: 6,
+                outputs: 24,
+                activation: Activation::Relu,
+                weights: w(6 * 24, 0.71),
+                bias: w(24, 1.3),
+            },
+            Layer {
+                inputs: 24,
+                outputs: 3,
+                activation: Activation::Linear,
+                weights: w(24 * 3, 0.37),
+                bias: w(3, 2.1),
+            },
+        ],
+        actor_zero: Some(rsddpg_controller::ActorZero {
+            form: rsddpg_controller::ZeroForm::Subtract,
+            x_ref: vec![0.0; 6],
+            activation: Activation::Tanh,
+        }),
+        base: None,
+        meta: serde_json::json!({"preset": "hidden-test"}),
+    }
+}
+
+#[test]
+fn lockstep_evaluation_equals_one_plant_at_a_time_through_the_fmu() {
+    let fmu = fmu();
+    let ctrl = ControllerSource::from_policy_file(hidden_policy_file(), "hidden").unwrap();
+    let plan = Scenario::MonteCarlo.plan(&ScenarioOptions {
+        runs: Some(37),
+        seed: 5,
+        ..ScenarioOptions::default()
+    });
+    let go = |lanes| {
+        rsddpg_eval::run_all_lanes(
+            &plan.specs,
+            &plan.episode,
+            1,
+            lanes,
+            &|i| i == 3,
+            || FmuPlant::new(&fmu),
+            || Ok(ctrl.build()),
+        )
+        .unwrap()
+    };
+    let one = go(1);
+    let batched = go(rsddpg_eval::LANES);
+    assert_eq!(one.len(), 37);
+    for (a, b) in one.iter().zip(&batched) {
+        assert_eq!(a.metrics, b.metrics, "run {}", a.index);
+        assert_eq!(a.trace, b.trace, "run {}", a.index);
+    }
+    assert!(batched[3].trace.is_some());
+}
+
 fn small(sc: Scenario) -> ScenarioOptions {
     ScenarioOptions {
         runs: Some(match sc {
