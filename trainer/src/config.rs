@@ -193,7 +193,8 @@ pub struct Config {
     /// Exponential reward: rate decay, s/rad.
     pub k_omega: f64,
     /// Exponential reward: weight of the narrow precision term
-    /// w_p·exp(−k_p‖η‖) added to it (0 = off, the SPEC reward).
+    /// w_p·exp(−k_p‖η‖) added to it (0 = off, the SPEC reward; default 1).
+    /// A config.json written before the key existed reads as 0.
     #[serde(default)]
     pub w_prec: f64,
     /// Exponential reward: decay of the precision term, 1/rad (57.3 = a
@@ -218,7 +219,9 @@ pub struct Config {
     pub actor_hidden: Vec<usize>,
     /// Critic hidden widths (ReLU); output linear.
     pub critic_hidden: Vec<usize>,
-    /// Layer normalisation in the critics' hidden layers (before the ReLU).
+    /// Layer normalisation in the critics' hidden layers (before the ReLU;
+    /// default on). A config.json written before the key existed reads as
+    /// off.
     #[serde(default)]
     pub critic_layernorm: bool,
     /// Actor Adam learning rate.
@@ -247,8 +250,9 @@ pub struct Config {
     pub noise_decay_episodes: usize,
     /// n of the n-step TD target Σ_{i<n} γ^i r_{t+i} + γ^n Q′(s_{t+n}, ·)
     /// (1 = the one-step target; at an episode's time limit the tail
-    /// transitions bootstrap from its last state).
-    #[serde(default = "default_n_step")]
+    /// transitions bootstrap from its last state; default 3). A config.json
+    /// written before the key existed reads as 1.
+    #[serde(default = "legacy_n_step")]
     pub n_step: usize,
     /// The actor's output layer is initialised U(±actor_out_init).
     pub actor_out_init: f64,
@@ -318,7 +322,13 @@ impl Default for Config {
             w_omega: 1.0,
             k_eta: 5.0,
             k_omega: 1.0,
-            w_prec: 0.0,
+            // Off in the SPEC; on since results/studies/confirm-prec (8
+            // seeds: 95.2 ± 13.5 % vs 74.4 ± 31.0 %, median t_s 1.50 vs
+            // 2.49 s) and, with the two below, results/studies/confirm-n3-ln
+            // (10 seeds: every seed 100 %, median t_s 0.60 ± 0.08 s). Only
+            // the exponential reward has the term. README: "Deviations from
+            // SPEC".
+            w_prec: 1.0,
             k_prec: default_k_prec(),
             q_eta: 10.0,
             q_omega: 1.0,
@@ -332,7 +342,10 @@ impl Default for Config {
             // updates. README: "Deviations from SPEC".
             actor_hidden: vec![64, 64],
             critic_hidden: vec![64, 64],
-            critic_layernorm: false,
+            // With n_step = 3 and w_prec = 1: results/studies/screen-prec
+            // and confirm-n3-ln (no late collapse: the selected evaluations
+            // are at episodes 230–300).
+            critic_layernorm: true,
             actor_lr: 1e-4,
             critic_lr: 1e-3,
             gamma: 0.99,
@@ -343,7 +356,7 @@ impl Default for Config {
             exploration_noise: 0.1,
             exploration_noise_final: None,
             noise_decay_episodes: default_noise_decay_episodes(),
-            n_step: 1,
+            n_step: 3,
             actor_out_init: 3e-3,
             base_law: None,
             actor_zero: ZeroForm::Subtract,
@@ -371,7 +384,8 @@ fn default_noise_decay_episodes() -> usize {
     300
 }
 
-fn default_n_step() -> usize {
+/// What a config.json without `n_step` meant: the one-step target.
+fn legacy_n_step() -> usize {
     1
 }
 
@@ -730,6 +744,7 @@ mod tests {
             "exploration_noise_final",
             "noise_decay_episodes",
             "n_step",
+            "critic_layernorm",
         ] {
             m.remove(k);
         }
@@ -739,9 +754,17 @@ mod tests {
             (ZeroForm::None, SelectOn::Return)
         );
         assert_eq!(
-            (c.w_prec, c.n_step, c.exploration_noise_final),
-            (0.0, 1, None)
+            (
+                c.w_prec,
+                c.n_step,
+                c.exploration_noise_final,
+                c.critic_layernorm
+            ),
+            (0.0, 1, None, false)
         );
+        // What the keys' defaults are today (the studies' winners).
+        let d = Config::default();
+        assert_eq!((d.w_prec, d.n_step, d.critic_layernorm), (1.0, 3, true));
     }
 
     #[test]

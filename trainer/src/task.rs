@@ -99,8 +99,14 @@ mod tests {
 
     #[test]
     fn rewards_at_hover_and_away() {
-        let c = Preset::RsDdpg.config();
+        // The SPEC reward (without the default precision term).
+        let c = Config {
+            w_prec: 0.0,
+            ..Preset::RsDdpg.config()
+        };
         assert_eq!(reward(&c, &[0.0; 6]), 2.0);
+        // With it (the default w_prec = 1): one more at hover.
+        assert_eq!(reward(&Preset::RsDdpg.config(), &[0.0; 6]), 3.0);
         let r = reward(&c, &[0.1, 0.0, 0.0, 0.0, 0.5, 0.0]);
         assert!((r - ((-0.5f64).exp() + (-0.5f64).exp())).abs() < 1e-12);
         let q = Preset::Td3.config();
