@@ -17,7 +17,7 @@ use std::time::Instant;
 
 use quadrotor_attitude::variables::VarId;
 use quadrotor_attitude::{Model, Params};
-use rsddpg_harness::{simulate, Env, EnvSpec, Fmu, FmuEnv, SimOptions};
+use rsddpg_harness::{simulate, Env, Fmu, FmuEnv, SimOptions};
 
 const KP: [f64; 3] = [2.4, 2.4, 8.32];
 const KD: [f64; 3] = [0.6, 0.6, 2.08];
@@ -58,7 +58,7 @@ fn main() {
     // Default: the workspace's packaged FMU, built when missing.
     let fmu_path = fmu_path.unwrap_or_else(rsddpg_fixtures::plant_fmu);
     let fmu = Fmu::open(&fmu_path).unwrap_or_else(|e| panic!("{e}"));
-    let mut env = FmuEnv::new(&fmu, EnvSpec::quadrotor()).unwrap();
+    let mut env = FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).unwrap();
     let (mut obs, mut u) = ([0.0; 6], [0.0; 3]);
 
     // 1. Closed-loop episode through the harness (reset excluded).

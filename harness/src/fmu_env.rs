@@ -3,7 +3,8 @@
 //!
 //! What the environment observes, actuates and initialises is data
 //! ([`EnvSpec`]), so any Co-Simulation FMU with Real variables can serve;
-//! [`EnvSpec::quadrotor`] is SPEC §2's MDP on the QuadrotorAttitude plant.
+//! SPEC §2's MDP on the QuadrotorAttitude plant is
+//! `rsddpg_task::quadrotor::env_spec()` (the task crate, not the importer).
 //!
 //! An episode reset is fmi2Reset → fmi2SetupExperiment → the initial-state
 //! parameters and the overrides → fmi2EnterInitializationMode →
@@ -35,21 +36,6 @@ pub struct EnvSpec {
     pub x0_params: Vec<String>,
     /// Control (communication) step, s.
     pub dt: f64,
-}
-
-impl EnvSpec {
-    /// SPEC §2 on QuadrotorAttitude: observe (φ, θ, ψ, p, q, r), actuate
-    /// (u_x, u_y, u_z), start from (phi0, theta0, psi0, p0, q0, r0), dt =
-    /// 0.01 s (the control step of the paper's MDP).
-    pub fn quadrotor() -> Self {
-        let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
-        Self {
-            obs: s(&["phi", "theta", "psi", "p", "q", "r"]),
-            act: s(&["u_x", "u_y", "u_z"]),
-            x0_params: s(&["phi0", "theta0", "psi0", "p0", "q0", "r0"]),
-            dt: 0.01,
-        }
-    }
 }
 
 /// A saved point of an episode (FMU state plus the step counter).

@@ -4,7 +4,7 @@
 //! allocator; the plant's side is proven in fmu/tests/no_alloc.rs.)
 
 use rsddpg_fixtures::{allocations, plant_fmu, CountingAlloc};
-use rsddpg_harness::{Env, EnvSpec, Fmu, FmuEnv};
+use rsddpg_harness::{Env, Fmu, FmuEnv};
 
 #[global_allocator]
 static ALLOC: CountingAlloc = CountingAlloc;
@@ -12,7 +12,7 @@ static ALLOC: CountingAlloc = CountingAlloc;
 #[test]
 fn fmu_env_step_does_not_allocate() {
     let fmu = Fmu::open(plant_fmu()).unwrap();
-    let mut env = FmuEnv::new(&fmu, EnvSpec::quadrotor()).unwrap();
+    let mut env = FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).unwrap();
     let mut obs = [0.0; 6];
     env.reset(&[0.3, -0.2, 0.1, 0.0, 0.0, 0.0], &[], &mut obs)
         .unwrap();

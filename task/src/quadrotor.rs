@@ -56,12 +56,4 @@ mod tests {
         assert_eq!(s.dt, 0.01);
         assert!((EPISODE_TIME / DT - 1000.0).abs() < 1e-9);
     }
-
-    /// A guard while `rsddpg_harness::EnvSpec::quadrotor` still exists (the
-    /// importer cannot delegate to this crate, which depends on it): delete
-    /// it with that function once its callers use [`env_spec`].
-    #[test]
-    fn the_importers_old_quadrotor_spec_is_this_one() {
-        assert_eq!(EnvSpec::quadrotor(), env_spec());
-    }
 }

@@ -20,80 +20,37 @@
 
 use crate::actor::{ActBuffers, ActorHead};
 use crate::config::Config;
-use crate::kernel::{Backend, Scalar};
+use crate::kernel::Scalar;
 use crate::nn::{mlp_shapes, with_hidden_norm, Mlp, Scratch, Tape};
 use crate::optim::{clip_grad_norm, polyak, Adam, AdamConfig};
 use crate::replay::{Batch, ReplayBuffer};
 use rand::Rng;
 use rand_distr::StandardNormal;
-use rsddpg_controller::policy::ZeroForm;
 use rsddpg_controller::Activation;
 
-/// Hyperparameters of the update (the agent's part of [`Config`]).
+/// What the agent is built from: the run's [`Config`] (the update reads
+/// its agent keys, e.g. `critics`, `policy_delay`, `gamma`, `batch_size`,
+/// `backend`, documented there) and what the config does not hold.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AgentParams {
+    /// The run's config.
+    pub cfg: Config,
     /// Observation width.
     pub obs_dim: usize,
     /// Action width.
     pub act_dim: usize,
-    /// Actor hidden widths.
-    pub actor_hidden: Vec<usize>,
-    /// Critic hidden widths.
-    pub critic_hidden: Vec<usize>,
-    /// Layer normalisation in the critics' hidden layers.
-    pub critic_layernorm: bool,
-    /// 1 or 2.
-    pub critics: usize,
-    /// Actor/target steps once per this many critic steps.
-    pub policy_delay: usize,
-    /// Target smoothing σ (0 = off).
-    pub target_policy_noise: f64,
-    /// Target smoothing clip.
-    pub target_noise_clip: f64,
-    /// Discount.
-    pub gamma: f64,
-    /// Polyak rate.
-    pub tau: f64,
-    /// Actor learning rate.
-    pub actor_lr: f64,
-    /// Critic learning rate.
-    pub critic_lr: f64,
-    /// Global-norm clip.
-    pub grad_clip: Option<f64>,
-    /// Minibatch size.
-    pub batch_size: usize,
-    /// Actor output-layer init bound.
-    pub actor_out_init: f64,
-    /// Kernel backend.
-    pub backend: Backend,
-    /// How the actor is made exact at the setpoint.
-    pub actor_zero: ZeroForm,
     /// The actor's input at the setpoint (the scaled setpoint observation).
     pub x_ref: Vec<f32>,
 }
 
 impl AgentParams {
-    /// The agent's part of a run config.
+    /// The agent of a run config (cloned once, here) for an environment of
+    /// these widths.
     pub fn from_config(cfg: &Config, obs_dim: usize, act_dim: usize) -> Self {
         AgentParams {
+            cfg: cfg.clone(),
             obs_dim,
             act_dim,
-            actor_hidden: cfg.actor_hidden.clone(),
-            critic_hidden: cfg.critic_hidden.clone(),
-            critic_layernorm: cfg.critic_layernorm,
-            critics: cfg.critics,
-            policy_delay: cfg.policy_delay,
-            target_policy_noise: cfg.target_policy_noise,
-            target_noise_clip: cfg.target_noise_clip,
-            gamma: cfg.gamma,
-            tau: cfg.tau,
-            actor_lr: cfg.actor_lr,
-            critic_lr: cfg.critic_lr,
-            grad_clip: cfg.grad_clip,
-            batch_size: cfg.batch_size,
-            actor_out_init: cfg.actor_out_init,
-            backend: cfg.backend,
-            actor_zero: cfg.actor_zero,
             x_ref: crate::task::setpoint_input(cfg, obs_dim),
         }
     }
@@ -111,7 +68,7 @@ pub struct UpdateStats {
 /// Networks, targets, optimisers, counters and the update's workspace.
 #[derive(Debug, Clone)]
 pub struct Agent<T> {
-    /// Hyperparameters.
+    /// The config and widths it was built from.
     pub p: AgentParams,
     /// π
     pub actor: Mlp<T>,
@@ -175,28 +132,28 @@ impl<T: Scalar> Agent<T> {
     /// Fresh networks drawn from `rng` (actor, then each critic; targets are
     /// copies) and zero optimiser state.
     ///
-    /// Panics unless `p.critics` is 1 or 2 and `p.policy_delay` ≥ 1
+    /// Panics unless `p.cfg.critics` is 1 or 2 and `p.cfg.policy_delay` ≥ 1
     /// ([`Config::validate`] checks both for user input).
     pub fn new(p: AgentParams, rng: &mut impl Rng) -> Self {
         assert!(
-            (1..=2).contains(&p.critics) && p.policy_delay >= 1,
+            (1..=2).contains(&p.cfg.critics) && p.cfg.policy_delay >= 1,
             "agent: 1 or 2 critics, delay ≥ 1"
         );
         let (od, ad) = (p.obs_dim, p.act_dim);
         assert_eq!(p.x_ref.len(), od, "agent: x_ref width");
         let head = ActorHead {
-            form: p.actor_zero,
+            form: p.cfg.actor_zero,
             x_ref: p.x_ref.clone(),
         };
         let actor = Mlp::init(
-            mlp_shapes(od, &p.actor_hidden, ad, head.out_activation()),
-            Some(p.actor_out_init),
+            mlp_shapes(od, &p.cfg.actor_hidden, ad, head.out_activation()),
+            Some(p.cfg.actor_out_init),
             rng,
         );
-        let critics: Vec<Mlp<T>> = (0..p.critics)
+        let critics: Vec<Mlp<T>> = (0..p.cfg.critics)
             .map(|_| {
-                let shapes = mlp_shapes(od + ad, &p.critic_hidden, 1, Activation::Linear);
-                let shapes = if p.critic_layernorm {
+                let shapes = mlp_shapes(od + ad, &p.cfg.critic_hidden, 1, Activation::Linear);
+                let shapes = if p.cfg.critic_layernorm {
                     with_hidden_norm(shapes)
                 } else {
                     shapes
@@ -204,15 +161,18 @@ impl<T: Scalar> Agent<T> {
                 Mlp::init(shapes, None, rng)
             })
             .collect();
-        let b = p.batch_size;
+        let b = p.cfg.batch_size;
         let cols = head.columns(b);
         let ws = Workspace {
             batch: Batch::new(b, od, ad),
-            tape_actor: Tape::new(&actor, cols, p.backend),
+            tape_actor: Tape::new(&actor, cols, p.cfg.backend),
             actor_in: vec![T::ZERO; od * cols],
             pi: vec![T::ZERO; ad * b],
             d_g: vec![T::ZERO; ad * cols],
-            tape_critics: critics.iter().map(|c| Tape::new(c, b, p.backend)).collect(),
+            tape_critics: critics
+                .iter()
+                .map(|c| Tape::new(c, b, p.cfg.backend))
+                .collect(),
             scratch: Scratch::new(actor.max_width().max(critics[0].max_width()), cols),
             noise: vec![T::ZERO; ad * b],
             y: vec![T::ZERO; b],
@@ -238,7 +198,7 @@ impl<T: Scalar> Agent<T> {
         };
         let actor_opt = Adam::new(
             AdamConfig {
-                lr: p.actor_lr,
+                lr: p.cfg.actor_lr,
                 ..AdamConfig::default()
             },
             actor.len(),
@@ -248,7 +208,7 @@ impl<T: Scalar> Agent<T> {
             .map(|c| {
                 Adam::new(
                     AdamConfig {
-                        lr: p.critic_lr,
+                        lr: p.cfg.critic_lr,
                         ..AdamConfig::default()
                     },
                     c.len(),
@@ -284,7 +244,7 @@ impl<T: Scalar> Agent<T> {
     /// Step 1: the TD targets y for the current minibatch (into the
     /// workspace; returned for tests). Draws the smoothing noise from `rng`.
     pub fn td_targets(&mut self, rng: &mut impl Rng) -> &[T] {
-        let (od, ad, b) = (self.p.obs_dim, self.p.act_dim, self.p.batch_size);
+        let (od, ad, b) = (self.p.obs_dim, self.p.act_dim, self.p.cfg.batch_size);
         let ws = &mut self.ws;
         let s2 = &ws.batch.next_obs_act[..od * b];
         self.head.forward_batch(
@@ -297,11 +257,11 @@ impl<T: Scalar> Agent<T> {
         );
         let (_, a2_slot) = ws.batch.next_obs_act.split_at_mut(od * b);
         a2_slot.copy_from_slice(&ws.pi);
-        if self.p.target_policy_noise > 0.0 {
-            let c = self.p.target_noise_clip;
+        if self.p.cfg.target_policy_noise > 0.0 {
+            let c = self.p.cfg.target_noise_clip;
             for (n, a) in ws.noise.iter_mut().zip(a2_slot.iter_mut()) {
                 let e: f64 = rng.sample(StandardNormal);
-                *n = T::from_f64((self.p.target_policy_noise * e).clamp(-c, c));
+                *n = T::from_f64((self.p.cfg.target_policy_noise * e).clamp(-c, c));
                 let v = *a + *n;
                 *a = if v > T::ONE {
                     T::ONE
@@ -325,7 +285,7 @@ impl<T: Scalar> Agent<T> {
                 }
             }
         }
-        let g = T::from_f64(self.p.gamma);
+        let g = T::from_f64(self.p.cfg.gamma);
         for j in 0..b {
             ws.y[j] = ws.batch.reward[j] + g * ws.batch.not_done[j] * ws.qmin[j];
         }
@@ -340,11 +300,11 @@ impl<T: Scalar> Agent<T> {
         let mut actor_loss = None;
         if self
             .critic_updates
-            .is_multiple_of(self.p.policy_delay as u64)
+            .is_multiple_of(self.p.cfg.policy_delay as u64)
         {
             actor_loss = Some(self.actor_step());
             self.actor_updates += 1;
-            let tau = self.p.tau;
+            let tau = self.p.cfg.tau;
             polyak(&mut self.actor_target.params, &self.actor.params, tau);
             for (t, c) in self.critic_targets.iter_mut().zip(&self.critics) {
                 polyak(&mut t.params, &c.params, tau);
@@ -359,7 +319,7 @@ impl<T: Scalar> Agent<T> {
     /// The critic loss and its gradients for the current minibatch and
     /// targets, without stepping (for tests and `critic_step`).
     pub fn critic_loss_grad(&mut self) -> f64 {
-        let b = self.p.batch_size;
+        let b = self.p.cfg.batch_size;
         let ws = &mut self.ws;
         let inv_b = T::from_f64(1.0 / b as f64);
         let two_inv_b = T::from_f64(2.0 / b as f64);
@@ -388,7 +348,7 @@ impl<T: Scalar> Agent<T> {
     fn critic_step(&mut self) -> f64 {
         let loss = self.critic_loss_grad();
         let nc = self.critics[0].len();
-        if let Some(maxn) = self.p.grad_clip {
+        if let Some(maxn) = self.p.cfg.grad_clip {
             // One global norm over every critic's gradient (no allocation:
             // there are one or two).
             match self.ws.grads.as_mut_slice() {
@@ -415,7 +375,7 @@ impl<T: Scalar> Agent<T> {
     /// The actor loss J = −mean Q₁(s, π(s)) and its gradient w.r.t. the
     /// actor (in the workspace), without stepping.
     pub fn actor_loss_grad(&mut self) -> f64 {
-        let (od, ad, b) = (self.p.obs_dim, self.p.act_dim, self.p.batch_size);
+        let (od, ad, b) = (self.p.obs_dim, self.p.act_dim, self.p.cfg.batch_size);
         let ws = &mut self.ws;
         let s = &ws.batch.obs_act[..od * b];
         self.head.forward_batch(
@@ -464,7 +424,7 @@ impl<T: Scalar> Agent<T> {
 
     fn actor_step(&mut self) -> f64 {
         let loss = self.actor_loss_grad();
-        if let Some(maxn) = self.p.grad_clip {
+        if let Some(maxn) = self.p.cfg.grad_clip {
             clip_grad_norm(&mut [&mut self.ws.grads[0][..self.actor.len()]], maxn);
         }
         let na = self.actor.len();
@@ -489,7 +449,7 @@ impl<T: Scalar> Agent<T> {
     /// parameter) and Polyak (3 per parameter), with the actor/target part
     /// divided by the policy delay.
     pub fn flops_per_update(&self) -> f64 {
-        let b = self.p.batch_size as f64;
+        let b = self.p.cfg.batch_size as f64;
         let fwd = |m: &Mlp<T>| {
             m.shapes()
                 .iter()
@@ -518,10 +478,14 @@ impl<T: Scalar> Agent<T> {
         let a = &self.actor;
         let c = &self.critics[0];
         // The actor's passes run over the head's extra columns too.
-        let acols = self.head.columns(self.p.batch_size) as f64 / b;
+        let acols = self.head.columns(self.p.cfg.batch_size) as f64 / b;
         let nc = self.critics.len() as f64;
         let (na, ncp) = (a.len() as f64, c.len() as f64);
-        let clip = if self.p.grad_clip.is_some() { 3.0 } else { 0.0 };
+        let clip = if self.p.cfg.grad_clip.is_some() {
+            3.0
+        } else {
+            0.0
+        };
         let critic = acols * fwd(a) + nc * fwd(c) // targets
             + nc * (fwd(c) + bwd(c, true, false)) // critic loss and gradient
             + nc * ncp * (12.0 + clip);
@@ -531,7 +495,7 @@ impl<T: Scalar> Agent<T> {
             + acols * bwd(a, true, false)
             + na * (12.0 + clip)
             + 3.0 * (na + nc * ncp);
-        critic + actor / self.p.policy_delay as f64
+        critic + actor / self.p.cfg.policy_delay as f64
     }
 }
 
@@ -553,29 +517,34 @@ impl Agent<f32> {
 #[allow(clippy::needless_range_loop)] // finite differences index by parameter
 mod tests {
     use super::*;
+    use crate::kernel::Backend;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+    use rsddpg_controller::policy::ZeroForm;
 
     pub(crate) fn small_params(critics: usize, delay: usize) -> AgentParams {
         AgentParams {
+            cfg: Config {
+                actor_hidden: vec![5, 4],
+                critic_hidden: vec![6, 4],
+                critic_layernorm: false,
+                critics,
+                policy_delay: delay,
+                target_policy_noise: 0.0,
+                target_noise_clip: 0.5,
+                gamma: 0.9,
+                tau: 0.1,
+                actor_lr: 1e-3,
+                critic_lr: 1e-3,
+                grad_clip: None,
+                batch_size: 7,
+                actor_out_init: 0.5,
+                backend: Backend::Portable,
+                actor_zero: ZeroForm::None,
+                ..Config::default()
+            },
             obs_dim: 3,
             act_dim: 2,
-            actor_hidden: vec![5, 4],
-            critic_hidden: vec![6, 4],
-            critic_layernorm: false,
-            critics,
-            policy_delay: delay,
-            target_policy_noise: 0.0,
-            target_noise_clip: 0.5,
-            gamma: 0.9,
-            tau: 0.1,
-            actor_lr: 1e-3,
-            critic_lr: 1e-3,
-            grad_clip: None,
-            batch_size: 7,
-            actor_out_init: 0.5,
-            backend: Backend::Portable,
-            actor_zero: ZeroForm::None,
             x_ref: vec![0.0; 3],
         }
     }
@@ -629,9 +598,13 @@ mod tests {
     #[test]
     fn time_limit_transitions_bootstrap() {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let base = small_params(1, 1);
         let p = AgentParams {
-            critics: 1,
-            ..small_params(1, 1)
+            cfg: Config {
+                critics: 1,
+                ..base.cfg
+            },
+            ..base
         };
         let mut ag = Agent::<f64>::new(p.clone(), &mut rng);
         // A transition stored at the time limit is done = false.
@@ -711,9 +684,13 @@ mod tests {
             (1, false, 0.81),
         ] {
             let mut rng = ChaCha8Rng::seed_from_u64(5);
+            let base = small_params(critics, 1);
             let p = AgentParams {
-                critic_layernorm,
-                ..small_params(critics, 1)
+                cfg: Config {
+                    critic_layernorm,
+                    ..base.cfg
+                },
+                ..base
             };
             let mut ag = Agent::<f64>::new(p, &mut rng);
             fill_batch(&mut ag, &mut rng, boot);
@@ -769,9 +746,13 @@ mod tests {
 
     fn actor_gradient_case(critic_layernorm: bool) {
         let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let base = small_params(1, 1);
         let p = AgentParams {
-            critic_layernorm,
-            ..small_params(1, 1)
+            cfg: Config {
+                critic_layernorm,
+                ..base.cfg
+            },
+            ..base
         };
         let mut ag = Agent::<f64>::new(p, &mut rng);
         fill_batch(&mut ag, &mut rng, 1.0);
@@ -788,11 +769,15 @@ mod tests {
     fn corrected_actor_gradients_match_finite_differences() {
         for form in [ZeroForm::Subtract, ZeroForm::Odd] {
             let mut rng = ChaCha8Rng::seed_from_u64(16);
+            let base = small_params(1, 1);
             let p = AgentParams {
-                actor_zero: form,
+                cfg: Config {
+                    actor_zero: form,
+                    ..base.cfg
+                },
                 // A non-zero setpoint input exercises the reference term.
                 x_ref: vec![0.1, -0.2, 0.3],
-                ..small_params(1, 1)
+                ..base
             };
             let mut ag = Agent::<f64>::new(p, &mut rng);
             fill_batch(&mut ag, &mut rng, 1.0);
@@ -816,10 +801,14 @@ mod tests {
         for form in [ZeroForm::Subtract, ZeroForm::Odd] {
             for seed in 0..20 {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                let base = small_params(1, 1);
                 let p = AgentParams {
-                    actor_zero: form,
-                    actor_out_init: 1.0,
-                    ..small_params(1, 1)
+                    cfg: Config {
+                        actor_zero: form,
+                        actor_out_init: 1.0,
+                        ..base.cfg
+                    },
+                    ..base
                 };
                 let mut ag = Agent::<f32>::new(p, &mut rng);
                 // Weights far from their initialisation, biases included.
@@ -834,7 +823,7 @@ mod tests {
                 // batched pass agrees with the single-sample one.
                 ag.act(&[0.5, -0.3, 0.8], &mut buf, &mut out);
                 assert!(out.iter().any(|v| v.abs() > 1e-4), "{form:?}");
-                let b = ag.p.batch_size;
+                let b = ag.p.cfg.batch_size;
                 let mut s = vec![0.0f32; 3 * b];
                 for j in 0..b {
                     s[j] = 0.5;
@@ -866,10 +855,14 @@ mod tests {
         // The f32 kernel path computes the same gradients as the f64 path.
         let mut r32 = ChaCha8Rng::seed_from_u64(8);
         let mut r64 = ChaCha8Rng::seed_from_u64(8);
+        let base = small_params(1, 1);
         let p = AgentParams {
-            batch_size: 37,
-            backend: Backend::Hand,
-            ..small_params(1, 1)
+            cfg: Config {
+                batch_size: 37,
+                backend: Backend::Hand,
+                ..base.cfg
+            },
+            ..base
         };
         let mut a32 = Agent::<f32>::new(p.clone(), &mut r32);
         let mut a64 = Agent::<f64>::new(p, &mut r64);

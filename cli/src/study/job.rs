@@ -89,13 +89,19 @@ fn check_config(dir: &Path, planned: &Config, what: &str) -> Result<()> {
             dir.display()
         )
     })?;
-    if json_hash(&found)? != json_hash(planned)? {
+    same_config(dir, &found, planned, "run")
+}
+
+/// Refuses a `kind` run in `dir` whose config `found` differs from
+/// `planned`, naming the keys that differ.
+fn same_config(dir: &Path, found: &Config, planned: &Config, kind: &str) -> Result<()> {
+    if json_hash(found)? != json_hash(planned)? {
         let diff = differing_keys(
-            &serde_json::to_value(&found)?,
+            &serde_json::to_value(found)?,
             &serde_json::to_value(planned)?,
         );
         bail!(
-            "{} holds a run whose config differs from the plan ({}); refusing to overwrite it (move it away, or plan a study that matches it)",
+            "{} holds a {kind} whose config differs from the plan ({}); refusing to overwrite it (move it away, or plan a study that matches it)",
             dir.display(),
             diff.join("; ")
         );
@@ -116,17 +122,7 @@ pub fn inspect(dir: &Path, planned: &Config) -> Result<State> {
                 p.display()
             )
         })?;
-        if json_hash(&found)? != json_hash(planned)? {
-            let diff = differing_keys(
-                &serde_json::to_value(&found)?,
-                &serde_json::to_value(planned)?,
-            );
-            bail!(
-                "{} holds a finished run whose config differs from the plan ({}); refusing to overwrite it",
-                dir.display(),
-                diff.join("; ")
-            );
-        }
+        same_config(dir, &found, planned, "finished run")?;
         return Ok(State::Complete(Box::new(s)));
     }
     let ck = dir.join(files::CHECKPOINT);

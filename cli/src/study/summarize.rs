@@ -51,26 +51,75 @@ pub struct Args {
     pub fmu: Option<PathBuf>,
 }
 
-/// A cached evaluation.
+/// A cached result of a policy's evaluation, valid while the policy file's
+/// hash, the scenario, the number of runs and the seed are the same.
 #[derive(Debug, Serialize, Deserialize)]
-struct Cached {
+struct Cached<T> {
     policy_hash: String,
-    scenario: String,
+    /// The scenario (absent for the inertia sweep).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    scenario: Option<String>,
     runs: usize,
     seed: u64,
+    #[serde(flatten)]
+    value: T,
+}
+
+/// A cached scenario evaluation's payload.
+#[derive(Debug, Serialize, Deserialize)]
+struct ScenarioValue {
     summary: Summary,
 }
 
-/// A cached inertia sweep.
+/// A cached inertia sweep's payload.
 #[derive(Debug, Serialize, Deserialize)]
-struct CachedSweep {
-    policy_hash: String,
-    runs: usize,
-    seed: u64,
+struct SweepValue {
     points: Vec<SweepPoint>,
 }
 
-/// The inertia sweep of a policy (cached like [`cached_eval`]).
+/// `compute` for the policy file `policy` (as the controller `name`), or
+/// its result cached in `path` under the same key (policy hash, scenario,
+/// runs, seed); a fresh result is written there atomically.
+fn cached<T: Serialize + serde::de::DeserializeOwned>(
+    policy: &Path,
+    path: &Path,
+    key: (Option<String>, usize, u64),
+    name: &str,
+    compute: impl FnOnce(&ControllerSource) -> Result<T>,
+) -> Result<T> {
+    let (scenario, runs, seed) = key;
+    let bytes = std::fs::read(policy).with_context(|| format!("reading {}", policy.display()))?;
+    let hash = fnv1a64(&bytes);
+    if let Some(c) = std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Cached<T>>(&t).ok())
+    {
+        if c.policy_hash == hash && c.runs == runs && c.seed == seed && c.scenario == scenario {
+            return Ok(c.value);
+        }
+    }
+    let file: PolicyFile =
+        serde_json::from_slice(&bytes).with_context(|| format!("parsing {}", policy.display()))?;
+    let ctrl = ControllerSource::from_policy_file(file, name)?;
+    let value = compute(&ctrl)?;
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let c = Cached {
+        policy_hash: hash,
+        scenario,
+        runs,
+        seed,
+        value,
+    };
+    let mut text = serde_json::to_vec_pretty(&c)?;
+    text.push(b'\n');
+    rsddpg_trainer::checkpoint::atomic_write(path, &text)
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(c.value)
+}
+
+/// The inertia sweep of a policy (cached in `cache`/sweep.json).
 fn cached_sweep(
     fmu: &rsddpg_harness::Fmu,
     policy: &Path,
@@ -80,39 +129,18 @@ fn cached_sweep(
     workers: usize,
     name: &str,
 ) -> Result<Vec<SweepPoint>> {
-    let bytes = std::fs::read(policy).with_context(|| format!("reading {}", policy.display()))?;
-    let hash = fnv1a64(&bytes);
     let path = cache.join("sweep.json");
-    if let Some(c) = std::fs::read_to_string(&path)
-        .ok()
-        .and_then(|t| serde_json::from_str::<CachedSweep>(&t).ok())
-    {
-        if c.policy_hash == hash && c.runs == runs && c.seed == seed {
-            return Ok(c.points);
-        }
-    }
-    let file: PolicyFile =
-        serde_json::from_slice(&bytes).with_context(|| format!("parsing {}", policy.display()))?;
-    let ctrl = ControllerSource::from_policy_file(file, name)?;
-    let opts = SweepOptions {
-        runs,
-        seed,
-        ..SweepOptions::default()
-    };
-    let points = run_sweep(&opts, workers, || FmuPlant::new(fmu), || Ok(ctrl.build()))
-        .with_context(|| format!("the inertia sweep of {}", policy.display()))?;
-    std::fs::create_dir_all(cache).with_context(|| format!("creating {}", cache.display()))?;
-    let c = CachedSweep {
-        policy_hash: hash,
-        runs,
-        seed,
-        points,
-    };
-    let mut text = serde_json::to_vec_pretty(&c)?;
-    text.push(b'\n');
-    rsddpg_trainer::checkpoint::atomic_write(&path, &text)
-        .with_context(|| format!("writing {}", path.display()))?;
-    Ok(c.points)
+    let v = cached(policy, &path, (None, runs, seed), name, |ctrl| {
+        let opts = SweepOptions {
+            runs,
+            seed,
+            ..SweepOptions::default()
+        };
+        let points = run_sweep(&opts, workers, || FmuPlant::new(fmu), || Ok(ctrl.build()))
+            .with_context(|| format!("the inertia sweep of {}", policy.display()))?;
+        Ok(SweepValue { points })
+    })?;
+    Ok(v.points)
 }
 
 /// One run of the study, finished or not.
@@ -182,6 +210,7 @@ fn git(args: &[&str], dir: &Path) -> Option<String> {
         .then(|| String::from_utf8_lossy(&out.stdout).trim().to_owned())
 }
 
+/// A scenario evaluation of a policy (cached in `cache`/<scenario>.json).
 fn cached_eval(
     fmu: &rsddpg_harness::Fmu,
     policy: &Path,
@@ -191,49 +220,24 @@ fn cached_eval(
     workers: usize,
     name: &str,
 ) -> Result<Summary> {
-    let bytes = std::fs::read(policy).with_context(|| format!("reading {}", policy.display()))?;
-    let hash = fnv1a64(&bytes);
     // The Monte Carlo starts, or the inertia scenario's random draws.
     let runs = match scenario {
         Scenario::MonteCarlo | Scenario::Inertia => ev.mc_runs,
         _ => 1,
     };
     let path = cache.join(format!("{scenario}.json"));
-    if let Some(c) = std::fs::read_to_string(&path)
-        .ok()
-        .and_then(|t| serde_json::from_str::<Cached>(&t).ok())
-    {
-        if c.policy_hash == hash
-            && c.runs == runs
-            && c.seed == ev.mc_seed
-            && c.scenario == scenario.to_string()
-        {
-            return Ok(c.summary);
-        }
-    }
-    let file: PolicyFile =
-        serde_json::from_slice(&bytes).with_context(|| format!("parsing {}", policy.display()))?;
-    let ctrl = ControllerSource::from_policy_file(file, name)?;
-    let opts = ScenarioOptions {
-        runs: Some(runs),
-        seed: ev.mc_seed,
-        ..ScenarioOptions::default()
-    };
-    let (summary, _) = evaluate(fmu, &ctrl, scenario, &opts, workers, &|_| false)
-        .with_context(|| format!("evaluating {} on {scenario}", policy.display()))?;
-    std::fs::create_dir_all(cache).with_context(|| format!("creating {}", cache.display()))?;
-    let c = Cached {
-        policy_hash: hash,
-        scenario: scenario.to_string(),
-        runs,
-        seed: ev.mc_seed,
-        summary,
-    };
-    let mut text = serde_json::to_vec_pretty(&c)?;
-    text.push(b'\n');
-    rsddpg_trainer::checkpoint::atomic_write(&path, &text)
-        .with_context(|| format!("writing {}", path.display()))?;
-    Ok(c.summary)
+    let key = (Some(scenario.to_string()), runs, ev.mc_seed);
+    let v = cached(policy, &path, key, name, |ctrl| {
+        let opts = ScenarioOptions {
+            runs: Some(runs),
+            seed: ev.mc_seed,
+            ..ScenarioOptions::default()
+        };
+        let (summary, _) = evaluate(fmu, ctrl, scenario, &opts, workers, &|_| false)
+            .with_context(|| format!("evaluating {} on {scenario}", policy.display()))?;
+        Ok(ScenarioValue { summary })
+    })?;
+    Ok(v.summary)
 }
 
 /// Runs `rsddpg study summarize`.
@@ -772,6 +776,42 @@ fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
     std::fs::write(path, s).with_context(|| format!("writing {}", path.display()))
 }
 
+/// A chart on a bitmap with f64 axes.
+type Panel<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// What drawing on a bitmap fails with.
+type PanelError<'b> = DrawingAreaErrorKind<<BitMapBackend<'b> as DrawingBackend>::ErrorType>;
+
+/// A panel of the study figure: `variants.0` variants on x (labelled by
+/// `variants.1`), 0..`ymax` on y.
+fn study_panel<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
+    caption: &str,
+    variants: (usize, &dyn Fn(&f64) -> String),
+    ymax: f64,
+    y_desc: &str,
+) -> Result<Panel<'a, 'b>, PanelError<'b>> {
+    let (n, label) = variants;
+    let mut c = ChartBuilder::on(area)
+        .margin(12)
+        .x_label_area_size(30)
+        .y_label_area_size(60)
+        .caption(caption, ("sans-serif", 16))
+        .build_cartesian_2d(-0.6f64..(n as f64 - 0.4), 0f64..ymax)?;
+    c.configure_mesh()
+        .x_labels(n + 1)
+        .x_label_formatter(label)
+        .disable_x_mesh()
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 13))
+        .draw()?;
+    Ok(c)
+}
+
 /// Two panels: Monte Carlo success (0.5° filled, 2° hollow) and median t_s
 /// (a cross at the top: never settled), one point per seed, variants on x.
 fn figure(path: &Path, plan: &Plan, entries: &[Entry]) -> Result<()> {
@@ -816,91 +856,58 @@ fn figure(path: &Path, plan: &Plan, entries: &[Entry]) -> Result<()> {
             String::new()
         }
     };
-    // Success.
-    {
-        let mut c = ChartBuilder::on(&panels[0])
-            .margin(12)
-            .x_label_area_size(30)
-            .y_label_area_size(60)
-            .caption(
-                "Monte Carlo success (● 0.5° floor, ○ 2° floor)",
-                ("sans-serif", 16),
-            )
-            .build_cartesian_2d(-0.6f64..(n as f64 - 0.4), 0f64..105f64)
-            .map_err(|e| pe(e.to_string()))?;
-        c.configure_mesh()
-            .x_labels(n + 1)
-            .x_label_formatter(&label)
-            .disable_x_mesh()
-            .y_desc("success, %")
-            .label_style(("sans-serif", 13))
-            .draw()
-            .map_err(|e| pe(e.to_string()))?;
-        for e in entries {
-            let Some(r) = &e.result else { continue };
-            let vi = plan
-                .variants
-                .iter()
-                .position(|v| v == &e.variant)
-                .unwrap_or(0);
-            let col = rsddpg_eval::plot::color(vi);
-            let x = x_of(e);
-            c.draw_series([Circle::new((x, 100.0 * r.mc.success_rate), 6, col.filled())])
-                .map_err(|e| pe(e.to_string()))?;
-            c.draw_series([Circle::new(
-                (x, 100.0 * r.mc.success_rate_2deg),
-                6,
-                col.stroke_width(2),
-            )])
-            .map_err(|e| pe(e.to_string()))?;
-        }
-    }
-    // Median settling time.
-    {
-        let tmax = entries
+    let variant_color = |e: &Entry| {
+        let vi = plan
+            .variants
             .iter()
-            .filter_map(|e| e.result.as_ref())
-            .filter_map(|r| r.mc.settling_time_median)
-            .filter(|t| t.is_finite())
-            .fold(3.0f64, f64::max)
-            * 1.15;
-        let mut c = ChartBuilder::on(&panels[1])
-            .margin(12)
-            .x_label_area_size(30)
-            .y_label_area_size(60)
-            .caption(
-                "Monte Carlo median t_s (0.5° floor; × at the top: never)",
-                ("sans-serif", 16),
-            )
-            .build_cartesian_2d(-0.6f64..(n as f64 - 0.4), 0f64..tmax)
+            .position(|v| v == &e.variant)
+            .unwrap_or(0);
+        rsddpg_eval::plot::color(vi)
+    };
+    let finished = || entries.iter().filter_map(|e| Some((e, e.result.as_ref()?)));
+    let mut c = study_panel(
+        &panels[0],
+        "Monte Carlo success (● 0.5° floor, ○ 2° floor)",
+        (n, &label),
+        105.0,
+        "success, %",
+    )
+    .map_err(|e| pe(e.to_string()))?;
+    for (e, r) in finished() {
+        let (col, x) = (variant_color(e), x_of(e));
+        c.draw_series([Circle::new((x, 100.0 * r.mc.success_rate), 6, col.filled())])
             .map_err(|e| pe(e.to_string()))?;
-        c.configure_mesh()
-            .x_labels(n + 1)
-            .x_label_formatter(&label)
-            .disable_x_mesh()
-            .y_desc("median t_s, s")
-            .label_style(("sans-serif", 13))
-            .draw()
-            .map_err(|e| pe(e.to_string()))?;
-        for e in entries {
-            let Some(r) = &e.result else { continue };
-            let vi = plan
-                .variants
-                .iter()
-                .position(|v| v == &e.variant)
-                .unwrap_or(0);
-            let col = rsddpg_eval::plot::color(vi);
-            let x = x_of(e);
-            match r.mc.settling_time_median.filter(|t| t.is_finite()) {
-                Some(t) => c
-                    .draw_series([Circle::new((x, t), 6, col.filled())])
-                    .map(|_| ()),
-                None => c
-                    .draw_series([Cross::new((x, tmax * 0.97), 7, col.stroke_width(2))])
-                    .map(|_| ()),
-            }
-            .map_err(|e| pe(e.to_string()))?;
+        c.draw_series([Circle::new(
+            (x, 100.0 * r.mc.success_rate_2deg),
+            6,
+            col.stroke_width(2),
+        )])
+        .map_err(|e| pe(e.to_string()))?;
+    }
+    let tmax = finished()
+        .filter_map(|(_, r)| r.mc.settling_time_median)
+        .filter(|t| t.is_finite())
+        .fold(3.0f64, f64::max)
+        * 1.15;
+    let mut c = study_panel(
+        &panels[1],
+        "Monte Carlo median t_s (0.5° floor; × at the top: never)",
+        (n, &label),
+        tmax,
+        "median t_s, s",
+    )
+    .map_err(|e| pe(e.to_string()))?;
+    for (e, r) in finished() {
+        let (col, x) = (variant_color(e), x_of(e));
+        match r.mc.settling_time_median.filter(|t| t.is_finite()) {
+            Some(t) => c
+                .draw_series([Circle::new((x, t), 6, col.filled())])
+                .map(|_| ()),
+            None => c
+                .draw_series([Cross::new((x, tmax * 0.97), 7, col.stroke_width(2))])
+                .map(|_| ()),
         }
+        .map_err(|e| pe(e.to_string()))?;
     }
     root.present().map_err(|e| pe(e.to_string()))?;
     Ok(())
