@@ -4,12 +4,14 @@
 //! loop around `QuadrotorAttitude.fmu`.
 //!
 //! Layers (dependencies point down):
-//! - [`fmi2`]: the 34 exported `fmi2*` functions; each body is one
-//!   delegation into a panic guard and an [`instance`] method.
-//! - [`instance`]: one instance — state machine, argument checks, logging,
-//!   the law (through `rsddpg_controller::Controller::act`), the resources
-//!   (`controller.json`, `policy.json`) read at fmi2Instantiate, FMU-state
-//!   snapshots and their serialisation.
+//! - [`fmi2`]: the 34 exported `fmi2*` functions, emitted by one
+//!   `rsddpg_fmi2::export_fmi2!` invocation, and the FMI C types.
+//! - [`instance`]: [`instance::AttitudeController`], the controller as an
+//!   FMI slave (the `rsddpg_fmi2::Model` implementation): the law (through
+//!   `rsddpg_controller::Controller::act`), the resources (`controller.json`,
+//!   `policy.json`) read at fmi2Instantiate, sets, gets, the FMU-state
+//!   payload. The state machine, argument checks, logging, FMU-state
+//!   envelope and panic guard are the shared crate `rsddpg-fmi2`'s.
 //! - [`model_description`]: `modelDescription.xml` from the variable table.
 //! - [`variables`]: the one variable table (inputs `phi theta psi p q r`,
 //!   outputs `u_x u_y u_z`, the `law` parameter and the classical gains,

@@ -1,16 +1,19 @@
 //! Generates `modelDescription.xml` (FMI 2.0, Co-Simulation) from the
-//! variable table [`crate::variables::table`]; the law's start value is the
-//! only thing an export changes (the GUID stays the binary's).
+//! variable table [`crate::variables::table`], through the shared writer
+//! [`rsddpg_fmi2::model_description`]; the law's start value is the only
+//! thing an export changes (the GUID stays the binary's).
 //!
 //! ModelStructure states the sampling semantics truthfully: every output
 //! depends directly on every input (direct feedthrough, `u = law(y)` for the
 //! inputs set at the current communication point), and the outputs are
 //! `initial="calculated"` from the inputs and parameters.
 
-use std::fmt::Write;
+use rsddpg_fmi2::model_description::{ModelDescription, Unknown};
+use rsddpg_fmi2::VariableInfo;
 
-use crate::instance::LOG_CATEGORIES;
-use crate::variables::{guid, table, Causality, Law, VarType, Variability, Variable, UNITS};
+use crate::variables::{guid, table, Causality, Law, Variable, UNITS};
+
+pub use rsddpg_fmi2::model_description::esc;
 
 /// The model name and modelIdentifier (the library inside the .fmu is
 /// `binaries/linux64/AttitudeController.so`).
@@ -19,168 +22,46 @@ pub const MODEL_IDENTIFIER: &str = "AttitudeController";
 /// DefaultExperiment (start, stop, step) [s]: the plant's (SPEC §1).
 pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 10.0, 0.01);
 
-/// XML attribute escaping.
-pub fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
-fn joined(idx: impl Iterator<Item = usize>) -> String {
-    idx.map(|i| i.to_string()).collect::<Vec<_>>().join(" ")
-}
-
 /// The complete `modelDescription.xml` for an FMU whose `law` starts at `law`.
 pub fn model_description_xml(law: Law) -> String {
     let vars = table(law);
-    let mut x = String::with_capacity(12 * 1024);
-    let w = &mut x;
-    // `write!` into a String cannot fail.
-    let _ = writeln!(w, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
-    let _ = writeln!(
-        w,
-        r#"<fmiModelDescription
-  fmiVersion="2.0"
-  modelName="{MODEL_IDENTIFIER}"
-  guid="{}"
-  description="rsddpg attitude controller (law {}): a sampled law u = law(phi, theta, psi, p, q, r) with direct feedthrough; 0 a learned policy (resources/policy.json), 1 PD, 2 PX4-style cascade"
-  generationTool="rsddpg-controller-fmu {}"
-  variableNamingConvention="flat"
-  numberOfEventIndicators="0">"#,
-        guid(),
-        law.word(),
-        env!("CARGO_PKG_VERSION")
-    );
-    let _ = writeln!(
-        w,
-        r#"  <CoSimulation
-    modelIdentifier="{MODEL_IDENTIFIER}"
-    canHandleVariableCommunicationStepSize="true"
-    canInterpolateInputs="false"
-    maxOutputDerivativeOrder="0"
-    canRunAsynchronuously="false"
-    canBeInstantiatedOnlyOncePerProcess="false"
-    canNotUseMemoryManagementFunctions="true"
-    canGetAndSetFMUstate="true"
-    canSerializeFMUstate="true"
-    providesDirectionalDerivative="false"/>"#
-    );
-    let _ = writeln!(w, "  <UnitDefinitions>");
-    for (name, exps) in UNITS {
-        let mut base = String::new();
-        for (attr, e) in ["kg", "m", "s", "rad"].iter().zip(exps) {
-            if *e != 0 {
-                let _ = write!(base, r#" {attr}="{e}""#);
-            }
-        }
-        if base.is_empty() {
-            let _ = writeln!(w, r#"    <Unit name="{}"/>"#, esc(name));
-        } else {
-            let _ = writeln!(w, r#"    <Unit name="{}">"#, esc(name));
-            let _ = writeln!(w, "      <BaseUnit{base}/>");
-            let _ = writeln!(w, "    </Unit>");
-        }
-    }
-    let _ = writeln!(w, "  </UnitDefinitions>");
-    let _ = writeln!(w, "  <LogCategories>");
-    for (name, d) in LOG_CATEGORIES {
-        let _ = writeln!(
-            w,
-            r#"    <Category name="{name}" description="{}"/>"#,
-            esc(d)
-        );
-    }
-    let _ = writeln!(w, "  </LogCategories>");
-    let (t0, t1, dt) = DEFAULT_EXPERIMENT;
-    let _ = writeln!(
-        w,
-        r#"  <DefaultExperiment startTime="{t0}" stopTime="{t1}" stepSize="{dt}"/>"#
-    );
-    let _ = writeln!(w, "  <ModelVariables>");
-    for v in &vars {
-        let causality = match v.causality {
-            Causality::Input => "input",
-            Causality::Output => "output",
-            Causality::Parameter => "parameter",
-        };
-        let variability = match v.variability {
-            Variability::Fixed => "fixed",
-            Variability::Tunable => "tunable",
-            Variability::Continuous => "continuous",
-        };
-        let initial = match v.causality {
-            Causality::Input => "",
-            Causality::Output => r#" initial="calculated""#,
-            Causality::Parameter => r#" initial="exact""#,
-        };
-        let mut t = String::new();
-        if let Some(u) = v.unit {
-            let _ = write!(t, r#" unit="{}""#, esc(u));
-        }
-        if let Some(m) = v.min {
-            let _ = write!(t, r#" min="{m}""#);
-        }
-        if let Some(m) = v.max {
-            let _ = write!(t, r#" max="{m}""#);
-        }
-        if let Some(s) = v.start {
-            let _ = write!(t, r#" start="{s}""#);
-        }
-        let tag = match v.ty {
-            VarType::Real => "Real",
-            VarType::Integer => "Integer",
-        };
-        let _ = writeln!(w, "    <!-- {} -->", v.index());
-        let _ = writeln!(
-            w,
-            r#"    <ScalarVariable name="{}" valueReference="{}" description="{}" causality="{causality}" variability="{variability}"{initial}>"#,
-            esc(v.name),
-            v.vr,
-            esc(&v.description)
-        );
-        let _ = writeln!(w, "      <{tag}{t}/>");
-        let _ = writeln!(w, "    </ScalarVariable>");
-    }
-    let _ = writeln!(w, "  </ModelVariables>");
-    let inputs = || {
+    let of = |c: Causality| -> Vec<usize> {
         vars.iter()
-            .filter(|v| v.causality == Causality::Input)
+            .filter(|v| v.causality == c)
             .map(Variable::index)
+            .collect()
     };
-    let params = || {
-        vars.iter()
-            .filter(|v| v.causality == Causality::Parameter)
-            .map(Variable::index)
-    };
-    let outputs: Vec<_> = vars
+    let inputs = of(Causality::Input);
+    let knowns: Vec<usize> = inputs
         .iter()
-        .filter(|v| v.causality == Causality::Output)
+        .copied()
+        .chain(of(Causality::Parameter))
         .collect();
-    let _ = writeln!(w, "  <ModelStructure>");
-    let _ = writeln!(w, "    <Outputs>");
-    for v in &outputs {
-        let _ = writeln!(
-            w,
-            r#"      <Unknown index="{}" dependencies="{}"/>"#,
-            v.index(),
-            joined(inputs())
-        );
+    let unknowns = |dependencies: &[usize]| -> Vec<Unknown> {
+        of(Causality::Output)
+            .into_iter()
+            .map(|index| Unknown {
+                index,
+                dependencies: dependencies.to_vec(),
+            })
+            .collect()
+    };
+    let description = format!(
+        "rsddpg attitude controller (law {}): a sampled law u = law(phi, theta, psi, p, q, r) with direct feedthrough; 0 a learned policy (resources/policy.json), 1 PD, 2 PX4-style cascade",
+        law.word()
+    );
+    ModelDescription {
+        model_identifier: MODEL_IDENTIFIER,
+        guid: guid(),
+        description: &description,
+        generation_tool: concat!("rsddpg-controller-fmu ", env!("CARGO_PKG_VERSION")),
+        units: UNITS,
+        default_experiment: DEFAULT_EXPERIMENT,
+        variables: vars.iter().map(VariableInfo::scalar).collect(),
+        outputs: unknowns(&inputs),
+        initial_unknowns: unknowns(&knowns),
     }
-    let _ = writeln!(w, "    </Outputs>");
-    let _ = writeln!(w, "    <InitialUnknowns>");
-    for v in &outputs {
-        let _ = writeln!(
-            w,
-            r#"      <Unknown index="{}" dependencies="{}"/>"#,
-            v.index(),
-            joined(inputs().chain(params()))
-        );
-    }
-    let _ = writeln!(w, "    </InitialUnknowns>");
-    let _ = writeln!(w, "  </ModelStructure>");
-    let _ = writeln!(w, "</fmiModelDescription>");
-    x
+    .to_xml()
 }
 
 #[cfg(test)]

@@ -14,36 +14,8 @@ use std::sync::OnceLock;
 
 use rsddpg_controller::{Cascade, Pd};
 
-/// FMI base type.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum VarType {
-    /// `<Real>`: an `fmi2Real` (f64).
-    Real,
-    /// `<Integer>`: an `fmi2Integer` (i32).
-    Integer,
-}
-
-/// FMI 2.0 causality.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Causality {
-    /// `causality="input"`: set by the importer before each step.
-    Input,
-    /// `causality="output"`: computed by the FMU.
-    Output,
-    /// `causality="parameter"`: set by the importer, constant or tunable.
-    Parameter,
-}
-
-/// FMI 2.0 variability.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Variability {
-    /// `variability="fixed"`: settable only before initialization ends.
-    Fixed,
-    /// `variability="tunable"`: settable between steps too.
-    Tunable,
-    /// `variability="continuous"`: may change at any time (inputs, outputs).
-    Continuous,
-}
+use rsddpg_fmi2::variables::{guid_from_hash, interface_hash, ScalarVariable, VariableInfo};
+pub use rsddpg_fmi2::variables::{Causality, Initial, VarType, Variability};
 
 /// The control law (the `law` parameter's values).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -133,6 +105,29 @@ impl Variable {
     /// 1-based `ScalarVariable` index (what `<ModelStructure>` refers to).
     pub fn index(&self) -> usize {
         self.vr as usize + 1
+    }
+}
+
+impl VariableInfo for Variable {
+    /// Inputs have no `initial`, outputs are `calculated`, parameters `exact`.
+    fn scalar(&self) -> ScalarVariable<'_> {
+        ScalarVariable {
+            name: self.name,
+            value_reference: self.vr,
+            description: &self.description,
+            ty: self.ty,
+            causality: self.causality,
+            variability: self.variability,
+            initial: match self.causality {
+                Causality::Input => None,
+                Causality::Output => Some(Initial::Calculated),
+                Causality::Parameter => Some(Initial::Exact),
+            },
+            start: self.start,
+            min: self.min,
+            max: self.max,
+            unit: self.unit,
+        }
     }
 }
 
@@ -322,49 +317,18 @@ pub fn by_name(name: &str) -> Option<&'static Variable> {
     variables().iter().find(|v| v.name == name)
 }
 
-/// 64-bit FNV-1a (the table hash and the serialized-state checksum).
-#[derive(Debug, Clone, Copy)]
-pub struct Fnv64(u64);
-
-impl Default for Fnv64 {
-    fn default() -> Self {
-        Fnv64(0xcbf2_9ce4_8422_2325)
-    }
-}
-
-impl Fnv64 {
-    /// Feeds `bytes` into the hash.
-    pub fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 ^= u64::from(b);
-            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
-    /// The hash of everything written so far.
-    pub fn finish(self) -> u64 {
-        self.0
-    }
-}
-
 /// FNV-1a over the interface (names, value references, types, causalities,
 /// variabilities, units, gain defaults; not the `law` start value, which
 /// exports change). Feeds [`guid`] and the serialized-state header.
 pub fn table_hash() -> u64 {
     static HASH: OnceLock<u64> = OnceLock::new();
     *HASH.get_or_init(|| {
-        let mut h = Fnv64::default();
-        h.write(b"AttitudeController/fmi2/cs/v1");
-        for v in variables() {
-            h.write(v.name.as_bytes());
-            h.write(&v.vr.to_le_bytes());
-            h.write(&[v.ty as u8, v.causality as u8, v.variability as u8]);
-            if v.vr != vr::LAW {
-                h.write(&v.start.map_or(u64::MAX, f64::to_bits).to_le_bytes());
-            }
-            h.write(v.unit.unwrap_or("").as_bytes());
-            h.write(&[0]);
-        }
-        h.finish()
+        interface_hash(
+            b"AttitudeController/fmi2/cs/v1",
+            variables().iter().map(VariableInfo::scalar),
+            false,
+            |v| v.value_reference != vr::LAW,
+        )
     })
 }
 
@@ -372,21 +336,7 @@ pub fn table_hash() -> u64 {
 /// exported `modelDescription.xml` and checked by `fmi2Instantiate`.
 pub fn guid() -> &'static str {
     static GUID: OnceLock<String> = OnceLock::new();
-    GUID.get_or_init(|| {
-        let a = table_hash();
-        let mut h = Fnv64::default();
-        h.write(&a.to_le_bytes());
-        h.write(b"guid");
-        let b = h.finish();
-        format!(
-            "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
-            a >> 32,
-            (a >> 16) & 0xffff,
-            a & 0xffff,
-            b >> 48,
-            b & 0xffff_ffff_ffff
-        )
-    })
+    GUID.get_or_init(|| guid_from_hash(table_hash()))
 }
 
 #[cfg(test)]

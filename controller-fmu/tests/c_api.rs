@@ -5,92 +5,28 @@
 //! and FMU state get/set/serialise.
 
 use std::f64::consts::{FRAC_PI_4, FRAC_PI_6};
-use std::ffi::{c_char, c_void, CStr, CString};
 use std::path::Path;
 use std::ptr;
-use std::sync::Mutex;
 
 use attitude_controller::fmi2::*;
 use attitude_controller::variables::{guid, vr};
 use rsddpg_controller::{Cascade, Controller, Pd, Policy};
-
-type Log = Mutex<Vec<String>>;
-
-/// The test logger, declared with exactly the arguments the FMU passes
-/// (`env, name, status, category, "%s", message`): stable Rust cannot define
-/// a C-variadic function; on x86_64 System V this call uses the same
-/// registers as the variadic one (the plant's tests/c_api.rs explains).
-extern "C" fn test_logger(
-    env: *mut c_void,
-    _name: *const c_char,
-    _status: i32,
-    _category: *const c_char,
-    fmt: *const c_char,
-    msg: *const c_char,
-) {
-    // SAFETY: env is the &Log passed as componentEnvironment; the strings
-    // are NUL-terminated and live for the call.
-    unsafe {
-        assert_eq!(CStr::from_ptr(fmt).to_bytes(), b"%s");
-        let log = &*(env as *const Log);
-        log.lock()
-            .unwrap()
-            .push(CStr::from_ptr(msg).to_string_lossy().into_owned());
-    }
-}
-
-#[cfg(not(all(target_arch = "x86_64", unix)))]
-compile_error!("the test logger's ABI argument is made for x86_64 System V only");
-
-fn callbacks(log: &Log) -> fmi2CallbackFunctions {
-    type Fixed =
-        extern "C" fn(*mut c_void, *const c_char, i32, *const c_char, *const c_char, *const c_char);
-    type Variadic = unsafe extern "C" fn(
-        fmi2ComponentEnvironment,
-        fmi2String,
-        fmi2Status,
-        fmi2String,
-        fmi2String,
-        ...
-    );
-    // SAFETY: see `test_logger`.
-    let logger = unsafe { std::mem::transmute::<Fixed, Variadic>(test_logger as Fixed) };
-    fmi2CallbackFunctions {
-        logger: Some(logger),
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: log as *const Log as *mut c_void,
-    }
-}
+use rsddpg_fmi2::test_support::Recorder;
 
 /// An instance (or a failed instantiation) plus its log; freed on drop.
 struct Fmu {
     c: fmi2Component,
-    log: Box<Log>,
-    _cb: Box<fmi2CallbackFunctions>,
+    log: Recorder,
 }
 
 impl Fmu {
     fn new(resources: Option<&Path>, guid_: &str) -> Fmu {
-        let log: Box<Log> = Box::default();
-        let cb = Box::new(callbacks(&log));
-        let name = CString::new("ctrl").unwrap();
-        let g = CString::new(guid_).unwrap();
-        let uri = resources.map(|d| CString::new(format!("file://{}/", d.display())).unwrap());
-        // SAFETY: valid C strings and callbacks that outlive the instance.
-        let c = unsafe {
-            fmi2Instantiate(
-                name.as_ptr(),
-                fmi2CoSimulation,
-                g.as_ptr(),
-                uri.as_ref().map_or(ptr::null(), |u| u.as_ptr()),
-                &*cb,
-                0,
-                0,
-            )
-        };
-        Fmu { c, log, _cb: cb }
+        let log = Recorder::new();
+        let uri = resources.map(|d| format!("file://{}/", d.display()));
+        // SAFETY: this FMU's fmi2Instantiate; the instance is freed in Drop
+        // before the recorder.
+        let c = unsafe { log.instantiate(fmi2Instantiate, "ctrl", guid_, uri.as_deref(), false) };
+        Fmu { c, log }
     }
 
     fn init(self) -> Fmu {
@@ -123,7 +59,7 @@ impl Fmu {
     }
 
     fn log_text(&self) -> String {
-        self.log.lock().unwrap().join("\n")
+        self.log.text()
     }
 }
 
@@ -131,6 +67,14 @@ impl Drop for Fmu {
     fn drop(&mut self) {
         // SAFETY: NULL or a live instance, freed once.
         unsafe { fmi2FreeInstance(self.c) };
+        if !std::thread::panicking() {
+            for l in self.log.lock().unwrap().iter() {
+                assert_eq!(
+                    l.format, "%s",
+                    "the message is the argument, never the format"
+                );
+            }
+        }
     }
 }
 

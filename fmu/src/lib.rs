@@ -1,10 +1,13 @@
 //! The QuadrotorAttitude plant of SPEC §1 and its FMI 2.0 Co-Simulation C API.
 //!
 //! Layers (dependencies point down):
-//! - [`fmi2`]: the 34 exported `fmi2*` functions and the FMI C types; each
-//!   body is one delegation into a panic guard and an [`instance`] method.
-//! - [`instance`]: one FMU instance — state machine, argument checks, logging,
-//!   FMU-state snapshots and their serialisation.
+//! - [`fmi2`]: the 34 exported `fmi2*` functions, emitted by one
+//!   `rsddpg_fmi2::export_fmi2!` invocation, and the FMI C types.
+//! - [`instance`]: [`instance::Plant`], the plant as an FMI slave (the
+//!   `rsddpg_fmi2::Model` implementation: sets, gets, the step, parameter
+//!   checks, the FMU-state payload). The state machine, argument checks,
+//!   logging, FMU-state envelope and panic guard are the shared crate
+//!   `rsddpg-fmi2`'s.
 //! - [`model_description`]: `modelDescription.xml`, generated from the
 //!   variable table.
 //! - [`variables`]: the one variable table (names, value references,

@@ -62,10 +62,9 @@ pub const OUTPUT_IDS: [VarId; 9] = [
 
 /// Relative float tolerance used to recognise "the same time instant" when
 /// times are accumulated by an importer (hold-grid boundaries, the
-/// disturbance onset, communication points): `1e-9 · max(1, |t|)` seconds.
-pub fn time_tolerance(t: f64) -> f64 {
-    1e-9 * t.abs().max(1.0)
-}
+/// disturbance onset, communication points): `1e-9 · max(1, |t|)` seconds;
+/// the one definition is the FMI crate's.
+pub use rsddpg_fmi2::time_tolerance;
 
 /// Built-in disturbance generator mode (`disturbance_mode`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -1,18 +1,14 @@
 //! Generates `modelDescription.xml` (FMI 2.0, Co-Simulation) from the one
-//! variable table [`crate::variables::VARIABLES`]; `cargo xtask fmu` writes
-//! the result into the `.fmu`, so the XML and the binary cannot disagree
-//! (same table, same [`guid`]).
-//!
-//! Element order follows the FMI 2.0 schema: CoSimulation, UnitDefinitions,
-//! LogCategories, DefaultExperiment, ModelVariables, ModelStructure
-//! (Outputs, InitialUnknowns).
+//! variable table [`crate::variables::VARIABLES`], through the shared writer
+//! [`rsddpg_fmi2::model_description`]; `cargo xtask fmu` writes the result
+//! into the `.fmu`, so the XML and the binary cannot disagree (same table,
+//! same [`guid`]). What is the plant's: its name and description, its
+//! units, its default experiment and the dependencies of its outputs.
 
-use std::fmt::Write;
+use rsddpg_fmi2::model_description::{ModelDescription, Unknown};
+use rsddpg_fmi2::VariableInfo;
 
-use crate::instance::LOG_CATEGORIES;
-use crate::variables::{
-    guid, Causality, Initial, VarType, Variability, Variable, UNITS, VARIABLES,
-};
+use crate::variables::{guid, Causality, Initial, VarId, UNITS, VARIABLES};
 
 /// The FMU's model name and modelIdentifier (a C identifier; the shared
 /// library inside the `.fmu` is `binaries/linux64/QuadrotorAttitude.so`).
@@ -21,178 +17,48 @@ pub const MODEL_IDENTIFIER: &str = "QuadrotorAttitude";
 /// DefaultExperiment (start, stop, step) [s], SPEC §1.
 pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 10.0, 0.01);
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
-fn causality(v: &Variable) -> &'static str {
-    match v.causality {
-        Causality::Input => "input",
-        Causality::Output => "output",
-        Causality::Parameter => "parameter",
-    }
-}
-
-fn variability(v: &Variable) -> &'static str {
-    match v.variability {
-        Variability::Fixed => "fixed",
-        Variability::Tunable => "tunable",
-        Variability::Continuous => "continuous",
-    }
-}
-
-fn indices(ids: &[crate::variables::VarId]) -> String {
+/// Sorted 1-based indices of `ids`.
+fn indices(ids: &[VarId]) -> Vec<usize> {
     let mut idx: Vec<usize> = ids.iter().map(|id| id.var().index()).collect();
     idx.sort_unstable();
-    idx.iter()
-        .map(|i| i.to_string())
-        .collect::<Vec<_>>()
-        .join(" ")
+    idx
 }
 
 /// The complete `modelDescription.xml` text.
 pub fn model_description_xml() -> String {
-    let mut x = String::with_capacity(16 * 1024);
-    let w = &mut x;
-    // `write!` into a String cannot fail.
-    let _ = writeln!(w, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
-    let _ = writeln!(
-        w,
-        r#"<fmiModelDescription
-  fmiVersion="2.0"
-  modelName="{MODEL_IDENTIFIER}"
-  guid="{}"
-  description="Quadrotor attitude plant: rigid-body rotation (quaternion RK4), torque-limited actuator, built-in disturbances (rsddpg SPEC 1)"
-  generationTool="rsddpg-fmu {}"
-  variableNamingConvention="flat"
-  numberOfEventIndicators="0">"#,
-        guid(),
-        env!("CARGO_PKG_VERSION")
-    );
-    let _ = writeln!(
-        w,
-        r#"  <CoSimulation
-    modelIdentifier="{MODEL_IDENTIFIER}"
-    canHandleVariableCommunicationStepSize="true"
-    canInterpolateInputs="false"
-    maxOutputDerivativeOrder="0"
-    canRunAsynchronuously="false"
-    canBeInstantiatedOnlyOncePerProcess="false"
-    canNotUseMemoryManagementFunctions="true"
-    canGetAndSetFMUstate="true"
-    canSerializeFMUstate="true"
-    providesDirectionalDerivative="false"/>"#
-    );
-    let _ = writeln!(w, "  <UnitDefinitions>");
-    for (name, [kg, m, s, rad]) in UNITS {
-        let mut base = String::new();
-        for (attr, e) in [("kg", kg), ("m", m), ("s", s), ("rad", rad)] {
-            if *e != 0 {
-                let _ = write!(base, r#" {attr}="{e}""#);
-            }
-        }
-        if base.is_empty() {
-            let _ = writeln!(w, r#"    <Unit name="{}"/>"#, esc(name));
-        } else {
-            let _ = writeln!(w, r#"    <Unit name="{}">"#, esc(name));
-            let _ = writeln!(w, r#"      <BaseUnit{base}/>"#);
-            let _ = writeln!(w, r#"    </Unit>"#);
-        }
-    }
-    let _ = writeln!(w, "  </UnitDefinitions>");
-    let _ = writeln!(w, "  <LogCategories>");
-    for (name, description) in LOG_CATEGORIES {
-        let _ = writeln!(
-            w,
-            r#"    <Category name="{name}" description="{}"/>"#,
-            esc(description)
-        );
-    }
-    let _ = writeln!(w, "  </LogCategories>");
-    let (t0, t1, dt) = DEFAULT_EXPERIMENT;
-    let _ = writeln!(
-        w,
-        r#"  <DefaultExperiment startTime="{t0}" stopTime="{t1}" stepSize="{dt}"/>"#
-    );
-    let _ = writeln!(w, "  <ModelVariables>");
-    for v in &VARIABLES {
-        let _ = writeln!(w, "    <!-- {} -->", v.index());
-        let mut attrs = format!(
-            r#"name="{}" valueReference="{}" description="{}" causality="{}" variability="{}""#,
-            esc(v.name),
-            v.vr(),
-            esc(v.description),
-            causality(v),
-            variability(v)
-        );
-        match v.initial {
-            Some(Initial::Exact) => attrs.push_str(r#" initial="exact""#),
-            Some(Initial::Calculated) => attrs.push_str(r#" initial="calculated""#),
-            None => {}
-        }
-        let mut tattrs = String::new();
-        if let Some(u) = v.unit {
-            let _ = write!(tattrs, r#" unit="{}""#, esc(u));
-        }
-        if let Some(min) = v.min {
-            let _ = write!(tattrs, r#" min="{min}""#);
-        }
-        if let Some(max) = v.max {
-            let _ = write!(tattrs, r#" max="{max}""#);
-        }
-        if let Some(start) = v.start {
-            let _ = write!(tattrs, r#" start="{start}""#);
-        }
-        let tag = match v.ty {
-            VarType::Real => "Real",
-            VarType::Integer => "Integer",
-        };
-        let _ = writeln!(w, "    <ScalarVariable {attrs}>");
-        let _ = writeln!(w, "      <{tag}{tattrs}/>");
-        let _ = writeln!(w, "    </ScalarVariable>");
-    }
-    let _ = writeln!(w, "  </ModelVariables>");
-    let _ = writeln!(w, "  <ModelStructure>");
-    let _ = writeln!(w, "    <Outputs>");
-    for v in VARIABLES
+    let outputs = VARIABLES
         .iter()
-        .filter(|v| v.causality == Causality::Output)
-    {
-        let _ = writeln!(
-            w,
-            r#"      <Unknown index="{}" dependencies="{}"/>"#,
-            v.index(),
-            indices(v.output_dependencies)
-        );
+        .filter(|v| v.causality == Causality::Output);
+    ModelDescription {
+        model_identifier: MODEL_IDENTIFIER,
+        guid: guid(),
+        description: "Quadrotor attitude plant: rigid-body rotation (quaternion RK4), torque-limited actuator, built-in disturbances (rsddpg SPEC 1)",
+        generation_tool: concat!("rsddpg-fmu ", env!("CARGO_PKG_VERSION")),
+        units: UNITS,
+        default_experiment: DEFAULT_EXPERIMENT,
+        variables: VARIABLES.iter().map(VariableInfo::scalar).collect(),
+        outputs: outputs
+            .clone()
+            .map(|v| Unknown {
+                index: v.index(),
+                dependencies: indices(v.output_dependencies),
+            })
+            .collect(),
+        initial_unknowns: outputs
+            .filter(|v| v.initial == Some(Initial::Calculated))
+            .map(|v| Unknown {
+                index: v.index(),
+                dependencies: indices(v.initial_dependencies),
+            })
+            .collect(),
     }
-    let _ = writeln!(w, "    </Outputs>");
-    let initial: Vec<_> = VARIABLES
-        .iter()
-        .filter(|v| v.causality == Causality::Output && v.initial == Some(Initial::Calculated))
-        .collect();
-    if !initial.is_empty() {
-        let _ = writeln!(w, "    <InitialUnknowns>");
-        for v in initial {
-            let _ = writeln!(
-                w,
-                r#"      <Unknown index="{}" dependencies="{}"/>"#,
-                v.index(),
-                indices(v.initial_dependencies)
-            );
-        }
-        let _ = writeln!(w, "    </InitialUnknowns>");
-    }
-    let _ = writeln!(w, "  </ModelStructure>");
-    let _ = writeln!(w, "</fmiModelDescription>");
-    x
+    .to_xml()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::variables::VarType;
     use quick_xml::events::Event;
     use std::collections::BTreeMap;
 

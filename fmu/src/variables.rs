@@ -13,46 +13,8 @@
 
 use std::sync::OnceLock;
 
-/// FMI base type of a variable.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum VarType {
-    /// `<Real>`: an `fmi2Real` (f64).
-    Real,
-    /// `<Integer>`: an `fmi2Integer` (i32).
-    Integer,
-}
-
-/// FMI 2.0 causality.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Causality {
-    /// `causality="input"`: set by the importer before each step.
-    Input,
-    /// `causality="output"`: computed by the FMU.
-    Output,
-    /// `causality="parameter"`: set by the importer, constant or tunable.
-    Parameter,
-}
-
-/// FMI 2.0 variability.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Variability {
-    /// `variability="fixed"`: settable only before initialization ends.
-    Fixed,
-    /// `variability="tunable"`: settable between steps too.
-    Tunable,
-    /// `variability="continuous"`: may change at any time (inputs, outputs).
-    Continuous,
-}
-
-/// FMI 2.0 `initial` attribute (`None` in [`Variable::initial`] = not written,
-/// as for inputs).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Initial {
-    /// `initial="exact"`: the start value is the initial value.
-    Exact,
-    /// `initial="calculated"`: computed by the FMU during initialization.
-    Calculated,
-}
+use rsddpg_fmi2::variables::{guid_from_hash, interface_hash, ScalarVariable, VariableInfo};
+pub use rsddpg_fmi2::variables::{Causality, Initial, VarType, Variability};
 
 /// Identifies one variable; `id as usize` is its position in [`VARIABLES`]
 /// and `id as u32` its value reference.
@@ -193,6 +155,24 @@ impl Variable {
     /// 1-based `ScalarVariable` index (what `<ModelStructure>` refers to).
     pub fn index(&self) -> usize {
         self.id as usize + 1
+    }
+}
+
+impl VariableInfo for Variable {
+    fn scalar(&self) -> ScalarVariable<'_> {
+        ScalarVariable {
+            name: self.name,
+            value_reference: self.vr(),
+            description: self.description,
+            ty: self.ty,
+            causality: self.causality,
+            variability: self.variability,
+            initial: self.initial,
+            start: self.start,
+            min: self.min,
+            max: self.max,
+            unit: self.unit,
+        }
     }
 }
 
@@ -646,22 +626,12 @@ pub const UNITS: &[(&str, [i32; 4])] = &[
 pub fn table_hash() -> u64 {
     static HASH: OnceLock<u64> = OnceLock::new();
     *HASH.get_or_init(|| {
-        let mut h = Fnv64::new();
-        h.write(b"QuadrotorAttitude/fmi2/cs/v1");
-        for v in &VARIABLES {
-            h.write(v.name.as_bytes());
-            h.write(&v.vr().to_le_bytes());
-            h.write(&[
-                v.ty as u8,
-                v.causality as u8,
-                v.variability as u8,
-                v.initial.map_or(9, |i| i as u8),
-            ]);
-            h.write(&v.start.map_or(u64::MAX, f64::to_bits).to_le_bytes());
-            h.write(v.unit.unwrap_or("").as_bytes());
-            h.write(&[0]);
-        }
-        h.finish()
+        interface_hash(
+            b"QuadrotorAttitude/fmi2/cs/v1",
+            VARIABLES.iter().map(VariableInfo::scalar),
+            true,
+            |_| true,
+        )
     })
 }
 
@@ -669,40 +639,7 @@ pub fn table_hash() -> u64 {
 /// into `modelDescription.xml` and checked by `fmi2Instantiate`.
 pub fn guid() -> &'static str {
     static GUID: OnceLock<String> = OnceLock::new();
-    GUID.get_or_init(|| {
-        let a = table_hash();
-        let mut h = Fnv64::new();
-        h.write(&a.to_le_bytes());
-        h.write(b"guid");
-        let b = h.finish();
-        format!(
-            "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
-            a >> 32,
-            (a >> 16) & 0xffff,
-            a & 0xffff,
-            b >> 48,
-            b & 0xffff_ffff_ffff
-        )
-    })
-}
-
-/// 64-bit FNV-1a (also the serialized-state checksum).
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Fnv64(u64);
-
-impl Fnv64 {
-    pub(crate) fn new() -> Self {
-        Fnv64(0xcbf2_9ce4_8422_2325)
-    }
-    pub(crate) fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 ^= u64::from(b);
-            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    }
-    pub(crate) fn finish(self) -> u64 {
-        self.0
-    }
+    GUID.get_or_init(|| guid_from_hash(table_hash()))
 }
 
 #[cfg(test)]

@@ -3,96 +3,28 @@
 //! fmi2Error and leaves the instance usable), FMU state and serialisation
 //! round trips, reset, two instances in two threads, and the logger ABI.
 
-use std::ffi::{c_char, c_void, CStr, CString};
+use std::ffi::{c_char, CStr, CString};
 use std::ptr;
-use std::sync::Mutex;
 
 use quadrotor_attitude::fmi2::*;
 use quadrotor_attitude::model::{Model, Params, OUTPUT_IDS};
 use quadrotor_attitude::variables::{guid, VarId};
-
-/// What the test logger saw: (status, category, format, message).
-type Log = Mutex<Vec<(i32, String, String, String)>>;
-
-/// The test logger. Stable Rust cannot define a C-variadic function, so it
-/// is declared with exactly the arguments the FMU passes:
-/// `(env, name, status, category, "%s", message)`. On x86_64 System V a
-/// variadic call with one pointer argument after the format puts every
-/// argument in the same integer registers as this non-variadic signature
-/// (the extra `%al` vector count is ignored by a non-variadic callee), so
-/// the transmute in [`callbacks`] is sound for this ABI.
-extern "C" fn test_logger(
-    env: *mut c_void,
-    name: *const c_char,
-    status: i32,
-    category: *const c_char,
-    fmt: *const c_char,
-    msg: *const c_char,
-) {
-    // SAFETY: env is the &Log we passed as componentEnvironment; the strings
-    // are NUL-terminated and live for the call.
-    unsafe {
-        let log = &*(env as *const Log);
-        let s = |p: *const c_char| CStr::from_ptr(p).to_string_lossy().into_owned();
-        assert!(!name.is_null());
-        log.lock()
-            .unwrap()
-            .push((status, s(category), s(fmt), s(msg)));
-    }
-}
-
-#[cfg(not(all(target_arch = "x86_64", unix)))]
-compile_error!("the test logger's ABI argument is made for x86_64 System V only");
-
-fn callbacks(log: &Log) -> fmi2CallbackFunctions {
-    type Fixed =
-        extern "C" fn(*mut c_void, *const c_char, i32, *const c_char, *const c_char, *const c_char);
-    type Variadic = unsafe extern "C" fn(
-        fmi2ComponentEnvironment,
-        fmi2String,
-        fmi2Status,
-        fmi2String,
-        fmi2String,
-        ...
-    );
-    // SAFETY: see `test_logger`: same calling convention for the calls the FMU makes.
-    let logger = unsafe { std::mem::transmute::<Fixed, Variadic>(test_logger as Fixed) };
-    fmi2CallbackFunctions {
-        logger: Some(logger),
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: log as *const Log as *mut c_void,
-    }
-}
+use rsddpg_fmi2::test_support::{Logged, Recorder};
 
 /// An instance plus its log; freed on drop.
 struct Fmu {
     c: fmi2Component,
-    log: Box<Log>,
-    _cb: Box<fmi2CallbackFunctions>,
+    log: Recorder,
 }
 
 impl Fmu {
     fn new(logging_on: bool) -> Fmu {
-        let log: Box<Log> = Box::default();
-        let cb = Box::new(callbacks(&log));
-        let name = CString::new("test").unwrap();
-        let g = CString::new(guid()).unwrap();
-        // SAFETY: valid strings and callbacks that outlive the instance.
-        let c = unsafe {
-            fmi2Instantiate(
-                name.as_ptr(),
-                fmi2CoSimulation,
-                g.as_ptr(),
-                ptr::null(),
-                &*cb,
-                0,
-                i32::from(logging_on),
-            )
-        };
+        let log = Recorder::new();
+        // SAFETY: the plant's fmi2Instantiate; the instance is freed in Drop
+        // before the recorder.
+        let c = unsafe { log.instantiate(fmi2Instantiate, "test", guid(), None, logging_on) };
         assert!(!c.is_null());
-        Fmu { c, log, _cb: cb }
+        Fmu { c, log }
     }
 
     fn initialized(sets: &[(VarId, f64)]) -> Fmu {
@@ -127,7 +59,13 @@ impl Fmu {
             "expected a refusal mentioning {needle:?}"
         );
         let log = self.log.lock().unwrap();
-        let (status, cat, fmt, msg) = log.get(n).cloned().expect("a message was logged");
+        let Logged {
+            status,
+            category: cat,
+            format: fmt,
+            message: msg,
+            ..
+        } = log.get(n).cloned().expect("a message was logged");
         assert_eq!(
             (status, cat.as_str(), fmt.as_str()),
             (fmi2Error, "logStatusError", "%s")
@@ -221,8 +159,8 @@ fn platform_and_version() {
 
 #[test]
 fn instantiate_refuses_bad_arguments() {
-    let log: Box<Log> = Box::default();
-    let cb = callbacks(&log);
+    let log = Recorder::new();
+    let cb = *log.callbacks();
     let name = CString::new("x").unwrap();
     let good = CString::new(guid()).unwrap();
     let bad = CString::new("{00000000-0000-0000-0000-000000000000}").unwrap();
@@ -243,7 +181,7 @@ fn instantiate_refuses_bad_arguments() {
             .unwrap()
             .last()
             .unwrap()
-            .3
+            .message
             .contains("GUID mismatch"));
         assert!(fmi2Instantiate(
             name.as_ptr(),
@@ -260,7 +198,7 @@ fn instantiate_refuses_bad_arguments() {
             .unwrap()
             .last()
             .unwrap()
-            .3
+            .message
             .contains("Co-Simulation only"));
         assert!(fmi2Instantiate(
             ptr::null(),
@@ -277,7 +215,7 @@ fn instantiate_refuses_bad_arguments() {
             .unwrap()
             .last()
             .unwrap()
-            .3
+            .message
             .contains("instanceName is NULL"));
         assert!(fmi2Instantiate(
             name.as_ptr(),
@@ -323,8 +261,8 @@ fn instantiate_refuses_bad_arguments() {
         assert!(!c.is_null());
         fmi2FreeInstance(c);
     }
-    for (_, _, fmt, _) in log.lock().unwrap().iter() {
-        assert_eq!(fmt, "%s");
+    for l in log.lock().unwrap().iter() {
+        assert_eq!(l.format, "%s");
     }
 }
 
@@ -781,13 +719,13 @@ fn logger_gets_env_format_and_categories() {
     {
         let log = f.log.lock().unwrap();
         assert_eq!(
-            log[0],
             (
-                fmi2OK,
-                "logEvents".into(),
-                "%s".into(),
-                "instantiated".into()
-            )
+                log[0].status,
+                log[0].category.as_str(),
+                log[0].format.as_str(),
+                log[0].message.as_str()
+            ),
+            (fmi2OK, "logEvents", "%s", "instantiated")
         );
     }
     // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
@@ -797,7 +735,7 @@ fn logger_gets_env_format_and_categories() {
         .lock()
         .unwrap()
         .iter()
-        .any(|e| e.1 == "logCalls" && e.3 == "fmi2EnterInitializationMode"));
+        .any(|e| e.category == "logCalls" && e.message == "fmi2EnterInitializationMode"));
     // all off: nothing more is logged, not even errors
     // SAFETY: `c` came from fmi2Instantiate and is not yet freed; nCategories = 0, so the NULL
     // array is never read.
@@ -836,7 +774,7 @@ fn logger_gets_env_format_and_categories() {
         .iter()
         .chain(g.log.lock().unwrap().iter())
     {
-        assert_eq!(e.2, "%s");
+        assert_eq!(e.format, "%s");
     }
 }
 

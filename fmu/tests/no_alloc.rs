@@ -6,71 +6,20 @@
 //! Regression: fmi2SetReal used to collect its values into a `Vec` (and the
 //! checked variables into another) on every call.
 
-use std::ffi::{c_char, c_void, CString};
-use std::ptr;
 
 use quadrotor_attitude::fmi2::*;
 use quadrotor_attitude::variables::{guid, VarId};
 use rsddpg_fixtures::{allocations, CountingAlloc};
+use rsddpg_fmi2::test_support::Recorder;
 
 #[global_allocator]
 static ALLOC: CountingAlloc = CountingAlloc;
 
-/// A logger with the arguments the FMU passes (`env, name, status,
-/// category, "%s", message`); see fmu/tests/c_api.rs for why this
-/// non-variadic signature is sound on x86_64 System V. Counts calls.
-extern "C" fn counting_logger(
-    env: *mut c_void,
-    _name: *const c_char,
-    _status: i32,
-    _category: *const c_char,
-    _fmt: *const c_char,
-    _msg: *const c_char,
-) {
-    // SAFETY: env is the &AtomicUsize passed as componentEnvironment.
-    let n = unsafe { &*(env as *const std::sync::atomic::AtomicUsize) };
-    n.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-}
-
-#[cfg(not(all(target_arch = "x86_64", unix)))]
-compile_error!("the test logger's ABI argument is made for x86_64 System V only");
-
 #[test]
 fn set_real_do_step_get_real_do_not_allocate() {
-    type Fixed =
-        extern "C" fn(*mut c_void, *const c_char, i32, *const c_char, *const c_char, *const c_char);
-    type Variadic = unsafe extern "C" fn(
-        fmi2ComponentEnvironment,
-        fmi2String,
-        fmi2Status,
-        fmi2String,
-        fmi2String,
-        ...
-    );
-    let logged = Box::new(std::sync::atomic::AtomicUsize::new(0));
-    // SAFETY: same calling convention for the calls the FMU makes (above).
-    let logger = unsafe { std::mem::transmute::<Fixed, Variadic>(counting_logger as Fixed) };
-    let cb = Box::new(fmi2CallbackFunctions {
-        logger: Some(logger),
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: &*logged as *const _ as *mut c_void,
-    });
-    let name = CString::new("no-alloc").unwrap();
-    let g = CString::new(guid()).unwrap();
-    // SAFETY: valid strings and callbacks that outlive the instance.
-    let c = unsafe {
-        fmi2Instantiate(
-            name.as_ptr(),
-            fmi2CoSimulation,
-            g.as_ptr(),
-            ptr::null(),
-            &*cb,
-            0,
-            0,
-        )
-    };
+    let log = Recorder::new();
+    // SAFETY: the plant's fmi2Instantiate; the instance is freed before the recorder.
+    let c = unsafe { log.instantiate(fmi2Instantiate, "no-alloc", guid(), None, false) };
     assert!(!c.is_null());
     // SAFETY: a live instance, valid arguments.
     unsafe {
@@ -109,11 +58,7 @@ fn set_real_do_step_get_real_do_not_allocate() {
         unsafe { assert_eq!(fmi2SetReal(c, &vr, 1, &0.05), fmi2OK) };
     });
     assert_eq!(n, 0, "setting a tunable parameter allocated {n} times");
-    assert_eq!(
-        logged.load(std::sync::atomic::Ordering::Relaxed),
-        0,
-        "nothing to log"
-    );
+    assert!(log.lock().unwrap().is_empty(), "nothing to log");
     // A refused write may allocate (it formats its message): the counter
     // works.
     let bad = f64::NAN;

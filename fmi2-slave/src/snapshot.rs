@@ -1,0 +1,124 @@
+//! FMU-state snapshots (`fmi2FMUstate`) and their serialised form.
+//!
+//! The bytes are `magic | version u32 | table hash u64 | payload length u32
+//! | payload | FNV-1a-64 checksum of everything before` (little endian): the
+//! envelope is checked here, the payload (whose layout is the model's, see
+//! [`Model::write_state`]) by the model. A state from another FMU, another
+//! interface version or with a flipped bit is refused.
+
+use std::fmt;
+
+use crate::instance::{MachineState, Model};
+use crate::variables::Fnv64;
+
+const HEADER_LEN: usize = 8 + 4 + 8 + 4;
+
+/// A complete copy of an instance's simulation state (an `fmi2FMUstate`).
+pub struct Snapshot<M: Model> {
+    /// The machine state (never Error).
+    pub state: MachineState,
+    /// The stop time from fmi2SetupExperiment, if any.
+    pub stop_time: Option<f64>,
+    /// The model's part.
+    pub model: M::State,
+}
+
+impl<M: Model> Clone for Snapshot<M> {
+    fn clone(&self) -> Self {
+        Snapshot {
+            state: self.state,
+            stop_time: self.stop_time,
+            model: self.model.clone(),
+        }
+    }
+}
+
+impl<M: Model> PartialEq for Snapshot<M> {
+    fn eq(&self, other: &Self) -> bool {
+        self.state == other.state && self.stop_time == other.stop_time && self.model == other.model
+    }
+}
+
+impl<M: Model> fmt::Debug for Snapshot<M> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Snapshot")
+            .field("state", &self.state)
+            .field("stop_time", &self.stop_time)
+            .field("model", &self.model)
+            .finish()
+    }
+}
+
+/// The stop-time-defined flag of a payload.
+pub fn stop_flag(b: u8) -> Result<bool, String> {
+    match b {
+        0 => Ok(false),
+        1 => Ok(true),
+        _ => Err("invalid stop-time flag".into()),
+    }
+}
+
+impl<M: Model> Snapshot<M> {
+    /// The serialised bytes.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut payload = Vec::with_capacity(512);
+        M::write_state(self, &mut payload);
+        let mut out = Vec::with_capacity(HEADER_LEN + payload.len() + 8);
+        out.extend_from_slice(&M::STATE_MAGIC);
+        out.extend_from_slice(&M::STATE_FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&M::table_hash().to_le_bytes());
+        out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+        out.extend_from_slice(&payload);
+        let mut h = Fnv64::new();
+        h.write(&out);
+        out.extend_from_slice(&h.finish().to_le_bytes());
+        out
+    }
+
+    /// Parses bytes written by [`Snapshot::to_bytes`]; rejects anything
+    /// else (wrong magic, version, FMU interface, length, checksum, or a
+    /// payload the model rejects).
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, String> {
+        if bytes.len() < HEADER_LEN + 8 {
+            return Err(format!(
+                "{} bytes is too short for an FMU state",
+                bytes.len()
+            ));
+        }
+        if bytes[..8] != M::STATE_MAGIC {
+            let article = if M::MODEL_IDENTIFIER.starts_with(['A', 'E', 'I', 'O', 'U']) {
+                "an"
+            } else {
+                "a"
+            };
+            return Err(format!(
+                "not {article} {} FMU state (bad magic)",
+                M::MODEL_IDENTIFIER
+            ));
+        }
+        let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+        if version != M::STATE_FORMAT_VERSION {
+            return Err(format!("unsupported FMU state format version {version}"));
+        }
+        let hash = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
+        if hash != M::table_hash() {
+            return Err(
+                "FMU state from another version of this FMU (interface hash differs)".into(),
+            );
+        }
+        let len = u32::from_le_bytes(bytes[20..24].try_into().expect("4 bytes")) as usize;
+        if bytes.len() != HEADER_LEN + len + 8 {
+            return Err(format!(
+                "length mismatch: header says {len} payload bytes, got {}",
+                bytes.len()
+            ));
+        }
+        let (body, sum) = bytes.split_at(HEADER_LEN + len);
+        let mut h = Fnv64::new();
+        h.write(body);
+        if h.finish().to_le_bytes() != sum {
+            return Err("checksum mismatch: the FMU state bytes are corrupted".into());
+        }
+        M::read_state(&body[HEADER_LEN..])
+    }
+}
