@@ -6,7 +6,6 @@
 //! Regression: fmi2SetReal used to collect its values into a `Vec` (and the
 //! checked variables into another) on every call.
 
-
 use quadrotor_attitude::fmi2::*;
 use quadrotor_attitude::variables::{guid, VarId};
 use rsddpg_fixtures::{allocations, CountingAlloc};
