@@ -808,9 +808,11 @@ pub unsafe fn fmi2GetStringStatus<M: Model>(c: fmi2Component) -> fmi2Status {
 /// "C"` symbols for the [`Model`] type given, each a call of the generic
 /// body in [`crate::export`]. Invoke it once, in the FMU crate's `fmi2`
 /// module (a crate that invokes it defines the `fmi2*` symbols: no binary
-/// may link two such crates).
+/// may link two such crates). The module needs
+/// `#![allow(non_snake_case)]` (the FMI names); the plant's `fmi2.rs` is:
 ///
-/// ```ignore
+/// ```text
+/// #![allow(non_snake_case)]
 /// pub use rsddpg_fmi2::ffi::*;
 /// rsddpg_fmi2::export_fmi2!(crate::instance::Plant);
 /// ```
