@@ -379,9 +379,18 @@ fn seed_goals(w: &mut String, idx: &ResultsIndex) {
         .collect();
     let _ = writeln!(
         w,
-        "- The first evaluation at ≥ {} success on the training evaluation states, per seed: episode {}\n",
+        "- The first evaluation at ≥ {} success on the training evaluation states, per seed: episode {}",
         pct(Verdicts::EVAL_REACHED),
         list(&reached)
+    );
+    let walls: Vec<String> = runs
+        .iter()
+        .map(|r| r.wall_s.map_or("—".into(), |t| format!("{t:.0} s")))
+        .collect();
+    let _ = writeln!(
+        w,
+        "- Training wall time per seed (the study runner's `jobs/` records; two runs side by side): {}\n",
+        list(&walls)
     );
 }
 
