@@ -387,12 +387,25 @@ fn reduce8<T: Copy + std::ops::Add<Output = T>>(l: &[T; 8]) -> T {
     ((l[0] + l[4]) + (l[1] + l[5])) + ((l[2] + l[6]) + (l[3] + l[7]))
 }
 
-/// Samples in one block of the batched forward pass.
-pub const BLOCK: usize = 8;
+/// Samples in one block of the batched forward pass (one `__m512`, or two
+/// `__m256`, per feature).
+pub const BLOCK: usize = 16;
 
 /// Fewer samples than this go through the single-sample pass instead of a
-/// block (measured: one block of eight costs about two single passes).
-const MIN_BLOCK_FILL: usize = 3;
+/// block (measured: one block costs about two to three single passes).
+const MIN_BLOCK_FILL: usize = 4;
+
+/// The instruction set the block forward pass runs with (the same
+/// arithmetic in every one: only the register width differs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Simd {
+    /// No block pass: [`Policy::act`] on each sample.
+    None,
+    /// Two `__m256` per feature.
+    Avx2,
+    /// One `__m512` per feature.
+    Avx512,
+}
 
 /// A block of [`BLOCK`] samples of one feature: activations are stored
 /// feature-major (`[feature][sample]`), so the samples sit in SIMD lanes.
@@ -417,9 +430,8 @@ pub struct Policy {
     block: [Vec<Lanes>; 2],
     block_g: Vec<Lanes>,
     g_one: Vec<f32>,
-    /// Whether this CPU runs the block forward pass with AVX2 (the same
-    /// arithmetic in wider registers).
-    avx2: bool,
+    /// What this CPU runs the block forward pass with.
+    simd: Simd,
 }
 
 impl Policy {
@@ -450,7 +462,7 @@ impl Policy {
             block: [vec![[0.0; BLOCK]; width], vec![[0.0; BLOCK]; width]],
             block_g: vec![[0.0; BLOCK]; out],
             g_one: vec![0.0; out],
-            avx2: has_avx2(),
+            simd: detect_simd(),
             file,
         };
         if let Some(z) = &p.file.actor_zero {
@@ -537,37 +549,91 @@ fn raw_forward<'b>(layers: &[Layer], bufs: &'b mut [Vec<f32>; 2], x: &[f32]) -> 
 }
 
 /// g(x) for a block of scaled inputs (`bufs[0][..inputs]`, feature-major)
-/// through [`dense_block_avx2`]; returns which buffer holds the outputs.
-/// Every sample's outputs are bit for bit [`raw_forward`]'s.
+/// through [`dense_block_avx2`] or [`dense_block_avx512`]; returns which
+/// buffer holds the outputs. Every sample's outputs are bit for bit
+/// [`raw_forward`]'s.
 ///
 /// # Safety
-/// The CPU must have AVX2.
+/// The CPU must have the instruction set `simd` names (not `None`).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn block_forward_avx2(layers: &[Layer], bufs: &mut [Vec<Lanes>; 2]) -> usize {
+unsafe fn block_forward(simd: Simd, layers: &[Layer], bufs: &mut [Vec<Lanes>; 2]) -> usize {
     let mut cur = 0;
     for layer in layers {
         let [a, b] = bufs;
         let (src, dst) = if cur == 0 { (a, b) } else { (b, a) };
-        // SAFETY: the caller guarantees AVX2.
-        unsafe {
-            dense_block_avx2(
-                &layer.weights,
-                &layer.bias,
-                layer.inputs,
-                layer.activation,
-                &src[..layer.inputs],
-                &mut dst[..layer.outputs],
-            )
-        };
+        let (w, bias, n, act) = (&layer.weights, &layer.bias, layer.inputs, layer.activation);
+        let (x, y) = (&src[..layer.inputs], &mut dst[..layer.outputs]);
+        match simd {
+            // SAFETY: the caller guarantees AVX2.
+            Simd::Avx2 => unsafe { dense_block_avx2(w, bias, n, act, x, y) },
+            // SAFETY: the caller guarantees AVX-512F.
+            Simd::Avx512 => unsafe { dense_block_avx512(w, bias, n, act, x, y) },
+            Simd::None => unreachable!("no block pass without SIMD"),
+        }
         cur = 1 - cur;
     }
     cur
 }
 
 /// [`dense_raw`] on a block of [`BLOCK`] samples stored feature-major
+/// (`x[i][s]`: input i of sample s), in AVX-512 registers: one `__m512`
+/// holds one feature of the sixteen samples, and the weight is broadcast.
+/// The operations are [`dense_block_avx2`]'s (see there why the bits are
+/// [`dense_raw`]'s), sixteen lanes at a time.
+///
+/// # Safety
+/// The CPU must have AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn dense_block_avx512(
+    w: &[f32],
+    b: &[f32],
+    inputs: usize,
+    act: Activation,
+    x: &[Lanes],
+    y: &mut [Lanes],
+) {
+    use std::arch::x86_64::{
+        __m512, _mm512_add_ps, _mm512_loadu_ps, _mm512_mul_ps, _mm512_set1_ps, _mm512_setzero_ps,
+        _mm512_storeu_ps,
+    };
+    assert_eq!(x.len(), inputs, "dense: input width");
+    assert_eq!(w.len(), inputs * y.len(), "dense: weight shape");
+    assert_eq!(b.len(), y.len(), "dense: bias width");
+    const _: () = assert!(BLOCK == 16, "one __m512 per feature");
+    let full = inputs - inputs % 8;
+    for ((row, &bias), out) in w.chunks_exact(inputs).zip(b).zip(y.iter_mut()) {
+        let mut acc: [__m512; 8] = [_mm512_setzero_ps(); 8];
+        for (wc, xc) in row[..full].chunks_exact(8).zip(x[..full].chunks_exact(8)) {
+            for k in 0..8 {
+                // SAFETY: `xc[k]` is a `[f32; 16]`: 16 readable floats.
+                let xv = unsafe { _mm512_loadu_ps(xc[k].as_ptr()) };
+                acc[k] = _mm512_add_ps(acc[k], _mm512_mul_ps(_mm512_set1_ps(wc[k]), xv));
+            }
+        }
+        let mut sum = _mm512_add_ps(
+            _mm512_add_ps(_mm512_add_ps(acc[0], acc[4]), _mm512_add_ps(acc[1], acc[5])),
+            _mm512_add_ps(_mm512_add_ps(acc[2], acc[6]), _mm512_add_ps(acc[3], acc[7])),
+        );
+        for (&wi, xi) in row[full..].iter().zip(&x[full..]) {
+            // SAFETY: `xi` is a `[f32; 16]`.
+            let xv = unsafe { _mm512_loadu_ps(xi.as_ptr()) };
+            sum = _mm512_add_ps(sum, _mm512_mul_ps(_mm512_set1_ps(wi), xv));
+        }
+        sum = _mm512_add_ps(_mm512_set1_ps(bias), sum);
+        let mut lanes = [0.0f32; BLOCK];
+        // SAFETY: `lanes` has room for 16 floats.
+        unsafe { _mm512_storeu_ps(lanes.as_mut_ptr(), sum) };
+        for (o, l) in out.iter_mut().zip(lanes) {
+            *o = act.apply(l);
+        }
+    }
+}
+
+/// [`dense_raw`] on a block of [`BLOCK`] samples stored feature-major
 /// (`x[i][s]`: input i of sample s), in AVX2 registers: one `__m256` holds
-/// one feature of the eight samples, and the weight is broadcast. Sample
+/// one feature of eight samples (a block is two halves), and the weight is
+/// broadcast. Sample
 /// s's outputs are bit for bit [`dense_raw`]'s for its input: each sum is
 /// the same sum as [`dot`]'s — a multiply and an add per product (never
 /// fused), lane k of [`dot`] is accumulator k here, the same reduction tree,
@@ -593,60 +659,69 @@ unsafe fn dense_block_avx2(
     assert_eq!(x.len(), inputs, "dense: input width");
     assert_eq!(w.len(), inputs * y.len(), "dense: weight shape");
     assert_eq!(b.len(), y.len(), "dense: bias width");
-    const _: () = assert!(BLOCK == 8, "one __m256 per feature");
+    const _: () = assert!(BLOCK == 16, "two __m256 per feature");
     let full = inputs - inputs % 8;
     for ((row, &bias), out) in w.chunks_exact(inputs).zip(b).zip(y.iter_mut()) {
-        let mut acc: [__m256; 8] = [_mm256_setzero_ps(); 8];
-        for (wc, xc) in row[..full].chunks_exact(8).zip(x[..full].chunks_exact(8)) {
-            for k in 0..8 {
-                // SAFETY: `xc[k]` is a `[f32; 8]`: 8 readable floats.
-                let xv = unsafe { _mm256_loadu_ps(xc[k].as_ptr()) };
-                acc[k] = _mm256_add_ps(acc[k], _mm256_mul_ps(_mm256_set1_ps(wc[k]), xv));
-            }
-        }
-        let mut sum = _mm256_add_ps(
-            _mm256_add_ps(_mm256_add_ps(acc[0], acc[4]), _mm256_add_ps(acc[1], acc[5])),
-            _mm256_add_ps(_mm256_add_ps(acc[2], acc[6]), _mm256_add_ps(acc[3], acc[7])),
-        );
-        for (&wi, xi) in row[full..].iter().zip(&x[full..]) {
-            // SAFETY: `xi` is a `[f32; 8]`.
-            let xv = unsafe { _mm256_loadu_ps(xi.as_ptr()) };
-            sum = _mm256_add_ps(sum, _mm256_mul_ps(_mm256_set1_ps(wi), xv));
-        }
-        sum = _mm256_add_ps(_mm256_set1_ps(bias), sum);
         let mut lanes = [0.0f32; BLOCK];
-        // SAFETY: `lanes` has room for 8 floats.
-        unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), sum) };
+        // The two halves of the block, eight samples each.
+        for half in 0..2 {
+            let h = 8 * half;
+            let mut acc: [__m256; 8] = [_mm256_setzero_ps(); 8];
+            for (wc, xc) in row[..full].chunks_exact(8).zip(x[..full].chunks_exact(8)) {
+                for k in 0..8 {
+                    // SAFETY: `xc[k]` is a `[f32; 16]`: floats h..h+8 exist.
+                    let xv = unsafe { _mm256_loadu_ps(xc[k].as_ptr().add(h)) };
+                    acc[k] = _mm256_add_ps(acc[k], _mm256_mul_ps(_mm256_set1_ps(wc[k]), xv));
+                }
+            }
+            let mut sum = _mm256_add_ps(
+                _mm256_add_ps(_mm256_add_ps(acc[0], acc[4]), _mm256_add_ps(acc[1], acc[5])),
+                _mm256_add_ps(_mm256_add_ps(acc[2], acc[6]), _mm256_add_ps(acc[3], acc[7])),
+            );
+            for (&wi, xi) in row[full..].iter().zip(&x[full..]) {
+                // SAFETY: `xi` is a `[f32; 16]`: floats h..h+8 exist.
+                let xv = unsafe { _mm256_loadu_ps(xi.as_ptr().add(h)) };
+                sum = _mm256_add_ps(sum, _mm256_mul_ps(_mm256_set1_ps(wi), xv));
+            }
+            sum = _mm256_add_ps(_mm256_set1_ps(bias), sum);
+            // SAFETY: `lanes` has room for floats h..h+8.
+            unsafe { _mm256_storeu_ps(lanes.as_mut_ptr().add(h), sum) };
+        }
         for (o, l) in out.iter_mut().zip(lanes) {
             *o = act.apply(l);
         }
     }
 }
 
-/// Whether [`block_forward_avx2`] can run here.
-fn has_avx2() -> bool {
+/// The widest instruction set of the block forward pass this CPU has.
+fn detect_simd() -> Simd {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2")
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return Simd::Avx512;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Simd::Avx2;
+        }
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    Simd::None
 }
 
 impl Policy {
-    /// The block forward pass; only called when `avx2` is set.
+    /// The block forward pass; only called when `simd` is not `None`.
     fn block_forward(&mut self) -> usize {
-        assert!(self.avx2, "policy: the block forward pass needs AVX2");
+        assert!(
+            self.simd != Simd::None,
+            "policy: the block forward pass needs SIMD"
+        );
         #[cfg(target_arch = "x86_64")]
         {
-            // SAFETY: `avx2` is true only when `has_avx2` detected AVX2 on
-            // this CPU at construction (a test may clear it, never set it).
-            unsafe { block_forward_avx2(&self.file.layers, &mut self.block) }
+            // SAFETY: `simd` names an instruction set `detect_simd` found on
+            // this CPU at construction (a test may lower it, never raise it).
+            unsafe { block_forward(self.simd, &self.file.layers, &mut self.block) }
         }
         #[cfg(not(target_arch = "x86_64"))]
-        unreachable!("has_avx2 is false off x86_64")
+        unreachable!("detect_simd is None off x86_64")
     }
 
     /// Loads block input lane `s` with the scaled observation `obs`
@@ -672,13 +747,14 @@ impl Controller for Policy {
     fn name(&self) -> &str {
         &self.name
     }
-    /// With AVX2: blocks of [`BLOCK`] observations through one forward pass
-    /// each (eight samples per register); without: [`Policy::act`] on each.
+    /// With AVX-512 or AVX2: blocks of [`BLOCK`] observations through one
+    /// forward pass each (the samples in the SIMD lanes); without:
+    /// [`Policy::act`] on each.
     /// Either way the commands are bit for bit those of [`Policy::act`], and
     /// nothing is allocated.
     fn act_batch(&mut self, n: usize, obs: &[f64], u: &mut [f64]) {
         let (od, ad) = (self.obs_dim(), self.act_dim());
-        if !self.avx2 {
+        if self.simd == Simd::None {
             assert_eq!(obs.len(), n * od, "policy: observation batch shape");
             assert_eq!(u.len(), n * ad, "policy: command batch shape");
             for (o, ui) in obs.chunks_exact(od).zip(u.chunks_exact_mut(ad)) {
@@ -861,13 +937,19 @@ mod tests {
         {
             let single_file = random_file(k as u64, form, base);
             let mut single = Policy::new(single_file.clone()).unwrap();
-            // The AVX2 path where the CPU has it, and the portable one.
+            // Every block pass this CPU has (AVX-512, AVX2), and the portable one.
             let fast = Policy::new(single_file).unwrap();
-            let mut portable = fast.clone();
-            portable.avx2 = false;
-            let runs: Vec<(Policy, usize)> = [1usize, 3, 7, 8, 9, 16, 21, 2]
+            let levels: Vec<Policy> = [Simd::Avx512, Simd::Avx2, Simd::None]
                 .into_iter()
-                .flat_map(|n| [(fast.clone(), n), (portable.clone(), n)])
+                .filter(|&l| simd_rank(l) <= simd_rank(fast.simd))
+                .map(|l| Policy {
+                    simd: l,
+                    ..fast.clone()
+                })
+                .collect();
+            let runs: Vec<(Policy, usize)> = [1usize, 3, 4, 7, 15, 16, 17, 33, 2]
+                .into_iter()
+                .flat_map(|n| levels.iter().map(move |p| (p.clone(), n)))
                 .collect();
             for (mut p, n) in runs {
                 let obs: Vec<f64> = (0..n * 6)
@@ -890,10 +972,19 @@ mod tests {
         }
     }
 
+    fn simd_rank(s: Simd) -> u8 {
+        match s {
+            Simd::None => 0,
+            Simd::Avx2 => 1,
+            Simd::Avx512 => 2,
+        }
+    }
+
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn a_block_layer_equals_the_single_sample_layer_bit_for_bit() {
-        if !has_avx2() {
+        let have = detect_simd();
+        if have == Simd::None {
             eprintln!("no AVX2 on this CPU: the block layer is never used");
             return;
         }
@@ -902,15 +993,29 @@ mod tests {
         let x: Vec<Lanes> = (0..l.inputs)
             .map(|i| std::array::from_fn(|s| ((i * BLOCK + s) as f32 * 0.13).cos()))
             .collect();
-        let mut y = vec![[0.0; BLOCK]; l.outputs];
-        // SAFETY: AVX2 was detected above.
-        unsafe { dense_block_avx2(&l.weights, &l.bias, l.inputs, l.activation, &x, &mut y) };
-        for s in 0..BLOCK {
-            let xs: Vec<f32> = x.iter().map(|lanes| lanes[s]).collect();
-            let mut one = vec![0.0; l.outputs];
-            dense(l, &xs, &mut one);
-            for (o, (a, b)) in y.iter().zip(&one).enumerate() {
-                assert_eq!(a[s].to_bits(), b.to_bits(), "sample {s}, output {o}");
+        for level in [Simd::Avx2, Simd::Avx512] {
+            if simd_rank(level) > simd_rank(have) {
+                continue;
+            }
+            let mut y = vec![[0.0; BLOCK]; l.outputs];
+            let (w, b, n, act) = (&l.weights, &l.bias, l.inputs, l.activation);
+            match level {
+                // SAFETY: AVX2 was detected (`have` ranks at least AVX2).
+                Simd::Avx2 => unsafe { dense_block_avx2(w, b, n, act, &x, &mut y) },
+                // SAFETY: AVX-512F was detected (`have` is AVX-512).
+                _ => unsafe { dense_block_avx512(w, b, n, act, &x, &mut y) },
+            }
+            for s in 0..BLOCK {
+                let xs: Vec<f32> = x.iter().map(|lanes| lanes[s]).collect();
+                let mut one = vec![0.0; l.outputs];
+                dense(l, &xs, &mut one);
+                for (o, (a, b)) in y.iter().zip(&one).enumerate() {
+                    assert_eq!(
+                        a[s].to_bits(),
+                        b.to_bits(),
+                        "{level:?}: sample {s}, output {o}"
+                    );
+                }
             }
         }
     }
