@@ -576,16 +576,21 @@ unsafe fn block_forward(simd: Simd, layers: &[Layer], bufs: &mut [Vec<Lanes>; 2]
 }
 
 /// [`dense_raw`] on a block of [`BLOCK`] samples stored feature-major
-/// (`x[i][s]`: input i of sample s), in AVX-512 registers: one `__m512`
-/// holds one feature of the sixteen samples, and the weight is broadcast.
-/// The operations are [`dense_block_avx2`]'s (see there why the bits are
-/// [`dense_raw`]'s), sixteen lanes at a time.
+/// (`x[i][s]`: input i of sample s), in SIMD registers `V` of
+/// `V::LANES` samples each (a block is `BLOCK / V::LANES` of them), the
+/// weight broadcast. Sample s's outputs are bit for bit [`dense_raw`]'s for
+/// its input: each sum is the same sum as [`dot`]'s — a multiply and an add
+/// per product (never fused), lane k of [`dot`] is accumulator k here, the
+/// same reduction tree, the tail added in order, then the bias — and the
+/// activation is the scalar [`Activation::apply`]. No shuffles: the SIMD
+/// lanes are samples. The one body of [`dense_block_avx2`] and
+/// [`dense_block_avx512`].
 ///
 /// # Safety
-/// The CPU must have AVX-512F.
+/// The CPU must have `V`'s instruction set.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn dense_block_avx512(
+#[inline(always)]
+unsafe fn dense_block_simd<V: simd::Vf32>(
     w: &[f32],
     b: &[f32],
     inputs: usize,
@@ -593,52 +598,39 @@ unsafe fn dense_block_avx512(
     x: &[Lanes],
     y: &mut [Lanes],
 ) {
-    use std::arch::x86_64::{
-        __m512, _mm512_add_ps, _mm512_loadu_ps, _mm512_mul_ps, _mm512_set1_ps, _mm512_setzero_ps,
-        _mm512_storeu_ps,
-    };
     assert_eq!(x.len(), inputs, "dense: input width");
     assert_eq!(w.len(), inputs * y.len(), "dense: weight shape");
     assert_eq!(b.len(), y.len(), "dense: bias width");
-    const _: () = assert!(BLOCK == 16, "one __m512 per feature");
+    const { assert!(BLOCK.is_multiple_of(V::LANES), "a block is whole registers") };
     let full = inputs - inputs % 8;
     for ((row, &bias), out) in w.chunks_exact(inputs).zip(b).zip(y.iter_mut()) {
-        let mut acc: [__m512; 8] = [_mm512_setzero_ps(); 8];
-        for (wc, xc) in row[..full].chunks_exact(8).zip(x[..full].chunks_exact(8)) {
-            for k in 0..8 {
-                // SAFETY: `xc[k]` is a `[f32; 16]`: 16 readable floats.
-                let xv = unsafe { _mm512_loadu_ps(xc[k].as_ptr()) };
-                acc[k] = _mm512_add_ps(acc[k], _mm512_mul_ps(_mm512_set1_ps(wc[k]), xv));
+        let mut lanes = [0.0f32; BLOCK];
+        for h in (0..BLOCK).step_by(V::LANES) {
+            // SAFETY: the caller guarantees `V`'s instruction set; every load
+            // and store at offset h of a `[f32; BLOCK]` touches its floats
+            // h..h + V::LANES ≤ BLOCK.
+            unsafe {
+                let mut acc = [V::zero(); 8];
+                for (wc, xc) in row[..full].chunks_exact(8).zip(x[..full].chunks_exact(8)) {
+                    for k in 0..8 {
+                        acc[k] = acc[k].add(V::splat(wc[k]).mul(V::load(xc[k].as_ptr().add(h))));
+                    }
+                }
+                let mut sum = (acc[0].add(acc[4]).add(acc[1].add(acc[5])))
+                    .add(acc[2].add(acc[6]).add(acc[3].add(acc[7])));
+                for (&wi, xi) in row[full..].iter().zip(&x[full..]) {
+                    sum = sum.add(V::splat(wi).mul(V::load(xi.as_ptr().add(h))));
+                }
+                V::splat(bias).add(sum).store(lanes.as_mut_ptr().add(h));
             }
         }
-        let mut sum = _mm512_add_ps(
-            _mm512_add_ps(_mm512_add_ps(acc[0], acc[4]), _mm512_add_ps(acc[1], acc[5])),
-            _mm512_add_ps(_mm512_add_ps(acc[2], acc[6]), _mm512_add_ps(acc[3], acc[7])),
-        );
-        for (&wi, xi) in row[full..].iter().zip(&x[full..]) {
-            // SAFETY: `xi` is a `[f32; 16]`.
-            let xv = unsafe { _mm512_loadu_ps(xi.as_ptr()) };
-            sum = _mm512_add_ps(sum, _mm512_mul_ps(_mm512_set1_ps(wi), xv));
-        }
-        sum = _mm512_add_ps(_mm512_set1_ps(bias), sum);
-        let mut lanes = [0.0f32; BLOCK];
-        // SAFETY: `lanes` has room for 16 floats.
-        unsafe { _mm512_storeu_ps(lanes.as_mut_ptr(), sum) };
         for (o, l) in out.iter_mut().zip(lanes) {
             *o = act.apply(l);
         }
     }
 }
 
-/// [`dense_raw`] on a block of [`BLOCK`] samples stored feature-major
-/// (`x[i][s]`: input i of sample s), in AVX2 registers: one `__m256` holds
-/// one feature of eight samples (a block is two halves), and the weight is
-/// broadcast. Sample
-/// s's outputs are bit for bit [`dense_raw`]'s for its input: each sum is
-/// the same sum as [`dot`]'s — a multiply and an add per product (never
-/// fused), lane k of [`dot`] is accumulator k here, the same reduction tree,
-/// the tail added in order, then the bias — and the activation is the scalar
-/// [`Activation::apply`]. No shuffles: the SIMD lanes are samples.
+/// [`dense_block_simd`] in AVX2 registers (two `__m256` per feature).
 ///
 /// # Safety
 /// The CPU must have AVX2.
@@ -652,45 +644,120 @@ unsafe fn dense_block_avx2(
     x: &[Lanes],
     y: &mut [Lanes],
 ) {
+    // SAFETY: the caller guarantees AVX2.
+    unsafe { dense_block_simd::<std::arch::x86_64::__m256>(w, b, inputs, act, x, y) }
+}
+
+/// [`dense_block_simd`] in AVX-512 registers (one `__m512` per feature).
+///
+/// # Safety
+/// The CPU must have AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn dense_block_avx512(
+    w: &[f32],
+    b: &[f32],
+    inputs: usize,
+    act: Activation,
+    x: &[Lanes],
+    y: &mut [Lanes],
+) {
+    // SAFETY: the caller guarantees AVX-512F.
+    unsafe { dense_block_simd::<std::arch::x86_64::__m512>(w, b, inputs, act, x, y) }
+}
+
+/// The SIMD registers of the block pass: the six operations it needs.
+#[cfg(target_arch = "x86_64")]
+mod simd {
     use std::arch::x86_64::{
-        __m256, _mm256_add_ps, _mm256_loadu_ps, _mm256_mul_ps, _mm256_set1_ps, _mm256_setzero_ps,
-        _mm256_storeu_ps,
+        __m256, __m512, _mm256_add_ps, _mm256_loadu_ps, _mm256_mul_ps, _mm256_set1_ps,
+        _mm256_setzero_ps, _mm256_storeu_ps, _mm512_add_ps, _mm512_loadu_ps, _mm512_mul_ps,
+        _mm512_set1_ps, _mm512_setzero_ps, _mm512_storeu_ps,
     };
-    assert_eq!(x.len(), inputs, "dense: input width");
-    assert_eq!(w.len(), inputs * y.len(), "dense: weight shape");
-    assert_eq!(b.len(), y.len(), "dense: bias width");
-    const _: () = assert!(BLOCK == 16, "two __m256 per feature");
-    let full = inputs - inputs % 8;
-    for ((row, &bias), out) in w.chunks_exact(inputs).zip(b).zip(y.iter_mut()) {
-        let mut lanes = [0.0f32; BLOCK];
-        // The two halves of the block, eight samples each.
-        for half in 0..2 {
-            let h = 8 * half;
-            let mut acc: [__m256; 8] = [_mm256_setzero_ps(); 8];
-            for (wc, xc) in row[..full].chunks_exact(8).zip(x[..full].chunks_exact(8)) {
-                for k in 0..8 {
-                    // SAFETY: `xc[k]` is a `[f32; 16]`: floats h..h+8 exist.
-                    let xv = unsafe { _mm256_loadu_ps(xc[k].as_ptr().add(h)) };
-                    acc[k] = _mm256_add_ps(acc[k], _mm256_mul_ps(_mm256_set1_ps(wc[k]), xv));
+
+    /// A register of `LANES` f32 lanes. Every method needs the register's
+    /// instruction set; `load` / `store` need `LANES` floats at the pointer.
+    pub(super) trait Vf32: Copy {
+        /// Lanes per register.
+        const LANES: usize;
+        /// All lanes 0.
+        unsafe fn zero() -> Self;
+        /// All lanes `x`.
+        unsafe fn splat(x: f32) -> Self;
+        /// `LANES` floats from `p` (unaligned).
+        unsafe fn load(p: *const f32) -> Self;
+        /// The lanes to `p` (unaligned).
+        unsafe fn store(self, p: *mut f32);
+        /// Lane-wise sum (one rounding per lane).
+        unsafe fn add(self, o: Self) -> Self;
+        /// Lane-wise product (one rounding per lane).
+        unsafe fn mul(self, o: Self) -> Self;
+    }
+
+    /// Defines [`Vf32`] for one register type from its intrinsics.
+    macro_rules! vf32 {
+        ($t:ty, $feature:literal, $lanes:literal, $zero:ident, $splat:ident, $load:ident,
+         $store:ident, $add:ident, $mul:ident) => {
+            impl Vf32 for $t {
+                const LANES: usize = $lanes;
+                #[inline]
+                #[target_feature(enable = $feature)]
+                unsafe fn zero() -> Self {
+                    $zero()
+                }
+                #[inline]
+                #[target_feature(enable = $feature)]
+                unsafe fn splat(x: f32) -> Self {
+                    $splat(x)
+                }
+                #[inline]
+                #[target_feature(enable = $feature)]
+                unsafe fn load(p: *const f32) -> Self {
+                    // SAFETY: the caller guarantees LANES floats at `p`.
+                    unsafe { $load(p) }
+                }
+                #[inline]
+                #[target_feature(enable = $feature)]
+                unsafe fn store(self, p: *mut f32) {
+                    // SAFETY: the caller guarantees room for LANES floats.
+                    unsafe { $store(p, self) }
+                }
+                #[inline]
+                #[target_feature(enable = $feature)]
+                unsafe fn add(self, o: Self) -> Self {
+                    $add(self, o)
+                }
+                #[inline]
+                #[target_feature(enable = $feature)]
+                unsafe fn mul(self, o: Self) -> Self {
+                    $mul(self, o)
                 }
             }
-            let mut sum = _mm256_add_ps(
-                _mm256_add_ps(_mm256_add_ps(acc[0], acc[4]), _mm256_add_ps(acc[1], acc[5])),
-                _mm256_add_ps(_mm256_add_ps(acc[2], acc[6]), _mm256_add_ps(acc[3], acc[7])),
-            );
-            for (&wi, xi) in row[full..].iter().zip(&x[full..]) {
-                // SAFETY: `xi` is a `[f32; 16]`: floats h..h+8 exist.
-                let xv = unsafe { _mm256_loadu_ps(xi.as_ptr().add(h)) };
-                sum = _mm256_add_ps(sum, _mm256_mul_ps(_mm256_set1_ps(wi), xv));
-            }
-            sum = _mm256_add_ps(_mm256_set1_ps(bias), sum);
-            // SAFETY: `lanes` has room for floats h..h+8.
-            unsafe { _mm256_storeu_ps(lanes.as_mut_ptr().add(h), sum) };
-        }
-        for (o, l) in out.iter_mut().zip(lanes) {
-            *o = act.apply(l);
-        }
+        };
     }
+
+    vf32!(
+        __m256,
+        "avx2",
+        8,
+        _mm256_setzero_ps,
+        _mm256_set1_ps,
+        _mm256_loadu_ps,
+        _mm256_storeu_ps,
+        _mm256_add_ps,
+        _mm256_mul_ps
+    );
+    vf32!(
+        __m512,
+        "avx512f",
+        16,
+        _mm512_setzero_ps,
+        _mm512_set1_ps,
+        _mm512_loadu_ps,
+        _mm512_storeu_ps,
+        _mm512_add_ps,
+        _mm512_mul_ps
+    );
 }
 
 /// The widest instruction set of the block forward pass this CPU has.
