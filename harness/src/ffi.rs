@@ -4,35 +4,23 @@
 //! Nothing here is safe to call directly; `instance.rs` wraps every call and
 //! turns its `fmi2Status` into a `Result` (once, at this boundary).
 
-use std::os::raw::{c_char, c_int, c_uint, c_void};
+use std::os::raw::{c_char, c_int, c_void};
 
 use libloading::Library;
 
 use crate::error::Error;
 
-pub type Fmi2Component = *mut c_void;
-pub type Fmi2ComponentEnvironment = *mut c_void;
-pub type Fmi2FmuState = *mut c_void;
-pub type Fmi2ValueReference = c_uint;
-pub type Fmi2Real = f64;
-pub type Fmi2Integer = c_int;
-pub type Fmi2Boolean = c_int;
-pub type Fmi2String = *const c_char;
-pub type Fmi2Byte = c_char;
-/// `fmi2Status` as returned across the ABI (an enum in C; an int here so an
-/// out-of-range value from a broken FMU is not undefined behaviour).
-pub type Fmi2StatusRaw = c_int;
-
-pub const FMI2_TRUE: Fmi2Boolean = 1;
-pub const FMI2_FALSE: Fmi2Boolean = 0;
-/// `fmi2Type::fmi2CoSimulation`.
-pub const FMI2_COSIMULATION: c_int = 1;
-
-/// `fmi2StatusKind` values.
-pub const FMI2_DO_STEP_STATUS: c_int = 0;
-pub const FMI2_PENDING_STATUS: c_int = 1;
-pub const FMI2_LAST_SUCCESSFUL_TIME: c_int = 2;
-pub const FMI2_TERMINATED: c_int = 3;
+// The FMI 2.0 C types and constants, named as the importer names them: the
+// one definition is rsddpg-fmi2's (`fmi2TypesPlatform.h` written out).
+pub use rsddpg_fmi2::ffi::{
+    fmi2Boolean as Fmi2Boolean, fmi2Byte as Fmi2Byte, fmi2CoSimulation as FMI2_COSIMULATION,
+    fmi2Component as Fmi2Component, fmi2ComponentEnvironment as Fmi2ComponentEnvironment,
+    fmi2DoStepStatus as FMI2_DO_STEP_STATUS, fmi2FMUstate as Fmi2FmuState, fmi2False as FMI2_FALSE,
+    fmi2Integer as Fmi2Integer, fmi2LastSuccessfulTime as FMI2_LAST_SUCCESSFUL_TIME,
+    fmi2PendingStatus as FMI2_PENDING_STATUS, fmi2Real as Fmi2Real, fmi2Status as Fmi2StatusRaw,
+    fmi2String as Fmi2String, fmi2Terminated as FMI2_TERMINATED, fmi2True as FMI2_TRUE,
+    fmi2ValueReference as Fmi2ValueReference,
+};
 
 /// The variadic logger, as the FMU sees it. Defined in C (csrc/logger_shim.c).
 pub type Fmi2CallbackLogger = unsafe extern "C" fn(
