@@ -791,14 +791,23 @@ impl Policy {
         unreachable!("detect_simd is None off x86_64")
     }
 
+    /// The network input for `obs` (f64 division by the scale, rounded to
+    /// f32: the one scaling of the single and the batched pass), in the
+    /// first `obs.len()` ≤ 16 entries.
+    fn scaled_input(&self, obs: &[f64]) -> [f32; 16] {
+        let mut x = [0.0f32; 16];
+        assert!(obs.len() <= x.len(), "policy: observation width");
+        for ((xi, &o), &c) in x.iter_mut().zip(obs).zip(&self.file.obs_scale) {
+            *xi = (o / c) as f32;
+        }
+        x
+    }
+
     /// Loads block input lane `s` with the scaled observation `obs`
     /// (mirrored about x_ref when `mirror`), as [`Controller::act`] scales it.
     fn load_lane(&mut self, s: usize, obs: &[f64], mirror: bool) {
-        let mut x = [0.0f32; 16];
         let n = obs.len();
-        for i in 0..n {
-            x[i] = (obs[i] / self.file.obs_scale[i]) as f32;
-        }
+        let mut x = self.scaled_input(obs);
         if let (true, Some(z)) = (mirror, &self.file.actor_zero) {
             let mut m = [0.0f32; 16];
             ZeroForm::mirror(&x[..n], &z.x_ref, &mut m[..n]);
@@ -821,15 +830,6 @@ impl Controller for Policy {
     /// nothing is allocated.
     fn act_batch(&mut self, n: usize, obs: &[f64], u: &mut [f64]) {
         let (od, ad) = (self.obs_dim(), self.act_dim());
-        if self.simd == Simd::None {
-            assert_eq!(obs.len(), n * od, "policy: observation batch shape");
-            assert_eq!(u.len(), n * ad, "policy: command batch shape");
-            for (o, ui) in obs.chunks_exact(od).zip(u.chunks_exact_mut(ad)) {
-                self.act(o, ui);
-            }
-            return;
-        }
-        assert!(od <= 16, "policy: observation width");
         assert_eq!(obs.len(), n * od, "policy: observation batch shape");
         assert_eq!(u.len(), n * ad, "policy: command batch shape");
         let form = self.zero_form();
@@ -837,8 +837,9 @@ impl Controller for Policy {
         let base = self.file.base;
         for (obs_b, u_b) in obs.chunks(BLOCK * od).zip(u.chunks_mut(BLOCK * ad)) {
             let m = obs_b.len() / od;
-            if m < MIN_BLOCK_FILL {
-                // A block costs about as much as two or three single passes.
+            // Without SIMD, or for a block this empty (a block costs about
+            // as much as two or three single passes): one at a time.
+            if self.simd == Simd::None || m < MIN_BLOCK_FILL {
                 for (o, ui) in obs_b.chunks_exact(od).zip(u_b.chunks_exact_mut(ad)) {
                     self.act(o, ui);
                 }
@@ -856,30 +857,23 @@ impl Controller for Policy {
                 out = self.block_forward();
             }
             for s in 0..m {
+                for (g, lanes) in self.g_one.iter_mut().zip(&self.block[out]) {
+                    *g = lanes[s];
+                }
                 let y: &[f32] = match (form, activation) {
                     (ZeroForm::Subtract, Some(act)) => {
-                        for (g, lanes) in self.g_one.iter_mut().zip(&self.block[out]) {
-                            *g = lanes[s];
-                        }
                         ZeroForm::Subtract.finish(act, &self.g_one, &self.offset, &mut self.y);
                         &self.y
                     }
                     (ZeroForm::Odd, Some(act)) => {
+                        // g(x) from the first pass; g_one holds g(mirror).
                         for (g, lanes) in self.g.iter_mut().zip(&self.block_g) {
                             *g = lanes[s];
-                        }
-                        for (gm, lanes) in self.g_one.iter_mut().zip(&self.block[out]) {
-                            *gm = lanes[s];
                         }
                         ZeroForm::Odd.finish(act, &self.g, &self.g_one, &mut self.y);
                         &self.y
                     }
-                    _ => {
-                        for (g, lanes) in self.g_one.iter_mut().zip(&self.block[out]) {
-                            *g = lanes[s];
-                        }
-                        &self.g_one
-                    }
+                    _ => &self.g_one,
                 };
                 command(
                     base,
@@ -891,15 +885,9 @@ impl Controller for Policy {
         }
     }
     fn act(&mut self, obs: &[f64], u: &mut [f64]) {
-        let mut x = [0.0f32; 16];
         let n = obs.len();
-        assert!(
-            n <= x.len() && n == self.obs_dim(),
-            "policy: observation width"
-        );
-        for i in 0..n {
-            x[i] = (obs[i] / self.file.obs_scale[i]) as f32;
-        }
+        assert!(n == self.obs_dim(), "policy: observation width");
+        let x = self.scaled_input(obs);
         let base = self.file.base;
         let y = self.forward_scaled(&x[..n]);
         command(base, obs, y, u);

@@ -453,6 +453,15 @@ fn fmt_mean_sd(xs: &[f64], f: impl Fn(f64) -> String) -> String {
     }
 }
 
+/// The finished runs of variant `v`, in seed order.
+fn finished_runs<'a>(entries: &'a [Entry], v: &str) -> Vec<&'a RunResult> {
+    entries
+        .iter()
+        .filter(|e| e.variant == v)
+        .filter_map(|e| e.result.as_ref())
+        .collect()
+}
+
 fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: bool) -> String {
     let ev = &plan.study.evaluation;
     let mut s = String::new();
@@ -513,11 +522,7 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for v in &plan.variants {
-        let rs: Vec<&RunResult> = entries
-            .iter()
-            .filter(|e| &e.variant == v)
-            .filter_map(|e| e.result.as_ref())
-            .collect();
+        let rs = finished_runs(entries, v);
         let planned = entries.iter().filter(|e| &e.variant == v).count();
         if rs.is_empty() {
             let _ = writeln!(s, "| {v} | 0 of {planned} | — | — | — | — | — | — | — |");
@@ -685,11 +690,7 @@ fn render_robustness(s: &mut String, plan: &Plan, entries: &[Entry]) {
         )
     };
     for v in &plan.variants {
-        let rs: Vec<&RunResult> = entries
-            .iter()
-            .filter(|e| &e.variant == v)
-            .filter_map(|e| e.result.as_ref())
-            .collect();
+        let rs = finished_runs(entries, v);
         let inertia: Vec<f64> = rs.iter().filter_map(|r| cell(r).0).collect();
         let mean: Vec<f64> = rs.iter().filter_map(|r| cell(r).1.map(|x| x.0)).collect();
         let worst: Vec<f64> = rs.iter().filter_map(|r| cell(r).1.map(|x| x.1)).collect();
