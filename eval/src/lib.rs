@@ -35,6 +35,7 @@
 pub mod curves;
 pub mod figures;
 pub mod fmu;
+pub mod jobs;
 pub mod metrics;
 pub mod pipeline;
 pub mod plot;

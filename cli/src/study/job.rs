@@ -27,6 +27,8 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
+use rsddpg_eval::jobs::Attempt;
+pub use rsddpg_eval::jobs::JobRecord;
 use rsddpg_trainer::train::files;
 use rsddpg_trainer::{Config, RunSummary};
 use serde::{Deserialize, Serialize};
@@ -36,8 +38,6 @@ use super::{host_name, json_hash, unix_now};
 
 /// The lock file's name inside a run folder.
 pub const LOCK_FILE: &str = "study.lock";
-/// The attempt records' folder in the study folder.
-pub const JOBS_DIR: &str = "jobs";
 
 /// What a run folder holds.
 #[derive(Debug, Clone)]
@@ -262,57 +262,19 @@ pub fn lock(dir: &Path, force: bool, stale_after: f64) -> Result<Lock> {
     bail!("{}: could not take the lock", dir.display())
 }
 
-/// One attempt at a job.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct Attempt {
-    /// Host name.
-    pub host: String,
-    /// Process id.
-    pub pid: u32,
-    /// Start, s since the Unix epoch.
-    pub start_unix: f64,
-    /// End, s since the Unix epoch (None: still running, or killed).
-    pub end_unix: Option<f64>,
-    /// Episodes already in the folder when the attempt started.
-    pub from_episode: usize,
-    /// `running`, `completed`, `stopped` or `failed: …`.
-    pub outcome: String,
-}
-
-/// `DIR/jobs/<variant>/seed<k>.json`.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
-pub struct JobRecord {
-    /// Variant.
-    pub variant: String,
-    /// Seed.
-    pub seed: u64,
-    /// Every attempt, oldest first.
-    pub attempts: Vec<Attempt>,
-}
-
-impl JobRecord {
-    /// The record's path.
-    pub fn path(study: &Path, variant: &str, seed: u64) -> PathBuf {
-        study
-            .join(JOBS_DIR)
-            .join(variant)
-            .join(format!("seed{seed}.json"))
-    }
-
-    /// Reads the record (empty if none).
-    pub fn load(study: &Path, variant: &str, seed: u64) -> JobRecord {
-        std::fs::read_to_string(Self::path(study, variant, seed))
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok())
-            .unwrap_or_else(|| JobRecord {
-                variant: variant.into(),
-                seed,
-                attempts: Vec::new(),
-            })
-    }
-
+/// What only the runner does with a [`JobRecord`]: write it, start and end
+/// attempts.
+pub trait RecordWrite {
     /// Writes the record (only the lock holder does).
-    pub fn save(&self, study: &Path) -> Result<()> {
+    fn save(&self, study: &Path) -> Result<()>;
+    /// Starts an attempt.
+    fn begin(&mut self, from_episode: usize);
+    /// Ends the last attempt.
+    fn end(&mut self, outcome: &str);
+}
+
+impl RecordWrite for JobRecord {
+    fn save(&self, study: &Path) -> Result<()> {
         let p = Self::path(study, &self.variant, self.seed);
         if let Some(d) = p.parent() {
             std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
@@ -323,8 +285,7 @@ impl JobRecord {
             .with_context(|| format!("writing {}", p.display()))
     }
 
-    /// Starts an attempt.
-    pub fn begin(&mut self, from_episode: usize) {
+    fn begin(&mut self, from_episode: usize) {
         self.attempts.push(Attempt {
             host: host_name(),
             pid: std::process::id(),
@@ -335,23 +296,10 @@ impl JobRecord {
         });
     }
 
-    /// Ends the last attempt.
-    pub fn end(&mut self, outcome: &str) {
+    fn end(&mut self, outcome: &str) {
         if let Some(a) = self.attempts.last_mut() {
             a.end_unix = Some(unix_now());
             a.outcome = outcome.into();
         }
-    }
-
-    /// Training wall time: the sum over attempts that ended (a killed
-    /// attempt has no end and is not counted), s; None without any.
-    pub fn wall_seconds(&self) -> Option<f64> {
-        let ended: Vec<f64> = self
-            .attempts
-            .iter()
-            .filter(|a| a.outcome != "skipped")
-            .filter_map(|a| a.end_unix.map(|e| e - a.start_unix))
-            .collect();
-        (!ended.is_empty()).then(|| ended.iter().sum())
     }
 }

@@ -24,7 +24,7 @@ use anyhow::{bail, Context, Result};
 use rsddpg_harness::{Fmu, FmuEnv};
 use rsddpg_trainer::{Progress, TrainOptions};
 
-use super::job::{self, JobRecord, State};
+use super::job::{self, JobRecord, RecordWrite, State};
 use super::plan::{Job, Plan};
 use crate::fmu_path;
 

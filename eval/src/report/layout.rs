@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::curves::Curve;
+use crate::jobs::JobRecord;
 use crate::scenario::Scenario;
 use crate::summary::Summary;
 use crate::EvalError;
@@ -18,9 +19,6 @@ pub const EVAL_DIR: &str = "eval";
 pub const FIG_DIR: &str = "figures";
 /// Sweep grids, under the results folder.
 pub const SWEEP_DIR: &str = "sweep";
-/// The study runner's per-job records (host, start and end of each
-/// attempt), under the results folder: `jobs/<preset>/<seed>.json`.
-pub const JOBS_DIR: &str = "jobs";
 /// The classical baselines evaluated beside the learned policies.
 pub const BASELINES: [&str; 2] = ["pd", "cascade"];
 /// The presets in the report's order (others follow alphabetically): the
@@ -44,8 +42,8 @@ pub struct SeedRun {
     pub has_policy: bool,
     /// Its evaluations by scenario.
     pub evals: BTreeMap<Scenario, Summary>,
-    /// Training wall time, s: the sum over the job record's attempts (None
-    /// without a record, e.g. a run trained outside the study runner).
+    /// Training wall time, s ([`JobRecord::wall_seconds`]; None without a
+    /// record, e.g. a run trained outside the study runner).
     pub wall_s: Option<f64>,
 }
 
@@ -107,20 +105,6 @@ fn sorted_names(dir: &Path, keep: impl Fn(&Path) -> bool) -> Result<Vec<String>,
     Ok(v)
 }
 
-/// The training wall time in a job record (`attempts[].start_unix` /
-/// `end_unix`, written by `rsddpg study run`): the sum over the attempts
-/// that ended; None when the file is missing or has none.
-fn job_wall_time(path: &Path) -> Option<f64> {
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()?;
-    let spans: Vec<f64> = v
-        .get("attempts")?
-        .as_array()?
-        .iter()
-        .filter_map(|a| Some(a.get("end_unix")?.as_f64()? - a.get("start_unix")?.as_f64()?))
-        .collect();
-    (!spans.is_empty()).then(|| spans.iter().sum())
-}
-
 /// Sort key that puts "seed2" before "seed10".
 fn natural_key(s: &str) -> (String, u64) {
     let digits: String = s.chars().rev().take_while(|c| c.is_ascii_digit()).collect();
@@ -157,12 +141,10 @@ pub fn scan(root: &Path) -> Result<ResultsIndex, EvalError> {
             };
             seeds.push(SeedRun {
                 evals: read_evals(&root.join(EVAL_DIR).join(&preset).join(&seed))?,
-                wall_s: job_wall_time(
-                    &root
-                        .join(JOBS_DIR)
-                        .join(&preset)
-                        .join(format!("{seed}.json")),
-                ),
+                wall_s: seed
+                    .strip_prefix("seed")
+                    .and_then(|k| k.parse().ok())
+                    .and_then(|k| JobRecord::load(root, &preset, k).wall_seconds()),
                 has_policy: dir.join("policy.json").is_file(),
                 preset: preset.clone(),
                 seed,
