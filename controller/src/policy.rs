@@ -196,6 +196,12 @@ pub struct PolicyFile {
     /// The law a residual policy adds to (`/2` only; absent = none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub base: Option<BaseLaw>,
+    /// Action history k: the network's input is the scaled observation
+    /// followed by the last k commands sent (newest first, act_dim values
+    /// each; zeros at an episode's start). Absent = 0, so files without
+    /// history keep their bytes.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub history: usize,
     /// Free-form provenance (preset, seed, episode, evaluation score, config).
     #[serde(default)]
     pub meta: serde_json::Value,
@@ -231,6 +237,10 @@ pub enum PolicyError {
         /// What is wrong.
         reason: String,
     },
+}
+
+fn is_zero(k: &usize) -> bool {
+    *k == 0
 }
 
 impl PolicyFile {
@@ -920,6 +930,7 @@ mod tests {
             ],
             actor_zero: None,
             base: None,
+            history: 0,
             meta: serde_json::json!({"preset": "tiny"}),
         }
     }
@@ -975,6 +986,7 @@ mod tests {
                 activation: Activation::Tanh,
             }),
             base,
+            history: 0,
             meta: serde_json::json!({}),
         }
     }

@@ -55,6 +55,12 @@ impl Env for FmuPlant {
     fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Result<(), Self::Error> {
         self.env.step(action, obs)
     }
+    fn state_dim(&self) -> usize {
+        self.env.state_dim()
+    }
+    fn state(&mut self, out: &mut [f64]) -> Result<(), Self::Error> {
+        self.env.state(out)
+    }
 }
 
 impl Plant for FmuPlant {

@@ -155,6 +155,11 @@ impl Env for ToyPlant {
         obs.copy_from_slice(&self.x);
         Ok(())
     }
+
+    fn state(&mut self, out: &mut [f64]) -> Result<(), ToyError> {
+        out.copy_from_slice(&self.x);
+        Ok(())
+    }
 }
 
 impl Plant for ToyPlant {

@@ -39,6 +39,7 @@ fn tiny_policy_file() -> PolicyFile {
         }],
         actor_zero: None,
         base: None,
+        history: 0,
         meta: serde_json::json!({"preset": "tiny-test"}),
     }
 }
@@ -72,6 +73,7 @@ fn hidden_policy_file() -> PolicyFile {
             activation: Activation::Tanh,
         }),
         base: None,
+        history: 0,
         meta: serde_json::json!({"preset": "hidden-test"}),
     }
 }

@@ -50,6 +50,19 @@ pub trait Env {
     /// the next observation into `obs`.
     fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Result<(), Self::Error>;
 
+    /// Number of true-state values ([`Env::state`]). Default: the
+    /// observation is the true state (`obs_dim()`).
+    fn state_dim(&self) -> usize {
+        self.obs_dim()
+    }
+
+    /// Writes the true state after the last reset or step (`state_dim()`
+    /// values, SI units): what a task scores (reward, settling, every
+    /// metric), as opposed to the observation, which is what a controller
+    /// sees (through a sensor that may be noisy). An environment whose
+    /// observation is its state writes the observation again.
+    fn state(&mut self, out: &mut [f64]) -> Result<(), Self::Error>;
+
     /// Describes the parameter `name` that [`Env::reset`] may override, or
     /// says why it cannot be overridden (unknown, not a parameter, …). The
     /// default: an environment without parameters.

@@ -27,8 +27,12 @@ use crate::model_description::{Causality, VarType};
 /// Which variables an [`FmuEnv`] observes, actuates and initialises.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnvSpec {
-    /// Observed Real variables, in observation order.
+    /// Observed Real variables, in observation order: what a controller
+    /// sees (e.g. a plant's measured outputs).
     pub obs: Vec<String>,
+    /// The true-state Real variables a task scores ([`Env::state`]), in
+    /// order; empty = the observation is the state.
+    pub state: Vec<String>,
     /// Actuated Real inputs, in action order.
     pub act: Vec<String>,
     /// Real parameters that receive `x0` at reset, in `x0` order (same
@@ -54,6 +58,8 @@ pub struct FmuEnv {
     obs_vr: Vec<u32>,
     act_vr: Vec<u32>,
     x0_vr: Vec<u32>,
+    /// The true state's value references (= `obs_vr` when the spec names none).
+    state_vr: Vec<u32>,
     steps: u64,
     /// Never initialised yet: the first reset skips fmi2Reset.
     fresh: bool,
@@ -105,12 +111,18 @@ impl FmuEnv {
         let obs_vr = real_vrs(&inst, &spec.obs, "observed")?;
         let act_vr = real_vrs(&inst, &spec.act, "action")?;
         let x0_vr = real_vrs(&inst, &spec.x0_params, "initial-state")?;
+        let state_vr = if spec.state.is_empty() {
+            obs_vr.clone()
+        } else {
+            real_vrs(&inst, &spec.state, "state")?
+        };
         Ok(Self {
             inst,
             spec,
             obs_vr,
             act_vr,
             x0_vr,
+            state_vr,
             steps: 0,
             fresh: true,
             running: false,
@@ -208,6 +220,21 @@ impl Env for FmuEnv {
 
     fn act_dim(&self) -> usize {
         self.act_vr.len()
+    }
+
+    fn state_dim(&self) -> usize {
+        self.state_vr.len()
+    }
+
+    fn state(&mut self, out: &mut [f64]) -> Result<()> {
+        if out.len() != self.state_vr.len() {
+            return Err(Error::InvalidArgument(format!(
+                "state has {} slots, the spec has {} state variables",
+                out.len(),
+                self.state_vr.len()
+            )));
+        }
+        self.inst.get_real(&self.state_vr, out)
     }
 
     fn dt(&self) -> f64 {

@@ -346,6 +346,7 @@ fn env_resets_per_episode_and_runs_in_parallel_threads() {
     let fmu = Fmu::open(common::dahlquist_fmu(dir.path())).unwrap();
     let spec = EnvSpec {
         obs: vec!["x".into()],
+        state: vec![],
         act: vec!["u".into()],
         x0_params: vec!["x".into()],
         dt: 0.1,
@@ -391,6 +392,7 @@ fn env_snapshots_branch_an_episode() {
     let fmu = Fmu::open(common::dahlquist_fmu(dir.path())).unwrap();
     let spec = EnvSpec {
         obs: vec!["x".into()],
+        state: vec![],
         act: vec!["u".into()],
         x0_params: vec![],
         dt: 0.1,

@@ -10,6 +10,10 @@ pub const DEG: f64 = std::f64::consts::PI / 180.0;
 
 /// Observed outputs, in observation order: η = (φ, θ, ψ) rad, ω = (p, q, r) rad/s.
 pub const OBS: [&str; 6] = ["phi", "theta", "psi", "p", "q", "r"];
+/// The true state, in observation order: what the reward and every metric
+/// score (the same variables as [`OBS`] while the controller sees the true
+/// state).
+pub const STATE: [&str; 6] = ["phi", "theta", "psi", "p", "q", "r"];
 /// Actuated inputs, in action order (dimensionless, [−1, 1]).
 pub const ACT: [&str; 3] = ["u_x", "u_y", "u_z"];
 /// The parameters that receive the initial state x0, in x0 (= observation) order.
@@ -37,6 +41,7 @@ pub fn env_spec() -> EnvSpec {
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
     EnvSpec {
         obs: s(&OBS),
+        state: s(&STATE),
         act: s(&ACT),
         x0_params: s(&X0_PARAMS),
         dt: DT,

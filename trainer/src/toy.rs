@@ -74,4 +74,15 @@ impl Env for DoubleIntegrator {
         obs.copy_from_slice(&[self.x, self.v]);
         Ok(())
     }
+
+    fn state(&mut self, out: &mut [f64]) -> Result<(), ToyError> {
+        if out.len() != 2 {
+            return Err(ToyError(format!(
+                "expected 2 state slots, got {}",
+                out.len()
+            )));
+        }
+        out.copy_from_slice(&[self.x, self.v]);
+        Ok(())
+    }
 }

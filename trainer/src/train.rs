@@ -458,6 +458,7 @@ pub fn policy_file(
         layers: actor.to_layers(),
         actor_zero: head.policy_zero(),
         base: cfg.base_law,
+        history: 0,
         meta: serde_json::json!({
             "preset": cfg.preset,
             "seed": cfg.seed,
