@@ -51,9 +51,13 @@ fn resolve_packaged(explicit: Option<&Path>, default: &str, flag: &str) -> Resul
         "{} is missing: building it with `cargo xtask fmu` ...",
         path.display()
     );
+    // The build's own output (xtask prints the paths it wrote) goes to our
+    // stderr: stdout belongs to the command's result (`--json` prints JSON
+    // and nothing else there).
     let status = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()))
         .args(["xtask", "fmu"])
         .current_dir(&root)
+        .stdout(std::io::stderr())
         .status()
         .context("running `cargo xtask fmu`")?;
     if !status.success() || !path.is_file() {
