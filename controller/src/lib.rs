@@ -13,7 +13,8 @@ pub mod policy;
 
 pub use classical::{Cascade, Pd, Zero};
 pub use policy::{
-    Activation, ActorZero, BaseLaw, Layer, Policy, PolicyError, PolicyFile, ZeroForm,
+    network_input, push_history, Activation, ActorZero, BaseLaw, Layer, Policy, PolicyError,
+    PolicyFile, ZeroForm,
 };
 
 /// A feedback controller: observation in, command out.
@@ -41,6 +42,14 @@ pub trait Controller {
         for (o, ui) in obs.chunks_exact(od).zip(u.chunks_exact_mut(ad)) {
             self.act(o, ui);
         }
+    }
+    /// The command [`Controller::act`] would write for `obs` now, without
+    /// advancing the controller's state (a policy's action history): what a
+    /// sampled controller's output reads before its first step, e.g. in a
+    /// master's initial exchange. Default: `act` (a controller without
+    /// state across steps).
+    fn peek(&mut self, obs: &[f64], u: &mut [f64]) {
+        self.act(obs, u);
     }
     /// Clears any internal state before a new episode (default: none).
     fn reset(&mut self) {}

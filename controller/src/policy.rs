@@ -17,6 +17,19 @@
 //! The network input is `obs[i] / obs_scale[i]` (SPEC §2: the observation
 //! divided elementwise by c), computed in f64 and rounded to f32.
 //!
+//! # Action history (`"history": k`, `/2` only; absent = 0)
+//!
+//! With k > 0 the input is `[obs / obs_scale, u_{t-1}, …, u_{t-k}]`: the
+//! scaled observation followed by the last k commands the policy issued
+//! (newest first, act_dim values each, the final command — after the clip
+//! or the residual's base law — unscaled, rounded to f32), zeros after
+//! [`Controller::reset`]. The first layer then takes obs_dim + k·act_dim
+//! inputs. [`network_input`] builds it and [`push_history`] records a
+//! command: the one implementation, shared with the trainer. `x_ref` spans
+//! the whole input and its history part is 0: the setpoint ("error zero")
+//! is the all-zero input, observation and history alike, and the odd form
+//! mirrors the history too (2·0 − u = −u).
+//!
 //! With `layers` computing g(x), `actor_zero` says how the output is made
 //! exact at the setpoint input `x_ref` (the scaled setpoint observation; 0
 //! for level hover), with `activation` (tanh) applied last:
@@ -105,6 +118,39 @@ pub enum BaseLaw {
     Pd,
     /// [`crate::Cascade`] with the default gains.
     Cascade,
+}
+
+/// The network input `[obs / obs_scale, history]` of a policy (see the
+/// module docs): the observation divided by its scale in f64 and rounded to
+/// f32, then the history (k commands, newest first) rounded to f32. The one
+/// input layout of training and deployment. `x.len()` must be
+/// `obs.len() + history.len()`.
+pub fn network_input(obs_scale: &[f64], obs: &[f64], history: &[f64], x: &mut [f32]) {
+    assert_eq!(
+        x.len(),
+        obs.len() + history.len(),
+        "policy: network input width"
+    );
+    let (xo, xh) = x.split_at_mut(obs.len());
+    for ((xi, &o), &c) in xo.iter_mut().zip(obs).zip(obs_scale) {
+        *xi = (o / c) as f32;
+    }
+    for (xi, &h) in xh.iter_mut().zip(history) {
+        *xi = h as f32;
+    }
+}
+
+/// Records the command `u` as the newest entry of an action history (k
+/// commands of `u.len()` values, newest first): the others move one back,
+/// the oldest is dropped. An empty history (k = 0) stays empty.
+pub fn push_history(history: &mut [f64], u: &[f64]) {
+    let (len, n) = (history.len(), u.len());
+    if len == 0 {
+        return;
+    }
+    assert!(n > 0 && len.is_multiple_of(n), "policy: history width");
+    history.copy_within(..len - n, n);
+    history[..n].copy_from_slice(u);
 }
 
 /// The command from a policy output `a`: u = clip(a), or with a base law
@@ -266,15 +312,18 @@ impl PolicyFile {
             ));
         }
         let first = self.layers.first().ok_or("no layers")?;
+        let act_dim = self.layers.last().map_or(0, |l| l.outputs);
+        if self.history > 0 && self.format == FORMAT_V1 {
+            return Err(format!("{FORMAT_V1:?} files have no action history"));
+        }
         if self.base.is_some() {
             if self.format == FORMAT_V1 {
                 return Err(format!("{FORMAT_V1:?} files have no base law"));
             }
-            let out = self.layers.last().map_or(0, |l| l.outputs);
-            if first.inputs != 6 || out != 3 {
+            if self.obs_scale.len() != 6 || act_dim != 3 {
                 return Err(format!(
-                    "a residual policy acts on the quadrotor (6 observations, 3 commands), not {} → {out}",
-                    first.inputs
+                    "a residual policy acts on the quadrotor (6 observations, 3 commands), not {} → {act_dim}",
+                    self.obs_scale.len()
                 ));
             }
         }
@@ -299,12 +348,31 @@ impl PolicyFile {
                     z.form
                 ));
             }
+            let past = z.x_ref.get(self.obs_scale.len()..).unwrap_or_default();
+            if past.iter().any(|v| *v != 0.0) {
+                return Err(
+                    "actor_zero.x_ref: the history part (after the observation) must be 0: the setpoint input has no past command".into(),
+                );
+            }
         }
-        if first.inputs != self.obs_scale.len() {
+        let want = self
+            .history
+            .checked_mul(act_dim)
+            .and_then(|h| h.checked_add(self.obs_scale.len()));
+        if self.history == 0 && first.inputs != self.obs_scale.len() {
             return Err(format!(
                 "obs_scale has {} values but the first layer takes {} inputs",
                 self.obs_scale.len(),
                 first.inputs
+            ));
+        }
+        if want != Some(first.inputs) {
+            return Err(format!(
+                "the first layer takes {} inputs, but obs_scale ({} values) and history {} × {act_dim} commands make {}",
+                first.inputs,
+                self.obs_scale.len(),
+                self.history,
+                want.map_or_else(|| "too many".to_string(), |w| w.to_string())
             ));
         }
         if let Some(bad) = self
@@ -434,6 +502,13 @@ pub struct Policy {
     g: Vec<f32>,
     mirror: Vec<f32>,
     y: Vec<f32>,
+    /// The network input of one sample (the first layer's width).
+    x: Vec<f32>,
+    /// The last k commands of [`Controller::act`], newest first (k·act_dim).
+    history: Vec<f64>,
+    /// One history per [`Controller::act_batch`] lane, lane after lane
+    /// (grown, zeroed, on the first call with more lanes; zeroed by reset).
+    lane_history: Vec<f64>,
     /// Scratch of [`Controller::act_batch`]: one block's activations
     /// (feature-major, the widest layer each), g(x) of the odd form's
     /// first pass, and one sample's raw outputs; sized once here.
@@ -462,13 +537,17 @@ impl Policy {
             .unwrap_or("policy")
             .to_owned();
         let out = file.layers.last().map_or(0, |l| l.outputs);
+        let inputs = file.layers.first().map_or(0, |l| l.inputs);
         let mut p = Self {
             name,
             bufs: [vec![0.0; width], vec![0.0; width]],
             offset: vec![0.0; out],
             g: vec![0.0; out],
-            mirror: vec![0.0; file.obs_scale.len()],
+            mirror: vec![0.0; inputs],
             y: vec![0.0; out],
+            x: vec![0.0; inputs],
+            history: vec![0.0; file.history * out],
+            lane_history: Vec::new(),
             block: [vec![[0.0; BLOCK]; width], vec![[0.0; BLOCK]; width]],
             block_g: vec![[0.0; BLOCK]; out],
             g_one: vec![0.0; out],
@@ -510,6 +589,45 @@ impl Policy {
     /// Action width.
     pub fn act_dim(&self) -> usize {
         self.file.layers.last().map_or(0, |l| l.outputs)
+    }
+
+    /// The action history's length k (commands; 0 = none).
+    pub fn history_len(&self) -> usize {
+        self.file.history
+    }
+
+    /// The action history of [`Controller::act`]: the last k commands,
+    /// newest first (k·act_dim values; zeros after a reset).
+    pub fn history(&self) -> &[f64] {
+        &self.history
+    }
+
+    /// Replaces the action history of [`Controller::act`] (a saved
+    /// controller state coming back); `h` is k·act_dim values, newest first.
+    pub fn set_history(&mut self, h: &[f64]) {
+        assert_eq!(h.len(), self.history.len(), "policy: history width");
+        self.history.copy_from_slice(h);
+    }
+
+    /// Records `u` as the newest command of the history of
+    /// [`Controller::act`] without acting: with [`Controller::peek`] the two
+    /// halves of `act`, for a sampled controller whose output is read at a
+    /// communication point and held over the following step (the controller
+    /// FMU).
+    pub fn record(&mut self, u: &[f64]) {
+        push_history(&mut self.history, u);
+    }
+
+    /// The command for `obs` with the history `hist` (the network input
+    /// built by [`network_input`], the correction, [`command`]).
+    fn command_with(&mut self, obs: &[f64], hist: &[f64], u: &mut [f64]) {
+        assert!(obs.len() == self.obs_dim(), "policy: observation width");
+        let mut x = std::mem::take(&mut self.x);
+        network_input(&self.file.obs_scale, obs, hist, &mut x);
+        let base = self.file.base;
+        let y = self.forward_scaled(&x);
+        command(base, obs, y, u);
+        self.x = x;
     }
 
     /// The setpoint correction's form.
@@ -801,29 +919,19 @@ impl Policy {
         unreachable!("detect_simd is None off x86_64")
     }
 
-    /// The network input for `obs` (f64 division by the scale, rounded to
-    /// f32: the one scaling of the single and the batched pass), in the
-    /// first `obs.len()` ≤ 16 entries.
-    fn scaled_input(&self, obs: &[f64]) -> [f32; 16] {
-        let mut x = [0.0f32; 16];
-        assert!(obs.len() <= x.len(), "policy: observation width");
-        for ((xi, &o), &c) in x.iter_mut().zip(obs).zip(&self.file.obs_scale) {
-            *xi = (o / c) as f32;
-        }
-        x
-    }
-
-    /// Loads block input lane `s` with the scaled observation `obs`
-    /// (mirrored about x_ref when `mirror`), as [`Controller::act`] scales it.
-    fn load_lane(&mut self, s: usize, obs: &[f64], mirror: bool) {
-        let n = obs.len();
-        let mut x = self.scaled_input(obs);
-        if let (true, Some(z)) = (mirror, &self.file.actor_zero) {
-            let mut m = [0.0f32; 16];
-            ZeroForm::mirror(&x[..n], &z.x_ref, &mut m[..n]);
-            x = m;
-        }
-        for (lane, &xi) in self.block[0][..n].iter_mut().zip(&x[..n]) {
+    /// Loads block input lane `s` with the network input of `obs` and the
+    /// history `hist` ([`network_input`], as [`Controller::act`] builds it;
+    /// mirrored about x_ref when `mirror`).
+    fn load_lane(&mut self, s: usize, obs: &[f64], hist: &[f64], mirror: bool) {
+        network_input(&self.file.obs_scale, obs, hist, &mut self.x);
+        let x = match (mirror, &self.file.actor_zero) {
+            (true, Some(z)) => {
+                ZeroForm::mirror(&self.x, &z.x_ref, &mut self.mirror);
+                &self.mirror
+            }
+            _ => &self.x,
+        };
+        for (lane, &xi) in self.block[0].iter_mut().zip(x) {
             lane[s] = xi;
         }
     }
@@ -837,32 +945,50 @@ impl Controller for Policy {
     /// forward pass each (the samples in the SIMD lanes); without:
     /// [`Policy::act`] on each.
     /// Either way the commands are bit for bit those of [`Policy::act`], and
-    /// nothing is allocated.
+    /// nothing is allocated (but on the first call with more lanes than
+    /// before, for a policy with action history). Lane i (the i-th
+    /// observation) keeps its own action history, apart from `act`'s.
     fn act_batch(&mut self, n: usize, obs: &[f64], u: &mut [f64]) {
         let (od, ad) = (self.obs_dim(), self.act_dim());
         assert_eq!(obs.len(), n * od, "policy: observation batch shape");
         assert_eq!(u.len(), n * ad, "policy: command batch shape");
+        let hk = self.history.len();
+        if self.lane_history.len() < n * hk {
+            self.lane_history.resize(n * hk, 0.0);
+        }
+        let mut lanes = std::mem::take(&mut self.lane_history);
         let form = self.zero_form();
         let activation = self.file.actor_zero.as_ref().map(|z| z.activation);
         let base = self.file.base;
-        for (obs_b, u_b) in obs.chunks(BLOCK * od).zip(u.chunks_mut(BLOCK * ad)) {
+        for (b, (obs_b, u_b)) in obs
+            .chunks(BLOCK * od)
+            .zip(u.chunks_mut(BLOCK * ad))
+            .enumerate()
+        {
             let m = obs_b.len() / od;
+            let hist_b = &mut lanes[b * BLOCK * hk..(b * BLOCK + m) * hk];
+            let hist = |s: usize| s * hk..(s + 1) * hk;
             // Without SIMD, or for a block this empty (a block costs about
             // as much as two or three single passes): one at a time.
             if self.simd == Simd::None || m < MIN_BLOCK_FILL {
-                for (o, ui) in obs_b.chunks_exact(od).zip(u_b.chunks_exact_mut(ad)) {
-                    self.act(o, ui);
+                for (s, (o, ui)) in obs_b
+                    .chunks_exact(od)
+                    .zip(u_b.chunks_exact_mut(ad))
+                    .enumerate()
+                {
+                    self.command_with(o, &hist_b[hist(s)], ui);
+                    push_history(&mut hist_b[hist(s)], ui);
                 }
                 continue;
             }
             for (s, o) in obs_b.chunks_exact(od).enumerate() {
-                self.load_lane(s, o, false);
+                self.load_lane(s, o, &hist_b[hist(s)], false);
             }
             let mut out = self.block_forward();
             if form == ZeroForm::Odd {
                 self.block_g.copy_from_slice(&self.block[out][..ad]);
                 for (s, o) in obs_b.chunks_exact(od).enumerate() {
-                    self.load_lane(s, o, true);
+                    self.load_lane(s, o, &hist_b[hist(s)], true);
                 }
                 out = self.block_forward();
             }
@@ -885,22 +1011,28 @@ impl Controller for Policy {
                     }
                     _ => &self.g_one,
                 };
-                command(
-                    base,
-                    &obs_b[s * od..(s + 1) * od],
-                    y,
-                    &mut u_b[s * ad..(s + 1) * ad],
-                );
+                let ui = &mut u_b[s * ad..(s + 1) * ad];
+                command(base, &obs_b[s * od..(s + 1) * od], y, ui);
+                push_history(&mut hist_b[hist(s)], ui);
             }
         }
+        self.lane_history = lanes;
     }
+    /// The command for `obs` and the history; then records it.
     fn act(&mut self, obs: &[f64], u: &mut [f64]) {
-        let n = obs.len();
-        assert!(n == self.obs_dim(), "policy: observation width");
-        let x = self.scaled_input(obs);
-        let base = self.file.base;
-        let y = self.forward_scaled(&x[..n]);
-        command(base, obs, y, u);
+        self.peek(obs, u);
+        push_history(&mut self.history, u);
+    }
+    /// The command `act` would write, the history left as it is.
+    fn peek(&mut self, obs: &[f64], u: &mut [f64]) {
+        let h = std::mem::take(&mut self.history);
+        self.command_with(obs, &h, u);
+        self.history = h;
+    }
+    /// Zeros the action histories (`act`'s and every lane's).
+    fn reset(&mut self) {
+        self.history.fill(0.0);
+        self.lane_history.fill(0.0);
     }
 }
 
@@ -951,6 +1083,11 @@ mod tests {
     /// A 6 → 37 → 20 → 3 network with pseudo-random weights (widths that
     /// are not multiples of the 8 summation lanes).
     fn random_file(seed: u64, form: ZeroForm, base: Option<BaseLaw>) -> PolicyFile {
+        random_file_k(seed, form, base, 0)
+    }
+
+    /// [`random_file`] with an action history of k commands (6 + 3k inputs).
+    fn random_file_k(seed: u64, form: ZeroForm, base: Option<BaseLaw>, k: usize) -> PolicyFile {
         let mut state = seed
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
@@ -960,7 +1097,7 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             ((state >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 0.8
         };
-        let dims = [6, 37, 20, 3];
+        let dims = [6 + 3 * k, 37, 20, 3];
         let layers = dims
             .windows(2)
             .enumerate()
@@ -982,13 +1119,190 @@ mod tests {
             layers,
             actor_zero: form.is_corrected().then(|| ActorZero {
                 form,
-                x_ref: vec![0.0; 6],
+                x_ref: vec![0.0; 6 + 3 * k],
                 activation: Activation::Tanh,
             }),
             base,
-            history: 0,
+            history: k,
             meta: serde_json::json!({}),
         }
+    }
+
+    /// Observation s of lane i at step t (varied, some saturating).
+    fn obs_at(t: usize, i: usize, a: usize) -> f64 {
+        (((t * 31 + i * 7 + a) as f64) * 0.37).sin() * (1 + (i + a) % 3) as f64
+    }
+
+    const CASES: [(ZeroForm, Option<BaseLaw>); 5] = [
+        (ZeroForm::None, None),
+        (ZeroForm::Subtract, None),
+        (ZeroForm::Odd, None),
+        (ZeroForm::Subtract, Some(BaseLaw::Cascade)),
+        (ZeroForm::Odd, Some(BaseLaw::Pd)),
+    ];
+
+    #[test]
+    fn a_history_batch_acts_bit_for_bit_as_one_policy_per_lane() {
+        for (c, (form, base)) in CASES.into_iter().enumerate() {
+            for k in [1usize, 2, 3] {
+                let file = random_file_k(40 + c as u64, form, base, k);
+                let fast = Policy::new(file.clone()).unwrap();
+                for level in [Simd::Avx512, Simd::Avx2, Simd::None] {
+                    if simd_rank(level) > simd_rank(fast.simd) {
+                        continue;
+                    }
+                    let mut batch = Policy {
+                        simd: level,
+                        ..fast.clone()
+                    };
+                    let mut singles: Vec<Policy> = (0..40)
+                        .map(|_| Policy::new(file.clone()).unwrap())
+                        .collect();
+                    // Batch sizes change between steps: the lanes keep their
+                    // histories, a larger n grows them (new lanes start at 0).
+                    for (t, n) in [3usize, 17, 17, 33, 5, 40, 40, 16, 2, 40]
+                        .into_iter()
+                        .enumerate()
+                    {
+                        if t == 7 {
+                            batch.reset();
+                            singles.iter_mut().for_each(Controller::reset);
+                        }
+                        let obs: Vec<f64> = (0..n * 6).map(|j| obs_at(t, j / 6, j % 6)).collect();
+                        let mut u = vec![f64::NAN; n * 3];
+                        batch.act_batch(n, &obs, &mut u);
+                        for (i, single) in singles.iter_mut().take(n).enumerate() {
+                            let mut one = [0.0; 3];
+                            single.act(&obs[i * 6..(i + 1) * 6], &mut one);
+                            for a in 0..3 {
+                                assert_eq!(
+                                    u[i * 3 + a].to_bits(),
+                                    one[a].to_bits(),
+                                    "{form:?} {base:?} k {k} {level:?}: step {t}, batch {n}, lane {i}, axis {a}"
+                                );
+                            }
+                        }
+                    }
+                    // The batch's lanes never touched `act`'s own history.
+                    assert!(batch.history().iter().all(|h| *h == 0.0));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_history_is_the_last_commands_newest_first_and_reset_zeros_it() {
+        let mut p = Policy::new(random_file_k(3, ZeroForm::Subtract, None, 2)).unwrap();
+        assert_eq!(p.history_len(), 2);
+        let mut us = Vec::new();
+        for t in 0..4 {
+            let obs: Vec<f64> = (0..6).map(|a| obs_at(t, 0, a)).collect();
+            // act = the forward pass of [obs / c, history] (by hand), then a push.
+            let mut x = vec![0.0f32; 12];
+            network_input(&p.file().obs_scale, &obs, p.history(), &mut x);
+            for (i, &xi) in x[..6].iter().enumerate() {
+                assert_eq!(xi, (obs[i] / p.file().obs_scale[i]) as f32);
+            }
+            let want: Vec<f64> = p
+                .forward_scaled(&x)
+                .iter()
+                .map(|&a| f64::from(a).clamp(-1.0, 1.0))
+                .collect();
+            let mut peeked = [0.0; 3];
+            p.peek(&obs, &mut peeked);
+            let mut u = [0.0; 3];
+            p.act(&obs, &mut u);
+            assert_eq!(u.to_vec(), want, "step {t}");
+            assert_eq!(peeked, u, "peek is act without the push");
+            us.push(u);
+            let h = p.history();
+            assert_eq!(&h[..3], &us[t][..]);
+            if t > 0 {
+                assert_eq!(&h[3..], &us[t - 1][..]);
+            } else {
+                assert_eq!(&h[3..], &[0.0; 3]);
+            }
+        }
+        p.reset();
+        assert_eq!(p.history(), &[0.0; 6]);
+        p.set_history(&[0.1, 0.2, 0.3, 0.4, 0.5, 0.6]);
+        p.record(&[-1.0, 0.0, 1.0]);
+        assert_eq!(p.history(), &[-1.0, 0.0, 1.0, 0.1, 0.2, 0.3]);
+    }
+
+    #[test]
+    fn the_residual_history_records_the_final_command() {
+        let mut p = Policy::new(random_file_k(
+            5,
+            ZeroForm::Subtract,
+            Some(BaseLaw::Cascade),
+            1,
+        ))
+        .unwrap();
+        let obs = [0.4, -0.3, 0.2, 0.1, 0.0, -0.2];
+        let mut u = [0.0; 3];
+        p.act(&obs, &mut u);
+        assert_eq!(p.history(), &u[..]);
+        assert!(u.iter().any(|x| *x != 0.0));
+    }
+
+    #[test]
+    fn corrected_history_policies_are_exactly_zero_at_the_all_zero_input() {
+        for form in [ZeroForm::Subtract, ZeroForm::Odd] {
+            for base in [None, Some(BaseLaw::Cascade)] {
+                let mut p = Policy::new(random_file_k(7, form, base, 2)).unwrap();
+                let mut u = [1.0; 3];
+                p.act(&[0.0; 6], &mut u);
+                assert_eq!(u, [0.0; 3], "{form:?} {base:?}");
+                // With a past command the zero observation is no setpoint.
+                p.set_history(&[0.5, -0.5, 0.25, 0.0, 0.0, 0.0]);
+                p.act(&[0.0; 6], &mut u);
+                assert_ne!(u, [0.0; 3], "{form:?} {base:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn history_files_are_checked() {
+        let good = random_file_k(1, ZeroForm::Odd, None, 2);
+        assert!(Policy::new(good.clone()).is_ok());
+        let text = serde_json::to_string(&good).unwrap();
+        assert!(text.contains("\"history\":2"), "{text}");
+        // The first layer must take obs_dim + k·act_dim inputs.
+        let mut bad = good.clone();
+        bad.history = 3;
+        let e = Policy::new(bad).unwrap_err().to_string();
+        assert!(
+            e.contains("the first layer takes 12 inputs, but obs_scale (6 values) and history 3 × 3 commands make 15"),
+            "{e}"
+        );
+        let mut bad = random_file_k(1, ZeroForm::None, None, 0);
+        bad.history = 1;
+        assert!(Policy::new(bad).is_err());
+        // x_ref's history part is the zero command.
+        let mut bad = good.clone();
+        bad.actor_zero.as_mut().unwrap().x_ref[7] = 0.1;
+        let e = Policy::new(bad).unwrap_err().to_string();
+        assert!(e.contains("history part"), "{e}");
+        // x_ref spans the whole input.
+        let mut bad = good.clone();
+        bad.actor_zero.as_mut().unwrap().x_ref.truncate(6);
+        assert!(Policy::new(bad).is_err());
+        // /1 files have none.
+        let mut bad = random_file_k(1, ZeroForm::None, None, 2);
+        bad.format = FORMAT_V1.into();
+        assert!(Policy::new(bad).is_err());
+    }
+
+    #[test]
+    fn push_history_shifts_and_an_empty_history_stays_empty() {
+        let mut h = [1.0, 2.0, 3.0, 4.0];
+        push_history(&mut h, &[5.0, 6.0]);
+        assert_eq!(h, [5.0, 6.0, 1.0, 2.0]);
+        push_history(&mut [], &[5.0, 6.0]);
+        let mut x = [9.0f32; 3];
+        network_input(&[2.0], &[1.0], &[0.1, -0.2], &mut x);
+        assert_eq!(x, [0.5, 0.1f64 as f32, -0.2f64 as f32]);
     }
 
     #[test]
@@ -1157,6 +1471,7 @@ mod tests {
         assert!(!serde_json::to_string(&tiny())
             .unwrap()
             .contains("actor_zero"));
+        assert!(!serde_json::to_string(&tiny()).unwrap().contains("history"));
     }
 
     #[test]
