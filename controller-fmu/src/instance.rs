@@ -8,12 +8,20 @@
 //!
 //! # Sampling semantics
 //! The controller is a sampled law with direct feedthrough: the outputs are
-//! `u = law(y)` for the inputs `y` last set, recomputed on every accepted
-//! fmi2SetReal (and on a change of law or gains). fmi2DoStep only advances
-//! the time. A master that sets `y_k` at `t_k` and reads `u` before stepping
-//! the plant gets `u_k = law(y_k)` held on `[t_k, t_k+1)` (what `rsddpg
-//! simulate --controller` does); a Jacobi master reads `u` after the step
-//! and feeds the plant `law(y_k)` on `[t_k+1, t_k+2)`: one step late.
+//! `u = law(y, h)` for the inputs `y` last set and the action history `h`
+//! of a policy with history (none for PD, the cascade and a policy without
+//! history), recomputed on every accepted fmi2SetReal (and on a change of
+//! law or gains). fmi2DoStep advances the time and pushes the output held
+//! over that step into the history (newest first, `Policy::record`); the
+//! outputs keep holding that command until the next fmi2SetReal. A master
+//! that sets `y_k` at `t_k` and reads `u` before stepping the plant gets
+//! `u_k = law(y_k, h_k)` held on `[t_k, t_k+1)`, and the FMU acts exactly
+//! as `Controller::act` called once per step (what `rsddpg simulate
+//! --controller` does); a Jacobi master reads `u` after the step and feeds
+//! the plant that same held command on `[t_k+1, t_k+2)`: one step late, and
+//! the history holds exactly the commands the plant received (`rsddpg
+//! simulate --controller-delay 1`). fmi2Reset clears the history; the FMU
+//! state (get/set/serialise) holds it with the held outputs.
 //!
 //! # What the controller adds to the policy
 //! A NaN/±inf value, a gain out of range (< 0, `rate_max` ≤ 0), `law = 0`
@@ -152,14 +160,20 @@ fn percent_decode(s: &str) -> Result<String, String> {
     String::from_utf8(out).map_err(|_| format!("{s:?} is not UTF-8 after decoding"))
 }
 
-/// The model part of an FMU state (the policy is not part of it: it comes
-/// from the resources and never changes).
+/// The model part of an FMU state (the policy's weights are not part of
+/// it: they come from the resources and never change; its action history
+/// is).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerState {
     time: f64,
     inputs: [f64; 6],
     law: Law,
     gains: [f64; 15],
+    /// The held command (after a step: the one pushed into the history).
+    outputs: [f64; 3],
+    /// The policy's action history (k·3 values, newest first; empty
+    /// without a policy or without history).
+    history: Vec<f64>,
 }
 
 /// The controller behind one instance.
@@ -213,14 +227,20 @@ impl AttitudeController {
         self.outputs
     }
 
-    /// Re-evaluates the law for the current inputs.
+    /// The policy's action history (empty without a policy).
+    pub fn history(&self) -> &[f64] {
+        self.resources.policy.as_ref().map_or(&[], |p| p.history())
+    }
+
+    /// Re-evaluates the law for the current inputs (and history: `peek`,
+    /// the history advances only in fmi2DoStep).
     fn recompute(&mut self) {
         let mut u = [0.0; 3];
         match self.law {
             Law::Pd => self.pd.act(&self.inputs, &mut u),
             Law::Cascade => self.cascade.act(&self.inputs, &mut u),
             Law::Policy => match self.resources.policy.as_mut() {
-                Some(p) => p.act(&self.inputs, &mut u),
+                Some(p) => p.peek(&self.inputs, &mut u),
                 // Unreachable: law 0 is refused without a policy.
                 None => u = [0.0; 3],
             },
@@ -229,13 +249,17 @@ impl AttitudeController {
     }
 }
 
-/// Number of floats in a payload: time, stop time, inputs, gains.
-const N_FLOATS: usize = 2 + 6 + 15;
+/// Number of fixed floats in a payload: time, stop time, inputs, gains,
+/// outputs (the history follows, its length first).
+const N_FLOATS: usize = 2 + 6 + 15 + 3;
+/// The fixed part of a payload: three bytes, the floats, the history length.
+const FIXED_LEN: usize = 3 + 8 * N_FLOATS + 4;
 
 impl rsddpg_fmi2::Model for AttitudeController {
     const MODEL_IDENTIFIER: &'static str = crate::model_description::MODEL_IDENTIFIER;
     const STATE_MAGIC: [u8; 8] = *b"ACTL-FMU";
-    const STATE_FORMAT_VERSION: u32 = 1;
+    /// 2: the held outputs and the action history joined the payload.
+    const STATE_FORMAT_VERSION: u32 = 2;
     const NO_INPUT_DERIVATIVES: &'static str = "canInterpolateInputs is false: a sampled law";
     type Var = Variable;
     type State = ControllerState;
@@ -276,6 +300,9 @@ impl rsddpg_fmi2::Model for AttitudeController {
         self.pd = Pd::default();
         self.cascade = Cascade::default();
         self.gains = gains_of(&self.pd, &self.cascade);
+        if let Some(p) = self.resources.policy.as_mut() {
+            p.reset();
+        }
         self.recompute();
     }
 
@@ -292,9 +319,13 @@ impl rsddpg_fmi2::Model for AttitudeController {
         Ok(())
     }
 
-    /// Advances the time; the outputs stay `law(inputs)`.
+    /// Advances the time and records the command held over the step in the
+    /// policy's history; the outputs keep holding it.
     fn do_step(&mut self, h: f64) -> FmiResult {
         self.time += h;
+        if let (Law::Policy, Some(p)) = (self.law, self.resources.policy.as_mut()) {
+            p.record(&self.outputs);
+        }
         Ok(())
     }
 
@@ -382,6 +413,8 @@ impl rsddpg_fmi2::Model for AttitudeController {
             inputs: self.inputs,
             law: self.law,
             gains: self.gains,
+            outputs: self.outputs,
+            history: self.history().to_vec(),
         }
     }
 
@@ -391,17 +424,29 @@ impl rsddpg_fmi2::Model for AttitudeController {
                 "fmi2SetFMUstate: the state uses law 0 (policy) but this FMU carries no policy",
             );
         }
+        if s.history.len() != self.history().len() {
+            return refuse(format!(
+                "fmi2SetFMUstate: the state holds {} history values but this FMU's policy keeps {}",
+                s.history.len(),
+                self.history().len()
+            ));
+        }
         self.time = s.time;
         self.inputs = s.inputs;
         self.law = s.law;
         self.gains = s.gains;
         (self.pd, self.cascade) = controllers_of(&s.gains);
-        self.recompute();
+        if let Some(p) = self.resources.policy.as_mut() {
+            p.set_history(&s.history);
+        }
+        // The held command as saved (after a step it is no longer
+        // law(inputs, history)).
+        self.outputs = s.outputs;
         Ok(())
     }
 
-    /// `state u8 | law u8 | stop flag u8 | time, stop time, inputs, gains`
-    /// (f64 each): fixed length.
+    /// `state u8 | law u8 | stop flag u8 | time, stop time, inputs, gains,
+    /// outputs (f64 each) | history length u32 | history (f64 each)`.
     fn write_state(snap: &Snapshot, p: &mut Vec<u8>) {
         let s = &snap.model;
         p.push(snap.state as u8);
@@ -411,22 +456,38 @@ impl rsddpg_fmi2::Model for AttitudeController {
             .iter()
             .chain(&s.inputs)
             .chain(&s.gains)
+            .chain(&s.outputs)
         {
+            p.extend_from_slice(&x.to_le_bytes());
+        }
+        let n = u32::try_from(s.history.len()).expect("a history of fewer than 2³² values");
+        p.extend_from_slice(&n.to_le_bytes());
+        for x in &s.history {
             p.extend_from_slice(&x.to_le_bytes());
         }
     }
 
     fn read_state(p: &[u8]) -> Result<Snapshot, String> {
-        if p.len() != 3 + 8 * N_FLOATS {
+        let n_hist = p
+            .get(FIXED_LEN - 4..FIXED_LEN)
+            .map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")) as usize);
+        let want = n_hist
+            .and_then(|n| n.checked_mul(8))
+            .and_then(|n| n.checked_add(FIXED_LEN));
+        if want != Some(p.len()) {
             return Err("payload has the wrong length".into());
+        }
+        let f64_at = |o: usize| f64::from_le_bytes(p[o..o + 8].try_into().expect("8 bytes"));
+        let history: Vec<f64> = (FIXED_LEN..p.len()).step_by(8).map(f64_at).collect();
+        if history.iter().any(|h| !(h.is_finite() && h.abs() <= 1.0)) {
+            return Err("history value out of range in payload".into());
         }
         let state = MachineState::from_byte(p[0])?;
         let law = Law::from_i32(i32::from(p[1])).ok_or("invalid law")?;
         let stop_defined = stop_flag(p[2])?;
         let mut x = [0.0; N_FLOATS];
         for (i, xi) in x.iter_mut().enumerate() {
-            let o = 3 + 8 * i;
-            *xi = f64::from_le_bytes(p[o..o + 8].try_into().expect("8 bytes"));
+            *xi = f64_at(3 + 8 * i);
             if !xi.is_finite() {
                 return Err("non-finite value in payload".into());
             }
@@ -434,7 +495,12 @@ impl rsddpg_fmi2::Model for AttitudeController {
         let mut inputs = [0.0; 6];
         inputs.copy_from_slice(&x[2..8]);
         let mut gains = [0.0; 15];
-        gains.copy_from_slice(&x[8..]);
+        gains.copy_from_slice(&x[8..23]);
+        let mut outputs = [0.0; 3];
+        outputs.copy_from_slice(&x[23..]);
+        if outputs.iter().any(|u| u.abs() > 1.0) {
+            return Err("output out of range in payload".into());
+        }
         if gains[..12].iter().any(|g| *g < 0.0) || gains[12..].iter().any(|g| *g <= 0.0) {
             return Err("gain out of range in payload".into());
         }
@@ -446,6 +512,8 @@ impl rsddpg_fmi2::Model for AttitudeController {
                 inputs,
                 law,
                 gains,
+                outputs,
+                history,
             },
         })
     }

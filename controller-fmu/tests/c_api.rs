@@ -325,3 +325,160 @@ fn fmu_state_get_set_and_serialise_round_trip() {
         assert!(s.is_null() && s2.is_null());
     }
 }
+
+/// A random 12 → 9 relu → 3 policy with an action history of 2 commands
+/// and a setpoint correction (`form`), format /2.
+fn history_policy(form: &str) -> String {
+    let mut s: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut w = |n: usize, scale: f32| -> Vec<f32> {
+        (0..n)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                ((s >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * scale
+            })
+            .collect()
+    };
+    serde_json::json!({
+        "format": "rsddpg-policy/2",
+        "obs_scale": [FRAC_PI_6, FRAC_PI_6, FRAC_PI_4, 1.0, 1.0, 1.0],
+        "layers": [
+            {"inputs": 12, "outputs": 9, "activation": "relu", "weights": w(108, 1.6), "bias": w(9, 0.2)},
+            {"inputs": 9, "outputs": 3, "activation": "linear", "weights": w(27, 2.0), "bias": w(3, 0.2)}
+        ],
+        "actor_zero": {"form": form, "x_ref": vec![0.0; 12], "activation": "tanh"},
+        "history": 2,
+        "meta": {"preset": "tiny-history"}
+    })
+    .to_string()
+}
+
+/// One communication step as a Gauss-Seidel master does it: set y_k, read
+/// u_k, step from `t`.
+fn gs_step(fmu: &Fmu, t: f64, y: &[f64; 6]) -> [f64; 3] {
+    let u = fmu.act(y);
+    // SAFETY: live instance.
+    assert_eq!(unsafe { fmi2DoStep(fmu.c, t, 0.01, 1) }, fmi2OK);
+    u
+}
+
+fn bits(u: [f64; 3]) -> [u64; 3] {
+    u.map(f64::to_bits)
+}
+
+#[test]
+fn a_history_policy_acts_as_policy_act_once_per_step() {
+    for form in ["subtract", "odd"] {
+        let p = history_policy(form);
+        let d = resources("policy", Some(&p));
+        let mut policy = Policy::load(d.path().join("policy.json")).unwrap();
+        assert_eq!(policy.history_len(), 2);
+        let fmu = Fmu::new(Some(d.path()), guid()).init();
+        let mut distinct = 0;
+        for (k, y) in grid().iter().enumerate() {
+            let got = gs_step(&fmu, k as f64 * 0.01, y);
+            let mut want = [0.0; 3];
+            policy.act(y, &mut want);
+            assert_eq!(bits(got), bits(want), "{form}: step {k}");
+            // The history matters: the same y with a zero history differs.
+            let mut fresh = Policy::load(d.path().join("policy.json")).unwrap();
+            let mut zero_h = [0.0; 3];
+            fresh.act(y, &mut zero_h);
+            distinct += usize::from(zero_h != want);
+            // After the step the outputs hold the command (a Jacobi master reads it).
+            assert_eq!(bits(fmu.get(&[6, 7, 8]).1.try_into().unwrap()), bits(want));
+        }
+        assert!(
+            distinct > 300,
+            "{form}: the history changed {distinct} commands"
+        );
+        // fmi2Reset clears the history: the FMU acts as a fresh policy again.
+        // SAFETY: live instance.
+        unsafe {
+            assert_eq!(fmi2Reset(fmu.c), fmi2OK);
+        }
+        let fmu = fmu.init();
+        policy.reset();
+        for (k, y) in grid().iter().take(20).enumerate() {
+            let mut want = [0.0; 3];
+            policy.act(y, &mut want);
+            assert_eq!(
+                bits(gs_step(&fmu, k as f64 * 0.01, y)),
+                bits(want),
+                "after reset, step {k}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_history_policy_state_restored_mid_episode_continues_bit_for_bit() {
+    let p = history_policy("subtract");
+    let d = resources("policy", Some(&p));
+    let fmu = Fmu::new(Some(d.path()), guid()).init();
+    let g = grid();
+    let (warm, rest) = g.split_at(150);
+    let t0 = warm.len() as f64 * 0.01;
+    for (k, y) in warm.iter().enumerate() {
+        gs_step(&fmu, k as f64 * 0.01, y);
+    }
+    let held = fmu.get(&[6, 7, 8]).1;
+    // SAFETY: live instance; states created and freed here.
+    unsafe {
+        let mut s: fmi2FMUstate = ptr::null_mut();
+        assert_eq!(fmi2GetFMUstate(fmu.c, &mut s), fmi2OK);
+        let mut n = 0usize;
+        assert_eq!(fmi2SerializedFMUstateSize(fmu.c, s, &mut n), fmi2OK);
+        let mut bytes = vec![0 as fmi2Byte; n];
+        assert_eq!(
+            fmi2SerializeFMUstate(fmu.c, s, bytes.as_mut_ptr(), n),
+            fmi2OK
+        );
+        let run = |from: f64| -> Vec<[u64; 3]> {
+            rest.iter()
+                .enumerate()
+                .map(|(k, y)| bits(gs_step(&fmu, from + k as f64 * 0.01, y)))
+                .collect()
+        };
+        let first = run(t0);
+        // A Jacobi read right after restoring gives the held command.
+        assert_eq!(fmi2SetFMUstate(fmu.c, s), fmi2OK);
+        assert_eq!(fmu.get(&[6, 7, 8]).1, held);
+        assert_eq!(run(t0), first, "fmi2SetFMUstate");
+        let mut s2: fmi2FMUstate = ptr::null_mut();
+        assert_eq!(
+            fmi2DeSerializeFMUstate(fmu.c, bytes.as_ptr(), n, &mut s2),
+            fmi2OK
+        );
+        assert_eq!(fmi2SetFMUstate(fmu.c, s2), fmi2OK);
+        assert_eq!(fmu.get(&[6, 7, 8]).1, held);
+        assert_eq!(run(t0), first, "deserialised");
+        // A state of an FMU without history does not fit this one.
+        let plain = Fmu::new(None, guid()).init();
+        let mut s3: fmi2FMUstate = ptr::null_mut();
+        assert_eq!(fmi2GetFMUstate(plain.c, &mut s3), fmi2OK);
+        let mut m = 0usize;
+        assert_eq!(fmi2SerializedFMUstateSize(plain.c, s3, &mut m), fmi2OK);
+        let mut other = vec![0 as fmi2Byte; m];
+        assert_eq!(
+            fmi2SerializeFMUstate(plain.c, s3, other.as_mut_ptr(), m),
+            fmi2OK
+        );
+        let mut s4: fmi2FMUstate = ptr::null_mut();
+        assert_eq!(
+            fmi2DeSerializeFMUstate(fmu.c, other.as_ptr(), m, &mut s4),
+            fmi2OK
+        );
+        assert_eq!(fmi2SetFMUstate(fmu.c, s4), fmi2Error);
+        assert!(
+            fmu.log_text().contains("history values"),
+            "{}",
+            fmu.log_text()
+        );
+        for st in [&mut s, &mut s2, &mut s4] {
+            assert_eq!(fmi2FreeFMUstate(fmu.c, st), fmi2OK);
+        }
+        assert_eq!(fmi2FreeFMUstate(plain.c, &mut s3), fmi2OK);
+    }
+}
