@@ -8,8 +8,10 @@
 //!   value) and, for a policy, `resources/policy.json` (the file byte for
 //!   byte, validated first).
 //! - `export-ssp --controller … --out closed-loop.ssp [--set NAME=VALUE]…`:
-//!   `SystemStructure.ssd` connecting the plant's `phi theta psi p q r` to
-//!   the controller's inputs and the controller's `u_x u_y u_z` back to the
+//!   `SystemStructure.ssd` connecting the plant's observed outputs (the
+//!   task's [`rsddpg_task::quadrotor::OBS`], what `simulate --controller`
+//!   feeds the law) to the controller's inputs `phi theta psi p q r` and
+//!   the controller's `u_x u_y u_z` back to the
 //!   plant, both FMUs under `resources/`, the default experiment (0–10 s;
 //!   the 0.01 s step as an OSP `FixedStepAlgorithm` annotation, which
 //!   libcosim reads) and the plant's start values as an inline
@@ -65,7 +67,8 @@ pub struct SspArgs {
     pub out: PathBuf,
 }
 
-/// The plant's observed outputs = the controller's inputs.
+/// The controller's inputs (fed from the plant's observed outputs,
+/// [`rsddpg_task::quadrotor::OBS`], in this order).
 const OBSERVATIONS: [&str; 6] = ["phi", "theta", "psi", "p", "q", "r"];
 /// The controller's outputs = the plant's command inputs.
 const COMMANDS: [&str; 3] = ["u_x", "u_y", "u_z"];
@@ -127,10 +130,22 @@ struct Binding {
 }
 
 /// Checks `--set` against the plant's model description: parameters only,
-/// Real or Integer, not calculated.
+/// Real or Integer, not calculated; and that the plant has the observed
+/// outputs the controller is fed from.
 fn bindings(plant: &Path, set: &[String]) -> Result<Vec<Binding>> {
     let fmu = fmu_path::open(plant)?;
     let md = fmu.model_description();
+    for name in rsddpg_task::quadrotor::OBS {
+        let ok = md
+            .variable(name)
+            .is_ok_and(|v| v.causality == Causality::Output && v.ty == VarType::Real);
+        if !ok {
+            bail!(
+                "{}: no Real output {name:?} to feed the controller",
+                plant.display()
+            );
+        }
+    }
     let mut out: Vec<Binding> = Vec::new();
     for s in set {
         let (name, value) = crate::simulate::parse_set(s)?;
@@ -165,8 +180,15 @@ fn esc(s: &str) -> String {
     attitude_controller::model_description::esc(s)
 }
 
-/// The `SystemStructure.ssd` text (SSP 1.0).
-fn ssd_xml(plant_source: &str, controller_source: &str, law: Law, bindings: &[Binding]) -> String {
+/// The `SystemStructure.ssd` text (SSP 1.0); the plant's outputs
+/// `plant_obs` feed the controller's inputs [`OBSERVATIONS`].
+fn ssd_xml(
+    plant_source: &str,
+    controller_source: &str,
+    law: Law,
+    plant_obs: &[&str; 6],
+    bindings: &[Binding],
+) -> String {
     use std::fmt::Write as _;
     let mut x = String::with_capacity(8 * 1024);
     let w = &mut x;
@@ -199,7 +221,7 @@ fn ssd_xml(plant_source: &str, controller_source: &str, law: Law, bindings: &[Bi
         r#"      <ssd:Component name="{PLANT}" type="application/x-fmu-sharedlibrary" source="{}">"#,
         esc(plant_source)
     );
-    connectors(w, &COMMANDS, &OBSERVATIONS);
+    connectors(w, &COMMANDS, plant_obs);
     if !bindings.is_empty() {
         let _ = writeln!(w, "        <ssd:ParameterBindings>");
         let _ = writeln!(w, "          <ssd:ParameterBinding>");
@@ -238,10 +260,10 @@ fn ssd_xml(plant_source: &str, controller_source: &str, law: Law, bindings: &[Bi
     let _ = writeln!(w, "      </ssd:Component>");
     let _ = writeln!(w, "    </ssd:Elements>");
     let _ = writeln!(w, "    <ssd:Connections>");
-    for n in OBSERVATIONS {
+    for (y, n) in plant_obs.iter().zip(OBSERVATIONS) {
         let _ = writeln!(
             w,
-            r#"      <ssd:Connection startElement="{PLANT}" startConnector="{n}" endElement="{CONTROLLER}" endConnector="{n}"/>"#
+            r#"      <ssd:Connection startElement="{PLANT}" startConnector="{y}" endElement="{CONTROLLER}" endConnector="{n}"/>"#
         );
     }
     for n in COMMANDS {
@@ -276,7 +298,8 @@ pub fn run_ssp(args: SspArgs) -> Result<()> {
         std::fs::read(&plant_path).with_context(|| format!("reading {}", plant_path.display()))?;
     let plant_source = "resources/QuadrotorAttitude.fmu";
     let controller_source = "resources/AttitudeController.fmu";
-    let ssd = ssd_xml(plant_source, controller_source, law, &bindings);
+    let obs = rsddpg_task::quadrotor::OBS;
+    let ssd = ssd_xml(plant_source, controller_source, law, &obs, &bindings);
     let write = || -> zip::result::ZipResult<Vec<u8>> {
         let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
         let opts = zip::write::SimpleFileOptions::default()
@@ -325,8 +348,25 @@ mod tests {
             integer: false,
             value: 30f64.to_radians(),
         }];
-        let x = ssd_xml("resources/P.fmu", "resources/C.fmu", Law::Pd, &b);
+        let x = ssd_xml(
+            "resources/P.fmu",
+            "resources/C.fmu",
+            Law::Pd,
+            &OBSERVATIONS,
+            &b,
+        );
         assert_eq!(x.matches("<ssd:Connection ").count(), 9);
+        let meas = [
+            "phi_meas",
+            "theta_meas",
+            "psi_meas",
+            "p_meas",
+            "q_meas",
+            "r_meas",
+        ];
+        let x2 = ssd_xml("resources/P.fmu", "resources/C.fmu", Law::Pd, &meas, &b);
+        assert!(x2.contains(r#"startElement="plant" startConnector="q_meas" endElement="controller" endConnector="q""#));
+        assert!(x2.contains(r#"<ssd:Connector name="r_meas" kind="output">"#));
         assert!(x.contains(r#"startElement="controller" startConnector="u_x" endElement="plant" endConnector="u_x""#));
         assert!(x.contains(&format!(r#"<ssv:Real value="{:?}"/>"#, 30f64.to_radians())));
         assert!(x.contains(r#"baseStepSize="0.01""#));

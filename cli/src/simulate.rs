@@ -12,6 +12,7 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
+use rsddpg_controller::Controller;
 use rsddpg_harness::{simulate_on_grid, Feedback, InputTable, SimOptions, StepGrid};
 
 use crate::fmu_path;
@@ -48,7 +49,8 @@ pub struct Args {
     pub controller_delay: usize,
     /// With --controller-delay N: the commands before the first delayed
     /// sample. `initial`: law(y_0), as a master that exchanges the initial
-    /// values in initialization mode (libcosim); `zero`: the start values,
+    /// values in initialization mode (libcosim; a read without a step: a
+    /// policy's action history does not advance); `zero`: the start values,
     /// u = 0 and the law first sees zero inputs instead of y_0 (fmpy's
     /// simulate_ssp, whose connections all start at 0.0)
     #[arg(
@@ -93,10 +95,16 @@ pub enum DelayFill {
     Zero,
 }
 
-/// A control law delayed by `n` communication steps (see [`Args`]):
-/// call k receives y_k and returns u_k = law(y_(k-n)).
-struct Delayed<L> {
-    law: L,
+/// A controller delayed by `n` communication steps (see [`Args`]): call k
+/// receives y_k and returns u_k = law(y_(k-n)), the controller acting
+/// ([`Controller::act`]: its state, a policy's action history, advances)
+/// once per step from k = n on, as the controller FMU does in a Jacobi
+/// master (one `fmi2DoStep` per step, the outputs read after it). The fill
+/// commands before (`initial`: law(y_0), the master's initial exchange,
+/// which reads the FMU's outputs without a step) are [`Controller::peek`]s
+/// and leave the state alone. For a controller without state this is
+/// u_k = law(y_(k-n)) throughout.
+struct Delayed {
     n: usize,
     fill: DelayFill,
     /// y_(k-n) … y_k (at most n + 1 rows), oldest first.
@@ -104,10 +112,9 @@ struct Delayed<L> {
     k: usize,
 }
 
-impl<L: FnMut(&[f64], &mut [f64])> Delayed<L> {
-    fn new(law: L, n: usize, fill: DelayFill) -> Self {
+impl Delayed {
+    fn new(n: usize, fill: DelayFill) -> Self {
         Delayed {
-            law,
             n,
             fill,
             history: std::collections::VecDeque::with_capacity(n + 1),
@@ -115,11 +122,11 @@ impl<L: FnMut(&[f64], &mut [f64])> Delayed<L> {
         }
     }
 
-    fn act(&mut self, obs: &[f64], u: &mut [f64]) {
+    fn act(&mut self, c: &mut dyn Controller, obs: &[f64], u: &mut [f64]) {
         let k = self.k;
         self.k += 1;
         if self.n == 0 {
-            return (self.law)(obs, u);
+            return c.act(obs, u);
         }
         if self.history.len() == self.n + 1 {
             self.history.pop_front();
@@ -127,10 +134,10 @@ impl<L: FnMut(&[f64], &mut [f64])> Delayed<L> {
         self.history.push_back(obs.to_vec());
         match (k < self.n, self.fill) {
             // history[0] is y_0 while k < n.
-            (true, DelayFill::Initial) => (self.law)(&self.history[0], u),
+            (true, DelayFill::Initial) => c.peek(&self.history[0], u),
             (true, DelayFill::Zero) => u.fill(0.0),
-            (false, DelayFill::Zero) if k == self.n => (self.law)(&vec![0.0; obs.len()], u),
-            (false, _) => (self.law)(&self.history[0], u),
+            (false, DelayFill::Zero) if k == self.n => c.act(&vec![0.0; obs.len()], u),
+            (false, _) => c.act(&self.history[0], u),
         }
     }
 }
@@ -216,13 +223,13 @@ pub fn run(args: Args) -> Result<()> {
     let (delay, fill) = (args.controller_delay, args.controller_delay_fill);
     let feedback = controller.as_mut().map(|c| {
         let spec = rsddpg_task::quadrotor::env_spec();
+        // A fresh episode: a policy's action history starts at zero.
         c.reset();
-        let mut delayed =
-            Delayed::new(move |obs: &[f64], u: &mut [f64]| c.act(obs, u), delay, fill);
+        let mut delayed = Delayed::new(delay, fill);
         Feedback {
             obs: spec.obs,
             act: spec.act,
-            law: Box::new(move |obs: &[f64], u: &mut [f64]| delayed.act(obs, u)),
+            law: Box::new(move |obs: &[f64], u: &mut [f64]| delayed.act(&mut **c, obs, u)),
         }
     });
 
@@ -281,17 +288,76 @@ pub fn run(args: Args) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::{parse_set, DelayFill, Delayed};
+    use rsddpg_controller::Controller;
 
-    /// law(y) = 10·y + 1 (so law(0) ≠ 0 shows where zeros were read).
-    fn run(n: usize, fill: DelayFill) -> Vec<f64> {
-        let mut d = Delayed::new(|y: &[f64], u: &mut [f64]| u[0] = 10.0 * y[0] + 1.0, n, fill);
+    /// law(y) = 10·y + 1 (so law(0) ≠ 0 shows where zeros were read), plus
+    /// 100 per earlier `act` when `stateful` (a state that `peek` reads and
+    /// does not advance, as a policy's action history).
+    struct Law {
+        stateful: bool,
+        acts: f64,
+    }
+
+    impl Controller for Law {
+        fn name(&self) -> &str {
+            "law"
+        }
+        fn act(&mut self, y: &[f64], u: &mut [f64]) {
+            self.peek(y, u);
+            self.acts += 1.0;
+        }
+        fn peek(&mut self, y: &[f64], u: &mut [f64]) {
+            u[0] = 10.0 * y[0]
+                + 1.0
+                + if self.stateful {
+                    100.0 * self.acts
+                } else {
+                    0.0
+                };
+        }
+    }
+
+    fn run_law(n: usize, fill: DelayFill, stateful: bool) -> Vec<f64> {
+        let mut d = Delayed::new(n, fill);
+        let mut c = Law {
+            stateful,
+            acts: 0.0,
+        };
         (0..5)
             .map(|k| {
                 let mut u = [f64::NAN];
-                d.act(&[k as f64 + 1.0], &mut u);
+                d.act(&mut c, &[k as f64 + 1.0], &mut u);
                 u[0]
             })
             .collect()
+    }
+
+    fn run(n: usize, fill: DelayFill) -> Vec<f64> {
+        run_law(n, fill, false)
+    }
+
+    #[test]
+    fn a_stateful_controller_acts_once_per_step_and_the_fill_only_peeks() {
+        // y_k = k + 1; the state adds 100 per earlier act.
+        assert_eq!(
+            run_law(0, DelayFill::Initial, true),
+            [11.0, 121.0, 231.0, 341.0, 451.0]
+        );
+        // libcosim: u_0 = the initial exchange's read (no step), then one
+        // act per step on y_(k-1).
+        assert_eq!(
+            run_law(1, DelayFill::Initial, true),
+            [11.0, 11.0, 121.0, 231.0, 341.0]
+        );
+        // fmpy simulate_ssp: u_0 = 0, u_1 = act(0), u_k = act(y_(k-1)).
+        assert_eq!(
+            run_law(1, DelayFill::Zero, true),
+            [0.0, 1.0, 121.0, 231.0, 341.0]
+        );
+        assert_eq!(
+            run_law(2, DelayFill::Initial, true),
+            [11.0, 11.0, 11.0, 121.0, 231.0]
+        );
     }
 
     #[test]

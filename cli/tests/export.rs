@@ -235,3 +235,141 @@ fn simulate_controller_delay_holds_the_previous_command() {
         "{err}"
     );
 }
+
+/// A random 12 → 10 relu → 3 policy with an action history of 2 commands
+/// and the subtract correction.
+fn history_policy(dir: &Path) -> std::path::PathBuf {
+    let mut s: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut w = |n: usize, scale: f32| -> Vec<f32> {
+        (0..n)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                ((s >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * scale
+            })
+            .collect()
+    };
+    let text = serde_json::json!({
+        "format": "rsddpg-policy/2",
+        "obs_scale": rsddpg_task::quadrotor::STATE_SCALE,
+        "layers": [
+            {"inputs": 12, "outputs": 10, "activation": "relu", "weights": w(120, 1.5), "bias": w(10, 0.2)},
+            {"inputs": 10, "outputs": 3, "activation": "linear", "weights": w(30, 2.0), "bias": w(3, 0.2)}
+        ],
+        "actor_zero": {"form": "subtract", "x_ref": vec![0.0; 12], "activation": "tanh"},
+        "history": 2,
+        "meta": {"preset": "tiny-history"}
+    });
+    let path = dir.join("history-policy.json");
+    std::fs::write(&path, text.to_string()).unwrap();
+    path
+}
+
+/// The columns `names` of a trace CSV, by header name.
+fn columns(path: &Path, names: &[&str]) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let idx: Vec<usize> = names
+        .iter()
+        .map(|n| header.iter().position(|h| h == n).unwrap())
+        .collect();
+    lines
+        .map(|l| {
+            let row: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            idx.iter().map(|&i| row[i]).collect()
+        })
+        .collect()
+}
+
+#[test]
+fn export_fmu_packages_a_history_policy() {
+    let dir = tempfile::tempdir().unwrap();
+    let policy = history_policy(dir.path());
+    let out = dir.path().join("AttitudeController.fmu");
+    let o = rsddpg(&[
+        "export-fmu",
+        "--controller",
+        policy.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        entry(&out, "resources/policy.json"),
+        std::fs::read_to_string(&policy).unwrap()
+    );
+    // A history policy whose first layer does not fit is refused.
+    let mut bad: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&policy).unwrap()).unwrap();
+    bad["history"] = 3.into();
+    let bad_path = dir.path().join("bad.json");
+    std::fs::write(&bad_path, bad.to_string()).unwrap();
+    let o = rsddpg(&[
+        "export-fmu",
+        "--controller",
+        bad_path.to_str().unwrap(),
+        "--out",
+        dir.path().join("bad.fmu").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("history 3 × 3"),
+        "{err}"
+    );
+}
+
+#[test]
+fn simulate_acts_through_a_history_policy_once_per_step() {
+    use rsddpg_controller::Controller;
+    let dir = tempfile::tempdir().unwrap();
+    let policy = history_policy(dir.path());
+    let plant = fmu();
+    let obs = rsddpg_task::quadrotor::OBS;
+    let cmd = ["u_x", "u_y", "u_z"];
+    let run = |delay: &str, fill: &str, name: &str| {
+        let out = dir.path().join(name);
+        let o = rsddpg(&[
+            "simulate",
+            "--fmu",
+            plant.to_str().unwrap(),
+            "--controller",
+            policy.to_str().unwrap(),
+            "--set",
+            "phi0=0.5",
+            "--set",
+            "theta0=-0.3",
+            "--t-end",
+            "1",
+            "--controller-delay",
+            delay,
+            "--controller-delay-fill",
+            fill,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        (columns(&out, &obs), columns(&out, &cmd))
+    };
+    // Row k: y_k and the command held on [t_k, t_k+1). Replayed through a
+    // fresh Policy (history zero at the start: the run resets it).
+    for (delay, fill) in [("0", "initial"), ("1", "initial"), ("1", "zero")] {
+        let (y, u) = run(delay, fill, "t.csv");
+        let mut p = rsddpg_controller::Policy::load(&policy).unwrap();
+        let mut changed = 0;
+        for k in 0..y.len() - 1 {
+            let mut want = [0.0; 3];
+            match (delay, fill, k) {
+                ("0", _, _) => p.act(&y[k], &mut want),
+                (_, "initial", 0) => p.peek(&y[0], &mut want),
+                (_, "zero", 0) => {}
+                (_, "zero", 1) => p.act(&[0.0; 6], &mut want),
+                _ => p.act(&y[k - 1], &mut want),
+            }
+            assert_eq!(u[k], want, "delay {delay} fill {fill}: row {k}");
+            changed += usize::from(p.history()[..3] != p.history()[3..]);
+        }
+        assert!(changed > 50, "the history moves: {changed}");
+    }
+}
