@@ -9,7 +9,13 @@
 - the closed loop as an SSP in fmpy's `simulate_ssp` and in OSP libcosim
   (libcosimpy) from the nominal state equals `rsddpg simulate --controller …
   --controller-delay 1` (fill `zero` for fmpy, `initial` for libcosim) to
-  ≤ 1e-12, and PD and the cascade settle.
+  ≤ 1e-12, and PD and the cascade settle;
+- a policy with action history (issue #17: history 2, built here at random):
+  the FMU stepped once per communication point equals `Controller::act`
+  called once per step, and the closed loop in both masters equals `rsddpg
+  simulate` bit for bit, in the ideal plant and (when the plant has them)
+  with the deployment parameters (10 ms dead time + the master's 10 ms,
+  30 ms lag, 0.2° / 0.01 rad/s sensor noise).
 
 Environment (set by `cargo xtask test`; built on demand otherwise):
 RSDDPG_CONTROLLER_FMU (the template .fmu), RSDDPG_BIN (the `rsddpg` binary),
@@ -101,9 +107,39 @@ def tiny_policy(workdir):
     return path
 
 
-def controller_spec(name, tiny_policy):
+@pytest.fixture(scope="session")
+def history_policy(workdir):
+    """A small random policy with action history 2 (12 → 16 relu → 3, the
+    subtract correction, tanh), format /2: the input is the scaled
+    observation followed by the last two commands."""
+    rng = np.random.default_rng(17)
+
+    def layer(i, o, act, sd):
+        return {"inputs": i, "outputs": o, "activation": act,
+                "weights": [float(np.float32(x)) for x in rng.normal(0, sd, i * o)],
+                "bias": [float(np.float32(x)) for x in rng.normal(0, 0.1, o)]}
+
+    path = workdir / "history-policy.json"
+    path.write_text(json.dumps({
+        "format": "rsddpg-policy/2",
+        "obs_scale": [0.5235987755982988, 0.5235987755982988, 0.7853981633974483, 1.0, 1.0, 1.0],
+        "layers": [layer(12, 16, "relu", 0.6), layer(16, 3, "linear", 0.6)],
+        "actor_zero": {"form": "subtract", "x_ref": [0.0] * 12, "activation": "tanh"},
+        "history": 2,
+        "meta": {"preset": "history-random"},
+    }))
+    return path
+
+
+@pytest.fixture(scope="session")
+def policies(tiny_policy, history_policy):
+    return {"tiny-policy": tiny_policy, "history-policy": history_policy}
+
+
+def controller_spec(name, policies):
     return {"pd": "pd", "cascade": "cascade", "saved-policy": str(SAVED_POLICY),
-            "tiny-policy": str(tiny_policy)}[name]
+            "tiny-policy": str(policies["tiny-policy"]),
+            "history-policy": str(policies["history-policy"])}[name]
 
 
 @pytest.fixture(scope="session")
@@ -170,16 +206,16 @@ def act_reference(act_grid, spec, grid):
 
 # ----- the FMU itself ---------------------------------------------------------
 
-@pytest.mark.parametrize("name", ["template", "pd", "cascade", "saved-policy", "tiny-policy"])
-def test_fmpy_validate_no_problems(name, template, export, tiny_policy):
+@pytest.mark.parametrize("name", ["template", "pd", "cascade", "saved-policy", "tiny-policy", "history-policy"])
+def test_fmpy_validate_no_problems(name, template, export, policies):
     from fmpy.validation import validate_fmu
-    path = template if name == "template" else export(controller_spec(name, tiny_policy))
+    path = template if name == "template" else export(controller_spec(name, policies))
     assert validate_fmu(str(path)) == []
 
 
 @pytest.mark.parametrize("name", ["pd", "cascade", "saved-policy", "tiny-policy"])
-def test_outputs_equal_controller_act_bit_for_bit(name, export, act_grid, tiny_policy, tmp_path):
-    spec = controller_spec(name, tiny_policy)
+def test_outputs_equal_controller_act_bit_for_bit(name, export, act_grid, policies, tmp_path):
+    spec = controller_spec(name, policies)
     grid = input_grid()
     ref = act_reference(act_grid, spec, grid)
     s = Slave(export(spec), tmp_path / "x")
@@ -190,6 +226,35 @@ def test_outputs_equal_controller_act_bit_for_bit(name, export, act_grid, tiny_p
     assert got.shape == ref.shape == (len(grid), 3)
     mismatch = np.nonzero((got != ref).any(axis=1))[0]
     assert mismatch.size == 0, f"rows {mismatch[:5]}: FMU {got[mismatch[:1]]} vs act {ref[mismatch[:1]]}"
+
+
+def test_history_policy_stepped_once_per_point_equals_act_once_per_step(
+        export, act_grid, history_policy, tmp_path):
+    """act_grid calls Controller::act once per row (the history advancing);
+    the FMU gets y_k, is read, then steps (the held command pushed)."""
+    spec = str(history_policy)
+    grid = input_grid()
+    ref = act_reference(act_grid, spec, grid)
+    s = Slave(export(spec), tmp_path / "x")
+    try:
+        got = []
+        for k, y in enumerate(grid):
+            got.append(s.act(y))
+            s.fmu.doStep(currentCommunicationPoint=k * 0.01, communicationStepSize=0.01)
+            # after the step the outputs still hold the command (a Jacobi read)
+            assert s.fmu.getReal([s.vr[n] for n in CMD]) == got[-1]
+        got = np.array(got)
+    finally:
+        s.close()
+    mismatch = np.nonzero((got != ref).any(axis=1))[0]
+    assert mismatch.size == 0, f"rows {mismatch[:5]}: FMU {got[mismatch[:1]]} vs act {ref[mismatch[:1]]}"
+    # the history matters: without steps (history stays 0) the commands differ
+    s = Slave(export(spec), tmp_path / "y")
+    try:
+        frozen = np.array([s.act(y) for y in grid])
+    finally:
+        s.close()
+    assert (frozen != ref).any(axis=1).sum() > len(grid) // 2
 
 
 def test_law_parameter_start_and_template_default(template, export, tiny_policy):
@@ -269,11 +334,22 @@ def test_bad_policy_resource_makes_instantiate_return_null(damage, export, tiny_
 
 # ----- the closed loop as an SSP in two masters -------------------------------
 
-def simulate_cli(rsddpg, spec, delay, fill, out, grid="constant"):
-    cmd = [rsddpg, "simulate", "--controller", spec, "--controller-delay", str(delay),
+# SPEC §4 deployment scenario on the plant (the master's one-step exchange
+# delay adds 10 ms to the plant's dead time: 20 ms of loop delay).
+DEPLOYMENT = {
+    "actuator_dead_time": 0.01,
+    "actuator_time_constant": 0.03,
+    "sensor_noise_angle": math.radians(0.2),
+    "sensor_noise_rate": 0.01,
+}
+
+
+def simulate_cli(rsddpg, fmu, spec, delay, fill, out, grid="constant", extra=None):
+    """`rsddpg simulate` of the plant `fmu` (the one the SSP carries)."""
+    cmd = [rsddpg, "simulate", "--fmu", fmu, "--controller", spec, "--controller-delay", str(delay),
            "--controller-delay-fill", fill, "--step-grid", grid, "--t-end", "10", "--dt", "0.01",
            "--out", str(out)]
-    for k, v in NOMINAL.items():
+    for k, v in {**NOMINAL, **(extra or {})}.items():
         cmd += ["--set", f"{k}={v!r}"]
     subprocess.run(cmd, check=True)
     return np.genfromtxt(out, delimiter=",", names=True)
@@ -284,16 +360,17 @@ def ssp(rsddpg, template, fmu_path, workdir):
     """ssp(spec) -> closed-loop.ssp with the nominal start values (cached)."""
     cache = {}
 
-    def run(spec):
-        if spec not in cache:
+    def run(spec, extra=None):
+        key = (spec, tuple(sorted((extra or {}).items())))
+        if key not in cache:
             out = workdir / f"loop-{len(cache)}.ssp"
             cmd = [rsddpg, "export-ssp", "--controller", spec, "--fmu", fmu_path,
                    "--controller-template", str(template), "--out", str(out)]
-            for k, v in NOMINAL.items():
+            for k, v in {**NOMINAL, **(extra or {})}.items():
                 cmd += ["--set", f"{k}={v!r}"]
             subprocess.run(cmd, check=True)
-            cache[spec] = out
-        return cache[spec]
+            cache[key] = out
+        return cache[key]
 
     return run
 
@@ -356,18 +433,34 @@ def assert_settles(trace, name):
     assert ts <= 3.0, f"{name}: settling time {ts} s"
 
 
-LOOP_CASES = ["pd", "cascade", "saved-policy", "tiny-policy"]
+LOOP_CASES = ["pd", "cascade", "saved-policy", "tiny-policy", "history-policy"]
+# (controller, plant) cases: the ideal plant, and the deployment parameters
+# (when the plant has them) for the history policy and the cascade.
+PLANTS = {"ideal": {}, "deployment": DEPLOYMENT}
+LOOP_PLANT_CASES = [(n, "ideal") for n in LOOP_CASES] + [
+    ("history-policy", "deployment"), ("cascade", "deployment")]
 
 
-@pytest.mark.parametrize("name", LOOP_CASES)
+def plant_extra(plant, fmu_path):
+    extra = PLANTS[plant]
+    if extra:
+        from fmpy import read_model_description
+        names = {v.name for v in read_model_description(fmu_path).modelVariables}
+        if not set(extra) <= names:
+            pytest.skip("the plant has no deployment parameters (actuator_dead_time, …)")
+    return extra
+
+
+@pytest.mark.parametrize("name,plant", LOOP_PLANT_CASES)
 def test_closed_loop_fmpy_simulate_ssp_equals_rsddpg_simulate_delay_1_zero(
-        name, ssp, rsddpg, tiny_policy, tmp_path):
+        name, plant, ssp, rsddpg, policies, fmu_path, tmp_path):
     """fmpy's simulate_ssp is Jacobi: every FMU steps with the values of the
     previous exchange, connections start at 0.0 and no initial values are
     exchanged; row k holds the values after step k (time label t_k)."""
-    spec = controller_spec(name, tiny_policy)
-    res = fmpy_closed_loop(ssp(spec))
-    tr = simulate_cli(rsddpg, spec, 1, "zero", tmp_path / "t.csv")
+    spec = controller_spec(name, policies)
+    extra = plant_extra(plant, fmu_path)
+    res = fmpy_closed_loop(ssp(spec, extra))
+    tr = simulate_cli(rsddpg, fmu_path, spec, 1, "zero", tmp_path / "t.csv", extra=extra)
     n = 1000
     assert len(res) >= n and len(tr) == n + 1
     got_y = np.column_stack([res["plant." + v][:n] for v in OBS])
@@ -375,37 +468,40 @@ def test_closed_loop_fmpy_simulate_ssp_equals_rsddpg_simulate_delay_1_zero(
     want_y = trace_matrix(tr, OBS, slice(1, n + 1))
     want_u = trace_matrix(tr, CMD, slice(1, n + 1))
     err = max(np.abs(got_y - want_y).max(), np.abs(got_u - want_u).max())
-    print(f"fmpy simulate_ssp vs rsddpg simulate --controller-delay 1 --controller-delay-fill zero [{name}]: "
-          f"max |diff| = {err:.3g}")
+    print(f"fmpy simulate_ssp vs rsddpg simulate --controller-delay 1 --controller-delay-fill zero "
+          f"[{name}, {plant} plant]: max |diff| = {err:.3g}")
     assert err <= TOL
     if name in ("pd", "cascade", "saved-policy"):
         assert_settles(tr, name)
 
 
-@pytest.mark.parametrize("name", LOOP_CASES)
-def test_closed_loop_libcosim_equals_rsddpg_simulate_delay_1_initial(name, ssp, rsddpg, tiny_policy, tmp_path):
+@pytest.mark.parametrize("name,plant", LOOP_PLANT_CASES)
+def test_closed_loop_libcosim_equals_rsddpg_simulate_delay_1_initial(
+        name, plant, ssp, rsddpg, policies, fmu_path, tmp_path):
     """libcosim's fixed-step algorithm is Jacobi too (all slaves step in
     parallel, then outputs are transferred), but it iterates the connections
-    in initialization mode, so the first command is law(y_0)."""
-    spec = controller_spec(name, tiny_policy)
-    ys, us = libcosim_closed_loop(ssp(spec))
-    tr = simulate_cli(rsddpg, spec, 1, "initial", tmp_path / "t.csv", grid="nanoseconds")
+    in initialization mode, so the first command is law(y_0) (a read without
+    a step: a history policy's history starts with the first step's command)."""
+    spec = controller_spec(name, policies)
+    extra = plant_extra(plant, fmu_path)
+    ys, us = libcosim_closed_loop(ssp(spec, extra))
+    tr = simulate_cli(rsddpg, fmu_path, spec, 1, "initial", tmp_path / "t.csv", grid="nanoseconds", extra=extra)
     n = 1000
     want_y = trace_matrix(tr, OBS, slice(1, n + 1))
     want_u = trace_matrix(tr, CMD, slice(0, n))
     err = max(np.abs(ys - want_y).max(), np.abs(us - want_u).max())
-    print(f"libcosim vs rsddpg simulate --controller-delay 1 [{name}]: max |diff| = {err:.3g}")
+    print(f"libcosim vs rsddpg simulate --controller-delay 1 [{name}, {plant} plant]: max |diff| = {err:.3g}")
     assert err <= TOL
     if name in ("pd", "cascade", "saved-policy"):
         assert_settles(tr, name)
 
 
-def test_the_delay_matters(rsddpg, tmp_path):
+def test_the_delay_matters(rsddpg, fmu_path, tmp_path):
     """Without the delay option the traces differ (so the equalities above
     are not vacuous); PD and the saved policy settle either way."""
     for spec in ("pd", str(SAVED_POLICY)):
-        t0 = simulate_cli(rsddpg, spec, 0, "initial", tmp_path / "a.csv", grid="regular")
-        t1 = simulate_cli(rsddpg, spec, 1, "initial", tmp_path / "b.csv", grid="regular")
+        t0 = simulate_cli(rsddpg, fmu_path, spec, 0, "initial", tmp_path / "a.csv", grid="regular")
+        t1 = simulate_cli(rsddpg, fmu_path, spec, 1, "initial", tmp_path / "b.csv", grid="regular")
         assert np.abs(t0["phi"] - t1["phi"]).max() > 1e-3
         assert settling_time(t0) <= 3.0 and settling_time(t1) <= 3.0
 
