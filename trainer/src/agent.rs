@@ -8,8 +8,15 @@
 //! 2. Critics: L = Σᵢ mean_b (Qᵢ(s, a) − y)²; gradients clipped by their
 //!    global L2 norm (if configured), one Adam step.
 //! 3. Every `policy_delay`-th critic step: actor loss J = −mean_b Q₁(s, π(s))
-//!    (through the just-updated critic), gradient clipped, Adam step; then
-//!    every target network moves by Polyak averaging with τ.
+//!    (through the just-updated critic), with CAPS (`caps_temporal` λ_T,
+//!    `caps_spatial` λ_S, Mysore et al. 2021) plus λ_T·mean_b ‖π(s) −
+//!    π(s′)‖² and λ_S·mean_b ‖π(s) − π(s + ε)‖², ε ~ N(0, caps_sigma²) on
+//!    the scaled observation part of the input only; gradient clipped, Adam
+//!    step; then every target network moves by Polyak averaging with τ.
+//!
+//! With CAPS the actor runs once over a wider batch, [s | s′ | s + ε]
+//! (m·B columns, m = 1 + the terms on), so one backward pass gives the
+//! exact gradient of every term.
 //!
 //! π and π′ are the actor networks under their output head
 //! ([`crate::actor`]): with `actor_zero` they are exact at the setpoint,
@@ -35,23 +42,30 @@ use rsddpg_controller::Activation;
 pub struct AgentParams {
     /// The run's config.
     pub cfg: Config,
-    /// Observation width.
+    /// The network input's width: the scaled observation and the action
+    /// history ([`Config::input_dim`]).
     pub obs_dim: usize,
     /// Action width.
     pub act_dim: usize,
-    /// The actor's input at the setpoint (the scaled setpoint observation).
+    /// The actor's input at the setpoint (the scaled setpoint observation,
+    /// a zero history).
     pub x_ref: Vec<f32>,
+    /// The scaled observation's width at the start of the input (the rest,
+    /// `obs_dim − obs_part` values, is the action history): CAPS's spatial
+    /// noise touches only this part.
+    pub obs_part: usize,
 }
 
 impl AgentParams {
     /// The agent of a run config (cloned once, here) for an environment of
-    /// these widths.
+    /// these widths (the network input adds the config's action history).
     pub fn from_config(cfg: &Config, obs_dim: usize, act_dim: usize) -> Self {
         AgentParams {
             cfg: cfg.clone(),
-            obs_dim,
+            obs_dim: cfg.input_dim(obs_dim, act_dim),
             act_dim,
-            x_ref: crate::task::setpoint_input(cfg, obs_dim),
+            x_ref: crate::task::setpoint_input(cfg, obs_dim, act_dim),
+            obs_part: obs_dim,
         }
     }
 }
@@ -126,6 +140,32 @@ struct Workspace<T> {
     /// first (the critics' are consumed before the actor step), which keeps
     /// the update's working set smaller.
     grads: Vec<Vec<T>>,
+    /// The CAPS pass (None when both terms are off).
+    caps: Option<CapsWorkspace<T>>,
+}
+
+/// Buffers of the actor's CAPS pass over m·B columns: [s | s′ | s + ε]
+/// (the blocks of the terms that are on, in that order).
+#[derive(Debug, Clone)]
+struct CapsWorkspace<T> {
+    /// Column blocks: 1 + temporal + spatial.
+    m: usize,
+    /// The block of s′ and of s + ε (None when that term is off).
+    temporal: Option<usize>,
+    spatial: Option<usize>,
+    /// The stacked input, obs × m·B.
+    s: Vec<T>,
+    /// The head's input with its extra columns, obs × columns(m·B).
+    inp: Vec<T>,
+    tape: Tape<T>,
+    /// π over the m·B columns, act × m·B.
+    pi: Vec<T>,
+    /// ∂J/∂π, act × m·B.
+    d_pi: Vec<T>,
+    /// ∂J/∂g, act × columns(m·B).
+    d_g: Vec<T>,
+    /// ε, obs_part × B (drawn at each actor step).
+    noise: Vec<T>,
 }
 
 impl<T: Scalar> Agent<T> {
@@ -141,6 +181,7 @@ impl<T: Scalar> Agent<T> {
         );
         let (od, ad) = (p.obs_dim, p.act_dim);
         assert_eq!(p.x_ref.len(), od, "agent: x_ref width");
+        assert!(p.obs_part <= od, "agent: obs_part within the input");
         let head = ActorHead {
             form: p.cfg.actor_zero,
             x_ref: p.x_ref.clone(),
@@ -163,6 +204,27 @@ impl<T: Scalar> Agent<T> {
             .collect();
         let b = p.cfg.batch_size;
         let cols = head.columns(b);
+        let caps = p.cfg.caps().then(|| {
+            let temporal = (p.cfg.caps_temporal > 0.0).then_some(1);
+            let spatial = (p.cfg.caps_spatial > 0.0).then_some(1 + usize::from(temporal.is_some()));
+            let m = 1 + usize::from(temporal.is_some()) + usize::from(spatial.is_some());
+            let ccols = head.columns(m * b);
+            CapsWorkspace {
+                m,
+                temporal,
+                spatial,
+                s: vec![T::ZERO; od * m * b],
+                inp: vec![T::ZERO; od * ccols],
+                tape: Tape::new(&actor, ccols, p.cfg.backend),
+                pi: vec![T::ZERO; ad * m * b],
+                d_pi: vec![T::ZERO; ad * m * b],
+                d_g: vec![T::ZERO; ad * ccols],
+                noise: vec![T::ZERO; p.obs_part * b],
+            }
+        });
+        let scratch_cols = caps
+            .as_ref()
+            .map_or(cols, |c| cols.max(head.columns(c.m * b)));
         let ws = Workspace {
             batch: Batch::new(b, od, ad),
             tape_actor: Tape::new(&actor, cols, p.cfg.backend),
@@ -173,7 +235,7 @@ impl<T: Scalar> Agent<T> {
                 .iter()
                 .map(|c| Tape::new(c, b, p.cfg.backend))
                 .collect(),
-            scratch: Scratch::new(actor.max_width().max(critics[0].max_width()), cols),
+            scratch: Scratch::new(actor.max_width().max(critics[0].max_width()), scratch_cols),
             noise: vec![T::ZERO; ad * b],
             y: vec![T::ZERO; b],
             qmin: vec![T::ZERO; b],
@@ -195,6 +257,7 @@ impl<T: Scalar> Agent<T> {
                     ]
                 })
                 .collect(),
+            caps,
         };
         let actor_opt = Adam::new(
             AdamConfig {
@@ -302,6 +365,7 @@ impl<T: Scalar> Agent<T> {
             .critic_updates
             .is_multiple_of(self.p.cfg.policy_delay as u64)
         {
+            self.draw_caps_noise(rng);
             actor_loss = Some(self.actor_step());
             self.actor_updates += 1;
             let tau = self.p.cfg.tau;
@@ -372,9 +436,34 @@ impl<T: Scalar> Agent<T> {
         loss
     }
 
-    /// The actor loss J = −mean Q₁(s, π(s)) and its gradient w.r.t. the
-    /// actor (in the workspace), without stepping.
+    /// Draws CAPS's spatial perturbation ε ~ N(0, caps_sigma²) for the next
+    /// actor step (nothing without the spatial term).
+    fn draw_caps_noise(&mut self, rng: &mut impl Rng) {
+        let sigma = self.p.cfg.caps_sigma;
+        if let Some(c) = self.ws.caps.as_mut().filter(|c| c.spatial.is_some()) {
+            for v in c.noise.iter_mut() {
+                let e: f64 = rng.sample(StandardNormal);
+                *v = T::from_f64(sigma * e);
+            }
+        }
+    }
+
+    /// CAPS's spatial perturbation (obs_part × B, feature-major), for tests
+    /// to set by hand; None without the spatial term.
+    pub fn caps_noise_mut(&mut self) -> Option<&mut [T]> {
+        self.ws
+            .caps
+            .as_mut()
+            .filter(|c| c.spatial.is_some())
+            .map(|c| c.noise.as_mut_slice())
+    }
+
+    /// The actor loss J = −mean Q₁(s, π(s)) (+ the CAPS terms) and its
+    /// gradient w.r.t. the actor (in the workspace), without stepping.
     pub fn actor_loss_grad(&mut self) -> f64 {
+        if self.ws.caps.is_some() {
+            return self.actor_loss_grad_caps();
+        }
         let (od, ad, b) = (self.p.obs_dim, self.p.act_dim, self.p.cfg.batch_size);
         let ws = &mut self.ws;
         let s = &ws.batch.obs_act[..od * b];
@@ -416,6 +505,99 @@ impl<T: Scalar> Agent<T> {
             &ws.tape_actor,
             &mut ws.scratch,
             &mut ws.d_g[..ad * cols],
+            Some(&mut ws.grads[0][..self.actor.len()]),
+            None,
+        );
+        loss
+    }
+
+    /// [`Agent::actor_loss_grad`] with CAPS: one actor pass over
+    /// [s | s′ | s + ε], the critic term on the first block, the smoothness
+    /// terms between the first and the others, one backward pass.
+    fn actor_loss_grad_caps(&mut self) -> f64 {
+        let (od, ad, b) = (self.p.obs_dim, self.p.act_dim, self.p.cfg.batch_size);
+        let op = self.p.obs_part;
+        let ws = &mut self.ws;
+        let c = ws.caps.as_mut().expect("the CAPS workspace");
+        let cb = c.m * b;
+        let s = &ws.batch.obs_act[..od * b];
+        let s2 = &ws.batch.next_obs_act[..od * b];
+        for f in 0..od {
+            let dst = &mut c.s[f * cb..(f + 1) * cb];
+            let row = &s[f * b..(f + 1) * b];
+            dst[..b].copy_from_slice(row);
+            if let Some(k) = c.temporal {
+                dst[k * b..(k + 1) * b].copy_from_slice(&s2[f * b..(f + 1) * b]);
+            }
+            if let Some(k) = c.spatial {
+                let d = &mut dst[k * b..(k + 1) * b];
+                if f < op {
+                    let e = &c.noise[f * b..(f + 1) * b];
+                    for ((d, &x), &e) in d.iter_mut().zip(row).zip(e) {
+                        *d = x + e;
+                    }
+                } else {
+                    d.copy_from_slice(row);
+                }
+            }
+        }
+        self.head
+            .forward_batch(&self.actor, &c.s, cb, &mut c.inp, &mut c.tape, &mut c.pi);
+        // The critic term on the first block.
+        ws.s_pi[..od * b].copy_from_slice(s);
+        for i in 0..ad {
+            ws.s_pi[(od + i) * b..(od + i + 1) * b].copy_from_slice(&c.pi[i * cb..i * cb + b]);
+        }
+        let q = self.critics[0].forward(&ws.s_pi, &mut ws.tape_critics[0]);
+        let mut sum = T::ZERO;
+        for &v in q {
+            sum += v;
+        }
+        let mut loss = -(sum.to_f64()) / b as f64;
+        ws.dq.fill(T::from_f64(-1.0 / b as f64));
+        self.critics[0].backward(
+            &ws.s_pi,
+            &ws.tape_critics[0],
+            &mut ws.scratch,
+            &mut ws.dq,
+            None,
+            Some(&mut ws.d_sa),
+        );
+        c.d_pi.fill(T::ZERO);
+        for i in 0..ad {
+            c.d_pi[i * cb..i * cb + b].copy_from_slice(&ws.d_sa[(od + i) * b..(od + i + 1) * b]);
+        }
+        // λ·mean_b ‖π(s) − π(block k)‖²: ∂/∂π(s) = 2λ/B·d, ∂/∂π(k) = −2λ/B·d.
+        for (block, lambda) in [
+            (c.temporal, self.p.cfg.caps_temporal),
+            (c.spatial, self.p.cfg.caps_spatial),
+        ] {
+            let Some(k) = block else { continue };
+            let g = T::from_f64(2.0 * lambda / b as f64);
+            let mut sq = T::ZERO;
+            for i in 0..ad {
+                for j in 0..b {
+                    let (a, o) = (i * cb + j, i * cb + k * b + j);
+                    let d = c.pi[a] - c.pi[o];
+                    sq += d * d;
+                    c.d_pi[a] += g * d;
+                    c.d_pi[o] -= g * d;
+                }
+            }
+            loss += lambda * sq.to_f64() / b as f64;
+        }
+        let cols = self.head.columns(cb);
+        self.head.backward_batch(&c.pi, &c.d_pi, cb, &mut c.d_g);
+        let x = if self.head.form.is_corrected() {
+            &c.inp[..od * cols]
+        } else {
+            &c.s[..]
+        };
+        self.actor.backward(
+            x,
+            &c.tape,
+            &mut ws.scratch,
+            &mut c.d_g[..ad * cols],
             Some(&mut ws.grads[0][..self.actor.len()]),
             None,
         );
@@ -479,6 +661,10 @@ impl<T: Scalar> Agent<T> {
         let c = &self.critics[0];
         // The actor's passes run over the head's extra columns too.
         let acols = self.head.columns(self.p.cfg.batch_size) as f64 / b;
+        // The actor step's passes run over the CAPS blocks too.
+        let acols_step = self.ws.caps.as_ref().map_or(acols, |c| {
+            self.head.columns(c.m * self.p.cfg.batch_size) as f64 / b
+        });
         let nc = self.critics.len() as f64;
         let (na, ncp) = (a.len() as f64, c.len() as f64);
         let clip = if self.p.cfg.grad_clip.is_some() {
@@ -489,10 +675,10 @@ impl<T: Scalar> Agent<T> {
         let critic = acols * fwd(a) + nc * fwd(c) // targets
             + nc * (fwd(c) + bwd(c, true, false)) // critic loss and gradient
             + nc * ncp * (12.0 + clip);
-        let actor = acols * fwd(a)
+        let actor = acols_step * fwd(a)
             + fwd(c)
             + bwd(c, false, true)
-            + acols * bwd(a, true, false)
+            + acols_step * bwd(a, true, false)
             + na * (12.0 + clip)
             + 3.0 * (na + nc * ncp);
         critic + actor / self.p.cfg.policy_delay as f64
@@ -546,6 +732,7 @@ mod tests {
             obs_dim: 3,
             act_dim: 2,
             x_ref: vec![0.0; 3],
+            obs_part: 3,
         }
     }
 
@@ -848,6 +1035,108 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// An agent whose input has 2 observation features and 1 history
+    /// feature, with the CAPS weights given.
+    fn caps_agent(form: ZeroForm, temporal: f64, spatial: f64, seed: u64) -> Agent<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let base = small_params(1, 1);
+        let p = AgentParams {
+            cfg: Config {
+                actor_zero: form,
+                caps_temporal: temporal,
+                caps_spatial: spatial,
+                caps_sigma: 0.1,
+                ..base.cfg
+            },
+            obs_part: 2,
+            ..base
+        };
+        Agent::<f64>::new(p, &mut rng)
+    }
+
+    #[test]
+    fn caps_actor_gradients_match_finite_differences() {
+        for (form, temporal, spatial) in [
+            (ZeroForm::None, 0.7, 0.0),
+            (ZeroForm::None, 0.0, 1.3),
+            (ZeroForm::Subtract, 0.7, 1.3),
+            (ZeroForm::Odd, 0.5, 0.9),
+        ] {
+            let mut ag = caps_agent(form, temporal, spatial, 21);
+            let mut rng = ChaCha8Rng::seed_from_u64(22);
+            fill_batch(&mut ag, &mut rng, 1.0);
+            if let Some(n) = ag.caps_noise_mut() {
+                n.iter_mut().for_each(|v| *v = rng.gen_range(-0.2..0.2));
+            }
+            let (g, fd) = actor_grad_and_finite_differences(&mut ag);
+            let err = compare(&g, &fd);
+            assert!(
+                err < 1e-4,
+                "{form:?} λ_T {temporal} λ_S {spatial}: relative error {err}"
+            );
+            assert!(g.iter().any(|v| v.abs() > 1e-6), "{form:?}: trivially zero");
+        }
+    }
+
+    #[test]
+    fn caps_terms_by_hand() {
+        // The same networks and minibatch with and without CAPS: the loss
+        // difference is λ_T·mean‖π(s) − π(s′)‖² + λ_S·mean‖π(s) − π(s + ε)‖²,
+        // with ε on the observation features only (not the history).
+        for form in [ZeroForm::None, ZeroForm::Subtract, ZeroForm::Odd] {
+            let (lt, ls) = (0.7, 1.3);
+            let mut plain = caps_agent(form, 0.0, 0.0, 31);
+            let mut caps = caps_agent(form, lt, ls, 31);
+            assert_eq!(plain.actor.params, caps.actor.params);
+            let mut rng = ChaCha8Rng::seed_from_u64(32);
+            fill_batch(&mut plain, &mut rng, 1.0);
+            caps.ws.batch.obs_act.clone_from(&plain.ws.batch.obs_act);
+            caps.ws
+                .batch
+                .next_obs_act
+                .clone_from(&plain.ws.batch.next_obs_act);
+            let b = plain.p.cfg.batch_size;
+            let eps: Vec<f64> = (0..2 * b).map(|_| rng.gen_range(-0.2..0.2)).collect();
+            caps.caps_noise_mut().unwrap().copy_from_slice(&eps);
+            let l0 = plain.actor_loss_grad();
+            let l1 = caps.actor_loss_grad();
+            // π of a feature-major batch of B through the plain agent's head.
+            let mut pi_of = |x: &[f64]| {
+                let ws = &mut plain.ws;
+                plain.head.forward_batch(
+                    &plain.actor,
+                    x,
+                    b,
+                    &mut ws.actor_in,
+                    &mut ws.tape_actor,
+                    &mut ws.pi,
+                );
+                ws.pi.clone()
+            };
+            let s = plain_obs(&caps.ws.batch.obs_act, 3 * b);
+            let s2 = plain_obs(&caps.ws.batch.next_obs_act, 3 * b);
+            let mut sn = s.clone();
+            for (v, e) in sn[..2 * b].iter_mut().zip(&eps) {
+                *v += e;
+            }
+            let (p, p2, pn) = (pi_of(&s), pi_of(&s2), pi_of(&sn));
+            let msq = |a: &[f64], c: &[f64]| {
+                a.iter().zip(c).map(|(x, y)| (x - y) * (x - y)).sum::<f64>() / b as f64
+            };
+            let want = lt * msq(&p, &p2) + ls * msq(&p, &pn);
+            assert!(want > 1e-6, "{form:?}: the terms are not trivially zero");
+            assert!(
+                ((l1 - l0) - want).abs() < 1e-12,
+                "{form:?}: {} vs {want}",
+                l1 - l0
+            );
+        }
+    }
+
+    fn plain_obs(v: &[f64], n: usize) -> Vec<f64> {
+        v[..n].to_vec()
     }
 
     #[test]

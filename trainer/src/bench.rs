@@ -6,7 +6,7 @@ use crate::agent::{Agent, AgentParams};
 use crate::config::Config;
 use crate::kernel::{hand_kernel_name, Backend};
 use crate::replay::ReplayBuffer;
-use crate::task::{reward, scale_obs};
+use crate::task::{network_input, push_command, step_reward};
 use crate::TrainError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -51,9 +51,10 @@ pub fn bench_updates(
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     let mut agent = Agent::<f32>::new(AgentParams::from_config(cfg, obs_dim, act_dim), &mut rng);
     let fill = fill.max(cfg.batch_size).min(cfg.buffer_size);
-    let mut rb = ReplayBuffer::new(fill, obs_dim, act_dim);
-    let mut o = vec![0.0f32; obs_dim];
-    let mut o2 = vec![0.0f32; obs_dim];
+    let input = cfg.input_dim(obs_dim, act_dim);
+    let mut rb = ReplayBuffer::new(fill, input, act_dim);
+    let mut o = vec![0.0f32; input];
+    let mut o2 = vec![0.0f32; input];
     let mut a = vec![0.0f32; act_dim];
     for _ in 0..fill {
         o.iter_mut()
@@ -117,13 +118,16 @@ pub fn bench_env_steps<E: Env>(
     cfg.check_env(od, ad)?;
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     let mut agent = Agent::<f32>::new(AgentParams::from_config(cfg, od, ad), &mut rng);
-    let mut rb = ReplayBuffer::new(cfg.buffer_size.min(steps + 10 * cfg.batch_size), od, ad);
+    let input = cfg.input_dim(od, ad);
+    let mut rb = ReplayBuffer::new(cfg.buffer_size.min(steps + 10 * cfg.batch_size), input, ad);
     let mut obs = vec![0.0f64; od];
     let mut obs2 = vec![0.0f64; od];
-    let mut x = vec![0.0f32; od];
-    let mut x2 = vec![0.0f32; od];
+    let mut state = vec![0.0f64; env.state_dim()];
+    let mut x = vec![0.0f32; input];
+    let mut x2 = vec![0.0f32; input];
+    let mut hist = vec![0.0f64; cfg.action_history * ad];
     let mut a = vec![0.0f32; ad];
-    let mut u = vec![0.0f64; ad];
+    let (mut u, mut u_prev) = (vec![0.0f64; ad], vec![0.0f64; ad]);
     let mut bufs = agent.act_buffers();
     let x0 = vec![0.0f64; od];
     let env_err = |e: E::Error| TrainError::Env(Box::new(e));
@@ -137,9 +141,11 @@ pub fn bench_env_steps<E: Env>(
         }
         if t_in_ep == cfg.episode_steps {
             env.reset(&x0, &[], &mut obs).map_err(env_err)?;
+            hist.fill(0.0);
+            u_prev.fill(0.0);
             t_in_ep = 0;
         }
-        scale_obs(&obs, &cfg.obs_scale, &mut x);
+        network_input(&obs, &cfg.obs_scale, &hist, &mut x);
         agent.act(&x, &mut bufs, &mut a);
         for (ai, ui) in a.iter_mut().zip(&mut u) {
             let e: f64 = rng.sample(StandardNormal);
@@ -147,8 +153,11 @@ pub fn bench_env_steps<E: Env>(
             *ui = f64::from(*ai);
         }
         env.step(&u, &mut obs2).map_err(env_err)?;
-        let r = reward(cfg, &obs2);
-        scale_obs(&obs2, &cfg.obs_scale, &mut x2);
+        env.state(&mut state).map_err(env_err)?;
+        let r = step_reward(cfg, &state, &u, &u_prev);
+        push_command(&mut hist, &u);
+        u_prev.copy_from_slice(&u);
+        network_input(&obs2, &cfg.obs_scale, &hist, &mut x2);
         rb.push(&x, &a, r as f32, &x2, false);
         if rb.len() >= cfg.batch_size {
             agent.update(&rb, &mut rng);

@@ -289,6 +289,38 @@ pub struct Config {
     /// Observation scale c: the network input is obs / c; the initial
     /// states are λ·c ⊙ U(−1, 1).
     pub obs_scale: Vec<f64>,
+    /// Action history k: the network input is `[obs / c, u_{t−1}, …,
+    /// u_{t−k}]` (newest first), u the commands actually sent to the plant
+    /// (after the base law and the clip), unscaled, zeros at an episode's
+    /// start ([`crate::task::network_input`]); the actor and the critics
+    /// take obs_dim + k·act_dim inputs, the replay stores the full input and
+    /// the policy file records `history: k`. A delayed plant is Markov again
+    /// in (observation, last commands) when k·dt covers the delay (0 = off,
+    /// the SPEC's input; a config.json written before the key existed reads
+    /// as 0).
+    #[serde(default)]
+    pub action_history: usize,
+    /// Action-rate penalty w_du, in every reward form: r −= w_du·Σᵢ (u_t,i −
+    /// u_{t−1},i)², u the commands sent, u_{−1} = 0 (0 = off).
+    #[serde(default)]
+    pub w_du: f64,
+    /// Effort penalty w_u, in every reward form: r −= w_u·‖u_t‖² (0 = off).
+    #[serde(default)]
+    pub w_u: f64,
+    /// CAPS temporal smoothness λ_T (Mysore et al. 2021) on the actor loss:
+    /// J += λ_T·mean_b ‖π(x_t) − π(x′)‖², x′ the replay's next input of the
+    /// same transition (x_{t+n} with `n_step` = n; 0 = off).
+    #[serde(default)]
+    pub caps_temporal: f64,
+    /// CAPS spatial smoothness λ_S on the actor loss: J += λ_S·mean_b
+    /// ‖π(x) − π(x̃)‖², x̃ = x + N(0, caps_sigma²) on the scaled observation
+    /// part of the input (not the action history; 0 = off).
+    #[serde(default)]
+    pub caps_spatial: f64,
+    /// σ of the CAPS spatial perturbation, in scaled-observation units
+    /// (obs / c; 0.05 = 1.5° on an angle of c = 30°).
+    #[serde(default = "default_caps_sigma")]
+    pub caps_sigma: f64,
     /// Matrix-product kernel of the batched training passes.
     pub backend: Backend,
 
@@ -304,6 +336,20 @@ pub struct Config {
     /// none, the nominal plant, so selection is comparable across variants).
     #[serde(default)]
     pub eval_fmu_set: BTreeMap<String, f64>,
+    /// FMU Integer parameters that evaluation episode i (0-based, in the
+    /// order of the evaluation states) sets to i, e.g.
+    /// `["sensor_noise_seed"]`: each evaluation state sees its own noise
+    /// stream (default none: every state the FMU's start value or
+    /// `eval_fmu_set`'s).
+    #[serde(default)]
+    pub eval_seed_params: Vec<String>,
+    /// Select on the worse of two evaluations: the nominal plant and the
+    /// evaluation overrides (`eval_fmu_set`, `eval_seed_params`), "worse"
+    /// under `select_on` ([`crate::evaluate::worse`]); curve.csv then adds
+    /// both evaluations' columns. Default off: one evaluation, with the
+    /// overrides.
+    #[serde(default)]
+    pub eval_both: bool,
 }
 
 impl Default for Config {
@@ -368,10 +414,18 @@ impl Default for Config {
             success_time: 3.0,
             select_on: SelectOn::Task,
             obs_scale: STATE_SCALE.to_vec(),
+            action_history: 0,
+            w_du: 0.0,
+            w_u: 0.0,
+            caps_temporal: 0.0,
+            caps_spatial: 0.0,
+            caps_sigma: default_caps_sigma(),
             backend: Backend::Hand,
             fmu_set: BTreeMap::new(),
             randomize: BTreeMap::new(),
             eval_fmu_set: BTreeMap::new(),
+            eval_seed_params: Vec::new(),
+            eval_both: false,
         }
     }
 }
@@ -380,9 +434,17 @@ fn default_k_prec() -> f64 {
     1.0 / DEG
 }
 
+fn default_caps_sigma() -> f64 {
+    0.05
+}
+
 fn default_noise_decay_episodes() -> usize {
     300
 }
+
+/// The longest action history (1 s of commands at dt = 0.01 s): a bound
+/// against a typo, not a limit of the method.
+pub const MAX_ACTION_HISTORY: usize = 100;
 
 /// What a config.json without `n_step` meant: the one-step target.
 fn legacy_n_step() -> usize {
@@ -541,10 +603,28 @@ impl Config {
             self.actor_out_init,
             self.settle_floor_deg,
             self.success_time,
+            self.w_du,
+            self.w_u,
+            self.caps_temporal,
+            self.caps_spatial,
+            self.caps_sigma,
         ];
         if finite.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
             return bad(
-                "learning rates, noises, reward constants and λ₀ must be finite and ≥ 0".into(),
+                "learning rates, noises, reward constants, penalties, CAPS weights and λ₀ \
+                 must be finite and ≥ 0"
+                    .into(),
+            );
+        }
+        if self.action_history > MAX_ACTION_HISTORY {
+            return bad(format!(
+                "action_history must be ≤ {MAX_ACTION_HISTORY}, found {}",
+                self.action_history
+            ));
+        }
+        if self.eval_both && self.eval_fmu_set.is_empty() && self.eval_seed_params.is_empty() {
+            return bad(
+                "eval_both needs evaluation overrides (eval_fmu_set or eval_seed_params)".into(),
             );
         }
         Ok(())
@@ -569,6 +649,17 @@ impl Config {
             ));
         }
         Ok(())
+    }
+
+    /// The network input's width for an environment of these widths:
+    /// obs_dim + `action_history`·act_dim.
+    pub fn input_dim(&self, obs_dim: usize, act_dim: usize) -> usize {
+        obs_dim + self.action_history * act_dim
+    }
+
+    /// Whether the actor loss has a CAPS term.
+    pub fn caps(&self) -> bool {
+        self.caps_temporal > 0.0 || self.caps_spatial > 0.0
     }
 
     /// Exploration σ for episode `k` (0-based): `exploration_noise`, or the

@@ -1,12 +1,14 @@
 //! Evaluation during training (SPEC §3): deterministic episodes (no noise)
 //! of the current actor from a fixed set of full-difficulty initial states,
 //! scored by the run's reward and by the reward-independent task metrics of
-//! SPEC §4 (success = settled within `success_time`; median settling time).
+//! SPEC §4 (success = settled within `success_time`; median settling time),
+//! both on the environment's true state ([`Env::state`]); the actor sees the
+//! observation and its action history, exactly as in training.
 
 use crate::actor::{ActBuffers, ActorHead};
 use crate::config::{Config, SelectOn};
 use crate::nn::Mlp;
-use crate::task::{angle_error, median, reward, scale_obs, settling_time};
+use crate::task::{angle_error, median, network_input, push_command, settling_time, step_reward};
 use crate::TrainError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -126,6 +128,17 @@ pub fn is_better(on: SelectOn, new: &EvalResult, old: Option<&EvalResult>) -> bo
     }
 }
 
+/// The worse of two evaluations under the rule `on` (`eval_both`): `b`
+/// when `a` is better ([`is_better`]), else `a` (a tie keeps `a`; a NaN
+/// return is never better, so it is the worse one).
+pub fn worse(on: SelectOn, a: EvalResult, b: EvalResult) -> EvalResult {
+    if is_better(on, &a, Some(&b)) {
+        b
+    } else {
+        a
+    }
+}
+
 /// One line on why `eval` (from `episode`) is the selected evaluation.
 pub fn selection_reason(
     on: SelectOn,
@@ -158,7 +171,10 @@ pub fn selection_reason(
 /// Runs one deterministic `episode_steps`-long episode per state with the
 /// policy's single-sample forward (the controller crate's `dense_raw` and
 /// setpoint correction, so exactly what the saved policy does), on the
-/// plant with the parameter overrides `params`.
+/// plant with the parameter overrides `params`, and in episode i every
+/// parameter of `seed_params` set to i. The input is the observation and
+/// the action history (zeros at each reset); the return (the run's reward,
+/// with its command penalties) and the settling time are on the true state.
 pub fn evaluate<E: Env>(
     cfg: &Config,
     actor: &Mlp<f32>,
@@ -166,10 +182,16 @@ pub fn evaluate<E: Env>(
     env: &mut E,
     states: &[Vec<f64>],
     params: &[(&str, f64)],
+    seed_params: &[&str],
 ) -> Result<EvalResult, TrainError> {
-    let (od, ad) = (env.obs_dim(), env.act_dim());
+    let (od, ad, sd) = (env.obs_dim(), env.act_dim(), env.state_dim());
+    let env_err = |e: E::Error| TrainError::Env(Box::new(e));
     let mut obs = vec![0.0f64; od];
-    let mut x = vec![0.0f32; od];
+    let mut state = vec![0.0f64; sd];
+    let mut x = vec![0.0f32; cfg.input_dim(od, ad)];
+    let mut hist = vec![0.0f64; cfg.action_history * ad];
+    let mut u_prev = vec![0.0f64; ad];
+    let mut p: Vec<(&str, f64)> = Vec::with_capacity(params.len() + seed_params.len());
     let mut u = vec![0.0f64; ad];
     let mut y = vec![0.0f32; ad];
     let mut buf = ActBuffers::new(actor);
@@ -178,20 +200,27 @@ pub fn evaluate<E: Env>(
     let floor = cfg.settle_floor_deg.to_radians();
     let mut returns = Vec::with_capacity(states.len());
     let mut settling = Vec::with_capacity(states.len());
-    for x0 in states {
-        env.reset(x0, params, &mut obs)
-            .map_err(|e| TrainError::Env(Box::new(e)))?;
+    for (i, x0) in states.iter().enumerate() {
+        p.clear();
+        p.extend_from_slice(params);
+        p.extend(seed_params.iter().map(|n| (*n, i as f64)));
+        env.reset(x0, &p, &mut obs).map_err(env_err)?;
+        env.state(&mut state).map_err(env_err)?;
+        hist.fill(0.0);
+        u_prev.fill(0.0);
         eta.clear();
-        eta.push(angle_error(&obs));
+        eta.push(angle_error(&state));
         let mut ret = 0.0;
         for _ in 0..cfg.episode_steps {
-            scale_obs(&obs, &cfg.obs_scale, &mut x);
+            network_input(&obs, &cfg.obs_scale, &hist, &mut x);
             head.act_one(actor, &x, &mut buf, offset.as_deref(), &mut y);
             command(cfg.base_law, &obs, &y, &mut u);
-            env.step(&u, &mut obs)
-                .map_err(|e| TrainError::Env(Box::new(e)))?;
-            ret += reward(cfg, &obs);
-            eta.push(angle_error(&obs));
+            env.step(&u, &mut obs).map_err(env_err)?;
+            env.state(&mut state).map_err(env_err)?;
+            ret += step_reward(cfg, &state, &u, &u_prev);
+            push_command(&mut hist, &u);
+            u_prev.copy_from_slice(&u);
+            eta.push(angle_error(&state));
         }
         returns.push(ret);
         settling.push(settling_time(&eta, env.dt(), floor));

@@ -1,31 +1,38 @@
 //! Training on a variant of the plant: FMU parameters fixed for a run
 //! (`fmu_set`), drawn afresh at every training episode (`randomize`), and
 //! the evaluation's own overrides (`eval_fmu_set`, default none: the nominal
-//! plant, so selection stays comparable across variants).
+//! plant, so selection stays comparable across variants; `eval_seed_params`:
+//! Integer parameters set to the evaluation state's index).
 //!
 //! # Draws
 //! `randomize` maps a parameter name to one of
 //! - `{"uniform": [lo, hi]}`: U(lo, hi);
 //! - `{"scale": [lo, hi]}`: the nominal value (its `fmu_set` value, else the
 //!   model description's start) times U(lo, hi);
+//! - `{"integer": [lo, hi]}`: a whole number uniform on lo..=hi (both
+//!   inclusive), for an Integer parameter (e.g. `sensor_noise_seed`);
 //! - `{"same_as": "Ixx"}`: the value drawn for another randomised parameter
 //!   (linked draws, e.g. Iyy = Ixx).
 //!
 //! Episode k's draws come from `ChaCha8Rng::seed_from_u64(seed)` on stream
 //! [`DRAW_STREAM_BASE`] + k (their own stream, independent of the
 //! initialisation, exploration and minibatch streams): one
-//! `gen_range(lo..hi)` per non-linked parameter, in name order. So every
+//! `gen_range(lo..hi)` (`gen_range(lo..=hi)` on i64 for `integer`) per
+//! non-linked parameter with lo < hi, in name order. So every
 //! episode's values follow from the config and seed alone (and a resumed
 //! run draws exactly what it would have); `curve.csv` records them.
 //!
 //! Every name is checked against the environment ([`Env::param_info`]: the
 //! FMU's model description) before the first episode: an unknown name, an
-//! output or input, a non-Real randomised parameter, a non-whole value for
-//! an Integer, or a value outside the declared [min, max] is an error. Then
+//! output or input, a Real draw (`uniform`, `scale`) on a non-Real
+//! parameter or an `integer` draw on a Real one, a non-whole value for an
+//! Integer, or a value outside the declared [min, max] (for an Integer also
+//! outside the 32-bit range) is an error. Then
 //! [`PlantVariant::probe`] lets the FMU itself judge the extremes (its own
 //! checks at initialisation, e.g. Ixx > 0, which a model description cannot
 //! declare): one reset with every range at its low end, one at its high
-//! end, one with the evaluation's overrides, all from the setpoint.
+//! end, one with the evaluation's overrides (and `eval_seed_params` at the
+//! last state's index), all from the setpoint.
 
 use crate::config::Config;
 use crate::TrainError;
@@ -45,6 +52,8 @@ pub enum Draw {
     Uniform([f64; 2]),
     /// nominal · U(lo, hi).
     Scale([f64; 2]),
+    /// A whole number uniform on lo..=hi (Integer parameters).
+    Integer([i64; 2]),
     /// The value drawn for the named parameter.
     SameAs(String),
 }
@@ -56,8 +65,14 @@ pub struct PlantVariant {
     fixed: Vec<(String, f64)>,
     /// Randomised parameters in name order: (name, range, linked index).
     random: Vec<(String, [f64; 2], Option<usize>)>,
+    /// Which of `random` are whole-number (`integer`) draws.
+    integer: Vec<bool>,
     /// The evaluation's overrides.
     eval: Vec<(String, f64)>,
+    /// Integer parameters set to the evaluation state's index, and the
+    /// largest index.
+    eval_seeds: Vec<String>,
+    eval_last: usize,
 }
 
 impl PlantVariant {
@@ -65,15 +80,24 @@ impl PlantVariant {
     /// `eval_fmu_set` against `env`.
     pub fn resolve<E: Env>(cfg: &Config, env: &E) -> Result<Self, TrainError> {
         let bad = |m: String| TrainError::Config(m);
-        // The name and type, then (with a range) the values.
-        let check = |key: &str, name: &str, range: Option<(f64, f64)>, need_real: bool| {
+        // The name and type (`need`: Some(true) a Real, Some(false) a
+        // non-Real), then (with a range) the values.
+        let check = |key: &str, name: &str, range: Option<(f64, f64)>, need: Option<bool>| {
             let info = env
                 .param_info(name)
                 .map_err(|e| bad(format!("{key}: {e}")))?;
-            if need_real && !info.real {
-                return Err(bad(format!(
-                    "{key}: {name:?} is not a Real parameter (only Real parameters can be randomised)"
-                )));
+            match need {
+                Some(true) if !info.real => {
+                    return Err(bad(format!(
+                        "{key}: {name:?} is not a Real parameter (draw an Integer with {{\"integer\": [lo, hi]}})"
+                    )))
+                }
+                Some(false) if info.real => {
+                    return Err(bad(format!(
+                        "{key}: {name:?} is a Real parameter (draw it with uniform or scale)"
+                    )))
+                }
+                _ => {}
             }
             let Some((lo, hi)) = range else {
                 return Ok(info);
@@ -83,7 +107,15 @@ impl PlantVariant {
             }
             if !info.real && (lo.fract() != 0.0 || hi.fract() != 0.0) {
                 return Err(bad(format!(
-                    "{key}: {name:?} is an Integer parameter; {lo} is not a whole number"
+                    "{key}: {name:?} is an Integer parameter; {} is not a whole number",
+                    if lo.fract() != 0.0 { lo } else { hi }
+                )));
+            }
+            let i32_range = f64::from(i32::MIN)..=f64::from(i32::MAX);
+            let fits = i32_range.contains(&lo) && i32_range.contains(&hi);
+            if !info.real && !fits {
+                return Err(bad(format!(
+                    "{key}: {name:?} = {lo}..{hi} is outside an Integer's 32-bit range"
                 )));
             }
             let below = info.min.filter(|m| lo < *m);
@@ -100,26 +132,48 @@ impl PlantVariant {
         };
         let mut fixed = Vec::new();
         for (name, &v) in &cfg.fmu_set {
-            check("fmu_set", name, Some((v, v)), false)?;
+            check("fmu_set", name, Some((v, v)), None)?;
             fixed.push((name.clone(), v));
         }
         let mut eval = Vec::new();
         for (name, &v) in &cfg.eval_fmu_set {
-            check("eval_fmu_set", name, Some((v, v)), false)?;
+            check("eval_fmu_set", name, Some((v, v)), None)?;
             eval.push((name.clone(), v));
+        }
+        let n_states = cfg.eval_states + usize::from(cfg.eval_nominal.is_some());
+        let eval_last = n_states.saturating_sub(1);
+        let mut eval_seeds: Vec<String> = Vec::new();
+        for name in &cfg.eval_seed_params {
+            if cfg.eval_fmu_set.contains_key(name) || eval_seeds.contains(name) {
+                return Err(bad(format!(
+                    "eval_seed_params: {name:?} is set twice (also in eval_fmu_set, or listed twice)"
+                )));
+            }
+            check(
+                "eval_seed_params",
+                name,
+                Some((0.0, eval_last as f64)),
+                Some(false),
+            )?;
+            eval_seeds.push(name.clone());
         }
         // Pass 1: the ranges of the parameters drawn themselves.
         let names: Vec<&String> = cfg.randomize.keys().collect();
         let mut ranges: Vec<Option<[f64; 2]>> = Vec::with_capacity(names.len());
+        let mut integer: Vec<bool> = Vec::with_capacity(names.len());
         for (name, draw) in &cfg.randomize {
+            integer.push(matches!(draw, Draw::Integer(_)));
             let range = match draw {
                 Draw::Uniform([lo, hi]) => Some([*lo, *hi]),
+                Draw::Integer([lo, hi]) => Some([*lo as f64, *hi as f64]),
                 Draw::Scale([lo, hi]) => {
                     let nominal = match cfg.fmu_set.get(name) {
                         Some(v) => *v,
-                        None => check("randomize", name, None, true)?.start.ok_or_else(|| {
-                            bad(format!("randomize: {name:?} has no start value to scale"))
-                        })?,
+                        None => check("randomize", name, None, Some(true))?
+                            .start
+                            .ok_or_else(|| {
+                                bad(format!("randomize: {name:?} has no start value to scale"))
+                            })?,
                     };
                     let (a, b) = (nominal * lo, nominal * hi);
                     Some([a.min(b), a.max(b)])
@@ -151,17 +205,26 @@ impl PlantVariant {
                             "randomize: {name:?} links to {other:?}, which is itself linked"
                         ))
                     })?;
+                    integer[k] = integer[i];
                     (r, Some(i))
                 }
                 _ => (ranges[k].expect("pass 1 set every drawn range"), None),
             };
-            check("randomize", name, Some((range[0], range[1])), true)?;
+            check(
+                "randomize",
+                name,
+                Some((range[0], range[1])),
+                Some(!integer[k]),
+            )?;
             random.push((name.clone(), range, link));
         }
         Ok(PlantVariant {
             fixed,
             random,
+            integer,
             eval,
+            eval_seeds,
+            eval_last,
         })
     }
 
@@ -184,8 +247,10 @@ impl PlantVariant {
                 try_reset(what, &params)?;
             }
         }
-        if !self.eval.is_empty() {
-            try_reset("eval_fmu_set", &self.eval_params())?;
+        if !self.eval.is_empty() || !self.eval_seeds.is_empty() {
+            let mut params = self.eval_params();
+            params.extend(self.eval_seed_params().map(|n| (n, self.eval_last as f64)));
+            try_reset("eval_fmu_set, eval_seed_params", &params)?;
         }
         Ok(())
     }
@@ -206,10 +271,11 @@ impl PlantVariant {
         out.clear();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(DRAW_STREAM_BASE + k as u64);
-        for (_, [lo, hi], link) in &self.random {
+        for ((_, [lo, hi], link), &int) in self.random.iter().zip(&self.integer) {
             out.push(match link {
                 Some(_) => f64::NAN,
                 None if lo == hi => *lo,
+                None if int => rng.gen_range(*lo as i64..=*hi as i64) as f64,
                 None => rng.gen_range(*lo..*hi),
             });
         }
@@ -241,5 +307,11 @@ impl PlantVariant {
     /// The evaluation's overrides.
     pub fn eval_params(&self) -> Vec<(&str, f64)> {
         self.eval.iter().map(|(n, v)| (n.as_str(), *v)).collect()
+    }
+
+    /// The Integer parameters an evaluation episode sets to its state's
+    /// index (`eval_seed_params`).
+    pub fn eval_seed_params(&self) -> impl Iterator<Item = &str> {
+        self.eval_seeds.iter().map(String::as_str)
     }
 }

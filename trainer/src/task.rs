@@ -1,14 +1,20 @@
 //! The control task's pieces that live outside the environment (SPEC §2,
 //! §4): the rewards, the observation scaling, and the settling time.
 //!
-//! For any environment the first half of the observation is taken as the
-//! "angles" η and the second half as the "rates" ω (for the quadrotor
-//! (φ, θ, ψ) and (p, q, r); for a 1-D double integrator position and
-//! velocity).
+//! Every reward and metric is computed on the environment's TRUE state
+//! ([`rsddpg_harness::Env::state`]), never on the observation a controller
+//! sees (a plant's measured outputs, which may be noisy). For any
+//! environment the first half of the state is taken as the "angles" η and
+//! the second half as the "rates" ω (for the quadrotor (φ, θ, ψ) and
+//! (p, q, r); for a 1-D double integrator position and velocity).
+//!
+//! The network input is [`network_input`]: the scaled observation, then the
+//! action history (`action_history` = k: the last k commands sent, newest
+//! first, [`push_command`]).
 
 use crate::config::{Config, RewardKind};
 
-/// ‖η‖ and ‖ω‖ of an observation.
+/// ‖η‖ and ‖ω‖ of a true state.
 #[inline]
 pub fn error_norms(obs: &[f64]) -> (f64, f64) {
     let h = obs.len() / 2;
@@ -16,13 +22,13 @@ pub fn error_norms(obs: &[f64]) -> (f64, f64) {
     (n(&obs[..h]), n(&obs[h..]))
 }
 
-/// ‖η‖ of an observation.
+/// ‖η‖ of a true state.
 #[inline]
 pub fn angle_error(obs: &[f64]) -> f64 {
     error_norms(obs).0
 }
 
-/// The reward for arriving at observation `obs` (SPEC §2):
+/// The reward for arriving at the true state `obs` (SPEC §2):
 /// exponential w_η·exp(−k_η‖η‖) + w_ω·exp(−k_ω‖ω‖) (+ w_p·exp(−k_p‖η‖),
 /// the optional precision term), or quadratic −(q_η‖η‖² + q_ω‖ω‖²).
 #[inline]
@@ -41,6 +47,61 @@ pub fn reward(cfg: &Config, obs: &[f64]) -> f64 {
     }
 }
 
+/// The smoothness penalties of one step, for every reward form:
+/// w_du·Σᵢ (u_i − u_prev,i)² + w_u·‖u‖², `u` the command sent at this step
+/// and `u_prev` the one before it (zeros at an episode's first step).
+#[inline]
+pub fn command_penalty(cfg: &Config, u: &[f64], u_prev: &[f64]) -> f64 {
+    let mut p = 0.0;
+    if cfg.w_du > 0.0 {
+        let du: f64 = u.iter().zip(u_prev).map(|(a, b)| (a - b) * (a - b)).sum();
+        p += cfg.w_du * du;
+    }
+    if cfg.w_u > 0.0 {
+        p += cfg.w_u * u.iter().map(|a| a * a).sum::<f64>();
+    }
+    p
+}
+
+/// The reward of one step: [`reward`] of the true state the step arrived at,
+/// minus the [`command_penalty`] of the command that led there (exactly
+/// [`reward`] when both penalties are off).
+#[inline]
+pub fn step_reward(cfg: &Config, state: &[f64], u: &[f64], u_prev: &[f64]) -> f64 {
+    let r = reward(cfg, state);
+    if cfg.w_du > 0.0 || cfg.w_u > 0.0 {
+        r - command_penalty(cfg, u, u_prev)
+    } else {
+        r
+    }
+}
+
+/// The network input `[obs / c, u_{t−1}, …, u_{t−k}]`: [`scale_obs`] of
+/// the observation into `x[..obs.len()]`, then the action history `hist`
+/// (k·act_dim values, newest first, unscaled) rounded to f32. With k = 0 it
+/// is [`scale_obs`].
+#[inline]
+pub fn network_input(obs: &[f64], scale: &[f64], hist: &[f64], x: &mut [f32]) {
+    let (xo, xh) = x.split_at_mut(obs.len());
+    scale_obs(obs, scale, xo);
+    for (xi, h) in xh.iter_mut().zip(hist) {
+        *xi = *h as f32;
+    }
+}
+
+/// Makes the command `u` just sent the newest entry of the action history
+/// `hist` (k·act_dim values, newest first), dropping the oldest; nothing
+/// for k = 0.
+#[inline]
+pub fn push_command(hist: &mut [f64], u: &[f64]) {
+    if hist.len() < u.len() {
+        return;
+    }
+    let n = hist.len();
+    hist.copy_within(0..n - u.len(), u.len());
+    hist[..u.len()].copy_from_slice(u);
+}
+
 /// The setpoint observation: level hover, every output zero (SPEC §2).
 /// The one place that names the setpoint: the actor's exact-zero correction
 /// ([`crate::actor`]) is taken about [`setpoint_input`] of it.
@@ -48,10 +109,13 @@ pub fn setpoint(obs_dim: usize) -> Vec<f64> {
     vec![0.0; obs_dim]
 }
 
-/// The network input at the setpoint: [`scale_obs`] of [`setpoint`].
-pub fn setpoint_input(cfg: &Config, obs_dim: usize) -> Vec<f32> {
-    let mut x = vec![0.0f32; obs_dim];
-    scale_obs(&setpoint(obs_dim), &cfg.obs_scale, &mut x);
+/// The network input at the setpoint ("error zero"): [`network_input`] of
+/// [`setpoint`] with an all-zero action history (`act_dim` values per
+/// history step).
+pub fn setpoint_input(cfg: &Config, obs_dim: usize, act_dim: usize) -> Vec<f32> {
+    let mut x = vec![0.0f32; cfg.input_dim(obs_dim, act_dim)];
+    let hist = vec![0.0; cfg.action_history * act_dim];
+    network_input(&setpoint(obs_dim), &cfg.obs_scale, &hist, &mut x);
     x
 }
 
@@ -131,6 +195,53 @@ mod tests {
             ..Preset::Td3.config()
         };
         assert_eq!(reward(&q, &[0.0; 6]), 0.0);
+    }
+
+    #[test]
+    fn smoothness_penalties_by_hand_in_every_reward_form() {
+        let s = [0.1, 0.0, 0.0, 0.0, 0.5, 0.0];
+        let (u, up) = ([0.5, -0.25, 0.0], [0.25, 0.25, -1.0]);
+        for base in [Preset::RsDdpg.config(), Preset::Td3.config()] {
+            let r = reward(&base, &s);
+            // Off: exactly the state reward.
+            assert_eq!(step_reward(&base, &s, &u, &up), r);
+            let c = Config {
+                w_du: 2.0,
+                w_u: 0.5,
+                ..base
+            };
+            // Σ du² = 0.0625 + 0.25 + 1 = 1.3125; ‖u‖² = 0.3125.
+            let want = r - (2.0 * 1.3125 + 0.5 * 0.3125);
+            assert!((step_reward(&c, &s, &u, &up) - want).abs() < 1e-12);
+            // The first step: u_{−1} = 0.
+            let first = r - (2.0 * 0.3125 + 0.5 * 0.3125);
+            assert!((step_reward(&c, &s, &u, &[0.0; 3]) - first).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn the_input_is_the_scaled_observation_then_the_newest_commands() {
+        let mut hist = vec![0.0; 2 * 3];
+        push_command(&mut hist, &[0.1, 0.2, 0.3]);
+        push_command(&mut hist, &[0.4, 0.5, 0.6]);
+        assert_eq!(hist, [0.4, 0.5, 0.6, 0.1, 0.2, 0.3]);
+        push_command(&mut hist, &[0.7, 0.8, 0.9]);
+        assert_eq!(hist, [0.7, 0.8, 0.9, 0.4, 0.5, 0.6]);
+        let mut x = vec![0.0f32; 2 + 6];
+        network_input(&[1.0, -3.0], &[2.0, 3.0], &hist, &mut x);
+        assert_eq!(x, [0.5, -1.0, 0.7, 0.8, 0.9, 0.4, 0.5, 0.6]);
+        // k = 0: the history is empty and push does nothing.
+        let mut none: Vec<f64> = vec![];
+        push_command(&mut none, &[1.0]);
+        let mut x0 = vec![0.0f32; 2];
+        network_input(&[1.0, -3.0], &[2.0, 3.0], &none, &mut x0);
+        assert_eq!(x0, [0.5, -1.0]);
+        // The setpoint input: zeros everywhere, history included.
+        let c = Config {
+            action_history: 2,
+            ..Config::default()
+        };
+        assert_eq!(setpoint_input(&c, 6, 3), vec![0.0f32; 12]);
     }
 
     #[test]

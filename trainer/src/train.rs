@@ -5,24 +5,31 @@
 //! For each episode k = 0, 1, …, `episodes` − 1:
 //! 1. **Start.** λ = [`Config::lambda`]`(k)`; x₀ = λ·c ⊙ U(−1, 1)ⁿ from the
 //!    environment RNG; the plant variant's parameters ([`crate::plant`]:
-//!    `fmu_set`, and episode k's `randomize` draws); `env.reset(x₀, params)`.
-//! 2. **Act.** For `episode_steps` steps: during the first `warmup_steps`
-//!    steps of the run a ~ U(−1, 1)ᵐ, afterwards a = clip(π(s) + N(0, σ²),
-//!    −1, 1) with π through the controller crate's single-sample forward
-//!    and σ = [`Config::noise`]`(k)`. The command is a, or with `base_law`
-//!    clip(base(s) + a) (a residual policy; a is what is stored).
-//! 3. **Step and store.** `env.step(a)`; r = reward(s′) (SPEC §2); store
-//!    (s, a, r, s′, done = false): an episode only ends at its time limit,
-//!    a truncation, so the target bootstraps there. With `n_step` > 1 the
-//!    steps go through [`NStep`], which stores n-step transitions and, at
-//!    the episode's end, the shorter tail ones.
+//!    `fmu_set`, and episode k's `randomize` draws); `env.reset(x₀, params)`;
+//!    the action history and the previous command are zeros.
+//! 2. **Act.** The input is x = [obs / c, u_{t−1}, …, u_{t−k}]
+//!    ([`network_input`], k = `action_history`). For `episode_steps` steps:
+//!    during the first `warmup_steps` steps of the run a ~ U(−1, 1)ᵐ,
+//!    afterwards a = clip(π(x) + N(0, σ²), −1, 1) with π through the
+//!    controller crate's single-sample forward and σ = [`Config::noise`]`(k)`.
+//!    The command is u = a, or with `base_law` clip(base(obs) + a) (a
+//!    residual policy; a is what is stored).
+//! 3. **Step and store.** `env.step(u)`; r = reward of the TRUE state s′
+//!    ([`Env::state`], not the observation) minus the command penalties
+//!    (`w_du`, `w_u`; [`step_reward`]); u becomes the newest history entry;
+//!    store (x, a, r, x′, done = false): an episode only ends at its time
+//!    limit, a truncation, so the target bootstraps there. With `n_step` > 1
+//!    the steps go through [`NStep`], which stores n-step transitions and,
+//!    at the episode's end, the shorter tail ones.
 //! 4. **Learn.** From the `warmup_steps`-th step on, one [`Agent::update`]
 //!    per environment step (critic every step, actor and targets every
 //!    `policy_delay`-th). A non-finite loss stops the run with
 //!    [`TrainError::Diverged`]; the last checkpoint stays as it was.
 //! 5. **Evaluate.** Every `eval_every` episodes (and after the last): the
 //!    deterministic actor from the fixed evaluation states
-//!    ([`crate::evaluate`]); a better evaluation than any before under the
+//!    ([`crate::evaluate`]) on the evaluation's plant (`eval_fmu_set`,
+//!    `eval_seed_params`; with `eval_both` also on the nominal plant, and
+//!    the worse of the two counts); a better evaluation than any before under the
 //!    config's `select_on` rule ([`crate::evaluate::is_better`]: success,
 //!    then median settling time, then return; or the return alone) makes
 //!    it the selected policy (`policy.json`).
@@ -39,10 +46,10 @@
 use crate::agent::{Agent, AgentParams};
 use crate::checkpoint::{atomic_write, Checkpoint};
 use crate::config::{Config, SelectOn};
-use crate::evaluate::{eval_states, evaluate, is_better, selection_reason, EvalResult};
+use crate::evaluate::{eval_states, evaluate, is_better, selection_reason, worse, EvalResult};
 use crate::plant::PlantVariant;
 use crate::replay::{NStep, ReplayBuffer};
-use crate::task::{clip_unit, reward, scale_obs};
+use crate::task::{clip_unit, network_input, push_command, step_reward};
 use crate::TrainError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -74,9 +81,19 @@ pub mod files {
 pub const CURVE_HEADER: &str =
     "episode,train_return,lambda,critic_loss,actor_loss,eval_return,eval_success,eval_settling_time";
 
+/// The columns `eval_both` adds after [`CURVE_HEADER`]: the two
+/// evaluations the selection's worse one came from.
+pub const CURVE_BOTH_HEADER: &str =
+    "eval_ideal_return,eval_ideal_success,eval_ideal_settling_time,\
+eval_real_return,eval_real_success,eval_real_settling_time";
+
 /// The header line of a run's `curve.csv`.
-fn curve_header(variant: &PlantVariant) -> String {
+fn curve_header(cfg: &Config, variant: &PlantVariant) -> String {
     let mut h = CURVE_HEADER.to_owned();
+    if cfg.eval_both {
+        h.push(',');
+        h.push_str(CURVE_BOTH_HEADER);
+    }
     for n in variant.random_names() {
         h.push_str(",param:");
         h.push_str(n);
@@ -192,6 +209,7 @@ impl State {
     /// (initial states, exploration) from stream 1, the updates (minibatch
     /// indices, target smoothing) from stream 2.
     fn new(cfg: Config, od: usize, ad: usize, variant: &PlantVariant) -> Self {
+        let input = cfg.input_dim(od, ad);
         let mut rng_init = ChaCha8Rng::seed_from_u64(cfg.seed);
         let agent = Agent::new(AgentParams::from_config(&cfg, od, ad), &mut rng_init);
         let mut rng_env = ChaCha8Rng::seed_from_u64(cfg.seed);
@@ -203,7 +221,7 @@ impl State {
             .min(cfg.episodes.saturating_mul(cfg.episode_steps))
             .max(1);
         State {
-            replay: ReplayBuffer::new(cap, od, ad),
+            replay: ReplayBuffer::new(cap, input, ad),
             agent,
             rng_env,
             rng_upd,
@@ -212,7 +230,7 @@ impl State {
             best: None,
             best_params: Vec::new(),
             last_eval: None,
-            curve: curve_header(variant),
+            curve: curve_header(&cfg, variant),
             cfg,
         }
     }
@@ -286,7 +304,7 @@ impl State {
         cfg.validate()?;
         cfg.check_env(od, ad)?;
         let variant = PlantVariant::resolve(&cfg, env)?;
-        if (h.obs_dim, h.act_dim) != (od, ad) {
+        if (h.obs_dim, h.act_dim) != (cfg.input_dim(od, ad), ad) {
             return Err(bad(
                 "the checkpoint's dimensions differ from the environment's",
             ));
@@ -343,7 +361,7 @@ impl State {
             ck.take("replay_next_obs")?,
             replay_boot(&mut ck, &h.format)?,
         ];
-        st.replay = ReplayBuffer::from_parts(cap, od, ad, pos, parts)
+        st.replay = ReplayBuffer::from_parts(cap, st.agent.p.obs_dim, ad, pos, parts)
             .ok_or_else(|| bad("inconsistent replay buffer"))?;
         Ok((st, variant))
     }
@@ -458,7 +476,7 @@ pub fn policy_file(
         layers: actor.to_layers(),
         actor_zero: head.policy_zero(),
         base: cfg.base_law,
-        history: 0,
+        history: cfg.action_history,
         meta: serde_json::json!({
             "preset": cfg.preset,
             "seed": cfg.seed,
@@ -562,15 +580,19 @@ fn run<E: Env>(
 ) -> Result<RunSummary, TrainError> {
     let cfg = st.cfg.clone();
     let (od, ad) = (env.obs_dim(), env.act_dim());
+    let input = cfg.input_dim(od, ad);
     let env_err = |e: E::Error| TrainError::Env(Box::new(e));
     let states = eval_states(&cfg);
     let mut abuf = st.agent.act_buffers();
     let (mut x0, mut obs) = (vec![0.0f64; od], vec![0.0f64; od]);
-    let (mut x, mut x2) = (vec![0.0f32; od], vec![0.0f32; od]);
+    let mut state = vec![0.0f64; env.state_dim()];
+    let (mut x, mut x2) = (vec![0.0f32; input], vec![0.0f32; input]);
+    let mut hist = vec![0.0f64; cfg.action_history * ad];
     let mut a = vec![0.0f32; ad];
-    let mut u = vec![0.0f64; ad];
-    let mut nstep = NStep::new(cfg.n_step, cfg.gamma, od, ad);
+    let (mut u, mut u_prev) = (vec![0.0f64; ad], vec![0.0f64; ad]);
+    let mut nstep = NStep::new(cfg.n_step, cfg.gamma, input, ad);
     let eval_params = variant.eval_params();
+    let eval_seeds: Vec<&str> = variant.eval_seed_params().collect();
     let (mut drawn, mut params) = (Vec::new(), Vec::new());
     let mut stopped = false;
     while st.episode < cfg.episodes {
@@ -584,7 +606,9 @@ fn run<E: Env>(
         variant.draw(cfg.seed, k, &mut drawn);
         variant.training_params(&drawn, &mut params);
         env.reset(&x0, &params, &mut obs).map_err(env_err)?;
-        scale_obs(&obs, &cfg.obs_scale, &mut x);
+        hist.fill(0.0);
+        u_prev.fill(0.0);
+        network_input(&obs, &cfg.obs_scale, &hist, &mut x);
         let mut ret = 0.0;
         let (mut closs, mut nc, mut aloss, mut na) = (0.0, 0u64, 0.0, 0u64);
         for t in 0..cfg.episode_steps {
@@ -603,9 +627,12 @@ fn run<E: Env>(
             command(cfg.base_law, &obs, &a, &mut u);
             // 3. Step and store (a time limit is not a terminal state).
             env.step(&u, &mut obs).map_err(env_err)?;
-            let r = reward(&cfg, &obs);
+            env.state(&mut state).map_err(env_err)?;
+            let r = step_reward(&cfg, &state, &u, &u_prev);
             ret += r;
-            scale_obs(&obs, &cfg.obs_scale, &mut x2);
+            push_command(&mut hist, &u);
+            u_prev.copy_from_slice(&u);
+            network_input(&obs, &cfg.obs_scale, &hist, &mut x2);
             nstep.push(&x, &a, r as f32, &x2, &mut st.replay);
             st.total_steps += 1;
             // 4. Learn.
@@ -639,15 +666,17 @@ fn run<E: Env>(
         // 5. Evaluate.
         let evaluated = st.episode.is_multiple_of(cfg.eval_every) || st.episode == cfg.episodes;
         let mut eval = None;
+        let mut both = None;
         if evaluated {
-            let ev = evaluate(
-                &cfg,
-                &st.agent.actor,
-                &st.agent.head,
-                env,
-                &states,
-                &eval_params,
-            )?;
+            let (actor, head) = (&st.agent.actor, &st.agent.head);
+            let real = evaluate(&cfg, actor, head, env, &states, &eval_params, &eval_seeds)?;
+            let ev = if cfg.eval_both {
+                let ideal = evaluate(&cfg, actor, head, env, &states, &[], &[])?;
+                both = Some((ideal.clone(), real.clone()));
+                worse(cfg.select_on, ideal, real)
+            } else {
+                real
+            };
             if is_better(cfg.select_on, &ev, st.best.as_ref().map(|b| &b.eval)) {
                 st.best = Some(Best {
                     episode: st.episode,
@@ -673,6 +702,16 @@ fn run<E: Env>(
             opt_cell(eval.as_ref().map(|e| e.success)),
             opt_cell(eval.as_ref().map(|e| e.median_settling_time)),
         );
+        if cfg.eval_both {
+            for e in [both.as_ref().map(|b| &b.0), both.as_ref().map(|b| &b.1)] {
+                row.push_str(&format!(
+                    ",{},{},{}",
+                    opt_cell(e.map(|e| e.mean_return)),
+                    opt_cell(e.map(|e| e.success)),
+                    opt_cell(e.map(|e| e.median_settling_time)),
+                ));
+            }
+        }
         for v in &drawn {
             row.push_str(&format!(",{v}"));
         }

@@ -277,7 +277,7 @@ fn saved_policy_acts_exactly_like_the_trainer_actor() {
         let params = ck.take("actor").unwrap();
         let head = ActorHead {
             form: cfg.actor_zero,
-            x_ref: rsddpg_trainer::task::setpoint_input(&cfg, 2),
+            x_ref: rsddpg_trainer::task::setpoint_input(&cfg, 2, 1),
         };
         let mut actor = rsddpg_trainer::nn::Mlp::<f32>::zeros(rsddpg_trainer::nn::mlp_shapes(
             2,
