@@ -797,6 +797,21 @@ mod tests {
         assert!(Config::resolve(Some("nope"), None, &[]).is_err());
         assert!(Config::resolve(None, None, &["critics=3".into()]).is_err());
         assert!(Config::resolve(None, None, &["reward=cubic".into()]).is_err());
+        for bad in [
+            "w_du=-1",
+            "caps_spatial=-0.1",
+            "caps_sigma=-1",
+            "action_history=101",
+        ] {
+            assert!(Config::resolve(None, None, &[bad.into()]).is_err(), "{bad}");
+        }
+        let c = Config::resolve(
+            None,
+            None,
+            &["action_history=3".into(), "caps_temporal=0.5".into()],
+        )
+        .unwrap();
+        assert_eq!((c.input_dim(6, 3), c.caps()), (15, true));
     }
 
     #[test]
@@ -836,6 +851,14 @@ mod tests {
             "noise_decay_episodes",
             "n_step",
             "critic_layernorm",
+            "action_history",
+            "w_du",
+            "w_u",
+            "caps_temporal",
+            "caps_spatial",
+            "caps_sigma",
+            "eval_seed_params",
+            "eval_both",
         ] {
             m.remove(k);
         }
@@ -853,8 +876,26 @@ mod tests {
             ),
             (0.0, 1, None, false)
         );
-        // What the keys' defaults are today (the studies' winners).
+        // The real-loop keys read as off, which is also their default.
         let d = Config::default();
+        assert_eq!(
+            (
+                c.action_history,
+                c.w_du,
+                c.w_u,
+                c.caps_temporal,
+                c.caps_spatial
+            ),
+            (0, 0.0, 0.0, 0.0, 0.0)
+        );
+        assert_eq!((c.caps_sigma, c.eval_both), (d.caps_sigma, false));
+        assert!(c.eval_seed_params.is_empty());
+        assert!(!c.caps() && !d.caps());
+        assert_eq!(
+            (d.action_history, d.w_du, d.w_u, d.eval_both),
+            (0, 0.0, 0.0, false)
+        );
+        // What the keys' defaults are today (the studies' winners).
         assert_eq!((d.w_prec, d.n_step, d.critic_layernorm), (1.0, 3, true));
     }
 

@@ -13,11 +13,23 @@ static ALLOC: CountingAlloc = CountingAlloc;
 
 #[test]
 fn agent_update_does_not_allocate() {
-    for preset in Preset::ALL {
-        let cfg = preset.config();
-        let (od, ad) = (cfg.obs_scale.len(), 3);
+    // Every preset, and the default one with the action history and both
+    // CAPS terms (the wider actor pass and its noise draws).
+    let mut configs: Vec<_> = Preset::ALL.iter().map(|p| p.config()).collect();
+    configs.push(rsddpg_trainer::Config {
+        action_history: 2,
+        caps_temporal: 0.5,
+        caps_spatial: 0.5,
+        ..Preset::RsDdpg.config()
+    });
+    for cfg in configs {
+        let preset = cfg.preset;
+        let (od, ad) = (cfg.input_dim(cfg.obs_scale.len(), 3), 3);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let mut agent = Agent::<f32>::new(AgentParams::from_config(&cfg, od, ad), &mut rng);
+        let mut agent = Agent::<f32>::new(
+            AgentParams::from_config(&cfg, cfg.obs_scale.len(), ad),
+            &mut rng,
+        );
         let fill = 4 * cfg.batch_size;
         let mut rb = ReplayBuffer::new(fill, od, ad);
         for _ in 0..fill {

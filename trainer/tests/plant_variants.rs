@@ -14,6 +14,8 @@ use rsddpg_trainer::{train, Config, TrainError, TrainOptions};
 struct Recording {
     env: FmuEnv,
     seen: Vec<[f64; 3]>,
+    /// disturbance_seed (an Integer) at the same resets.
+    seeds: Vec<f64>,
     resets: usize,
 }
 
@@ -43,6 +45,7 @@ impl Env for Recording {
         let read = |i: &mut rsddpg_harness::Instance, n: &str| i.get_number(n);
         self.seen
             .push([read(inst, "Ixx")?, read(inst, "Iyy")?, read(inst, "Izz")?]);
+        self.seeds.push(read(inst, "disturbance_seed")?);
         Ok(())
     }
     fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Result<(), Self::Error> {
@@ -64,6 +67,7 @@ fn env() -> Recording {
     Recording {
         env: FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).expect("instantiate"),
         seen: Vec::new(),
+        seeds: Vec::new(),
         resets: 0,
     }
 }
@@ -164,6 +168,34 @@ fn randomized_draws_lie_in_range_follow_the_seed_and_link() {
 }
 
 #[test]
+fn integer_draws_and_evaluation_seeds_reach_the_fmu() {
+    let cfg = tiny(&[
+        "fmu_set.disturbance_mode=1",
+        r#"randomize.disturbance_seed={"integer":[3,5]}"#,
+        r#"eval_seed_params=["disturbance_seed"]"#,
+    ])
+    .unwrap();
+    let (e, curve) = run(&cfg);
+    assert_eq!(e.seeds.len(), 4 + 2 * 2);
+    let train = [e.seeds[0], e.seeds[1], e.seeds[4], e.seeds[5]];
+    for v in train {
+        assert!([3.0, 4.0, 5.0].contains(&v), "{v}");
+    }
+    // curve.csv records the draws as the FMU got them.
+    let drawn: Vec<f64> = curve
+        .lines()
+        .skip(1)
+        .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(drawn, train);
+    // Evaluation state i runs with disturbance_seed = i.
+    assert_eq!(
+        [e.seeds[2], e.seeds[3], e.seeds[6], e.seeds[7]],
+        [0.0, 1.0, 0.0, 1.0]
+    );
+}
+
+#[test]
 fn bad_plant_variants_are_refused_before_the_first_episode() {
     let cases: &[(&str, &str)] = &[
         ("fmu_set.Ixy=1", "Ixy"),
@@ -181,6 +213,12 @@ fn bad_plant_variants_are_refused_before_the_first_episode() {
         (r#"randomize.Ixx={"uniform":[2,1]}"#, "empty"),
         (r#"randomize.Iyy={"same_as":"Ixx"}"#, "not randomised"),
         ("eval_fmu_set.nope=1", "nope"),
+        (r#"randomize.Ixx={"integer":[1,2]}"#, "is a Real parameter"),
+        (
+            r#"randomize.disturbance_seed={"integer":[0,3000000000]}"#,
+            "32-bit",
+        ),
+        (r#"eval_seed_params=["Ixx"]"#, "is a Real parameter"),
     ];
     for (set, want) in cases {
         let cfg = tiny(&[set]).unwrap();
