@@ -292,3 +292,54 @@ fn integer_draws_and_bad_seed_parameters() {
         assert!(env.resets.is_empty(), "{set}: nothing ran");
     }
 }
+
+/// A policy with action history acts in the controller crate bit for bit as
+/// the trainer's actor did: the same input layout, the same pushes.
+/// Needs the controller's history support (branch `ctrl`): until it is
+/// merged, `Policy::load` refuses a first layer wider than obs_scale.
+#[test]
+#[ignore = "needs the controller crate's action history (branch ctrl); run after the merge"]
+fn a_history_policy_acts_in_the_controller_exactly_as_in_training() {
+    use rsddpg_controller::policy::command;
+    use rsddpg_controller::{Controller, Policy};
+    use rsddpg_trainer::actor::{ActBuffers, ActorHead};
+    use rsddpg_trainer::nn::{mlp_shapes, Mlp};
+    use rsddpg_trainer::task::{network_input, push_command, setpoint_input};
+    for form in ["subtract", "odd", "none"] {
+        let cfg = config(&["action_history=3", &format!("actor_zero={form}")]);
+        let mut env = Sensor::new(false);
+        let (_, dir) = run(&cfg, &mut env);
+        let mut policy = Policy::load(dir.path().join(files::FINAL_POLICY)).unwrap();
+        let mut ck = Checkpoint::read(&dir.path().join(files::CHECKPOINT)).unwrap();
+        let head = ActorHead {
+            form: cfg.actor_zero,
+            x_ref: setpoint_input(&cfg, 2, 1),
+        };
+        let mut actor = Mlp::<f32>::zeros(mlp_shapes(
+            cfg.input_dim(2, 1),
+            &cfg.actor_hidden,
+            1,
+            head.out_activation(),
+        ));
+        actor.params = ck.take("actor").unwrap();
+        let mut buf = ActBuffers::new(&actor);
+        let (mut x, mut y) = (vec![0.0f32; cfg.input_dim(2, 1)], [0.0f32]);
+        let mut hist = vec![0.0; 3];
+        let (mut obs, mut u, mut u_ctrl) = ([0.0; 2], [0.0], [0.0]);
+        let mut plant = DoubleIntegrator::default();
+        for x0 in [[0.8, -0.3], [-0.5, 0.6]] {
+            plant.reset(&x0, &[], &mut obs).unwrap();
+            hist.fill(0.0);
+            policy.reset();
+            for t in 0..200 {
+                network_input(&obs, &cfg.obs_scale, &hist, &mut x);
+                head.act_one(&actor, &x, &mut buf, None, &mut y);
+                command(cfg.base_law, &obs, &y, &mut u);
+                policy.act(&obs, &mut u_ctrl);
+                assert_eq!(u[0].to_bits(), u_ctrl[0].to_bits(), "{form} step {t}");
+                push_command(&mut hist, &u);
+                plant.step(&u, &mut obs).unwrap();
+            }
+        }
+    }
+}
