@@ -16,6 +16,9 @@ struct Recording {
     seen: Vec<[f64; 3]>,
     /// disturbance_seed (an Integer) at the same resets.
     seeds: Vec<f64>,
+    /// More parameters to read back at the same resets, and their values.
+    extra: Vec<&'static str>,
+    extra_seen: Vec<Vec<f64>>,
     resets: usize,
 }
 
@@ -46,6 +49,11 @@ impl Env for Recording {
         self.seen
             .push([read(inst, "Ixx")?, read(inst, "Iyy")?, read(inst, "Izz")?]);
         self.seeds.push(read(inst, "disturbance_seed")?);
+        let mut v = Vec::with_capacity(self.extra.len());
+        for n in &self.extra {
+            v.push(read(inst, n)?);
+        }
+        self.extra_seen.push(v);
         Ok(())
     }
     fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Result<(), Self::Error> {
@@ -68,6 +76,8 @@ fn env() -> Recording {
         env: FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).expect("instantiate"),
         seen: Vec::new(),
         seeds: Vec::new(),
+        extra: Vec::new(),
+        extra_seen: Vec::new(),
         resets: 0,
     }
 }
@@ -193,6 +203,97 @@ fn integer_draws_and_evaluation_seeds_reach_the_fmu() {
         [e.seeds[2], e.seeds[3], e.seeds[6], e.seeds[7]],
         [0.0, 1.0, 0.0, 1.0]
     );
+}
+
+/// The real loop's plant parameters (the `plant` work package): skipped,
+/// with a note, on a plant that does not have them yet.
+fn has_real_loop_params(e: &Recording) -> bool {
+    let ok = e.env.param_info("actuator_dead_time").is_ok();
+    if !ok {
+        eprintln!("skipped: this QuadrotorAttitude.fmu has no actuator_dead_time");
+    }
+    ok
+}
+
+#[test]
+fn the_real_loop_parameters_are_drawn_and_evaluated_on() {
+    if !has_real_loop_params(&env()) {
+        return;
+    }
+    let names = [
+        "actuator_dead_time",
+        "actuator_time_constant",
+        "sensor_noise_angle",
+        "sensor_noise_rate",
+        "sensor_noise_seed",
+    ];
+    let cfg = tiny(&[
+        r#"randomize.actuator_dead_time={"uniform":[0,0.03]}"#,
+        r#"randomize.actuator_time_constant={"uniform":[0,0.05]}"#,
+        r#"randomize.sensor_noise_angle={"uniform":[0,0.0035]}"#,
+        r#"randomize.sensor_noise_rate={"uniform":[0,0.01]}"#,
+        r#"randomize.sensor_noise_seed={"integer":[0,1000000]}"#,
+        "eval_fmu_set.actuator_dead_time=0.02",
+        "eval_fmu_set.actuator_time_constant=0.03",
+        "eval_fmu_set.sensor_noise_angle=0.0035",
+        "eval_fmu_set.sensor_noise_rate=0.01",
+        r#"eval_seed_params=["sensor_noise_seed"]"#,
+        "eval_both=true",
+    ])
+    .unwrap();
+    let mut e = env();
+    e.extra = names.to_vec();
+    let dir = tempfile::tempdir().unwrap();
+    train(&cfg, &mut e, dir.path(), TrainOptions::default()).unwrap();
+    let curve = std::fs::read_to_string(dir.path().join(files::CURVE)).unwrap();
+    // Resets: 2 training episodes, the real-loop and the ideal evaluation
+    // (2 states each), 2 episodes, both evaluations.
+    assert_eq!(e.extra_seen.len(), 4 + 2 * 4);
+    let drawn: Vec<Vec<f64>> = curve
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<f64> = l.rsplit(',').take(5).map(|c| c.parse().unwrap()).collect();
+            c.into_iter().rev().collect()
+        })
+        .collect();
+    for (k, i) in [0, 1, 6, 7].into_iter().enumerate() {
+        let v = &e.extra_seen[i];
+        assert_eq!(*v, drawn[k], "training episode {k}: the FMU has the draws");
+        assert!(
+            (0.0..=0.03).contains(&v[0]) && (0.0..=0.05).contains(&v[1]),
+            "{v:?}"
+        );
+        assert_eq!(v[4].fract(), 0.0);
+    }
+    for (s, i) in [(0.0, 2), (1.0, 3), (0.0, 8), (1.0, 9)] {
+        assert_eq!(
+            e.extra_seen[i],
+            [0.02, 0.03, 0.0035, 0.01, s],
+            "real-loop evaluation"
+        );
+    }
+    for i in [4, 5, 10, 11] {
+        assert_eq!(
+            e.extra_seen[i],
+            [0.0, 0.0, 0.0, 0.0, 0.0],
+            "ideal evaluation"
+        );
+    }
+    assert!(curve.lines().next().unwrap().contains("eval_real_success"));
+    // A range beyond the declared one is refused before anything runs.
+    let cfg = tiny(&[r#"randomize.actuator_dead_time={"uniform":[0,0.6]}"#]).unwrap();
+    let mut e = env();
+    let err = train(
+        &cfg,
+        &mut e,
+        tempfile::tempdir().unwrap().path(),
+        TrainOptions::default(),
+    )
+    .expect_err("out of range")
+    .to_string();
+    assert!(err.contains("outside its declared range"), "{err}");
+    assert_eq!(e.resets, 0);
 }
 
 #[test]
