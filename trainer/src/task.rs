@@ -82,11 +82,7 @@ pub fn step_reward(cfg: &Config, state: &[f64], u: &[f64], u_prev: &[f64]) -> f6
 /// is [`scale_obs`].
 #[inline]
 pub fn network_input(obs: &[f64], scale: &[f64], hist: &[f64], x: &mut [f32]) {
-    let (xo, xh) = x.split_at_mut(obs.len());
-    scale_obs(obs, scale, xo);
-    for (xi, h) in xh.iter_mut().zip(hist) {
-        *xi = *h as f32;
-    }
+    rsddpg_controller::policy::network_input(scale, obs, hist, x)
 }
 
 /// Makes the command `u` just sent the newest entry of the action history
@@ -94,12 +90,7 @@ pub fn network_input(obs: &[f64], scale: &[f64], hist: &[f64], x: &mut [f32]) {
 /// for k = 0.
 #[inline]
 pub fn push_command(hist: &mut [f64], u: &[f64]) {
-    if hist.len() < u.len() {
-        return;
-    }
-    let n = hist.len();
-    hist.copy_within(0..n - u.len(), u.len());
-    hist[..u.len()].copy_from_slice(u);
+    rsddpg_controller::policy::push_history(hist, u)
 }
 
 /// The setpoint observation: level hover, every output zero (SPEC §2).

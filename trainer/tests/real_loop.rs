@@ -298,7 +298,6 @@ fn integer_draws_and_bad_seed_parameters() {
 /// Needs the controller's history support (branch `ctrl`): until it is
 /// merged, `Policy::load` refuses a first layer wider than obs_scale.
 #[test]
-#[ignore = "needs the controller crate's action history (branch ctrl); run after the merge"]
 fn a_history_policy_acts_in_the_controller_exactly_as_in_training() {
     use rsddpg_controller::policy::command;
     use rsddpg_controller::{Controller, Policy};
