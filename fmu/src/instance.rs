@@ -19,8 +19,8 @@ use std::ffi::CStr;
 
 use rsddpg_fmi2::snapshot::stop_flag;
 
-use crate::model::{Model, Params};
-use crate::variables::{self, Causality, VarId, VarType, Variability, Variable, VARIABLES};
+use crate::model::{output_index, ActuatorState, Model, Params, NUM_OUTPUTS};
+use crate::variables::{self, Causality, VarType, Variability, Variable, VARIABLES};
 
 pub use rsddpg_fmi2::{FmiResult, LogSink, MachineState, Refused, Status, LOG_CATEGORIES};
 
@@ -112,11 +112,22 @@ impl Plant {
         values: &[T],
         value: fn(T) -> Value,
     ) -> FmiResult {
-        let backup = (self.params, self.model.clone());
+        // What a write can change: the parameters (as set, and the model's
+        // tunable ones) and the inputs. Before initialisation the model is in
+        // the reset state of its parameters, so restoring them restores it.
+        let pre_init = state.before_init_done();
+        let backup = (
+            self.params,
+            *self.model.params(),
+            self.model.u(),
+            self.model.d(),
+        );
         for (&vr, &v) in vrs.iter().zip(values) {
             let var = variables::by_vr(vr).expect("checked by the instance");
-            if let Err(e) = self.store(state.before_init_done(), var, value(v)) {
-                (self.params, self.model) = backup;
+            if let Err(e) = self.store(pre_init, var, value(v)) {
+                self.params = backup.0;
+                self.model
+                    .restore_settable(pre_init, backup.1, backup.2, backup.3);
                 return rsddpg_fmi2::refuse(format!("{fname}: {e}; nothing stored"));
             }
         }
@@ -134,7 +145,9 @@ enum Value {
 impl rsddpg_fmi2::Model for Plant {
     const MODEL_IDENTIFIER: &'static str = crate::model_description::MODEL_IDENTIFIER;
     const STATE_MAGIC: [u8; 8] = *b"QATT-FMU";
-    const STATE_FORMAT_VERSION: u32 = 1;
+    /// 2: the actuator parameters and state (delayed command, lag, delay
+    /// line) and the sensor-noise parameters.
+    const STATE_FORMAT_VERSION: u32 = 2;
     const NO_INPUT_DERIVATIVES: &'static str =
         "canInterpolateInputs is false: inputs are held over a step";
     type Var = Variable;
@@ -204,16 +217,14 @@ impl rsddpg_fmi2::Model for Plant {
     }
 
     fn get_real(&self, vrs: &[u32], out: &mut [f64]) -> FmiResult {
-        // The outputs (Euler angles from the quaternion, torques) are computed
-        // once per call, however many of them are asked for.
-        let mut outputs: Option<[f64; 9]> = None;
-        let first_output = VarId::Phi as usize;
+        // The outputs (Euler angles from the quaternion, torques, measured
+        // values) are computed once per call, however many of them are asked for.
+        let mut outputs: Option<[f64; NUM_OUTPUTS]> = None;
         for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
             let id = variables::by_vr(vr)
                 .map(|v| v.id)
                 .expect("checked by the instance");
-            let k = (id as usize).wrapping_sub(first_output);
-            *o = if k < 9 {
+            *o = if let Some(k) = output_index(id) {
                 outputs.get_or_insert_with(|| self.model.outputs())[k]
             } else {
                 self.model
@@ -247,7 +258,9 @@ impl rsddpg_fmi2::Model for Plant {
     }
 
     /// `state u8 | stop flag u8 | stop f64 | parameters as set | the
-    /// model's parameters | quaternion, ω, u, d, time, start time`.
+    /// model's parameters | quaternion, ω, u, d, time, start time |
+    /// delayed command u_d, lag state a | n u32 | n × (switch time, u_d)`
+    /// (the delay line's pending commands, oldest first; f64 little-endian).
     fn write_state(snap: &Snapshot, payload: &mut Vec<u8>) {
         payload.push(snap.state as u8);
         payload.push(u8::from(snap.stop_time.is_some()));
@@ -263,6 +276,17 @@ impl rsddpg_fmi2::Model for Plant {
             .chain(&[time, start])
         {
             payload.extend_from_slice(&x.to_le_bytes());
+        }
+        let act = snap.model.model.actuator_state();
+        for x in act.ud.iter().chain(&act.lag) {
+            payload.extend_from_slice(&x.to_le_bytes());
+        }
+        let n = u32::try_from(act.pending.len()).expect("the delay line holds at most 5002");
+        payload.extend_from_slice(&n.to_le_bytes());
+        for (ts, v) in &act.pending {
+            for x in std::iter::once(ts).chain(v) {
+                payload.extend_from_slice(&x.to_le_bytes());
+            }
         }
     }
 
@@ -282,6 +306,20 @@ impl rsddpg_fmi2::Model for Plant {
         let u: [f64; 3] = r.arr()?;
         let d: [f64; 3] = r.arr()?;
         let [time, start]: [f64; 2] = r.arr()?;
+        let ud: [f64; 3] = r.arr()?;
+        let lag: [f64; 3] = r.arr()?;
+        let n = u32::from_le_bytes(r.take()?) as usize;
+        if n > model_params.delay_line_capacity() {
+            return Err(format!(
+                "{n} pending actuator commands: the delay line holds {}",
+                model_params.delay_line_capacity()
+            ));
+        }
+        let mut pending = Vec::with_capacity(n);
+        for _ in 0..n {
+            let [ts, a, b, c]: [f64; 4] = r.arr()?;
+            pending.push((ts, [a, b, c]));
+        }
         if r.pos != r.bytes.len() {
             return Err("trailing bytes in payload".into());
         }
@@ -297,7 +335,16 @@ impl rsddpg_fmi2::Model for Plant {
             stop_time: stop_defined.then_some(stop),
             model: Plant {
                 params,
-                model: Model::from_parts(model_params, quat, omega, u, d, time, start),
+                model: Model::from_parts(
+                    model_params,
+                    quat,
+                    omega,
+                    u,
+                    d,
+                    time,
+                    start,
+                    &ActuatorState { ud, lag, pending },
+                )?,
             },
         })
     }

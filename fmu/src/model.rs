@@ -47,8 +47,22 @@ pub const OUT_TAU_X: usize = 6;
 pub const OUT_TAU_Y: usize = 7;
 /// Index of `tau_z`, the applied yaw torque [N·m].
 pub const OUT_TAU_Z: usize = 8;
+/// Index of `phi_meas`, the measured roll angle \[rad\] (φ + noise, wrapped).
+pub const OUT_PHI_MEAS: usize = 9;
+/// Index of `theta_meas`, the measured pitch angle \[rad\].
+pub const OUT_THETA_MEAS: usize = 10;
+/// Index of `psi_meas`, the measured yaw angle \[rad\] (ψ + noise, wrapped).
+pub const OUT_PSI_MEAS: usize = 11;
+/// Index of `p_meas`, the measured roll rate [rad/s].
+pub const OUT_P_MEAS: usize = 12;
+/// Index of `q_meas`, the measured pitch rate [rad/s].
+pub const OUT_Q_MEAS: usize = 13;
+/// Index of `r_meas`, the measured yaw rate [rad/s].
+pub const OUT_R_MEAS: usize = 14;
+/// Number of outputs.
+pub const NUM_OUTPUTS: usize = 15;
 /// The outputs in [`Model::outputs`] order (same as the FMU's output order).
-pub const OUTPUT_IDS: [VarId; 9] = [
+pub const OUTPUT_IDS: [VarId; NUM_OUTPUTS] = [
     VarId::Phi,
     VarId::Theta,
     VarId::Psi,
@@ -58,7 +72,46 @@ pub const OUTPUT_IDS: [VarId; 9] = [
     VarId::TauX,
     VarId::TauY,
     VarId::TauZ,
+    VarId::PhiMeas,
+    VarId::ThetaMeas,
+    VarId::PsiMeas,
+    VarId::PMeas,
+    VarId::QMeas,
+    VarId::RMeas,
 ];
+
+/// The position of output `id` in [`Model::outputs`] (`None` if `id` is not
+/// an output).
+pub fn output_index(id: VarId) -> Option<usize> {
+    Some(match id {
+        VarId::Phi => OUT_PHI,
+        VarId::Theta => OUT_THETA,
+        VarId::Psi => OUT_PSI,
+        VarId::P => OUT_P,
+        VarId::Q => OUT_Q,
+        VarId::R => OUT_R,
+        VarId::TauX => OUT_TAU_X,
+        VarId::TauY => OUT_TAU_Y,
+        VarId::TauZ => OUT_TAU_Z,
+        VarId::PhiMeas => OUT_PHI_MEAS,
+        VarId::ThetaMeas => OUT_THETA_MEAS,
+        VarId::PsiMeas => OUT_PSI_MEAS,
+        VarId::PMeas => OUT_P_MEAS,
+        VarId::QMeas => OUT_Q_MEAS,
+        VarId::RMeas => OUT_R_MEAS,
+        _ => return None,
+    })
+}
+
+/// The shortest average communication step [s] over one dead time that the
+/// actuator delay line is sized for: it holds `ceil(actuator_dead_time /
+/// DELAY_LINE_MIN_STEP) + 2` pending commands (allocated when the model is
+/// built, at most 5002), and a step that would push one more is refused
+/// ([`ModelError::DelayLineFull`]).
+pub const DELAY_LINE_MIN_STEP: f64 = 1e-4;
+
+/// The largest supported `actuator_dead_time` [s].
+pub const MAX_DEAD_TIME: f64 = 0.5;
 
 /// Relative float tolerance used to recognise "the same time instant" when
 /// times are accumulated by an importer (hold-grid boundaries, the
@@ -139,6 +192,26 @@ pub struct Params {
     pub periodic_frequency: f64,
     /// Onset t_on [s] of modes 1 and 2 (tunable). Default 0.
     pub disturbance_start: f64,
+    /// Actuator dead time T_d [s], in [0, 0.5]: the clipped command reaches
+    /// the actuator T_d later, u_d(t) = clip(u)(t − T_d), 0 before the start
+    /// time + T_d. Exact for any value (sub-steps are cut at every switch
+    /// time of u_d). Default 0 (none).
+    pub actuator_dead_time: f64,
+    /// Actuator lag time constant T [s], in [0, 1]: ȧ = (u_d − a)/T, a(0) = 0,
+    /// solved exactly on each sub-step; 0 = no lag (a = u_d). Default 0.
+    pub actuator_time_constant: f64,
+    /// σ of the Gaussian noise on `phi_meas, theta_meas, psi_meas` \[rad\],
+    /// in [0, 1]. Default 0 (measured = true, bit for bit).
+    pub sensor_noise_angle: f64,
+    /// σ of the Gaussian noise on `p_meas, q_meas, r_meas` [rad/s], in [0, 10].
+    /// Default 0.
+    pub sensor_noise_rate: f64,
+    /// Seed of the sensor noise (its own stream, independent of
+    /// `disturbance_seed`'s).
+    pub sensor_noise_seed: i32,
+    /// Sensor noise hold interval [s], in [1e-4, 1]: one sample per interval
+    /// [k·hold, (k+1)·hold) of the time axis. Default 0.01 (one control step).
+    pub sensor_noise_hold: f64,
 }
 
 /// Which field holds each Real parameter: the one map from [`VarId`] to a
@@ -187,6 +260,11 @@ real_param_fields! {
         PeriodicAmplitude => periodic_amplitude,
         PeriodicFrequency => periodic_frequency,
         DisturbanceStart => disturbance_start,
+        ActuatorDeadTime => actuator_dead_time,
+        ActuatorTimeConstant => actuator_time_constant,
+        SensorNoiseAngle => sensor_noise_angle,
+        SensorNoiseRate => sensor_noise_rate,
+        SensorNoiseHold => sensor_noise_hold,
 }
 
 /// The defaults are the variable table's start values
@@ -214,6 +292,12 @@ impl Default for Params {
             periodic_amplitude: 0.0,
             periodic_frequency: 0.0,
             disturbance_start: 0.0,
+            actuator_dead_time: 0.0,
+            actuator_time_constant: 0.0,
+            sensor_noise_angle: 0.0,
+            sensor_noise_rate: 0.0,
+            sensor_noise_seed: 0,
+            sensor_noise_hold: 0.0,
         };
         for v in crate::variables::VARIABLES.iter() {
             if v.causality != crate::variables::Causality::Parameter {
@@ -281,6 +365,14 @@ pub enum ModelError {
     },
     /// `do_step` with a step size that is not finite and > 0.
     BadStepSize(f64),
+    /// `do_step` would push one more command into a full actuator delay
+    /// line (see [`DELAY_LINE_MIN_STEP`]); nothing was done.
+    DelayLineFull {
+        /// The number of pending commands the line holds.
+        capacity: usize,
+        /// `actuator_dead_time` [s].
+        dead_time: f64,
+    },
 }
 
 impl fmt::Display for ModelError {
@@ -291,6 +383,15 @@ impl fmt::Display for ModelError {
             ModelError::WrongType { name } => write!(f, "variable {name} has another type"),
             ModelError::NotSettable { name } => write!(f, "variable {name} cannot be set here"),
             ModelError::BadStepSize(h) => write!(f, "step size {h} must be finite and > 0"),
+            ModelError::DelayLineFull {
+                capacity,
+                dead_time,
+            } => write!(
+                f,
+                "the actuator delay line is full: {capacity} commands are pending within \
+                 actuator_dead_time = {dead_time} s (it is sized for communication steps of \
+                 at least {DELAY_LINE_MIN_STEP} s on average); step refused, nothing changed"
+            ),
         }
     }
 }
@@ -342,6 +443,27 @@ impl Params {
             VarId::DisturbanceStd => require(value >= 0.0, name, value, ">= 0"),
             VarId::DisturbanceHold => require(value >= 1e-4, name, value, ">= 1e-4"),
             VarId::PeriodicFrequency => require(value >= 0.0, name, value, ">= 0"),
+            VarId::ActuatorDeadTime => require(
+                (0.0..=MAX_DEAD_TIME).contains(&value),
+                name,
+                value,
+                "in [0, 0.5] s",
+            ),
+            VarId::ActuatorTimeConstant => {
+                require((0.0..=1.0).contains(&value), name, value, "in [0, 1] s")
+            }
+            VarId::SensorNoiseAngle => {
+                require((0.0..=1.0).contains(&value), name, value, "in [0, 1] rad")
+            }
+            VarId::SensorNoiseRate => require(
+                (0.0..=10.0).contains(&value),
+                name,
+                value,
+                "in [0, 10] rad/s",
+            ),
+            VarId::SensorNoiseHold => {
+                require((1e-4..=1.0).contains(&value), name, value, "in [1e-4, 1] s")
+            }
             _ => require(true, name, value, "finite"),
         }
     }
@@ -365,6 +487,7 @@ impl Params {
         match id {
             VarId::DisturbanceMode => Some(self.disturbance_mode as i32),
             VarId::DisturbanceSeed => Some(self.disturbance_seed),
+            VarId::SensorNoiseSeed => Some(self.sensor_noise_seed),
             _ => None,
         }
     }
@@ -404,6 +527,10 @@ impl Params {
                 self.disturbance_seed = value;
                 Ok(())
             }
+            VarId::SensorNoiseSeed => {
+                self.sensor_noise_seed = value;
+                Ok(())
+            }
             _ if id.var().ty == VarType::Real => Err(ModelError::WrongType { name }),
             _ => Err(ModelError::NotSettable { name }),
         }
@@ -417,6 +544,109 @@ impl Params {
     fn initial_quaternion(&self) -> [f64; 4] {
         quat_from_euler(self.phi0, self.theta0, self.psi0)
     }
+
+    /// How many pending commands the actuator delay line holds for this
+    /// `actuator_dead_time`: `ceil(T_d / DELAY_LINE_MIN_STEP) + 2` (2 for a
+    /// dead time outside its range, which validation refuses anyway).
+    pub fn delay_line_capacity(&self) -> usize {
+        let td = self.actuator_dead_time;
+        if (0.0..=MAX_DEAD_TIME).contains(&td) {
+            (td / DELAY_LINE_MIN_STEP - 1e-9).ceil().max(0.0) as usize + 2
+        } else {
+            2
+        }
+    }
+}
+
+/// The actuator delay line: the commands issued but not yet in force, as
+/// (switch time, clipped command), oldest first, in a ring of fixed
+/// capacity (allocated once; a clone keeps the capacity, so a restored
+/// state steps without allocating).
+#[derive(Debug, Clone)]
+struct DelayLine {
+    buf: Vec<(f64, [f64; 3])>,
+    head: usize,
+    len: usize,
+}
+
+impl DelayLine {
+    fn with_capacity(n: usize) -> Self {
+        DelayLine {
+            buf: vec![(0.0, [0.0; 3]); n.max(1)],
+            head: 0,
+            len: 0,
+        }
+    }
+
+    fn capacity(&self) -> usize {
+        self.buf.len()
+    }
+
+    fn clear(&mut self) {
+        self.head = 0;
+        self.len = 0;
+    }
+
+    fn get(&self, i: usize) -> Option<&(f64, [f64; 3])> {
+        (i < self.len).then(|| &self.buf[(self.head + i) % self.buf.len()])
+    }
+
+    fn front(&self) -> Option<&(f64, [f64; 3])> {
+        self.get(0)
+    }
+
+    fn back(&self) -> Option<&(f64, [f64; 3])> {
+        self.len.checked_sub(1).and_then(|i| self.get(i))
+    }
+
+    /// Appends an entry; `false` (and nothing changed) when full.
+    fn push(&mut self, e: (f64, [f64; 3])) -> bool {
+        if self.len == self.buf.len() {
+            return false;
+        }
+        let i = (self.head + self.len) % self.buf.len();
+        self.buf[i] = e;
+        self.len += 1;
+        true
+    }
+
+    fn pop_front(&mut self) -> Option<(f64, [f64; 3])> {
+        let e = *self.front()?;
+        self.head = (self.head + 1) % self.buf.len();
+        self.len -= 1;
+        Some(e)
+    }
+
+    fn iter(&self) -> impl Iterator<Item = (f64, [f64; 3])> + '_ {
+        (0..self.len).filter_map(|i| self.get(i).copied())
+    }
+}
+
+/// Equal when they hold the same capacity and the same entries (wherever in
+/// the ring they sit).
+impl PartialEq for DelayLine {
+    fn eq(&self, other: &Self) -> bool {
+        self.capacity() == other.capacity()
+            && self.len == other.len
+            && self
+                .iter()
+                .zip(other.iter())
+                .all(|(a, b)| bits4(a) == bits4(b))
+    }
+}
+
+fn bits4((t, v): (f64, [f64; 3])) -> [u64; 4] {
+    [t.to_bits(), v[0].to_bits(), v[1].to_bits(), v[2].to_bits()]
+}
+
+/// The actuator's state, for FMU-state serialisation: the delayed command
+/// u_d in force, the lag state a, and the pending delay-line entries
+/// (switch time [s], clipped command), oldest first.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct ActuatorState {
+    pub ud: [f64; 3],
+    pub lag: [f64; 3],
+    pub pending: Vec<(f64, [f64; 3])>,
 }
 
 /// The plant: state (unit quaternion body→world, body rates), inputs and time.
@@ -435,6 +665,12 @@ pub struct Model {
     d: [f64; 3],
     time: f64,
     start_time: f64,
+    /// The delayed (clipped) command u_d in force at `time`.
+    ud: [f64; 3],
+    /// The actuator lag state a (used when `actuator_time_constant` > 0).
+    lag: [f64; 3],
+    /// The commands issued but not yet in force (dead time).
+    line: DelayLine,
 }
 
 impl Model {
@@ -464,15 +700,26 @@ impl Model {
             d: [0.0; 3],
             time: start_time,
             start_time,
+            ud: [0.0; 3],
+            lag: [0.0; 3],
+            line: DelayLine::with_capacity(params.delay_line_capacity()),
         }
     }
 
-    /// Back to the initial state (from the parameters) at the start time;
-    /// inputs are kept.
+    /// Back to the initial state (from the parameters) at the start time,
+    /// the actuator at rest (empty delay line, u_d = a = 0); inputs are kept.
     pub fn reset(&mut self) {
         self.quat = self.params.initial_quaternion();
         self.omega = [self.params.p0, self.params.q0, self.params.r0];
         self.time = self.start_time;
+        self.ud = [0.0; 3];
+        self.lag = [0.0; 3];
+        let cap = self.params.delay_line_capacity();
+        if self.line.capacity() == cap {
+            self.line.clear();
+        } else {
+            self.line = DelayLine::with_capacity(cap);
+        }
     }
 
     /// Sets a new initial state (Euler angles [rad], body rates [rad/s]),
@@ -591,6 +838,7 @@ impl Model {
             VarId::Phi | VarId::Theta | VarId::Psi => self.euler()[i - VarId::Phi as usize],
             VarId::P | VarId::Q | VarId::R => self.omega[i - VarId::P as usize],
             VarId::TauX | VarId::TauY | VarId::TauZ => self.torque()[i - VarId::TauX as usize],
+            _ if output_index(id).is_some() => self.outputs()[output_index(id).expect("an output")],
             _ => self
                 .params
                 .real(id)
@@ -620,20 +868,69 @@ impl Model {
         self.omega
     }
 
-    /// Applied torque τ [N·m] at the current time from the inputs last set.
+    /// The torque command a(t) at the current time (command units): the lag
+    /// state when `actuator_time_constant` > 0, else the delayed command
+    /// u_d(t) — with no dead time that is the clipped input last set.
+    pub fn actuator_command(&self) -> [f64; 3] {
+        let p = &self.params;
+        if p.actuator_time_constant > 0.0 {
+            self.lag
+        } else if p.actuator_dead_time > 0.0 {
+            self.ud
+        } else {
+            self.u.map(|x| x.clamp(-1.0, 1.0))
+        }
+    }
+
+    /// Applied torque τ = τ_max ⊙ (a + d + d_gen) [N·m] at the current time
+    /// (a from [`Model::actuator_command`]; d the input last set).
     pub fn torque(&self) -> [f64; 3] {
         let g = self.disturbance(self.time);
         let tm = self.params.tau_max();
-        std::array::from_fn(|i| tm[i] * (self.u[i].clamp(-1.0, 1.0) + self.d[i] + g[i]))
+        let a = self.actuator_command();
+        std::array::from_fn(|i| tm[i] * (a[i] + self.d[i] + g[i]))
     }
 
-    /// The nine outputs `[phi, theta, psi, p, q, r, tau_x, tau_y, tau_z]`
-    /// (indices `OUT_*`).
-    pub fn outputs(&self) -> [f64; 9] {
+    /// The measured outputs `[phi_meas, theta_meas, psi_meas, p_meas,
+    /// q_meas, r_meas]` at the current time: true + σ·z, z standard normal
+    /// on the sensor hold interval containing the time (a pure function of
+    /// (sensor_noise_seed, interval, channel)); φ and ψ wrapped into
+    /// (−π, π]. With σ = 0 the true value itself.
+    pub fn measured(&self, euler: [f64; 3], rates: [f64; 3]) -> [f64; 6] {
+        let p = &self.params;
+        let (sa, sr) = (p.sensor_noise_angle, p.sensor_noise_rate);
+        if sa == 0.0 && sr == 0.0 {
+            return [euler[0], euler[1], euler[2], rates[0], rates[1], rates[2]];
+        }
+        let k = hold_index(self.time, p.sensor_noise_hold);
+        let noisy = |x: f64, sigma: f64, ch: u64| {
+            if sigma == 0.0 {
+                x
+            } else {
+                x + sigma * sensor_gaussian(p.sensor_noise_seed, k, ch)
+            }
+        };
+        [
+            wrap_angle(noisy(euler[0], sa, 0)),
+            noisy(euler[1], sa, 1),
+            wrap_angle(noisy(euler[2], sa, 2)),
+            noisy(rates[0], sr, 3),
+            noisy(rates[1], sr, 4),
+            noisy(rates[2], sr, 5),
+        ]
+    }
+
+    /// The outputs in [`OUTPUT_IDS`] order: `[phi, theta, psi, p, q, r,
+    /// tau_x, tau_y, tau_z, phi_meas, …, r_meas]` (indices `OUT_*`).
+    pub fn outputs(&self) -> [f64; NUM_OUTPUTS] {
         let e = self.euler();
         let t = self.torque();
         let w = self.omega;
-        [e[0], e[1], e[2], w[0], w[1], w[2], t[0], t[1], t[2]]
+        let m = self.measured(e, w);
+        [
+            e[0], e[1], e[2], w[0], w[1], w[2], t[0], t[1], t[2], m[0], m[1], m[2], m[3], m[4],
+            m[5],
+        ]
     }
 
     /// The built-in disturbance d_gen(t) [command units] (per axis).
@@ -656,15 +953,32 @@ impl Model {
     }
 
     /// Advances by one communication step of `h` seconds with the inputs
-    /// held. The step is cut into `n = ceil(h / internal_step − 1e-9)` equal
-    /// sub-steps, each further cut at random-hold boundaries and at
-    /// `disturbance_start`, so the trajectory does not depend on how the
-    /// importer chooses `h`. Afterwards `time() == old time + h`.
+    /// held. The clipped command enters the delay line, to be in force from
+    /// `time + actuator_dead_time` on. The step is cut into `n = ceil(h /
+    /// internal_step − 1e-9)` equal sub-steps, each further cut at
+    /// random-hold boundaries, at `disturbance_start` and at the switch
+    /// times of the delayed command, so the trajectory does not depend on how
+    /// the importer chooses `h`. Afterwards `time() == old time + h`. Refused
+    /// with nothing changed for a bad `h` or a full delay line.
     pub fn do_step(&mut self, h: f64) -> Result<(), ModelError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(ModelError::BadStepSize(h));
         }
         let t0 = self.time;
+        // 1. The command of this step enters the delay line (unless it
+        //    repeats the last command issued: no switch, no cut).
+        let c = self.u.map(|x| x.clamp(-1.0, 1.0));
+        let last = self.line.back().map_or(self.ud, |e| e.1);
+        if c.map(f64::to_bits) != last.map(f64::to_bits)
+            && !self.line.push((t0 + self.params.actuator_dead_time, c))
+        {
+            return Err(ModelError::DelayLineFull {
+                capacity: self.line.capacity(),
+                dead_time: self.params.actuator_dead_time,
+            });
+        }
+        // 2. Integrate over the sub-steps, the delayed command switched at
+        //    the start of each.
         let t_end = t0 + h;
         let n = ((h / self.params.internal_step - 1e-9).ceil()).max(1.0) as u64;
         let dt = h / n as f64;
@@ -673,27 +987,45 @@ impl Model {
             let b = if i == n { t_end } else { t0 + i as f64 * dt };
             let mut s = a;
             while let Some(c) = self.next_cut(s, b) {
+                self.advance_delay_line(s);
                 self.rk4(s, c - s);
                 s = c;
             }
+            self.advance_delay_line(s);
             self.rk4(s, b - s);
             a = b;
         }
         self.time = t_end;
+        // 3. The delayed command in force at the new time (a switch at it
+        //    belongs to the interval it starts).
+        self.advance_delay_line(t_end);
         Ok(())
     }
 
+    /// Puts every pending command whose switch time is at or before `s`
+    /// (within the time tolerance) in force.
+    fn advance_delay_line(&mut self, s: f64) {
+        let lim = s + time_tolerance(s);
+        while let Some(&(ts, v)) = self.line.front() {
+            if ts > lim {
+                break;
+            }
+            self.ud = v;
+            self.line.pop_front();
+        }
+    }
+
     /// The first cut point in (s, b), away from both ends by more than the
-    /// time tolerance: a random-hold boundary or the disturbance onset.
+    /// time tolerance: a random-hold boundary, the disturbance onset or the
+    /// next switch time of the delayed command.
     fn next_cut(&self, s: f64, b: f64) -> Option<f64> {
         let p = &self.params;
         let lo = s + time_tolerance(s);
         let hi = b - time_tolerance(b);
         let mut best: Option<f64> = None;
-        if p.disturbance_mode != DisturbanceMode::None {
-            let t_on = p.disturbance_start;
-            if t_on > lo && t_on < hi {
-                best = Some(t_on);
+        if let Some(&(ts, _)) = self.line.front() {
+            if ts > lo && ts < hi {
+                best = Some(ts);
             }
         }
         if p.disturbance_mode == DisturbanceMode::Random {
@@ -708,6 +1040,12 @@ impl Model {
                 best = Some(c);
             }
         }
+        if p.disturbance_mode != DisturbanceMode::None {
+            let t_on = p.disturbance_start;
+            if t_on > lo && t_on < hi && best.is_none_or(|x| t_on < x) {
+                best = Some(t_on);
+            }
+        }
         best
     }
 
@@ -717,23 +1055,38 @@ impl Model {
             return;
         }
         let p = &self.params;
-        // The part of the torque command that is constant over the sub-step:
-        // clipped command + external disturbance + held random value (the
-        // sub-step lies inside one hold interval, the one `s` starts).
+        // The torque command without the periodic part, at the stage times
+        // s, s + dt/2, s + dt: actuator command a + external disturbance +
+        // held random value (the sub-step lies inside one hold interval, the
+        // one `s` starts, and inside one interval of the delayed command u_d,
+        // so a is the exact lag solution a(t) = u_d + (a(s) − u_d)·e^{−(t−s)/T}).
         let rand = match p.disturbance_mode {
             DisturbanceMode::Random => self.disturbance(s),
             _ => [0.0; 3],
         };
-        let base: [f64; 3] =
-            std::array::from_fn(|i| self.u[i].clamp(-1.0, 1.0) + self.d[i] + rand[i]);
+        let ud = self.ud;
+        let base_of =
+            |a: [f64; 3]| -> [f64; 3] { std::array::from_fn(|i| a[i] + self.d[i] + rand[i]) };
+        let t_lag = p.actuator_time_constant;
+        let (b1, b2, b4, a_end) = if t_lag > 0.0 {
+            let a0 = self.lag;
+            let (eh, ef) = ((-0.5 * dt / t_lag).exp(), (-dt / t_lag).exp());
+            let ah: [f64; 3] = std::array::from_fn(|i| ud[i] + (a0[i] - ud[i]) * eh);
+            let af: [f64; 3] = std::array::from_fn(|i| ud[i] + (a0[i] - ud[i]) * ef);
+            (base_of(a0), base_of(ah), base_of(af), af)
+        } else {
+            let b = base_of(ud);
+            (b, b, b, self.lag)
+        };
         let x0 = State {
             q: self.quat,
             w: self.omega,
         };
-        let k1 = self.deriv(s, &x0, &base);
-        let k2 = self.deriv(s + 0.5 * dt, &x0.add(&k1, 0.5 * dt), &base);
-        let k3 = self.deriv(s + 0.5 * dt, &x0.add(&k2, 0.5 * dt), &base);
-        let k4 = self.deriv(s + dt, &x0.add(&k3, dt), &base);
+        let k1 = self.deriv(s, &x0, &b1);
+        let k2 = self.deriv(s + 0.5 * dt, &x0.add(&k1, 0.5 * dt), &b2);
+        let k3 = self.deriv(s + 0.5 * dt, &x0.add(&k2, 0.5 * dt), &b2);
+        let k4 = self.deriv(s + dt, &x0.add(&k3, dt), &b4);
+        self.lag = a_end;
         let mut q = [0.0; 4];
         for (i, qi) in q.iter_mut().enumerate() {
             *qi = x0.q[i] + dt / 6.0 * (k1.q[i] + 2.0 * k2.q[i] + 2.0 * k3.q[i] + k4.q[i]);
@@ -778,7 +1131,11 @@ impl Model {
     }
 
     /// Restores a complete state (used by FMU-state deserialisation; the
-    /// caller has validated every value).
+    /// caller has validated the parameters and the attitude). Refuses an
+    /// actuator state this model could not have reached: more pending
+    /// commands than the delay line holds, switch times not increasing or
+    /// not after `time`, commands outside [−1, 1].
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn from_parts(
         params: Params,
         quat: [f64; 4],
@@ -787,8 +1144,28 @@ impl Model {
         d: [f64; 3],
         time: f64,
         start_time: f64,
-    ) -> Self {
-        Model {
+        actuator: &ActuatorState,
+    ) -> Result<Self, String> {
+        let mut line = DelayLine::with_capacity(params.delay_line_capacity());
+        let in_range = |v: &[f64; 3]| v.iter().all(|x| (-1.0..=1.0).contains(x));
+        if !in_range(&actuator.ud) {
+            return Err("delayed actuator command outside [-1, 1]".into());
+        }
+        let mut prev = time;
+        for &(ts, v) in &actuator.pending {
+            if ts <= prev || !in_range(&v) {
+                return Err("delay-line entry out of order, in the past or outside [-1, 1]".into());
+            }
+            if !line.push((ts, v)) {
+                return Err(format!(
+                    "{} pending commands: the delay line holds {}",
+                    actuator.pending.len(),
+                    line.capacity()
+                ));
+            }
+            prev = ts;
+        }
+        Ok(Model {
             params,
             quat,
             omega,
@@ -796,6 +1173,19 @@ impl Model {
             d,
             time,
             start_time,
+            ud: actuator.ud,
+            lag: actuator.lag,
+            line,
+        })
+    }
+
+    /// The actuator's state (delayed command, lag, pending delay line), for
+    /// serialisation.
+    pub(crate) fn actuator_state(&self) -> ActuatorState {
+        ActuatorState {
+            ud: self.ud,
+            lag: self.lag,
+            pending: self.line.iter().collect(),
         }
     }
 
@@ -818,6 +1208,25 @@ impl Model {
     pub(crate) fn replace_params_unchecked(&mut self, params: Params) {
         self.params = params;
         self.reset();
+    }
+
+    /// Undoes a refused write: restores the parameters and the inputs (with
+    /// `reset`, the pre-initialisation model, also the reset state they
+    /// define).
+    pub(crate) fn restore_settable(
+        &mut self,
+        reset: bool,
+        params: Params,
+        u: [f64; 3],
+        d: [f64; 3],
+    ) {
+        if reset {
+            self.replace_params_unchecked(params);
+        } else {
+            self.params = params;
+        }
+        self.u = u;
+        self.d = d;
     }
 
     /// Moves the start time (and the current time) to `t0`.
@@ -885,20 +1294,40 @@ fn mix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Counter-based uniform bits for (seed, k, stream).
-fn hash3(seed: i32, k: i64, stream: u64) -> u64 {
+/// The hash domain of the random disturbance (0: its original stream).
+const DISTURBANCE_DOMAIN: u64 = 0;
+/// The hash domain of the sensor noise: XORed into the seeded word before
+/// the first mix; its high 32 bits ("SENS") make the mixer's input differ
+/// from every disturbance input (whose high word is GOLDEN's or GOLDEN's + 1),
+/// so no (seed, k, channel) of the noise replays a disturbance draw.
+const SENSOR_DOMAIN: u64 = 0x5345_4e53_0000_0000;
+
+/// Counter-based uniform bits for (domain, seed, k, stream).
+fn hash3(domain: u64, seed: i32, k: i64, stream: u64) -> u64 {
     const GOLDEN: u64 = 0x9e37_79b9_7f4a_7c15;
-    let mut h = mix64((seed as u32 as u64).wrapping_add(GOLDEN));
+    let mut h = mix64((seed as u32 as u64).wrapping_add(GOLDEN) ^ domain);
     h = mix64(h ^ (k as u64).wrapping_mul(GOLDEN));
     mix64(h ^ stream.wrapping_add(1).wrapping_mul(0xd6e8_feb8_6659_fd93))
 }
 
-/// Standard normal for (seed, k, axis) by Box–Muller on two hashed uniforms.
-fn gaussian(seed: i32, k: i64, axis: u64) -> f64 {
+/// Standard normal for (domain, seed, k, channel) by Box–Muller on two
+/// hashed uniforms.
+fn gaussian_in(domain: u64, seed: i32, k: i64, channel: u64) -> f64 {
     const SCALE: f64 = 1.0 / (1u64 << 53) as f64;
-    let u1 = ((hash3(seed, k, 2 * axis) >> 11) + 1) as f64 * SCALE; // (0, 1]
-    let u2 = (hash3(seed, k, 2 * axis + 1) >> 11) as f64 * SCALE; // [0, 1)
+    let u1 = ((hash3(domain, seed, k, 2 * channel) >> 11) + 1) as f64 * SCALE; // (0, 1]
+    let u2 = (hash3(domain, seed, k, 2 * channel + 1) >> 11) as f64 * SCALE; // [0, 1)
     (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
+}
+
+/// The random disturbance's standard normal for (seed, k, axis).
+fn gaussian(seed: i32, k: i64, axis: u64) -> f64 {
+    gaussian_in(DISTURBANCE_DOMAIN, seed, k, axis)
+}
+
+/// The sensor noise's standard normal for (seed, k, channel), channel 0..6
+/// = phi, theta, psi, p, q, r.
+fn sensor_gaussian(seed: i32, k: i64, channel: u64) -> f64 {
+    gaussian_in(SENSOR_DOMAIN, seed, k, channel)
 }
 
 /// Unit quaternion (w, x, y, z) of the ZYX Euler angles: R = Rz(ψ) Ry(θ) Rx(φ).
@@ -921,6 +1350,20 @@ pub fn euler_from_quat(q: [f64; 4]) -> [f64; 3] {
     let theta = (2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin();
     let psi = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
     [wrap_pi(phi), theta, wrap_pi(psi)]
+}
+
+/// Any angle into (−π, π] (unchanged when already there).
+fn wrap_angle(a: f64) -> f64 {
+    if a > -PI && a <= PI {
+        a
+    } else {
+        let r = a - 2.0 * PI * (a / (2.0 * PI)).round();
+        if r > PI {
+            r - 2.0 * PI
+        } else {
+            wrap_pi(r)
+        }
+    }
 }
 
 /// Maps atan2's −π to π, so the range is (−π, π].

@@ -236,7 +236,7 @@ mod tests {
             .map(|(i, _)| i + 1)
             .collect();
         assert_eq!(out_idx, expected);
-        assert_eq!(out_idx, (7..=15).collect::<Vec<_>>());
+        assert_eq!(out_idx, (7..=15).chain(42..=47).collect::<Vec<_>>());
         let init_idx: Vec<_> = initial.iter().map(idx).collect();
         assert_eq!(init_idx, expected, "all outputs are initial=calculated");
         // phi depends on phi0, theta0, psi0 (indices 22..24); p on p0 (25)

@@ -91,6 +91,31 @@ pub enum VarId {
     PeriodicFrequency,
     /// `disturbance_start` (tunable): onset t_on of disturbance modes 1 and 2 \[s\].
     DisturbanceStart,
+    /// `actuator_dead_time`: the clipped command reaches the actuator this
+    /// much later \[s\], in [0, 0.5].
+    ActuatorDeadTime,
+    /// `actuator_time_constant`: first-order actuator lag T \[s\], in [0, 1] (0 = none).
+    ActuatorTimeConstant,
+    /// `sensor_noise_angle`: σ of the noise on the measured angles \[rad\], in [0, 1].
+    SensorNoiseAngle,
+    /// `sensor_noise_rate`: σ of the noise on the measured rates [rad/s], in [0, 10].
+    SensorNoiseRate,
+    /// `sensor_noise_seed` (Integer): seed of the sensor noise.
+    SensorNoiseSeed,
+    /// `sensor_noise_hold`: sensor noise hold interval \[s\], in [1e-4, 1].
+    SensorNoiseHold,
+    /// `phi_meas`: measured roll angle \[rad\] (φ + noise, wrapped into (−π, π]).
+    PhiMeas,
+    /// `theta_meas`: measured pitch angle \[rad\] (θ + noise).
+    ThetaMeas,
+    /// `psi_meas`: measured yaw angle \[rad\] (ψ + noise, wrapped into (−π, π]).
+    PsiMeas,
+    /// `p_meas`: measured body roll rate [rad/s].
+    PMeas,
+    /// `q_meas`: measured body pitch rate [rad/s].
+    QMeas,
+    /// `r_meas`: measured body yaw rate [rad/s].
+    RMeas,
 }
 
 impl VarId {
@@ -177,7 +202,7 @@ impl VariableInfo for Variable {
 }
 
 /// Number of variables.
-pub const NUM_VARIABLES: usize = 35;
+pub const NUM_VARIABLES: usize = 47;
 
 use Causality as C;
 use VarId as Id;
@@ -223,6 +248,17 @@ const fn state_output(
         output_dependencies: &[],
         initial_dependencies,
     }
+}
+
+/// A measured output: the true value plus sensor noise, no direct feedthrough.
+const fn meas_output(
+    id: VarId,
+    name: &'static str,
+    unit: &'static str,
+    description: &'static str,
+    initial_dependencies: &'static [VarId],
+) -> Variable {
+    state_output(id, name, unit, description, initial_dependencies)
 }
 
 const fn torque_output(
@@ -293,6 +329,30 @@ macro_rules! tau_init_deps {
             Id::PeriodicAmplitude,
             Id::PeriodicFrequency,
             Id::DisturbanceStart,
+            Id::ActuatorDeadTime,
+            Id::ActuatorTimeConstant,
+        ]
+    };
+}
+
+/// What a measured angle's initial value depends on.
+const ANGLE_MEAS0: &[VarId] = &[
+    Id::Phi0,
+    Id::Theta0,
+    Id::Psi0,
+    Id::SensorNoiseAngle,
+    Id::SensorNoiseSeed,
+    Id::SensorNoiseHold,
+];
+/// What a measured rate's initial value depends on (its rate's start, then
+/// the noise parameters).
+macro_rules! rate_meas0 {
+    ($w0:expr) => {
+        &[
+            $w0,
+            Id::SensorNoiseRate,
+            Id::SensorNoiseSeed,
+            Id::SensorNoiseHold,
         ]
     };
 }
@@ -597,6 +657,114 @@ pub static VARIABLES: [Variable; NUM_VARIABLES] = [
         Some("s"),
         "Time from which the built-in disturbance is active",
     ),
+    param(
+        Id::ActuatorDeadTime,
+        "actuator_dead_time",
+        R,
+        V::Fixed,
+        0.0,
+        Some(0.0),
+        Some(0.5),
+        Some("s"),
+        "Actuator dead time: the clipped command reaches the actuator this much later (0 .. 0.5; exact for any value)",
+    ),
+    param(
+        Id::ActuatorTimeConstant,
+        "actuator_time_constant",
+        R,
+        V::Fixed,
+        0.0,
+        Some(0.0),
+        Some(1.0),
+        Some("s"),
+        "First-order actuator lag between the delayed command and the torque command (0 .. 1; 0 = none)",
+    ),
+    param(
+        Id::SensorNoiseAngle,
+        "sensor_noise_angle",
+        R,
+        V::Fixed,
+        0.0,
+        Some(0.0),
+        Some(1.0),
+        Some("rad"),
+        "Standard deviation of the Gaussian noise on phi_meas, theta_meas, psi_meas (0 .. 1)",
+    ),
+    param(
+        Id::SensorNoiseRate,
+        "sensor_noise_rate",
+        R,
+        V::Fixed,
+        0.0,
+        Some(0.0),
+        Some(10.0),
+        Some("rad/s"),
+        "Standard deviation of the Gaussian noise on p_meas, q_meas, r_meas (0 .. 10)",
+    ),
+    param(
+        Id::SensorNoiseSeed,
+        "sensor_noise_seed",
+        I,
+        V::Fixed,
+        0.0,
+        None,
+        None,
+        None,
+        "Seed of the sensor noise (independent of disturbance_seed)",
+    ),
+    param(
+        Id::SensorNoiseHold,
+        "sensor_noise_hold",
+        R,
+        V::Fixed,
+        0.01,
+        Some(1e-4),
+        Some(1.0),
+        Some("s"),
+        "Hold interval of the sensor noise, grid counted from t = 0 (1e-4 .. 1)",
+    ),
+    meas_output(
+        Id::PhiMeas,
+        "phi_meas",
+        "rad",
+        "Measured roll angle: phi + noise, wrapped into (-pi, pi]",
+        ANGLE_MEAS0,
+    ),
+    meas_output(
+        Id::ThetaMeas,
+        "theta_meas",
+        "rad",
+        "Measured pitch angle: theta + noise",
+        ANGLE_MEAS0,
+    ),
+    meas_output(
+        Id::PsiMeas,
+        "psi_meas",
+        "rad",
+        "Measured yaw angle: psi + noise, wrapped into (-pi, pi]",
+        ANGLE_MEAS0,
+    ),
+    meas_output(
+        Id::PMeas,
+        "p_meas",
+        "rad/s",
+        "Measured body roll rate: p + noise",
+        rate_meas0!(Id::P0),
+    ),
+    meas_output(
+        Id::QMeas,
+        "q_meas",
+        "rad/s",
+        "Measured body pitch rate: q + noise",
+        rate_meas0!(Id::Q0),
+    ),
+    meas_output(
+        Id::RMeas,
+        "r_meas",
+        "rad/s",
+        "Measured body yaw rate: r + noise",
+        rate_meas0!(Id::R0),
+    ),
 ];
 
 /// The row with value reference `vr`, if any.
@@ -697,6 +865,18 @@ mod tests {
             "periodic_amplitude",
             "periodic_frequency",
             "disturbance_start",
+            "actuator_dead_time",
+            "actuator_time_constant",
+            "sensor_noise_angle",
+            "sensor_noise_rate",
+            "sensor_noise_seed",
+            "sensor_noise_hold",
+            "phi_meas",
+            "theta_meas",
+            "psi_meas",
+            "p_meas",
+            "q_meas",
+            "r_meas",
         ];
         assert_eq!(names, spec);
     }

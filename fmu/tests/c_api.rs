@@ -7,7 +7,7 @@ use std::ffi::{c_char, CStr, CString};
 use std::ptr;
 
 use quadrotor_attitude::fmi2::*;
-use quadrotor_attitude::model::{Model, Params, OUTPUT_IDS};
+use quadrotor_attitude::model::{Model, Params, NUM_OUTPUTS, OUTPUT_IDS};
 use quadrotor_attitude::variables::{guid, VarId};
 use rsddpg_fmi2::test_support::{Logged, Recorder};
 
@@ -92,13 +92,13 @@ impl Fmu {
         v
     }
 
-    fn outputs(&self) -> [f64; 9] {
+    fn outputs(&self) -> [f64; NUM_OUTPUTS] {
         let vrs = OUTPUT_IDS.map(VarId::vr);
-        let mut out = [0.0; 9];
+        let mut out = [0.0; NUM_OUTPUTS];
         assert_eq!(
             // SAFETY: `self.c` came from fmi2Instantiate and is not yet freed; `vrs` and `out` are
-            // live arrays of the 9 elements passed.
-            unsafe { fmi2GetReal(self.c, vrs.as_ptr(), 9, out.as_mut_ptr()) },
+            // live arrays of the NUM_OUTPUTS elements passed.
+            unsafe { fmi2GetReal(self.c, vrs.as_ptr(), NUM_OUTPUTS, out.as_mut_ptr()) },
             fmi2OK
         );
         out
@@ -122,7 +122,7 @@ impl Fmu {
     }
 
     /// Runs `n` steps of 0.01 s with a varying command; returns all outputs.
-    fn run(&self, n: usize) -> Vec<[f64; 9]> {
+    fn run(&self, n: usize) -> Vec<[f64; NUM_OUTPUTS]> {
         (0..n)
             .map(|k| {
                 self.set(VarId::UX, (k as f64 * 0.1).sin()).unwrap();
@@ -141,7 +141,7 @@ impl Drop for Fmu {
     }
 }
 
-fn bits(v: &[[f64; 9]]) -> Vec<[u64; 9]> {
+fn bits(v: &[[f64; NUM_OUTPUTS]]) -> Vec<[u64; NUM_OUTPUTS]> {
     v.iter().map(|r| r.map(f64::to_bits)).collect()
 }
 
@@ -404,8 +404,8 @@ fn unknown_and_mistyped_value_references_are_refused() {
     });
     // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
     // live value (n = 1).
-    f.refused("unknown value reference 35", |c| unsafe {
-        fmi2GetReal(c, &35, 1, &mut v)
+    f.refused("unknown value reference 47", |c| unsafe {
+        fmi2GetReal(c, &47, 1, &mut v)
     });
     // SAFETY: `c` came from fmi2Instantiate and is not yet freed; vr and value each point to one
     // live value (n = 1).

@@ -4,7 +4,7 @@
 
 use std::f64::consts::PI;
 
-use quadrotor_attitude::model::{DisturbanceMode, Model, Params};
+use quadrotor_attitude::model::{DisturbanceMode, Model, Params, NUM_OUTPUTS};
 
 fn random_params(seed: i32) -> Params {
     Params {
@@ -16,7 +16,7 @@ fn random_params(seed: i32) -> Params {
 }
 
 /// (time, torque, outputs) at every communication point up to 2 s.
-fn run(p: Params, h: f64) -> Vec<(f64, [f64; 3], [f64; 9])> {
+fn run(p: Params, h: f64) -> Vec<(f64, [f64; 3], [f64; NUM_OUTPUTS])> {
     let mut m = Model::new(p).unwrap();
     let n = (2.0 / h).round() as usize;
     let mut out = vec![(m.time(), m.torque(), m.outputs())];

@@ -270,3 +270,70 @@ fn step_size_does_not_change_the_trajectory_beyond_roundoff() {
         }
     }
 }
+
+/// FNV-1a over the bits of every output (phi..tau_z) at every communication
+/// point of three 5 s runs that exercise every path of the ideal plant
+/// (tumbling, inputs beyond the clip changing every step, an external
+/// disturbance, random and periodic modes, a hold grid off the step grid).
+fn ideal_plant_fingerprint() -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |x: f64| {
+        for b in x.to_bits().to_le_bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    use quadrotor_attitude::model::DisturbanceMode;
+    let base = Params {
+        phi0: 0.5,
+        theta0: -0.3,
+        psi0: 2.9,
+        p0: 0.8,
+        q0: -1.1,
+        r0: 2.0,
+        ..Params::default()
+    };
+    let variants = [
+        base,
+        Params {
+            disturbance_mode: DisturbanceMode::Random,
+            disturbance_std: 0.2,
+            disturbance_hold: 0.013,
+            disturbance_seed: 5,
+            disturbance_start: 0.777,
+            ..base
+        },
+        Params {
+            disturbance_mode: DisturbanceMode::Periodic,
+            periodic_amplitude: 0.4,
+            periodic_frequency: 1.7,
+            disturbance_start: 1.5,
+            ..base
+        },
+    ];
+    for (j, p) in variants.into_iter().enumerate() {
+        let mut m = Model::new(p).unwrap();
+        for k in 0..500 {
+            let t = k as f64 * 0.01;
+            m.set_u([1.7 * (3.0 * t).sin(), -0.4 + 0.1 * t, 0.9 * (5.0 * t).cos()])
+                .unwrap();
+            m.set_d([0.02 * j as f64, -0.01, 0.0]).unwrap();
+            m.do_step(if j == 1 { 0.005 } else { 0.01 }).unwrap();
+            if j == 1 {
+                m.do_step(0.005).unwrap();
+            }
+            for y in &m.outputs()[..9] {
+                eat(*y);
+            }
+        }
+    }
+    h
+}
+
+/// The new actuator and sensor parameters at their defaults leave the ideal
+/// plant's trajectory bit for bit as before they existed (the fingerprint
+/// was recorded with the model of commit f66f686).
+#[test]
+fn defaults_reproduce_the_ideal_plant_bit_for_bit() {
+    assert_eq!(ideal_plant_fingerprint(), 0xe60b_722e_9260_41b8);
+}
