@@ -1436,6 +1436,143 @@ mod tests {
     }
 
     #[test]
+    fn real_loop_parameters_are_checked_naming_them() {
+        for (p, name) in [
+            (
+                Params {
+                    actuator_dead_time: 0.5001,
+                    ..Params::default()
+                },
+                "actuator_dead_time",
+            ),
+            (
+                Params {
+                    actuator_dead_time: -1e-9,
+                    ..Params::default()
+                },
+                "actuator_dead_time",
+            ),
+            (
+                Params {
+                    actuator_time_constant: -0.1,
+                    ..Params::default()
+                },
+                "actuator_time_constant",
+            ),
+            (
+                Params {
+                    sensor_noise_angle: -0.1,
+                    ..Params::default()
+                },
+                "sensor_noise_angle",
+            ),
+            (
+                Params {
+                    sensor_noise_rate: 10.5,
+                    ..Params::default()
+                },
+                "sensor_noise_rate",
+            ),
+            (
+                Params {
+                    sensor_noise_hold: 5e-5,
+                    ..Params::default()
+                },
+                "sensor_noise_hold",
+            ),
+        ] {
+            let e = p.validate().unwrap_err();
+            assert_eq!(e.name, name);
+            assert!(Model::new(p).is_err());
+        }
+        let p = Params {
+            actuator_dead_time: 0.5,
+            actuator_time_constant: 1.0,
+            sensor_noise_angle: 1.0,
+            sensor_noise_rate: 10.0,
+            sensor_noise_hold: 1e-4,
+            ..Params::default()
+        };
+        p.validate().unwrap();
+        assert_eq!(p.delay_line_capacity(), 5002);
+        assert_eq!(Params::default().delay_line_capacity(), 2);
+        assert_eq!(
+            Params {
+                actuator_dead_time: 0.02,
+                ..Params::default()
+            }
+            .delay_line_capacity(),
+            202
+        );
+    }
+
+    #[test]
+    fn delay_line_is_a_bounded_fifo_equal_by_contents() {
+        let mut a = DelayLine::with_capacity(3);
+        assert!(a.push((1.0, [0.1; 3])) && a.push((2.0, [0.2; 3])) && a.push((3.0, [0.3; 3])));
+        assert!(!a.push((4.0, [0.4; 3])), "full");
+        assert_eq!(a.pop_front(), Some((1.0, [0.1; 3])));
+        assert!(a.push((4.0, [0.4; 3])), "wraps around");
+        assert_eq!(a.back(), Some(&(4.0, [0.4; 3])));
+        let mut b = DelayLine::with_capacity(3);
+        for e in a.iter() {
+            b.push(e);
+        }
+        assert_eq!(a, b, "the same entries at another ring position");
+        assert_ne!(a, DelayLine::with_capacity(4));
+        assert_eq!(a.iter().map(|e| e.0).collect::<Vec<_>>(), [2.0, 3.0, 4.0]);
+    }
+
+    #[test]
+    fn an_impossible_actuator_state_is_refused() {
+        let p = Params {
+            actuator_dead_time: 0.0003,
+            ..Params::default()
+        };
+        let m = Model::new(p).unwrap();
+        let parts = |pending: Vec<(f64, [f64; 3])>, ud: [f64; 3]| {
+            Model::from_parts(
+                p,
+                m.quat,
+                m.omega,
+                m.u,
+                m.d,
+                0.0,
+                0.0,
+                &ActuatorState {
+                    ud,
+                    lag: [0.0; 3],
+                    pending,
+                },
+            )
+        };
+        assert!(parts(vec![(1e-4, [0.5; 3]), (2e-4, [0.1; 3])], [0.0; 3]).is_ok());
+        assert!(parts(vec![(2e-4, [0.5; 3]), (1e-4, [0.1; 3])], [0.0; 3]).is_err());
+        assert!(
+            parts(vec![(0.0, [0.5; 3])], [0.0; 3]).is_err(),
+            "in the past"
+        );
+        assert!(parts(vec![(1e-4, [1.5; 3])], [0.0; 3]).is_err());
+        assert!(parts(vec![], [-1.01; 3]).is_err());
+        let six = (1..=6).map(|i| (f64::from(i) * 1e-5, [0.0; 3])).collect();
+        assert!(parts(six, [0.0; 3]).is_err(), "more than the 5 it holds");
+    }
+
+    #[test]
+    fn noise_streams_have_their_own_domain() {
+        for k in 0..100 {
+            for ch in 0..6 {
+                assert_ne!(gaussian(3, k, ch), sensor_gaussian(3, k, ch));
+            }
+        }
+        assert_eq!(wrap_angle(1.0), 1.0);
+        assert!((wrap_angle(PI + 0.5) - (0.5 - PI)).abs() < 1e-15);
+        assert!((wrap_angle(-PI - 0.5) - (PI - 0.5)).abs() < 1e-15);
+        assert_eq!(wrap_angle(-PI), PI);
+        assert!((wrap_angle(7.0 * PI + 0.1) - (-PI + 0.1)).abs() < 1e-13);
+    }
+
+    #[test]
     fn euler_roundtrip_and_ranges() {
         for &(f, t, s) in &[(0.3, -0.2, 0.7), (-3.0, 1.2, 3.1), (2.0, -1.5, -2.5)] {
             let e = euler_from_quat(quat_from_euler(f, t, s));

@@ -831,3 +831,173 @@ fn unsupported_functions_return_error_with_a_reason() {
     assert_eq!(b, fmi2False);
     assert_eq!(f.step(0.01), fmi2OK);
 }
+
+// ----- the real loop: dead time, lag, sensor noise ---------------------------
+
+/// The deployment scenario's plant, with a dead time off every grid.
+fn real_loop_sets() -> Vec<(VarId, f64)> {
+    vec![
+        (VarId::Phi0, 0.4),
+        (VarId::R0, 1.5),
+        (VarId::ActuatorDeadTime, 0.0237),
+        (VarId::ActuatorTimeConstant, 0.03),
+        (VarId::SensorNoiseAngle, 0.2f64.to_radians()),
+        (VarId::SensorNoiseRate, 0.01),
+    ]
+}
+
+#[test]
+fn real_loop_parameters_out_of_range_are_refused_at_exit_initialization_naming_them() {
+    let cases = [
+        (VarId::ActuatorDeadTime, -0.01),
+        (VarId::ActuatorDeadTime, 0.51),
+        (VarId::ActuatorTimeConstant, -0.03),
+        (VarId::ActuatorTimeConstant, 1.5),
+        (VarId::SensorNoiseAngle, -1e-3),
+        (VarId::SensorNoiseAngle, 2.0),
+        (VarId::SensorNoiseRate, -0.01),
+        (VarId::SensorNoiseRate, 11.0),
+        (VarId::SensorNoiseHold, 1e-5),
+        (VarId::SensorNoiseHold, 0.0),
+        (VarId::SensorNoiseHold, 2.0),
+    ];
+    for (id, bad) in cases {
+        let f = Fmu::new(false);
+        // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
+        f.ok(|c| unsafe { fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) });
+        // SAFETY: as above.
+        f.ok(|c| unsafe { fmi2EnterInitializationMode(c) });
+        f.set(id, bad).unwrap();
+        // SAFETY: as above.
+        f.refused(id.name(), |c| unsafe { fmi2ExitInitializationMode(c) });
+        // the importer may correct the value and go on
+        f.set(id, id.var().start.unwrap()).unwrap();
+        // SAFETY: as above.
+        f.ok(|c| unsafe { fmi2ExitInitializationMode(c) });
+        assert_eq!(f.step(0.01), fmi2OK);
+    }
+    // non-finite values are refused when written
+    let f = Fmu::new(false);
+    for id in [VarId::ActuatorDeadTime, VarId::SensorNoiseRate] {
+        for bad in [f64::NAN, f64::INFINITY] {
+            // SAFETY: `c` came from fmi2Instantiate and is not yet freed; one vr, one value.
+            f.refused("not finite", |c| unsafe {
+                fmi2SetReal(c, &id.vr(), 1, &bad)
+            });
+        }
+    }
+    // fixed: refused after initialisation
+    let f = Fmu::initialized(&[]);
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; one vr, one value.
+    f.refused("fixed parameter", |c| unsafe {
+        fmi2SetReal(c, &VarId::ActuatorDeadTime.vr(), 1, &0.01)
+    });
+    // SAFETY: as above.
+    f.refused("fixed parameter", |c| unsafe {
+        fmi2SetInteger(c, &VarId::SensorNoiseSeed.vr(), 1, &3)
+    });
+}
+
+/// The delay line is sized at initialisation for steps of ≥ 1e-4 s on
+/// average over one dead time; an importer stepping faster with a changing
+/// command is refused (fmi2Error, logged, nothing changed), and may go on
+/// with a repeated command (no new switch) or longer steps.
+#[test]
+fn a_step_that_would_overflow_the_delay_line_is_refused() {
+    let f = Fmu::initialized(&[(VarId::ActuatorDeadTime, 0.001)]);
+    let capacity = 12; // ceil(0.001 / 1e-4) + 2
+    for k in 0..capacity {
+        f.set(VarId::UX, 0.01 * k as f64 + 0.01).unwrap();
+        assert_eq!(f.step(1e-6), fmi2OK, "step {k}");
+    }
+    let t = f.time();
+    let before = f.outputs();
+    f.set(VarId::UX, -0.5).unwrap();
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; no other pointers.
+    f.refused("delay line is full", |c| unsafe {
+        fmi2DoStep(c, t, 1e-6, 1)
+    });
+    assert_eq!(f.time(), t);
+    assert_eq!(f.outputs().map(f64::to_bits), before.map(f64::to_bits));
+    // a repeated command adds no entry
+    f.set(VarId::UX, 0.01 * capacity as f64).unwrap();
+    assert_eq!(f.step(0.002), fmi2OK);
+    // past the dead time the line has drained
+    f.set(VarId::UX, -0.5).unwrap();
+    assert_eq!(f.step(0.01), fmi2OK);
+}
+
+#[test]
+fn real_loop_fmu_equals_the_model_driven_directly() {
+    let sets = real_loop_sets();
+    let f = Fmu::initialized(&sets);
+    let mut p = Params::default();
+    for &(id, v) in &sets {
+        p.set_real(id, v).unwrap();
+    }
+    let mut m = Model::new(p).unwrap();
+    let y = f.run(300);
+    for (k, row) in y.iter().enumerate() {
+        m.set_u([(k as f64 * 0.1).sin(), 0.0, 0.3]).unwrap();
+        m.do_step(0.01).unwrap();
+        assert_eq!(
+            row.map(f64::to_bits),
+            m.outputs().map(f64::to_bits),
+            "step {k}"
+        );
+    }
+    // the loop's imperfections are there: noisy measurements, a lagging torque
+    let last = y.last().unwrap();
+    assert_ne!(last[0], last[9]);
+    assert_ne!(last[6], 0.2 * (299.0f64 * 0.1).sin());
+}
+
+/// Mid-flight — commands pending in the delay line, the lag moving, noise
+/// on — an FMU state saved, restored and serialised into another instance
+/// continues bit for bit.
+#[test]
+fn real_loop_fmu_state_save_restore_and_serialize_continue_bit_for_bit() {
+    let f = Fmu::initialized(&real_loop_sets());
+    f.run(37);
+    let mut s: fmi2FMUstate = ptr::null_mut();
+    // SAFETY: `c` came from fmi2Instantiate and is not yet freed; `&mut s` is a live out-pointer.
+    f.ok(|c| unsafe { fmi2GetFMUstate(c, &mut s) });
+    let a = f.run(60);
+    // SAFETY: `s` came from fmi2GetFMUstate on this instance and is not yet freed.
+    f.ok(|c| unsafe { fmi2SetFMUstate(c, s) });
+    assert_eq!(bits(&f.run(60)), bits(&a));
+
+    // SAFETY: as above.
+    f.ok(|c| unsafe { fmi2SetFMUstate(c, s) });
+    let mut size = 0usize;
+    // SAFETY: `s` is this instance's live FMUstate; `size` a live out-pointer.
+    f.ok(|c| unsafe { fmi2SerializedFMUstateSize(c, s, &mut size) });
+    let mut bytes = vec![0 as c_char; size];
+    // SAFETY: `bytes` holds `size` bytes.
+    f.ok(|c| unsafe { fmi2SerializeFMUstate(c, s, bytes.as_mut_ptr(), size) });
+    // the ideal plant's state has no pending command: the delay line is in the bytes
+    let ideal = Fmu::initialized(&[]);
+    let mut si: fmi2FMUstate = ptr::null_mut();
+    let mut size_ideal = 0usize;
+    // SAFETY: live instance, live out-pointers.
+    ideal.ok(|c| unsafe { fmi2GetFMUstate(c, &mut si) });
+    // SAFETY: as above.
+    ideal.ok(|c| unsafe { fmi2SerializedFMUstateSize(c, si, &mut size_ideal) });
+    // two commands pending at t_k: those issued at t_{k-1} and t_{k-2} (T_d 0.0237, dt 0.01)
+    assert_eq!(size, size_ideal + 2 * 32);
+    // SAFETY: `si` is `ideal`'s live FMUstate, freed once.
+    ideal.ok(|c| unsafe { fmi2FreeFMUstate(c, &mut si) });
+
+    let reference = f.run(60);
+    let g = Fmu::new(false);
+    let mut s2: fmi2FMUstate = ptr::null_mut();
+    // SAFETY: `bytes` holds `size` bytes; `s2` a live out-pointer.
+    g.ok(|c| unsafe { fmi2DeSerializeFMUstate(c, bytes.as_ptr(), size, &mut s2) });
+    // SAFETY: `s2` came from fmi2DeSerializeFMUstate on `g`.
+    g.ok(|c| unsafe { fmi2SetFMUstate(c, s2) });
+    assert_eq!(bits(&g.run(60)), bits(&reference));
+    // SAFETY: live states, each freed once.
+    f.ok(|c| unsafe { fmi2FreeFMUstate(c, &mut s) });
+    // SAFETY: as above.
+    g.ok(|c| unsafe { fmi2FreeFMUstate(c, &mut s2) });
+}
