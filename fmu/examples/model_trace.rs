@@ -16,13 +16,14 @@
 //! - The communication grid is fmpy's: regular points `t0 + (n+1)·dt`,
 //!   steps split at input events, the last step shortened to hit `t1`
 //!   (the FMU declares canHandleVariableCommunicationStepSize).
-//! - Output: `time,phi,theta,psi,p,q,r,tau_x,tau_y,tau_z`, one row at `t0`
-//!   and one after every step, floats in shortest round-trip form.
+//! - Output: `time` and every output in the FMU's order (`phi … tau_z,
+//!   phi_meas … r_meas`), one row at `t0` and one after every step, floats
+//!   in shortest round-trip form.
 
 use std::fmt::Write as _;
 use std::process::ExitCode;
 
-use quadrotor_attitude::model::{Model, Params};
+use quadrotor_attitude::model::{Model, Params, OUTPUT_IDS};
 use quadrotor_attitude::variables::{self, Causality, VarId, VarType};
 
 /// Python's `math.isclose(a, b)` with its defaults (rel_tol 1e-9, abs_tol 0).
@@ -241,7 +242,12 @@ fn run() -> Result<(), String> {
     let mut time = start;
     input.apply(&mut m, time, false)?;
 
-    let mut out = String::from("time,phi,theta,psi,p,q,r,tau_x,tau_y,tau_z\n");
+    let mut out = String::from("time");
+    for id in OUTPUT_IDS {
+        out.push(',');
+        out.push_str(id.name());
+    }
+    out.push('\n');
     let mut sample = |time: f64, m: &Model| {
         let _ = write!(out, "{time:?}");
         for y in m.outputs() {

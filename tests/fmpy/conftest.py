@@ -12,7 +12,8 @@ environment), or directly with `.venv/bin/python -m pytest tests/fmpy` after
 
 Fixtures for new test files: `fmu_path` (str), `reference` (runs the Rust
 model directly with fmpy's input/step semantics, returns a structured numpy
-array shaped like `fmpy.simulate_fmu`'s result), `write_input_csv`.
+array shaped like `fmpy.simulate_fmu`'s result: time and the 15 outputs),
+`write_input_csv`.
 """
 
 import csv
@@ -25,7 +26,8 @@ import numpy as np
 import pytest
 
 ROOT = pathlib.Path(os.environ.get("RSDDPG_ROOT", pathlib.Path(__file__).resolve().parents[2]))
-OUTPUTS = ["phi", "theta", "psi", "p", "q", "r", "tau_x", "tau_y", "tau_z"]
+OUTPUTS = ["phi", "theta", "psi", "p", "q", "r", "tau_x", "tau_y", "tau_z",
+           "phi_meas", "theta_meas", "psi_meas", "p_meas", "q_meas", "r_meas"]
 
 
 @pytest.fixture(scope="session")
@@ -74,7 +76,7 @@ def write_input_csv():
 @pytest.fixture
 def reference(model_trace, tmp_path):
     """reference(start_values={}, input=None, output_interval=0.01,
-    start_time=0.0, stop_time=10.0) -> structured array (time + 9 outputs)
+    start_time=0.0, stop_time=10.0) -> structured array (time + 15 outputs)
     from the Rust model driven directly, as fmpy.simulate_fmu would drive
     the FMU."""
     counter = [0]

@@ -1,6 +1,7 @@
 """The packaged QuadrotorAttitude.fmu in fmpy: validation, simulation equal
-to the Rust model driven directly, disturbance modes, FMU state, several
-instances, reset, error handling."""
+to the Rust model driven directly, disturbance modes, the real loop (dead
+time, lag, sensor noise), FMU state, several instances, reset, error
+handling."""
 
 import ctypes
 import math
@@ -80,8 +81,16 @@ def test_model_description(fmu_path):
     assert (float(de.startTime), float(de.stopTime), float(de.stepSize)) == (0.0, 10.0, 0.01)
     names = [v.name for v in md.modelVariables]
     for n in ["u_x", "d_z", "phi", "tau_z", "Ixx", "internal_step", "disturbance_mode",
-              "disturbance_seed", "periodic_frequency", "disturbance_start"]:
+              "disturbance_seed", "periodic_frequency", "disturbance_start", "actuator_dead_time",
+              "actuator_time_constant", "sensor_noise_angle", "sensor_noise_rate", "sensor_noise_seed",
+              "sensor_noise_hold", "phi_meas", "r_meas"]:
         assert n in names
+    by_name = {v.name: v for v in md.modelVariables}
+    for n, lo, hi in [("actuator_dead_time", 0, 0.5), ("actuator_time_constant", 0, 1),
+                      ("sensor_noise_angle", 0, 1), ("sensor_noise_rate", 0, 10),
+                      ("sensor_noise_hold", 1e-4, 1)]:
+        v = by_name[n]
+        assert (v.causality, v.variability, float(v.min), float(v.max)) == ("parameter", "fixed", lo, hi), n
     units = {u.name for u in md.unitDefinitions}
     assert {v.unit for v in md.modelVariables if v.unit} <= units
     assert [o.variable.name for o in md.outputs] == OUTPUTS
@@ -99,6 +108,59 @@ CASES = {
     "random-coarse-step": dict(start_values={"disturbance_mode": 1, "disturbance_seed": 7},
                                input=True, output_interval=0.02),
 }
+
+# SPEC 4's deployment plant (20 ms dead time, 30 ms lag, 0.2 deg / 0.01 rad/s
+# noise), and a dead time off every grid (the sub-steps are cut at t_k + T_d).
+DEPLOYMENT = {"actuator_dead_time": 0.02, "actuator_time_constant": 0.03,
+              "sensor_noise_angle": math.radians(0.2), "sensor_noise_rate": 0.01,
+              "sensor_noise_seed": 3}
+REAL_LOOP_CASES = {
+    "deployment": dict(start_values={**START_VALUES, **DEPLOYMENT}),
+    "deployment-step-0.005": dict(start_values={**START_VALUES, **DEPLOYMENT}, output_interval=0.005),
+    "dead-time-off-grid": dict(start_values={**START_VALUES, **DEPLOYMENT, "actuator_dead_time": 0.0237,
+                                             "sensor_noise_hold": 0.013}),
+}
+
+
+@pytest.mark.parametrize("case", list(REAL_LOOP_CASES))
+def test_real_loop_simulate_equals_rust_model_bit_for_bit(fmu_path, reference, case):
+    c = REAL_LOOP_CASES[case]
+    signal = input_signal()
+    dt = c.get("output_interval", 0.01)
+    res = simulate_fmu(fmu_path, start_values=c["start_values"], input=signal,
+                       output_interval=dt, stop_time=10.0)
+    ref = reference(start_values=c["start_values"], input=signal, output_interval=dt, stop_time=10.0)
+    assert res.shape == ref.shape and np.array_equal(res["time"], ref["time"])
+    for n in OUTPUTS:
+        assert np.array_equal(res[n].view(np.uint64), ref[n].view(np.uint64)), (case, n)
+    # the loop's imperfections are there: measured != true, and the torque
+    # lags the command (zero until the dead time has passed)
+    assert np.max(np.abs(res["phi_meas"] - res["phi"])) > 0.0
+    assert np.max(np.abs(res["p_meas"] - res["p"])) > 0.0
+    td = c["start_values"]["actuator_dead_time"]
+    assert np.all(res["tau_y"][res["time"] <= td] == 0.0) and np.any(res["tau_y"] != 0.0)
+    print(f"{case}: {len(res)} rows, fmpy == rust bit for bit")
+
+
+def test_sensor_noise_is_independent_of_the_step_and_of_the_disturbance_seed(fmu_path):
+    sv = {"sensor_noise_angle": 0.01, "sensor_noise_rate": 0.02, "sensor_noise_seed": 5}
+    out = ["phi_meas", "theta_meas", "psi_meas", "p_meas", "q_meas", "r_meas"]
+    # at rest the measured outputs are the noise itself: equal at every step size
+    runs = {dt: simulate_fmu(fmu_path, start_values=sv, output_interval=dt, stop_time=2.0, output=out)
+            for dt in (0.005, 0.01, 0.02)}
+    base = runs[0.02]
+    for dt, r in runs.items():
+        sub = r[::round(0.02 / dt)]
+        for n in out:
+            assert np.array_equal(sub[n], base[n]), (dt, n)
+    assert np.std(base["phi_meas"]) == pytest.approx(0.01, rel=0.2)
+    # another disturbance seed moves the true state, not the noise
+    dist = {"disturbance_mode": 1, "disturbance_std": 0.05}
+    a, b = (simulate_fmu(fmu_path, start_values={**sv, **dist, "disturbance_seed": s}, output_interval=0.01,
+                         stop_time=2.0, output=["phi", "phi_meas", "q", "q_meas"]) for s in (1, 2))
+    assert not np.array_equal(a["phi"], b["phi"])
+    assert np.allclose(a["phi_meas"] - a["phi"], b["phi_meas"] - b["phi"], rtol=0, atol=1e-15)
+    assert np.allclose(a["q_meas"] - a["q"], b["q_meas"] - b["q"], rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize("case", list(CASES))
