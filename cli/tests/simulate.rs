@@ -46,7 +46,8 @@ fn pd_trace_and_sidecar() {
     let (header, rows) = csv(&out);
     assert_eq!(
         header.join(","),
-        "time,phi,theta,psi,p,q,r,tau_x,tau_y,tau_z,u_x,u_y,u_z,d_x,d_y,d_z"
+        "time,phi,theta,psi,p,q,r,tau_x,tau_y,tau_z,phi_meas,theta_meas,psi_meas,p_meas,q_meas,\
+         r_meas,u_x,u_y,u_z,d_x,d_y,d_z"
     );
     assert_eq!(rows.len(), 1001);
     assert_eq!(rows[0][0], 0.0);
@@ -55,7 +56,7 @@ fn pd_trace_and_sidecar() {
         rows[0][1], 0.5235987755982987,
         "phi0 read back (wrapped) at t = 0"
     );
-    assert_eq!(rows[0][10], -1.0, "PD saturates u_x at the start");
+    assert_eq!(rows[0][16], -1.0, "PD saturates u_x at the start");
     assert!(rows[1000][1].abs() < 1e-6, "settled");
     let side: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("sub/pd.json")).unwrap())

@@ -8,11 +8,20 @@ use rsddpg_harness::EnvSpec;
 /// 1° in rad.
 pub const DEG: f64 = std::f64::consts::PI / 180.0;
 
-/// Observed outputs, in observation order: η = (φ, θ, ψ) rad, ω = (p, q, r) rad/s.
-pub const OBS: [&str; 6] = ["phi", "theta", "psi", "p", "q", "r"];
+/// Observed outputs, in observation order: the plant's measured attitude
+/// η = (φ, θ, ψ) rad and rates ω = (p, q, r) rad/s — the true values plus
+/// the sensor noise (`sensor_noise_angle`, `sensor_noise_rate`; at the
+/// defaults, σ = 0, they equal [`STATE`] bit for bit). What a controller sees.
+pub const OBS: [&str; 6] = [
+    "phi_meas",
+    "theta_meas",
+    "psi_meas",
+    "p_meas",
+    "q_meas",
+    "r_meas",
+];
 /// The true state, in observation order: what the reward and every metric
-/// score (the same variables as [`OBS`] while the controller sees the true
-/// state).
+/// score ([`OBS`] without the sensor noise).
 pub const STATE: [&str; 6] = ["phi", "theta", "psi", "p", "q", "r"];
 /// Actuated inputs, in action order (dimensionless, [−1, 1]).
 pub const ACT: [&str; 3] = ["u_x", "u_y", "u_z"];
@@ -56,6 +65,10 @@ mod tests {
     fn the_spec_is_the_tables() {
         let s = env_spec();
         assert_eq!(s.obs, OBS);
+        assert_eq!(s.state, STATE);
+        for (o, x) in OBS.iter().zip(STATE) {
+            assert_eq!(*o, format!("{x}_meas"), "the measured value of each state");
+        }
         assert_eq!(s.act, ACT);
         assert_eq!(s.x0_params.len(), s.obs.len());
         assert_eq!(s.dt, 0.01);
