@@ -92,6 +92,18 @@ fn cases() -> Vec<Case> {
             ]),
             input: Some(staircase()),
         },
+        Case {
+            // SPEC §4's deployment plant: dead time, lag, sensor noise
+            name: "deployment",
+            start_values: with(&[
+                ("actuator_dead_time", 0.02),
+                ("actuator_time_constant", 0.03),
+                ("sensor_noise_angle", 0.2f64.to_radians()),
+                ("sensor_noise_rate", 0.01),
+                ("sensor_noise_seed", 3.0),
+            ]),
+            input: Some(staircase()),
+        },
     ]
 }
 
