@@ -132,7 +132,7 @@ fn our_quadrotor_model_description_parses() {
         .collect();
     expect.sort();
     assert_eq!(outs, expect);
-    assert_eq!(expect.len(), 9);
+    assert_eq!(expect.len(), 15, "phi..tau_z and phi_meas..r_meas");
     // Every unit used is defined.
     for v in &md.variables {
         if let Some(u) = &v.unit {
