@@ -191,7 +191,7 @@ fn export_ssp_connects_both_fmus_and_binds_start_values() {
 fn simulate_controller_delay_holds_the_previous_command() {
     let dir = tempfile::tempdir().unwrap();
     let plant = fmu();
-    let run = |delay: &str, fill: &str, name: &str| -> Vec<Vec<f64>> {
+    let run = |delay: &str, fill: &str, name: &str| -> (Vec<String>, Vec<Vec<f64>>) {
         let out = dir.path().join(name);
         let o = rsddpg(&[
             "simulate",
@@ -211,17 +211,26 @@ fn simulate_controller_delay_holds_the_previous_command() {
             out.to_str().unwrap(),
         ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        std::fs::read_to_string(&out)
+        let text = std::fs::read_to_string(&out).unwrap();
+        let mut lines = text.lines();
+        let header = lines
+            .next()
             .unwrap()
-            .lines()
-            .skip(1)
+            .split(',')
+            .map(str::to_owned)
+            .collect();
+        let rows = lines
             .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-            .collect()
+            .collect();
+        (header, rows)
     };
-    let u_x = 10; // time, 9 outputs, then u_x
-    let d0 = run("0", "initial", "d0.csv");
-    let d1 = run("1", "initial", "d1.csv");
-    let z1 = run("1", "zero", "z1.csv");
+    let (header, d0) = run("0", "initial", "d0.csv");
+    let u_x = header
+        .iter()
+        .position(|c| c == "u_x")
+        .expect("a u_x column");
+    let (_, d1) = run("1", "initial", "d1.csv");
+    let (_, z1) = run("1", "zero", "z1.csv");
     assert_eq!(d1[0][u_x], d0[0][u_x], "u_0 = law(y_0)");
     assert_eq!(d1[1][u_x], d0[0][u_x], "u_1 = law(y_0)");
     assert_ne!(d1[2][u_x], d0[2][u_x]);
