@@ -101,7 +101,7 @@ fn eval(a: EvalArgs) -> Result<()> {
         runs: Some(a.runs),
         seed: a.seed,
         ..ScenarioOptions::default()
-    });
+    })?;
     let timed = |lanes: usize| -> Result<(f64, Vec<rsddpg_eval::RunMetrics>)> {
         let t0 = std::time::Instant::now();
         let results = run_all_lanes(

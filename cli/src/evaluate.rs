@@ -16,6 +16,7 @@ use rsddpg_eval::summary::{print_summary, write_runs_csv, write_traces_csv};
 use rsddpg_eval::{fmu::evaluate, ControllerSource, Scenario, ScenarioOptions};
 
 use crate::fmu_path;
+use crate::simulate::DelayFill;
 
 /// Arguments of `rsddpg evaluate`.
 #[derive(clap::Args, Debug)]
@@ -24,12 +25,13 @@ pub struct Args {
     #[arg(long, value_name = "POLICY.json|pd|cascade")]
     pub controller: String,
     /// nominal, monte-carlo, random-disturbance, periodic-disturbance,
-    /// inertia, or all.
+    /// inertia, sensor-noise, actuator-lag, latency, deployment, or all.
     #[arg(long, value_name = "NAME")]
     pub scenario: String,
-    /// Runs (default per scenario: monte-carlo 1000, random-disturbance 20,
-    /// inertia 10 random ±50 % draws besides the 4 scaled cases; nominal and
-    /// periodic-disturbance are single runs).
+    /// Runs (default per scenario: monte-carlo, sensor-noise, actuator-lag
+    /// and deployment 1000, latency 1000 at each loop delay,
+    /// random-disturbance 20, inertia 10 random ±50 % draws besides the 4
+    /// scaled cases; nominal and periodic-disturbance are single runs).
     #[arg(long)]
     pub runs: Option<usize>,
     /// Seed of the scenario's random draws.
@@ -38,6 +40,22 @@ pub struct Args {
     /// FMU parameter override for every run, e.g. --set Ixx=0.01 (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
+    /// Delay the controller by N communication steps, u_k = law(y_(k-N)),
+    /// as `rsddpg simulate --controller-delay` (1: a Jacobi master). Part of
+    /// the loop delay: the latency and deployment scenarios set the plant's
+    /// actuator_dead_time to their loop delay minus N·dt
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub controller_delay: usize,
+    /// With --controller-delay N: the commands before the first delayed
+    /// sample (as `rsddpg simulate`): `initial` law(y_0), `zero` u = 0 and
+    /// the law first reads zero inputs
+    #[arg(
+        long,
+        value_enum,
+        value_name = "initial|zero",
+        default_value = "initial"
+    )]
+    pub controller_delay_fill: DelayFill,
     /// Write the summary, per-run table, traces and figures here.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -78,6 +96,8 @@ pub fn run(args: Args) -> Result<()> {
             runs: args.runs,
             seed: args.seed,
             overrides: overrides.clone(),
+            controller_delay: args.controller_delay,
+            controller_delay_fill: args.controller_delay_fill.into(),
             ..ScenarioOptions::default()
         };
         let traces = args.traces;

@@ -12,7 +12,9 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use rsddpg_harness::{simulate_on_grid, Feedback, InputTable, SimOptions, StepGrid};
+use rsddpg_harness::{
+    simulate_on_grid, DelayLine, Exchange, Feedback, InputTable, SimOptions, StepGrid,
+};
 
 use crate::fmu_path;
 
@@ -84,7 +86,8 @@ pub enum Grid {
     Nanoseconds,
 }
 
-/// What a delayed controller outputs before N samples exist.
+/// What a delayed controller outputs before N samples exist (harness
+/// [`rsddpg_harness::DelayFill`], the one definition).
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DelayFill {
     /// u_k = law(y_0) for k < N.
@@ -93,44 +96,11 @@ pub enum DelayFill {
     Zero,
 }
 
-/// A control law delayed by `n` communication steps (see [`Args`]):
-/// call k receives y_k and returns u_k = law(y_(k-n)).
-struct Delayed<L> {
-    law: L,
-    n: usize,
-    fill: DelayFill,
-    /// y_(k-n) … y_k (at most n + 1 rows), oldest first.
-    history: std::collections::VecDeque<Vec<f64>>,
-    k: usize,
-}
-
-impl<L: FnMut(&[f64], &mut [f64])> Delayed<L> {
-    fn new(law: L, n: usize, fill: DelayFill) -> Self {
-        Delayed {
-            law,
-            n,
-            fill,
-            history: std::collections::VecDeque::with_capacity(n + 1),
-            k: 0,
-        }
-    }
-
-    fn act(&mut self, obs: &[f64], u: &mut [f64]) {
-        let k = self.k;
-        self.k += 1;
-        if self.n == 0 {
-            return (self.law)(obs, u);
-        }
-        if self.history.len() == self.n + 1 {
-            self.history.pop_front();
-        }
-        self.history.push_back(obs.to_vec());
-        match (k < self.n, self.fill) {
-            // history[0] is y_0 while k < n.
-            (true, DelayFill::Initial) => (self.law)(&self.history[0], u),
-            (true, DelayFill::Zero) => u.fill(0.0),
-            (false, DelayFill::Zero) if k == self.n => (self.law)(&vec![0.0; obs.len()], u),
-            (false, _) => (self.law)(&self.history[0], u),
+impl From<DelayFill> for rsddpg_harness::DelayFill {
+    fn from(f: DelayFill) -> Self {
+        match f {
+            DelayFill::Initial => rsddpg_harness::DelayFill::Initial,
+            DelayFill::Zero => rsddpg_harness::DelayFill::Zero,
         }
     }
 }
@@ -217,12 +187,14 @@ pub fn run(args: Args) -> Result<()> {
     let feedback = controller.as_mut().map(|c| {
         let spec = rsddpg_task::quadrotor::env_spec();
         c.reset();
-        let mut delayed =
-            Delayed::new(move |obs: &[f64], u: &mut [f64]| c.act(obs, u), delay, fill);
+        let mut line = DelayLine::new(delay, fill.into());
         Feedback {
             obs: spec.obs,
             act: spec.act,
-            law: Box::new(move |obs: &[f64], u: &mut [f64]| delayed.act(obs, u)),
+            law: Box::new(move |obs: &[f64], u: &mut [f64]| match line.exchange(obs) {
+                Exchange::Zero => u.fill(0.0),
+                Exchange::Law(y) => c.act(y, u),
+            }),
         }
     });
 
@@ -280,30 +252,7 @@ pub fn run(args: Args) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use super::{parse_set, DelayFill, Delayed};
-
-    /// law(y) = 10·y + 1 (so law(0) ≠ 0 shows where zeros were read).
-    fn run(n: usize, fill: DelayFill) -> Vec<f64> {
-        let mut d = Delayed::new(|y: &[f64], u: &mut [f64]| u[0] = 10.0 * y[0] + 1.0, n, fill);
-        (0..5)
-            .map(|k| {
-                let mut u = [f64::NAN];
-                d.act(&[k as f64 + 1.0], &mut u);
-                u[0]
-            })
-            .collect()
-    }
-
-    #[test]
-    fn delayed_law_reproduces_the_masters_exchanges() {
-        // y_k = k + 1.
-        assert_eq!(run(0, DelayFill::Initial), [11.0, 21.0, 31.0, 41.0, 51.0]);
-        // libcosim: u_0 = law(y_0), u_k = law(y_(k-1)).
-        assert_eq!(run(1, DelayFill::Initial), [11.0, 11.0, 21.0, 31.0, 41.0]);
-        // fmpy simulate_ssp: u_0 = 0, u_1 = law(0), u_k = law(y_(k-1)).
-        assert_eq!(run(1, DelayFill::Zero), [0.0, 1.0, 21.0, 31.0, 41.0]);
-        assert_eq!(run(2, DelayFill::Initial), [11.0, 11.0, 11.0, 21.0, 31.0]);
-    }
+    use super::parse_set;
 
     #[test]
     fn set_parses_numbers_and_booleans() {

@@ -80,7 +80,7 @@ pub fn evaluate(
     workers: usize,
     record: &(dyn Fn(usize) -> bool + Sync),
 ) -> Result<(Summary, Vec<RunResult>), EvalError> {
-    let plan = scenario.plan(opts);
+    let plan = scenario.plan(opts)?;
     let results = run_all(
         &plan.specs,
         &plan.episode,

@@ -9,8 +9,9 @@
 //! - [`runner`]: one episode of a controller on a [`runner::Plant`], and the
 //!   parallel runner (one plant and one controller per worker thread).
 //! - [`scenario`]: the named scenarios (nominal, monte-carlo,
-//!   random-disturbance, periodic-disturbance, inertia): their initial
-//!   states, FMU parameters and metric windows.
+//!   random-disturbance, periodic-disturbance, inertia, and the real loop's
+//!   sensor-noise, actuator-lag, latency, deployment): their initial
+//!   states, FMU parameters, loop delays and metric windows.
 //! - [`summary`]: the per-scenario JSON summary and the CSV tables.
 //! - [`sweep`]: the inertia-uncertainty grid.
 //! - [`curves`]: reading training runs (`curve.csv`, and the reward from
@@ -28,7 +29,8 @@
 //!   this crate's unit tests, or with the `testenv` feature).
 //!
 //! Invariants: every number in a table, JSON summary or report comes from a
-//! simulation through the same [`runner::run_episode`]; a run's result
+//! simulation through the same [`runner::run_episode`] (metrics on the
+//! plant's true state, the controller on its observation); a run's result
 //! depends only on its controller, its [`runner::RunSpec`] and the episode
 //! options, never on the worker that ran it or the number of workers.
 
@@ -101,7 +103,7 @@ pub enum EvalError {
         reason: String,
     },
     /// A scenario name that is not one of [`Scenario::ALL`].
-    #[error("unknown scenario {0:?} (known: nominal, monte-carlo, random-disturbance, periodic-disturbance, inertia)")]
+    #[error("unknown scenario {0:?} (known: nominal, monte-carlo, random-disturbance, periodic-disturbance, inertia, sensor-noise, actuator-lag, latency, deployment)")]
     UnknownScenario(String),
     /// Inconsistent options or inputs.
     #[error("{0}")]

@@ -14,6 +14,8 @@
 //!   samples; the effort integral treats the command as held over each step
 //!   (zero-order hold, as the plant applies it), so `u[k]` acts on
 //!   `[t[k], t[k+1])`.
+//! - The smoothness of the command (mean |u|, total variation per second
+//!   over 5–10 s) is the task crate's ([`rsddpg_task::smoothness`]).
 
 pub use rsddpg_task::settling::{
     settling_band, time_inside_band, FLOOR_NOISY, FLOOR_NOMINAL, SETTLING_FRACTION, SUCCESS_TIME,
@@ -144,7 +146,14 @@ pub struct RunMetrics {
     pub peak_after: f64,
     /// Peak ‖η‖ over the whole record, rad.
     pub peak: f64,
-    /// Whether every observation stayed finite.
+    /// Mean |u_k,i| over the commands with t_k in [5, 10) s and the axes
+    /// (steady-state effort, fraction of full authority;
+    /// [`rsddpg_task::smoothness`]; `None`: no command in the window).
+    pub u_mean_abs: Option<f64>,
+    /// Total variation of the command over [5, 10) s, Σ‖Δu‖₁ per second
+    /// ([`rsddpg_task::smoothness`]).
+    pub u_tv: Option<f64>,
+    /// Whether every true state stayed finite.
     pub finite: bool,
 }
 
@@ -186,6 +195,8 @@ impl RunMetrics {
             rms_after,
             peak_after,
             peak: eta.iter().map(norm3).fold(0.0, f64::max),
+            u_mean_abs: rsddpg_task::u_mean_abs(t, u),
+            u_tv: rsddpg_task::u_tv(t, u),
             finite,
         }
     }
@@ -343,6 +354,8 @@ mod tests {
         assert!((m.effort - 2.5).abs() < 1e-9);
         assert!(m.rms_after < 1e-6 && m.peak_after < 1e-6);
         assert!(m.finite);
+        assert_eq!(m.u_mean_abs, Some(0.5 / 3.0));
+        assert_eq!(m.u_tv, Some(0.0));
         // Settling measured only up to 1 s: at 1 s the error (0.029 rad)
         // is still outside the band, so it never settles in that window.
         let m1 = RunMetrics::compute(&t, &eta, &u, 1.0, 5.0, FLOOR_NOMINAL);

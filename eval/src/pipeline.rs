@@ -56,7 +56,7 @@ type PerScenario = Vec<(Scenario, Vec<RunResult>)>;
 
 fn options(sc: Scenario, o: &PipelineOptions) -> ScenarioOptions {
     ScenarioOptions {
-        runs: (sc == Scenario::MonteCarlo).then_some(o.mc_runs),
+        runs: sc.is_monte_carlo().then_some(o.mc_runs),
         seed: o.seed,
         ..ScenarioOptions::default()
     }
@@ -71,7 +71,7 @@ fn write_eval(
 ) -> Result<(), EvalError> {
     s.write_json(&dir.join(format!("{sc}.json")))?;
     write_runs_csv(&dir.join(format!("{sc}-runs.csv")), results)?;
-    if traces && sc != Scenario::MonteCarlo {
+    if traces && !sc.is_monte_carlo() {
         write_traces_csv(&dir.join(format!("{sc}-traces.csv")), results)?;
     }
     Ok(())

@@ -2,8 +2,11 @@
 //!
 //! An episode starts at a [`RunSpec`]'s initial state with its FMU parameter
 //! overrides, then for each of `steps` control steps asks the controller for
-//! a command from the current observation and holds it for one `dt`. The
-//! record has n + 1 states (t = 0 … T) and n commands.
+//! a command from the observation (what the plant's sensors report, through
+//! the master's exchange delay [`EpisodeOptions::controller_delay`]) and
+//! holds it for one `dt`. Every metric is computed on the plant's true state
+//! ([`Env::state`]), never on the observation. The record has n + 1 states
+//! (t = 0 … T) and n commands.
 //!
 //! [`run_all`] spreads a list of runs over worker threads of the rayon pool:
 //! each worker builds one plant and one controller and takes the next run
@@ -14,7 +17,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 use rsddpg_controller::{Cascade, Controller, Pd, Policy, PolicyFile, Zero};
-use rsddpg_harness::Env;
+use rsddpg_harness::{DelayFill, DelayLine, Env, Exchange};
 
 use crate::metrics::RunMetrics;
 use crate::EvalError;
@@ -112,6 +115,14 @@ pub struct EpisodeOptions {
     pub window_from: f64,
     /// Floor of the per-axis settling times, rad (the scenario's floor).
     pub axis_floor: f64,
+    /// The controller's exchange delay, communication steps: u_k =
+    /// law(y_(k−n)), as `rsddpg simulate --controller-delay` (one
+    /// definition: [`rsddpg_harness::DelayLine`]); 1 is a Jacobi master's.
+    /// Part of the loop delay, with the plant's `actuator_dead_time`.
+    pub controller_delay: usize,
+    /// What the delayed controller sends before n samples exist (default
+    /// law(y_0), as `simulate`).
+    pub controller_delay_fill: DelayFill,
 }
 
 impl Default for EpisodeOptions {
@@ -121,6 +132,8 @@ impl Default for EpisodeOptions {
             settle_until: f64::INFINITY,
             window_from: 5.0,
             axis_floor: crate::metrics::FLOOR_NOMINAL,
+            controller_delay: 0,
+            controller_delay_fill: DelayFill::Initial,
         }
     }
 }
@@ -130,8 +143,13 @@ impl Default for EpisodeOptions {
 pub struct Trace {
     /// Sample times, s (n + 1 values).
     pub t: Vec<f64>,
-    /// Observations at `t` (n + 1 values).
-    pub obs: Vec<[f64; OBS_DIM]>,
+    /// The plant's true state (φ, θ, ψ, p, q, r) at `t` (n + 1 values):
+    /// what the metrics and figures use.
+    pub state: Vec<[f64; OBS_DIM]>,
+    /// The observation the plant reported at `t` (n + 1 values; the
+    /// measured outputs, noisy under sensor noise) — what the controller
+    /// saw, `controller_delay` steps later.
+    pub measured: Vec<[f64; OBS_DIM]>,
     /// Commands, `u[k]` held over `[t[k], t[k+1])` (n values).
     pub u: Vec<[f64; ACT_DIM]>,
     /// Torque at the end of each step, N·m (n values; `tau[k]` read at
@@ -140,9 +158,9 @@ pub struct Trace {
 }
 
 impl Trace {
-    /// The attitude error η = (φ, θ, ψ) at every sample.
+    /// The true attitude error η = (φ, θ, ψ) at every sample.
     pub fn eta(&self) -> Vec<[f64; 3]> {
-        self.obs.iter().map(|o| [o[0], o[1], o[2]]).collect()
+        self.state.iter().map(|o| [o[0], o[1], o[2]]).collect()
     }
 }
 
@@ -197,25 +215,30 @@ pub fn run_lockstep<E: Plant>(
     let Some(first) = envs.first() else {
         return Ok(Vec::new());
     };
-    if first.obs_dim() != OBS_DIM || first.act_dim() != ACT_DIM {
+    if first.obs_dim() != OBS_DIM || first.act_dim() != ACT_DIM || first.state_dim() != OBS_DIM {
         return Err(EvalError::Invalid(format!(
-            "the plant has {} observations and {} actions; the quadrotor evaluation needs {OBS_DIM} and {ACT_DIM}",
+            "the plant has {} observations, {} state values and {} actions; the quadrotor evaluation needs {OBS_DIM}, {OBS_DIM} and {ACT_DIM}",
             first.obs_dim(),
+            first.state_dim(),
             first.act_dim()
         )));
     }
     let dt = first.dt();
     let steps = (opts.duration / dt).round() as usize;
     let mut obs = vec![0.0; n * OBS_DIM];
+    let mut state = vec![0.0; n * OBS_DIM];
     let mut u = vec![0.0; n * ACT_DIM];
+    let mut line = DelayLine::new(opts.controller_delay, opts.controller_delay_fill);
     ctrl.reset();
-    for ((env, spec), o) in envs
+    for (((env, spec), o), x) in envs
         .iter_mut()
         .zip(specs)
         .zip(obs.chunks_exact_mut(OBS_DIM))
+        .zip(state.chunks_exact_mut(OBS_DIM))
     {
         let params: Vec<(&str, f64)> = spec.params.iter().map(|(k, v)| (k.as_str(), *v)).collect();
         env.reset(&spec.x0, &params, o).map_err(EvalError::env)?;
+        env.state(x).map_err(EvalError::env)?;
     }
 
     let t: Vec<f64> = (0..=steps).map(|k| k as f64 * dt).collect();
@@ -226,7 +249,8 @@ pub fn run_lockstep<E: Plant>(
         .map(|&r| {
             r.then(|| Trace {
                 t: t.clone(),
-                obs: Vec::with_capacity(steps + 1),
+                state: Vec::with_capacity(steps + 1),
+                measured: Vec::with_capacity(steps + 1),
                 u: Vec::with_capacity(steps),
                 tau: Vec::with_capacity(steps),
             })
@@ -234,23 +258,33 @@ pub fn run_lockstep<E: Plant>(
         .collect();
     let mut tau = [0.0; ACT_DIM];
     for k in 0..=steps {
-        for (i, o) in obs.chunks_exact(OBS_DIM).enumerate() {
-            eta[i].push([o[0], o[1], o[2]]);
+        for (i, (o, x)) in obs
+            .chunks_exact(OBS_DIM)
+            .zip(state.chunks_exact(OBS_DIM))
+            .enumerate()
+        {
+            eta[i].push([x[0], x[1], x[2]]);
             if let Some(tr) = traces[i].as_mut() {
-                tr.obs.push(o.try_into().expect("OBS_DIM values"));
+                tr.state.push(x.try_into().expect("OBS_DIM values"));
+                tr.measured.push(o.try_into().expect("OBS_DIM values"));
             }
         }
         if k == steps {
             break;
         }
-        ctrl.act_batch(n, &obs, &mut u);
-        for (i, ((env, o), ui)) in envs
+        match line.exchange(&obs) {
+            Exchange::Zero => u.fill(0.0),
+            Exchange::Law(y) => ctrl.act_batch(n, y, &mut u),
+        }
+        for (i, (((env, o), x), ui)) in envs
             .iter_mut()
             .zip(obs.chunks_exact_mut(OBS_DIM))
+            .zip(state.chunks_exact_mut(OBS_DIM))
             .zip(u.chunks_exact(ACT_DIM))
             .enumerate()
         {
             env.step(ui, o).map_err(EvalError::env)?;
+            env.state(x).map_err(EvalError::env)?;
             let ui: [f64; ACT_DIM] = ui.try_into().expect("ACT_DIM values");
             u_all[i].push(ui);
             if let Some(tr) = traces[i].as_mut() {
@@ -419,7 +453,8 @@ mod tests {
         assert_eq!(tr.u.len(), 1000);
         assert_eq!(tr.tau.len(), 1000);
         assert!((tr.t[1000] - 10.0).abs() < 1e-9);
-        assert_eq!(tr.obs[0], spec(3).x0);
+        assert_eq!(tr.state[0], spec(3).x0);
+        assert_eq!(tr.measured[0], spec(3).x0);
         assert!(m.success(), "{m:?}");
     }
 
@@ -474,6 +509,95 @@ mod tests {
             }
         }
         assert!(one[5].trace.is_some() && one[6].trace.is_none());
+    }
+
+    fn noisy(i: usize) -> RunSpec {
+        let mut s = spec(i);
+        s.params = vec![
+            ("sensor_noise_angle".into(), 0.01),
+            ("sensor_noise_rate".into(), 0.05),
+            ("sensor_noise_seed".into(), i as f64),
+            ("actuator_dead_time".into(), 0.01),
+            ("actuator_time_constant".into(), 0.03),
+        ];
+        s
+    }
+
+    #[test]
+    fn the_controller_sees_the_delayed_observation_and_the_metrics_the_true_state() {
+        let opts = EpisodeOptions {
+            controller_delay: 2,
+            ..EpisodeOptions::default()
+        };
+        let mut env = ToyPlant::default();
+        let mut pd = Pd::default();
+        let (m, tr) = run_episode(&mut env, &mut pd, &noisy(3), &opts, true).unwrap();
+        let tr = tr.unwrap();
+        assert_ne!(tr.measured[10], tr.state[10]);
+        // u_k = pd(y_(k-2)), u_0 = u_1 = pd(y_0) (the default fill).
+        let law = |y: &[f64; 6]| {
+            let mut u = [0.0; 3];
+            Pd::default().act(y, &mut u);
+            u
+        };
+        assert_eq!(tr.u[0], law(&tr.measured[0]));
+        assert_eq!(tr.u[1], law(&tr.measured[0]));
+        for k in 2..tr.u.len() {
+            assert_eq!(tr.u[k], law(&tr.measured[k - 2]), "step {k}");
+        }
+        // The metrics are the true state's.
+        let eta = tr.eta();
+        let exact = RunMetrics::compute(
+            &tr.t,
+            &eta,
+            &tr.u,
+            opts.settle_until,
+            opts.window_from,
+            opts.axis_floor,
+        );
+        assert_eq!(m, exact);
+        assert!(m.u_tv.unwrap() > 0.0 && m.u_mean_abs.unwrap() > 0.0);
+
+        // The zero fill: u_0 = u_1 = 0, u_2 = pd(0) = 0, then pd(y_(k-2)).
+        let zero = EpisodeOptions {
+            controller_delay_fill: DelayFill::Zero,
+            ..opts
+        };
+        let (_, tz) = run_episode(&mut env, &mut pd, &noisy(3), &zero, true).unwrap();
+        let tz = tz.unwrap();
+        assert_eq!(tz.u[..3], [[0.0; 3]; 3]);
+        assert_eq!(tz.u[3], law(&tz.measured[1]));
+    }
+
+    #[test]
+    fn lockstep_under_delay_lag_and_noise_equals_one_plant_at_a_time() {
+        let specs: Vec<RunSpec> = (0..11).map(noisy).collect();
+        for fill in [DelayFill::Initial, DelayFill::Zero] {
+            let opts = EpisodeOptions {
+                controller_delay: 2,
+                controller_delay_fill: fill,
+                ..EpisodeOptions::default()
+            };
+            let go = |lanes| {
+                run_all_lanes(
+                    &specs,
+                    &opts,
+                    1,
+                    lanes,
+                    &|i| i % 3 == 1,
+                    || Ok(ToyPlant::default()),
+                    || Ok(Box::new(Pd::default()) as Box<dyn Controller + Send>),
+                )
+                .unwrap()
+            };
+            let one = go(1);
+            for lanes in [4, 32] {
+                for (a, b) in one.iter().zip(&go(lanes)) {
+                    assert_eq!(a.metrics, b.metrics, "lanes {lanes}, run {}", a.index);
+                    assert_eq!(a.trace, b.trace, "lanes {lanes}, run {}", a.index);
+                }
+            }
+        }
     }
 
     #[test]

@@ -8,6 +8,13 @@
 //! The headline fields (`success_rate`, `settling_time_*`) use the
 //! scenario's floor (`floor_deg`: 0.5°, or 2° under random disturbance);
 //! the `*_2deg` fields always use the 2° floor.
+//!
+//! Smoothness (every scenario): `u_mean_abs_*` (mean |u| over 5–10 s,
+//! fraction of full authority) and `u_tv_*` (total variation of u per
+//! second over 5–10 s), each as the median and the mean over runs
+//! ([`rsddpg_task::smoothness`]); `null` in summaries written before they
+//! existed. The latency scenario adds `groups`: the headline numbers per
+//! loop delay.
 
 use std::io::Write;
 use std::path::Path;
@@ -47,8 +54,54 @@ pub struct CaseSummary {
     pub iae: f64,
     /// Effort, s.
     pub effort: f64,
+    /// Mean |u| over 5–10 s.
+    #[serde(default)]
+    pub u_mean_abs: Option<f64>,
+    /// Total variation of u over 5–10 s, per second.
+    #[serde(default)]
+    pub u_tv: Option<f64>,
     /// The run's FMU parameter overrides.
     pub params: Vec<(String, f64)>,
+}
+
+/// The headline numbers of one block of a scenario's runs (a latency
+/// level), scenario floor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroupSummary {
+    /// The block's label ("20 ms").
+    pub label: String,
+    /// Its loop delay, s.
+    pub loop_delay: f64,
+    /// Its number of runs.
+    pub runs: usize,
+    /// Success rate (scenario floor).
+    pub success_rate: f64,
+    /// Success rate with the 2° floor.
+    pub success_rate_2deg: f64,
+    /// Median settling time, s.
+    pub settling_time_median: Option<f64>,
+    /// 95th percentile of the settling time, s.
+    pub settling_time_p95: Option<f64>,
+    /// Runs that never settled.
+    pub never_settled: usize,
+    /// Median over runs of the mean |u| over 5–10 s.
+    pub u_mean_abs_median: Option<f64>,
+    /// Mean over runs of the mean |u| over 5–10 s.
+    pub u_mean_abs_mean: Option<f64>,
+    /// Median over runs of the TV of u over 5–10 s, 1/s.
+    pub u_tv_median: Option<f64>,
+    /// Mean over runs of the TV of u over 5–10 s, 1/s.
+    pub u_tv_mean: Option<f64>,
+}
+
+/// (median, mean) over runs of a per-run value, the runs without one left
+/// out; `None` when none has one.
+fn median_mean(values: impl Iterator<Item = Option<f64>>) -> (Option<f64>, Option<f64>) {
+    let v = sorted(values.flatten());
+    if v.is_empty() {
+        return (None, None);
+    }
+    (finite(median_sorted(&v)), finite(mean(&v)))
 }
 
 /// The summary of one scenario for one controller.
@@ -107,8 +160,29 @@ pub struct Summary {
     /// written before it existed).
     #[serde(default)]
     pub overshoot_max_deg: [Option<f64>; 3],
+    /// Median over runs of the mean |u| over 5–10 s (fraction of full
+    /// authority).
+    #[serde(default)]
+    pub u_mean_abs_median: Option<f64>,
+    /// Mean over runs of the mean |u| over 5–10 s.
+    #[serde(default)]
+    pub u_mean_abs_mean: Option<f64>,
+    /// Median over runs of the total variation of u over 5–10 s, 1/s.
+    #[serde(default)]
+    pub u_tv_median: Option<f64>,
+    /// Mean over runs of the total variation of u over 5–10 s, 1/s.
+    #[serde(default)]
+    pub u_tv_mean: Option<f64>,
+    /// The controller's exchange delay, steps (0 in summaries written
+    /// before it existed).
+    #[serde(default)]
+    pub controller_delay: usize,
     /// The user's FMU parameter overrides.
     pub overrides: Vec<(String, f64)>,
+    /// The headline numbers per block of runs (the latency scenario's loop
+    /// delays; empty otherwise).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub groups: Vec<GroupSummary>,
     /// Every run, for scenarios of at most [`Summary::MAX_CASES`] runs.
     #[serde(default)]
     pub cases: Vec<CaseSummary>,
@@ -160,6 +234,42 @@ impl Summary {
                 .map(|r| r.metrics.overshoot[i] * DEG)
                 .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
         });
+        let u_abs = median_mean(results.iter().map(|r| r.metrics.u_mean_abs));
+        let u_tv = median_mean(results.iter().map(|r| r.metrics.u_tv));
+        let groups = plan
+            .groups
+            .iter()
+            .map(|g| {
+                let rs = results.get(g.runs.clone()).unwrap_or(&[]);
+                let ts = settling_values(rs.iter().map(head));
+                let ts2 = settling_values(rs.iter().map(|r| r.metrics.settling_time_2deg));
+                let rate = |v: &[f64]| {
+                    if v.is_empty() {
+                        f64::NAN
+                    } else {
+                        v.iter().filter(|t| **t <= SUCCESS_TIME).count() as f64 / v.len() as f64
+                    }
+                };
+                let (ua, tv) = (
+                    median_mean(rs.iter().map(|r| r.metrics.u_mean_abs)),
+                    median_mean(rs.iter().map(|r| r.metrics.u_tv)),
+                );
+                GroupSummary {
+                    label: g.label.clone(),
+                    loop_delay: g.loop_delay,
+                    runs: rs.len(),
+                    success_rate: rate(&ts),
+                    success_rate_2deg: rate(&ts2),
+                    settling_time_median: stat(&ts, 50.0),
+                    settling_time_p95: stat(&ts, 95.0),
+                    never_settled: ts.iter().filter(|t| t.is_infinite()).count(),
+                    u_mean_abs_median: ua.0,
+                    u_mean_abs_mean: ua.1,
+                    u_tv_median: tv.0,
+                    u_tv_mean: tv.1,
+                }
+            })
+            .collect();
         let cases = if n <= Self::MAX_CASES {
             results
                 .iter()
@@ -174,6 +284,8 @@ impl Summary {
                     peak_after: r.metrics.peak_after * DEG,
                     iae: r.metrics.iae,
                     effort: r.metrics.effort,
+                    u_mean_abs: r.metrics.u_mean_abs,
+                    u_tv: r.metrics.u_tv,
                     params: r.spec.params.clone(),
                 })
                 .collect()
@@ -211,7 +323,13 @@ impl Summary {
             effort_mean: mean(&each(&|r| r.metrics.effort)),
             settling_time_axis_median: axis_median,
             overshoot_max_deg,
+            u_mean_abs_median: u_abs.0,
+            u_mean_abs_mean: u_abs.1,
+            u_tv_median: u_tv.0,
+            u_tv_mean: u_tv.1,
+            controller_delay: plan.episode.controller_delay,
             overrides: overrides.to_vec(),
+            groups,
             cases,
         }
     }
@@ -271,6 +389,8 @@ pub fn write_runs_csv(path: &Path, results: &[RunResult]) -> Result<(), EvalErro
         "rms_after_deg",
         "peak_after_deg",
         "peak_deg",
+        "u_mean_abs",
+        "u_tv",
         "finite",
     ];
     w.write_record(header).map_err(EvalError::csv(path))?;
@@ -302,6 +422,8 @@ pub fn write_runs_csv(path: &Path, results: &[RunResult]) -> Result<(), EvalErro
         ] {
             row.push(v.to_string());
         }
+        row.push(opt(m.u_mean_abs));
+        row.push(opt(m.u_tv));
         row.push(u8::from(m.finite).to_string());
         w.write_record(&row).map_err(EvalError::csv(path))?;
     }
@@ -309,13 +431,33 @@ pub fn write_runs_csv(path: &Path, results: &[RunResult]) -> Result<(), EvalErro
 }
 
 /// Writes the traces of the runs that have one, long format: run, label,
-/// time, phi..r, u_x..u_z, tau_x..tau_z (the last sample of a run has no
-/// command: its u and tau fields are empty).
+/// time, phi..r (the true state), u_x..u_z, tau_x..tau_z (the last sample
+/// of a run has no command: its u and tau fields are empty), then
+/// phi_meas..r_meas (the observation the plant reported).
 pub fn write_traces_csv(path: &Path, results: &[RunResult]) -> Result<(), EvalError> {
     let mut w = csv_writer(path)?;
     w.write_record([
-        "run", "label", "time", "phi", "theta", "psi", "p", "q", "r", "u_x", "u_y", "u_z", "tau_x",
-        "tau_y", "tau_z",
+        "run",
+        "label",
+        "time",
+        "phi",
+        "theta",
+        "psi",
+        "p",
+        "q",
+        "r",
+        "u_x",
+        "u_y",
+        "u_z",
+        "tau_x",
+        "tau_y",
+        "tau_z",
+        "phi_meas",
+        "theta_meas",
+        "psi_meas",
+        "p_meas",
+        "q_meas",
+        "r_meas",
     ])
     .map_err(EvalError::csv(path))?;
     for r in results {
@@ -326,13 +468,14 @@ pub fn write_traces_csv(path: &Path, results: &[RunResult]) -> Result<(), EvalEr
                 r.spec.label.clone(),
                 format!("{}", tr.t[k]),
             ];
-            row.extend(tr.obs[k].iter().map(|v| v.to_string()));
+            row.extend(tr.state[k].iter().map(|v| v.to_string()));
             for src in [&tr.u, &tr.tau] {
                 match src.get(k) {
                     Some(v) => row.extend(v.iter().map(|x| x.to_string())),
                     None => row.extend(["", "", ""].map(String::from)),
                 }
             }
+            row.extend(tr.measured[k].iter().map(|v| v.to_string()));
             w.write_record(&row).map_err(EvalError::csv(path))?;
         }
     }
@@ -381,6 +524,40 @@ pub fn print_summary(out: &mut impl Write, s: &Summary) -> std::io::Result<()> {
         "  IAE {:.4} rad·s  ITAE {:.4} rad·s²  effort {:.4} s",
         s.iae_mean, s.itae_mean, s.effort_mean
     )?;
+    let g = |x: Option<f64>| x.map_or("—".to_owned(), |v| format!("{v:.3}"));
+    writeln!(
+        out,
+        "  smoothness over 5–10 s: mean |u| median {} mean {}   TV(u) median {} /s mean {} /s{}",
+        g(s.u_mean_abs_median),
+        g(s.u_mean_abs_mean),
+        g(s.u_tv_median),
+        g(s.u_tv_mean),
+        if s.controller_delay > 0 {
+            format!("   (controller delay {} steps)", s.controller_delay)
+        } else {
+            String::new()
+        }
+    )?;
+    if !s.groups.is_empty() {
+        writeln!(
+            out,
+            "    {:<10} {:>6} {:>9} {:>9} {:>10} {:>10} {:>9}",
+            "loop delay", "runs", "success", "2° floor", "median t_s", "mean |u|", "TV(u) /s"
+        )?;
+        for gr in &s.groups {
+            writeln!(
+                out,
+                "    {:<10} {:>6} {:>8.1}% {:>8.1}% {:>10} {:>10} {:>9}",
+                gr.label,
+                gr.runs,
+                100.0 * gr.success_rate,
+                100.0 * gr.success_rate_2deg,
+                f(gr.settling_time_median),
+                g(gr.u_mean_abs_median),
+                g(gr.u_tv_median),
+            )?;
+        }
+    }
     if s.runs <= 20 {
         for c in &s.cases {
             writeln!(
@@ -430,7 +607,7 @@ mod tests {
             runs: Some(8),
             ..Default::default()
         };
-        let plan = Scenario::MonteCarlo.plan(&opts);
+        let plan = Scenario::MonteCarlo.plan(&opts).unwrap();
         let good = Summary::new(&plan, "pd", 0, &[], &results("pd", &plan));
         assert_eq!(good.runs, 8);
         assert_eq!(good.success_rate, 1.0);
@@ -458,10 +635,12 @@ mod tests {
     #[test]
     fn json_and_csv_round_trip() {
         let dir = tempfile::tempdir().unwrap();
-        let plan = Scenario::Inertia.plan(&ScenarioOptions {
-            runs: Some(1),
-            ..Default::default()
-        });
+        let plan = Scenario::Inertia
+            .plan(&ScenarioOptions {
+                runs: Some(1),
+                ..Default::default()
+            })
+            .unwrap();
         let res = results("pd", &plan);
         let s = Summary::new(&plan, "pd", 0, &[], &res);
         let p = dir.path().join("a/s.json");

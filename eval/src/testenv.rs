@@ -2,7 +2,11 @@
 //!
 //! Same variables, parameters and units as the FMU (SPEC §1), simpler
 //! physics: Euler's rigid-body equations for the rates, but small-angle
-//! kinematics (η̇ = ω) and explicit Euler integration on 4 sub-steps. It is
+//! kinematics (η̇ = ω) and explicit Euler integration on 4 sub-steps. The
+//! real loop's parameters exist too, coarser: `actuator_dead_time` in whole
+//! communication steps (rounded), `actuator_time_constant` exact per
+//! sub-step, Gaussian sensor noise (`sensor_noise_angle`, `_rate`, `_seed`)
+//! drawn once per step on the observation only (the state stays true). It is
 //! good enough to exercise the runner, the scenarios and the tables; every
 //! number that is reported comes from the FMU, never from this.
 
@@ -38,6 +42,13 @@ pub struct ToyPlant {
     rng: ChaCha8Rng,
     held: [f64; 3],
     tau: [f64; 3],
+    /// Commands not yet applied (dead time), oldest first.
+    pipe: std::collections::VecDeque<[f64; 3]>,
+    dead_steps: usize,
+    lag: f64,
+    a: [f64; 3],
+    noise: [f64; 2],
+    noise_rng: ChaCha8Rng,
 }
 
 impl Default for ToyPlant {
@@ -55,11 +66,31 @@ impl Default for ToyPlant {
             rng: ChaCha8Rng::seed_from_u64(0),
             held: [0.0; 3],
             tau: [0.0; 3],
+            pipe: Default::default(),
+            dead_steps: 0,
+            lag: 0.0,
+            a: [0.0; 3],
+            noise: [0.0; 2],
+            noise_rng: ChaCha8Rng::seed_from_u64(0),
         }
     }
 }
 
 impl ToyPlant {
+    /// The observation: the state plus the sensor noise.
+    fn observe(&mut self, obs: &mut [f64]) {
+        for (i, o) in obs.iter_mut().enumerate() {
+            let sigma = self.noise[i / 3];
+            *o = self.x[i];
+            if sigma > 0.0 {
+                // Box–Muller.
+                let (u1, u2): (f64, f64) = (self.noise_rng.gen(), self.noise_rng.gen());
+                let z = (-2.0 * (1.0 - u1).ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos();
+                *o += sigma * z;
+            }
+        }
+    }
+
     fn disturbance(&self, t: f64) -> [f64; 3] {
         if t < self.start {
             return [0.0; 3];
@@ -117,12 +148,23 @@ impl Env for ToyPlant {
                 "disturbance_start" => self.start = v,
                 "periodic_amplitude" => self.amplitude = v,
                 "periodic_frequency" => self.frequency = v,
-                "disturbance_hold" | "internal_step" => {}
+                "actuator_dead_time" if (0.0..=0.5).contains(&v) => {
+                    self.dead_steps = (v / 0.01).round() as usize
+                }
+                "actuator_time_constant" if (0.0..=1.0).contains(&v) => self.lag = v,
+                "sensor_noise_angle" if (0.0..=1.0).contains(&v) => self.noise[0] = v,
+                "sensor_noise_rate" if (0.0..=10.0).contains(&v) => self.noise[1] = v,
+                "sensor_noise_seed" => self.noise_rng = ChaCha8Rng::seed_from_u64(v as u64),
+                "actuator_dead_time"
+                | "actuator_time_constant"
+                | "sensor_noise_angle"
+                | "sensor_noise_rate" => return Err(ToyError::OutOfRange(name.into(), v)),
+                "disturbance_hold" | "internal_step" | "sensor_noise_hold" => {}
                 other => return Err(ToyError::UnknownParameter(other.into())),
             }
         }
         self.x.copy_from_slice(x0);
-        obs.copy_from_slice(&self.x);
+        self.observe(obs);
         Ok(())
     }
 
@@ -134,13 +176,26 @@ impl Env for ToyPlant {
                 *d = self.std * (self.rng.gen::<f64>() * 2.0 - 1.0) * 3f64.sqrt();
             }
         }
+        let u: [f64; 3] = std::array::from_fn(|i| action[i].clamp(-1.0, 1.0));
+        self.pipe.push_back(u);
+        let ud = if self.pipe.len() > self.dead_steps {
+            self.pipe.pop_front().expect("a command")
+        } else {
+            [0.0; 3]
+        };
         for _ in 0..n {
             let d = self.disturbance(self.t);
+            let decay = if self.lag > 0.0 {
+                (-h / self.lag).exp()
+            } else {
+                0.0
+            };
+            for (a, ud) in self.a.iter_mut().zip(ud) {
+                *a = ud + (*a - ud) * decay;
+            }
             let [ixx, iyy, izz] = self.inertia;
             let [_, _, _, p, q, r] = self.x;
-            for i in 0..3 {
-                self.tau[i] = self.tau_max[i] * (action[i].clamp(-1.0, 1.0) + d[i]);
-            }
+            self.tau = std::array::from_fn(|i| self.tau_max[i] * (self.a[i] + d[i]));
             let dp = ((iyy - izz) * q * r + self.tau[0]) / ixx;
             let dq = ((izz - ixx) * p * r + self.tau[1]) / iyy;
             let dr = ((ixx - iyy) * p * q + self.tau[2]) / izz;
@@ -152,7 +207,7 @@ impl Env for ToyPlant {
             }
             self.t += h;
         }
-        obs.copy_from_slice(&self.x);
+        self.observe(obs);
         Ok(())
     }
 

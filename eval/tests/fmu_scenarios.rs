@@ -82,11 +82,13 @@ fn hidden_policy_file() -> PolicyFile {
 fn lockstep_evaluation_equals_one_plant_at_a_time_through_the_fmu() {
     let fmu = fmu();
     let ctrl = ControllerSource::from_policy_file(hidden_policy_file(), "hidden").unwrap();
-    let plan = Scenario::MonteCarlo.plan(&ScenarioOptions {
-        runs: Some(37),
-        seed: 5,
-        ..ScenarioOptions::default()
-    });
+    let plan = Scenario::MonteCarlo
+        .plan(&ScenarioOptions {
+            runs: Some(37),
+            seed: 5,
+            ..ScenarioOptions::default()
+        })
+        .unwrap();
     let go = |lanes| {
         rsddpg_eval::run_all_lanes(
             &plan.specs,
@@ -109,10 +111,19 @@ fn lockstep_evaluation_equals_one_plant_at_a_time_through_the_fmu() {
     assert!(batched[3].trace.is_some());
 }
 
+/// Whether the plant has the real loop's parameters (the plant work
+/// package's FMU); the scenarios that need them are skipped on an older one.
+fn has_real_loop(fmu: &Fmu) -> bool {
+    fmu.model_description()
+        .variable("actuator_dead_time")
+        .is_ok()
+}
+
 fn small(sc: Scenario) -> ScenarioOptions {
     ScenarioOptions {
         runs: Some(match sc {
             Scenario::MonteCarlo => 16,
+            Scenario::Latency => 3,
             _ => 2,
         }),
         ..ScenarioOptions::default()
@@ -144,6 +155,10 @@ fn every_scenario_runs_for_pd_and_for_a_saved_policy() {
     for spec in ["pd", policy_path.to_str().unwrap()] {
         let ctrl = ControllerSource::from_spec(spec).unwrap();
         for sc in Scenario::ALL {
+            if !has_real_loop(&fmu) && sc.is_monte_carlo() && sc != Scenario::MonteCarlo {
+                eprintln!("skipping {sc}: the FMU has no actuator_dead_time");
+                continue;
+            }
             let (s, results) = evaluate(&fmu, &ctrl, sc, &small(sc), 2, &|i| {
                 record_for_figures(sc, i)
             })
@@ -158,15 +173,24 @@ fn every_scenario_runs_for_pd_and_for_a_saved_policy() {
                 Scenario::MonteCarlo => 16,
                 Scenario::RandomDisturbance => 2,
                 Scenario::Inertia => 4 + 2,
+                Scenario::SensorNoise | Scenario::ActuatorLag | Scenario::Deployment => 2,
+                Scenario::Latency => 5 * 3,
             };
             assert_eq!(s.runs, expect_runs, "{spec} {sc}");
             assert_eq!(results.len(), expect_runs);
             // Both controllers stabilise every case from these states.
             assert_eq!(s.success_rate, 1.0, "{spec} {sc}: {s:?}");
             assert!(s.settling_time_median.unwrap() < 2.0, "{spec} {sc}");
+            assert!(s.u_mean_abs_median.is_some() && s.u_tv_median.is_some());
             let figs =
                 scenario_figures(&dir.path().join(sc.name()), sc, &[("x", &results)]).unwrap();
-            assert!(!figs.is_empty(), "{spec} {sc}: no figure");
+            // The real loop's scenarios are drawn by the report from the
+            // summaries (the latency figure), not from traces.
+            assert_eq!(
+                figs.is_empty(),
+                sc.is_monte_carlo() && sc != Scenario::MonteCarlo,
+                "{spec} {sc}: figures {figs:?}"
+            );
         }
     }
 }
@@ -256,4 +280,76 @@ fn a_small_sweep_runs_through_the_fmu() {
     assert_eq!(pts.len(), 2);
     assert!(pts.iter().all(|p| p.success_rate == 1.0));
     assert!(pts[1].settling_time_median > pts[0].settling_time_median);
+}
+
+#[test]
+fn the_real_loop_reaches_the_fmu_and_the_metrics_use_the_true_state() {
+    let fmu = fmu();
+    if !has_real_loop(&fmu) {
+        eprintln!("skipped: the FMU has no actuator_dead_time (the plant package not merged)");
+        return;
+    }
+    let pd = ControllerSource::from_spec("pd").unwrap();
+    let opts = |runs, delay| ScenarioOptions {
+        runs: Some(runs),
+        seed: 3,
+        controller_delay: delay,
+        ..ScenarioOptions::default()
+    };
+    let ideal = evaluate(&fmu, &pd, Scenario::MonteCarlo, &opts(8, 0), 2, &|_| true)
+        .unwrap()
+        .1;
+    let (noise_s, noise) =
+        evaluate(&fmu, &pd, Scenario::SensorNoise, &opts(8, 0), 2, &|_| true).unwrap();
+    // The same starts; the controller saw noisy outputs, the metrics the
+    // true state, which settles as without noise.
+    for (a, b) in ideal.iter().zip(&noise) {
+        let (ta, tb) = (a.trace.as_ref().unwrap(), b.trace.as_ref().unwrap());
+        assert_eq!(ta.state[0], tb.state[0]);
+        assert_eq!(
+            ta.measured, ta.state,
+            "no noise: measured = true bit for bit"
+        );
+        assert_ne!(tb.measured[100], tb.state[100]);
+        assert!(b.metrics.success(), "{:?}", b.metrics);
+        assert!(b.metrics.u_tv.unwrap() > a.metrics.u_tv.unwrap());
+    }
+    assert_eq!(noise_s.success_rate, 1.0);
+
+    // A loop delay made of plant dead time or of the controller's exchange
+    // delay is the same loop delay: 20 ms = 2 steps of dead time = 1 + 1 =
+    // 2 exchange steps (fill law(y_0): the plant's zero-filled delay line
+    // differs in the first steps, so compare the settling, not the bits).
+    let dep = |delay| {
+        evaluate(&fmu, &pd, Scenario::Deployment, &opts(8, delay), 2, &|_| {
+            false
+        })
+        .unwrap()
+        .0
+    };
+    let (d0, d1, d2) = (dep(0), dep(1), dep(2));
+    for d in [&d0, &d1, &d2] {
+        assert_eq!(d.success_rate, 1.0, "{d:?}");
+        let (a, b) = (
+            d.settling_time_median.unwrap(),
+            d0.settling_time_median.unwrap(),
+        );
+        assert!((a - b).abs() < 0.05, "{a} vs {b}");
+        assert!(d.u_mean_abs_median.unwrap() < 0.05);
+    }
+    assert_eq!(d2.controller_delay, 2);
+    assert!(
+        evaluate(&fmu, &pd, Scenario::Deployment, &opts(2, 3), 1, &|_| false).is_err(),
+        "30 ms of exchange delay exceed the 20 ms loop delay"
+    );
+
+    // Latency: one group per level, the 0 ms level the ideal Monte Carlo.
+    let (lat, _) = evaluate(&fmu, &pd, Scenario::Latency, &opts(8, 0), 2, &|_| false).unwrap();
+    assert_eq!(lat.groups.len(), 5);
+    let mc = evaluate(&fmu, &pd, Scenario::MonteCarlo, &opts(8, 0), 2, &|_| false)
+        .unwrap()
+        .0;
+    assert_eq!(lat.groups[0].settling_time_median, mc.settling_time_median);
+    assert_eq!(lat.groups[0].u_tv_median, mc.u_tv_median);
+    assert!(lat.groups.iter().all(|g| g.runs == 8));
 }

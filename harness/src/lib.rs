@@ -12,6 +12,8 @@
 //!   `Result` here, once.
 //! - [`env`](mod@env): the [`Env`] trait; [`fmu_env`]: [`FmuEnv`], an `Env` over an
 //!   instance, configured by [`EnvSpec`].
+//! - [`delay`]: a co-simulation master's exchange delay ([`DelayLine`]),
+//!   shared by `simulate --controller-delay` and the evaluation.
 //! - [`simulate`](mod@simulate): whole runs with feedback, a zero-order-hold
 //!   input table and start values → a [`Trace`] (CSV + JSON sidecar).
 //!
@@ -19,6 +21,7 @@
 //! an `Instance` never outlives its library (it holds an `Fmu`); the logger
 //! environment and callback struct outlive fmi2FreeInstance.
 
+pub mod delay;
 pub mod env;
 pub mod error;
 mod ffi;
@@ -29,6 +32,7 @@ mod logger;
 pub mod model_description;
 pub mod simulate;
 
+pub use delay::{DelayFill, DelayLine, Exchange};
 pub use env::{Env, ParamInfo};
 pub use error::{Error, Result, Status};
 pub use fmu::Fmu;

@@ -7,6 +7,8 @@
 //!   control step, the nominal initial state and the state scale c; [`quadrotor::env_spec`] as a harness `EnvSpec`.
 //! - [`settling`]: settling time (the band, the floors, NaN counts as
 //!   outside) and success.
+//! - [`smoothness`]: the command's steady-state effort (mean |u|) and
+//!   total variation per second over 5–10 s (SPEC §4 "The real loop").
 //! - [`stats`]: the statistics over runs and seeds (percentiles, median,
 //!   mean, sample standard deviation; a never-settled run is +∞).
 //! - [`presets`]: the preset names as data, and the groups the paper's
@@ -20,6 +22,7 @@
 pub mod presets;
 pub mod quadrotor;
 pub mod settling;
+pub mod smoothness;
 pub mod stats;
 
 pub use presets::PRESETS;
@@ -27,3 +30,4 @@ pub use settling::{
     settling_band, settling_time, settling_time_dt, success, time_inside_band, FLOOR_NOISY,
     FLOOR_NOMINAL, SETTLING_FRACTION, SUCCESS_TIME,
 };
+pub use smoothness::{u_mean_abs, u_tv};

@@ -192,7 +192,13 @@ pub fn record_for_figures(scenario: Scenario, index: usize) -> bool {
     match scenario {
         Scenario::MonteCarlo => index < MC_OVERLAY_RUNS,
         Scenario::RandomDisturbance => index < 1,
-        _ => true,
+        // The real loop's scenarios have no trace figures (the report's
+        // latency figure reads the summaries).
+        Scenario::SensorNoise
+        | Scenario::ActuatorLag
+        | Scenario::Latency
+        | Scenario::Deployment => false,
+        Scenario::Nominal | Scenario::PeriodicDisturbance | Scenario::Inertia => true,
     }
 }
 
@@ -248,13 +254,13 @@ pub fn trace_channel(tr: &Trace, kind: TraceKind, i: usize) -> Vec<(f64, f64)> {
     match kind {
         TraceKind::Angles => {
             tr.t.iter()
-                .zip(&tr.obs)
+                .zip(&tr.state)
                 .map(|(t, o)| (*t, o[i] * DEG))
                 .collect()
         }
         TraceKind::Rates => {
             tr.t.iter()
-                .zip(&tr.obs)
+                .zip(&tr.state)
                 .map(|(t, o)| (*t, o[i + 3] * DEG))
                 .collect()
         }
@@ -266,7 +272,7 @@ pub fn trace_channel(tr: &Trace, kind: TraceKind, i: usize) -> Vec<(f64, f64)> {
 /// ‖η(t)‖ in degrees (floored at 1e-4° so it fits a log axis).
 pub fn eta_norm_deg(tr: &Trace) -> Vec<(f64, f64)> {
     tr.t.iter()
-        .zip(&tr.obs)
+        .zip(&tr.state)
         .map(|(t, o)| {
             (
                 *t,
@@ -430,7 +436,7 @@ mod tests {
 
     fn trace(k: f64) -> Trace {
         let t: Vec<f64> = (0..=500).map(|i| i as f64 * 0.01).collect();
-        let obs = t
+        let state: Vec<[f64; 6]> = t
             .iter()
             .map(|tk| {
                 let d = (-k * tk).exp();
@@ -452,7 +458,13 @@ mod tests {
             .iter()
             .map(|tk| [0.2 * (tk * 2.0).sin(), 0.0, -0.05])
             .collect();
-        Trace { t, obs, u, tau }
+        Trace {
+            t,
+            measured: state.clone(),
+            state,
+            u,
+            tau,
+        }
     }
 
     #[test]

@@ -230,6 +230,8 @@ mod tests {
             peak_after: 0.3,
             iae: 0.5,
             effort: 1.0,
+            u_mean_abs: Some(0.01),
+            u_tv: Some(2.0),
             params: vec![],
         };
         Summary {
@@ -258,7 +260,13 @@ mod tests {
             effort_mean: 1.0,
             settling_time_axis_median: [median; 3],
             overshoot_max_deg: [Some(3.0); 3],
+            u_mean_abs_median: Some(0.01),
+            u_mean_abs_mean: Some(0.012),
+            u_tv_median: Some(2.0),
+            u_tv_mean: Some(2.5),
+            controller_delay: 0,
             overrides: vec![],
+            groups: vec![],
             cases: if sc == Scenario::Inertia {
                 vec![
                     case("x0.5", true),
