@@ -138,6 +138,21 @@ pub struct Evaluation {
     /// with this many Monte Carlo starts per grid point; None: not run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep_runs: Option<usize>,
+    /// Also evaluate the deployment scenario (SPEC §4 "The real loop":
+    /// `mc_runs` starts from `mc_seed` behind 20 ms of loop delay, a 30 ms
+    /// actuator lag and sensor noise); the report gains its success, t_s
+    /// and smoothness.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub deployment: bool,
+    /// The controller's exchange delay in every evaluation, steps (as
+    /// `rsddpg evaluate --controller-delay`; the deployment scenario's loop
+    /// delay stays 20 ms in total).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub controller_delay: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 fn default_mc_runs() -> usize {
@@ -155,6 +170,8 @@ impl Default for Evaluation {
             mc_seed: default_mc_seed(),
             inertia_draws: None,
             sweep_runs: None,
+            deployment: false,
+            controller_delay: 0,
         }
     }
 }

@@ -10,7 +10,14 @@
 //! keyed on the policy file's FNV-1a hash and the protocol, so summarising
 //! again is cheap. With `evaluation.inertia_draws` / `evaluation.sweep_runs`
 //! the inertia scenario and the inertia sweep grid are evaluated (and
-//! cached) too, and the report gains a robustness table.
+//! cached) too, and the report gains a robustness table; with
+//! `evaluation.deployment` the deployment scenario (SPEC §4 "The real
+//! loop") is evaluated (and cached) too, and the report gains a deployment
+//! table. `evaluation.controller_delay` delays the controller in every
+//! evaluation (as `rsddpg evaluate --controller-delay`). Every table
+//! reports the command's smoothness beside the settling: mean |u| and the
+//! total variation of u per second over 5–10 s, each the mean over the
+//! runs.
 //!
 //! Writes `DIR/STUDY.md` (generated: the command, the git revision,
 //! per-variant mean ± sd over seeds, per-seed rows, the missing jobs),
@@ -61,9 +68,20 @@ struct Cached<T> {
     scenario: Option<String>,
     runs: usize,
     seed: u64,
+    /// The controller's exchange delay, steps (absent: 0).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    controller_delay: usize,
     #[serde(flatten)]
     value: T,
 }
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
+/// A cache entry's key: the scenario (None: the sweep), runs, seed, the
+/// controller's exchange delay.
+type Key = (Option<String>, usize, u64, usize);
 
 /// A cached scenario evaluation's payload.
 #[derive(Debug, Serialize, Deserialize)]
@@ -79,22 +97,31 @@ struct SweepValue {
 
 /// `compute` for the policy file `policy` (as the controller `name`), or
 /// its result cached in `path` under the same key (policy hash, scenario,
-/// runs, seed); a fresh result is written there atomically.
+/// runs, seed, controller delay) that is still `current` (a summary from
+/// before the smoothness metrics is not); a fresh result is written there
+/// atomically.
 fn cached<T: Serialize + serde::de::DeserializeOwned>(
     policy: &Path,
     path: &Path,
-    key: (Option<String>, usize, u64),
+    key: Key,
     name: &str,
+    current: impl Fn(&T) -> bool,
     compute: impl FnOnce(&ControllerSource) -> Result<T>,
 ) -> Result<T> {
-    let (scenario, runs, seed) = key;
+    let (scenario, runs, seed, controller_delay) = key;
     let bytes = std::fs::read(policy).with_context(|| format!("reading {}", policy.display()))?;
     let hash = fnv1a64(&bytes);
     if let Some(c) = std::fs::read_to_string(path)
         .ok()
         .and_then(|t| serde_json::from_str::<Cached<T>>(&t).ok())
     {
-        if c.policy_hash == hash && c.runs == runs && c.seed == seed && c.scenario == scenario {
+        if c.policy_hash == hash
+            && c.runs == runs
+            && c.seed == seed
+            && c.scenario == scenario
+            && c.controller_delay == controller_delay
+            && current(&c.value)
+        {
             return Ok(c.value);
         }
     }
@@ -110,6 +137,7 @@ fn cached<T: Serialize + serde::de::DeserializeOwned>(
         scenario,
         runs,
         seed,
+        controller_delay,
         value,
     };
     let mut text = serde_json::to_vec_pretty(&c)?;
@@ -130,16 +158,23 @@ fn cached_sweep(
     name: &str,
 ) -> Result<Vec<SweepPoint>> {
     let path = cache.join("sweep.json");
-    let v = cached(policy, &path, (None, runs, seed), name, |ctrl| {
-        let opts = SweepOptions {
-            runs,
-            seed,
-            ..SweepOptions::default()
-        };
-        let points = run_sweep(&opts, workers, || FmuPlant::new(fmu), || Ok(ctrl.build()))
-            .with_context(|| format!("the inertia sweep of {}", policy.display()))?;
-        Ok(SweepValue { points })
-    })?;
+    let v = cached(
+        policy,
+        &path,
+        (None, runs, seed, 0),
+        name,
+        |_| true,
+        |ctrl| {
+            let opts = SweepOptions {
+                runs,
+                seed,
+                ..SweepOptions::default()
+            };
+            let points = run_sweep(&opts, workers, || FmuPlant::new(fmu), || Ok(ctrl.build()))
+                .with_context(|| format!("the inertia sweep of {}", policy.display()))?;
+            Ok(SweepValue { points })
+        },
+    )?;
     Ok(v.points)
 }
 
@@ -173,6 +208,8 @@ struct RunResult {
     inertia: Option<Summary>,
     /// The inertia sweep grid, when the study asks for it.
     sweep: Option<Vec<SweepPoint>>,
+    /// The deployment scenario, when the study asks for it.
+    deployment: Option<Summary>,
 }
 
 impl RunResult {
@@ -221,16 +258,25 @@ fn cached_eval(
     name: &str,
 ) -> Result<Summary> {
     // The Monte Carlo starts, or the inertia scenario's random draws.
-    let runs = match scenario {
-        Scenario::MonteCarlo | Scenario::Inertia => ev.mc_runs,
-        _ => 1,
+    let runs = if scenario.is_monte_carlo() || scenario == Scenario::Inertia {
+        ev.mc_runs
+    } else {
+        1
     };
     let path = cache.join(format!("{scenario}.json"));
-    let key = (Some(scenario.to_string()), runs, ev.mc_seed);
-    let v = cached(policy, &path, key, name, |ctrl| {
+    let key = (
+        Some(scenario.to_string()),
+        runs,
+        ev.mc_seed,
+        ev.controller_delay,
+    );
+    // A summary from before the smoothness metrics is evaluated again.
+    let current = |v: &ScenarioValue| v.summary.u_mean_abs_mean.is_some();
+    let v = cached(policy, &path, key, name, current, |ctrl| {
         let opts = ScenarioOptions {
             runs: Some(runs),
             seed: ev.mc_seed,
+            controller_delay: ev.controller_delay,
             ..ScenarioOptions::default()
         };
         let (summary, _) = evaluate(fmu, ctrl, scenario, &opts, workers, &|_| false)
@@ -361,6 +407,19 @@ pub fn run(args: Args) -> Result<()> {
             )?),
             None => None,
         };
+        let deployment = if ev.deployment {
+            Some(cached_eval(
+                &fmu,
+                &policy,
+                &cache,
+                Scenario::Deployment,
+                ev,
+                args.workers,
+                &name,
+            )?)
+        } else {
+            None
+        };
         let s = job::completed_summary(&e.run);
         let record = JobRecord::load(&dir, &e.variant, e.seed);
         e.result = Some(RunResult {
@@ -375,6 +434,7 @@ pub fn run(args: Args) -> Result<()> {
             u_at_setpoint: command_at_setpoint(&policy)?,
             inertia,
             sweep,
+            deployment,
         });
     }
     // Order: the plan's variants, then seeds.
@@ -453,6 +513,89 @@ fn fmt_mean_sd(xs: &[f64], f: impl Fn(f64) -> String) -> String {
     }
 }
 
+/// Mean ± sd over seeds of a per-seed smoothness number (`—` where no seed
+/// has one).
+fn smooth(
+    rs: &[&RunResult],
+    f: &dyn Fn(&RunResult) -> Option<f64>,
+    fmt: &dyn Fn(f64) -> String,
+) -> String {
+    let xs: Vec<f64> = rs.iter().filter_map(|r| f(r)).collect();
+    if xs.is_empty() {
+        "—".into()
+    } else {
+        fmt_mean_sd(&xs, fmt)
+    }
+}
+
+/// The deployment table, when the study evaluates it: per variant mean ±
+/// sd over seeds, then per seed.
+fn render_deployment(s: &mut String, plan: &Plan, entries: &[Entry]) {
+    let ev = &plan.study.evaluation;
+    if !ev.deployment {
+        return;
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(s, "## Deployment");
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "The deployment scenario (SPEC §4 \"The real loop\"): {} Monte Carlo starts (seed {}) behind 20 ms of loop delay (plant dead time + the controller's exchange delay of {} steps), a 30 ms first-order actuator lag and sensor noise σ 0.2° on the angles, 0.01 rad/s on the rates; metrics on the true state. Success 0.5° floor, 3 s; mean abs u and TV(u) over 5–10 s, means over the starts.",
+        ev.mc_runs, ev.mc_seed, ev.controller_delay
+    );
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "| variant | seed | success (0.5°) | success (2°) | never settled | median t_s | p95 t_s | mean abs u | TV(u) |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    let dep = |r: &RunResult| r.deployment.clone();
+    for v in &plan.variants {
+        let rs = finished_runs(entries, v);
+        let ds: Vec<Summary> = rs.iter().filter_map(|r| dep(r)).collect();
+        let col = |f: &dyn Fn(&Summary) -> Option<f64>, fmt: &dyn Fn(f64) -> String| {
+            let xs: Vec<f64> = ds.iter().filter_map(f).filter(|x| x.is_finite()).collect();
+            match xs.len() {
+                0 if ds.is_empty() => "—".to_owned(),
+                0 => "never".to_owned(),
+                n if n < ds.len() => {
+                    format!("{} ({n} of {} seeds)", fmt_mean_sd(&xs, fmt), ds.len())
+                }
+                _ => fmt_mean_sd(&xs, fmt),
+            }
+        };
+        let p = |x: f64| format!("{:.1} %", 100.0 * x);
+        let t = |x: f64| format!("{x:.2} s");
+        let _ = writeln!(
+            s,
+            "| **{v}** | mean ± sd | {} | {} | {} | {} | {} | {} | {} |",
+            col(&|d| Some(d.success_rate), &p),
+            col(&|d| Some(d.success_rate_2deg), &p),
+            col(&|d| Some(d.never_settled as f64), &|x| format!("{x:.1}")),
+            col(&|d| d.settling_time_median, &t),
+            col(&|d| d.settling_time_p95, &t),
+            col(&|d| d.u_mean_abs_mean, &fmt_u),
+            col(&|d| d.u_tv_mean, &|x| format!("{x:.2} /s")),
+        );
+        for e in entries.iter().filter(|e| &e.variant == v) {
+            if let Some(d) = e.result.as_ref().and_then(dep) {
+                let _ = writeln!(
+                    s,
+                    "| {v} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                    e.seed,
+                    pct(d.success_rate),
+                    pct(d.success_rate_2deg),
+                    d.never_settled,
+                    secs(d.settling_time_median),
+                    secs(d.settling_time_p95),
+                    d.u_mean_abs_mean.map_or("—".into(), fmt_u),
+                    d.u_tv_mean.map_or("—".into(), |x| format!("{x:.2} /s")),
+                );
+            }
+        }
+    }
+}
+
 /// The finished runs of variant `v`, in seed order.
 fn finished_runs<'a>(entries: &'a [Entry], v: &str) -> Vec<&'a RunResult> {
     entries
@@ -481,8 +624,14 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
     let _ = writeln!(s);
     let _ = writeln!(
         s,
-        "Each run's selected policy (`policy.json`) is evaluated through the FMU on {} Monte Carlo starts (seed {}, not the training evaluation states) and on the nominal state. Success: settled within 3 s, 0.5° floor (and 2° floor); t_s: settling time over the Monte Carlo starts (0.5° floor; \"never\" when too few settle); best return: the mean return of the selected policy in its training evaluation (and its episode); wall time: the training's, summed over the attempts that ended (from `jobs/`).",
-        ev.mc_runs, ev.mc_seed
+        "Each run's selected policy (`policy.json`) is evaluated through the FMU on {} Monte Carlo starts (seed {}, not the training evaluation states) and on the nominal state. Success: settled within 3 s, 0.5° floor (and 2° floor); t_s: settling time over the Monte Carlo starts (0.5° floor; \"never\" when too few settle); best return: the mean return of the selected policy in its training evaluation (and its episode); mean abs u and TV(u): the command's steady-state size (fraction of full authority) and total variation per second over 5–10 s, means over the Monte Carlo starts; wall time: the training's, summed over the attempts that ended (from `jobs/`).{}",
+        ev.mc_runs,
+        ev.mc_seed,
+        if ev.controller_delay > 0 {
+            format!(" Every evaluation delays the controller by {} communication steps (as `rsddpg evaluate --controller-delay {}`).", ev.controller_delay, ev.controller_delay)
+        } else {
+            String::new()
+        }
     );
     let _ = writeln!(s);
     let _ = writeln!(s, "## Variants");
@@ -518,14 +667,17 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
     let _ = writeln!(s);
     let _ = writeln!(
         s,
-        "| variant | seeds | success (0.5°) | success (2°) | median t_s | p95 t_s | nominal t_s | best return | wall time |"
+        "| variant | seeds | success (0.5°) | success (2°) | median t_s | p95 t_s | nominal t_s | mean abs u | TV(u) | best return | wall time |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
     for v in &plan.variants {
         let rs = finished_runs(entries, v);
         let planned = entries.iter().filter(|e| &e.variant == v).count();
         if rs.is_empty() {
-            let _ = writeln!(s, "| {v} | 0 of {planned} | — | — | — | — | — | — | — |");
+            let _ = writeln!(
+                s,
+                "| {v} | 0 of {planned} | — | — | — | — | — | — | — | — | — |"
+            );
             continue;
         }
         let finite = |f: &dyn Fn(&RunResult) -> Option<f64>| -> (Vec<f64>, usize) {
@@ -554,7 +706,7 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
         let (wall, nw) = finite(&|r| r.wall_seconds);
         let _ = writeln!(
             s,
-            "| {v} | {}{} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {v} | {}{} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             rs.len(),
             if rs.len() < planned {
                 format!(" of {planned}")
@@ -566,6 +718,8 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
             times(&|r| r.mc.settling_time_median),
             times(&|r| r.mc.settling_time_p95),
             times(&|r| r.nominal.settling_time_median),
+            smooth(&rs, &|r| r.mc.u_mean_abs_mean, &fmt_u),
+            smooth(&rs, &|r| r.mc.u_tv_mean, &|x| format!("{x:.2} /s")),
             fmt_mean_sd(&ret, |x| format!("{x:.1}")),
             if nw == 0 {
                 "—".into()
@@ -580,16 +734,17 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
         "![per-variant success and median t_s, one point per seed](study.png)"
     );
     render_robustness(&mut s, plan, entries);
+    render_deployment(&mut s, plan, entries);
     let _ = writeln!(s);
     let _ = writeln!(s, "## Runs");
     let _ = writeln!(s);
     let _ = writeln!(
         s,
-        "| variant | seed | job | success (0.5°) | success (2°) | never settled | median t_s | p95 t_s | nominal t_s | max abs π(0) | best return (episode) | episodes | wall time | run folder |"
+        "| variant | seed | job | success (0.5°) | success (2°) | never settled | median t_s | p95 t_s | nominal t_s | mean abs u | TV(u) | max abs π(0) | best return (episode) | episodes | wall time | run folder |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for e in entries {
         let folder = &e.rel;
@@ -597,7 +752,7 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
             Some(r) => {
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | `{folder}` |",
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | `{folder}` |",
                     e.variant,
                     e.seed,
                     e.source,
@@ -607,6 +762,8 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
                     secs(r.mc.settling_time_median),
                     secs(r.mc.settling_time_p95),
                     secs(r.nominal.settling_time_median),
+                    r.mc.u_mean_abs_mean.map_or("—".into(), fmt_u),
+                    r.mc.u_tv_mean.map_or("—".into(), |x| format!("{x:.2} /s")),
                     fmt_u(r.u_at_setpoint),
                     match (r.best_return, r.best_episode) {
                         (Some(x), Some(ep)) => format!("{x:.1} ({ep})"),
@@ -620,7 +777,7 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
             None => {
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {} | missing | | | | | | | | | | `{folder}` |",
+                    "| {} | {} | {} | missing | | | | | | | | | | | | `{folder}` |",
                     e.variant, e.seed, e.source
                 );
             }
@@ -738,14 +895,15 @@ fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
             .map_or(String::new(), |v| v.to_string())
     };
     let mut s = String::from(
-        "variant,seed,job,status,mc_success,mc_success_2deg,mc_never_settled,mc_settling_median,mc_settling_p95,nominal_settling,u_at_setpoint,inertia_success,sweep_success_mean,sweep_success_worst,best_return,best_episode,episodes,wall_seconds\n",
+        "variant,seed,job,status,mc_success,mc_success_2deg,mc_never_settled,mc_settling_median,mc_settling_p95,nominal_settling,u_at_setpoint,inertia_success,sweep_success_mean,sweep_success_worst,best_return,best_episode,episodes,wall_seconds,mc_u_mean_abs,mc_u_tv,deployment_success,deployment_success_2deg,deployment_settling_median,deployment_settling_p95,deployment_u_mean_abs,deployment_u_tv\n",
     );
     for e in entries {
         match &e.result {
             Some(r) => {
+                let d = r.deployment.as_ref();
                 let _ = writeln!(
                     s,
-                    "{},{},{},complete,{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                    "{},{},{},complete,{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                     e.variant,
                     e.seed,
                     e.source,
@@ -763,12 +921,20 @@ fn write_csv(path: &Path, entries: &[Entry]) -> Result<()> {
                     r.best_episode.map_or(String::new(), |x| x.to_string()),
                     r.episodes,
                     opt(r.wall_seconds),
+                    opt(r.mc.u_mean_abs_mean),
+                    opt(r.mc.u_tv_mean),
+                    opt(d.map(|d| d.success_rate)),
+                    opt(d.map(|d| d.success_rate_2deg)),
+                    opt(d.and_then(|d| d.settling_time_median)),
+                    opt(d.and_then(|d| d.settling_time_p95)),
+                    opt(d.and_then(|d| d.u_mean_abs_mean)),
+                    opt(d.and_then(|d| d.u_tv_mean)),
                 );
             }
             None => {
                 let _ = writeln!(
                     s,
-                    "{},{},{},missing,,,,,,,,,,,,,,",
+                    "{},{},{},missing,,,,,,,,,,,,,,,,,,,,,,",
                     e.variant, e.seed, e.source
                 );
             }
