@@ -10,7 +10,8 @@
 //! 3. Select the best rs-ddpg run ([`ResultsIndex::select_best`]) and copy
 //!    its policy to `rs-ddpg-policy.json`.
 //! 4. Re-run the selected policy and the baselines with traces and draw
-//!    Figs 3–11 (`figures/`), and the learning curves (Figs 1–2).
+//!    Figs 3–11 (`figures/`), the learning curves (Figs 1–2), and the
+//!    latency figure from every latency summary.
 //! 5. The inertia sweep of the selected policy and the baselines (`sweep/`).
 //! 6. `eval/summary.csv`: one row per controller and scenario.
 
@@ -18,7 +19,9 @@ use std::path::Path;
 
 use rsddpg_harness::Fmu;
 
-use crate::figures::{learning_curve_figures, record_for_figures, scenario_figures};
+use crate::figures::{
+    latency_figure, learning_curve_figures, record_for_figures, scenario_figures,
+};
 use crate::fmu::{evaluate, FmuPlant};
 use crate::report::{scan, ResultsIndex, BASELINES, EVAL_DIR, FIG_DIR, SWEEP_DIR};
 use crate::runner::{ControllerSource, RunResult};
@@ -200,7 +203,11 @@ pub fn evaluate_results(
             )?;
         }
     }
-    // 6. The summary table.
+    // 4 (the latency figure, from every summary) and 6. The summary table.
+    let idx = scan(root)?;
+    if latency_figure(&idx, &figdir)?.is_some() {
+        progress("drawing the latency figure");
+    }
     let idx = scan(root)?;
     write_summary_csv(&root.join(EVAL_DIR).join("summary.csv"), &idx)?;
     Ok(idx)
@@ -228,6 +235,8 @@ pub fn write_summary_csv(path: &Path, idx: &ResultsIndex) -> Result<(), EvalErro
         "peak_after_deg",
         "iae_mean",
         "effort_mean",
+        "u_mean_abs_mean",
+        "u_tv_mean",
     ])
     .map_err(EvalError::csv(path))?;
     let o = |x: Option<f64>| x.map(|v| v.to_string()).unwrap_or_default();
@@ -248,6 +257,8 @@ pub fn write_summary_csv(path: &Path, idx: &ResultsIndex) -> Result<(), EvalErro
             s.peak_after.to_string(),
             s.iae_mean.to_string(),
             s.effort_mean.to_string(),
+            o(s.u_mean_abs_mean),
+            o(s.u_tv_mean),
         ])
         .map_err(EvalError::csv(path))
     };

@@ -52,6 +52,19 @@ impl Verdicts {
     /// Issue 10: a selected policy "reached" the task on the evaluation
     /// states at this evaluation success.
     pub const EVAL_REACHED: f64 = 0.99;
+    /// Issue 17: the deployment scenario's success (0.5°) every rs-ddpg
+    /// seed should reach.
+    pub const DEPLOYMENT_SUCCESS: f64 = 0.99;
+    /// Issue 17: the learned law's steady-state mean |u| and TV(u) may be
+    /// at most this many times the cascade's in the same scenario.
+    pub const SMOOTHNESS_FACTOR: f64 = 2.0;
+    /// Issue 17: the latency success every seed should reach …
+    pub const LATENCY_SUCCESS: f64 = 0.99;
+    /// … at every loop delay up to this, s.
+    pub const LATENCY_UP_TO: f64 = 0.030;
+    /// Issue 17: the ideal loop's median over seeds of each seed's Monte
+    /// Carlo median t_s, s.
+    pub const IDEAL_MEDIAN: f64 = 0.60;
 }
 
 pub(super) fn claims(w: &mut String, idx: &ResultsIndex) {
@@ -240,6 +253,7 @@ pub(super) fn claims(w: &mut String, idx: &ResultsIndex) {
     let _ = writeln!(w);
     goals(w, idx, best);
     seed_goals(w, idx);
+    super::real_loop::real_loop_goals(w, idx);
 }
 
 /// The goals over every rs-ddpg seed (issue 10), each with its verdict and,

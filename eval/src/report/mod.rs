@@ -23,8 +23,9 @@
 //! Submodules: `layout` (the folder above: [`scan`], [`ResultsIndex`], the
 //! best run of a preset), `format` (how numbers are written), `tables`
 //! (the per-preset, per-seed and per-case tables), `claims` (the paper's
-//! claims and the project's goals against [`Verdicts`]); this module puts
-//! the sections together.
+//! claims and the project's goals against [`Verdicts`]), `real_loop` (the
+//! deployment and latency tables, issue 17's goals); this module puts the
+//! sections together.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -35,6 +36,7 @@ use crate::EvalError;
 mod claims;
 mod format;
 mod layout;
+mod real_loop;
 mod tables;
 
 use claims::claims;
@@ -89,6 +91,7 @@ pub fn render(idx: &ResultsIndex, meta: &ReportMeta) -> String {
     what_was_run(w, idx);
     claims(w, idx);
     main_tables(w, idx);
+    real_loop::real_loop_tables(w, idx);
     per_seed_tables(w, idx);
     baseline_details(w, idx);
     figures(w, idx);
@@ -141,7 +144,7 @@ fn what_was_run(w: &mut String, idx: &ResultsIndex) {
 }
 
 /// Captions of the figures `rsddpg reproduce` writes, by file-name prefix.
-pub const FIGURE_CAPTIONS: [(&str, &str); 14] = [
+pub const FIGURE_CAPTIONS: [(&str, &str); 15] = [
     ("fig01", "Fig 1: learning curves of rs-ddpg, ddpg, td3 (and td3-exp): mean and min–max over seeds"),
     ("fig02", "Fig 2: rs-ddpg against its ablations"),
     ("fig03", "Fig 3: nominal state, attitude angles"),
@@ -155,6 +158,7 @@ pub const FIGURE_CAPTIONS: [(&str, &str); 14] = [
     ("fig09", "Fig 9: periodic disturbance from t = 5 s"),
     ("fig10", "Fig 10: inertia scaled ×0.5 … ×3"),
     ("fig11", "Fig 11: inertia perturbed ±50 % per axis"),
+    ("latency", "Latency: Monte Carlo success and median t_s against the loop delay (plant dead time + the controller's exchange delay)"),
     ("sweep", "Inertia sweep: success and median settling time over (Ixx = Iyy scale, Izz scale), controller"),
 ];
 
@@ -266,7 +270,32 @@ mod tests {
             u_tv_mean: Some(2.5),
             controller_delay: 0,
             overrides: vec![],
-            groups: vec![],
+            groups: if sc == Scenario::Latency {
+                crate::scenario::LATENCY_MS
+                    .iter()
+                    .map(|ms| crate::summary::GroupSummary {
+                        label: format!("{ms} ms"),
+                        loop_delay: f64::from(*ms) / 1000.0,
+                        runs: 1000,
+                        // Worse with every 10 ms for a learned law.
+                        success_rate: if controller == "pd" || controller == "cascade" {
+                            1.0
+                        } else {
+                            (success - 0.002 * f64::from(*ms)).max(0.0)
+                        },
+                        success_rate_2deg: 1.0,
+                        settling_time_median: median.map(|m| m + f64::from(*ms) / 100.0),
+                        settling_time_p95: median,
+                        never_settled: 0,
+                        u_mean_abs_median: Some(0.01),
+                        u_mean_abs_mean: Some(0.01),
+                        u_tv_median: Some(2.0),
+                        u_tv_mean: Some(2.0),
+                    })
+                    .collect()
+            } else {
+                vec![]
+            },
             cases: if sc == Scenario::Inertia {
                 vec![
                     case("x0.5", true),
@@ -318,6 +347,9 @@ mod tests {
         }
         std::fs::create_dir_all(root.join(FIG_DIR)).unwrap();
         std::fs::write(root.join(FIG_DIR).join("fig03_nominal_angles.png"), b"png").unwrap();
+        let idx = scan(root).unwrap();
+        let latency = crate::figures::latency_figure(&idx, &root.join(FIG_DIR)).unwrap();
+        assert!(latency.is_some_and(|p| p.is_file()));
     }
 
     #[test]
@@ -338,6 +370,9 @@ mod tests {
         };
         let path = write_report(dir.path(), &meta).unwrap();
         let text = std::fs::read_to_string(path).unwrap();
+        if std::env::var_os("RSDDPG_PRINT_REPORT").is_some() {
+            println!("{text}");
+        }
         for needle in [
             "rsddpg reproduce --seeds 2",
             "`abc123` (work tree had uncommitted changes)",
@@ -352,6 +387,21 @@ mod tests {
             "fig03_nominal_angles.png",
             "Fig 3: nominal state, attitude angles",
             "| x2 |",
+        ] {
+            assert!(text.contains(needle), "missing {needle:?} in\n{text}");
+        }
+        // The real loop: the deployment and latency tables, issue 17's goals.
+        for needle in [
+            "## The real loop (mean ± sd over seeds)",
+            "| cascade (classical) | 100.0 % | 100.0 % | 0.64 s |",
+            "### Latency",
+            "| 10 ms |",
+            "### The goals in the real loop (issue 17)",
+            "- Deployment: ≥ 99.0 % success (0.5° floor) on every seed: per seed",
+            "- Latency: ≥ 99.0 % success at every loop delay up to 30 ms, every seed:",
+            "- The ideal loop: 100.0 % on every seed",
+            "Latency: Monte Carlo success and median t_s against the loop delay",
+            "figures/latency.png",
         ] {
             assert!(text.contains(needle), "missing {needle:?} in\n{text}");
         }

@@ -73,6 +73,17 @@ impl Row<'_> {
         }
     }
 
+    pub(super) fn cell_pub(
+        &self,
+        sc: Scenario,
+        f: &dyn Fn(&Summary) -> Option<f64>,
+        scale: f64,
+        digits: usize,
+        unit: &str,
+    ) -> String {
+        self.cell(sc, f, scale, digits, unit)
+    }
+
     fn cell(
         &self,
         sc: Scenario,
