@@ -274,7 +274,14 @@ pub fn run_lockstep<E: Plant>(
         }
         match line.exchange(&obs) {
             Exchange::Zero => u.fill(0.0),
-            Exchange::Law(y) => ctrl.act_batch(n, y, &mut u),
+            // The initial fill reads the law without advancing its state
+            // (one lane at a time: a peek equals the batched command).
+            Exchange::Peek(y) => {
+                for (yi, ui) in y.chunks_exact(OBS_DIM).zip(u.chunks_exact_mut(ACT_DIM)) {
+                    ctrl.peek(yi, ui);
+                }
+            }
+            Exchange::Act(y) => ctrl.act_batch(n, y, &mut u),
         }
         for (i, (((env, o), x), ui)) in envs
             .iter_mut()
@@ -595,6 +602,85 @@ mod tests {
                 for (a, b) in one.iter().zip(&go(lanes)) {
                     assert_eq!(a.metrics, b.metrics, "lanes {lanes}, run {}", a.index);
                     assert_eq!(a.trace, b.trace, "lanes {lanes}, run {}", a.index);
+                }
+            }
+        }
+    }
+
+    /// A 12 → 24 → 3 policy with an action history of 2 and fixed
+    /// pseudo-random weights (wide enough for the batched blocks).
+    fn history_policy() -> Policy {
+        use rsddpg_controller::{Activation, Layer};
+        let w =
+            |n: usize, k: f32| -> Vec<f32> { (0..n).map(|i| (i as f32 * k).sin() * 0.6).collect() };
+        let file = PolicyFile {
+            format: rsddpg_controller::policy::FORMAT.into(),
+            obs_scale: rsddpg_task::quadrotor::STATE_SCALE.to_vec(),
+            layers: vec![
+                Layer {
+                    inputs: 12,
+                    outputs: 24,
+                    activation: Activation::Relu,
+                    weights: w(12 * 24, 0.71),
+                    bias: w(24, 1.3),
+                },
+                Layer {
+                    inputs: 24,
+                    outputs: 3,
+                    activation: Activation::Tanh,
+                    weights: w(24 * 3, 0.37),
+                    bias: w(3, 2.1),
+                },
+            ],
+            actor_zero: None,
+            base: None,
+            history: 2,
+            meta: serde_json::json!({"preset": "history-test"}),
+        };
+        Policy::new(file).unwrap()
+    }
+
+    #[test]
+    fn a_history_policy_behind_an_exchange_delay_acts_as_in_simulate_in_every_lane() {
+        let specs: Vec<RunSpec> = (0..40).map(noisy).collect();
+        let policy = history_policy();
+        for fill in [DelayFill::Initial, DelayFill::Zero] {
+            let opts = EpisodeOptions {
+                duration: 2.0,
+                controller_delay: 2,
+                controller_delay_fill: fill,
+                ..EpisodeOptions::default()
+            };
+            let go = |lanes| {
+                run_all_lanes(
+                    &specs,
+                    &opts,
+                    1,
+                    lanes,
+                    &|_| true,
+                    || Ok(ToyPlant::default()),
+                    || Ok(Box::new(policy.clone()) as Box<dyn Controller + Send>),
+                )
+                .unwrap()
+            };
+            let one = go(1);
+            for (a, b) in one.iter().zip(&go(LANES)) {
+                assert_eq!(a.trace, b.trace, "{fill:?}, run {}", a.index);
+            }
+            // simulate's loop: the fill peeks, then one act per step.
+            for r in &one[..3] {
+                let tr = r.trace.as_ref().unwrap();
+                let mut c = policy.clone();
+                c.reset();
+                let mut line = DelayLine::new(2, fill);
+                for (k, y) in tr.measured[..tr.u.len()].iter().enumerate() {
+                    let mut u = [0.0; 3];
+                    match line.exchange(y) {
+                        Exchange::Zero => {}
+                        Exchange::Peek(y) => c.peek(y, &mut u),
+                        Exchange::Act(y) => c.act(y, &mut u),
+                    }
+                    assert_eq!(u, tr.u[k], "{fill:?}, run {}, step {k}", r.index);
                 }
             }
         }

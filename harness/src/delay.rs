@@ -11,6 +11,12 @@
 //! `simulate_ssp`, whose connections all start at 0.0). n = 1 is what a
 //! Jacobi master adds to a direct-feedthrough controller FMU.
 //!
+//! A controller with state (a policy's action history) advances once per
+//! step from k = n on ([`Exchange::Act`]), as the controller FMU does in a
+//! Jacobi master (one `fmi2DoStep` per step); the `initial` fill's commands
+//! before are reads of its outputs without a step ([`Exchange::Peek`]:
+//! `Controller::peek`, the state left alone).
+//!
 //! The line holds one row per call of any width, so a batch of plants
 //! stepped in lockstep (all at the same k) shares one line: each plant's
 //! part of the row is delayed exactly as it would be alone.
@@ -43,8 +49,21 @@ impl DelayFill {
 pub enum Exchange<'a> {
     /// Send u = 0 without calling the law.
     Zero,
-    /// Send law(this input).
-    Law(&'a [f64]),
+    /// Send law(this input), read without advancing the controller's state
+    /// (the `initial` fill).
+    Peek(&'a [f64]),
+    /// Send law(this input), the controller acting (its state advances).
+    Act(&'a [f64]),
+}
+
+impl<'a> Exchange<'a> {
+    /// The law's input, when the law is called.
+    pub fn input(&self) -> Option<&'a [f64]> {
+        match *self {
+            Exchange::Zero => None,
+            Exchange::Peek(y) | Exchange::Act(y) => Some(y),
+        }
+    }
 }
 
 /// The last n + 1 inputs of a law delayed by n calls (see the module doc).
@@ -99,12 +118,13 @@ impl DelayLine {
         match (k < self.n, self.fill) {
             // rows[0] is y_0 while k < n, and y_(k−n) after.
             (true, DelayFill::Zero) => Exchange::Zero,
-            (false, DelayFill::Zero) if k == self.n => {
+            (true, DelayFill::Initial) => Exchange::Peek(&self.rows[0]),
+            (false, DelayFill::Zero) if k == self.n && self.n > 0 => {
                 self.zeros.clear();
                 self.zeros.resize(y.len(), 0.0);
-                Exchange::Law(&self.zeros)
+                Exchange::Act(&self.zeros)
             }
-            _ => Exchange::Law(&self.rows[0]),
+            (false, _) => Exchange::Act(&self.rows[0]),
         }
     }
 }
@@ -117,9 +137,9 @@ mod tests {
     fn run(n: usize, fill: DelayFill) -> Vec<f64> {
         let mut line = DelayLine::new(n, fill);
         (0..5)
-            .map(|k| match line.exchange(&[k as f64 + 1.0]) {
-                Exchange::Zero => 0.0,
-                Exchange::Law(y) => 10.0 * y[0] + 1.0,
+            .map(|k| match line.exchange(&[k as f64 + 1.0]).input() {
+                None => 0.0,
+                Some(y) => 10.0 * y[0] + 1.0,
             })
             .collect()
     }
@@ -137,13 +157,28 @@ mod tests {
     }
 
     #[test]
+    fn the_initial_fill_peeks_and_every_later_step_acts_once() {
+        let mut line = DelayLine::new(2, DelayFill::Initial);
+        assert!(matches!(line.exchange(&[1.0]), Exchange::Peek([1.0])));
+        assert!(matches!(line.exchange(&[2.0]), Exchange::Peek([1.0])));
+        assert!(matches!(line.exchange(&[3.0]), Exchange::Act([1.0])));
+        assert!(matches!(line.exchange(&[4.0]), Exchange::Act([2.0])));
+        let mut line = DelayLine::new(1, DelayFill::Zero);
+        assert_eq!(line.exchange(&[1.0]), Exchange::Zero);
+        assert!(matches!(line.exchange(&[2.0]), Exchange::Act([0.0])));
+        assert!(matches!(line.exchange(&[3.0]), Exchange::Act([2.0])));
+        let mut line = DelayLine::new(0, DelayFill::Zero);
+        assert!(matches!(line.exchange(&[1.0]), Exchange::Act([1.0])));
+    }
+
+    #[test]
     fn a_reset_line_starts_again_and_a_row_of_lanes_is_delayed_per_lane() {
         let mut line = DelayLine::new(1, DelayFill::Initial);
         let _ = line.exchange(&[5.0, 50.0]);
         let _ = line.exchange(&[6.0, 60.0]);
         line.reset();
-        assert_eq!(line.exchange(&[1.0, 10.0]), Exchange::Law(&[1.0, 10.0]));
-        assert_eq!(line.exchange(&[2.0, 20.0]), Exchange::Law(&[1.0, 10.0]));
-        assert_eq!(line.exchange(&[3.0, 30.0]), Exchange::Law(&[2.0, 20.0]));
+        assert_eq!(line.exchange(&[1.0, 10.0]), Exchange::Peek(&[1.0, 10.0]));
+        assert_eq!(line.exchange(&[2.0, 20.0]), Exchange::Act(&[1.0, 10.0]));
+        assert_eq!(line.exchange(&[3.0, 30.0]), Exchange::Act(&[2.0, 20.0]));
     }
 }
