@@ -77,11 +77,61 @@ fn evaluate_json_has_the_promised_fields_for_every_scenario() {
             "settling_time_max",
             "rms_after",
             "peak_after",
+            "u_mean_abs_median",
+            "u_mean_abs_mean",
+            "u_tv_median",
+            "u_tv_mean",
         ] {
             assert!(v.get(f).is_some(), "{sc}: no {f} in {out}");
         }
         assert_eq!(v["scenario"], sc);
     }
+}
+
+#[test]
+fn evaluate_delays_the_controller_as_simulate_does() {
+    let json = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec![
+            "--controller",
+            "pd",
+            "--scenario",
+            "monte-carlo",
+            "--runs",
+            "4",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        serde_json::from_str(&ok(&rsddpg("evaluate", &args))).unwrap()
+    };
+    let now = json(&[]);
+    let late = json(&["--controller-delay", "3"]);
+    let zero = json(&["--controller-delay", "3", "--controller-delay-fill", "zero"]);
+    assert_eq!(now["controller_delay"], 0);
+    assert_eq!(late["controller_delay"], 3);
+    // Three steps late PD still settles, on another path; the fills differ.
+    assert_eq!(late["success_rate"], 1.0);
+    assert_ne!(late["iae_mean"], now["iae_mean"]);
+    assert_ne!(late["iae_mean"], zero["iae_mean"]);
+    // A deployment's 20 ms loop delay cannot hold 3 steps of exchange delay.
+    let o = rsddpg(
+        "evaluate",
+        &[
+            "--controller",
+            "pd",
+            "--scenario",
+            "deployment",
+            "--runs",
+            "2",
+            "--controller-delay",
+            "3",
+        ],
+    );
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("shorter than the controller's exchange delay"),
+        "{err}"
+    );
 }
 
 #[test]
