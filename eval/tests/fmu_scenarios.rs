@@ -89,26 +89,38 @@ fn lockstep_evaluation_equals_one_plant_at_a_time_through_the_fmu() {
             ..ScenarioOptions::default()
         })
         .unwrap();
-    let go = |lanes| {
-        rsddpg_eval::run_all_lanes(
-            &plan.specs,
-            &plan.episode,
-            1,
-            lanes,
-            &|i| i == 3,
-            || FmuPlant::new(&fmu),
-            || Ok(ctrl.build()),
-        )
-        .unwrap()
-    };
-    let one = go(1);
-    let batched = go(rsddpg_eval::LANES);
-    assert_eq!(one.len(), 37);
-    for (a, b) in one.iter().zip(&batched) {
-        assert_eq!(a.metrics, b.metrics, "run {}", a.index);
-        assert_eq!(a.trace, b.trace, "run {}", a.index);
+    // Also behind two steps of the controller's exchange delay (each fill).
+    for (delay, fill) in [
+        (0, rsddpg_harness::DelayFill::Initial),
+        (2, rsddpg_harness::DelayFill::Initial),
+        (2, rsddpg_harness::DelayFill::Zero),
+    ] {
+        let episode = rsddpg_eval::EpisodeOptions {
+            controller_delay: delay,
+            controller_delay_fill: fill,
+            ..plan.episode
+        };
+        let go = |lanes| {
+            rsddpg_eval::run_all_lanes(
+                &plan.specs,
+                &episode,
+                1,
+                lanes,
+                &|i| i == 3,
+                || FmuPlant::new(&fmu),
+                || Ok(ctrl.build()),
+            )
+            .unwrap()
+        };
+        let one = go(1);
+        let batched = go(rsddpg_eval::LANES);
+        assert_eq!(one.len(), 37);
+        for (a, b) in one.iter().zip(&batched) {
+            assert_eq!(a.metrics, b.metrics, "delay {delay}, run {}", a.index);
+            assert_eq!(a.trace, b.trace, "delay {delay}, run {}", a.index);
+        }
+        assert!(batched[3].trace.is_some());
     }
-    assert!(batched[3].trace.is_some());
 }
 
 /// Whether the plant has the real loop's parameters (the plant work
