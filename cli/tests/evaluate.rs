@@ -54,6 +54,10 @@ fn evaluate_json_has_the_promised_fields_for_every_scenario() {
         "random-disturbance",
         "periodic-disturbance",
         "inertia",
+        "sensor-noise",
+        "actuator-lag",
+        "latency",
+        "deployment",
     ] {
         let out = ok(&rsddpg(
             "evaluate",

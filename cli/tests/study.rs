@@ -544,6 +544,7 @@ fn external_runs_are_summarised_and_never_trained() {
     let before = files_under(&tmp.path().join("elsewhere"));
     let mut study = tiny_study();
     study["seeds"] = serde_json::json!([0]);
+    study["evaluation"]["deployment"] = true.into();
     study["variants"] = serde_json::json!([
         {"name": "base"},
         {"name": "prior", "runs": {"3": "../elsewhere/seed3"}}
@@ -563,6 +564,20 @@ fn external_runs_are_summarised_and_never_trained() {
     ok(&rsddpg(&["study", "summarize", s]));
     let md = std::fs::read_to_string(dir.join("STUDY.md")).unwrap();
     assert!(md.contains("| prior | 3 | external | "), "{md}");
+    // The deployment scenario, evaluated and cached per run.
+    assert!(md.contains("## Deployment"), "{md}");
+    assert!(md.contains("| **prior** | mean ± sd |"), "{md}");
+    assert!(dir.join("eval/prior/seed3/deployment.json").is_file());
+    let csv = std::fs::read_to_string(dir.join("study.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let i = header
+        .iter()
+        .position(|h| *h == "deployment_success")
+        .unwrap();
+    for row in csv.lines().skip(1) {
+        let v: f64 = row.split(',').nth(i).unwrap().parse().unwrap();
+        assert!((0.0..=1.0).contains(&v), "{csv}");
+    }
     assert!(md.contains("| base | 0 | job 0 | "), "{md}");
     assert!(md.contains("Every job is complete."), "{md}");
     // The external run is read, never written.
