@@ -13,7 +13,9 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use rsddpg_controller::Controller;
-use rsddpg_harness::{simulate_on_grid, Feedback, InputTable, SimOptions, StepGrid};
+use rsddpg_harness::{
+    simulate_on_grid, DelayLine, Exchange, Feedback, InputTable, SimOptions, StepGrid,
+};
 
 use crate::fmu_path;
 
@@ -86,13 +88,23 @@ pub enum Grid {
     Nanoseconds,
 }
 
-/// What a delayed controller outputs before N samples exist.
+/// What a delayed controller outputs before N samples exist (the
+/// harness's [`rsddpg_harness::DelayFill`], the one definition).
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DelayFill {
     /// u_k = law(y_0) for k < N.
     Initial,
     /// u_k = 0 for k < N, and y_0 reads as zeros.
     Zero,
+}
+
+impl From<DelayFill> for rsddpg_harness::DelayFill {
+    fn from(f: DelayFill) -> Self {
+        match f {
+            DelayFill::Initial => rsddpg_harness::DelayFill::Initial,
+            DelayFill::Zero => rsddpg_harness::DelayFill::Zero,
+        }
+    }
 }
 
 /// A controller delayed by `n` communication steps (see [`Args`]): call k
@@ -103,41 +115,25 @@ pub enum DelayFill {
 /// commands before (`initial`: law(y_0), the master's initial exchange,
 /// which reads the FMU's outputs without a step) are [`Controller::peek`]s
 /// and leave the state alone. For a controller without state this is
-/// u_k = law(y_(k-n)) throughout.
+/// u_k = law(y_(k-n)) throughout. Which sample, and act or peek, is the
+/// harness's [`DelayLine`] (shared with the evaluation's
+/// `EpisodeOptions::controller_delay`).
 struct Delayed {
-    n: usize,
-    fill: DelayFill,
-    /// y_(k-n) … y_k (at most n + 1 rows), oldest first.
-    history: std::collections::VecDeque<Vec<f64>>,
-    k: usize,
+    line: DelayLine,
 }
 
 impl Delayed {
     fn new(n: usize, fill: DelayFill) -> Self {
         Delayed {
-            n,
-            fill,
-            history: std::collections::VecDeque::with_capacity(n + 1),
-            k: 0,
+            line: DelayLine::new(n, fill.into()),
         }
     }
 
     fn act(&mut self, c: &mut dyn Controller, obs: &[f64], u: &mut [f64]) {
-        let k = self.k;
-        self.k += 1;
-        if self.n == 0 {
-            return c.act(obs, u);
-        }
-        if self.history.len() == self.n + 1 {
-            self.history.pop_front();
-        }
-        self.history.push_back(obs.to_vec());
-        match (k < self.n, self.fill) {
-            // history[0] is y_0 while k < n.
-            (true, DelayFill::Initial) => c.peek(&self.history[0], u),
-            (true, DelayFill::Zero) => u.fill(0.0),
-            (false, DelayFill::Zero) if k == self.n => c.act(&vec![0.0; obs.len()], u),
-            (false, _) => c.act(&self.history[0], u),
+        match self.line.exchange(obs) {
+            Exchange::Zero => u.fill(0.0),
+            Exchange::Peek(y) => c.peek(y, u),
+            Exchange::Act(y) => c.act(y, u),
         }
     }
 }
