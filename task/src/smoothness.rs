@@ -21,12 +21,17 @@ pub const SMOOTHNESS_FROM: f64 = 5.0;
 /// End (exclusive) of the smoothness window, s.
 pub const SMOOTHNESS_TO: f64 = 10.0;
 
+/// Whether a command issued at `t` (s) falls in the smoothness window
+/// (with the 1e-9 s tolerance of [`u_mean_abs`] and [`u_tv`]).
+pub fn in_window(t: f64) -> bool {
+    (SMOOTHNESS_FROM - 1e-9..SMOOTHNESS_TO - 1e-9).contains(&t)
+}
+
 /// The steps k with t_k in the window (a 1e-9 s tolerance keeps grid times
 /// like 4.999999999 inside), as a range over `u`.
 fn window(t: &[f64], n: usize) -> std::ops::Range<usize> {
-    let inside = |tk: f64| (SMOOTHNESS_FROM - 1e-9..SMOOTHNESS_TO - 1e-9).contains(&tk);
-    let from = (0..n).find(|&k| inside(t[k])).unwrap_or(n);
-    let to = (from..n).find(|&k| !inside(t[k])).unwrap_or(n);
+    let from = (0..n).find(|&k| in_window(t[k])).unwrap_or(n);
+    let to = (from..n).find(|&k| !in_window(t[k])).unwrap_or(n);
     from..to
 }
 

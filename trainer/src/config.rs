@@ -350,6 +350,15 @@ pub struct Config {
     /// overrides.
     #[serde(default)]
     pub eval_both: bool,
+    /// A quiet steady state is part of success during training (selection
+    /// only; the §4 tables report success and smoothness separately): an
+    /// evaluation state counts as a success only when it settled within
+    /// `success_time` and its mean |u| over the smoothness window (SPEC §4:
+    /// 5–10 s) is ≤ this. Default none: settling alone (SPEC §3). A policy
+    /// that holds the level by chattering at full torque is then never the
+    /// selected one.
+    #[serde(default)]
+    pub eval_u_max: Option<f64>,
 }
 
 impl Default for Config {
@@ -426,6 +435,7 @@ impl Default for Config {
             eval_fmu_set: BTreeMap::new(),
             eval_seed_params: Vec::new(),
             eval_both: false,
+            eval_u_max: None,
         }
     }
 }
@@ -620,6 +630,15 @@ impl Config {
             return bad(format!(
                 "action_history must be ≤ {MAX_ACTION_HISTORY}, found {}",
                 self.action_history
+            ));
+        }
+        if self
+            .eval_u_max
+            .is_some_and(|m| !(m.is_finite() && m >= 0.0))
+        {
+            return bad(format!(
+                "eval_u_max must be finite and ≥ 0, found {:?}",
+                self.eval_u_max
             ));
         }
         if self.eval_both && self.eval_fmu_set.is_empty() && self.eval_seed_params.is_empty() {
@@ -859,6 +878,7 @@ mod tests {
             "caps_sigma",
             "eval_seed_params",
             "eval_both",
+            "eval_u_max",
         ] {
             m.remove(k);
         }
@@ -890,6 +910,7 @@ mod tests {
         );
         assert_eq!((c.caps_sigma, c.eval_both), (d.caps_sigma, false));
         assert!(c.eval_seed_params.is_empty());
+        assert_eq!((c.eval_u_max, d.eval_u_max), (None, None));
         assert!(!c.caps() && !d.caps());
         assert_eq!(
             (d.action_history, d.w_du, d.w_u, d.eval_both),

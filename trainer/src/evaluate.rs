@@ -34,6 +34,15 @@ pub struct EvalResult {
     /// Settling time per state, s (infinite = never settled).
     #[serde(with = "nonfinite::inf_vec")]
     pub settling_times: Vec<f64>,
+    /// Mean |u| over the smoothness window per state (SPEC §4), recorded
+    /// when `eval_u_max` is set (NaN: the episode is shorter than the
+    /// window, which then does not count against success).
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        with = "nonfinite::nan_vec"
+    )]
+    pub steady_u: Vec<f64>,
 }
 
 /// JSON has no infinities: non-finite values are written as `null` and read
@@ -200,6 +209,12 @@ pub fn evaluate<E: Env>(
     let floor = cfg.settle_floor_deg.to_radians();
     let mut returns = Vec::with_capacity(states.len());
     let mut settling = Vec::with_capacity(states.len());
+    let mut steady_u = Vec::with_capacity(if cfg.eval_u_max.is_some() {
+        states.len()
+    } else {
+        0
+    });
+    let dt = env.dt();
     for (i, x0) in states.iter().enumerate() {
         p.clear();
         p.extend_from_slice(params);
@@ -211,10 +226,15 @@ pub fn evaluate<E: Env>(
         eta.clear();
         eta.push(angle_error(&state));
         let mut ret = 0.0;
-        for _ in 0..cfg.episode_steps {
+        let (mut u_abs, mut n_window) = (0.0, 0usize);
+        for k in 0..cfg.episode_steps {
             network_input(&obs, &cfg.obs_scale, &hist, &mut x);
             head.act_one(actor, &x, &mut buf, offset.as_deref(), &mut y);
             command(cfg.base_law, &obs, &y, &mut u);
+            if cfg.eval_u_max.is_some() && rsddpg_task::smoothness::in_window(k as f64 * dt) {
+                u_abs += u.iter().map(|v| v.abs()).sum::<f64>();
+                n_window += u.len();
+            }
             env.step(&u, &mut obs).map_err(env_err)?;
             env.state(&mut state).map_err(env_err)?;
             ret += step_reward(cfg, &state, &u, &u_prev);
@@ -223,15 +243,30 @@ pub fn evaluate<E: Env>(
             eta.push(angle_error(&state));
         }
         returns.push(ret);
-        settling.push(settling_time(&eta, env.dt(), floor));
+        settling.push(settling_time(&eta, dt, floor));
+        if cfg.eval_u_max.is_some() {
+            steady_u.push(if n_window > 0 {
+                u_abs / n_window as f64
+            } else {
+                f64::NAN
+            });
+        }
     }
     let n = states.len().max(1) as f64;
+    let quiet = |i: usize| match (cfg.eval_u_max, steady_u.get(i)) {
+        (Some(max), Some(u)) => !(*u > max),
+        _ => true,
+    };
+    let successes = (0..settling.len())
+        .filter(|&i| settling[i] <= cfg.success_time && quiet(i))
+        .count();
     Ok(EvalResult {
         mean_return: returns.iter().sum::<f64>() / n,
-        success: settling.iter().filter(|t| **t <= cfg.success_time).count() as f64 / n,
+        success: successes as f64 / n,
         median_settling_time: median(&settling),
         returns,
         settling_times: settling,
+        steady_u,
     })
 }
 
@@ -246,6 +281,7 @@ mod tests {
             median_settling_time: median,
             returns: vec![],
             settling_times: vec![],
+            steady_u: vec![],
         }
     }
 

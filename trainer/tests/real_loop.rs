@@ -231,6 +231,7 @@ fn evaluation_seeds_and_the_worse_of_two_evaluations() {
         median_settling_time: c[2].unwrap_or(f64::INFINITY),
         returns: vec![],
         settling_times: vec![],
+        steady_u: vec![],
     };
     let mut evals = 0;
     for line in lines {
@@ -341,4 +342,51 @@ fn a_history_policy_acts_in_the_controller_exactly_as_in_training() {
             }
         }
     }
+}
+
+/// `eval_u_max`: a state counts as a success during training only when it
+/// settled and its steady-state mean |u| (5–10 s) is at most the bound; the
+/// bound leaves the settling times alone, and without it settling decides.
+#[test]
+fn eval_u_max_makes_a_quiet_steady_state_part_of_success() {
+    use rsddpg_trainer::actor::ActorHead;
+    use rsddpg_trainer::evaluate::{eval_states, evaluate};
+    use rsddpg_trainer::nn::{mlp_shapes, Mlp};
+    use rsddpg_trainer::task::setpoint_input;
+    // The toy's dt is 0.05 s: 240 steps reach past the 5–10 s window's start.
+    let base = ["episode_steps=240", "actor_zero=none"];
+    let eval_with = |extra: &[&str]| {
+        let mut sets = base.to_vec();
+        sets.extend_from_slice(extra);
+        let cfg = config(&sets);
+        let head = ActorHead {
+            form: cfg.actor_zero,
+            x_ref: setpoint_input(&cfg, 2, 1),
+        };
+        let mut actor = Mlp::<f32>::zeros(mlp_shapes(
+            cfg.input_dim(2, 1),
+            &cfg.actor_hidden,
+            1,
+            head.out_activation(),
+        ));
+        // A constant command of tanh(0.5) ≈ 0.46: the last layer's bias.
+        let n = actor.params.len();
+        actor.params[n - 1] = 0.5;
+        // The true state is pinned at zero: every state settles at t = 0.
+        let mut env = Sensor::new(true);
+        evaluate(&cfg, &actor, &head, &mut env, &eval_states(&cfg), &[], &[]).unwrap()
+    };
+    let plain = eval_with(&[]);
+    assert_eq!(plain.success, 1.0);
+    assert!(plain.steady_u.is_empty(), "recorded only with the bound");
+    let loose = eval_with(&["eval_u_max=0.5"]);
+    assert_eq!(loose.success, 1.0);
+    let strict = eval_with(&["eval_u_max=0.4"]);
+    assert_eq!(strict.success, 0.0, "|u| ≈ 0.46 > 0.4 in the window");
+    assert_eq!(strict.settling_times, plain.settling_times);
+    for u in &strict.steady_u {
+        assert!((u - 0.5f64.tanh()).abs() < 1e-6, "{u}");
+    }
+    let bad = Config::resolve(Some("rs-ddpg"), None, &["eval_u_max=-1".to_string()]);
+    assert!(bad.is_err_and(|e| e.to_string().contains("eval_u_max")));
 }
