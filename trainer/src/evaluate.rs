@@ -254,7 +254,8 @@ pub fn evaluate<E: Env>(
     }
     let n = states.len().max(1) as f64;
     let quiet = |i: usize| match (cfg.eval_u_max, steady_u.get(i)) {
-        (Some(max), Some(u)) => !(*u > max),
+        // NaN (no window) passes.
+        (Some(max), Some(u)) => u.is_nan() || *u <= max,
         _ => true,
     };
     let successes = (0..settling.len())
