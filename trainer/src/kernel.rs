@@ -6,11 +6,13 @@
 //! implementations ([`Backend`]) share this interface so that the benchmark
 //! can compare them on the real training shapes:
 //!
-//! - [`Backend::Hand`] (the default): a register-blocked AVX-512 kernel
-//!   written here — 6×64 tiles of C in 24 zmm accumulators, k-blocks of 128,
-//!   the B panel packed contiguously when four or more row tiles reuse it,
-//!   masked edges — chosen at run time when the CPU has `avx512f` (and
-//!   `RSDDPG_NO_AVX512` is unset); otherwise the portable kernel.
+//! - [`Backend::Hand`] (the default): register-blocked SIMD kernels
+//!   written here, chosen at run time: with `avx512f` (and
+//!   `RSDDPG_NO_AVX512` unset) 6×64 tiles of C in 24 zmm accumulators; else
+//!   with `avx2` and `fma` (and `RSDDPG_NO_AVX2` unset) 6×16 tiles in 12 ymm
+//!   accumulators; else the portable kernel. Both SIMD kernels use k-blocks
+//!   of 128 (`KC`), pack the B panel contiguously when four or more row
+//!   tiles reuse it and mask the edges.
 //! - [`Backend::Portable`]: plain Rust (what LLVM vectorizes for the compile
 //!   target), used for f64 and as the fallback.
 //! - [`Backend::MatrixMultiply`], [`Backend::Gemm`], [`Backend::Nalgebra`]:
@@ -26,8 +28,16 @@
 //! Invariant: every backend is single-threaded and deterministic: the same
 //! inputs on the same machine give the same bits (each output element is
 //! accumulated over k in a fixed order, whatever the blocking or packing),
-//! so runs are reproducible; different backends, or a CPU without
-//! AVX-512, may differ in the last bits.
+//! so runs are reproducible. The `Hand` backend's AVX-512 and AVX2+FMA
+//! kernels agree bit for bit: for every element of C each performs the same
+//! scalar f32 operations — per k-block of 128, a fused multiply-add chain
+//! over p in order starting from zero, then the partial stored into C (the
+//! first block of an `=` product) or added to it (`partial + C`) — so a run
+//! on an AVX2 machine reproduces one made on an AVX-512 machine (the tests
+//! check both against a scalar `f32::mul_add` emulation). The portable
+//! kernel (a CPU with neither, `RSDDPG_NO_AVX512` + `RSDDPG_NO_AVX2`, or the
+//! `Portable` backend) multiplies and adds separately and may differ from
+//! them in the last bits, as may the other backends.
 
 use serde::{Deserialize, Serialize};
 
@@ -247,6 +257,13 @@ impl Scalar for f32 {
                     unsafe { avx512::gemm(g, a, b, c) };
                     return;
                 }
+                #[cfg(target_arch = "x86_64")]
+                if has_avx2_fma() {
+                    // SAFETY: avx2 and fma are present (checked above) and
+                    // `check` proved every index the kernel touches in bounds.
+                    unsafe { avx2::gemm(g, a, b, c) };
+                    return;
+                }
                 portable(g, a, b, c);
             }
             Backend::Portable => portable(g, a, b, c),
@@ -410,10 +427,33 @@ pub fn has_avx512() -> bool {
     false
 }
 
+/// Whether the running CPU has AVX2 and FMA and `RSDDPG_NO_AVX2` is unset
+/// (cached after the first call). The `Hand` backend uses its AVX2 kernel
+/// only without AVX-512 (or with `RSDDPG_NO_AVX512` set); setting both
+/// variables forces the portable kernel.
+#[cfg(target_arch = "x86_64")]
+pub fn has_avx2_fma() -> bool {
+    use std::sync::OnceLock;
+    static HAS: OnceLock<bool> = OnceLock::new();
+    *HAS.get_or_init(|| {
+        std::env::var_os("RSDDPG_NO_AVX2").is_none()
+            && is_x86_feature_detected!("avx2")
+            && is_x86_feature_detected!("fma")
+    })
+}
+
+/// Whether the running CPU has AVX2 and FMA (never, off x86-64).
+#[cfg(not(target_arch = "x86_64"))]
+pub fn has_avx2_fma() -> bool {
+    false
+}
+
 /// The kernel the `Hand` backend runs on this machine, for reports.
 pub fn hand_kernel_name() -> &'static str {
     if has_avx512() {
         "avx512f 6x64"
+    } else if has_avx2_fma() {
+        "avx2+fma 6x16"
     } else {
         "portable"
     }
@@ -496,6 +536,15 @@ fn nalgebra_gemm(g: &Gemm, a: &[f32], b: &[f32], c: &mut [f32]) {
     ct.gemm(1.0, &bt, &at, if g.acc { 1.0 } else { 0.0 });
 }
 
+/// The k-block of the SIMD kernels: each output element is accumulated
+/// over k in blocks of KC, each block's fused multiply-add chain starting
+/// from zero and its partial then stored into C (the first block of an `=`
+/// product) or added to it. Both the AVX-512 and the AVX2 kernel block k
+/// this way, which is what makes them agree bit for bit; a KC×64 panel of B
+/// (32 KiB) stays in L1 while the AVX-512 row tiles sweep over it.
+#[cfg(target_arch = "x86_64")]
+const KC: usize = 128;
+
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     //! The AVX-512 register-blocked kernel: MR rows × NV·16 columns of C in
@@ -503,9 +552,7 @@ mod avx512 {
     use super::Gemm;
     use std::arch::x86_64::*;
 
-    /// k-block: a KC×64 panel of B (32 KiB) stays in L1 while the row
-    /// tiles sweep over it.
-    const KC: usize = 128;
+    use super::KC;
 
     /// # Safety
     /// The CPU supports avx512f and `g.check(a, b, c)` passed.
@@ -692,6 +739,202 @@ mod avx512 {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    //! The AVX2+FMA register-blocked kernel: MR rows × NV·8 columns of C in
+    //! ymm accumulators. Each lane performs the AVX-512 kernel's arithmetic
+    //! exactly (the same k-blocks of [`KC`], a `vfmadd` chain from zero over
+    //! p in order, then the block's partial stored into C or added to it),
+    //! so the two kernels give the same bits whatever their register width.
+    use super::{Gemm, KC};
+    use std::arch::x86_64::*;
+
+    /// Columns per tile (NV ≤ 2 vectors of 8).
+    const NR: usize = 16;
+
+    /// # Safety
+    /// The CPU supports avx2 and fma, and `g.check(a, b, c)` passed.
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn gemm(g: &Gemm, a: &[f32], b: &[f32], c: &mut [f32]) {
+        // 6×16 tiles: 12 ymm accumulators, 2 loads of B and 6 broadcasts of
+        // A per 12 FMAs, 15 of the 16 ymm registers.
+        // SAFETY: forwarded contract.
+        unsafe { gemm_t::<6>(g, a, b, c) }
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn gemm_t<const MR: usize>(g: &Gemm, a: &[f32], b: &[f32], c: &mut [f32]) {
+        let (ap, bp, cp) = (a.as_ptr(), b.as_ptr(), c.as_mut_ptr());
+        // The B panel (kc × 8·nv) is copied into a contiguous, zero-padded
+        // buffer when four or more row tiles reuse it (as in the AVX-512
+        // kernel; packing moves values, it changes no arithmetic).
+        let mut panel = std::mem::MaybeUninit::<Panel>::uninit();
+        let pp = panel.as_mut_ptr().cast::<f32>();
+        let pack = g.m >= 4 * MR;
+        let mut j0 = 0;
+        while j0 < g.n {
+            let rem = g.n - j0;
+            let nv = rem.div_ceil(8).min(NR / 8);
+            let ncols = rem.min(NR);
+            let w = 8 * nv;
+            let mut p0 = 0;
+            while p0 < g.k {
+                let kc = KC.min(g.k - p0);
+                let acc = g.acc || p0 > 0;
+                let (bt, ldb, padded) = if pack {
+                    for p in 0..kc {
+                        // SAFETY: row p0+p of B, columns j0..j0+ncols, is in
+                        // bounds (checked); the panel holds KC·NR ≥ kc·w values.
+                        unsafe {
+                            std::ptr::copy_nonoverlapping(
+                                bp.add((p0 + p) * g.ldb + j0),
+                                pp.add(p * w),
+                                ncols,
+                            );
+                            std::ptr::write_bytes(pp.add(p * w + ncols), 0, w - ncols);
+                        }
+                    }
+                    (pp.cast_const(), w, true)
+                } else {
+                    // SAFETY: row p0 of B exists (p0 < k).
+                    (unsafe { bp.add(p0 * g.ldb + j0) }, g.ldb, false)
+                };
+                let mut i0 = 0;
+                while i0 < g.m {
+                    let mr = MR.min(g.m - i0);
+                    // SAFETY: the tile reads A rows i0..i0+mr, columns
+                    // p0..p0+kc, B panel rows 0..kc (columns 0..ncols, or the
+                    // padded width when packed), and writes rows i0..i0+mr,
+                    // columns j0..j0+ncols of C: all checked in bounds.
+                    unsafe {
+                        let t = Tile {
+                            kc,
+                            a: ap.add(i0 * g.rsa + p0 * g.csa),
+                            rsa: g.rsa,
+                            csa: g.csa,
+                            b: bt,
+                            ldb,
+                            c: cp.add(i0 * g.ldc + j0),
+                            ldc: g.ldc,
+                            mr,
+                            ncols,
+                            acc,
+                            padded,
+                        };
+                        if nv == 2 {
+                            tile::<MR, 2>(&t);
+                        } else {
+                            tile::<MR, 1>(&t);
+                        }
+                    }
+                    i0 += mr;
+                }
+                p0 += kc;
+            }
+            j0 += ncols;
+        }
+    }
+
+    /// The packing buffer of one B panel (KC rows of up to NR values).
+    #[repr(C, align(64))]
+    struct Panel([f32; KC * NR]);
+
+    /// Arguments of one tile.
+    struct Tile {
+        kc: usize,
+        a: *const f32,
+        rsa: usize,
+        csa: usize,
+        b: *const f32,
+        ldb: usize,
+        c: *mut f32,
+        ldc: usize,
+        mr: usize,
+        ncols: usize,
+        acc: bool,
+        /// B rows hold NV·8 readable values (zero past `ncols`).
+        padded: bool,
+    }
+
+    /// Eight −1s then eight 0s: the lane mask of the first `n ≤ 8` lanes
+    /// is the 8 values from index 8 − n.
+    static MASK_SRC: [i32; 16] = [-1, -1, -1, -1, -1, -1, -1, -1, 0, 0, 0, 0, 0, 0, 0, 0];
+
+    /// The lane mask of vector `v` for a tile row of `ncols` valid columns.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn mask(ncols: usize, v: usize) -> __m256i {
+        let n = ncols.saturating_sub(8 * v).min(8);
+        // SAFETY: 8 − n ∈ 0..=8, so the 8 values read lie in MASK_SRC.
+        unsafe { _mm256_loadu_si256(MASK_SRC.as_ptr().add(8 - n).cast()) }
+    }
+
+    /// One MR×(NV·8) tile of C over kc steps of k. Rows past `mr` repeat
+    /// the last valid row of A (never stored), so A is never read out of
+    /// bounds; columns past `ncols` are masked (or zero padding when the
+    /// panel is packed).
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn tile<const MR: usize, const NV: usize>(t: &Tile) {
+        let mut m = [_mm256_setzero_si256(); NV];
+        for (v, mv) in m.iter_mut().enumerate() {
+            *mv = mask(t.ncols, v);
+        }
+        let mut rows = [t.a; MR];
+        for (r, row) in rows.iter_mut().enumerate() {
+            // SAFETY: row min(r, mr-1) of the tile exists.
+            *row = unsafe { t.a.add(r.min(t.mr - 1) * t.rsa) };
+        }
+        let mut cr = [[_mm256_setzero_ps(); NV]; MR];
+        let full = t.padded || t.ncols >= NV * 8;
+        for p in 0..t.kc {
+            // SAFETY: row p of the B panel, masked to the valid columns
+            // unless the row is padded to NV·8 readable values.
+            let bv: [__m256; NV] = unsafe {
+                let brow = t.b.add(p * t.ldb);
+                let mut bv = [_mm256_setzero_ps(); NV];
+                for v in 0..NV {
+                    bv[v] = if full {
+                        _mm256_loadu_ps(brow.add(8 * v))
+                    } else {
+                        _mm256_maskload_ps(brow.add(8 * v), m[v])
+                    };
+                }
+                bv
+            };
+            for r in 0..MR {
+                // SAFETY: element (r', p) of A for a valid row r'.
+                let av = unsafe { _mm256_set1_ps(*rows[r].add(p * t.csa)) };
+                for v in 0..NV {
+                    cr[r][v] = _mm256_fmadd_ps(av, bv[v], cr[r][v]);
+                }
+            }
+        }
+        let cfull = t.ncols >= NV * 8;
+        for (r, crow) in cr.iter().enumerate().take(t.mr) {
+            // SAFETY: row r < mr of the C tile: NV·8 columns when `cfull`,
+            // else masked to the valid columns.
+            unsafe {
+                let cp = t.c.add(r * t.ldc);
+                for v in 0..NV {
+                    let mut x = crow[v];
+                    if cfull {
+                        if t.acc {
+                            x = _mm256_add_ps(x, _mm256_loadu_ps(cp.add(8 * v)));
+                        }
+                        _mm256_storeu_ps(cp.add(8 * v), x);
+                    } else {
+                        if t.acc {
+                            x = _mm256_add_ps(x, _mm256_maskload_ps(cp.add(8 * v), m[v]));
+                        }
+                        _mm256_maskstore_ps(cp.add(8 * v), m[v], x);
+                    }
+                }
+            }
+        }
+    }
+}
+
 multiversion!(
     /// `dst` (cols×rows, row-major) = transpose of `src` (rows×cols, row-major).
     transpose => transpose_impl<T>(src: &[T], rows: usize, cols: usize, dst: &mut [T])
@@ -793,6 +1036,144 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The per-element arithmetic of the SIMD kernels, one element at a
+    /// time: per k-block of `KC`, an `f32::mul_add` chain over p in order
+    /// from zero, then the partial stored into C (first block of `=`) or
+    /// added to it as `partial + C`.
+    fn fma_reference(g: &Gemm, a: &[f32], b: &[f32], c: &mut [f32]) {
+        for i in 0..g.m {
+            for j in 0..g.n {
+                let cij = &mut c[i * g.ldc + j];
+                let mut p0 = 0;
+                while p0 < g.k {
+                    let p1 = (p0 + KC).min(g.k);
+                    let mut s = 0.0f32;
+                    for p in p0..p1 {
+                        s = a[i * g.rsa + p * g.csa].mul_add(b[p * g.ldb + j], s);
+                    }
+                    *cij = if g.acc || p0 > 0 { s + *cij } else { s };
+                    p0 = p1;
+                }
+            }
+        }
+    }
+
+    /// The SIMD kernels this CPU has (whatever the `RSDDPG_NO_*` variables
+    /// say), by name.
+    #[allow(clippy::type_complexity)]
+    fn simd_kernels() -> Vec<(&'static str, fn(&Gemm, &[f32], &[f32], &mut [f32]))> {
+        let mut ks: Vec<(&'static str, fn(&Gemm, &[f32], &[f32], &mut [f32]))> = Vec::new();
+        #[cfg(target_arch = "x86_64")]
+        {
+            if is_x86_feature_detected!("avx512f") {
+                ks.push(("avx512f", |g, a, b, c| {
+                    g.check(a, b, c);
+                    // SAFETY: avx512f is present (detected above) and
+                    // `check` passed.
+                    unsafe { avx512::gemm(g, a, b, c) }
+                }));
+            }
+            if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+                ks.push(("avx2+fma", |g, a, b, c| {
+                    g.check(a, b, c);
+                    // SAFETY: avx2 and fma are present (detected above) and
+                    // `check` passed.
+                    unsafe { avx2::gemm(g, a, b, c) }
+                }));
+            }
+        }
+        ks
+    }
+
+    /// Both SIMD kernels of the `Hand` backend perform exactly the scalar
+    /// arithmetic of [`fma_reference`], so an AVX2 machine gives the bits
+    /// of an AVX-512 one: edges, k across several blocks, strided and
+    /// transposed A, B panels packed or not, `=` and `+=`.
+    #[test]
+    fn simd_kernels_equal_the_fma_reference_bit_for_bit() {
+        let kernels = simd_kernels();
+        let names: Vec<&str> = kernels.iter().map(|k| k.0).collect();
+        println!(
+            "SIMD kernels on this CPU: {names:?} (hand backend runs {})",
+            hand_kernel_name()
+        );
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut shapes = vec![
+            (128usize, 64usize, 64usize),
+            (64, 128, 64),
+            (64, 64, 128),
+            (128, 1, 64),
+            (3, 128, 64),
+            (128, 64, 15),
+        ];
+        for m in [1usize, 5, 6, 7, 23, 24, 31] {
+            for n in [1usize, 3, 8, 9, 16, 17, 40, 65, 70] {
+                for k in [1usize, 9, 127, 128, 129, 257, 300] {
+                    if (m * 7 + n * 3 + k) % 3 == 0 || k == 300 || n == 65 {
+                        shapes.push((m, n, k));
+                    }
+                }
+            }
+        }
+        let mut cases = 0;
+        let mut portable_differs = 0;
+        for &(m, n, k) in &shapes {
+            for layout in 0..3 {
+                // Row-major A, transposed A (Wᵀ in place), both strided.
+                let (rsa, csa, alen) = match layout {
+                    0 => (k, 1, m * k),
+                    1 => (1, m, m * k),
+                    _ => (2 * k + 1, 3, (m - 1) * (2 * k + 1) + 3 * (k - 1) + 1),
+                };
+                let a: Vec<f32> = (0..alen).map(|_| rng.gen_range(-1.0..1.0)).collect();
+                let (ldb, ldc) = (n + layout, n + 2 * layout);
+                let b: Vec<f32> = (0..k * ldb).map(|_| rng.gen_range(-1.0..1.0)).collect();
+                let c0: Vec<f32> = (0..m * ldc).map(|_| rng.gen_range(-4.0..4.0)).collect();
+                for acc in [false, true] {
+                    let g = Gemm {
+                        m,
+                        n,
+                        k,
+                        rsa,
+                        csa,
+                        ldb,
+                        ldc,
+                        acc,
+                    };
+                    let mut want = c0.clone();
+                    fma_reference(&g, &a, &b, &mut want);
+                    for (name, kernel) in &kernels {
+                        let mut got = c0.clone();
+                        kernel(&g, &a, &b, &mut got);
+                        for (idx, (x, y)) in got.iter().zip(&want).enumerate() {
+                            assert_eq!(
+                                x.to_bits(),
+                                y.to_bits(),
+                                "{name} {m}x{n}x{k} layout {layout} acc={acc} at ({}, {}): \
+                                 {x} vs {y}",
+                                idx / ldc,
+                                idx % ldc
+                            );
+                        }
+                    }
+                    let mut port = c0.clone();
+                    f32::gemm(Backend::Portable, &g, &a, &b, &mut port);
+                    portable_differs += usize::from(port != want);
+                    cases += 1;
+                }
+            }
+        }
+        // The comparison can tell fused from separate multiply-adds.
+        assert!(
+            portable_differs > 0,
+            "the reference equals the portable kernel"
+        );
+        println!(
+            "{cases} products, bit-identical on {names:?}; the portable kernel differs on \
+             {portable_differs}"
+        );
     }
 
     /// Strides whose extent `(m−1)·rsa + (k−1)·csa` wraps around `usize`
