@@ -199,7 +199,7 @@ fn definitions(w: &mut String) {
          |x_i(0)| (or the channel's peak where it starts at 0).\n\
          - Success: t_s ≤ 3 s. Both floors are reported: residual errors of 0.2–0.6° fail the 0.5° floor while \
          being good control.\n\
-         - Overshoot (in the per-run tables `eval/**/<scenario>-runs.csv` and the JSON summaries): per axis, the largest excursion \
+         - Overshoot (in the per-run tables `eval/**/<scenario>-runs.csv` — the Monte Carlo-sized ones are not committed: `rsddpg reproduce --skip-train` rewrites them — and the JSON summaries): per axis, the largest excursion \
          past zero to the side opposite the start, in degrees — not SPEC §4's % of |x_i(0)|, which divides by \
          almost nothing for a channel that starts near 0 (PD's Monte Carlo maximum read 59,158 %).\n\
          - Returns of presets trained on different rewards (exponential, max 2000; quadratic penalty, ≤ 0) are \
