@@ -463,9 +463,13 @@ def test_closed_loop_fmpy_simulate_ssp_equals_rsddpg_simulate_delay_1_zero(
     tr = simulate_cli(rsddpg, fmu_path, spec, 1, "zero", tmp_path / "t.csv", extra=extra)
     n = 1000
     assert len(res) >= n and len(tr) == n + 1
-    got_y = np.column_stack([res["plant." + v][:n] for v in OBS])
+    # simulate_ssp records the connected variables: the plant's measured
+    # outputs (what the controller sees; the true state bit for bit on the
+    # ideal plant) and the commands.
+    meas = [v + "_meas" for v in OBS]
+    got_y = np.column_stack([res["plant." + v][:n] for v in meas])
     got_u = np.column_stack([res["plant." + v][:n] for v in CMD])
-    want_y = trace_matrix(tr, OBS, slice(1, n + 1))
+    want_y = trace_matrix(tr, meas, slice(1, n + 1))
     want_u = trace_matrix(tr, CMD, slice(1, n + 1))
     err = max(np.abs(got_y - want_y).max(), np.abs(got_u - want_u).max())
     print(f"fmpy simulate_ssp vs rsddpg simulate --controller-delay 1 --controller-delay-fill zero "
