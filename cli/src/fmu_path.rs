@@ -68,11 +68,14 @@ fn resolve_packaged(explicit: Option<&Path>, default: &str, flag: &str) -> Resul
 
 /// Opens the .fmu at `path` with the command line's instance options:
 /// `RSDDPG_FMU_LOG=1` (any value but empty or `0`) echoes every message
-/// the FMU logs to stderr. (The harness library reads no environment
-/// variable; this is where the tool turns the option on.)
+/// the FMU logs to stderr, with the FMU's loggingOn on (some FMUs, e.g.
+/// pythonfmu's, log nothing without it). (The harness library reads no
+/// environment variable; this is where the tool turns the option on.)
 pub fn open(path: &Path) -> Result<Fmu> {
+    let log = std::env::var_os("RSDDPG_FMU_LOG").is_some_and(|v| !v.is_empty() && v != "0");
     let options = InstanceOptions {
-        echo_log: std::env::var_os("RSDDPG_FMU_LOG").is_some_and(|v| !v.is_empty() && v != "0"),
+        echo_log: log,
+        logging_on: log,
         ..InstanceOptions::default()
     };
     Ok(Fmu::open(path)

@@ -170,7 +170,10 @@ pub enum Error {
         message: String,
     },
     /// An fmi2* call returned fmi2Discard, fmi2Error, fmi2Fatal or fmi2Pending.
-    #[error("{function} returned {status} in instance '{instance}': {log}")]
+    #[error(
+        "{function} returned {status} in instance '{instance}': {log}{}",
+        silent_hint(*.logging_on, .log)
+    )]
     Call {
         /// The function name (e.g. "fmi2DoStep").
         function: &'static str,
@@ -180,6 +183,10 @@ pub enum Error {
         instance: String,
         /// The messages the FMU logged since the last call that failed.
         log: LogMessages,
+        /// Whether the instance's loggingOn was on (fmi2Instantiate, then
+        /// fmi2SetDebugLogging): an FMU that logged nothing with it off may
+        /// log its errors only with it on (pythonfmu does).
+        logging_on: bool,
     },
     /// The FMU does not export an optional function (e.g. FMU state
     /// handling) that was called.
@@ -198,3 +205,52 @@ pub enum Error {
 
 /// Shorthand.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// For a failed call the FMU said nothing about while loggingOn was off:
+/// where its reason may be. (pythonfmu's binary logs nothing, not even the
+/// Python exception that made a call fail with fmi2Fatal, unless loggingOn
+/// is on; the FMI standard leaves it to the FMU.)
+fn silent_hint(logging_on: bool, log: &LogMessages) -> &'static str {
+    if logging_on || !log.0.is_empty() {
+        ""
+    } else {
+        " (loggingOn was off: some FMUs, pythonfmu's among them, log even their \
+         errors only with it on; retry with InstanceOptions::logging_on, \
+         `RSDDPG_FMU_LOG=1` in rsddpg)"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::logger::LogMessage;
+
+    fn call(log: Vec<LogMessage>, logging_on: bool) -> String {
+        Error::Call {
+            function: "fmi2DoStep",
+            status: Status::Fatal,
+            instance: "i".into(),
+            log: LogMessages(log),
+            logging_on,
+        }
+        .to_string()
+    }
+
+    #[test]
+    fn a_silent_failure_with_logging_off_says_to_turn_it_on() {
+        let msg = call(Vec::new(), false);
+        assert!(
+            msg.contains("(the FMU logged nothing) (loggingOn was off"),
+            "{msg}"
+        );
+        assert!(msg.contains("InstanceOptions::logging_on"), "{msg}");
+        assert!(!call(Vec::new(), true).contains("loggingOn"));
+        let logged = vec![LogMessage {
+            instance: "i".into(),
+            status: Status::Error,
+            category: "logStatusError".into(),
+            message: "why".into(),
+        }];
+        assert!(!call(logged, false).contains("loggingOn"));
+    }
+}

@@ -234,10 +234,60 @@ fn load_library(path: &Path) -> Result<libloading::Library> {
     // FMUs' symbols apart.
     unsafe { Library::open(Some(path), RTLD_NOW | RTLD_LOCAL) }
         .map(libloading::Library::from)
-        .map_err(|e| Error::LoadLibrary {
+        .map_err(|e| {
+            let mut message = e.to_string();
+            if let Some(hint) = load_error_hint(&message) {
+                message = format!("{message}; {hint}");
+            }
+            Error::LoadLibrary {
+                path: path.to_path_buf(),
+                message,
+            }
+        })
+}
+
+/// Loads a shared library into the process's global symbol scope and keeps
+/// it loaded for the life of the process, for FMU binaries that expect
+/// their host to provide symbols they do not link themselves.
+///
+/// pythonfmu's Linux binary (pythonfmu ≥ 0.6, by design) is such a binary:
+/// it calls the CPython C API without a `DT_NEEDED` entry for libpython,
+/// since a Python host (fmpy) has those symbols already. Any other host must
+/// make them global before [`Fmu::open`], e.g. with the `libpython3.X.so` of
+/// the interpreter that built the FMU (`sysconfig`: `LIBDIR`/`LDLIBRARY`);
+/// without it the load fails with "undefined symbol: _Py_NoneStruct" (or
+/// another `Py` symbol) and [`Error::LoadLibrary`] says what to preload.
+/// (`LD_PRELOAD=…/libpython3.X.so` before the process starts does the same.)
+///
+/// Idempotent: loading the same library again only bumps the loader's
+/// reference count. The library is never unloaded.
+#[cfg(unix)]
+pub fn preload_global(path: impl AsRef<Path>) -> Result<()> {
+    use libloading::os::unix::{Library, RTLD_GLOBAL, RTLD_NOW};
+    let path = path.as_ref();
+    // SAFETY: loading runs the library's initialisers; the caller names a
+    // library it trusts (as it trusts the FMU binary that needs it).
+    let lib = unsafe { Library::open(Some(path), RTLD_NOW | RTLD_GLOBAL) }.map_err(|e| {
+        Error::LoadLibrary {
             path: path.to_path_buf(),
             message: e.to_string(),
-        })
+        }
+    })?;
+    // Never unloaded: the FMU binaries resolved against it keep pointers in.
+    std::mem::forget(lib);
+    Ok(())
+}
+
+/// What to do when the loader's `message` is a missing host symbol of a
+/// known kind (CPython's: a pythonfmu FMU outside a Python host).
+fn load_error_hint(message: &str) -> Option<&'static str> {
+    let symbol = message.split("undefined symbol: ").nth(1)?;
+    (symbol.starts_with("Py") || symbol.starts_with("_Py")).then_some(
+        "the binary expects its host to provide the CPython C API \
+         (a pythonfmu FMU): load the libpython3.X.so of the Python that built \
+         it into the global scope first (rsddpg_harness::fmu::preload_global, \
+         or LD_PRELOAD)",
+    )
 }
 
 #[cfg(not(unix))]
@@ -271,6 +321,21 @@ pub(crate) fn file_uri(path: &Path) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_missing_cpython_symbol_says_what_to_preload() {
+        let msg = "/tmp/x/binaries/linux64/M.so: undefined symbol: _Py_NoneStruct";
+        assert!(load_error_hint(msg).unwrap().contains("libpython3.X.so"));
+        assert!(load_error_hint("M.so: undefined symbol: PyFloat_AsDouble").is_some());
+        assert_eq!(load_error_hint("M.so: undefined symbol: foo"), None);
+        assert_eq!(load_error_hint("cannot open shared object file"), None);
+    }
+
+    #[test]
+    fn preload_global_reports_a_missing_library() {
+        let e = preload_global("/nonexistent/libnothing.so").unwrap_err();
+        assert!(matches!(e, Error::LoadLibrary { .. }), "{e}");
+    }
 
     #[test]
     fn file_uri_encodes_spaces() {

@@ -25,11 +25,14 @@ use crate::model_description::{ScalarVariable, Value, VarType};
 pub struct InstanceOptions {
     /// `visible`: false (no GUI; batch simulation).
     pub visible: bool,
-    /// `loggingOn`: false by default. FMUs still report errors and warnings
-    /// through the logger (the status categories), which is what
-    /// [`Error::Call`] attaches; loggingOn adds debug categories (every call,
-    /// every event), which costs time on every step. Messages go to a
-    /// bounded per-instance buffer, not to the terminal (see `echo_log`).
+    /// `loggingOn`: false by default. Most FMUs (ours, the Reference-FMUs)
+    /// still report errors and warnings through the logger (the status
+    /// categories), which is what [`Error::Call`] attaches; loggingOn adds
+    /// debug categories (every call, every event), which costs time on
+    /// every step. Some log nothing at all with it off — pythonfmu's binary
+    /// drops even the Python exception behind an fmi2Fatal —, and then
+    /// [`Error::Call`] says so. Messages go to a bounded per-instance
+    /// buffer, not to the terminal (see `echo_log`).
     pub logging_on: bool,
     /// Also print every message the FMU logs to stderr as it arrives
     /// (`rsddpg` sets it from `RSDDPG_FMU_LOG=1`; the library reads no
@@ -100,6 +103,9 @@ pub struct Instance {
     id: u64,
     live_states: Vec<Fmi2FmuState>,
     bool_scratch: Vec<ffi::Fmi2Boolean>,
+    /// loggingOn as last told to the FMU (fmi2Instantiate,
+    /// fmi2SetDebugLogging), for [`Error::Call`].
+    logging_on: bool,
     // The FMU may keep pointers to both until fmi2FreeInstance: boxed (fixed
     // addresses) and dropped after it (see Drop).
     _callbacks: Box<Fmi2CallbackFunctions>,
@@ -178,6 +184,7 @@ impl Instance {
             id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
             live_states: Vec::new(),
             bool_scratch: Vec::new(),
+            logging_on: options.logging_on,
             _callbacks: callbacks,
             log,
             _once: once,
@@ -218,6 +225,7 @@ impl Instance {
                 status,
                 instance: self.name.clone(),
                 log: LogMessages(self.log.buffer().take()),
+                logging_on: self.logging_on,
             }),
         }
     }
@@ -250,7 +258,9 @@ impl Instance {
                 },
             )
         };
-        self.check("fmi2SetDebugLogging", s)
+        self.check("fmi2SetDebugLogging", s)?;
+        self.logging_on = logging_on;
+        Ok(())
     }
 
     /// fmi2SetupExperiment: `tolerance` and `stop_time` are passed as

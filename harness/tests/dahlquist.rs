@@ -277,6 +277,7 @@ fn fmu_errors_carry_the_fmus_log_messages() {
             status,
             instance,
             log,
+            ..
         } => {
             assert_eq!(*function, "fmi2ExitInitializationMode");
             assert_eq!(*status, Status::Error);

@@ -1,0 +1,555 @@
+//! An FMU exported by another tool: `MassSpringDamper.fmu`, built by
+//! pythonfmu (PyPI) from tools/pythonfmu/MassSpringDamper.py, loaded and
+//! stepped by our importer.
+//!
+//! pythonfmu's Linux binary calls the CPython C API without linking
+//! libpython (a Python host such as fmpy provides it), so a Rust host must
+//! load the libpython3.X.so of the Python that built the FMU into the global
+//! symbol scope first ([`rsddpg_harness::fmu::preload_global`]). Inside
+//! the FMU, `Py_Initialize` then starts that interpreter, which finds its
+//! standard library from its compiled-in prefix; the model imports only the
+//! standard library and the copy of pythonfmu the FMU carries in resources/.
+//!
+//! Everything runs in one `#[test]`, in order: the embedded interpreter is
+//! process-wide (the first pythonfmu binary loaded starts it and finalises
+//! it when unloaded), and the first check is the load *before* libpython is
+//! global. Needs `cargo xtask test` (it builds the FMU into .venv-pythonfmu's
+//! pythonfmu and sets `RSDDPG_PYTHONFMU_FMU`, `RSDDPG_PYTHONFMU_PYTHON` and
+//! `RSDDPG_PYTHON`, fmpy's python), or tools/pythonfmu/build.sh and the
+//! default paths.
+
+mod support;
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use rsddpg_harness::fmu::preload_global;
+use rsddpg_harness::model_description::{Causality, VarType, Variability};
+use rsddpg_harness::{
+    simulate, Env, EnvSpec, Error, Fmu, FmuEnv, InputTable, Instance, InstanceOptions, SimOptions,
+    Status,
+};
+
+/// `RSDDPG_PYTHONFMU_FMU`, else `<root>/target/fmu/MassSpringDamper.fmu`.
+fn fmu_path() -> PathBuf {
+    std::env::var_os("RSDDPG_PYTHONFMU_FMU")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| support::root().join("target/fmu/MassSpringDamper.fmu"))
+}
+
+/// The python that built the FMU: `RSDDPG_PYTHONFMU_PYTHON`, else
+/// `<root>/.venv-pythonfmu/bin/python`.
+fn pythonfmu_python() -> PathBuf {
+    std::env::var_os("RSDDPG_PYTHONFMU_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| support::root().join(".venv-pythonfmu/bin/python"))
+}
+
+/// That interpreter's shared libpython (`LIBDIR/INSTSONAME`).
+fn libpython() -> PathBuf {
+    let py = pythonfmu_python();
+    let out = Command::new(&py)
+        .args([
+            "-c",
+            "import os, sysconfig as s; assert s.get_config_var('Py_ENABLE_SHARED'), \
+             'this Python has no shared libpython'; \
+             print(os.path.join(s.get_config_var('LIBDIR'), s.get_config_var('INSTSONAME')))",
+        ])
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}", py.display()));
+    assert!(
+        out.status.success(),
+        "{}: {}",
+        py.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let path = PathBuf::from(String::from_utf8(out.stdout).unwrap().trim());
+    assert!(path.is_file(), "{} is not a file", path.display());
+    path
+}
+
+/// The model's parameters (tools/pythonfmu/MassSpringDamper.py).
+#[derive(Clone, Copy)]
+struct Params {
+    m: f64,
+    k: f64,
+    c: f64,
+    f_c: f64,
+    v_eps: f64,
+    f_max: f64,
+    x0: f64,
+    v0: f64,
+    n_substeps: i32,
+}
+
+/// Not the defaults: every parameter set, friction and clip both active.
+const P: Params = Params {
+    m: 0.8,
+    k: 3.0,
+    c: 0.1,
+    f_c: 0.7,
+    v_eps: 0.02,
+    f_max: 4.0,
+    x0: 0.3,
+    v0: -0.5,
+    n_substeps: 7,
+};
+
+fn real_params(p: &Params) -> [(&'static str, f64); 8] {
+    [
+        ("m", p.m),
+        ("k", p.k),
+        ("c", p.c),
+        ("F_c", p.f_c),
+        ("v_eps", p.v_eps),
+        ("F_max", p.f_max),
+        ("x0", p.x0),
+        ("v0", p.v0),
+    ]
+}
+
+/// Python's `max(a, b)` / `min(a, b)`: the first argument unless the second
+/// is strictly greater / smaller.
+fn py_max(a: f64, b: f64) -> f64 {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+fn py_min(a: f64, b: f64) -> f64 {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
+
+/// The model in Rust, operation for operation as in MassSpringDamper.py.
+#[derive(Clone)]
+struct Reference {
+    p: Params,
+    x: f64,
+    v: f64,
+}
+
+impl Reference {
+    fn new(p: Params) -> Self {
+        Self {
+            p,
+            x: p.x0,
+            v: p.v0,
+        }
+    }
+    fn clip(&self, f: f64) -> f64 {
+        py_min(py_max(f, -self.p.f_max), self.p.f_max)
+    }
+    fn acc(&self, x: f64, v: f64, f: f64) -> f64 {
+        let p = &self.p;
+        (f - p.k * x - p.c * v - p.f_c * (v / p.v_eps).tanh()) / p.m
+    }
+    /// One communication step of `h` with the command `u`; returns F_applied.
+    fn step(&mut self, u: f64, h: f64) -> f64 {
+        let f = self.clip(u);
+        let hs = h / f64::from(self.p.n_substeps);
+        let (mut x, mut v) = (self.x, self.v);
+        for _ in 0..self.p.n_substeps {
+            let k1x = v;
+            let k1v = self.acc(x, v, f);
+            let k2x = v + 0.5 * hs * k1v;
+            let k2v = self.acc(x + 0.5 * hs * k1x, v + 0.5 * hs * k1v, f);
+            let k3x = v + 0.5 * hs * k2v;
+            let k3v = self.acc(x + 0.5 * hs * k2x, v + 0.5 * hs * k2v, f);
+            let k4x = v + hs * k3v;
+            let k4v = self.acc(x + hs * k3x, v + hs * k3v, f);
+            x = x + hs / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+            v = v + hs / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        }
+        self.x = x;
+        self.v = v;
+        f
+    }
+}
+
+/// The force command at step k: a sine beyond the clip plus a square wave,
+/// so the mass reverses (friction) and saturates.
+fn command(k: usize) -> f64 {
+    let t = k as f64 * 0.01;
+    6.0 * (1.3 * t).sin() + if (k / 150) % 2 == 0 { 1.5 } else { -2.5 }
+}
+
+const DT: f64 = 0.01;
+const STEPS: usize = 1000;
+
+/// 1: without libpython in the global scope the binary does not load, and
+/// the error says why and what to do.
+fn refuses_to_load_without_libpython(path: &std::path::Path) {
+    let e = Fmu::open(path).unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, Error::LoadLibrary { .. }), "{msg}");
+    assert!(msg.contains("undefined symbol: "), "{msg}");
+    assert!(msg.contains("libpython3.X.so"), "{msg}");
+}
+
+/// 2: the model description pythonfmu writes, as parsed.
+fn model_description_as_written(fmu: &Fmu) {
+    let md = fmu.model_description();
+    assert_eq!(md.fmi_version, "2.0");
+    assert_eq!(md.model_name, "MassSpringDamper");
+    assert!(md
+        .generation_tool
+        .as_deref()
+        .unwrap()
+        .starts_with("PythonFMU "));
+    let cs = &md.co_simulation;
+    assert_eq!(cs.model_identifier, "MassSpringDamper");
+    assert!(cs.needs_execution_tool);
+    assert!(cs.can_handle_variable_communication_step_size);
+    assert!(cs.can_get_and_set_fmu_state);
+    assert!(cs.can_serialize_fmu_state);
+    assert!(cs.can_not_use_memory_management_functions);
+    assert_eq!(md.log_categories.len(), 5);
+    let de = md.default_experiment.unwrap();
+    assert_eq!((de.stop_time, de.step_size), (Some(10.0), Some(0.01)));
+    let by = |n: &str| md.variables.iter().find(|v| v.name == n).unwrap();
+    assert_eq!(by("F").causality, Causality::Input);
+    for n in ["m", "k", "c", "F_c", "v_eps", "F_max", "x0", "v0"] {
+        let v = by(n);
+        assert_eq!(
+            (v.causality, v.variability, v.ty),
+            (Causality::Parameter, Variability::Fixed, VarType::Real),
+            "{n}"
+        );
+    }
+    assert_eq!(by("n_substeps").ty, VarType::Integer);
+    for n in ["x", "v", "F_applied"] {
+        assert_eq!(by(n).causality, Causality::Output, "{n}");
+        assert!(by(n).start.is_none(), "{n}");
+    }
+    // 3 outputs, listed in ModelStructure/Outputs; pythonfmu writes no
+    // InitialUnknowns (see fmpy validate below)
+    assert_eq!(md.model_structure.outputs.len(), 3);
+}
+
+/// 3: instantiate, set every parameter, step 1000 times with the command
+/// sequence: x, v, F_applied equal the Rust reference bit for bit.
+fn steps_like_the_reference(fmu: &Fmu) {
+    let mut inst = Instance::new(fmu, "msd").unwrap();
+    inst.setup_experiment(None, 0.0, None).unwrap();
+    for (n, v) in real_params(&P) {
+        inst.set_real_by_name(n, v).unwrap();
+    }
+    inst.set_integer_by_name("n_substeps", P.n_substeps)
+        .unwrap();
+    inst.set_real_by_name("F", command(0)).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    let vr: Vec<u32> = ["x", "v", "F_applied"]
+        .iter()
+        .map(|n| inst.value_reference(n).unwrap())
+        .collect();
+    let f_vr = [inst.value_reference("F").unwrap()];
+    let mut y = [0.0; 3];
+    inst.get_real(&vr, &mut y).unwrap();
+    // the initial state from x0, v0; F_applied = clip(command(0) = 1.5)
+    assert_eq!(y, [P.x0, P.v0, 1.5]);
+    let mut r = Reference::new(P);
+    let mut max_diff = 0.0f64;
+    let mut reversals = 0;
+    let mut saturated = 0;
+    for k in 0..STEPS {
+        let u = command(k);
+        inst.set_real(&f_vr, &[u]).unwrap();
+        let t = k as f64 * DT;
+        let h = (k + 1) as f64 * DT - t;
+        inst.do_step(t, h, true).unwrap();
+        inst.get_real(&vr, &mut y).unwrap();
+        let v_before = r.v;
+        let fa = r.step(u, h);
+        if v_before.signum() != r.v.signum() {
+            reversals += 1;
+        }
+        if fa.abs() == P.f_max {
+            saturated += 1;
+        }
+        assert_eq!(
+            [y[0].to_bits(), y[1].to_bits(), y[2].to_bits()],
+            [r.x.to_bits(), r.v.to_bits(), fa.to_bits()],
+            "step {k}: FMU {y:?}, reference {:?}",
+            [r.x, r.v, fa]
+        );
+        max_diff = max_diff.max((y[0] - r.x).abs());
+    }
+    assert!(reversals >= 4, "the mass reversed {reversals} times");
+    assert!(saturated >= 100, "{saturated} saturated steps");
+    assert!(r.x.abs() > 0.1 && r.x.abs() < 10.0, "x = {}", r.x);
+    inst.terminate().unwrap();
+    eprintln!(
+        "pythonfmu: {STEPS} steps equal to the Rust reference bit for bit \
+         ({reversals} reversals, {saturated} saturated steps)"
+    );
+}
+
+fn env_spec() -> EnvSpec {
+    EnvSpec {
+        obs: vec!["x".into(), "v".into()],
+        state: Vec::new(),
+        act: vec!["F".into()],
+        x0_params: vec!["x0".into(), "v0".into()],
+        dt: DT,
+    }
+}
+
+/// The parameters other than the initial state, as reset overrides (the
+/// Integer n_substeps through the same path).
+fn overrides(p: &Params) -> Vec<(&'static str, f64)> {
+    let mut v: Vec<_> = real_params(p)
+        .into_iter()
+        .filter(|(n, _)| *n != "x0" && *n != "v0")
+        .collect();
+    v.push(("n_substeps", f64::from(p.n_substeps)));
+    v
+}
+
+/// Runs `steps` steps of `env` from its current point, checking each
+/// observation against `r` bit for bit; returns the observations' bits.
+fn run_env(env: &mut FmuEnv, r: &mut Reference, from: usize, steps: usize) -> Vec<[u64; 2]> {
+    let mut obs = [0.0; 2];
+    let mut out = Vec::with_capacity(steps);
+    for k in from..from + steps {
+        let u = command(k);
+        env.step(&[u], &mut obs).unwrap();
+        let h = (k + 1) as f64 * DT - k as f64 * DT;
+        r.step(u, h);
+        assert_eq!(
+            [obs[0].to_bits(), obs[1].to_bits()],
+            [r.x.to_bits(), r.v.to_bits()],
+            "env step {k}: {obs:?} vs {:?}",
+            [r.x, r.v]
+        );
+        out.push([obs[0].to_bits(), obs[1].to_bits()]);
+    }
+    out
+}
+
+/// 4: through FmuEnv, as training runs: two resets (fmi2Reset in between:
+/// pythonfmu builds a fresh Python object) from different initial states,
+/// each episode bit for bit the reference; FMU-state snapshot / restore and
+/// serialisation round trips give the same continuation.
+fn runs_as_an_env(fmu: &Fmu) {
+    let mut env = FmuEnv::new(fmu, env_spec()).unwrap();
+    assert_eq!((env.obs_dim(), env.act_dim()), (2, 1));
+    let info = env.param_info("F_max").unwrap();
+    assert!(info.real);
+    assert_eq!(info.start, Some(5.0));
+    assert_eq!((info.min, info.max), (None, None)); // pythonfmu writes no min/max
+    assert!(!env.param_info("n_substeps").unwrap().real);
+    assert!(env.param_info("x").unwrap_err().contains("an output"));
+    let ov = overrides(&P);
+    let mut obs = [0.0; 2];
+    let mut first = Vec::new();
+    for (episode, x0) in [[P.x0, P.v0], [-1.2, 0.25], [P.x0, P.v0]]
+        .into_iter()
+        .enumerate()
+    {
+        env.reset(&x0, &ov, &mut obs).unwrap();
+        assert_eq!(obs, x0, "episode {episode}");
+        let mut r = Reference::new(Params {
+            x0: x0[0],
+            v0: x0[1],
+            ..P
+        });
+        let bits = run_env(&mut env, &mut r, 0, STEPS);
+        if episode == 0 {
+            first = bits;
+        } else if episode == 2 {
+            assert_eq!(bits, first, "the third episode replays the first");
+        }
+    }
+
+    // snapshot at step 500 of a fresh episode, run on, restore, run again
+    env.reset(&[P.x0, P.v0], &ov, &mut obs).unwrap();
+    let mut r = Reference::new(P);
+    run_env(&mut env, &mut r, 0, 500);
+    let snap = env.snapshot().unwrap();
+    let r_at = r.clone();
+    let on = run_env(&mut env, &mut r, 500, 500);
+    env.restore(&snap, &mut obs).unwrap();
+    assert_eq!(env.steps(), 500);
+    assert_eq!(obs, [r_at.x, r_at.v]);
+    let again = run_env(&mut env, &mut r_at.clone(), 500, 500);
+    assert_eq!(again, on, "restored: the same continuation");
+
+    // serialise the snapshot (pythonfmu: the variables as JSON), restore
+    // from the bytes in the same instance
+    let inst = env.instance_mut();
+    let state = inst.get_fmu_state().unwrap(); // at step 1000
+    let bytes = inst.serialize_fmu_state(&state).unwrap();
+    let text = String::from_utf8(bytes.clone()).expect("pythonfmu serialises JSON");
+    assert!(
+        text.contains("\"x\"") && text.contains("\"n_substeps\": 7"),
+        "{text}"
+    );
+    inst.free_fmu_state(state).unwrap();
+    env.restore(&snap, &mut obs).unwrap();
+    let inst = env.instance_mut();
+    let back = inst.deserialize_fmu_state(&bytes).unwrap();
+    inst.set_fmu_state(&back).unwrap();
+    let mut y = [0.0; 2];
+    let vr = [
+        inst.value_reference("x").unwrap(),
+        inst.value_reference("v").unwrap(),
+    ];
+    inst.get_real(&vr, &mut y).unwrap();
+    assert_eq!([y[0].to_bits(), y[1].to_bits()], *on.last().unwrap());
+    inst.free_fmu_state(back).unwrap();
+    env.free_snapshot(snap).unwrap();
+    eprintln!("pythonfmu: FmuEnv 3 episodes, snapshot/restore and serialisation agree bit for bit");
+}
+
+/// 5: a parameter the model refuses (Python raises in
+/// exit_initialization_mode): pythonfmu turns the exception into fmi2Fatal;
+/// our importer reports the failed call, and frees the instance cleanly.
+/// pythonfmu logs nothing, not even the exception, unless loggingOn is on:
+/// with it off the error says so, with it on it carries Python's message.
+fn reports_a_python_exception(fmu: &Fmu) {
+    let mut ov = overrides(&P);
+    ov[0] = ("m", -1.0);
+    for logging_on in [false, true] {
+        let fmu = fmu.clone().with_instance_options(InstanceOptions {
+            logging_on,
+            ..InstanceOptions::default()
+        });
+        let mut env = FmuEnv::new(&fmu, env_spec()).unwrap();
+        let mut obs = [0.0; 2];
+        let e = env.reset(&[0.0, 0.0], &ov, &mut obs).unwrap_err();
+        let msg = e.to_string();
+        match &e {
+            Error::Call {
+                function, status, ..
+            } => {
+                assert_eq!(*function, "fmi2ExitInitializationMode", "{msg}");
+                assert_eq!(*status, Status::Fatal, "{msg}");
+            }
+            other => panic!("expected a failed call, got {other}"),
+        }
+        if logging_on {
+            assert!(msg.contains("out of range: m"), "{msg}");
+        } else {
+            assert!(msg.contains("loggingOn was off"), "{msg}");
+        }
+        assert!(
+            env.step(&[0.0], &mut obs).is_err(),
+            "no step after a failed reset"
+        );
+        drop(env); // fmi2FreeInstance after fmi2Fatal: allowed, must not crash
+    }
+}
+
+/// 6: fmpy (a Python host) simulates the same FMU: the harness's
+/// `simulate` and fmpy's simulate_fmu agree bit for bit
+/// (tests/fmpy/harness_compare.py with tolerance 0).
+fn agrees_with_fmpy(fmu: &Fmu, fmu_path: &std::path::Path) {
+    let python = support::python();
+    let dir = tempfile::tempdir().unwrap();
+    let names = vec!["F".to_string()];
+    let times = vec![0.0, 0.5123, 1.98765, 3.00031, 4.4444, 6.54321, 8.0017];
+    let rows = vec![
+        vec![0.0],
+        vec![3.0],
+        vec![-7.0],
+        vec![1.25],
+        vec![0.0],
+        vec![4.5],
+        vec![-2.0],
+    ];
+    let table = InputTable::new(names, times, rows).unwrap();
+    let mut start_values: Vec<(String, f64)> = real_params(&P)
+        .iter()
+        .map(|(n, v)| (n.to_string(), *v))
+        .collect();
+    start_values.push(("n_substeps".into(), f64::from(P.n_substeps)));
+    let opts = SimOptions {
+        t_end: 10.0,
+        dt: DT,
+        start_values: start_values.clone(),
+        start_strings: Vec::new(),
+        input: Some(table.clone()),
+        tolerance: None,
+    };
+    let trace = simulate(fmu, &opts, None).unwrap();
+    assert_eq!(trace.n_rows(), STEPS + 1);
+    let csv = dir.path().join("harness.csv");
+    trace.write_csv(&csv).unwrap();
+    let input = dir.path().join("input.csv");
+    let mut s = "time,F\n".to_string();
+    for &t in table.times() {
+        s += &format!("{t:?},{:?}\n", table.values_at(t)[0]);
+    }
+    std::fs::write(&input, s).unwrap();
+    let cases = serde_json::json!([{
+        "name": "pythonfmu-msd",
+        "fmu": fmu_path.display().to_string(),
+        "start_values": start_values.iter().map(|(n, v)| (n.clone(), serde_json::json!(*v))).collect::<serde_json::Map<_, _>>(),
+        "input": input.display().to_string(),
+        "dt": DT,
+        "t_end": 10.0,
+        "harness": csv.display().to_string(),
+    }]);
+    let cases_path = dir.path().join("cases.json");
+    std::fs::write(&cases_path, cases.to_string()).unwrap();
+    let out = Command::new(&python)
+        .arg(support::root().join("tests/fmpy/harness_compare.py"))
+        .arg(&cases_path)
+        .arg("0")
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}", python.display()));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "harness and fmpy disagree on the pythonfmu FMU:\n{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!("pythonfmu: harness vs fmpy simulate_fmu: {}", stdout.trim());
+}
+
+/// 7: `fmpy validate`: pythonfmu 0.7.0 writes no
+/// ModelStructure/InitialUnknowns, so the three outputs (initial
+/// "calculated", the FMI default) are reported missing from it; that is the
+/// only problem. (Declaring them initial="exact" would silence it but be
+/// false: their initial value is x0, v0, clip(F).)
+fn fmpy_validate_finds_only_the_missing_initial_unknowns(fmu_path: &std::path::Path) {
+    let fmpy = support::python().with_file_name("fmpy");
+    let out = Command::new(&fmpy)
+        .arg("validate")
+        .arg(fmu_path)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}", fmpy.display()));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(stdout.contains("1 problems were found"), "{stdout}");
+    assert!(
+        stdout.contains("ModelStructure/InitialUnknowns does not contain the expected set of variables. Expected {F_applied, v, x} but was {}."),
+        "{stdout}"
+    );
+}
+
+#[test]
+#[ignore = "needs the pythonfmu FMU, its Python and fmpy: run by cargo xtask test"]
+fn pythonfmu_fmu_through_our_importer() {
+    let path = fmu_path();
+    assert!(
+        path.is_file(),
+        "{} missing: run tools/pythonfmu/build.sh (or cargo xtask test)",
+        path.display()
+    );
+    refuses_to_load_without_libpython(&path);
+    preload_global(libpython()).unwrap();
+    let fmu = Fmu::open(&path).unwrap();
+    model_description_as_written(&fmu);
+    steps_like_the_reference(&fmu);
+    runs_as_an_env(&fmu);
+    reports_a_python_exception(&fmu);
+    agrees_with_fmpy(&fmu, &path);
+    fmpy_validate_finds_only_the_missing_initial_unknowns(&path);
+}

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Builds target/fmu/MassSpringDamper.fmu with pythonfmu (PyPI) from
+# tools/pythonfmu/MassSpringDamper.py: an FMU exported by another tool, for
+# tests/tests/pythonfmu.rs. Creates <workspace>/.venv-pythonfmu with the pinned
+# pythonfmu of requirements.txt when missing (reinstalls when it changed).
+# Usage: tools/pythonfmu/build.sh   (prints the venv's python, then the .fmu, on stdout)
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+root="$(cd "$here/../.." && pwd)"
+venv="${RSDDPG_PYTHONFMU_VENV:-$root/.venv-pythonfmu}"
+req="$here/requirements.txt"
+python="$venv/bin/python"
+if [ ! -x "$python" ]; then
+    echo "build.sh: creating $venv" >&2
+    "${RSDDPG_BOOTSTRAP_PYTHON:-python3}" -m venv "$venv" >&2
+fi
+stamp="$venv/.rsddpg-pythonfmu-requirements.txt"
+if ! cmp -s "$req" "$stamp" 2>/dev/null; then
+    echo "build.sh: pip install -r tools/pythonfmu/requirements.txt" >&2
+    "$python" -m pip install --disable-pip-version-check -q -r "$req" >&2
+    cp "$req" "$stamp"
+fi
+# The FMU's binary needs the libpython of this interpreter at run time (it
+# does not link it): fail here, clearly, if there is none.
+"$python" -c "import sysconfig, sys; sysconfig.get_config_var('Py_ENABLE_SHARED') or sys.exit('build.sh: this Python (' + sys.executable + ') has no shared libpython; pythonfmu FMUs need one outside a Python host')"
+out="$root/target/fmu"
+mkdir -p "$out"
+tmp="$(mktemp -d "$out/.pythonfmu-XXXXXX")"
+trap 'rm -rf "$tmp"' EXIT
+# canGetAndSetFMUstate / canSerializeFMUstate: pythonfmu implements both
+# (the registered variables as a dict / JSON), off unless asked for.
+(cd "$here" && "$venv/bin/pythonfmu" build -f MassSpringDamper.py -d "$tmp" \
+    --handle-state --serialize-state >&2)
+mv "$tmp/MassSpringDamper.fmu" "$out/MassSpringDamper.fmu"
+echo "build.sh: wrote $out/MassSpringDamper.fmu" >&2
+echo "$python"
+echo "$out/MassSpringDamper.fmu"
