@@ -534,6 +534,33 @@ fn fmpy_validate_finds_only_the_missing_initial_unknowns(fmu_path: &std::path::P
     );
 }
 
+/// 8: each Fmu::open loads its own copy of the binary (its own extraction);
+/// the first copy started the interpreter and finalises it when unloaded
+/// (pythonfmu's library destructor). Unloading it while another copy has a
+/// live instance, then loading a fresh copy after all are gone (a second
+/// Py_Initialize), both keep working.
+fn survives_unloading_another_copy(path: &std::path::Path) {
+    let init = |fmu: &Fmu, name: &str| {
+        let mut inst = Instance::new(fmu, name).unwrap();
+        inst.setup_experiment(None, 0.0, None).unwrap();
+        inst.enter_initialization_mode().unwrap();
+        inst.exit_initialization_mode().unwrap();
+        inst
+    };
+    let a = Fmu::open(path).unwrap();
+    let b = Fmu::open(path).unwrap();
+    init(&a, "a").do_step(0.0, DT, true).unwrap();
+    let mut ib = init(&b, "b");
+    drop(a);
+    ib.set_real_by_name("F", 1.0).unwrap();
+    ib.do_step(0.0, DT, true).unwrap();
+    assert!(ib.get_real_by_name("v").unwrap() > 0.0);
+    drop(ib);
+    drop(b);
+    let c = Fmu::open(path).unwrap();
+    init(&c, "c").do_step(0.0, DT, true).unwrap();
+}
+
 #[test]
 #[ignore = "needs the pythonfmu FMU, its Python and fmpy: run by cargo xtask test"]
 fn pythonfmu_fmu_through_our_importer() {
@@ -552,4 +579,6 @@ fn pythonfmu_fmu_through_our_importer() {
     reports_a_python_exception(&fmu);
     agrees_with_fmpy(&fmu, &path);
     fmpy_validate_finds_only_the_missing_initial_unknowns(&path);
+    drop(fmu);
+    survives_unloading_another_copy(&path);
 }

@@ -16,11 +16,17 @@
 //!   run, and so do the trainer's comparison GEMM backends),
 //!   `pytest tests/fmpy` and `fmpy validate`.
 //!   Also the Ray runner's test: `tools/ray/setup.sh` makes `.venv-ray`
-//!   (pinned Ray from PyPI), then `pytest tests/ray`. Exits non-zero if anything failed.
+//!   (pinned Ray from PyPI), then `pytest tests/ray`. Before the cargo
+//!   tests, `tools/pythonfmu/build.sh` makes `.venv-pythonfmu` (pinned
+//!   pythonfmu from PyPI) and builds `target/fmu/MassSpringDamper.fmu`, the
+//!   FMU from another exporter that `tests/tests/pythonfmu.rs` loads.
+//!   Exits non-zero if anything failed.
 //!
 //! Tests find their inputs through environment variables set here:
 //! `RSDDPG_FMU` (the .fmu), `RSDDPG_PYTHON` (the venv's python, with fmpy),
 //! `RSDDPG_MODEL_TRACE` (the reference binary), `RSDDPG_ROOT`,
+//! `RSDDPG_PYTHONFMU_FMU` / `RSDDPG_PYTHONFMU_PYTHON` (the pythonfmu FMU
+//! and the python that built it, whose libpython it needs),
 //! `RSDDPG_CONTROLLER_FMU` (the controller template), `RSDDPG_ACT_GRID`
 //! (its `Controller::act` reference binary), `RSDDPG_BIN` (the release
 //! `rsddpg` binary). `test` also makes sure the system's `libatomic.so.1`
@@ -375,6 +381,33 @@ fn ensure_venv() -> Result<PathBuf> {
     Ok(python)
 }
 
+/// `tools/pythonfmu/build.sh`: makes `.venv-pythonfmu` (pinned pythonfmu
+/// from PyPI) when missing and writes `target/fmu/MassSpringDamper.fmu`;
+/// returns (the venv's python, the .fmu).
+fn build_pythonfmu(root: &Path) -> Result<(PathBuf, PathBuf)> {
+    eprintln!("xtask: tools/pythonfmu/build.sh (.venv-pythonfmu, MassSpringDamper.fmu)");
+    let start = std::time::Instant::now();
+    let out = Command::new("bash")
+        .arg(root.join("tools").join("pythonfmu").join("build.sh"))
+        .stderr(Stdio::inherit())
+        .output()
+        .context("running tools/pythonfmu/build.sh")?;
+    if !out.status.success() {
+        bail!("tools/pythonfmu/build.sh failed ({})", out.status);
+    }
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let mut lines = stdout.lines().map(|l| PathBuf::from(l.trim()));
+    let (Some(python), Some(fmu)) = (lines.next(), lines.next()) else {
+        bail!("tools/pythonfmu/build.sh printed {stdout:?}, not the python and the .fmu");
+    };
+    eprintln!(
+        "xtask: wrote {} ({:.1} s)",
+        fmu.display(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok((python, fmu))
+}
+
 fn test(args: &[String]) -> Result<ExitCode> {
     let mut skip_cargo = false;
     let mut pytest_args: Vec<String> = Vec::new();
@@ -399,7 +432,22 @@ fn test(args: &[String]) -> Result<ExitCode> {
     .context("cargo did not report the rsddpg executable")?;
     ensure_libatomic()?;
     let python = ensure_venv()?;
-    let envs = [
+    let mut failed = Vec::new();
+    // An FMU exported by another tool (tools/pythonfmu/): pythonfmu in its
+    // own venv builds target/fmu/MassSpringDamper.fmu for
+    // tests/tests/pythonfmu.rs (which fails, never skips, without it).
+    let mut envs = Vec::new();
+    match build_pythonfmu(&root) {
+        Ok((py, fmu)) => {
+            envs.push(("RSDDPG_PYTHONFMU_PYTHON", py));
+            envs.push(("RSDDPG_PYTHONFMU_FMU", fmu));
+        }
+        Err(e) => {
+            eprintln!("xtask: error: {e:#}");
+            failed.push("tools/pythonfmu/build.sh (the pythonfmu FMU)");
+        }
+    }
+    envs.extend([
         ("RSDDPG_ROOT", root.clone()),
         ("RSDDPG_FMU", fmu.clone()),
         ("RSDDPG_PYTHON", python.clone()),
@@ -407,9 +455,8 @@ fn test(args: &[String]) -> Result<ExitCode> {
         ("RSDDPG_CONTROLLER_FMU", controller.fmu.clone()),
         ("RSDDPG_ACT_GRID", act_grid),
         ("RSDDPG_BIN", cli),
-    ];
+    ]);
 
-    let mut failed = Vec::new();
     if !skip_cargo {
         eprintln!(
             "xtask: cargo test --workspace --features rsddpg-trainer/bench-backends -- --include-ignored"
