@@ -280,6 +280,7 @@ pub fn preload_global(path: impl AsRef<Path>) -> Result<()> {
 
 /// What to do when the loader's `message` is a missing host symbol of a
 /// known kind (CPython's: a pythonfmu FMU outside a Python host).
+#[cfg(unix)]
 fn load_error_hint(message: &str) -> Option<&'static str> {
     let symbol = message.split("undefined symbol: ").nth(1)?;
     (symbol.starts_with("Py") || symbol.starts_with("_Py")).then_some(
@@ -322,6 +323,7 @@ pub(crate) fn file_uri(path: &Path) -> String {
 mod tests {
     use super::*;
 
+    #[cfg(unix)]
     #[test]
     fn a_missing_cpython_symbol_says_what_to_preload() {
         let msg = "/tmp/x/binaries/linux64/M.so: undefined symbol: _Py_NoneStruct";
@@ -331,6 +333,7 @@ mod tests {
         assert_eq!(load_error_hint("cannot open shared object file"), None);
     }
 
+    #[cfg(unix)]
     #[test]
     fn preload_global_reports_a_missing_library() {
         let e = preload_global("/nonexistent/libnothing.so").unwrap_err();

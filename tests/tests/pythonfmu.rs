@@ -162,8 +162,8 @@ impl Reference {
             let k3v = self.acc(x + 0.5 * hs * k2x, v + 0.5 * hs * k2v, f);
             let k4x = v + hs * k3v;
             let k4v = self.acc(x + hs * k3x, v + hs * k3v, f);
-            x = x + hs / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
-            v = v + hs / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+            x += hs / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+            v += hs / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
         }
         self.x = x;
         self.v = v;
@@ -175,7 +175,12 @@ impl Reference {
 /// so the mass reverses (friction) and saturates.
 fn command(k: usize) -> f64 {
     let t = k as f64 * 0.01;
-    6.0 * (1.3 * t).sin() + if (k / 150) % 2 == 0 { 1.5 } else { -2.5 }
+    6.0 * (1.3 * t).sin()
+        + if (k / 150).is_multiple_of(2) {
+            1.5
+        } else {
+            -2.5
+        }
 }
 
 const DT: f64 = 0.01;

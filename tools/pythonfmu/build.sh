@@ -22,7 +22,15 @@ if ! cmp -s "$req" "$stamp" 2>/dev/null; then
 fi
 # The FMU's binary needs the libpython of this interpreter at run time (it
 # does not link it): fail here, clearly, if there is none.
-"$python" -c "import sysconfig, sys; sysconfig.get_config_var('Py_ENABLE_SHARED') or sys.exit('build.sh: this Python (' + sys.executable + ') has no shared libpython; pythonfmu FMUs need one outside a Python host')"
+"$python" - <<'PY'
+import os, sys, sysconfig as s
+lib = os.path.join(s.get_config_var("LIBDIR") or "", s.get_config_var("INSTSONAME") or "")
+if not s.get_config_var("Py_ENABLE_SHARED") or not os.path.isfile(lib):
+    sys.exit(f"build.sh: {sys.executable} has no shared libpython ({lib} missing): pythonfmu "
+             "FMUs need it outside a Python host (Debian/Ubuntu: apt-get install "
+             f"libpython{sys.version_info[0]}.{sys.version_info[1]}; or a Python built "
+             "with --enable-shared, via RSDDPG_BOOTSTRAP_PYTHON)")
+PY
 out="$root/target/fmu"
 mkdir -p "$out"
 tmp="$(mktemp -d "$out/.pythonfmu-XXXXXX")"
