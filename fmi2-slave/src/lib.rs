@@ -1,6 +1,6 @@
 //! The FMI 2.0 Co-Simulation slave machinery shared by the rsddpg FMUs
 //! (the QuadrotorAttitude plant in `fmu/`, the AttitudeController in
-//! `controller-fmu/`): one implementation of everything that is FMI rather
+//! `controller-fmu/`, the ServoMotor plant in `servo-fmu/`): one implementation of everything that is FMI rather
 //! than model.
 //!
 //! An FMU crate implements [`Model`] (its variables, what a set or a get
@@ -24,6 +24,9 @@
 //! - [`model_description`]: `modelDescription.xml` from a variable table.
 //! - [`variables`]: the FMI attribute enums, the [`ScalarVariable`] view a
 //!   table row gives, FNV-1a and the GUID derived from a table hash.
+//! - [`noise`]: seeded counter-based Gaussian draws on a hold grid (the
+//!   plants' sensor noise and random disturbance; not FMI, shared by the
+//!   plant crates).
 //! - `test_support` (feature `test-support`): the recording logger the FMU
 //!   crates' in-process C API tests pass to `fmi2Instantiate`.
 //!
@@ -53,6 +56,7 @@ pub mod export;
 pub mod ffi;
 pub mod instance;
 pub mod model_description;
+pub mod noise;
 pub mod snapshot;
 #[cfg(feature = "test-support")]
 pub mod test_support;

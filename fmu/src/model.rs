@@ -26,6 +26,8 @@
 use std::f64::consts::PI;
 use std::fmt;
 
+use rsddpg_fmi2::noise::{self, hold_index};
+
 use crate::variables::{VarId, VarType, Variability};
 
 /// Index of `phi`, the roll angle \[rad\], in [`Model::outputs`] (the output
@@ -1260,18 +1262,6 @@ fn check_finite3(v: &[f64; 3], ids: [VarId; 3]) -> Result<(), ModelError> {
     }
 }
 
-/// Index k of the hold interval [k·hold, (k+1)·hold) containing `t`; a time
-/// within [`time_tolerance`] of a boundary is taken as that boundary.
-fn hold_index(t: f64, hold: f64) -> i64 {
-    let x = t / hold;
-    let r = x.round();
-    if (t - r * hold).abs() <= time_tolerance(t) {
-        r as i64
-    } else {
-        x.floor() as i64
-    }
-}
-
 /// `A sin(2π f (t − t_on))` for `t ≥ t_on`, else 0.
 fn periodic(p: &Params, t: f64) -> f64 {
     if t >= p.disturbance_start {
@@ -1287,13 +1277,6 @@ fn random_disturbance(p: &Params, k: i64) -> [f64; 3] {
     std::array::from_fn(|axis| p.disturbance_std * gaussian(p.disturbance_seed, k, axis as u64))
 }
 
-/// splitmix64's finaliser: a bijective 64-bit mixer.
-fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
 /// The hash domain of the random disturbance (0: its original stream).
 const DISTURBANCE_DOMAIN: u64 = 0;
 /// The hash domain of the sensor noise: XORed into the seeded word before
@@ -1302,32 +1285,15 @@ const DISTURBANCE_DOMAIN: u64 = 0;
 /// so no (seed, k, channel) of the noise replays a disturbance draw.
 const SENSOR_DOMAIN: u64 = 0x5345_4e53_0000_0000;
 
-/// Counter-based uniform bits for (domain, seed, k, stream).
-fn hash3(domain: u64, seed: i32, k: i64, stream: u64) -> u64 {
-    const GOLDEN: u64 = 0x9e37_79b9_7f4a_7c15;
-    let mut h = mix64((seed as u32 as u64).wrapping_add(GOLDEN) ^ domain);
-    h = mix64(h ^ (k as u64).wrapping_mul(GOLDEN));
-    mix64(h ^ stream.wrapping_add(1).wrapping_mul(0xd6e8_feb8_6659_fd93))
-}
-
-/// Standard normal for (domain, seed, k, channel) by Box–Muller on two
-/// hashed uniforms.
-fn gaussian_in(domain: u64, seed: i32, k: i64, channel: u64) -> f64 {
-    const SCALE: f64 = 1.0 / (1u64 << 53) as f64;
-    let u1 = ((hash3(domain, seed, k, 2 * channel) >> 11) + 1) as f64 * SCALE; // (0, 1]
-    let u2 = (hash3(domain, seed, k, 2 * channel + 1) >> 11) as f64 * SCALE; // [0, 1)
-    (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
-}
-
 /// The random disturbance's standard normal for (seed, k, axis).
 fn gaussian(seed: i32, k: i64, axis: u64) -> f64 {
-    gaussian_in(DISTURBANCE_DOMAIN, seed, k, axis)
+    noise::gaussian(DISTURBANCE_DOMAIN, seed, k, axis)
 }
 
 /// The sensor noise's standard normal for (seed, k, channel), channel 0..6
 /// = phi, theta, psi, p, q, r.
 fn sensor_gaussian(seed: i32, k: i64, channel: u64) -> f64 {
-    gaussian_in(SENSOR_DOMAIN, seed, k, channel)
+    noise::gaussian(SENSOR_DOMAIN, seed, k, channel)
 }
 
 /// Unit quaternion (w, x, y, z) of the ZYX Euler angles: R = Rz(ψ) Ry(θ) Rx(φ).

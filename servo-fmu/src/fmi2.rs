@@ -1,0 +1,13 @@
+//! The FMI 2.0 Co-Simulation C ABI of the ServoMotor FMU: the 34 exported
+//! `fmi2*` functions, emitted by [`rsddpg_fmi2::export_fmi2!`] for
+//! [`Servo`](crate::instance::Servo), and the FMI C types re-exported from
+//! [`rsddpg_fmi2::ffi`] for in-process importers and tests.
+//!
+//! (The quadrotor and controller crates emit the same symbols for their own
+//! models: no binary may link two of these crates.)
+
+#![allow(non_snake_case)]
+
+pub use rsddpg_fmi2::ffi::*;
+
+rsddpg_fmi2::export_fmi2!(crate::instance::Servo);

@@ -1,0 +1,338 @@
+//! The ServoMotor plant as an FMI 2.0 slave: [`Servo`] implements
+//! [`rsddpg_fmi2::Model`] around the safe [`Model`] — what a set stores, a
+//! get reads, a step does, the parameter checks and the FMU-state payload.
+//! The state machine, argument checks, logging, the FMU-state envelope and
+//! the C boundary are the shared crate's; its refused-argument and logging
+//! policy applies (see [`rsddpg_fmi2`]).
+//!
+//! # What the servo adds to the policy
+//! - A NaN/±inf value is refused at the fmi2SetReal that writes it
+//!   (fmi2Error, nothing stored).
+//! - Every parameter is fixed; out-of-range values are refused at
+//!   `fmi2ExitInitializationMode` (fmi2Error, the logged message names the
+//!   variable, its value and the range); the instance stays in
+//!   initialization mode, so the importer may correct it and call again.
+//! - `fmuResourceLocation` is not read: the FMU needs no resources.
+
+use std::ffi::CStr;
+
+use rsddpg_fmi2::snapshot::stop_flag;
+
+use crate::model::{output_index, Model, Params};
+use crate::variables::{self, Causality, VarType, Variable, VARIABLES};
+
+pub use rsddpg_fmi2::{FmiResult, LogSink, MachineState, Refused, Status, LOG_CATEGORIES};
+
+/// One ServoMotor FMU instance.
+pub type Instance = rsddpg_fmi2::Instance<Servo>;
+/// A saved ServoMotor FMU state (an `fmi2FMUstate`).
+pub type Snapshot = rsddpg_fmi2::Snapshot<Servo>;
+
+/// The plant behind one instance: the model, whose parameters are the
+/// values as set (before fmi2ExitInitializationMode the model is the
+/// unchecked reset state of those parameters). Also the model part of an
+/// FMU state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Servo {
+    model: Model,
+}
+
+impl Default for Servo {
+    fn default() -> Self {
+        Servo::new()
+    }
+}
+
+impl Servo {
+    /// Default parameters, at rest, t = 0.
+    pub fn new() -> Self {
+        Servo {
+            model: Model::new_unchecked(Params::default(), 0.0),
+        }
+    }
+
+    /// The model (read-only; for tests and diagnostics).
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// Stores checked values, all or nothing: inputs into the model;
+    /// parameters (writable only before initialisation ends: the instance's
+    /// fixed-parameter rule) into the parameters, the model reset from them
+    /// with its inputs and start time kept.
+    fn store(&mut self, vrs: &[u32], value: impl Fn(usize, &Variable) -> Stored) -> FmiResult {
+        let mut next = self.model.clone();
+        let mut params = *next.params();
+        let mut params_changed = false;
+        for (i, &vr) in vrs.iter().enumerate() {
+            let var = variables::by_vr(vr).expect("checked by the instance");
+            let r = match (var.causality, value(i, var)) {
+                (Causality::Input, Stored::Real(x)) => next.set_real(var.id, x),
+                (Causality::Parameter, Stored::Real(x)) => {
+                    params_changed = true;
+                    params.set_real(var.id, x)
+                }
+                (Causality::Parameter, Stored::Integer(n)) => {
+                    params_changed = true;
+                    params.set_integer(var.id, n)
+                }
+                _ => Err(crate::model::ModelError::NotSettable { name: var.name }),
+            };
+            r.map_err(|e| Refused(format!("{e}; nothing stored")))?;
+        }
+        if params_changed {
+            let (u, tau_load) = (next.u(), next.tau_load());
+            next = Model::new_unchecked(params, next.start_time());
+            next.set_u(u).expect("finite");
+            next.set_tau_load(tau_load).expect("finite");
+        }
+        self.model = next;
+        Ok(())
+    }
+}
+
+/// A value being written.
+#[derive(Debug, Clone, Copy)]
+enum Stored {
+    Real(f64),
+    Integer(i32),
+}
+
+impl rsddpg_fmi2::Model for Servo {
+    const MODEL_IDENTIFIER: &'static str = crate::model_description::MODEL_IDENTIFIER;
+    const STATE_MAGIC: [u8; 8] = *b"SERVOFMU";
+    const STATE_FORMAT_VERSION: u32 = 1;
+    const NO_INPUT_DERIVATIVES: &'static str =
+        "canInterpolateInputs is false: inputs are held over a step";
+    type Var = Variable;
+    type State = Servo;
+
+    fn guid() -> &'static str {
+        variables::guid()
+    }
+
+    fn table_hash() -> u64 {
+        variables::table_hash()
+    }
+
+    fn variable(vr: u32) -> Option<&'static Variable> {
+        variables::by_vr(vr)
+    }
+
+    fn instantiate(_resource_location: Option<&CStr>) -> Result<Self, String> {
+        Ok(Servo::new())
+    }
+
+    fn reset(&mut self) {
+        *self = Servo::new();
+    }
+
+    fn time(&self) -> f64 {
+        self.model.time()
+    }
+
+    fn setup_experiment(&mut self, start_time: f64) {
+        self.model.set_start_time(start_time);
+    }
+
+    /// Validates every parameter (the message names the first bad one) and
+    /// starts the model from them.
+    fn exit_initialization_mode(&mut self) -> FmiResult {
+        let m = &self.model;
+        let mut next = Model::with_start_time(*m.params(), m.start_time())
+            .map_err(|e| Refused(format!("fmi2ExitInitializationMode: {e}")))?;
+        next.set_u(m.u()).expect("finite");
+        next.set_tau_load(m.tau_load()).expect("finite");
+        self.model = next;
+        Ok(())
+    }
+
+    fn do_step(&mut self, h: f64) -> FmiResult {
+        self.model
+            .do_step(h)
+            .map_err(|e| Refused(format!("fmi2DoStep: {e}")))
+    }
+
+    fn check_real(&self, var: &Variable, x: f64) -> FmiResult {
+        if x.is_finite() {
+            Ok(())
+        } else {
+            rsddpg_fmi2::refuse(format!(
+                "fmi2SetReal: value {x} for {} is not finite; not stored",
+                var.name
+            ))
+        }
+    }
+
+    fn set_real(&mut self, _state: MachineState, vrs: &[u32], values: &[f64]) -> FmiResult {
+        self.store(vrs, |i, _| Stored::Real(values[i]))
+            .map_err(|e| Refused(format!("fmi2SetReal: {}", e.0)))
+    }
+
+    fn check_integer(&self, _var: &Variable, _n: i32) -> FmiResult {
+        Ok(())
+    }
+
+    fn set_integer(&mut self, _state: MachineState, vrs: &[u32], values: &[i32]) -> FmiResult {
+        self.store(vrs, |i, _| Stored::Integer(values[i]))
+            .map_err(|e| Refused(format!("fmi2SetInteger: {}", e.0)))
+    }
+
+    fn get_real(&self, vrs: &[u32], out: &mut [f64]) -> FmiResult {
+        // The outputs are computed once per call, however many are asked for.
+        let mut outputs = None;
+        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
+            let id = variables::by_vr(vr).expect("checked by the instance").id;
+            *o = match output_index(id) {
+                Some(k) => outputs.get_or_insert_with(|| self.model.outputs())[k],
+                None => self
+                    .model
+                    .get_real(id)
+                    .ok_or_else(|| Refused(format!("fmi2GetReal: {} is not a Real", id.name())))?,
+            };
+        }
+        Ok(())
+    }
+
+    fn get_integer(&self, vrs: &[u32], out: &mut [i32]) -> FmiResult {
+        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
+            let id = variables::by_vr(vr).expect("checked by the instance").id;
+            *o = self.model.params().integer(id).ok_or_else(|| {
+                Refused(format!("fmi2GetInteger: {} is not an Integer", id.name()))
+            })?;
+        }
+        Ok(())
+    }
+
+    fn save_state(&self) -> Servo {
+        self.clone()
+    }
+
+    fn restore_state(&mut self, state: &Servo) -> FmiResult {
+        *self = state.clone();
+        Ok(())
+    }
+
+    /// `state u8 | stop flag u8 | stop f64 | the parameters in table order
+    /// (Real f64, Integer i32) | θ, ω, u, τ_load, time, start time` (little
+    /// endian).
+    fn write_state(snap: &Snapshot, payload: &mut Vec<u8>) {
+        payload.push(snap.state as u8);
+        payload.push(u8::from(snap.stop_time.is_some()));
+        payload.extend_from_slice(&snap.stop_time.unwrap_or(0.0).to_le_bytes());
+        let (p, x) = snap.model.model.parts();
+        for v in VARIABLES
+            .iter()
+            .filter(|v| v.causality == Causality::Parameter)
+        {
+            match v.ty {
+                VarType::Real => payload
+                    .extend_from_slice(&p.real(v.id).expect("a Real parameter").to_le_bytes()),
+                VarType::Integer => payload.extend_from_slice(
+                    &p.integer(v.id).expect("an Integer parameter").to_le_bytes(),
+                ),
+            }
+        }
+        for x in x {
+            payload.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+
+    /// Rejects contents that could not have come from this FMU: a bad
+    /// length, a non-finite number, an invalid machine state or stop flag,
+    /// parameters out of range in an initialised state.
+    fn read_state(payload: &[u8]) -> Result<Snapshot, String> {
+        let mut pos = 0;
+        let mut take = |n: usize| -> Result<&[u8], String> {
+            let s = payload.get(pos..pos + n).ok_or("truncated payload")?;
+            pos += n;
+            Ok(s)
+        };
+        let state = MachineState::from_byte(take(1)?[0])?;
+        let stop_defined = stop_flag(take(1)?[0])?;
+        let f64_of = |b: &[u8]| -> Result<f64, String> {
+            let x = f64::from_le_bytes(b.try_into().expect("8 bytes"));
+            if x.is_finite() {
+                Ok(x)
+            } else {
+                Err("non-finite value in payload".into())
+            }
+        };
+        let stop = f64_of(take(8)?)?;
+        let mut params = Params::default();
+        for v in VARIABLES
+            .iter()
+            .filter(|v| v.causality == Causality::Parameter)
+        {
+            match v.ty {
+                VarType::Real => params.set_real(v.id, f64_of(take(8)?)?),
+                VarType::Integer => params.set_integer(
+                    v.id,
+                    i32::from_le_bytes(take(4)?.try_into().expect("4 bytes")),
+                ),
+            }
+            .map_err(|e| e.to_string())?;
+        }
+        let mut x = [0.0; 6];
+        for xi in &mut x {
+            *xi = f64_of(take(8)?)?;
+        }
+        if pos != payload.len() {
+            return Err("trailing bytes in payload".into());
+        }
+        if matches!(state, MachineState::StepComplete | MachineState::Terminated) {
+            params.validate().map_err(|e| e.to_string())?;
+        }
+        Ok(Snapshot {
+            state,
+            stop_time: stop_defined.then_some(stop),
+            model: Servo {
+                model: Model::from_parts(params, x),
+            },
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::variables::VarId;
+
+    struct Quiet;
+    impl LogSink for Quiet {
+        fn log(&self, _: &CStr, _: Status, _: &CStr, _: &CStr) {}
+    }
+
+    fn inst() -> Instance {
+        Instance::new(c"t", false, Box::new(Quiet), Servo::new())
+    }
+
+    #[test]
+    fn set_is_all_or_nothing_and_parameters_reset_the_state() {
+        let mut i = inst();
+        i.set_real(&[VarId::Theta0.vr(), VarId::U.vr()], &[0.7, 0.3])
+            .unwrap();
+        assert!(i.set_real(&[VarId::Theta0.vr(), 99], &[0.1, 0.0]).is_err());
+        i.enter_initialization_mode().unwrap();
+        let mut out = [0.0; 2];
+        i.get_real(&[VarId::Theta.vr(), VarId::U.vr()], &mut out)
+            .unwrap();
+        assert_eq!(out, [0.7, 0.3]);
+    }
+
+    #[test]
+    fn serialization_round_trips_and_rejects_corruption() {
+        let i = inst();
+        let bytes = i.get_state().unwrap().to_bytes();
+        assert_eq!(
+            Snapshot::from_bytes(&bytes).unwrap(),
+            i.get_state().unwrap()
+        );
+        for k in [0, 9, 13, 30, bytes.len() - 1] {
+            let mut b = bytes.clone();
+            b[k] ^= 0x40;
+            assert!(Snapshot::from_bytes(&b).is_err(), "byte {k}");
+        }
+        assert!(Snapshot::from_bytes(&bytes[..bytes.len() - 1]).is_err());
+    }
+}
