@@ -4,14 +4,18 @@
 //! (φ, θ, ψ [rad], p, q, r [rad/s]) to a command u ∈ [−1, 1]³ (SPEC §1–2):
 //! the learned policy (an MLP loaded from a policy file, no trainer needed),
 //! and the classical baselines of SPEC §4 (PD and a PX4-style cascade).
+//! [`servo`] holds the second plant's baseline (the ServoMotor FMU's PID
+//! with anti-windup: observation [e, ω], one command).
 //!
 //! Invariant: controllers never allocate in `act`, and every command they
 //! return is finite and inside [−1, 1].
 
 pub mod classical;
 pub mod policy;
+pub mod servo;
 
 pub use classical::{Cascade, Pd, Zero};
+pub use servo::ServoPid;
 pub use policy::{
     network_input, push_history, Activation, ActorZero, BaseLaw, Layer, Policy, PolicyError,
     PolicyFile, ZeroForm,

@@ -92,16 +92,16 @@ const STOP_BISECTIONS: u32 = 52;
 
 /// All plant parameters. `Default` is the variable table's start values
 /// (the one home of the defaults): a small lab servo — a 6 V motor with
-/// K = 0.02 N·m/A, R = 4 Ω driving J = 1e-4 kg·m² (rotor + load disc), so
-/// the stall torque is 0.03 N·m (300 rad/s² of authority), the no-load
-/// speed 300 rad/s and the mechanical time constant J·R/K² = 1 s; Coulomb
+/// K = 0.02 N·m/A, R = 4 Ω driving J = 4e-4 kg·m² (rotor + load disc), so
+/// the stall torque is 0.03 N·m (75 rad/s² of authority), the no-load
+/// speed 300 rad/s and the mechanical time constant J·R/K² = 4 s; Coulomb
 /// friction 2e-3 N·m (6.7 % of the stall torque: the shaft sticks when the
 /// command is within ≈ 0.12 of zero, dead zone included) and a 5 % dead
 /// zone. A 1 rad step is then a saturating manoeuvre (bang-bang needs
-/// ≈ 0.12 s) that a well-tuned PID settles in a few tenths of a second.
+/// ≈ 0.25 s) that a well-tuned PID settles in ≈ 0.36 s.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Params {
-    /// Inertia J [kg·m²], > 0. Default 1e-4.
+    /// Inertia J [kg·m²], > 0. Default 4e-4.
     pub j: f64,
     /// Viscous friction b [N·m·s/rad], ≥ 0. Default 1e-5 (a tenth of the
     /// back-EMF damping K²/R = 1e-4).
@@ -638,7 +638,7 @@ mod tests {
     fn defaults_are_valid_and_documented() {
         let p = Params::default();
         p.validate().unwrap();
-        assert_eq!((p.j, p.k, p.r, p.v_max), (1e-4, 0.02, 4.0, 6.0));
+        assert_eq!((p.j, p.k, p.r, p.v_max), (4e-4, 0.02, 4.0, 6.0));
         assert_eq!((p.tau_c, p.dead_zone, p.internal_step), (2e-3, 0.05, 1e-3));
     }
 

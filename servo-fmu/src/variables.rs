@@ -259,7 +259,7 @@ pub static VARIABLES: [Variable; NUM_VARIABLES] = [
     ),
     output(Id::ThetaMeas, "theta_meas", "rad", "Measured angle: theta + noise", &[], THETA_MEAS0),
     output(Id::OmegaMeas, "omega_meas", "rad/s", "Measured speed: omega + noise", &[], OMEGA_MEAS0),
-    param(Id::J, "J", 1e-4, None, None, "kg.m2", "Rotor + load inertia (> 0)"),
+    param(Id::J, "J", 4e-4, None, None, "kg.m2", "Rotor + load inertia (> 0)"),
     param(Id::B, "b", 1e-5, Some(0.0), None, "N.m.s/rad", "Viscous friction coefficient (>= 0)"),
     param(Id::TauC, "tau_c", 2e-3, Some(0.0), None, "N.m", "Coulomb friction torque, also the breakaway torque of stiction (>= 0)"),
     param(Id::K, "K", 0.02, None, None, "N.m/A", "Motor torque constant = back-EMF constant in V.s/rad (> 0)"),

@@ -5,7 +5,9 @@
 //!   generated from the variable table, `binaries/linux64/QuadrotorAttitude.so`,
 //!   `resources/`), written atomically; then the controller FMU template
 //!   `target/fmu/AttitudeController.fmu` (law pd; `rsddpg export-fmu`
-//!   writes copies with another law or a policy); prints both paths.
+//!   writes copies with another law or a policy); then the second plant
+//!   `target/fmu/ServoMotor.fmu` (packaged by `rsddpg-servo-fmu`'s
+//!   `package-servo-motor` binary); prints the three paths.
 //! - `cargo xtask test [--skip-cargo] [-- PYTEST-ARGS…]`: the one command
 //!   that runs the whole suite on a fresh machine: packages the FMU, builds
 //!   the `model_trace` reference binary, creates `.venv` and installs
@@ -21,7 +23,8 @@
 //! Tests find their inputs through environment variables set here:
 //! `RSDDPG_FMU` (the .fmu), `RSDDPG_PYTHON` (the venv's python, with fmpy),
 //! `RSDDPG_MODEL_TRACE` (the reference binary), `RSDDPG_ROOT`,
-//! `RSDDPG_CONTROLLER_FMU` (the controller template), `RSDDPG_ACT_GRID`
+//! `RSDDPG_CONTROLLER_FMU` (the controller template), `RSDDPG_SERVO_FMU`
+//! (the ServoMotor plant), `RSDDPG_ACT_GRID`
 //! (its `Controller::act` reference binary), `RSDDPG_BIN` (the release
 //! `rsddpg` binary). `test` also makes sure the system's `libatomic.so.1`
 //! (needed by libcosimpy) is present, installing `libatomic1` with apt-get
@@ -59,8 +62,10 @@ fn run() -> Result<ExitCode> {
             let built = build(false)?;
             let fmu = package(&built.library)?;
             let controller = build_controller(false)?;
+            let servo = build_servo()?;
             println!("{}", fmu.display());
             println!("{}", controller.fmu.display());
+            println!("{}", servo.display());
             Ok(ExitCode::SUCCESS)
         }
         Some("test") => test(&args[1..]),
@@ -235,6 +240,35 @@ fn build_controller(with_example: bool) -> Result<BuiltController> {
     Ok(BuiltController { fmu, act_grid })
 }
 
+/// Builds `rsddpg-servo-fmu` (the cdylib and its packaging binary) and
+/// packages `target/fmu/ServoMotor.fmu`, in that crate's own binary like
+/// the controller (its `fmi2*` symbols would collide with the plant's).
+fn build_servo() -> Result<PathBuf> {
+    let artifacts = cargo_build(&["-p", "rsddpg-servo-fmu", "--lib", "--bins"])?;
+    let library = cdylib(&artifacts, "servo_motor")
+        .context("cargo did not report the cdylib libservo_motor.so")?;
+    let packager = executable(&artifacts, "package-servo-motor")
+        .context("cargo did not report the package-servo-motor binary")?;
+    let fmu = fmu_path().with_file_name(format!("{SERVO_IDENTIFIER}.fmu"));
+    let st = Command::new(&packager)
+        .arg("--so")
+        .arg(&library)
+        .arg("--out")
+        .arg(&fmu)
+        .stdout(Stdio::null())
+        .status()
+        .with_context(|| format!("running {}", packager.display()))?;
+    if !st.success() {
+        bail!("packaging {} failed ({st})", fmu.display());
+    }
+    eprintln!("xtask: wrote {}", fmu.display());
+    Ok(fmu)
+}
+
+/// The servo FMU's modelIdentifier (`servo_motor::model_description`;
+/// restated because xtask cannot link that crate, see [`build_servo`]).
+const SERVO_IDENTIFIER: &str = "ServoMotor";
+
 /// The controller FMU's modelIdentifier (`attitude_controller::model_description`;
 /// restated because xtask cannot link that crate, see [`build_controller`]).
 const CONTROLLER_IDENTIFIER: &str = "AttitudeController";
@@ -392,6 +426,7 @@ fn test(args: &[String]) -> Result<ExitCode> {
     let trace = built.model_trace.expect("built with example");
     let controller = build_controller(true)?;
     let act_grid = controller.act_grid.clone().expect("built with example");
+    let servo = build_servo()?;
     let cli = executable(
         &cargo_build(&["-p", "rsddpg", "--bin", "rsddpg"])?,
         "rsddpg",
@@ -405,6 +440,7 @@ fn test(args: &[String]) -> Result<ExitCode> {
         ("RSDDPG_PYTHON", python.clone()),
         ("RSDDPG_MODEL_TRACE", trace),
         ("RSDDPG_CONTROLLER_FMU", controller.fmu.clone()),
+        ("RSDDPG_SERVO_FMU", servo.clone()),
         ("RSDDPG_ACT_GRID", act_grid),
         ("RSDDPG_BIN", cli),
     ];
@@ -442,7 +478,7 @@ fn test(args: &[String]) -> Result<ExitCode> {
     }
 
     let fmpy = python.with_file_name("fmpy");
-    for path in [&fmu, &controller.fmu] {
+    for path in [&fmu, &controller.fmu, &servo] {
         eprintln!("xtask: fmpy validate {}", path.display());
         let st = Command::new(&fmpy)
             .arg("validate")
