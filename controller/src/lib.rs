@@ -15,11 +15,11 @@ pub mod policy;
 pub mod servo;
 
 pub use classical::{Cascade, Pd, Zero};
-pub use servo::ServoPid;
 pub use policy::{
     network_input, push_history, Activation, ActorZero, BaseLaw, Layer, Policy, PolicyError,
     PolicyFile, ZeroForm,
 };
+pub use servo::ServoPid;
 
 /// A feedback controller: observation in, command out.
 pub trait Controller {

@@ -80,7 +80,11 @@ impl ServoPid {
             next
         };
         let u = self.kp * e + self.ki * integral - self.kd * w;
-        let u = if u.is_finite() { u.clamp(-1.0, 1.0) } else { 0.0 };
+        let u = if u.is_finite() {
+            u.clamp(-1.0, 1.0)
+        } else {
+            0.0
+        };
         (u, integral)
     }
 }

@@ -364,7 +364,7 @@ impl Model {
         Self::with_start_time(params, 0.0)
     }
 
-    /// Like [`Model::new`], starting at `start_time` [s] (finite). The
+    /// Like [`Model::new`], starting at `start_time` \[s\] (finite). The
     /// noise hold grid stays anchored at t = 0.
     pub fn with_start_time(params: Params, start_time: f64) -> Result<Self, ParamError> {
         params.validate()?;
@@ -398,12 +398,12 @@ impl Model {
         &self.params
     }
 
-    /// Current time [s].
+    /// Current time \[s\].
     pub fn time(&self) -> f64 {
         self.time
     }
 
-    /// The start time [s].
+    /// The start time \[s\].
     pub fn start_time(&self) -> f64 {
         self.start_time
     }
@@ -502,7 +502,7 @@ impl Model {
 
     /// Advances by one communication step of `h` seconds with the inputs
     /// held: `n = ceil(h / internal_step − 1e-9)` equal sub-steps, each
-    /// integrated by [`Model::substep`] (RK4 pieces with the stick/slip
+    /// integrated by `Model::substep` (RK4 pieces with the stick/slip
     /// switch). Afterwards `time() == old time + h`. Refused, nothing
     /// changed, for a bad `h`.
     pub fn do_step(&mut self, h: f64) -> Result<(), ModelError> {

@@ -12,7 +12,7 @@ use crate::variables::{guid, Causality, Initial, VarId, UNITS, VARIABLES};
 /// is `binaries/linux64/ServoMotor.so`).
 pub const MODEL_IDENTIFIER: &str = "ServoMotor";
 
-/// DefaultExperiment (start, stop, step) [s]: a 2 s step-response episode
+/// DefaultExperiment (start, stop, step) \[s\]: a 2 s step-response episode
 /// sampled every 10 ms.
 pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 2.0, 0.01);
 

@@ -27,10 +27,6 @@ impl Fmu {
         Fmu { c, log }
     }
 
-    fn st(&self, f: impl FnOnce(fmi2Component) -> fmi2Status) -> fmi2Status {
-        f(self.c)
-    }
-
     fn set(&self, id: VarId, v: f64) -> fmi2Status {
         let vr = id.vr();
         // SAFETY: live instance, one value reference and one value.
@@ -59,6 +55,7 @@ impl Fmu {
         let mut t = f64::NAN;
         // SAFETY: live instance, a local out-pointer.
         assert_eq!(
+            // SAFETY: live instance(s) and states from them; pointers to live locals.
             unsafe { fmi2GetRealStatus(self.c, fmi2LastSuccessfulTime, &mut t) },
             fmi2OK
         );
@@ -86,7 +83,10 @@ impl Fmu {
     fn last_error(&self) -> String {
         let log = self.log.lock().unwrap();
         let l = log.last().expect("a message");
-        assert_eq!((l.status, l.category.as_str(), l.format.as_str()), (fmi2Error, "logStatusError", "%s"));
+        assert_eq!(
+            (l.status, l.category.as_str(), l.format.as_str()),
+            (fmi2Error, "logStatusError", "%s")
+        );
         l.message.clone()
     }
 }
@@ -103,38 +103,65 @@ fn instantiate_refuses_a_wrong_guid_and_model_exchange() {
     let log = Recorder::new();
     // SAFETY: valid strings and callbacks that outlive the calls.
     unsafe {
-        let c = log.instantiate(fmi2Instantiate, "x", "{00000000-0000-0000-0000-000000000000}", None, false);
+        let c = log.instantiate(
+            fmi2Instantiate,
+            "x",
+            "{00000000-0000-0000-0000-000000000000}",
+            None,
+            false,
+        );
         assert!(c.is_null());
         assert!(log.text().contains("GUID mismatch"), "{}", log.text());
         let name = c"x";
         let g = std::ffi::CString::new(guid()).unwrap();
-        let c = fmi2Instantiate(name.as_ptr(), fmi2ModelExchange, g.as_ptr(), ptr::null(), log.callbacks(), 0, 0);
+        let c = fmi2Instantiate(
+            name.as_ptr(),
+            fmi2ModelExchange,
+            g.as_ptr(),
+            ptr::null(),
+            log.callbacks(),
+            0,
+            0,
+        );
         assert!(c.is_null());
         assert!(log.text().contains("Co-Simulation only"));
     }
 }
 
 #[test]
-fn wrong_state_null_pointers_unknown_references_and_nan_are_refused_and_the_instance_stays_usable() {
+fn wrong_state_null_pointers_unknown_references_and_nan_are_refused_and_the_instance_stays_usable()
+{
     let f = Fmu::new();
     let vr = VarId::Theta.vr();
     let mut v = 0.0;
     // SAFETY: live instance; the NULL arguments are the point of the test.
     unsafe {
-        assert_eq!(fmi2GetReal(f.c, &vr, 1, &mut v), fmi2Error, "no get before init mode");
+        assert_eq!(
+            fmi2GetReal(f.c, &vr, 1, &mut v),
+            fmi2Error,
+            "no get before init mode"
+        );
         assert_eq!(fmi2DoStep(f.c, 0.0, 0.01, 1), fmi2Error);
         assert_eq!(fmi2SetReal(f.c, ptr::null(), 1, &v), fmi2Error);
         let bad = 999;
         assert_eq!(fmi2SetReal(f.c, &bad, 1, &v), fmi2Error);
         assert!(f.last_error().contains("unknown value reference 999"));
         let seed = VarId::SensorNoiseSeed.vr();
-        assert_eq!(fmi2SetReal(f.c, &seed, 1, &v), fmi2Error, "an Integer via SetReal");
+        assert_eq!(
+            fmi2SetReal(f.c, &seed, 1, &v),
+            fmi2Error,
+            "an Integer via SetReal"
+        );
     }
     assert_eq!(f.set(VarId::U, f64::NAN), fmi2Error);
     assert!(f.last_error().contains("not finite"));
     assert_eq!(f.set(VarId::Theta, 1.0), fmi2Error, "an output");
     assert_eq!(f.init(), fmi2OK);
-    assert_eq!(f.set(VarId::J, 1e-3), fmi2Error, "a fixed parameter after init");
+    assert_eq!(
+        f.set(VarId::J, 1e-3),
+        fmi2Error,
+        "a fixed parameter after init"
+    );
     assert_eq!(f.set(VarId::U, 0.5), fmi2OK);
     assert_eq!(f.step(0.0), fmi2Error);
     // SAFETY: live instance; a communication point off the FMU's time.
@@ -150,7 +177,12 @@ fn parameters_out_of_range_are_refused_at_exit_initialization_naming_them() {
         (VarId::R, -1.0, 2.0, "R = -1"),
         (VarId::DeadZone, 0.95, 0.1, "dead_zone = 0.95"),
         (VarId::InternalStep, 1.0, 0.002, "internal_step = 1"),
-        (VarId::SensorNoiseTheta, 2.0, 0.001, "sensor_noise_theta = 2"),
+        (
+            VarId::SensorNoiseTheta,
+            2.0,
+            0.001,
+            "sensor_noise_theta = 2",
+        ),
         (VarId::TauC, -1e-3, 0.0, "tau_c = -0.001"),
     ] {
         let f = Fmu::new();
@@ -162,7 +194,10 @@ fn parameters_out_of_range_are_refused_at_exit_initialization_naming_them() {
             assert_eq!(fmi2ExitInitializationMode(f.c), fmi2Error);
         }
         let msg = f.last_error();
-        assert!(msg.contains("fmi2ExitInitializationMode") && msg.contains(needle), "{msg}");
+        assert!(
+            msg.contains("fmi2ExitInitializationMode") && msg.contains(needle),
+            "{msg}"
+        );
         assert_eq!(f.set(id, good), fmi2OK, "still in initialization mode");
         // SAFETY: live instance.
         assert_eq!(unsafe { fmi2ExitInitializationMode(f.c) }, fmi2OK);
@@ -181,10 +216,18 @@ fn fmu_state_save_restore_and_serialize_replay_bit_for_bit() {
     assert_eq!(unsafe { fmi2GetFMUstate(f.c, &mut s) }, fmi2OK);
     let mut size = 0;
     // SAFETY: a state of this instance.
-    assert_eq!(unsafe { fmi2SerializedFMUstateSize(f.c, s, &mut size) }, fmi2OK);
+    assert_eq!(
+        // SAFETY: live instance(s) and states from them; pointers to live locals.
+        unsafe { fmi2SerializedFMUstateSize(f.c, s, &mut size) },
+        fmi2OK
+    );
     let mut bytes = vec![0 as fmi2Byte; size];
     // SAFETY: a buffer of `size` bytes.
-    assert_eq!(unsafe { fmi2SerializeFMUstate(f.c, s, bytes.as_mut_ptr(), size) }, fmi2OK);
+    assert_eq!(
+        // SAFETY: live instance(s) and states from them; pointers to live locals.
+        unsafe { fmi2SerializeFMUstate(f.c, s, bytes.as_mut_ptr(), size) },
+        fmi2OK
+    );
     let a = f.run(50);
     // SAFETY: the state saved above.
     assert_eq!(unsafe { fmi2SetFMUstate(f.c, s) }, fmi2OK);
@@ -195,7 +238,10 @@ fn fmu_state_save_restore_and_serialize_replay_bit_for_bit() {
     let mut t: fmi2FMUstate = ptr::null_mut();
     // SAFETY: `bytes` as serialised; `t` freed below.
     unsafe {
-        assert_eq!(fmi2DeSerializeFMUstate(g.c, bytes.as_ptr(), size, &mut t), fmi2OK);
+        assert_eq!(
+            fmi2DeSerializeFMUstate(g.c, bytes.as_ptr(), size, &mut t),
+            fmi2OK
+        );
         assert_eq!(fmi2SetFMUstate(g.c, t), fmi2OK);
     }
     assert_eq!(g.run(50), a, "deserialised");
@@ -203,7 +249,11 @@ fn fmu_state_save_restore_and_serialize_replay_bit_for_bit() {
     bytes[size / 2] ^= 1;
     let mut u: fmi2FMUstate = ptr::null_mut();
     // SAFETY: corrupted bytes of the right length.
-    assert_eq!(unsafe { fmi2DeSerializeFMUstate(g.c, bytes.as_ptr(), size, &mut u) }, fmi2Error);
+    assert_eq!(
+        // SAFETY: live instance(s) and states from them; pointers to live locals.
+        unsafe { fmi2DeSerializeFMUstate(g.c, bytes.as_ptr(), size, &mut u) },
+        fmi2Error
+    );
     // SAFETY: the states obtained above, freed once.
     unsafe {
         fmi2FreeFMUstate(f.c, &mut s);

@@ -33,8 +33,16 @@ fn free_deceleration_is_the_exact_exponential() {
         let t = 0.1 * k as f64;
         let w = 20.0 * (-c * t).exp();
         let th = 0.5 + 20.0 / c * (1.0 - (-c * t).exp());
-        assert!((m.omega() - w).abs() < 1e-10 * 20.0, "t={t}: {} vs {w}", m.omega());
-        assert!((m.theta() - th).abs() < 1e-10, "t={t}: {} vs {th}", m.theta());
+        assert!(
+            (m.omega() - w).abs() < 1e-10 * 20.0,
+            "t={t}: {} vs {w}",
+            m.omega()
+        );
+        assert!(
+            (m.theta() - th).abs() < 1e-10,
+            "t={t}: {} vs {th}",
+            m.theta()
+        );
     }
 }
 
@@ -46,7 +54,7 @@ fn coulomb_friction_stops_the_shaft_at_the_analytic_time_and_angle_and_it_stays_
     };
     let c = rate(&p);
     let a = p.tau_c / (p.j * c); // ω offset of the friction term
-    // ω(t) = (ω0 + a) e^{−ct} − a, zero at t* = ln(1 + ω0/a)/c
+                                 // ω(t) = (ω0 + a) e^{−ct} − a, zero at t* = ln(1 + ω0/a)/c
     let t_stop = (1.0 + 5.0 / a).ln() / c;
     let th_stop = (5.0 + a) / c * (1.0 - (-c * t_stop).exp()) - a * t_stop;
     let mut m = Model::new(p).unwrap();
@@ -61,8 +69,15 @@ fn coulomb_friction_stops_the_shaft_at_the_analytic_time_and_angle_and_it_stays_
         }
     }
     let s = stopped_at.expect("the shaft stops");
-    assert!(s >= t_stop && s < t_stop + 0.01, "stopped in the step containing {t_stop}: {s}");
-    assert!((m.theta() - th_stop).abs() < 1e-10, "{} vs {th_stop}", m.theta());
+    assert!(
+        s >= t_stop && s < t_stop + 0.01,
+        "stopped in the step containing {t_stop}: {s}"
+    );
+    assert!(
+        (m.theta() - th_stop).abs() < 1e-10,
+        "{} vs {th_stop}",
+        m.theta()
+    );
 }
 
 #[test]
