@@ -490,31 +490,47 @@ mod tests {
         assert!(two[4].trace.is_some() && two[3].trace.is_none());
     }
 
-    #[test]
-    fn lockstep_runs_equal_runs_one_at_a_time() {
-        let specs: Vec<RunSpec> = (0..11).map(spec).collect();
-        let opts = EpisodeOptions::default();
+    /// PD on the toy plant, one plant per worker and then `lanes` plants
+    /// in lockstep: every run's index, metrics and trace are equal. Returns
+    /// the one-at-a-time results.
+    fn assert_lockstep_equals_one_at_a_time(
+        specs: &[RunSpec],
+        opts: &EpisodeOptions,
+        record: &(dyn Fn(usize) -> bool + Sync),
+        lanes: &[usize],
+    ) -> Vec<RunResult> {
         let go = |lanes| {
             run_all_lanes(
-                &specs,
-                &opts,
+                specs,
+                opts,
                 1,
                 lanes,
-                &|i| i % 4 == 1,
+                record,
                 || Ok(ToyPlant::default()),
                 || Ok(Box::new(Pd::default()) as Box<dyn Controller + Send>),
             )
             .unwrap()
         };
         let one = go(1);
-        for lanes in [3, 32] {
-            let many = go(lanes);
-            for (a, b) in one.iter().zip(&many) {
+        for &lanes in lanes {
+            for (a, b) in one.iter().zip(&go(lanes)) {
                 assert_eq!(a.index, b.index);
                 assert_eq!(a.metrics, b.metrics, "lanes {lanes}, run {}", a.index);
                 assert_eq!(a.trace, b.trace, "lanes {lanes}, run {}", a.index);
             }
         }
+        one
+    }
+
+    #[test]
+    fn lockstep_runs_equal_runs_one_at_a_time() {
+        let specs: Vec<RunSpec> = (0..11).map(spec).collect();
+        let one = assert_lockstep_equals_one_at_a_time(
+            &specs,
+            &EpisodeOptions::default(),
+            &|i| i % 4 == 1,
+            &[3, 32],
+        );
         assert!(one[5].trace.is_some() && one[6].trace.is_none());
     }
 
@@ -585,25 +601,7 @@ mod tests {
                 controller_delay_fill: fill,
                 ..EpisodeOptions::default()
             };
-            let go = |lanes| {
-                run_all_lanes(
-                    &specs,
-                    &opts,
-                    1,
-                    lanes,
-                    &|i| i % 3 == 1,
-                    || Ok(ToyPlant::default()),
-                    || Ok(Box::new(Pd::default()) as Box<dyn Controller + Send>),
-                )
-                .unwrap()
-            };
-            let one = go(1);
-            for lanes in [4, 32] {
-                for (a, b) in one.iter().zip(&go(lanes)) {
-                    assert_eq!(a.metrics, b.metrics, "lanes {lanes}, run {}", a.index);
-                    assert_eq!(a.trace, b.trace, "lanes {lanes}, run {}", a.index);
-                }
-            }
+            assert_lockstep_equals_one_at_a_time(&specs, &opts, &|i| i % 3 == 1, &[4, 32]);
         }
     }
 
