@@ -36,7 +36,7 @@ pub trait Env {
     /// Control (communication) step, s.
     fn dt(&self) -> f64;
 
-    /// Starts a new episode at `x0` (`obs_dim()` values, SI units) with the
+    /// Starts a new episode at `x0` (`x0_dim()` values, SI units) with the
     /// given parameter overrides (name, value), which replace the defaults for
     /// this episode only. Writes the first observation into `obs`.
     fn reset(
@@ -62,6 +62,21 @@ pub trait Env {
     /// sees (through a sensor that may be noisy). An environment whose
     /// observation is its state writes the observation again.
     fn state(&mut self, out: &mut [f64]) -> Result<(), Self::Error>;
+
+    /// Number of values [`Env::reset`] takes as `x0`. Default: one per
+    /// observation (a plant whose initial state is its observation). A task
+    /// over an FMU (rsddpg-task's `TaskEnv`) takes its initial-state
+    /// parameters followed by its setpoints.
+    fn x0_dim(&self) -> usize {
+        self.obs_dim()
+    }
+
+    /// How many of the leading [`Env::state`] values are the tracked errors
+    /// (the "angles" η the settling metric and the reward's first term
+    /// score); the rest are the rates ω. Default: the first half.
+    fn error_dim(&self) -> usize {
+        self.state_dim() / 2
+    }
 
     /// Describes the parameter `name` that [`Env::reset`] may override, or
     /// says why it cannot be overridden (unknown, not a parameter, …). The
