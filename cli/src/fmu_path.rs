@@ -39,6 +39,45 @@ fn resolve_packaged(explicit: Option<&Path>, default: &str, flag: &str) -> Resul
     }
     let root = workspace_root();
     let path = root.as_deref().unwrap_or(Path::new(".")).join(default);
+    build_if_missing(path, root, default, flag)
+}
+
+/// A task file's FMU: `explicit` (`--fmu`) if given, else `named` (the
+/// task's `fmu`, relative to its file); one of the workspace's own FMUs
+/// (`target/fmu/*.fmu`) is built when missing.
+pub fn resolve_task_fmu(explicit: Option<&Path>, named: &Path) -> Result<PathBuf> {
+    if explicit.is_some() {
+        return resolve_packaged(explicit, DEFAULT_FMU, "--fmu");
+    }
+    if named.is_file() {
+        return Ok(named.to_owned());
+    }
+    let root = workspace_root();
+    let own = root.as_ref().and_then(|r| {
+        let dir = std::fs::canonicalize(r.join("target/fmu")).ok()?;
+        let parent = std::fs::canonicalize(named.parent()?).ok()?;
+        (parent == dir).then_some(())
+    });
+    if own.is_none() {
+        bail!(
+            "the task's FMU {} does not exist (pass --fmu PATH or fix the task's \"fmu\")",
+            named.display()
+        );
+    }
+    build_if_missing(
+        named.to_owned(),
+        root,
+        &named.display().to_string(),
+        "--fmu",
+    )
+}
+
+fn build_if_missing(
+    path: PathBuf,
+    root: Option<PathBuf>,
+    default: &str,
+    flag: &str,
+) -> Result<PathBuf> {
     if path.is_file() {
         return Ok(path);
     }
@@ -85,7 +124,7 @@ pub fn open(path: &Path) -> Result<Fmu> {
 
 /// The rsddpg workspace root: the nearest ancestor of the current directory
 /// holding both `Cargo.toml` and `xtask/`.
-fn workspace_root() -> Option<PathBuf> {
+pub fn workspace_root() -> Option<PathBuf> {
     let cwd = std::env::current_dir().ok()?;
     cwd.ancestors()
         .find(|d| d.join("Cargo.toml").is_file() && d.join("xtask").is_dir())

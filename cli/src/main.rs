@@ -16,6 +16,7 @@ mod reproduce;
 mod simulate;
 mod study;
 mod sweep;
+mod task;
 mod train;
 
 #[derive(Parser)]

@@ -11,10 +11,11 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rsddpg_harness::FmuEnv;
+use rsddpg_task::TaskEnv;
 use rsddpg_trainer::train::files;
 use rsddpg_trainer::{Config, Progress, RunSummary, TrainOptions};
 
-use crate::fmu_path;
+use crate::task;
 
 /// Arguments of `rsddpg train`.
 #[derive(clap::Args, Debug)]
@@ -47,26 +48,26 @@ pub struct Args {
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Continue the run in DIR from its last checkpoint
-    #[arg(long, value_name = "DIR", conflicts_with_all = ["preset", "seed", "episodes", "config", "set", "fmu_set", "out"])]
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["preset", "seed", "episodes", "config", "set", "fmu_set", "out", "task"])]
     pub resume: Option<PathBuf>,
-    /// The .fmu to train on [default: target/fmu/QuadrotorAttitude.fmu, built if missing]
+    /// The .fmu to train on [default: the task's; for the built-in task
+    /// target/fmu/QuadrotorAttitude.fmu, built if missing]
     #[arg(long, value_name = "PATH")]
     pub fmu: Option<PathBuf>,
+    #[command(flatten)]
+    pub task: task::TaskArg,
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
 static INTERRUPTS: AtomicUsize = AtomicUsize::new(0);
 
-/// Opens the FMU as SPEC §2's environment.
-pub fn open_env(fmu: Option<&Path>) -> Result<FmuEnv> {
-    let path = fmu_path::resolve(fmu)?;
-    let fmu = fmu_path::open(&path)?;
-    FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec())
-        .with_context(|| format!("instantiating {}", path.display()))
+/// Opens the built-in quadrotor task's FMU as SPEC §2's environment.
+pub fn open_env(fmu: Option<&Path>) -> Result<TaskEnv<FmuEnv>> {
+    task::load(None, fmu)?.env()
 }
 
-/// Resolves the config of a new run from the arguments.
-fn resolve_config(args: &Args) -> Result<Config> {
+/// Resolves the config of a new run from the arguments and the task.
+fn resolve_config(args: &Args, task: &task::Loaded) -> Result<Config> {
     let file = match &args.config {
         Some(p) => {
             let text =
@@ -91,8 +92,9 @@ fn resolve_config(args: &Args) -> Result<Config> {
     if let Some(e) = args.episodes {
         sets.push(format!("episodes={e}"));
     }
-    Ok(Config::resolve(
+    Ok(Config::resolve_task(
         args.preset.as_deref(),
+        Some(&task.config_defaults()),
         file.as_ref(),
         &sets,
     )?)
@@ -109,22 +111,24 @@ fn fresh_dir(cfg: &Config) -> PathBuf {
 
 /// Runs `rsddpg train`.
 pub fn run(args: Args) -> Result<()> {
-    let (cfg, out) = match &args.resume {
+    let (cfg, out, loaded) = match &args.resume {
         Some(dir) => {
             if !dir.is_dir() {
                 anyhow::bail!("--resume {}: no such run folder", dir.display());
             }
             let cfg = rsddpg_trainer::run_config(dir)
                 .with_context(|| format!("--resume {}", dir.display()))?;
-            (cfg, dir.clone())
+            let loaded = task::of_config(&cfg, args.fmu.as_deref())?;
+            (cfg, dir.clone(), loaded)
         }
         None => {
-            let cfg = resolve_config(&args)?;
+            let loaded = task::load(args.task.task.as_deref(), args.fmu.as_deref())?;
+            let cfg = resolve_config(&args, &loaded)?;
             let out = args.out.clone().unwrap_or_else(|| fresh_dir(&cfg));
-            (cfg, out)
+            (cfg, out, loaded)
         }
     };
-    let mut env = open_env(args.fmu.as_deref())?;
+    let mut env = loaded.env()?;
     ctrlc::set_handler(|| {
         if INTERRUPTS.fetch_add(1, Ordering::SeqCst) == 0 {
             STOP.store(true, Ordering::SeqCst);

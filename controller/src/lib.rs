@@ -11,6 +11,7 @@
 //! return is finite and inside [−1, 1].
 
 pub mod classical;
+pub mod io;
 pub mod policy;
 pub mod servo;
 

@@ -248,6 +248,10 @@ pub struct PolicyFile {
     /// history keep their bytes.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub history: usize,
+    /// The task's controller side (observation and command maps; absent =
+    /// the quadrotor's: inputs phi..r, outputs u_x..u_z, no maps).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub io: Option<crate::io::TaskIo>,
     /// Free-form provenance (preset, seed, episode, evaluation score, config).
     #[serde(default)]
     pub meta: serde_json::Value,
@@ -1063,6 +1067,7 @@ mod tests {
             actor_zero: None,
             base: None,
             history: 0,
+            io: None,
             meta: serde_json::json!({"preset": "tiny"}),
         }
     }
@@ -1124,6 +1129,7 @@ mod tests {
             }),
             base,
             history: k,
+            io: None,
             meta: serde_json::json!({}),
         }
     }

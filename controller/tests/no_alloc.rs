@@ -39,6 +39,7 @@ fn file(k: usize, form: ZeroForm) -> PolicyFile {
         }),
         base: None,
         history: k,
+        io: None,
         meta: serde_json::json!({}),
     }
 }

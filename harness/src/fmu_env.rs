@@ -35,8 +35,9 @@ pub struct EnvSpec {
     pub state: Vec<String>,
     /// Actuated Real inputs, in action order.
     pub act: Vec<String>,
-    /// Real parameters that receive `x0` at reset, in `x0` order (same
-    /// length as `obs`, or empty when the FMU's start state is used).
+    /// Real parameters that receive `x0` at reset, in `x0` order (empty
+    /// when the FMU's start state is used; any number: a task's initial
+    /// state need not be its observation).
     pub x0_params: Vec<String>,
     /// Control (communication) step, s.
     pub dt: f64,
@@ -99,13 +100,6 @@ impl FmuEnv {
             return Err(Error::InvalidArgument(format!(
                 "dt must be positive and finite, got {}",
                 spec.dt
-            )));
-        }
-        if !spec.x0_params.is_empty() && spec.x0_params.len() != spec.obs.len() {
-            return Err(Error::InvalidArgument(format!(
-                "{} x0 parameters for {} observations",
-                spec.x0_params.len(),
-                spec.obs.len()
             )));
         }
         let obs_vr = real_vrs(&inst, &spec.obs, "observed")?;
@@ -224,6 +218,10 @@ impl Env for FmuEnv {
 
     fn state_dim(&self) -> usize {
         self.state_vr.len()
+    }
+
+    fn x0_dim(&self) -> usize {
+        self.x0_vr.len()
     }
 
     fn state(&mut self, out: &mut [f64]) -> Result<()> {

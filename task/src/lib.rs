@@ -2,6 +2,11 @@
 //! trainer and the evaluation that both use it.
 //!
 //! Code map:
+//! - [`taskfile`]: the task file (any FMU as a control task: observations,
+//!   actions, targets and setpoints, rates, initial state, reward keys,
+//!   success metric), its checks against the model description, and what
+//!   it gives the trainer (config defaults), the harness (`EnvSpec`) and
+//!   the controller (`TaskIo`); [`env::TaskEnv`], its MDP over any `Env`.
 //! - [`quadrotor`]: the QuadrotorAttitude variables the MDP observes,
 //!   actuates and initialises (and the torque and inertia names), the
 //!   control step, the nominal initial state and the state scale c; [`quadrotor::env_spec`] as a harness `EnvSpec`.
@@ -19,15 +24,19 @@
 //! `rsddpg-eval` (tables, report) call the same functions, so a training
 //! curve's success and settling time are the evaluation's, by construction.
 
+pub mod env;
 pub mod presets;
 pub mod quadrotor;
 pub mod settling;
 pub mod smoothness;
 pub mod stats;
+pub mod taskfile;
 
+pub use env::TaskEnv;
 pub use presets::PRESETS;
 pub use settling::{
     settling_band, settling_time, settling_time_dt, success, time_inside_band, FLOOR_NOISY,
     FLOOR_NOMINAL, SETTLING_FRACTION, SUCCESS_TIME,
 };
 pub use smoothness::{u_mean_abs, u_tv};
+pub use taskfile::{Task, TaskError};

@@ -154,7 +154,7 @@ pub fn bench_env_steps<E: Env>(
         }
         env.step(&u, &mut obs2).map_err(env_err)?;
         env.state(&mut state).map_err(env_err)?;
-        let r = step_reward(cfg, &state, &u, &u_prev);
+        let r = step_reward(cfg, &state, env.error_dim(), &u, &u_prev);
         push_command(&mut hist, &u);
         u_prev.copy_from_slice(&u);
         network_input(&obs2, &cfg.obs_scale, &hist, &mut x2);

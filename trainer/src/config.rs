@@ -8,6 +8,7 @@
 use crate::kernel::Backend;
 use crate::plant::Draw;
 use crate::TrainError;
+pub use rsddpg_controller::io::TaskIo;
 pub use rsddpg_controller::policy::{BaseLaw, ZeroForm};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -324,6 +325,26 @@ pub struct Config {
     /// Matrix-product kernel of the batched training passes.
     pub backend: Backend,
 
+    /// The initial-state ranges [lo, hi], one per x0 entry (a task file's
+    /// initial parameters, then its drawn setpoints): x0_i = mid_i +
+    /// λ·half_i·U(−1, 1) ([`Config::draw_x0`]). None: ±obs_scale (the
+    /// quadrotor's x0 = λ·c ⊙ U(−1, 1)⁶ of SPEC §2).
+    #[serde(default)]
+    pub x0_range: Option<Vec<[f64; 2]>>,
+    /// The settling band's floor in the tracked errors' own units (a task
+    /// file's `success.floor`); None: `settle_floor_deg` in rad.
+    #[serde(default)]
+    pub settle_floor: Option<f64>,
+    /// The task's controller side (observation and command maps), written
+    /// into every policy file so that the controller FMU and `simulate`
+    /// act as the trainer did (None: the quadrotor's, implicit).
+    #[serde(default)]
+    pub io: Option<TaskIo>,
+    /// The task file the run trains on (provenance and `--resume`; None:
+    /// the built-in quadrotor task).
+    #[serde(default)]
+    pub task: Option<String>,
+
     /// FMU parameters fixed for every training episode, e.g.
     /// `{"Izz": 0.02, "disturbance_mode": 1}` ([`crate::plant`]).
     #[serde(default)]
@@ -436,6 +457,10 @@ impl Default for Config {
             eval_seed_params: Vec::new(),
             eval_both: false,
             eval_u_max: None,
+            x0_range: None,
+            settle_floor: None,
+            io: None,
+            task: None,
         }
     }
 }
@@ -488,6 +513,18 @@ impl Config {
         file: Option<&serde_json::Value>,
         sets: &[String],
     ) -> Result<Config, TrainError> {
+        Config::resolve_task(preset, None, file, sets)
+    }
+
+    /// [`Config::resolve`] with a task file's layer (its
+    /// `config_defaults`) between the preset and the file: preset → task
+    /// → file → overrides.
+    pub fn resolve_task(
+        preset: Option<&str>,
+        task: Option<&serde_json::Map<String, serde_json::Value>>,
+        file: Option<&serde_json::Value>,
+        sets: &[String],
+    ) -> Result<Config, TrainError> {
         let file_obj = match file {
             None => None,
             Some(serde_json::Value::Object(m)) => Some(m),
@@ -512,6 +549,10 @@ impl Config {
         let obj = v
             .as_object_mut()
             .ok_or_else(|| TrainError::Config("config is not an object".into()))?;
+        for (k, val) in task.into_iter().flatten() {
+            set_key(obj, k, val.clone())
+                .map_err(|e| TrainError::Config(format!("the task: {e}")))?;
+        }
         if let Some(m) = file_obj {
             for (k, val) in m {
                 if k == "preset" {
@@ -581,11 +622,42 @@ impl Config {
         {
             return bad("obs_scale values must be positive".into());
         }
-        if let Some(n) = &self.eval_nominal {
-            if n.len() != self.obs_scale.len() {
+        if let Some(r) = &self.x0_range {
+            if let Some([lo, hi]) = r
+                .iter()
+                .find(|[lo, hi]| !(lo.is_finite() && hi.is_finite() && lo <= hi))
+            {
                 return bad(format!(
-                    "eval_nominal has {} values, obs_scale {}",
+                    "x0_range: [{lo}, {hi}] is not a finite range lo ≤ hi"
+                ));
+            }
+        }
+        if let Some(n) = &self.eval_nominal {
+            if n.len() != self.x0_dim() {
+                return bad(format!(
+                    "eval_nominal has {} values, the initial state {} ({})",
                     n.len(),
+                    self.x0_dim(),
+                    if self.x0_range.is_some() {
+                        "x0_range"
+                    } else {
+                        "obs_scale"
+                    }
+                ));
+            }
+        }
+        if let Some(f) = self.settle_floor {
+            if !(f.is_finite() && f > 0.0) {
+                return bad(format!("settle_floor must be positive, found {f}"));
+            }
+        }
+        if let Some(io) = &self.io {
+            io.validate()
+                .map_err(|e| TrainError::Config(format!("io: {e}")))?;
+            if io.inputs.len() != self.obs_scale.len() {
+                return bad(format!(
+                    "io has {} inputs, obs_scale {} values",
+                    io.inputs.len(),
                     self.obs_scale.len()
                 ));
             }
@@ -647,6 +719,45 @@ impl Config {
             );
         }
         Ok(())
+    }
+
+    /// Number of x0 values: `x0_range`'s, else one per observation.
+    pub fn x0_dim(&self) -> usize {
+        self.x0_range
+            .as_ref()
+            .map_or(self.obs_scale.len(), Vec::len)
+    }
+
+    /// Draws an initial state into `x0` ([`Config::x0_dim`] values): x0_i =
+    /// mid_i + λ·half_i·U(−1, 1), one `gen_range(−1..1)` per entry in order
+    /// (an entry with mid 0 is exactly λ·half·U, today's λ·c·U); `lambda`
+    /// None is the evaluation's full range (half·U, no λ).
+    pub fn draw_x0(&self, lambda: Option<f64>, rng: &mut impl rand::Rng, x0: &mut [f64]) {
+        let term = |half: f64, u: f64| match lambda {
+            Some(l) => l * half * u,
+            None => half * u,
+        };
+        match &self.x0_range {
+            None => {
+                for (xi, c) in x0.iter_mut().zip(&self.obs_scale) {
+                    *xi = term(*c, rng.gen_range(-1.0..1.0));
+                }
+            }
+            Some(r) => {
+                for (xi, [lo, hi]) in x0.iter_mut().zip(r) {
+                    let (mid, half) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+                    let t = term(half, rng.gen_range(-1.0..1.0));
+                    *xi = if mid == 0.0 { t } else { mid + t };
+                }
+            }
+        }
+    }
+
+    /// The settling band's floor in the errors' units: `settle_floor`, else
+    /// `settle_floor_deg` in rad.
+    pub fn floor(&self) -> f64 {
+        self.settle_floor
+            .unwrap_or_else(|| self.settle_floor_deg.to_radians())
     }
 
     /// Checks the config against an environment's dimensions.

@@ -10,7 +10,7 @@ use crate::config::{Config, SelectOn};
 use crate::nn::Mlp;
 use crate::task::{angle_error, median, network_input, push_command, settling_time, step_reward};
 use crate::TrainError;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rsddpg_controller::policy::command;
 use rsddpg_harness::Env;
@@ -98,10 +98,9 @@ pub fn eval_states(cfg: &Config) -> Vec<Vec<f64>> {
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.eval_seed);
     let mut v: Vec<Vec<f64>> = (0..cfg.eval_states)
         .map(|_| {
-            cfg.obs_scale
-                .iter()
-                .map(|c| c * rng.gen_range(-1.0..1.0))
-                .collect()
+            let mut x0 = vec![0.0; cfg.x0_dim()];
+            cfg.draw_x0(None, &mut rng, &mut x0);
+            x0
         })
         .collect();
     if let Some(n) = &cfg.eval_nominal {
@@ -206,7 +205,8 @@ pub fn evaluate<E: Env>(
     let mut buf = ActBuffers::new(actor);
     let offset = head.offset(actor, &mut buf);
     let mut eta = Vec::with_capacity(cfg.episode_steps + 1);
-    let floor = cfg.settle_floor_deg.to_radians();
+    let floor = cfg.floor();
+    let n_err = env.error_dim();
     let mut returns = Vec::with_capacity(states.len());
     let mut settling = Vec::with_capacity(states.len());
     let mut steady_u = Vec::with_capacity(if cfg.eval_u_max.is_some() {
@@ -224,7 +224,7 @@ pub fn evaluate<E: Env>(
         hist.fill(0.0);
         u_prev.fill(0.0);
         eta.clear();
-        eta.push(angle_error(&state));
+        eta.push(angle_error(&state, n_err));
         let mut ret = 0.0;
         let (mut u_abs, mut n_window) = (0.0, 0usize);
         for k in 0..cfg.episode_steps {
@@ -237,10 +237,10 @@ pub fn evaluate<E: Env>(
             }
             env.step(&u, &mut obs).map_err(env_err)?;
             env.state(&mut state).map_err(env_err)?;
-            ret += step_reward(cfg, &state, &u, &u_prev);
+            ret += step_reward(cfg, &state, n_err, &u, &u_prev);
             push_command(&mut hist, &u);
             u_prev.copy_from_slice(&u);
-            eta.push(angle_error(&state));
+            eta.push(angle_error(&state, n_err));
         }
         returns.push(ret);
         settling.push(settling_time(&eta, dt, floor));

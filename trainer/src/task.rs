@@ -14,26 +14,34 @@
 
 use crate::config::{Config, RewardKind};
 
-/// ‖η‖ and ‖ω‖ of a true state.
+/// ‖η‖ and ‖ω‖ of a true state whose first `n_err` values are the
+/// tracked errors η ([`Env::error_dim`](rsddpg_harness::Env::error_dim)).
 #[inline]
-pub fn error_norms(obs: &[f64]) -> (f64, f64) {
-    let h = obs.len() / 2;
+pub fn error_norms(state: &[f64], n_err: usize) -> (f64, f64) {
     let n = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-    (n(&obs[..h]), n(&obs[h..]))
+    (n(&state[..n_err]), n(&state[n_err..]))
 }
 
-/// ‖η‖ of a true state.
+/// ‖η‖ of a true state (its first `n_err` values).
 #[inline]
-pub fn angle_error(obs: &[f64]) -> f64 {
-    error_norms(obs).0
+pub fn angle_error(state: &[f64], n_err: usize) -> f64 {
+    error_norms(state, n_err).0
 }
 
 /// The reward for arriving at the true state `obs` (SPEC §2):
 /// exponential w_η·exp(−k_η‖η‖) + w_ω·exp(−k_ω‖ω‖) (+ w_p·exp(−k_p‖η‖),
 /// the optional precision term), or quadratic −(q_η‖η‖² + q_ω‖ω‖²).
+/// η is the first half of `state` (the quadrotor's angles; [`reward_split`]
+/// for another split).
 #[inline]
-pub fn reward(cfg: &Config, obs: &[f64]) -> f64 {
-    let (e, w) = error_norms(obs);
+pub fn reward(cfg: &Config, state: &[f64]) -> f64 {
+    reward_split(cfg, state, state.len() / 2)
+}
+
+/// [`reward`] with η the first `n_err` values of `state`.
+#[inline]
+pub fn reward_split(cfg: &Config, state: &[f64], n_err: usize) -> f64 {
+    let (e, w) = error_norms(state, n_err);
     match cfg.reward {
         RewardKind::Exponential => {
             let r = cfg.w_eta * (-cfg.k_eta * e).exp() + cfg.w_omega * (-cfg.k_omega * w).exp();
@@ -67,8 +75,8 @@ pub fn command_penalty(cfg: &Config, u: &[f64], u_prev: &[f64]) -> f64 {
 /// minus the [`command_penalty`] of the command that led there (exactly
 /// [`reward`] when both penalties are off).
 #[inline]
-pub fn step_reward(cfg: &Config, state: &[f64], u: &[f64], u_prev: &[f64]) -> f64 {
-    let r = reward(cfg, state);
+pub fn step_reward(cfg: &Config, state: &[f64], n_err: usize, u: &[f64], u_prev: &[f64]) -> f64 {
+    let r = reward_split(cfg, state, n_err);
     if cfg.w_du > 0.0 || cfg.w_u > 0.0 {
         r - command_penalty(cfg, u, u_prev)
     } else {
@@ -195,7 +203,7 @@ mod tests {
         for base in [Preset::RsDdpg.config(), Preset::Td3.config()] {
             let r = reward(&base, &s);
             // Off: exactly the state reward.
-            assert_eq!(step_reward(&base, &s, &u, &up), r);
+            assert_eq!(step_reward(&base, &s, 3, &u, &up), r);
             let c = Config {
                 w_du: 2.0,
                 w_u: 0.5,
@@ -203,10 +211,10 @@ mod tests {
             };
             // Σ du² = 0.0625 + 0.25 + 1 = 1.3125; ‖u‖² = 0.3125.
             let want = r - (2.0 * 1.3125 + 0.5 * 0.3125);
-            assert!((step_reward(&c, &s, &u, &up) - want).abs() < 1e-12);
+            assert!((step_reward(&c, &s, 3, &u, &up) - want).abs() < 1e-12);
             // The first step: u_{−1} = 0.
             let first = r - (2.0 * 0.3125 + 0.5 * 0.3125);
-            assert!((step_reward(&c, &s, &u, &[0.0; 3]) - first).abs() < 1e-12);
+            assert!((step_reward(&c, &s, 3, &u, &[0.0; 3]) - first).abs() < 1e-12);
         }
     }
 

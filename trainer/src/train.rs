@@ -477,6 +477,7 @@ pub fn policy_file(
         actor_zero: head.policy_zero(),
         base: cfg.base_law,
         history: cfg.action_history,
+        io: cfg.io.clone(),
         meta: serde_json::json!({
             "preset": cfg.preset,
             "seed": cfg.seed,
@@ -584,7 +585,8 @@ fn run<E: Env>(
     let env_err = |e: E::Error| TrainError::Env(Box::new(e));
     let states = eval_states(&cfg);
     let mut abuf = st.agent.act_buffers();
-    let (mut x0, mut obs) = (vec![0.0f64; od], vec![0.0f64; od]);
+    let (mut x0, mut obs) = (vec![0.0f64; cfg.x0_dim()], vec![0.0f64; od]);
+    let n_err = env.error_dim();
     let mut state = vec![0.0f64; env.state_dim()];
     let (mut x, mut x2) = (vec![0.0f32; input], vec![0.0f32; input]);
     let mut hist = vec![0.0f64; cfg.action_history * ad];
@@ -600,9 +602,7 @@ fn run<E: Env>(
         let k = st.episode;
         let lambda = cfg.lambda(k);
         let sigma = cfg.noise(k);
-        for (xi, c) in x0.iter_mut().zip(&cfg.obs_scale) {
-            *xi = lambda * c * st.rng_env.gen_range(-1.0..1.0);
-        }
+        cfg.draw_x0(Some(lambda), &mut st.rng_env, &mut x0);
         variant.draw(cfg.seed, k, &mut drawn);
         variant.training_params(&drawn, &mut params);
         env.reset(&x0, &params, &mut obs).map_err(env_err)?;
@@ -628,7 +628,7 @@ fn run<E: Env>(
             // 3. Step and store (a time limit is not a terminal state).
             env.step(&u, &mut obs).map_err(env_err)?;
             env.state(&mut state).map_err(env_err)?;
-            let r = step_reward(&cfg, &state, &u, &u_prev);
+            let r = step_reward(&cfg, &state, n_err, &u, &u_prev);
             ret += r;
             push_command(&mut hist, &u);
             u_prev.copy_from_slice(&u);

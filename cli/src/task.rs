@@ -1,0 +1,99 @@
+//! `--task FILE`: which control task a command runs (the task file of
+//! `rsddpg_task::taskfile`), its FMU, and the environment over it. Without
+//! `--task` every command runs the built-in quadrotor task
+//! (`tasks/quadrotor.json`, compiled into the binary), on
+//! `target/fmu/QuadrotorAttitude.fmu` or `--fmu` as before.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use rsddpg_harness::{Fmu, FmuEnv};
+use rsddpg_task::{Task, TaskEnv};
+
+use crate::fmu_path;
+
+/// The `--task` argument every task-aware command takes.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct TaskArg {
+    /// The task file (JSON; README "Task files") [default: the built-in
+    /// quadrotor task, tasks/quadrotor.json]
+    #[arg(long, value_name = "FILE")]
+    pub task: Option<PathBuf>,
+}
+
+/// A task, checked against its opened FMU.
+#[derive(Debug)]
+pub struct Loaded {
+    /// The task.
+    pub task: Task,
+    /// The task file as given (None: the built-in quadrotor task).
+    pub file: Option<PathBuf>,
+    /// The FMU's path.
+    pub fmu_path: PathBuf,
+    /// The opened FMU.
+    pub fmu: Fmu,
+}
+
+impl Loaded {
+    /// The task's environment: a fresh FMU instance as the task's MDP.
+    pub fn env(&self) -> Result<TaskEnv<FmuEnv>> {
+        let inner = FmuEnv::new(&self.fmu, self.task.env_spec())
+            .with_context(|| format!("instantiating {}", self.fmu_path.display()))?;
+        Ok(TaskEnv::new(&self.task, inner))
+    }
+
+    /// Whether this is the built-in quadrotor task.
+    pub fn is_quadrotor(&self) -> bool {
+        self.file.is_none()
+    }
+
+    /// The trainer config layer the task sets (its defaults, and the
+    /// task file's path as `task`).
+    pub fn config_defaults(&self) -> serde_json::Map<String, serde_json::Value> {
+        let mut m = self.task.config_defaults();
+        if let Some(f) = &self.file {
+            m.insert("task".into(), f.display().to_string().into());
+        }
+        m
+    }
+}
+
+/// Loads the task (`file`, else the built-in quadrotor task), resolves and
+/// opens its FMU (`fmu` replaces the task's), and checks every name of the
+/// task against the FMU's model description (all problems, one line each;
+/// nothing runs on a bad task).
+pub fn load(file: Option<&Path>, fmu: Option<&Path>) -> Result<Loaded> {
+    let (task, fmu_path) = match file {
+        None => {
+            let root = fmu_path::workspace_root().unwrap_or_else(|| PathBuf::from("."));
+            (Task::quadrotor(&root), fmu_path::resolve(fmu)?)
+        }
+        Some(f) => {
+            let task = Task::load(f)?;
+            let path = fmu_path::resolve_task_fmu(fmu, &task.fmu_path())?;
+            (task, path)
+        }
+    };
+    let opened = fmu_path::open(&fmu_path)?;
+    if let Err(problems) = task.check(opened.model_description()) {
+        let name = file.map_or("the built-in quadrotor task".into(), |f| {
+            f.display().to_string()
+        });
+        bail!(
+            "task {name} does not fit {}:\n  {}",
+            fmu_path.display(),
+            problems.join("\n  ")
+        );
+    }
+    Ok(Loaded {
+        task,
+        file: file.map(Path::to_owned),
+        fmu_path,
+        fmu: opened,
+    })
+}
+
+/// The task a run folder's config names (`task`, else the quadrotor).
+pub fn of_config(cfg: &rsddpg_trainer::Config, fmu: Option<&Path>) -> Result<Loaded> {
+    load(cfg.task.as_deref().map(Path::new), fmu)
+}

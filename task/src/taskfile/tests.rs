@@ -1,0 +1,163 @@
+use super::*;
+use rsddpg_harness::Fmu;
+
+fn servo() -> (Task, Fmu) {
+    let root = rsddpg_fixtures::workspace_root();
+    let t = Task::load(&root.join("tasks/servo.json")).expect("tasks/servo.json parses");
+    let fmu = Fmu::open(rsddpg_fixtures::servo_fmu()).expect("the servo FMU opens");
+    (t, fmu)
+}
+
+fn quadrotor() -> (Task, Fmu) {
+    let root = rsddpg_fixtures::workspace_root();
+    let t = Task::quadrotor(&root);
+    let fmu = Fmu::open(rsddpg_fixtures::plant_fmu()).expect("the plant FMU opens");
+    (t, fmu)
+}
+
+/// The problems `edit` of the servo task causes, checked against its FMU.
+fn problems(edit: impl FnOnce(&mut serde_json::Value)) -> Vec<String> {
+    let root = rsddpg_fixtures::workspace_root();
+    let text = std::fs::read_to_string(root.join("tasks/servo.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    edit(&mut v);
+    let (_, fmu) = servo();
+    match Task::parse(&v.to_string(), root.join("tasks")) {
+        Err(e) => e.split("\n  ").map(str::to_owned).collect(),
+        Ok(t) => t.check(fmu.model_description()).err().unwrap_or_default(),
+    }
+}
+
+#[test]
+fn the_repository_tasks_check_against_their_fmus() {
+    for (t, fmu) in [servo(), quadrotor()] {
+        assert_eq!(t.check(fmu.model_description()), Ok(()), "{}", t.name);
+    }
+    // The built-in task is the file in the repository.
+    let root = rsddpg_fixtures::workspace_root();
+    let file = Task::load(&root.join("tasks/quadrotor.json")).unwrap();
+    assert_eq!(file, Task::quadrotor(&root));
+}
+
+#[test]
+fn the_quadrotor_task_is_the_spec_tables() {
+    use crate::quadrotor as q;
+    let (t, _) = quadrotor();
+    let spec = t.env_spec();
+    assert_eq!(
+        spec,
+        q::env_spec(),
+        "observe OBS, score STATE, drive ACT, start X0_PARAMS"
+    );
+    assert_eq!(t.episode_steps(), 1000);
+    // Bit for bit the constants the trainer's defaults use.
+    let scales: Vec<f64> = t.observations.iter().map(|o| o.scale).collect();
+    assert_eq!(scales, q::STATE_SCALE);
+    assert_eq!(t.nominal_x0(), q::NOMINAL_X0);
+    for ([lo, hi], c) in t.x0_range().into_iter().zip(q::STATE_SCALE) {
+        assert_eq!((lo, hi), (-c, c));
+        assert_eq!((0.5 * (lo + hi), 0.5 * (hi - lo)), (0.0, c));
+    }
+    assert_eq!(t.success.floor, 0.5f64.to_radians());
+    // The controller FMU keeps today's input names.
+    let io = t.io();
+    let names: Vec<&str> = io.inputs.iter().map(|i| i.name.as_str()).collect();
+    assert_eq!(names, q::STATE);
+}
+
+#[test]
+fn the_servo_task_draws_its_setpoint_after_the_initial_state() {
+    let (t, _) = servo();
+    assert_eq!(t.x0_range(), vec![[-1.0, 1.0], [0.0, 0.0], [-1.0, 1.0]]);
+    assert_eq!(t.nominal_x0(), vec![0.0, 0.0, 1.0]);
+    let spec = t.env_spec();
+    assert_eq!(spec.obs, ["theta_meas", "omega_meas"]);
+    assert_eq!(spec.state, ["theta", "omega"]);
+    assert_eq!(spec.x0_params, ["theta0", "omega0"]);
+    let io = t.io();
+    assert_eq!(io.inputs[0].setpoint, Some(0));
+    assert_eq!(io.inputs[1].setpoint, None);
+    assert_eq!(io.setpoints[0].name, "theta_ref");
+    let d = t.config_defaults();
+    assert_eq!(d["episode_steps"], 300);
+    assert_eq!(d["settle_floor"], 0.005);
+    assert_eq!(d["k_prec"], 100.0);
+    assert_eq!(d["episodes"], 150);
+}
+
+#[test]
+fn every_bad_name_or_range_is_one_line() {
+    use serde_json::json;
+    let cases: Vec<(Box<dyn FnOnce(&mut serde_json::Value)>, &str)> = vec![
+        (
+            Box::new(|v| v["observations"][0]["variable"] = json!("thet_meas")),
+            "\"thet_meas\" is not a variable of ServoMotor",
+        ),
+        (
+            Box::new(|v| v["observations"][1]["variable"] = json!("u")),
+            "\"u\" is an input of ServoMotor, not an output",
+        ),
+        (
+            Box::new(|v| v["actions"][0]["variable"] = json!("theta")),
+            "\"theta\" is an output of ServoMotor, not an input",
+        ),
+        (
+            Box::new(|v| v["initial"][0]["parameter"] = json!("theta")),
+            "\"theta\" is an output of ServoMotor, not a parameter",
+        ),
+        (
+            Box::new(|v| {
+                v["initial"][1] =
+                    json!({"parameter": "dead_zone", "range": [0.0, 2.0], "nominal": 0.0})
+            }),
+            "range [0, 2] is outside the declared range [0, 0.9]",
+        ),
+        (
+            Box::new(|v| v["actions"][0]["range"] = json!([1.0, -1.0])),
+            "range [1, -1] is not lo < hi",
+        ),
+        (
+            Box::new(|v| v["targets"][0]["nominal"] = json!(3.0)),
+            "nominal 3 is outside the setpoint range",
+        ),
+        (
+            Box::new(|v| v["observations"][1]["target"] = json!("theta_sp")),
+            "target \"theta_sp\" is not one of the targets",
+        ),
+        (
+            Box::new(|v| v["observations"][1]["scale"] = json!(0.0)),
+            "scale must be positive",
+        ),
+        (
+            Box::new(|v| v["episode_time"] = json!(3.005)),
+            "is not a whole number",
+        ),
+        (
+            Box::new(|v| v["reward"]["k_eat"] = json!(1.0)),
+            "\"k_eat\" is not a reward key",
+        ),
+        (
+            Box::new(|v| v["randomize"] = json!({"J2": {"scale": [0.5, 2.0]}})),
+            "\"J2\" is not a variable",
+        ),
+        (
+            Box::new(|v| v["format"] = json!("rsddpg-task/9")),
+            "format is \"rsddpg-task/9\"",
+        ),
+        (
+            Box::new(|v| v["colour"] = json!("red")),
+            "unknown field `colour`",
+        ),
+    ];
+    for (edit, want) in cases {
+        let p = problems(edit);
+        assert_eq!(p.len(), 1, "want one problem ({want}), got {p:?}");
+        assert!(p[0].contains(want), "{:?} does not say {want:?}", p[0]);
+    }
+    // Two mistakes: two lines.
+    let p = problems(|v| {
+        v["observations"][0]["variable"] = json!("nope");
+        v["rates"] = json!(["omega", "speed"]);
+    });
+    assert_eq!(p.len(), 2, "{p:?}");
+}
