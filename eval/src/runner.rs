@@ -359,51 +359,94 @@ where
     FE: Fn() -> Result<E, EvalError> + Sync,
     FC: Fn() -> Result<Box<dyn Controller + Send>, EvalError> + Sync,
 {
-    if specs.is_empty() {
+    par_blocks(
+        specs.len(),
+        workers,
+        lanes,
+        || Ok((Vec::<E>::new(), make_ctrl()?)),
+        |(envs, ctrl), runs| {
+            while envs.len() < runs.len() {
+                envs.push(make_env()?);
+            }
+            let these: Vec<&RunSpec> = specs[runs.clone()].iter().collect();
+            let flags: Vec<bool> = runs.clone().map(record).collect();
+            let results = run_lockstep(envs, ctrl.as_mut(), &these, opts, &flags)?;
+            Ok(runs
+                .zip(results)
+                .map(|(i, (metrics, trace))| RunResult {
+                    index: i,
+                    spec: specs[i].clone(),
+                    metrics,
+                    trace,
+                })
+                .collect())
+        },
+    )
+}
+
+/// The scheduling of [`run_all_lanes`] and of the task evaluation
+/// ([`crate::task::run_task_all`]), once: runs `0..n` in blocks of at most
+/// `max_block` consecutive indices on up to `workers` threads of the current
+/// rayon pool (0: as many as the pool has). Each worker builds its state
+/// once with `make_worker` (its plants and controller), then takes the next
+/// block from a shared counter and runs it with `run_block`, which returns
+/// one result per index of the block, in order, until none is left. The
+/// results come back in index order, so they depend on `run_block` alone,
+/// never on the number of workers or on which worker ran which block.
+///
+/// Stops at the first error (other workers finish their current block) and
+/// returns it.
+pub(crate) fn par_blocks<W, T, FW, FB>(
+    n: usize,
+    workers: usize,
+    max_block: usize,
+    make_worker: FW,
+    run_block: FB,
+) -> Result<Vec<T>, EvalError>
+where
+    T: Send,
+    FW: Fn() -> Result<W, EvalError> + Sync,
+    FB: Fn(&mut W, std::ops::Range<usize>) -> Result<Vec<T>, EvalError> + Sync,
+{
+    if n == 0 {
         return Ok(Vec::new());
     }
     let pool = rayon::current_num_threads().max(1);
-    let workers = if workers == 0 { pool } else { workers }
-        .min(specs.len())
-        .max(1);
-    // Blocks small enough that every worker gets work, at most `lanes`.
-    let block = specs.len().div_ceil(workers).clamp(1, lanes.max(1));
+    let workers = if workers == 0 { pool } else { workers }.min(n).max(1);
+    // Blocks small enough that every worker gets work, at most `max_block`.
+    let block = n.div_ceil(workers).clamp(1, max_block.max(1));
     let next = AtomicUsize::new(0);
     let failed = AtomicBool::new(false);
-    let per_worker: Vec<Result<Vec<RunResult>, EvalError>> = (0..workers)
+    // Per worker: its blocks as (first index, results).
+    type Blocks<T> = Vec<(usize, Vec<T>)>;
+    let per_worker: Vec<Result<Blocks<T>, EvalError>> = (0..workers)
         .into_par_iter()
         .map(|_| {
             // Nothing left (a late worker): do not build a plant for nothing.
-            if next.load(Ordering::Relaxed) >= specs.len() || failed.load(Ordering::Relaxed) {
+            if next.load(Ordering::Relaxed) >= n || failed.load(Ordering::Relaxed) {
                 return Ok(Vec::new());
             }
-            let work = || -> Result<Vec<RunResult>, EvalError> {
-                let mut envs: Vec<E> = Vec::with_capacity(block);
-                let mut ctrl = make_ctrl()?;
+            let work = || -> Result<Blocks<T>, EvalError> {
+                let mut state = make_worker()?;
                 let mut out = Vec::new();
                 loop {
                     if failed.load(Ordering::Relaxed) {
                         break;
                     }
                     let from = next.fetch_add(block, Ordering::Relaxed);
-                    if from >= specs.len() {
+                    if from >= n {
                         break;
                     }
-                    let to = (from + block).min(specs.len());
-                    while envs.len() < to - from {
-                        envs.push(make_env()?);
+                    let to = (from + block).min(n);
+                    let results = run_block(&mut state, from..to)?;
+                    if results.len() != to - from {
+                        return Err(EvalError::Invalid(format!(
+                            "internal: a block of {} runs gave {} results",
+                            to - from,
+                            results.len()
+                        )));
                     }
-                    let these: Vec<&RunSpec> = specs[from..to].iter().collect();
-                    let flags: Vec<bool> = (from..to).map(record).collect();
-                    let results = run_lockstep(&mut envs, ctrl.as_mut(), &these, opts, &flags)?;
-                    for (i, (metrics, trace)) in (from..to).zip(results) {
-                        out.push(RunResult {
-                            index: i,
-                            spec: specs[i].clone(),
-                            metrics,
-                            trace,
-                        });
-                    }
+                    out.push((from, results));
                 }
                 Ok(out)
             };
@@ -414,16 +457,16 @@ where
             r
         })
         .collect();
-    let mut all = Vec::with_capacity(specs.len());
+    let mut blocks = Vec::new();
     for r in per_worker {
-        all.extend(r?);
+        blocks.extend(r?);
     }
-    all.sort_by_key(|r| r.index);
-    if all.len() != specs.len() {
+    blocks.sort_by_key(|(from, _)| *from);
+    let all: Vec<T> = blocks.into_iter().flat_map(|(_, b)| b).collect();
+    if all.len() != n {
         return Err(EvalError::Invalid(format!(
-            "internal: {} of {} runs finished",
-            all.len(),
-            specs.len()
+            "internal: {} of {n} runs finished",
+            all.len()
         )));
     }
     Ok(all)
