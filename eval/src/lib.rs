@@ -13,6 +13,10 @@
 //!   sensor-noise, actuator-lag, latency, deployment): their initial
 //!   states, FMU parameters, loop delays and metric windows.
 //! - [`summary`]: the per-scenario JSON summary and the CSV tables.
+//! - [`task`]: the evaluation of any setpoint task on any `Env` (a task
+//!   file's Monte Carlo over its initial states and setpoints, its nominal
+//!   case): success, settling, tracking error, mean |u|, TV(u) per run, the
+//!   summary and the per-run CSV.
 //! - [`sweep`]: the inertia-uncertainty grid.
 //! - [`curves`]: reading training runs (`curve.csv`, and the reward from
 //!   `config.json`).
@@ -25,14 +29,18 @@
 //!   the folder and its scan; `format`; `tables`; `claims` against
 //!   [`report::Verdicts`]).
 //! - [`fmu`]: the QuadrotorAttitude FMU as a [`runner::Plant`].
-//! - `testenv`: a small pure-Rust stand-in plant for tests (compiled for
-//!   this crate's unit tests, or with the `testenv` feature).
+//! - `testenv`: small pure-Rust stand-in plants for tests, the quadrotor's
+//!   and a one-axis setpoint task's (compiled for this crate's unit tests,
+//!   or with the `testenv` feature).
 //!
 //! Invariants: every number in a table, JSON summary or report comes from a
-//! simulation through the same [`runner::run_episode`] (metrics on the
-//! plant's true state, the controller on its observation); a run's result
-//! depends only on its controller, its [`runner::RunSpec`] and the episode
-//! options, never on the worker that ran it or the number of workers.
+//! simulation through [`runner::run_episode`] (the quadrotor's scenarios)
+//! or [`task::run_task_episode`] (any task), metrics on the plant's true
+//! state, the controller on its observation; a run's result depends only
+//! on its controller, its [`runner::RunSpec`] or [`task::TaskSpec`] and the
+//! episode options or [`task::TaskProtocol`], never on the worker that ran
+//! it or the number of workers (both runners schedule through one
+//! `par_blocks`).
 
 pub mod curves;
 pub mod figures;
@@ -47,6 +55,7 @@ pub mod scenario;
 pub mod stats;
 pub mod summary;
 pub mod sweep;
+pub mod task;
 #[cfg(any(test, feature = "testenv"))]
 pub mod testenv;
 
@@ -58,6 +67,10 @@ pub use runner::{
 };
 pub use scenario::{Scenario, ScenarioOptions, ScenarioPlan};
 pub use summary::Summary;
+pub use task::{
+    evaluate_task, run_task_all, run_task_episode, TaskEvaluation, TaskMetrics, TaskProtocol,
+    TaskRun, TaskSpec, TaskSummary,
+};
 
 use std::path::PathBuf;
 
