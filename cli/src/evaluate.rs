@@ -15,19 +15,24 @@ use rsddpg_eval::scenario::parse_override;
 use rsddpg_eval::summary::{print_summary, write_runs_csv, write_traces_csv};
 use rsddpg_eval::{fmu::evaluate, ControllerSource, Scenario, ScenarioOptions};
 
-use crate::fmu_path;
 use crate::simulate::DelayFill;
+use crate::task;
+use rsddpg_eval::task::{print_task_summary, write_task_runs_csv};
+use rsddpg_eval::{evaluate_task, TaskSummary};
 
 /// Arguments of `rsddpg evaluate`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// pd, cascade, zero, or a policy JSON file.
+    /// pd, cascade, zero, or a policy JSON file (with --task: zero, one of
+    /// the task's baselines, or a policy trained on the task).
     #[arg(long, value_name = "POLICY.json|pd|cascade")]
     pub controller: String,
     /// nominal, monte-carlo, random-disturbance, periodic-disturbance,
-    /// inertia, sensor-noise, actuator-lag, latency, deployment, or all.
+    /// inertia, sensor-noise, actuator-lag, latency, deployment, or all
+    /// (another task than the quadrotor: monte-carlo, its default, which
+    /// includes the task's nominal case, or nominal).
     #[arg(long, value_name = "NAME")]
-    pub scenario: String,
+    pub scenario: Option<String>,
     /// Runs (default per scenario: monte-carlo, sensor-noise, actuator-lag
     /// and deployment 1000, latency 1000 at each loop delay,
     /// random-disturbance 20, inertia 10 random ±50 % draws besides the 4
@@ -69,17 +74,108 @@ pub struct Args {
     /// Parallel plants (0: one per core).
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
-    /// The FMU (default: target/fmu/QuadrotorAttitude.fmu, built if missing).
+    /// The FMU (default: the task's; target/fmu/QuadrotorAttitude.fmu,
+    /// built if missing, for the built-in task).
     #[arg(long, value_name = "PATH")]
     pub fmu: Option<PathBuf>,
+    #[command(flatten)]
+    pub task: task::TaskArg,
+}
+
+/// `rsddpg evaluate --task` on a task other than the quadrotor: Monte Carlo
+/// over the task's initial states and setpoints (and its nominal case).
+fn run_task(args: &Args, loaded: &task::Loaded) -> Result<()> {
+    let scenario = args.scenario.as_deref().unwrap_or("monte-carlo");
+    let runs = match scenario {
+        "monte-carlo" => args.runs.unwrap_or(1000),
+        "nominal" => 0,
+        other => anyhow::bail!(
+            "task {} has the scenarios monte-carlo and nominal, not {other:?} (the quadrotor's \
+             scenarios run on the quadrotor task)",
+            loaded.task.name
+        ),
+    };
+    if args.controller_delay > 0 {
+        anyhow::bail!(
+            "--controller-delay is a quadrotor scenario option; a task's delay is its FMU's"
+        );
+    }
+    let params = args
+        .set
+        .iter()
+        .map(|s| parse_override(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let protocol = loaded.protocol(params);
+    let ctrl_name = loaded.controller(&args.controller)?.name().to_owned();
+    let traces = args.traces;
+    let keep = args.out.is_some();
+    let record = move |i: usize| keep && i < traces;
+    let start = Instant::now();
+    let ev = evaluate_task(
+        &protocol,
+        args.seed,
+        runs,
+        args.jobs,
+        &record,
+        || {
+            loaded
+                .env()
+                .map_err(|e| rsddpg_eval::EvalError::Invalid(format!("{e:#}")))
+        },
+        || {
+            loaded
+                .controller(&args.controller)
+                .map_err(|e| rsddpg_eval::EvalError::Invalid(format!("{e:#}")))
+        },
+    )
+    .with_context(|| format!("evaluating {ctrl_name} on task {}", loaded.task.name))?;
+    let summary = TaskSummary::new(&loaded.task.name, &ctrl_name, &protocol, &ev);
+    {
+        let mut human: Box<dyn Write> = if args.json {
+            Box::new(std::io::stderr())
+        } else {
+            Box::new(std::io::stdout())
+        };
+        print_task_summary(&mut human, &summary)?;
+        writeln!(
+            human,
+            "  ({} runs in {:.2} s)",
+            ev.runs.len(),
+            start.elapsed().as_secs_f64()
+        )?;
+    }
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        summary.write_json(&dir.join(format!("{scenario}.json")))?;
+        write_task_runs_csv(
+            &dir.join(format!("{scenario}-runs.csv")),
+            &protocol,
+            &ev.runs,
+        )?;
+        eprintln!(
+            "wrote {} ({scenario}.json, {scenario}-runs.csv)",
+            dir.display()
+        );
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    }
+    Ok(())
 }
 
 /// Runs `rsddpg evaluate`.
 pub fn run(args: Args) -> Result<()> {
-    let scenarios: Vec<Scenario> = if args.scenario == "all" {
+    let loaded = task::load(args.task.task.as_deref(), args.fmu.as_deref())?;
+    if !loaded.is_quadrotor() {
+        return run_task(&args, &loaded);
+    }
+    let Some(scenario) = args.scenario.as_deref() else {
+        anyhow::bail!("--scenario NAME is needed on the quadrotor (nominal, monte-carlo, …, all)");
+    };
+    let scenarios: Vec<Scenario> = if scenario == "all" {
         Scenario::ALL.to_vec()
     } else {
-        vec![args.scenario.parse()?]
+        vec![scenario.parse()?]
     };
     let overrides = args
         .set
@@ -88,8 +184,7 @@ pub fn run(args: Args) -> Result<()> {
         .collect::<Result<Vec<_>, _>>()?;
     let ctrl = ControllerSource::from_spec(&args.controller)
         .with_context(|| format!("loading controller {:?}", args.controller))?;
-    let path = fmu_path::resolve(args.fmu.as_deref())?;
-    let fmu = fmu_path::open(&path)?;
+    let fmu = loaded.fmu.clone();
     let mut summaries = Vec::new();
     for sc in scenarios {
         let opts = ScenarioOptions {

@@ -7,6 +7,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
+use rsddpg_controller::{Controller, ControllerSpec, Policy, ServoPid, ServoPidTask};
+use rsddpg_eval::TaskProtocol;
 use rsddpg_harness::{Fmu, FmuEnv};
 use rsddpg_task::{Task, TaskEnv};
 
@@ -42,9 +44,87 @@ impl Loaded {
         Ok(TaskEnv::new(&self.task, inner))
     }
 
-    /// Whether this is the built-in quadrotor task.
+    /// Whether this is the quadrotor task (built in, or a file equal to
+    /// it): the commands then run their quadrotor scenarios, figures and
+    /// controller FMU as before.
     pub fn is_quadrotor(&self) -> bool {
-        self.file.is_none()
+        self.file.is_none() || {
+            let mut builtin = Task::quadrotor(Path::new("."));
+            builtin.dir = self.task.dir.clone();
+            builtin == self.task
+        }
+    }
+
+    /// The evaluation protocol of the task (README "Task files"): Monte
+    /// Carlo over the x0 ranges, the nominal x0, the success metric, the
+    /// smoothness and tracking window (the episode's second half), with
+    /// the parameter overrides `params` on every run.
+    pub fn protocol(&self, params: Vec<(String, f64)>) -> TaskProtocol {
+        let t = &self.task;
+        let mut names: Vec<String> = t.initial.iter().map(|i| i.parameter.clone()).collect();
+        names.extend(t.drawn_targets().map(|(_, t, _)| t.name.clone()));
+        TaskProtocol {
+            x0_range: t.x0_range(),
+            nominal: t.nominal_x0(),
+            x0_names: names,
+            floor: t.success.floor,
+            success_time: t.success.time,
+            episode_steps: t.episode_steps(),
+            window: TaskProtocol::last_half(t.episode_time),
+            params,
+        }
+    }
+
+    /// The controller a command-line word names on this task: `zero`, one
+    /// of the task's `baselines`, or a policy file trained on this task
+    /// (its `io` must be the task's).
+    pub fn controller(&self, word: &str) -> Result<Box<dyn Controller + Send>> {
+        let baselines = &self.task.baselines;
+        if word == "zero" {
+            return Ok(Box::new(rsddpg_controller::Zero));
+        }
+        if baselines.iter().any(|b| b == word) {
+            return match word {
+                "servo-pid" => Ok(Box::new(ServoPidTask(ServoPid {
+                    dt: self.task.step,
+                    ..ServoPid::default()
+                }))),
+                "pd" | "cascade" if self.is_quadrotor() => {
+                    Ok(rsddpg_controller::from_spec(word)?)
+                }
+                other => bail!(
+                    "the task's baseline {other:?} is not a built-in law (servo-pid; pd and cascade on the quadrotor)"
+                ),
+            };
+        }
+        match rsddpg_controller::parse_spec(word) {
+            Ok(ControllerSpec::PolicyFile(path)) => {
+                let policy = Policy::load(Path::new(path))?;
+                let file = policy.file();
+                let want = self.task.io();
+                match &file.io {
+                    Some(io) if *io == want => {}
+                    Some(_) => bail!(
+                        "{path} was trained on another task (its inputs/outputs are not {}'s)",
+                        self.task.name
+                    ),
+                    None if self.is_quadrotor() => {}
+                    None => bail!(
+                        "{path} is a quadrotor policy (no task io); {} needs a policy trained on it",
+                        self.task.name
+                    ),
+                }
+                Ok(Box::new(policy))
+            }
+            _ => bail!(
+                "unknown controller {word:?} for task {} (zero, {}a policy file)",
+                self.task.name,
+                baselines
+                    .iter()
+                    .map(|b| format!("{b}, "))
+                    .collect::<String>()
+            ),
+        }
     }
 
     /// The trainer config layer the task sets (its defaults, and the

@@ -20,7 +20,7 @@ pub use policy::{
     network_input, push_history, Activation, ActorZero, BaseLaw, Layer, Policy, PolicyError,
     PolicyFile, ZeroForm,
 };
-pub use servo::ServoPid;
+pub use servo::{ServoPid, ServoPidTask};
 
 /// A feedback controller: observation in, command out.
 pub trait Controller {

@@ -109,6 +109,36 @@ impl Controller for ServoPid {
     }
 }
 
+/// [`ServoPid`] on a task file's observation `[θ − r, ω]` (tasks/servo.json:
+/// the error is measured − setpoint, as every task's is): the PID's
+/// e = r − θ is −obs[0]. What `--controller servo-pid` runs on the servo task.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ServoPidTask(pub ServoPid);
+
+impl ServoPidTask {
+    fn pid_obs(obs: &[f64]) -> [f64; 2] {
+        [-obs[0], obs[1]]
+    }
+}
+
+impl Controller for ServoPidTask {
+    fn name(&self) -> &str {
+        "servo-pid"
+    }
+
+    fn act(&mut self, obs: &[f64], u: &mut [f64]) {
+        self.0.act(&Self::pid_obs(obs), u);
+    }
+
+    fn peek(&mut self, obs: &[f64], u: &mut [f64]) {
+        self.0.peek(&Self::pid_obs(obs), u);
+    }
+
+    fn reset(&mut self) {
+        self.0.reset();
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -124,6 +154,18 @@ mod tests {
         assert_eq!(c.integral, 0.0, "kp·e = 8 saturates: no integration");
         c.act(&[0.05, 0.0], &mut u);
         assert!(c.integral > 0.0 && u[0] < 1.0);
+    }
+
+    #[test]
+    fn the_task_form_sees_the_error_with_the_tasks_sign() {
+        let (mut a, mut b) = (ServoPid::default(), ServoPidTask::default());
+        let (mut ua, mut ub) = ([0.0], [0.0]);
+        for k in 0..50 {
+            let e = 0.3 - 0.01 * k as f64; // r − θ
+            a.act(&[e, 0.1], &mut ua);
+            b.act(&[-e, 0.1], &mut ub);
+            assert_eq!(ua, ub);
+        }
     }
 
     #[test]
