@@ -17,8 +17,6 @@ use rsddpg_harness::{
     simulate_on_grid, DelayLine, Exchange, Feedback, InputTable, SimOptions, StepGrid,
 };
 
-use crate::fmu_path;
-
 /// Arguments of `rsddpg simulate`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -78,6 +76,12 @@ pub struct Args {
     /// The trace CSV to write (the sidecar goes beside it, .json)
     #[arg(long, value_name = "TRACE.csv")]
     pub out: PathBuf,
+    /// With --task: a setpoint by the task's target name (repeatable), e.g.
+    /// --setpoint theta_ref=0.5 [default: the task's nominal setpoints]
+    #[arg(long = "setpoint", value_name = "NAME=VALUE")]
+    pub setpoint: Vec<String>,
+    #[command(flatten)]
+    pub task: crate::task::TaskArg,
 }
 
 /// `--step-grid` (harness [`StepGrid`]).
@@ -167,8 +171,12 @@ pub fn run(args: Args) -> Result<()> {
         .as_deref()
         .map(InputTable::from_csv)
         .transpose()?;
-    let path = fmu_path::resolve(args.fmu.as_deref())?;
-    let fmu = fmu_path::open(&path)?;
+    let loaded = crate::task::load(args.task.task.as_deref(), args.fmu.as_deref())?;
+    let io = (!loaded.is_quadrotor()).then(|| loaded.task.io());
+    if io.is_none() && !args.setpoint.is_empty() {
+        bail!("--setpoint needs a --task with setpoints (the quadrotor's are 0)");
+    }
+    let (path, fmu) = (loaded.fmu_path.clone(), loaded.fmu.clone());
     // `--set NAME=TEXT` sets a String variable as text; everything else is a number.
     let (mut start_values, mut start_strings) = (Vec::new(), Vec::new());
     for s in &args.set {
@@ -201,6 +209,15 @@ pub fn run(args: Args) -> Result<()> {
             opts.t_end
         );
     }
+    // A task's run starts from its nominal initial state unless --set
+    // says otherwise.
+    if io.is_some() {
+        for i in &loaded.task.initial {
+            if !start_values.iter().any(|(n, _)| n == &i.parameter) {
+                start_values.insert(0, (i.parameter.clone(), i.nominal));
+            }
+        }
+    }
     opts.start_values = start_values;
     opts.start_strings = start_strings;
     opts.input = input;
@@ -209,23 +226,62 @@ pub fn run(args: Args) -> Result<()> {
         .controller
         .as_deref()
         .map(|spec| {
-            rsddpg_controller::from_spec(spec).with_context(|| format!("--controller {spec}"))
+            loaded
+                .controller(spec)
+                .with_context(|| format!("--controller {spec}"))
         })
         .transpose()?;
     let controller_name = controller.as_ref().map(|c| c.name().to_string());
+    let mut setpoints: Vec<f64> = io
+        .as_ref()
+        .map(|io| io.setpoints.iter().map(|s| s.start).collect())
+        .unwrap_or_default();
+    for s in &args.setpoint {
+        let (name, v) = parse_set(s)?;
+        let io = io.as_ref().expect("checked above");
+        let Some(i) = io.setpoints.iter().position(|sp| sp.name == name) else {
+            let names: Vec<&str> = io.setpoints.iter().map(|s| s.name.as_str()).collect();
+            bail!(
+                "--setpoint {name}: the task's setpoints are {}",
+                names.join(", ")
+            );
+        };
+        setpoints[i] = v;
+    }
     if controller.is_none() && args.controller_delay > 0 {
         bail!("--controller-delay needs --controller");
     }
+    let setpoints_meta = setpoints.clone();
     let (delay, fill) = (args.controller_delay, args.controller_delay_fill);
     let feedback = controller.as_mut().map(|c| {
-        let spec = rsddpg_task::quadrotor::env_spec();
         // A fresh episode: a policy's action history starts at zero.
         c.reset();
         let mut delayed = Delayed::new(delay, fill);
-        Feedback {
-            obs: spec.obs,
-            act: spec.act,
-            law: Box::new(move |obs: &[f64], u: &mut [f64]| delayed.act(&mut **c, obs, u)),
+        match io.clone() {
+            None => {
+                let spec = rsddpg_task::quadrotor::env_spec();
+                Feedback {
+                    obs: spec.obs,
+                    act: spec.act,
+                    law: Box::new(move |obs: &[f64], u: &mut [f64]| delayed.act(&mut **c, obs, u)),
+                }
+            }
+            // A task: the controller sees TaskIo::observe of the plant's
+            // outputs and the setpoints, its command is actuated onto the
+            // inputs' ranges (as in training and in the controller FMU).
+            Some(io) => {
+                let mut x = vec![0.0; io.inputs.len()];
+                let mut a = vec![0.0; io.outputs.len()];
+                Feedback {
+                    obs: io.inputs.iter().map(|i| i.plant.clone()).collect(),
+                    act: io.outputs.iter().map(|o| o.name.clone()).collect(),
+                    law: Box::new(move |raw: &[f64], u: &mut [f64]| {
+                        io.observe(raw, &setpoints, &mut x);
+                        delayed.act(&mut **c, &x, &mut a);
+                        io.actuate(&a, u);
+                    }),
+                }
+            }
         }
     });
 
@@ -250,6 +306,18 @@ pub fn run(args: Args) -> Result<()> {
             .unwrap_or(serde_json::Value::Null),
     );
     trace.meta.insert("set".into(), args.set.clone().into());
+    if let Some(io) = &io {
+        trace
+            .meta
+            .insert("task".into(), loaded.task.name.clone().into());
+        let sp: serde_json::Map<String, serde_json::Value> = io
+            .setpoints
+            .iter()
+            .zip(&setpoints_meta)
+            .map(|(s, v)| (s.name.clone(), (*v).into()))
+            .collect();
+        trace.meta.insert("setpoints".into(), sp.into());
+    }
     if args.step_grid != Grid::Regular {
         let grid = format!("{:?}", args.step_grid).to_lowercase();
         trace.meta.insert("step_grid".into(), grid.into());
