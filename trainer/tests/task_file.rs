@@ -1,0 +1,99 @@
+//! Training through a task file (`rsddpg_task::taskfile`, `TaskEnv`).
+//!
+//! - The quadrotor through `tasks/quadrotor.json` is the quadrotor without
+//!   it: the same curve.csv and policy weights byte for byte (a short run
+//!   here; the committed seed-0 curve retrains byte for byte through it,
+//!   README "Task files").
+//! - A short run on the servo task (a plant nobody wrote the trainer for,
+//!   with a setpoint drawn per episode) raises the evaluation's success
+//!   and return above the first evaluation's.
+
+use rsddpg_harness::{Fmu, FmuEnv};
+use rsddpg_task::{Task, TaskEnv};
+use rsddpg_trainer::{train, Config, TrainOptions};
+
+fn short() -> Vec<String> {
+    [
+        "episodes=3",
+        "episode_steps=200",
+        "warmup_steps=150",
+        "eval_every=1",
+        "eval_states=3",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+fn policy_without_io(dir: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("policy.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let m = v.as_object_mut().unwrap();
+    m.remove("io");
+    m.remove("meta");
+    v
+}
+
+#[test]
+fn the_quadrotor_through_its_task_file_trains_the_same_bytes() {
+    let root = rsddpg_fixtures::workspace_root();
+    let fmu = Fmu::open(rsddpg_fixtures::plant_fmu()).expect("open the FMU");
+    let task = Task::load(&root.join("tasks/quadrotor.json")).expect("the task file");
+    task.check(fmu.model_description()).expect("fits the FMU");
+
+    let plain_cfg = Config::resolve(None, None, &short()).unwrap();
+    let mut plain_env = FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).unwrap();
+    let plain = tempfile::tempdir().unwrap();
+    train(&plain_cfg, &mut plain_env, plain.path(), TrainOptions::default()).unwrap();
+
+    let task_cfg =
+        Config::resolve_task(None, Some(&task.config_defaults()), None, &short()).unwrap();
+    assert!(task_cfg.x0_range.is_some() && task_cfg.io.is_some());
+    let mut task_env = TaskEnv::new(&task, FmuEnv::new(&fmu, task.env_spec()).unwrap());
+    let through = tempfile::tempdir().unwrap();
+    train(&task_cfg, &mut task_env, through.path(), TrainOptions::default()).unwrap();
+
+    let curve = |d: &tempfile::TempDir| std::fs::read(d.path().join("curve.csv")).unwrap();
+    assert_eq!(curve(&plain), curve(&through), "curve.csv byte for byte");
+    assert_eq!(
+        policy_without_io(plain.path()),
+        policy_without_io(through.path()),
+        "the same weights"
+    );
+    // The task's policy file carries its io; the plain one has none.
+    let with_io = rsddpg_controller::PolicyFile::read(through.path().join("policy.json")).unwrap();
+    assert_eq!(with_io.io, Some(task.io()));
+}
+
+#[test]
+fn a_short_run_on_the_servo_task_learns_to_track_the_setpoint() {
+    let root = rsddpg_fixtures::workspace_root();
+    let fmu = Fmu::open(rsddpg_fixtures::servo_fmu()).expect("open the servo FMU");
+    let task = Task::load(&root.join("tasks/servo.json")).expect("the task file");
+    task.check(fmu.model_description()).expect("fits the FMU");
+    let sets: Vec<String> = ["episodes=16", "eval_every=4", "eval_states=10"]
+        .map(String::from)
+        .to_vec();
+    let cfg = Config::resolve_task(None, Some(&task.config_defaults()), None, &sets).unwrap();
+    assert_eq!(cfg.episode_steps, 300, "3 s at 0.01 s: the task's episode");
+    let mut env = TaskEnv::new(&task, FmuEnv::new(&fmu, task.env_spec()).unwrap());
+    let dir = tempfile::tempdir().unwrap();
+    let s = train(&cfg, &mut env, dir.path(), TrainOptions::default()).unwrap();
+    let curve = std::fs::read_to_string(dir.path().join("curve.csv")).unwrap();
+    // The evaluations: (return, success) at episodes 4, 8, 12, 16.
+    let evals: Vec<(f64, f64)> = curve
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            Some((f[5].parse().ok()?, f[6].parse().ok()?))
+        })
+        .collect();
+    eprintln!("servo evaluations (return, success): {evals:?}");
+    assert_eq!(evals.len(), 4);
+    let best = s.best_eval.unwrap();
+    assert!(
+        best.mean_return > evals[0].0 + 20.0 && best.success > evals[0].1,
+        "best {best:?} vs first {:?}",
+        evals[0]
+    );
+}
