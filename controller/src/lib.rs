@@ -5,16 +5,22 @@
 //! the learned policy (an MLP loaded from a policy file, no trainer needed),
 //! and the classical baselines of SPEC §4 (PD and a PX4-style cascade).
 //! [`servo`] holds the second plant's baseline (the ServoMotor FMU's PID
-//! with anti-windup: observation [e, ω], one command).
+//! with anti-windup: observation [e, ω], one command). [`io`] is the
+//! controller side of a task (issue #18): which plant values a policy reads
+//! (raw, minus a setpoint, wrapped) and what its commands mean physically
+//! (range and trim), stored in the policy file and shared by the task
+//! environment and the controller FMU.
 //!
 //! Invariant: controllers never allocate in `act`, and every command they
 //! return is finite and inside [−1, 1].
 
 pub mod classical;
+pub mod io;
 pub mod policy;
 pub mod servo;
 
 pub use classical::{Cascade, Pd, Zero};
+pub use io::{wrap_angle, IoInput, IoOutput, IoSetpoint, TaskIo};
 pub use policy::{
     network_input, push_history, Activation, ActorZero, BaseLaw, Layer, Policy, PolicyError,
     PolicyFile, ZeroForm,

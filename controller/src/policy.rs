@@ -47,6 +47,18 @@
 //! π(x), −1, 1) ([`command`], the one implementation, shared with the
 //! trainer).
 //!
+//! # Task io (`"io": {…}`, `/2` only; absent = the quadrotor)
+//!
+//! A policy trained on a task file carries the task's controller-side
+//! interface ([`TaskIo`]): which plant variable each observation reads (raw,
+//! or minus a setpoint, optionally wrapped as an angle) and which plant
+//! input each command drives over which physical range and trim. Its
+//! inputs are `obs_scale`'s, its outputs the network's. [`Policy::act_raw`]
+//! acts from raw plant values through it (`observe` → [`Controller::act`] →
+//! `actuate`); [`Controller::act`] itself is unchanged (observation in,
+//! command a ∈ [−1, 1] out), and the history holds the commands a. Files
+//! without `io` keep their bytes.
+//!
 //! Invariant: [`dense`] is the one implementation of a layer's forward pass
 //! for a single input, and [`ZeroForm::finish`] the one implementation of
 //! the setpoint correction; the trainer acts and evaluates through both, so
@@ -55,6 +67,7 @@
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+use crate::io::TaskIo;
 use crate::Controller;
 
 /// The format tag written into every new policy file.
@@ -248,6 +261,11 @@ pub struct PolicyFile {
     /// history keep their bytes.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub history: usize,
+    /// The task's controller-side interface (`/2` only; absent = the
+    /// quadrotor's: inputs `phi…r`, outputs `u_x…u_z`, identity maps), so
+    /// files without it keep their bytes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub io: Option<TaskIo>,
     /// Free-form provenance (preset, seed, episode, evaluation score, config).
     #[serde(default)]
     pub meta: serde_json::Value,
@@ -324,6 +342,25 @@ impl PolicyFile {
                 return Err(format!(
                     "a residual policy acts on the quadrotor (6 observations, 3 commands), not {} → {act_dim}",
                     self.obs_scale.len()
+                ));
+            }
+        }
+        if let Some(io) = &self.io {
+            if self.format == FORMAT_V1 {
+                return Err(format!("{FORMAT_V1:?} files have no io"));
+            }
+            io.validate()?;
+            if io.inputs.len() != self.obs_scale.len() {
+                return Err(format!(
+                    "io has {} inputs but obs_scale has {} values",
+                    io.inputs.len(),
+                    self.obs_scale.len()
+                ));
+            }
+            if io.outputs.len() != act_dim {
+                return Err(format!(
+                    "io has {} outputs but the network gives {act_dim} commands",
+                    io.outputs.len()
                 ));
             }
         }
@@ -517,6 +554,10 @@ pub struct Policy {
     g_one: Vec<f32>,
     /// What this CPU runs the block forward pass with.
     simd: Simd,
+    /// Scratch of [`Policy::act_raw`] / [`Policy::peek_raw`]: the
+    /// observation (obs_dim) and the command a (act_dim).
+    raw_obs: Vec<f64>,
+    raw_a: Vec<f64>,
 }
 
 impl Policy {
@@ -552,6 +593,8 @@ impl Policy {
             block_g: vec![[0.0; BLOCK]; out],
             g_one: vec![0.0; out],
             simd: detect_simd(),
+            raw_obs: vec![0.0; file.obs_scale.len()],
+            raw_a: vec![0.0; out],
             file,
         };
         if let Some(z) = &p.file.actor_zero {
@@ -589,6 +632,52 @@ impl Policy {
     /// Action width.
     pub fn act_dim(&self) -> usize {
         self.file.layers.last().map_or(0, |l| l.outputs)
+    }
+
+    /// The task's controller-side interface, if the file has one.
+    pub fn io(&self) -> Option<&TaskIo> {
+        self.file.io.as_ref()
+    }
+
+    /// The number of setpoints [`Policy::act_raw`] takes (0 without io).
+    pub fn setpoint_dim(&self) -> usize {
+        self.file.io.as_ref().map_or(0, |io| io.setpoints.len())
+    }
+
+    /// The command from raw plant values, as a deployed controller acts:
+    /// `obs = io.observe(raw, setpoints)` ([`TaskIo::observe`]), the
+    /// command a of [`Controller::act`] for `obs` (the history advances and
+    /// records a), `u = io.actuate(a)` ([`TaskIo::actuate`], the physical
+    /// command). Without io, `raw` is the observation, `setpoints` is empty
+    /// and `u` is `Controller::act`'s command, bit for bit. `raw` has
+    /// obs_dim values, `setpoints` [`Policy::setpoint_dim`], `u` act_dim.
+    /// Allocation-free.
+    pub fn act_raw(&mut self, raw: &[f64], setpoints: &[f64], u: &mut [f64]) {
+        let mut a = std::mem::take(&mut self.raw_a);
+        self.peek_raw(raw, setpoints, &mut a, u);
+        push_history(&mut self.history, &a);
+        self.raw_a = a;
+    }
+
+    /// [`Policy::act_raw`] without advancing the history (as
+    /// [`Controller::peek`]), also writing the command a (what
+    /// [`Policy::record`] takes when the command was held over a step): the
+    /// controller FMU's output at a communication point.
+    pub fn peek_raw(&mut self, raw: &[f64], setpoints: &[f64], a: &mut [f64], u: &mut [f64]) {
+        let mut obs = std::mem::take(&mut self.raw_obs);
+        match &self.file.io {
+            Some(io) => io.observe(raw, setpoints, &mut obs),
+            None => {
+                assert!(setpoints.is_empty(), "policy: no io, so no setpoints");
+                obs.copy_from_slice(raw);
+            }
+        }
+        Controller::peek(self, &obs, a);
+        self.raw_obs = obs;
+        match &self.file.io {
+            Some(io) => io.actuate(a, u),
+            None => u.copy_from_slice(a),
+        }
     }
 
     /// The action history's length k (commands; 0 = none).
@@ -1063,6 +1152,7 @@ mod tests {
             actor_zero: None,
             base: None,
             history: 0,
+            io: None,
             meta: serde_json::json!({"preset": "tiny"}),
         }
     }
@@ -1124,6 +1214,7 @@ mod tests {
             }),
             base,
             history: k,
+            io: None,
             meta: serde_json::json!({}),
         }
     }
@@ -1260,6 +1351,154 @@ mod tests {
                 assert_ne!(u, [0.0; 3], "{form:?} {base:?}");
             }
         }
+    }
+
+    /// A servo-like io for a 6-observation, 3-command file: input 0 an
+    /// error against setpoint 0 (wrapped), input 1 against setpoint 1,
+    /// the rest raw; outputs: the identity, an asymmetric range with a trim,
+    /// a shifted range.
+    fn io6() -> TaskIo {
+        use crate::io::{IoInput, IoOutput, IoSetpoint};
+        TaskIo {
+            inputs: (0..6)
+                .map(|i| IoInput {
+                    name: format!("y{i}"),
+                    plant: format!("y{i}_meas"),
+                    setpoint: (i < 2).then_some(i),
+                    wrap: i == 0,
+                })
+                .collect(),
+            setpoints: vec![
+                IoSetpoint {
+                    name: "r0".into(),
+                    start: 1.0,
+                },
+                IoSetpoint {
+                    name: "r1".into(),
+                    start: -0.5,
+                },
+            ],
+            outputs: vec![
+                IoOutput {
+                    name: "u0".into(),
+                    range: [-1.0, 1.0],
+                    trim: 0.0,
+                },
+                IoOutput {
+                    name: "u1".into(),
+                    range: [0.0, 12.0],
+                    trim: 3.0,
+                },
+                IoOutput {
+                    name: "u2".into(),
+                    range: [-0.2, 0.6],
+                    trim: 0.0,
+                },
+            ],
+        }
+    }
+
+    #[test]
+    fn act_raw_without_io_is_act_bit_for_bit() {
+        for (k, base) in [(0, None), (2, None), (1, Some(BaseLaw::Cascade))] {
+            let f = random_file_k(11, ZeroForm::Subtract, base, k);
+            let (mut p, mut q) = (Policy::new(f.clone()).unwrap(), Policy::new(f).unwrap());
+            for t in 0..6 {
+                let obs: Vec<f64> = (0..6).map(|a| obs_at(t, 0, a)).collect();
+                let (mut u, mut v, mut a) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+                if t % 2 == 0 {
+                    p.act(&obs, &mut u);
+                    q.act_raw(&obs, &[], &mut v);
+                } else {
+                    p.peek(&obs, &mut u);
+                    q.peek_raw(&obs, &[], &mut a, &mut v);
+                    assert_eq!(a.map(f64::to_bits), v.map(f64::to_bits));
+                }
+                assert_eq!(u.map(f64::to_bits), v.map(f64::to_bits), "k {k} step {t}");
+                assert_eq!(p.history(), q.history());
+            }
+        }
+    }
+
+    #[test]
+    fn act_raw_is_observe_then_act_then_actuate() {
+        let mut f = random_file_k(4, ZeroForm::Odd, None, 2);
+        f.io = Some(io6());
+        let mut p = Policy::new(f.clone()).unwrap();
+        // The same network without io, acting on the observation by hand.
+        let mut plain = Policy::new(PolicyFile { io: None, ..f }).unwrap();
+        let io = io6();
+        assert_eq!(p.io(), Some(&io));
+        assert_eq!(p.setpoint_dim(), 2);
+        assert_eq!(plain.setpoint_dim(), 0);
+        for t in 0..8 {
+            let raw: Vec<f64> = (0..6).map(|a| 4.0 * obs_at(t, 1, a)).collect();
+            let sp = [0.3 * t as f64 - 1.0, 0.25];
+            let mut obs = [0.0; 6];
+            io.observe(&raw, &sp, &mut obs);
+            let (mut a, mut want) = ([0.0; 3], [0.0; 3]);
+            plain.act(&obs, &mut a);
+            io.actuate(&a, &mut want);
+            let (mut peeked_a, mut peeked_u, mut u) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+            p.peek_raw(&raw, &sp, &mut peeked_a, &mut peeked_u);
+            p.act_raw(&raw, &sp, &mut u);
+            assert_eq!(u.map(f64::to_bits), want.map(f64::to_bits), "step {t}");
+            assert_eq!(peeked_u, u);
+            assert_eq!(peeked_a, a);
+            // The history holds the commands a, not the physical u.
+            assert_eq!(&p.history()[..3], &a[..]);
+            assert_eq!(p.history(), plain.history());
+            assert_eq!(u[0], a[0], "the identity output");
+            assert!(u[1] >= 0.0 && u[1] <= 12.0 && u[2] >= -0.2 && u[2] <= 0.6);
+        }
+        // Controller::act on a policy with io is still the observation-space act.
+        let mut q = Policy::new(PolicyFile {
+            io: Some(io6()),
+            ..plain.file().clone()
+        })
+        .unwrap();
+        plain.reset();
+        let obs = [0.1, -0.2, 0.3, 0.0, 0.5, -0.1];
+        let (mut u, mut v) = ([0.0; 3], [0.0; 3]);
+        q.act(&obs, &mut u);
+        plain.act(&obs, &mut v);
+        assert_eq!(u, v);
+    }
+
+    #[test]
+    fn io_files_are_checked_and_files_without_io_keep_their_bytes() {
+        let mut f = random_file_k(2, ZeroForm::Subtract, None, 1);
+        let text = serde_json::to_string(&f).unwrap();
+        assert!(!text.contains("\"io\""), "{text}");
+        f.io = Some(io6());
+        assert!(Policy::new(f.clone()).is_ok());
+        let text = serde_json::to_string(&f).unwrap();
+        assert!(text.contains("\"io\":{\"inputs\""), "{text}");
+        let back: PolicyFile = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, f);
+        let e = |f: PolicyFile| Policy::new(f).unwrap_err().to_string();
+        let mut bad = f.clone();
+        bad.io.as_mut().unwrap().inputs.pop();
+        assert!(
+            e(bad).contains("io has 5 inputs but obs_scale has 6 values"),
+            "inputs"
+        );
+        let mut bad = f.clone();
+        bad.io.as_mut().unwrap().outputs.pop();
+        assert!(e(bad).contains("io has 2 outputs but the network gives 3 commands"));
+        let mut bad = f.clone();
+        bad.io.as_mut().unwrap().outputs[1].trim = 13.0;
+        assert!(e(bad).contains("io.outputs[1] (u1): trim 13 is outside its range [0, 12]"));
+        let mut bad = random_file_k(2, ZeroForm::None, None, 0);
+        bad.format = FORMAT_V1.into();
+        bad.io = Some(io6());
+        assert!(e(bad).contains("files have no io"));
+        // Unknown keys inside io are refused.
+        let text = text.replace("\"wrap\":true", "\"wrap\":true,\"scale\":2");
+        let err = serde_json::from_str::<PolicyFile>(&text)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("unknown field `scale`"), "{err}");
     }
 
     #[test]

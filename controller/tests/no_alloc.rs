@@ -1,9 +1,13 @@
-//! `Policy::act`, `peek` and `act_batch` allocate nothing in the steady
+//! `Policy::act`, `peek`, `act_batch` and `act_raw` / `peek_raw` (through
+//! a task io) allocate nothing in the steady
 //! state, with and without action history (counted by a global allocator
 //! in this test binary): a policy's per-lane histories are sized on the
 //! first call with more lanes, or zeroed by reset, never regrown.
 
-use rsddpg_controller::{Activation, ActorZero, Controller, Layer, Policy, PolicyFile, ZeroForm};
+use rsddpg_controller::{
+    Activation, ActorZero, Controller, IoInput, IoOutput, IoSetpoint, Layer, Policy, PolicyFile,
+    TaskIo, ZeroForm,
+};
 use rsddpg_fixtures::{allocations, CountingAlloc};
 
 #[global_allocator]
@@ -39,6 +43,7 @@ fn file(k: usize, form: ZeroForm) -> PolicyFile {
         }),
         base: None,
         history: k,
+        io: None,
         meta: serde_json::json!({}),
     }
 }
@@ -67,5 +72,46 @@ fn acting_does_not_allocate_with_or_without_history() {
             });
             assert_eq!(count, 0, "k {k} {form:?}: {count} allocations");
         }
+    }
+}
+
+#[test]
+fn acting_from_raw_values_does_not_allocate() {
+    let mut f = file(2, ZeroForm::Subtract);
+    f.io = Some(TaskIo {
+        inputs: (0..6)
+            .map(|i| IoInput {
+                name: format!("y{i}"),
+                plant: format!("y{i}_meas"),
+                setpoint: (i < 3).then_some(i),
+                wrap: i == 2,
+            })
+            .collect(),
+        setpoints: (0..3)
+            .map(|j| IoSetpoint {
+                name: format!("r{j}"),
+                start: 0.1,
+            })
+            .collect(),
+        outputs: (0..3)
+            .map(|k| IoOutput {
+                name: format!("u{k}"),
+                range: [-2.0, 5.0],
+                trim: 0.5,
+            })
+            .collect(),
+    });
+    for io in [f.io.clone(), None] {
+        let mut p = Policy::new(PolicyFile { io, ..f.clone() }).unwrap();
+        let sp = vec![0.2; p.setpoint_dim()];
+        let raw = [0.3, -0.2, 3.0, 0.1, 0.0, -0.4];
+        let (mut a, mut u) = ([0.0; 3], [0.0; 3]);
+        let ((), count) = allocations(|| {
+            for _ in 0..5 {
+                p.act_raw(&raw, &sp, &mut u);
+                p.peek_raw(&raw, &sp, &mut a, &mut u);
+            }
+        });
+        assert_eq!(count, 0, "{count} allocations");
     }
 }
