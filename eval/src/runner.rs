@@ -633,6 +633,7 @@ mod tests {
             actor_zero: None,
             base: None,
             history: 2,
+            io: None,
             meta: serde_json::json!({"preset": "history-test"}),
         };
         Policy::new(file).unwrap()

@@ -40,6 +40,7 @@ fn tiny_policy_file() -> PolicyFile {
         actor_zero: None,
         base: None,
         history: 0,
+        io: None,
         meta: serde_json::json!({"preset": "tiny-test"}),
     }
 }
@@ -74,6 +75,7 @@ fn hidden_policy_file() -> PolicyFile {
         }),
         base: None,
         history: 0,
+        io: None,
         meta: serde_json::json!({"preset": "hidden-test"}),
     }
 }

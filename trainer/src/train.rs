@@ -477,6 +477,7 @@ pub fn policy_file(
         actor_zero: head.policy_zero(),
         base: cfg.base_law,
         history: cfg.action_history,
+        io: None,
         meta: serde_json::json!({
             "preset": cfg.preset,
             "seed": cfg.seed,
