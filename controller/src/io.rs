@@ -18,9 +18,9 @@
 //!   without a setpoint), then [`wrap_angle`] when `wrap`.
 //! - [`TaskIo::actuate`]: the piecewise-linear trim map `u = trim + a·(hi −
 //!   trim)` for `a ≥ 0`, `u = trim + a·(trim − lo)` for `a < 0`, so `a = 0`
-//!   is the trim command exactly, `a = ±1` the range's ends; exactly `a` (no
-//!   arithmetic, so today's quadrotor commands keep their bits) when the
-//!   range is `[−1, 1]` and the trim 0.
+//!   is the trim command exactly, `a = ±1` the range's ends (kept inside
+//!   `[lo, hi]`); exactly `a` (no arithmetic, so today's quadrotor commands
+//!   keep their bits) when the range is `[−1, 1]` and the trim 0.
 //!
 //! Invariant: `observe` and `actuate` never allocate (the controller FMU and
 //! the environments call them every step).
@@ -128,11 +128,14 @@ impl IoOutput {
         }
         let [lo, hi] = self.range;
         let t = self.trim;
-        if a >= 0.0 {
+        let u = if a >= 0.0 {
             t + a * (hi - t)
         } else {
             t + a * (t - lo)
-        }
+        };
+        // The two roundings can land an ulp outside at a = ±1: never past
+        // the range a plant may declare as its input's min/max.
+        u.clamp(lo, hi)
     }
 }
 
@@ -157,8 +160,9 @@ impl TaskIo {
     /// The physical commands from the actor's `a` (one per output, in
     /// [−1, 1]): `u_i = trim + a_i·(hi − trim)` for `a_i ≥ 0`, `trim +
     /// a_i·(trim − lo)` for `a_i < 0`; exactly `a_i` (no arithmetic) when
-    /// the range is `[−1, 1]` and the trim 0. Nothing is clipped: `a` is the
-    /// policy's (already clipped) command.
+    /// the range is `[−1, 1]` and the trim 0. `a` is the policy's (already
+    /// clipped) command; the result is kept inside `[lo, hi]` (the map's
+    /// roundings may otherwise leave it an ulp outside at `a = ±1`).
     pub fn actuate(&self, a: &[f64], u: &mut [f64]) {
         assert_eq!(a.len(), self.outputs.len(), "io: command width");
         assert_eq!(u.len(), self.outputs.len(), "io: output width");
@@ -446,6 +450,23 @@ mod tests {
                 prev = u;
             }
         }
+        // Where the roundings would leave the range, the end is kept:
+        // −0.135 + 1·(2.6 + 0.135) and 0.8 − 1·(0.8 + 0.4) land an ulp out.
+        let unclamped = |o: &IoOutput, a: f64| {
+            let (t, [lo, hi]) = (o.trim, o.range);
+            let a = std::hint::black_box(a);
+            if a >= 0.0 {
+                t + a * (hi - t)
+            } else {
+                t + a * (t - lo)
+            }
+        };
+        let o = output("u", [-3.082, 2.6], -0.135);
+        assert!(unclamped(&o, 1.0) > 2.6);
+        assert_eq!(o.actuate(1.0), 2.6);
+        let o = output("u", [-0.4, 0.938], 0.8);
+        assert!(unclamped(&o, -1.0) < -0.4);
+        assert_eq!(o.actuate(-1.0), -0.4);
         // The gains differ on the two sides: [0, 12] about 3 has 9 up, 3 down.
         let o = output("u", [0.0, 12.0], 3.0);
         assert_eq!(o.actuate(0.5), 7.5);
