@@ -32,7 +32,9 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::ptr;
 
 use crate::ffi::*;
-use crate::instance::{check_instantiate, FmiResult, Instance, LogSink, Model, Refused, Status};
+use crate::instance::{
+    check_fmu_type, check_guid, FmiResult, Instance, LogSink, Model, Refused, Status,
+};
 use crate::snapshot::Snapshot;
 
 /// The importer's logger and environment, as given to fmi2Instantiate.
@@ -336,7 +338,7 @@ unsafe fn instantiate<M: Model>(
         Ok(g) => g,
         Err(Refused(m)) => return fail(&m),
     };
-    if let Err(m) = check_instantiate::<M>(guid, fmu_type == fmi2CoSimulation) {
+    if let Err(m) = check_fmu_type(fmu_type == fmi2CoSimulation) {
         return fail(&m);
     }
     let resources = if resource_location.is_null() {
@@ -349,6 +351,10 @@ unsafe fn instantiate<M: Model>(
         Ok(m) => m,
         Err(m) => return fail(&m),
     };
+    // After the model: its resources may decide its table and so its GUID.
+    if let Err(m) = check_guid(&model, guid) {
+        return fail(&m);
+    }
     let inst = Instance::new(given, logging_on != fmi2False, Box::new(sink), model);
     Box::into_raw(Box::new(inst)).cast()
 }
@@ -614,8 +620,8 @@ pub unsafe fn fmi2SerializedFMUstateSize<M: Model>(
     // SAFETY: pointer validity per the FMI contract, NULL checked inside.
     guard::<M>(c, "fmi2SerializedFMUstateSize", |i| unsafe {
         i.check_state_call("fmi2SerializedFMUstateSize")?;
-        let len = snapshot::<M>(state, "fmi2SerializedFMUstateSize")?
-            .to_bytes()
+        let len = i
+            .serialize_state(snapshot::<M>(state, "fmi2SerializedFMUstateSize")?)
             .len();
         write_out(size, len, "fmi2SerializedFMUstateSize: size")
     })
@@ -634,7 +640,7 @@ pub unsafe fn fmi2SerializeFMUstate<M: Model>(
     // SAFETY: pointer validity per the FMI contract, checked by the helpers.
     guard::<M>(c, "fmi2SerializeFMUstate", |i| unsafe {
         i.check_state_call("fmi2SerializeFMUstate")?;
-        let data = snapshot::<M>(state, "fmi2SerializeFMUstate")?.to_bytes();
+        let data = i.serialize_state(snapshot::<M>(state, "fmi2SerializeFMUstate")?);
         if size < data.len() {
             return Err(Refused(format!(
                 "fmi2SerializeFMUstate: buffer of {size} bytes is smaller than the {} needed",

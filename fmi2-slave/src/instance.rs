@@ -138,12 +138,36 @@ pub trait Model: Sized + 'static {
     /// Everything an FMU state holds besides the machine state and stop time.
     type State: Clone + Debug + PartialEq;
 
-    /// The GUID (checked by fmi2Instantiate, written into the XML).
+    /// The GUID of the binary's own table (written into its XML).
     fn guid() -> &'static str;
-    /// The hash of the interface (in the serialised FMU-state header).
+    /// The hash of the binary's own interface.
     fn table_hash() -> u64;
-    /// The row with value reference `vr`, if any.
+    /// The row of the binary's own table with value reference `vr`, if any.
     fn variable(vr: u32) -> Option<&'static Self::Var>;
+
+    /// This instance's row with value reference `vr` (what every set and
+    /// get looks up). Default: [`Model::variable`]. A model whose variable
+    /// table comes from its resources (read by [`Model::instantiate`], as
+    /// the controller FMU's table from a task's io) overrides this and the
+    /// three `instance_*` methods below together; the static ones then
+    /// describe the binary's default table.
+    fn instance_variable(&self, vr: u32) -> Option<&Self::Var> {
+        Self::variable(vr)
+    }
+    /// The GUID fmi2Instantiate checks (the model exists by then: its
+    /// resources decide its table). Default: [`Model::guid`].
+    fn instance_guid(&self) -> &str {
+        Self::guid()
+    }
+    /// The interface hash in this instance's serialised FMU states.
+    /// Default: [`Model::table_hash`].
+    fn instance_table_hash(&self) -> u64 {
+        Self::table_hash()
+    }
+    /// Parses a payload for this instance. Default: [`Model::read_state`].
+    fn instance_read_state(&self, payload: &[u8]) -> Result<Snapshot<Self>, String> {
+        Self::read_state(payload)
+    }
 
     /// A new model at fmi2Instantiate, given `fmuResourceLocation` (`None`
     /// when NULL). `Err` = NULL from fmi2Instantiate, the text logged.
@@ -229,16 +253,22 @@ const STATE_STATES: &[MachineState] = &[
 ];
 const STATUS_STATES: &[MachineState] = &[MachineState::StepComplete, MachineState::Terminated];
 
-/// The fmi2Instantiate checks that decide between an instance and NULL; the
-/// error text is logged by the caller.
-pub fn check_instantiate<M: Model>(guid: &str, is_co_simulation: bool) -> Result<(), String> {
+/// The fmi2Instantiate check before the model is made: Co-Simulation only.
+/// The error text is logged by the caller (fmi2Instantiate returns NULL).
+pub fn check_fmu_type(is_co_simulation: bool) -> Result<(), String> {
     if !is_co_simulation {
         return Err("fmi2Instantiate: this FMU supports Co-Simulation only (fmuType must be fmi2CoSimulation)".into());
     }
-    if guid != M::guid() {
+    Ok(())
+}
+
+/// The fmi2Instantiate check once the model is made: the importer's GUID
+/// is the instance's ([`Model::instance_guid`]).
+pub fn check_guid<M: Model>(model: &M, guid: &str) -> Result<(), String> {
+    if guid != model.instance_guid() {
         return Err(format!(
-            "fmi2Instantiate: GUID mismatch: got {guid}, this binary is {}",
-            M::guid()
+            "fmi2Instantiate: GUID mismatch: got {guid}, this FMU is {}",
+            model.instance_guid()
         ));
     }
     Ok(())
@@ -443,7 +473,7 @@ impl<M: Model> Instance<M> {
             self.log_call(&format!("{fname}(vr={vrs:?}, value={values:?})"));
         }
         for (&vr, &x) in vrs.iter().zip(values) {
-            let var = lookup::<M>(fname, vr, ty)?;
+            let var = lookup(&self.model, fname, vr, ty)?;
             self.check_writable(fname, var)?;
             check(&self.model, var, x)?;
         }
@@ -471,7 +501,7 @@ impl<M: Model> Instance<M> {
     fn check_get(&self, fname: &str, vrs: &[u32], ty: VarType) -> FmiResult {
         self.require(fname, GET_STATES)?;
         for &vr in vrs {
-            lookup::<M>(fname, vr, ty)?;
+            lookup(&self.model, fname, vr, ty)?;
         }
         Ok(())
     }
@@ -592,10 +622,20 @@ impl<M: Model> Instance<M> {
         self.require(fname, STATE_STATES)
     }
 
+    /// The serialised bytes of `snap` (fmi2SerializeFMUstate), under this
+    /// instance's interface hash.
+    pub fn serialize_state(&self, snap: &Snapshot<M>) -> Vec<u8> {
+        snap.to_bytes_with_hash(self.model.instance_table_hash())
+    }
+
     /// fmi2DeSerializeFMUstate: parses and checks bytes from
-    /// [`Snapshot::to_bytes`].
+    /// [`Instance::serialize_state`] (this instance's interface hash and
+    /// payload layout).
     pub fn deserialize_state(&self, bytes: &[u8]) -> FmiResult<Snapshot<M>> {
         self.require("fmi2DeSerializeFMUstate", STATE_STATES)?;
-        Snapshot::from_bytes(bytes).map_err(|e| Refused(format!("fmi2DeSerializeFMUstate: {e}")))
+        Snapshot::from_bytes_with(bytes, self.model.instance_table_hash(), |p| {
+            self.model.instance_read_state(p)
+        })
+        .map_err(|e| Refused(format!("fmi2DeSerializeFMUstate: {e}")))
     }
 }

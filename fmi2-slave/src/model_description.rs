@@ -4,8 +4,8 @@
 //!
 //! Element order follows the FMI 2.0 schema: CoSimulation, UnitDefinitions,
 //! LogCategories, DefaultExperiment, ModelVariables, ModelStructure
-//! (Outputs, InitialUnknowns; an empty InitialUnknowns is omitted, the
-//! schema rejects it). The CoSimulation capability flags are those of this
+//! (Outputs, InitialUnknowns; an empty UnitDefinitions or InitialUnknowns
+//! is omitted, the schema rejects it). The CoSimulation capability flags are those of this
 //! crate's implementation: variable step size, FMU state get/set and
 //! serialisation; no input interpolation, output derivatives, directional
 //! derivatives or asynchronous steps.
@@ -43,7 +43,8 @@ pub struct ModelDescription<'a> {
     pub description: &'a str,
     /// `generationTool`, e.g. `"rsddpg-fmu 0.1.0"`.
     pub generation_tool: &'a str,
-    /// `<UnitDefinitions>`: (name, SI base-unit exponents of kg, m, s, rad).
+    /// `<UnitDefinitions>`: (name, SI base-unit exponents of kg, m, s, rad);
+    /// omitted when empty.
     pub units: &'a [(&'a str, [i32; 4])],
     /// `<DefaultExperiment>` (start, stop, step) [s].
     pub default_experiment: (f64, f64, f64),
@@ -98,7 +99,9 @@ impl ModelDescription<'_> {
     canSerializeFMUstate="true"
     providesDirectionalDerivative="false"/>"#
         );
-        let _ = writeln!(w, "  <UnitDefinitions>");
+        if !self.units.is_empty() {
+            let _ = writeln!(w, "  <UnitDefinitions>");
+        }
         for (name, exps) in self.units {
             let mut base = String::new();
             for (attr, e) in ["kg", "m", "s", "rad"].iter().zip(exps) {
@@ -114,7 +117,9 @@ impl ModelDescription<'_> {
                 let _ = writeln!(w, "    </Unit>");
             }
         }
-        let _ = writeln!(w, "  </UnitDefinitions>");
+        if !self.units.is_empty() {
+            let _ = writeln!(w, "  </UnitDefinitions>");
+        }
         let _ = writeln!(w, "  <LogCategories>");
         for (name, description) in LOG_CATEGORIES {
             let _ = writeln!(

@@ -59,14 +59,21 @@ pub fn stop_flag(b: u8) -> Result<bool, String> {
 }
 
 impl<M: Model> Snapshot<M> {
-    /// The serialised bytes.
+    /// The serialised bytes under the binary's interface hash
+    /// ([`Model::table_hash`]).
     pub fn to_bytes(&self) -> Vec<u8> {
+        self.to_bytes_with_hash(M::table_hash())
+    }
+
+    /// The serialised bytes with interface hash `hash` (an instance's,
+    /// [`Model::instance_table_hash`]).
+    pub fn to_bytes_with_hash(&self, hash: u64) -> Vec<u8> {
         let mut payload = Vec::with_capacity(512);
         M::write_state(self, &mut payload);
         let mut out = Vec::with_capacity(HEADER_LEN + payload.len() + 8);
         out.extend_from_slice(&M::STATE_MAGIC);
         out.extend_from_slice(&M::STATE_FORMAT_VERSION.to_le_bytes());
-        out.extend_from_slice(&M::table_hash().to_le_bytes());
+        out.extend_from_slice(&hash.to_le_bytes());
         out.extend_from_slice(&(payload.len() as u32).to_le_bytes());
         out.extend_from_slice(&payload);
         let mut h = Fnv64::new();
@@ -79,6 +86,16 @@ impl<M: Model> Snapshot<M> {
     /// else (wrong magic, version, FMU interface, length, checksum, or a
     /// payload the model rejects).
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, String> {
+        Self::from_bytes_with(bytes, M::table_hash(), M::read_state)
+    }
+
+    /// [`Snapshot::from_bytes`] for the interface hash `hash`, the payload
+    /// parsed by `read` (an instance's, [`Model::instance_read_state`]).
+    pub fn from_bytes_with(
+        bytes: &[u8],
+        hash: u64,
+        read: impl FnOnce(&[u8]) -> Result<Self, String>,
+    ) -> Result<Self, String> {
         if bytes.len() < HEADER_LEN + 8 {
             return Err(format!(
                 "{} bytes is too short for an FMU state",
@@ -100,8 +117,8 @@ impl<M: Model> Snapshot<M> {
         if version != M::STATE_FORMAT_VERSION {
             return Err(format!("unsupported FMU state format version {version}"));
         }
-        let hash = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
-        if hash != M::table_hash() {
+        let got = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
+        if got != hash {
             return Err(
                 "FMU state from another version of this FMU (interface hash differs)".into(),
             );
@@ -119,6 +136,6 @@ impl<M: Model> Snapshot<M> {
         if h.finish().to_le_bytes() != sum {
             return Err("checksum mismatch: the FMU state bytes are corrupted".into());
         }
-        M::read_state(&body[HEADER_LEN..])
+        read(&body[HEADER_LEN..])
     }
 }

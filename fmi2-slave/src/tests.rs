@@ -1,17 +1,19 @@
 //! The machinery on a toy model (`x` input, `y = 2x` output, `n` a fixed
 //! Integer parameter): the panic guard, NULL handling, the slice checks, the
-//! write rules, FMU-state bytes and the model description.
+//! write rules, FMU-state bytes and the model description; and a toy whose
+//! table comes from its resources (the `instance_*` methods).
 
 use std::ffi::CStr;
 use std::ptr;
 
 use crate::export::*;
 use crate::ffi::*;
+use crate::instance::{check_fmu_type, check_guid};
 use crate::model_description::{ModelDescription, Unknown};
 use crate::snapshot::stop_flag;
 use crate::*;
 
-#[derive(Debug)]
+#[derive(Debug, Clone, PartialEq)]
 struct Row(ScalarVariable<'static>);
 
 impl VariableInfo for Row {
@@ -71,6 +73,20 @@ struct Toy {
     t: f64,
     x: f64,
     n: i32,
+    /// With a resource location: this instance's own table (the static
+    /// rows plus a tunable `k`), GUID and interface hash.
+    own: Option<(Vec<Row>, String, u64)>,
+}
+
+impl Toy {
+    fn new(own: Option<(Vec<Row>, String, u64)>) -> Toy {
+        Toy {
+            t: 0.0,
+            x: 0.0,
+            n: 0,
+            own,
+        }
+    }
 }
 
 impl Model for Toy {
@@ -90,19 +106,33 @@ impl Model for Toy {
     fn variable(vr: u32) -> Option<&'static Row> {
         ROWS.get(vr as usize)
     }
-    fn instantiate(_: Option<&CStr>) -> Result<Self, String> {
-        Ok(Toy {
-            t: 0.0,
-            x: 0.0,
-            n: 0,
-        })
+    fn instance_variable(&self, vr: u32) -> Option<&Row> {
+        match &self.own {
+            Some((rows, ..)) => rows.get(vr as usize),
+            None => Self::variable(vr),
+        }
+    }
+    fn instance_guid(&self) -> &str {
+        self.own.as_ref().map_or(Self::guid(), |(_, g, _)| g)
+    }
+    fn instance_table_hash(&self) -> u64 {
+        self.own.as_ref().map_or(Self::table_hash(), |o| o.2)
+    }
+    fn instantiate(resources: Option<&CStr>) -> Result<Self, String> {
+        Ok(Toy::new(resources.map(|_| {
+            let mut rows = ROWS.to_vec();
+            rows.push(row(
+                "k",
+                3,
+                VarType::Real,
+                Causality::Parameter,
+                Variability::Tunable,
+            ));
+            (rows, "{toy-with-k}".to_string(), 43)
+        })))
     }
     fn reset(&mut self) {
-        *self = Toy {
-            t: 0.0,
-            x: 0.0,
-            n: 0,
-        };
+        *self = Toy::new(self.own.take());
     }
     fn time(&self) -> f64 {
         self.t
@@ -179,6 +209,7 @@ impl Model for Toy {
                 t: f(1),
                 x: f(2),
                 n: i32::from_le_bytes(p[26..30].try_into().unwrap()),
+                own: None,
             },
         })
     }
@@ -311,4 +342,57 @@ fn model_description_writes_the_table() {
     assert_eq!(names.iter().filter(|n| *n == "ScalarVariable").count(), 3);
     assert!(xml.contains(r#"description="a &lt;toy&gt;""#));
     assert!(xml.contains(r#"<Unknown index="2" dependencies="1"/>"#));
+}
+
+#[test]
+fn a_table_from_the_resources_is_the_instance_s() {
+    let plain = Instance::new(c"p", false, Box::new(Null), Toy::instantiate(None).unwrap());
+    let mut own = Instance::new(
+        c"o",
+        false,
+        Box::new(Null),
+        Toy::instantiate(Some(c"file:///r")).unwrap(),
+    );
+    // Lookups go through the instance's table: k exists only in `own`'s.
+    own.set_real(&[3], &[2.0]).unwrap();
+    let mut plain = plain;
+    let e = plain.set_real(&[3], &[2.0]).unwrap_err();
+    assert!(e.0.contains("unknown value reference 3"), "{e:?}");
+    // The GUID checked is the instance's.
+    assert!(check_guid(plain.model(), "{toy}").is_ok());
+    let e = check_guid(own.model(), "{toy}").unwrap_err();
+    assert_eq!(
+        e,
+        "fmi2Instantiate: GUID mismatch: got {toy}, this FMU is {toy-with-k}"
+    );
+    assert!(check_guid(own.model(), "{toy-with-k}").is_ok());
+    assert!(check_fmu_type(false).is_err() && check_fmu_type(true).is_ok());
+    // FMU-state bytes carry the instance's interface hash: each instance
+    // reads its own and refuses the other's.
+    let (sp, so) = (plain.get_state().unwrap(), own.get_state().unwrap());
+    let (bp, bo) = (plain.serialize_state(&sp), own.serialize_state(&so));
+    assert_eq!(bp, sp.to_bytes(), "the default is the binary's hash");
+    assert_ne!(bp, bo);
+    assert!(plain.deserialize_state(&bp).is_ok());
+    assert!(own.deserialize_state(&bo).is_ok());
+    for (i, b) in [(&plain, &bo), (&own, &bp)] {
+        let e = i.deserialize_state(b).unwrap_err();
+        assert!(e.0.contains("interface hash differs"), "{e:?}");
+    }
+}
+
+#[test]
+fn an_empty_unit_list_writes_no_unit_definitions() {
+    let md = ModelDescription {
+        model_identifier: "Toy",
+        guid: Toy::guid(),
+        description: "",
+        generation_tool: "test",
+        units: &[],
+        default_experiment: (0.0, 1.0, 0.1),
+        variables: ROWS.iter().map(|r| r.scalar()).collect(),
+        outputs: vec![],
+        initial_unknowns: vec![],
+    };
+    assert!(!md.to_xml().contains("UnitDefinitions"));
 }

@@ -127,10 +127,16 @@ pub trait VariableInfo {
     fn scalar(&self) -> ScalarVariable<'_>;
 }
 
-/// The row of `M`'s table with value reference `vr` if it has type `ty`;
-/// otherwise a refusal naming `fname`, the reference and why.
-pub fn lookup<M: Model>(fname: &str, vr: u32, ty: VarType) -> crate::FmiResult<&'static M::Var> {
-    match M::variable(vr) {
+/// The row of `model`'s table ([`Model::instance_variable`]) with value
+/// reference `vr` if it has type `ty`; otherwise a refusal naming `fname`,
+/// the reference and why.
+pub fn lookup<'m, M: Model>(
+    model: &'m M,
+    fname: &str,
+    vr: u32,
+    ty: VarType,
+) -> crate::FmiResult<&'m M::Var> {
+    match model.instance_variable(vr) {
         Some(v) if v.scalar().ty == ty => Ok(v),
         Some(v) => {
             let s = v.scalar();
