@@ -23,6 +23,19 @@
 //! simulate --controller-delay 1`). fmi2Reset clears the history; the FMU
 //! state (get/set/serialise) holds it with the held outputs.
 //!
+//! # A policy with a task's io
+//! When `policy.json` carries a task's io (issue #18), the instance's table
+//! is the io's ([`IoTable`]) and its law `Policy::peek_raw`: the outputs
+//! are `u = actuate(a)` with `a` the policy's command for `observe(inputs,
+//! setpoints)`, recomputed on every accepted fmi2SetReal (an input or a
+//! setpoint); fmi2DoStep pushes the held `a` (not the physical `u`) into
+//! the history, so the FMU acts exactly as `Policy::act_raw` called once
+//! per step. Sampling, history, reset and FMU-state semantics are the
+//! quadrotor table's above; the GUID and the FMU-state hash are the io
+//! table's. The setpoints are tunable parameters (start: the io's), so a
+//! master may change them between steps (fmpy applies them from its
+//! `input=` signals too).
+//!
 //! # What the controller adds to the policy
 //! A NaN/±inf value, a gain out of range (< 0, `rate_max` ≤ 0), `law = 0`
 //! when the FMU holds no policy: **fmi2Error**, nothing is changed and the
@@ -38,7 +51,7 @@ use rsddpg_controller::{Cascade, Controller, Pd, Policy};
 use rsddpg_fmi2::refuse;
 use rsddpg_fmi2::snapshot::stop_flag;
 
-use crate::variables::{self, controllers_of, gains_of, vr, Causality, Law, Variable};
+use crate::variables::{self, controllers_of, gains_of, vr, Causality, IoTable, Law, Variable};
 
 pub use rsddpg_fmi2::{FmiResult, LogSink, MachineState, Refused, Status, LOG_CATEGORIES};
 
@@ -73,11 +86,14 @@ impl Resources {
     }
 
     /// Reads `dir/controller.json` (if present) and `dir/policy.json` (if
-    /// present, or required by the manifest). Errors say which file and why.
+    /// present, or required by the manifest). A policy with a task io makes
+    /// the law the policy (a manifest naming another law is an error).
+    /// Errors say which file and why.
     pub fn load(dir: &Path) -> Result<Self, String> {
         let mut law = variables::DEFAULT_LAW;
         let manifest = dir.join(MANIFEST);
-        if manifest.is_file() {
+        let has_manifest = manifest.is_file();
+        if has_manifest {
             let text = std::fs::read_to_string(&manifest)
                 .map_err(|e| format!("cannot read {}: {e}", manifest.display()))?;
             let json: serde_json::Value = serde_json::from_str(&text)
@@ -103,7 +119,16 @@ impl Resources {
                 }
                 msg
             })?;
-            if p.obs_dim() != 6 || p.act_dim() != 3 {
+            if p.io().is_some() {
+                if has_manifest && law != Law::Policy {
+                    return Err(format!(
+                        "{}: the policy has a task io, so the FMU's law is the policy, not {}",
+                        manifest.display(),
+                        law.word()
+                    ));
+                }
+                law = Law::Policy;
+            } else if p.obs_dim() != 6 || p.act_dim() != 3 {
                 return Err(format!(
                     "{}: the policy maps {} observations to {} actions; this FMU needs 6 → 3",
                     policy_path.display(),
@@ -172,8 +197,44 @@ pub struct ControllerState {
     /// The held command (after a step: the one pushed into the history).
     outputs: [f64; 3],
     /// The policy's action history (k·3 values, newest first; empty
-    /// without a policy or without history).
+    /// without a policy or without history; k·act_dim with io).
     history: Vec<f64>,
+    /// With a task io: its values (the fixed-size fields above then hold
+    /// the defaults and are not serialised).
+    io: Option<IoValues>,
+}
+
+/// The values of an instance with a task io ([`IoTable`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct IoValues {
+    /// The inputs as set (raw plant values, the io's input order).
+    inputs: Vec<f64>,
+    /// The setpoints as set (start: the io's).
+    setpoints: Vec<f64>,
+    /// The policy's held command a ∈ [−1, 1] (what the history records).
+    command: Vec<f64>,
+    /// The outputs u = actuate(a), plant units.
+    outputs: Vec<f64>,
+}
+
+impl IoValues {
+    /// Zero inputs, the io's setpoint starts, zero commands.
+    fn start(policy: &Policy) -> IoValues {
+        let io = policy.io().expect("an io policy");
+        IoValues {
+            inputs: vec![0.0; io.inputs.len()],
+            setpoints: io.setpoints.iter().map(|s| s.start).collect(),
+            command: vec![0.0; io.outputs.len()],
+            outputs: vec![0.0; io.outputs.len()],
+        }
+    }
+}
+
+/// The part of an instance with a task io: its table and values.
+#[derive(Debug, Clone)]
+struct IoPart {
+    table: IoTable,
+    values: IoValues,
 }
 
 /// The controller behind one instance.
@@ -187,6 +248,9 @@ pub struct AttitudeController {
     cascade: Cascade,
     /// `law(inputs)`, kept current by every accepted write.
     outputs: [f64; 3],
+    /// With a task io (the policy's): the table and values that replace
+    /// the quadrotor's inputs, outputs, law and gains.
+    io: Option<IoPart>,
 }
 
 impl std::fmt::Debug for AttitudeController {
@@ -201,10 +265,24 @@ impl std::fmt::Debug for AttitudeController {
 
 impl AttitudeController {
     /// At t = 0 with zero inputs, the export's law and the default gains.
+    /// With a policy that has a task io: zero inputs, the io's setpoint
+    /// starts, the io's table.
     pub fn new(resources: Resources) -> Self {
         let (pd, cascade) = (Pd::default(), Cascade::default());
+        let io = resources
+            .policy
+            .as_ref()
+            .and_then(|p| Some((p.io()?, p)))
+            .map(|(io, p)| IoPart {
+                table: IoTable::new(io),
+                values: IoValues::start(p),
+            });
         let mut c = AttitudeController {
-            law: resources.law,
+            law: if io.is_some() {
+                Law::Policy
+            } else {
+                resources.law
+            },
             resources,
             time: 0.0,
             inputs: [0.0; 6],
@@ -212,9 +290,20 @@ impl AttitudeController {
             pd,
             cascade,
             outputs: [0.0; 3],
+            io,
         };
         c.recompute();
         c
+    }
+
+    /// The io table, for an instance whose policy has a task io.
+    pub fn io_table(&self) -> Option<&IoTable> {
+        self.io.as_ref().map(|io| &io.table)
+    }
+
+    /// The io outputs u (plant units), for an instance with a task io.
+    pub fn io_outputs(&self) -> Option<&[f64]> {
+        self.io.as_ref().map(|io| &io.values.outputs[..])
     }
 
     /// The current law.
@@ -235,6 +324,12 @@ impl AttitudeController {
     /// Re-evaluates the law for the current inputs (and history: `peek`,
     /// the history advances only in fmi2DoStep).
     fn recompute(&mut self) {
+        if let Some(io) = self.io.as_mut() {
+            let v = &mut io.values;
+            let p = self.resources.policy.as_mut().expect("an io has a policy");
+            p.peek_raw(&v.inputs, &v.setpoints, &mut v.command, &mut v.outputs);
+            return;
+        }
         let mut u = [0.0; 3];
         match self.law {
             Law::Pd => self.pd.act(&self.inputs, &mut u),
@@ -276,6 +371,34 @@ impl rsddpg_fmi2::Model for AttitudeController {
         variables::by_vr(vr)
     }
 
+    /// The io table's row with an io, else the quadrotor table's.
+    fn instance_variable(&self, vr: u32) -> Option<&Variable> {
+        match &self.io {
+            Some(io) => io.table.by_vr(vr),
+            None => variables::by_vr(vr),
+        }
+    }
+
+    fn instance_guid(&self) -> &str {
+        self.io
+            .as_ref()
+            .map_or(variables::guid(), |io| io.table.guid())
+    }
+
+    fn instance_table_hash(&self) -> u64 {
+        self.io
+            .as_ref()
+            .map_or(variables::table_hash(), |io| io.table.hash())
+    }
+
+    /// With an io: [`read_io_state`] for its table's widths.
+    fn instance_read_state(&self, payload: &[u8]) -> Result<Snapshot, String> {
+        match &self.io {
+            Some(io) => read_io_state(&io.table, self.history().len(), payload),
+            None => Self::read_state(payload),
+        }
+    }
+
     /// Reads the resources: none (NULL location) is the template's law.
     fn instantiate(resource_location: Option<&CStr>) -> Result<Self, String> {
         let res = match resource_location {
@@ -290,10 +413,26 @@ impl rsddpg_fmi2::Model for AttitudeController {
     }
 
     fn instantiated_event(&self) -> String {
-        format!("instantiated (law {})", self.law.word())
+        match &self.io {
+            Some(io) => format!(
+                "instantiated (law policy, task io: {} inputs, {} setpoints, {} outputs)",
+                io.table.inputs().len(),
+                io.table.setpoints().len(),
+                io.table.outputs().len()
+            ),
+            None => format!("instantiated (law {})", self.law.word()),
+        }
     }
 
     fn reset(&mut self) {
+        if let Some(io) = self.io.as_mut() {
+            let p = self.resources.policy.as_mut().expect("an io has a policy");
+            io.values = IoValues::start(p);
+            p.reset();
+            self.time = 0.0;
+            self.recompute();
+            return;
+        }
         self.time = 0.0;
         self.inputs = [0.0; 6];
         self.law = self.resources.law;
@@ -323,6 +462,10 @@ impl rsddpg_fmi2::Model for AttitudeController {
     /// policy's history; the outputs keep holding it.
     fn do_step(&mut self, h: f64) -> FmiResult {
         self.time += h;
+        if let (Some(io), Some(p)) = (&self.io, self.resources.policy.as_mut()) {
+            p.record(&io.values.command);
+            return Ok(());
+        }
         if let (Law::Policy, Some(p)) = (self.law, self.resources.policy.as_mut()) {
             p.record(&self.outputs);
         }
@@ -336,7 +479,7 @@ impl rsddpg_fmi2::Model for AttitudeController {
                 v.name
             ));
         }
-        if v.causality != Causality::Input {
+        if v.causality != Causality::Input && self.io.is_none() {
             let k = (v.vr - vr::KP_X) as usize;
             let ok = if k >= 12 { x > 0.0 } else { x >= 0.0 };
             if !ok {
@@ -352,6 +495,19 @@ impl rsddpg_fmi2::Model for AttitudeController {
 
     /// Inputs and gains; the outputs are recomputed.
     fn set_real(&mut self, _state: MachineState, vrs: &[u32], values: &[f64]) -> FmiResult {
+        if let Some(io) = self.io.as_mut() {
+            // Every value passed check_real: nothing below can refuse.
+            let (inputs, setpoints) = (io.table.inputs(), io.table.setpoints());
+            for (&r, &x) in vrs.iter().zip(values) {
+                if inputs.contains(&r) {
+                    io.values.inputs[(r - inputs.start) as usize] = x;
+                } else if setpoints.contains(&r) {
+                    io.values.setpoints[(r - setpoints.start) as usize] = x;
+                }
+            }
+            self.recompute();
+            return Ok(());
+        }
         let mut inputs = self.inputs;
         let mut gains = self.gains;
         for (&r, &x) in vrs.iter().zip(values) {
@@ -390,6 +546,19 @@ impl rsddpg_fmi2::Model for AttitudeController {
     }
 
     fn get_real(&self, vrs: &[u32], out: &mut [f64]) -> FmiResult {
+        if let Some(io) = &self.io {
+            let t = &io.table;
+            for (&r, o) in vrs.iter().zip(out.iter_mut()) {
+                *o = if t.inputs().contains(&r) {
+                    io.values.inputs[(r - t.inputs().start) as usize]
+                } else if t.outputs().contains(&r) {
+                    io.values.outputs[(r - t.outputs().start) as usize]
+                } else {
+                    io.values.setpoints[(r - t.setpoints().start) as usize]
+                };
+            }
+            return Ok(());
+        }
         for (&r, o) in vrs.iter().zip(out.iter_mut()) {
             *o = match r {
                 0..6 => self.inputs[r as usize],
@@ -415,6 +584,7 @@ impl rsddpg_fmi2::Model for AttitudeController {
             gains: self.gains,
             outputs: self.outputs,
             history: self.history().to_vec(),
+            io: self.io.as_ref().map(|io| io.values.clone()),
         }
     }
 
@@ -430,6 +600,35 @@ impl rsddpg_fmi2::Model for AttitudeController {
                 s.history.len(),
                 self.history().len()
             ));
+        }
+        match (self.io.as_mut(), &s.io) {
+            (None, None) => {}
+            (Some(io), Some(v)) => {
+                let widths = |v: &IoValues| {
+                    [
+                        v.inputs.len(),
+                        v.setpoints.len(),
+                        v.command.len(),
+                        v.outputs.len(),
+                    ]
+                };
+                if widths(v) != widths(&io.values) {
+                    return refuse(
+                        "fmi2SetFMUstate: the state is of another task io (its widths differ)",
+                    );
+                }
+                io.values = v.clone();
+                self.time = s.time;
+                if let Some(p) = self.resources.policy.as_mut() {
+                    p.set_history(&s.history);
+                }
+                return Ok(());
+            }
+            _ => {
+                return refuse(
+                    "fmi2SetFMUstate: the state is of a controller FMU with another table (task io or not)",
+                )
+            }
         }
         self.time = s.time;
         self.inputs = s.inputs;
@@ -447,8 +646,12 @@ impl rsddpg_fmi2::Model for AttitudeController {
 
     /// `state u8 | law u8 | stop flag u8 | time, stop time, inputs, gains,
     /// outputs (f64 each) | history length u32 | history (f64 each)`.
+    /// With an io: [`write_io_state`].
     fn write_state(snap: &Snapshot, p: &mut Vec<u8>) {
         let s = &snap.model;
+        if let Some(v) = &s.io {
+            return write_io_state(snap, v, p);
+        }
         p.push(snap.state as u8);
         p.push(s.law as u8);
         p.push(u8::from(snap.stop_time.is_some()));
@@ -514,9 +717,101 @@ impl rsddpg_fmi2::Model for AttitudeController {
                 gains,
                 outputs,
                 history,
+                io: None,
             },
         })
     }
+}
+
+/// The payload of an instance with a task io: `state u8 | stop flag u8 |
+/// time, stop time | then, each as a u32 count and f64 values: inputs,
+/// setpoints, commands a, outputs u, history` (little endian).
+fn write_io_state(snap: &Snapshot, v: &IoValues, p: &mut Vec<u8>) {
+    let s = &snap.model;
+    p.push(snap.state as u8);
+    p.push(u8::from(snap.stop_time.is_some()));
+    for x in [s.time, snap.stop_time.unwrap_or(0.0)] {
+        p.extend_from_slice(&x.to_le_bytes());
+    }
+    for part in [&v.inputs, &v.setpoints, &v.command, &v.outputs, &s.history] {
+        let n = u32::try_from(part.len()).expect("fewer than 2³² values");
+        p.extend_from_slice(&n.to_le_bytes());
+        for x in part.iter() {
+            p.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+}
+
+/// Parses [`write_io_state`]'s payload for the io table `t` and a history
+/// of `n_hist` values: every width must be this table's, every value
+/// finite, the commands and the history in [−1, 1], the outputs in their
+/// ranges.
+fn read_io_state(t: &IoTable, n_hist: usize, p: &[u8]) -> Result<Snapshot, String> {
+    let widths = [
+        t.inputs().len(),
+        t.setpoints().len(),
+        t.outputs().len(),
+        t.outputs().len(),
+        n_hist,
+    ];
+    let want = widths.iter().map(|n| 4 + 8 * n).sum::<usize>() + 2 + 16;
+    if p.len() != want {
+        return Err("payload has the wrong length for this task io".into());
+    }
+    let f64_at = |o: usize| f64::from_le_bytes(p[o..o + 8].try_into().expect("8 bytes"));
+    let state = MachineState::from_byte(p[0])?;
+    let stop_defined = stop_flag(p[1])?;
+    let (time, stop) = (f64_at(2), f64_at(10));
+    let mut at = 18;
+    let mut parts = Vec::with_capacity(5);
+    for n in widths {
+        let got = u32::from_le_bytes(p[at..at + 4].try_into().expect("4 bytes")) as usize;
+        if got != n {
+            return Err("payload widths differ from this task io".into());
+        }
+        at += 4;
+        parts.push((0..n).map(|i| f64_at(at + 8 * i)).collect::<Vec<f64>>());
+        at += 8 * n;
+    }
+    if [time, stop]
+        .iter()
+        .chain(parts.iter().flatten())
+        .any(|x| !x.is_finite())
+    {
+        return Err("non-finite value in payload".into());
+    }
+    let [inputs, setpoints, command, outputs, history]: [Vec<f64>; 5] =
+        parts.try_into().expect("five parts");
+    if command.iter().chain(&history).any(|a| a.abs() > 1.0) {
+        return Err("command or history value out of range in payload".into());
+    }
+    let ranges = t.variables()[t.outputs().start as usize..t.outputs().end as usize].iter();
+    if outputs
+        .iter()
+        .zip(ranges)
+        .any(|(u, v)| v.min.is_some_and(|lo| *u < lo) || v.max.is_some_and(|hi| *u > hi))
+    {
+        return Err("output out of range in payload".into());
+    }
+    let (pd, cascade) = (Pd::default(), Cascade::default());
+    Ok(Snapshot {
+        state,
+        stop_time: stop_defined.then_some(stop),
+        model: ControllerState {
+            time,
+            inputs: [0.0; 6],
+            law: Law::Policy,
+            gains: gains_of(&pd, &cascade),
+            outputs: [0.0; 3],
+            history,
+            io: Some(IoValues {
+                inputs,
+                setpoints,
+                command,
+                outputs,
+            }),
+        },
+    })
 }
 
 #[cfg(test)]
@@ -544,6 +839,127 @@ mod tests {
         );
         i.enter_initialization_mode().unwrap();
         i
+    }
+
+    /// An initialised instance of the servo io fixture (`range`, `trim`,
+    /// history `k`) and a second copy of its policy.
+    fn io_inst(range: [f64; 2], trim: f64, k: usize) -> (Instance, Policy) {
+        let text = rsddpg_fixtures::servo_io_policy(range, trim, k);
+        let policy = Policy::new(serde_json::from_str(&text).unwrap()).unwrap();
+        let r = Resources {
+            law: Law::Policy,
+            policy: Some(policy.clone()),
+        };
+        let mut i = Instance::new(
+            c"io",
+            false,
+            Box::new(Rec::default()),
+            AttitudeController::new(r),
+        );
+        i.enter_initialization_mode().unwrap();
+        (i, policy)
+    }
+
+    #[test]
+    fn an_io_instance_acts_as_act_raw_once_per_step() {
+        for (range, trim, k) in [([-1.0, 1.0], 0.0, 0), ([-2.0, 6.0], 0.5, 2)] {
+            let (mut i, mut p) = io_inst(range, trim, k);
+            let t = i.model().io_table().unwrap().clone();
+            assert_eq!(rsddpg_fmi2::Model::instance_guid(i.model()), t.guid());
+            let (y, sp) = (t.inputs().start, t.setpoints().start);
+            // At rest on the setpoint start (1): the trim.
+            i.set_real(&[y], &[1.0]).unwrap();
+            assert_eq!(i.model().io_outputs().unwrap(), [trim]);
+            i.exit_initialization_mode().unwrap();
+            for step in 0..30 {
+                let raw = [
+                    ((step * 7) as f64 * 0.37).sin() * 2.0,
+                    (step as f64 * 0.9).cos(),
+                ];
+                let r = 0.1 * step as f64 - 1.0;
+                i.set_real(&[y, y + 1, sp], &[raw[0], raw[1], r]).unwrap();
+                let mut want = [0.0];
+                p.act_raw(&raw, &[r], &mut want);
+                let mut got = [f64::NAN; 4];
+                i.get_real(&[0, 1, 2, 3], &mut got).unwrap();
+                assert_eq!(got[2].to_bits(), want[0].to_bits(), "step {step}");
+                assert_eq!([got[0], got[1], got[3]], [raw[0], raw[1], r]);
+                i.do_step(0.01 * step as f64, 0.01).unwrap();
+                assert_eq!(i.model().history(), p.history());
+            }
+        }
+    }
+
+    #[test]
+    fn an_io_instance_refuses_non_finite_values_and_keeps_its_state_bytes() {
+        let (mut i, _) = io_inst([-2.0, 6.0], 0.5, 2);
+        i.set_real(&[0, 3], &[0.2, 0.7]).unwrap();
+        let before = i.model().io_outputs().unwrap().to_vec();
+        let e = i.set_real(&[0, 3], &[0.1, f64::NAN]).unwrap_err();
+        assert!(e.0.contains("theta_ref = NaN is not finite"), "{e:?}");
+        assert_eq!(i.model().io_outputs().unwrap(), before);
+        // The output and unknown references are refused; no Integer law.
+        assert!(i.set_real(&[2], &[0.0]).is_err());
+        assert!(i.set_real(&[4], &[0.0]).is_err());
+        assert!(i.set_integer(&[vr::LAW], &[0]).is_err());
+        i.exit_initialization_mode().unwrap();
+        i.do_step(0.0, 0.01).unwrap();
+        let s = i.get_state().unwrap();
+        let b = i.serialize_state(&s);
+        assert_eq!(i.deserialize_state(&b).unwrap(), s);
+        for k in [0, 9, 13, 21, 30, 40, b.len() - 1] {
+            let mut c = b.clone();
+            c[k] ^= 0x40;
+            assert!(i.deserialize_state(&c).is_err(), "byte {k}");
+        }
+        // A quadrotor-table instance refuses it, and the other way round.
+        let q = inst(Law::Cascade);
+        assert!(q.deserialize_state(&b).is_err());
+        let qs = q.get_state().unwrap();
+        assert!(i.deserialize_state(&q.serialize_state(&qs)).is_err());
+        assert!(i.set_state(&qs).is_err());
+        // Restoring brings back the outputs, the setpoint and the history.
+        let (out, hist) = (
+            i.model().io_outputs().unwrap().to_vec(),
+            i.model().history().to_vec(),
+        );
+        i.set_real(&[0, 1, 3], &[-1.0, 2.0, 0.0]).unwrap();
+        i.do_step(0.01, 0.01).unwrap();
+        assert_ne!(i.model().history(), hist);
+        i.set_state(&s).unwrap();
+        assert_eq!(i.model().io_outputs().unwrap(), out);
+        assert_eq!(i.model().history(), hist);
+        let mut sp = [0.0];
+        i.get_real(&[3], &mut sp).unwrap();
+        assert_eq!(sp, [0.7]);
+        // Reset: the setpoint's start, a zero history, the trim at rest.
+        i.reset().unwrap();
+        i.enter_initialization_mode().unwrap();
+        i.get_real(&[3], &mut sp).unwrap();
+        assert_eq!(sp, [1.0]);
+        assert!(i.model().history().iter().all(|h| *h == 0.0));
+    }
+
+    #[test]
+    fn a_manifest_naming_a_classical_law_is_refused_for_an_io_policy() {
+        let d = std::env::temp_dir().join(format!("rsddpg-io-manifest-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(
+            d.join(POLICY_FILE),
+            rsddpg_fixtures::servo_io_policy([-1.0, 1.0], 0.0, 0),
+        )
+        .unwrap();
+        std::fs::write(d.join(MANIFEST), r#"{"law": "pd"}"#).unwrap();
+        let e = Resources::load(&d).unwrap_err();
+        assert!(
+            e.contains("the policy has a task io, so the FMU's law is the policy, not pd"),
+            "{e}"
+        );
+        std::fs::write(d.join(MANIFEST), r#"{"law": "policy"}"#).unwrap();
+        assert_eq!(Resources::load(&d).unwrap().law, Law::Policy);
+        std::fs::remove_file(d.join(MANIFEST)).unwrap();
+        assert_eq!(Resources::load(&d).unwrap().law, Law::Policy);
+        std::fs::remove_dir_all(&d).unwrap();
     }
 
     #[test]

@@ -13,9 +13,13 @@
 //!   payload. The state machine, argument checks, logging, FMU-state
 //!   envelope and panic guard are the shared crate `rsddpg-fmi2`'s.
 //! - [`model_description`]: `modelDescription.xml` from the variable table.
-//! - [`variables`]: the one variable table (inputs `phi theta psi p q r`,
-//!   outputs `u_x u_y u_z`, the `law` parameter and the classical gains,
-//!   whose defaults are read from the controller crate) and the GUID.
+//! - [`variables`]: the quadrotor's variable table (inputs `phi theta psi p
+//!   q r`, outputs `u_x u_y u_z`, the `law` parameter and the classical
+//!   gains, whose defaults are read from the controller crate) and its
+//!   GUID; and [`variables::IoTable`], the table generated from a policy's
+//!   task io (issue #18: any plant; inputs = the io's inputs, outputs = the
+//!   plant inputs it drives, setpoints = tunable parameters), with its own
+//!   GUID. Which one an instance has is decided by its `policy.json`.
 //! - [`package`]: writing/reading the `.fmu` archive.
 //!
 //! Sampling semantics: [`instance`] (module docs).

@@ -3,6 +3,10 @@
 //! [`rsddpg_fmi2::model_description`]; the law's start value is the only
 //! thing an export changes (the GUID stays the binary's).
 //!
+//! A policy with a task's io gets [`io_model_description_xml`] instead,
+//! from its [`IoTable`] (its own GUID; no units: the io's values are in the
+//! plant's units, which the io does not name).
+//!
 //! ModelStructure states the sampling semantics truthfully: every output
 //! depends directly on every input (direct feedthrough, `u = law(y)` for the
 //! inputs set at the current communication point), and the outputs are
@@ -11,7 +15,7 @@
 use rsddpg_fmi2::model_description::{ModelDescription, Unknown};
 use rsddpg_fmi2::VariableInfo;
 
-use crate::variables::{guid, table, Causality, Law, Variable, UNITS};
+use crate::variables::{guid, table, Causality, IoTable, Law, Variable, UNITS};
 
 pub use rsddpg_fmi2::model_description::esc;
 
@@ -25,6 +29,41 @@ pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 10.0, 0.01);
 /// The complete `modelDescription.xml` for an FMU whose `law` starts at `law`.
 pub fn model_description_xml(law: Law) -> String {
     let vars = table(law);
+    let description = format!(
+        "rsddpg attitude controller (law {}): a sampled law u = law(phi, theta, psi, p, q, r) with direct feedthrough; 0 a learned policy (resources/policy.json), 1 PD, 2 PX4-style cascade",
+        law.word()
+    );
+    xml(&vars, guid(), &description, UNITS)
+}
+
+/// The complete `modelDescription.xml` for a policy with a task's io: the
+/// table `t` generated from it, its GUID.
+pub fn io_model_description_xml(t: &IoTable) -> String {
+    let names = |r: std::ops::Range<u32>| -> String {
+        let v = t.variables();
+        let n: Vec<&str> = v[r.start as usize..r.end as usize]
+            .iter()
+            .map(|v| v.name.as_str())
+            .collect();
+        n.join(", ")
+    };
+    let mut description = format!(
+        "rsddpg policy controller for a task: a sampled law ({}) = policy(inputs {}",
+        names(t.outputs()),
+        names(t.inputs())
+    );
+    if !t.setpoints().is_empty() {
+        description.push_str(&format!("; setpoints {}", names(t.setpoints())));
+    }
+    description.push_str(
+        ") with direct feedthrough, the learned policy in resources/policy.json; values in the plant's units",
+    );
+    xml(t.variables(), t.guid(), &description, &[])
+}
+
+/// The XML of a table: outputs depending on every input, initial unknowns
+/// on every input and parameter.
+fn xml(vars: &[Variable], guid: &str, description: &str, units: &[(&str, [i32; 4])]) -> String {
     let of = |c: Causality| -> Vec<usize> {
         vars.iter()
             .filter(|v| v.causality == c)
@@ -46,16 +85,12 @@ pub fn model_description_xml(law: Law) -> String {
             })
             .collect()
     };
-    let description = format!(
-        "rsddpg attitude controller (law {}): a sampled law u = law(phi, theta, psi, p, q, r) with direct feedthrough; 0 a learned policy (resources/policy.json), 1 PD, 2 PX4-style cascade",
-        law.word()
-    );
     ModelDescription {
         model_identifier: MODEL_IDENTIFIER,
-        guid: guid(),
-        description: &description,
+        guid,
+        description,
         generation_tool: concat!("rsddpg-controller-fmu ", env!("CARGO_PKG_VERSION")),
-        units: UNITS,
+        units,
         default_experiment: DEFAULT_EXPERIMENT,
         variables: vars.iter().map(VariableInfo::scalar).collect(),
         outputs: unknowns(&inputs),
@@ -99,6 +134,36 @@ mod tests {
             assert_eq!(unknowns.len(), 6);
             assert_eq!(unknowns[0], (Some("7".into()), Some("1 2 3 4 5 6".into())));
             assert!(xml.contains(guid()));
+        }
+    }
+
+    #[test]
+    fn an_io_table_writes_its_names_guid_and_feedthrough() {
+        let io = serde_json::from_str(
+            r#"{"inputs": [{"name": "theta_meas", "plant": "theta_meas", "setpoint": 0, "wrap": true},
+                           {"name": "omega_meas", "plant": "omega_meas"}],
+                "setpoints": [{"name": "theta_ref", "start": 1.0}],
+                "outputs": [{"name": "u", "range": [-1.0, 1.0]}]}"#,
+        )
+        .unwrap();
+        let t = IoTable::new(&io);
+        let xml = io_model_description_xml(&t);
+        assert!(xml.contains(t.guid()));
+        assert!(!xml.contains("UnitDefinitions") && !xml.contains("unit="));
+        assert!(!xml.contains(r#"name="law""#));
+        for want in [
+            r#"name="theta_meas" valueReference="0""#,
+            r#"name="omega_meas" valueReference="1""#,
+            r#"name="u" valueReference="2""#,
+            r#"name="theta_ref" valueReference="3""#,
+            r#"causality="parameter" variability="tunable" initial="exact">"#,
+            r#"<Real min="-1" max="1"/>"#,
+            r#"<Real start="1"/>"#,
+            r#"<Unknown index="3" dependencies="1 2"/>"#,
+            r#"<Unknown index="3" dependencies="1 2 4"/>"#,
+            "(u) = policy(inputs theta_meas, omega_meas; setpoints theta_ref)",
+        ] {
+            assert!(xml.contains(want), "{want}\n{xml}");
         }
     }
 }

@@ -1,6 +1,7 @@
 //! Writing and reading `AttitudeController.fmu` archives.
 //!
-//! An archive holds `modelDescription.xml` (generated for the chosen law),
+//! An archive holds `modelDescription.xml` (generated for the chosen law, or
+//! from the policy's task io when it has one: [`crate::variables::IoTable`]),
 //! `binaries/linux64/AttitudeController.so`, `resources/controller.json`
 //! (`{"law": …}`: the export's law, which fmi2Instantiate reads) and, for a
 //! policy export, `resources/policy.json` (the policy file, byte for byte).
@@ -10,9 +11,11 @@
 use std::io::{Read, Write};
 use std::path::Path;
 
+use rsddpg_controller::PolicyFile;
+
 use crate::instance::{MANIFEST, POLICY_FILE};
-use crate::model_description::{model_description_xml, MODEL_IDENTIFIER};
-use crate::variables::Law;
+use crate::model_description::{io_model_description_xml, model_description_xml, MODEL_IDENTIFIER};
+use crate::variables::{IoTable, Law};
 
 /// The library's path inside the archive.
 pub fn binary_entry() -> String {
@@ -27,12 +30,43 @@ parameter's start value); policy.json, when present, is the learned policy
 (rsddpg-policy JSON) read by fmi2Instantiate. License: MIT OR Apache-2.0.
 ";
 
+const IO_README: &str = "\
+rsddpg policy controller FMU (FMI 2.0 Co-Simulation), built from Rust by the
+rsddpg project. A sampled law with direct feedthrough: the learned policy in
+policy.json acting through its task io (the inputs are raw plant values, the
+setpoints tunable parameters, the outputs plant inputs in the plant's units;
+the variable table is generated from the io). controller.json names the law
+(policy). License: MIT OR Apache-2.0.
+";
+
+/// The model description for `law` and, for a policy, the policy file's
+/// bytes: the io's table when the policy has one.
+fn description_for(law: Law, policy: Option<&[u8]>) -> Result<(String, &'static str), String> {
+    let io = match policy {
+        Some(p) => {
+            serde_json::from_slice::<PolicyFile>(p)
+                .map_err(|e| format!("the policy file is not a policy: {e}"))?
+                .io
+        }
+        None => None,
+    };
+    Ok(match io {
+        Some(io) => {
+            io.validate().map_err(|e| format!("the policy's io: {e}"))?;
+            (io_model_description_xml(&IoTable::new(&io)), IO_README)
+        }
+        None => (model_description_xml(law), README),
+    })
+}
+
 /// The archive bytes for `law` with the library `so` and, for
-/// [`Law::Policy`], the policy file's bytes (validated by the caller).
+/// [`Law::Policy`], the policy file's bytes (validated by the caller; its
+/// task io, if any, gives the variable table).
 pub fn fmu_bytes(so: &[u8], law: Law, policy: Option<&[u8]>) -> Result<Vec<u8>, String> {
     if (law == Law::Policy) != policy.is_some() {
         return Err("a policy file is needed exactly for the policy law".into());
     }
+    let (md, readme) = description_for(law, policy)?;
     let write = || -> zip::result::ZipResult<Vec<u8>> {
         let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
         let opts = zip::write::SimpleFileOptions::default()
@@ -40,7 +74,7 @@ pub fn fmu_bytes(so: &[u8], law: Law, policy: Option<&[u8]>) -> Result<Vec<u8>, 
             .last_modified_time(zip::DateTime::default())
             .unix_permissions(0o644);
         zip.start_file("modelDescription.xml", opts)?;
-        zip.write_all(model_description_xml(law).as_bytes())?;
+        zip.write_all(md.as_bytes())?;
         zip.start_file(binary_entry(), opts.unix_permissions(0o755))?;
         zip.write_all(so)?;
         zip.start_file(format!("resources/{MANIFEST}"), opts)?;
@@ -50,7 +84,7 @@ pub fn fmu_bytes(so: &[u8], law: Law, policy: Option<&[u8]>) -> Result<Vec<u8>, 
             zip.write_all(p)?;
         }
         zip.start_file("resources/README.txt", opts)?;
-        zip.write_all(README.as_bytes())?;
+        zip.write_all(readme.as_bytes())?;
         Ok(zip.finish()?.into_inner())
     };
     write().map_err(|e| format!("writing the FMU archive: {e}"))
@@ -120,5 +154,43 @@ mod tests {
         assert!(!names.iter().any(|n| n.ends_with("policy.json")));
         assert!(fmu_bytes(b"ELF", Law::Policy, None).is_err());
         assert!(fmu_bytes(b"ELF", Law::Pd, Some(b"{}")).is_err());
+    }
+
+    #[test]
+    fn an_io_policy_gets_the_io_table() {
+        let policy = rsddpg_fixtures::servo_io_policy([-2.0, 6.0], 0.5, 1);
+        let b = fmu_bytes(b"ELF", Law::Policy, Some(policy.as_bytes())).unwrap();
+        let mut z = zip::ZipArchive::new(std::io::Cursor::new(b)).unwrap();
+        let mut md = String::new();
+        z.by_name("modelDescription.xml")
+            .unwrap()
+            .read_to_string(&mut md)
+            .unwrap();
+        let io = serde_json::from_str::<PolicyFile>(&policy)
+            .unwrap()
+            .io
+            .unwrap();
+        assert_eq!(md, io_model_description_xml(&IoTable::new(&io)));
+        assert!(md.contains(r#"name="theta_ref""#) && !md.contains(r#"name="law""#));
+        let mut p = String::new();
+        z.by_name("resources/policy.json")
+            .unwrap()
+            .read_to_string(&mut p)
+            .unwrap();
+        assert_eq!(p, policy, "byte for byte");
+        // Without io: today's table.
+        let plain = rsddpg_fixtures::servo_io_policy([-1.0, 1.0], 0.0, 0);
+        let mut f: PolicyFile = serde_json::from_str(&plain).unwrap();
+        f.io = None;
+        let text = serde_json::to_vec(&f).unwrap();
+        let b = fmu_bytes(b"ELF", Law::Policy, Some(&text)).unwrap();
+        let mut z = zip::ZipArchive::new(std::io::Cursor::new(b)).unwrap();
+        md.clear();
+        z.by_name("modelDescription.xml")
+            .unwrap()
+            .read_to_string(&mut md)
+            .unwrap();
+        assert_eq!(md, model_description_xml(Law::Policy));
+        assert!(fmu_bytes(b"ELF", Law::Policy, Some(b"not json")).is_err());
     }
 }

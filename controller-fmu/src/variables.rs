@@ -1,8 +1,17 @@
-//! The one variable table of the AttitudeController FMU.
+//! The variable tables of the AttitudeController FMU.
 //!
 //! `modelDescription.xml` ([`crate::model_description`]), the
 //! value-reference dispatch of [`crate::instance`] and the GUID ([`guid`])
 //! are all derived from [`variables`], so they cannot drift apart.
+//!
+//! A policy with a task's io (`PolicyFile::io`, issue #18) gets its own
+//! table instead, [`IoTable`], generated from the io: the io's inputs
+//! (causality input), its outputs (the plant inputs they drive, in plant
+//! units, min/max the io's range), its setpoints (tunable parameters, start
+//! = the io's), value references in that order; no `law` and no gains (the
+//! classical laws are the quadrotor's). Its GUID and FMU-state hash are
+//! derived from the io, so an XML and a `policy.json` of different tasks do
+//! not instantiate together.
 //!
 //! Invariants (tested below): the value reference of a variable is its
 //! 0-based position in the table and its 1-based `ScalarVariable` index is
@@ -10,12 +19,14 @@
 //! crate's defaults ([`Pd::default`], [`Cascade::default`]): they are read
 //! from there, not restated.
 
+use std::ops::Range;
 use std::sync::OnceLock;
 
-use rsddpg_controller::{Cascade, Pd};
+use rsddpg_controller::{Cascade, Pd, TaskIo};
 
 use rsddpg_fmi2::variables::{guid_from_hash, interface_hash, ScalarVariable, VariableInfo};
 pub use rsddpg_fmi2::variables::{Causality, Initial, VarType, Variability};
+use rsddpg_fmi2::Fnv64;
 
 /// The control law (the `law` parameter's values).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -80,7 +91,7 @@ pub mod vr {
 #[derive(Debug, Clone)]
 pub struct Variable {
     /// The FMI variable name, e.g. `"Kp_x"`.
-    pub name: &'static str,
+    pub name: String,
     /// The value reference (= 0-based position in the table).
     pub vr: u32,
     /// The FMI base type (`<Real>` or `<Integer>`).
@@ -112,7 +123,7 @@ impl VariableInfo for Variable {
     /// Inputs have no `initial`, outputs are `calculated`, parameters `exact`.
     fn scalar(&self) -> ScalarVariable<'_> {
         ScalarVariable {
-            name: self.name,
+            name: &self.name,
             value_reference: self.vr,
             description: &self.description,
             ty: self.ty,
@@ -203,10 +214,10 @@ pub fn controllers_of(g: &[f64; 15]) -> (Pd, Cascade) {
 fn build(law_start: Law) -> Vec<Variable> {
     let mut t = Vec::with_capacity(vr::COUNT as usize);
     let mut push =
-        |name, ty, causality, variability, start, min, max, unit, description: String| {
+        |name: &str, ty, causality, variability, start, min, max, unit, description: String| {
             let vr = t.len() as u32;
             t.push(Variable {
-                name,
+                name: name.to_owned(),
                 vr,
                 ty,
                 causality,
@@ -339,6 +350,159 @@ pub fn guid() -> &'static str {
     GUID.get_or_init(|| guid_from_hash(table_hash()))
 }
 
+/// The variable table of a policy with a task's io (see the module docs):
+/// value references `0..n` the inputs, then the outputs, then the
+/// setpoints.
+#[derive(Debug, Clone)]
+pub struct IoTable {
+    vars: Vec<Variable>,
+    inputs: Range<u32>,
+    outputs: Range<u32>,
+    setpoints: Range<u32>,
+    hash: u64,
+    guid: String,
+}
+
+impl IoTable {
+    /// The table of `io` (validated by the policy file's loading: names
+    /// unique and non-empty, ranges and trims sane).
+    pub fn new(io: &TaskIo) -> IoTable {
+        let mut vars = Vec::new();
+        let mut push =
+            |name: &str, causality, variability, start, range: Option<[f64; 2]>, description| {
+                vars.push(Variable {
+                    name: name.to_owned(),
+                    vr: vars.len() as u32,
+                    ty: VarType::Real,
+                    causality,
+                    variability,
+                    start,
+                    min: range.map(|r| r[0]),
+                    max: range.map(|r| r[1]),
+                    unit: None,
+                    description,
+                })
+            };
+        for inp in &io.inputs {
+            let error = match inp.setpoint.and_then(|j| io.setpoints.get(j)) {
+                Some(sp) => format!(" minus the setpoint {}", sp.name),
+                None => String::new(),
+            };
+            let wrap = if inp.wrap {
+                ", wrapped into (-pi, pi]"
+            } else {
+                ""
+            };
+            push(
+                &inp.name,
+                Causality::Input,
+                Variability::Continuous,
+                Some(0.0),
+                None,
+                format!(
+                    "The plant's {} (the policy observes it{error}{wrap}), sampled at each communication point",
+                    inp.plant
+                ),
+            );
+        }
+        for o in &io.outputs {
+            let [lo, hi] = o.range;
+            push(
+                &o.name,
+                Causality::Output,
+                Variability::Continuous,
+                None,
+                Some(o.range),
+                format!(
+                    "Command for the plant's {}, in its units: the policy's a in [-1, 1] mapped onto [{lo}, {hi}] about the trim {} (a = 0), from the inputs set at the current communication point",
+                    o.name, o.trim
+                ),
+            );
+        }
+        for sp in &io.setpoints {
+            push(
+                &sp.name,
+                Causality::Parameter,
+                Variability::Tunable,
+                Some(sp.start),
+                None,
+                format!(
+                    "Setpoint {} the policy tracks (tunable: may change between steps)",
+                    sp.name
+                ),
+            );
+        }
+        let (n, k) = (io.inputs.len() as u32, io.outputs.len() as u32);
+        let m = io.setpoints.len() as u32;
+        // The interface (names, value references, kinds, starts) and the io
+        // itself (plant names, setpoint indices, wraps, ranges, trims).
+        let mut h = Fnv64::new();
+        h.write(
+            &interface_hash(
+                b"AttitudeController/fmi2/cs/io/v1",
+                vars.iter().map(VariableInfo::scalar),
+                true,
+                |_| true,
+            )
+            .to_le_bytes(),
+        );
+        h.write(
+            serde_json::to_string(io)
+                .expect("a TaskIo serialises")
+                .as_bytes(),
+        );
+        let hash = h.finish();
+        IoTable {
+            vars,
+            inputs: 0..n,
+            outputs: n..n + k,
+            setpoints: n + k..n + k + m,
+            hash,
+            guid: guid_from_hash(hash),
+        }
+    }
+
+    /// The rows, in value-reference order.
+    pub fn variables(&self) -> &[Variable] {
+        &self.vars
+    }
+
+    /// The row with value reference `vr`.
+    pub fn by_vr(&self, vr: u32) -> Option<&Variable> {
+        self.vars.get(vr as usize)
+    }
+
+    /// The row named `name`.
+    pub fn by_name(&self, name: &str) -> Option<&Variable> {
+        self.vars.iter().find(|v| v.name == name)
+    }
+
+    /// The inputs' value references (the io's inputs, in order).
+    pub fn inputs(&self) -> Range<u32> {
+        self.inputs.clone()
+    }
+
+    /// The outputs' value references (the io's outputs, in order).
+    pub fn outputs(&self) -> Range<u32> {
+        self.outputs.clone()
+    }
+
+    /// The setpoints' value references (the io's setpoints, in order).
+    pub fn setpoints(&self) -> Range<u32> {
+        self.setpoints.clone()
+    }
+
+    /// The interface hash (the GUID's source and the FMU-state header's).
+    pub fn hash(&self) -> u64 {
+        self.hash
+    }
+
+    /// The GUID of an FMU with this table.
+    pub fn guid(&self) -> &str {
+        &self.guid
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -349,7 +513,7 @@ mod tests {
         assert_eq!(t.len(), vr::COUNT as usize);
         for (i, v) in t.iter().enumerate() {
             assert_eq!(v.vr as usize, i);
-            assert_eq!(by_name(v.name).unwrap().vr, v.vr);
+            assert_eq!(by_name(&v.name).unwrap().vr, v.vr);
         }
         assert_eq!(t[vr::PHI as usize].name, "phi");
         assert_eq!(t[vr::U_X as usize].name, "u_x");
@@ -376,5 +540,59 @@ mod tests {
         assert_eq!(table(Law::Cascade)[vr::LAW as usize].start, Some(2.0));
         assert_eq!(table_hash(), h);
         assert!(guid().starts_with('{') && guid().len() == 38);
+    }
+
+    fn servo_io() -> TaskIo {
+        serde_json::from_str(
+            r#"{"inputs": [{"name": "theta_meas", "plant": "theta_meas", "setpoint": 0},
+                           {"name": "omega_meas", "plant": "omega_meas"}],
+                "setpoints": [{"name": "theta_ref", "start": 1.0}],
+                "outputs": [{"name": "u", "range": [-2.0, 6.0], "trim": 0.5}]}"#,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn the_io_table_is_inputs_outputs_setpoints() {
+        let t = IoTable::new(&servo_io());
+        let names: Vec<&str> = t.variables().iter().map(|v| v.name.as_str()).collect();
+        assert_eq!(names, ["theta_meas", "omega_meas", "u", "theta_ref"]);
+        for (i, v) in t.variables().iter().enumerate() {
+            assert_eq!(v.vr as usize, i);
+            assert_eq!(t.by_name(&v.name).unwrap().vr, v.vr);
+            assert_eq!(t.by_vr(v.vr).unwrap().name, v.name);
+        }
+        assert_eq!((t.inputs(), t.outputs(), t.setpoints()), (0..2, 2..3, 3..4));
+        let u = t.by_name("u").unwrap();
+        assert_eq!(
+            (u.causality, u.min, u.max, u.start),
+            (Causality::Output, Some(-2.0), Some(6.0), None)
+        );
+        let r = t.by_name("theta_ref").unwrap();
+        assert_eq!(
+            (r.causality, r.variability, r.start),
+            (Causality::Parameter, Variability::Tunable, Some(1.0))
+        );
+        let y = t.by_name("theta_meas").unwrap();
+        assert_eq!((y.causality, y.start), (Causality::Input, Some(0.0)));
+        assert!(y.description.contains("minus the setpoint theta_ref"));
+        assert!(t.by_vr(4).is_none());
+    }
+
+    #[test]
+    fn the_io_guid_follows_the_io() {
+        let a = IoTable::new(&servo_io());
+        assert_eq!(a.guid(), IoTable::new(&servo_io()).guid());
+        assert!(a.guid().starts_with('{') && a.guid().len() == 38);
+        assert_ne!(a.guid(), guid());
+        let mut io = servo_io();
+        io.outputs[0].trim = 0.25;
+        assert_ne!(IoTable::new(&io).guid(), a.guid(), "a trim");
+        let mut io = servo_io();
+        io.setpoints[0].start = 0.0;
+        assert_ne!(IoTable::new(&io).guid(), a.guid(), "a setpoint start");
+        let mut io = servo_io();
+        io.inputs[0].plant = "theta".into();
+        assert_ne!(IoTable::new(&io).guid(), a.guid(), "a plant variable");
     }
 }

@@ -482,3 +482,85 @@ fn a_history_policy_state_restored_mid_episode_continues_bit_for_bit() {
         assert_eq!(fmi2FreeFMUstate(plain.c, &mut s3), fmi2OK);
     }
 }
+
+/// The io table and GUID of the servo io fixture.
+fn io_table(policy: &str) -> attitude_controller::variables::IoTable {
+    let f: rsddpg_controller::PolicyFile = serde_json::from_str(policy).unwrap();
+    attitude_controller::variables::IoTable::new(f.io.as_ref().unwrap())
+}
+
+#[test]
+fn an_io_policy_fmu_has_its_own_guid_and_acts_as_act_raw() {
+    let p = rsddpg_fixtures::servo_io_policy([-2.0, 6.0], 0.5, 2);
+    let t = io_table(&p);
+    let d = resources("policy", Some(&p));
+    // The template's GUID is not this FMU's.
+    let fmu = Fmu::new(Some(d.path()), guid());
+    assert!(fmu.c.is_null(), "the quadrotor table's GUID");
+    assert!(
+        fmu.log_text().contains(&format!(
+            "GUID mismatch: got {}, this FMU is {}",
+            guid(),
+            t.guid()
+        )),
+        "{}",
+        fmu.log_text()
+    );
+    let fmu = Fmu::new(Some(d.path()), t.guid()).init();
+    let mut policy = Policy::load(d.path().join("policy.json")).unwrap();
+    // vr: theta_meas 0, omega_meas 1, u 2, theta_ref 3.
+    for k in 0..200 {
+        let raw = [
+            ((k * 13) as f64 * 0.21).sin() * 3.5,
+            ((k * 5) as f64 * 0.4).cos() * 8.0,
+        ];
+        let r = if k < 100 { 1.0 } else { -0.25 };
+        assert_eq!(fmu.set(&[0, 1, 3], &[raw[0], raw[1], r]), fmi2OK);
+        let (st, u) = fmu.get(&[2]);
+        assert_eq!(st, fmi2OK);
+        let mut want = [0.0];
+        policy.act_raw(&raw, &[r], &mut want);
+        assert_eq!(u[0].to_bits(), want[0].to_bits(), "step {k}");
+        // SAFETY: live instance.
+        let st = unsafe { fmi2DoStep(fmu.c, k as f64 * 0.01, 0.01, 1) };
+        assert_eq!(st, fmi2OK);
+    }
+    // The quadrotor's references are not this table's.
+    assert_eq!(fmu.set(&[vr::KP_X], &[1.0]), fmi2Error);
+    assert!(fmu.log_text().contains("unknown value reference"));
+    // SAFETY: live instance; states created and freed here.
+    unsafe {
+        let mut s: fmi2FMUstate = ptr::null_mut();
+        assert_eq!(fmi2GetFMUstate(fmu.c, &mut s), fmi2OK);
+        let mut n = 0usize;
+        assert_eq!(fmi2SerializedFMUstateSize(fmu.c, s, &mut n), fmi2OK);
+        let mut bytes = vec![0 as fmi2Byte; n];
+        assert_eq!(
+            fmi2SerializeFMUstate(fmu.c, s, bytes.as_mut_ptr(), n),
+            fmi2OK
+        );
+        let held = fmu.get(&[2]).1;
+        assert_eq!(fmu.set(&[0, 3], &[0.0, 0.0]), fmi2OK);
+        let mut s2: fmi2FMUstate = ptr::null_mut();
+        assert_eq!(
+            fmi2DeSerializeFMUstate(fmu.c, bytes.as_ptr(), n, &mut s2),
+            fmi2OK
+        );
+        assert_eq!(fmi2SetFMUstate(fmu.c, s2), fmi2OK);
+        assert_eq!(fmu.get(&[2]).1, held);
+        // A quadrotor-table FMU refuses these bytes.
+        let q = Fmu::new(None, guid());
+        let mut s3: fmi2FMUstate = ptr::null_mut();
+        assert_eq!(
+            fmi2DeSerializeFMUstate(q.c, bytes.as_ptr(), n, &mut s3),
+            fmi2Error
+        );
+        assert!(
+            q.log_text().contains("interface hash differs"),
+            "{}",
+            q.log_text()
+        );
+        assert_eq!(fmi2FreeFMUstate(fmu.c, &mut s), fmi2OK);
+        assert_eq!(fmi2FreeFMUstate(fmu.c, &mut s2), fmi2OK);
+    }
+}

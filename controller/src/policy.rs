@@ -1502,6 +1502,25 @@ mod tests {
     }
 
     #[test]
+    fn the_servo_io_fixture_is_exact_at_the_setpoint_and_acts_through_its_io() {
+        for (range, trim, k) in [([-1.0, 1.0], 0.0, 0), ([-2.0, 6.0], 0.5, 2)] {
+            let text = rsddpg_fixtures::servo_io_policy(range, trim, k);
+            let f: PolicyFile = serde_json::from_str(&text).unwrap();
+            let mut p = Policy::new(f).unwrap();
+            assert_eq!((p.obs_dim(), p.act_dim(), p.setpoint_dim()), (2, 1, 1));
+            let mut u = [f64::NAN];
+            // theta_meas = theta_ref, at rest: the trim exactly.
+            p.act_raw(&[0.3, 0.0], &[0.3], &mut u);
+            assert_eq!(u[0], trim);
+            p.act_raw(&[0.0, 0.0], &[0.8], &mut u);
+            assert!(
+                u[0] != trim && u[0] >= range[0] && u[0] <= range[1],
+                "{u:?}"
+            );
+        }
+    }
+
+    #[test]
     fn history_files_are_checked() {
         let good = random_file_k(1, ZeroForm::Odd, None, 2);
         assert!(Policy::new(good.clone()).is_ok());
