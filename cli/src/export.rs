@@ -17,6 +17,16 @@
 //!   libcosim reads) and the plant's start values as an inline
 //!   ParameterBinding.
 //!
+//! A policy with a task io (`PolicyFile::io`, issue #18) is exported with
+//! the controller FMU's table generated from the io; its SSP connects the
+//! plant's outputs `io.inputs[].plant` to the controller's inputs
+//! `io.inputs[].name` and the controller's outputs `io.outputs[].name` to
+//! the plant's inputs of the same names (`--fmu` names the plant: the
+//! default is still the quadrotor), the plant stored as
+//! `resources/<its modelIdentifier>.fmu`, the default experiment the
+//! plant's own (today's 0–10 s, 0.01 s where it states none). The
+//! controller's setpoints keep their start values (tunable parameters).
+//!
 //! Nothing is written unless everything checked out: inputs are validated
 //! first and the output is written to a temporary file and renamed.
 
@@ -26,7 +36,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use attitude_controller::package::{fmu_bytes, read_binary, write_atomically};
 use attitude_controller::Law;
-use rsddpg_controller::Policy;
+use rsddpg_controller::{Policy, TaskIo};
 use rsddpg_harness::model_description::{Causality, Initial, VarType};
 
 use crate::fmu_path;
@@ -80,11 +90,11 @@ const START: f64 = 0.0;
 const STOP: f64 = 10.0;
 const STEP: f64 = 0.01;
 
-/// The law and, for a policy, the validated file's bytes.
-fn parse_controller(spec: &str) -> Result<(Law, Option<Vec<u8>>)> {
+/// The law and, for a policy, the validated file's bytes and its task io.
+fn parse_controller(spec: &str) -> Result<(Law, Option<Vec<u8>>, Option<TaskIo>)> {
     match spec {
-        "pd" => return Ok((Law::Pd, None)),
-        "cascade" => return Ok((Law::Cascade, None)),
+        "pd" => return Ok((Law::Pd, None, None)),
+        "cascade" => return Ok((Law::Cascade, None, None)),
         _ => {}
     }
     let path = Path::new(spec);
@@ -94,32 +104,104 @@ fn parse_controller(spec: &str) -> Result<(Law, Option<Vec<u8>>)> {
         );
     }
     let policy = Policy::load(path).with_context(|| format!("--controller {spec}"))?;
-    if policy.obs_dim() != 6 || policy.act_dim() != 3 {
+    let io = policy.io().cloned();
+    if io.is_none() && (policy.obs_dim() != 6 || policy.act_dim() != 3) {
         bail!(
-            "--controller {spec}: the policy maps {} observations to {} actions; the controller FMU needs 6 → 3",
+            "--controller {spec}: the policy maps {} observations to {} actions; the controller FMU needs 6 → 3 (or a policy with a task io)",
             policy.obs_dim(),
             policy.act_dim()
         );
     }
     let bytes = std::fs::read(path).with_context(|| format!("reading {spec}"))?;
-    Ok((Law::Policy, Some(bytes)))
+    Ok((Law::Policy, Some(bytes), io))
 }
 
-/// The controller FMU's bytes for `spec`.
-fn controller_fmu(spec: &str, template: Option<&Path>) -> Result<(Law, Vec<u8>)> {
-    let (law, policy) = parse_controller(spec)?;
+/// The controller FMU's bytes for `spec`, its law and the policy's task io.
+fn controller_fmu(spec: &str, template: Option<&Path>) -> Result<(Law, Vec<u8>, Option<TaskIo>)> {
+    let (law, policy, io) = parse_controller(spec)?;
     let template = fmu_path::resolve_controller(template)?;
     let so = read_binary(&template).map_err(anyhow::Error::msg)?;
     let bytes = fmu_bytes(&so, law, policy.as_deref()).map_err(anyhow::Error::msg)?;
-    Ok((law, bytes))
+    Ok((law, bytes, io))
+}
+
+/// `a, b, c` of names.
+fn names<'a>(it: impl IntoIterator<Item = &'a str>) -> String {
+    it.into_iter().collect::<Vec<_>>().join(", ")
+}
+
+/// What the log line says about a controller: its law, and a task io's
+/// variables.
+fn describe(law: Law, io: Option<&TaskIo>) -> String {
+    match io {
+        None => format!("law {}", law.word()),
+        Some(io) => format!(
+            "law policy, task io: inputs {}; setpoints {}; outputs {}",
+            names(io.inputs.iter().map(|i| i.name.as_str())),
+            names(io.setpoints.iter().map(|s| s.name.as_str())),
+            names(io.outputs.iter().map(|o| o.name.as_str()))
+        ),
+    }
 }
 
 /// Runs `export-fmu`.
 pub fn run_fmu(args: FmuArgs) -> Result<()> {
-    let (law, bytes) = controller_fmu(&args.controller, args.controller_template.as_deref())?;
+    let (law, bytes, io) = controller_fmu(&args.controller, args.controller_template.as_deref())?;
     write_atomically(&args.out, &bytes).map_err(anyhow::Error::msg)?;
-    eprintln!("wrote {} (law {})", args.out.display(), law.word());
+    eprintln!(
+        "wrote {} ({})",
+        args.out.display(),
+        describe(law, io.as_ref())
+    );
     Ok(())
+}
+
+/// How the SSD connects the two FMUs.
+#[derive(Debug, Clone, PartialEq)]
+struct Wiring {
+    /// (plant output, controller input), in the controller's input order.
+    observe: Vec<(String, String)>,
+    /// The commands: each controller output drives the plant input of the
+    /// same name.
+    commands: Vec<String>,
+}
+
+impl Wiring {
+    /// The quadrotor: the plant's observed outputs `plant_obs` feed
+    /// [`OBSERVATIONS`], the controller's [`COMMANDS`] the plant's.
+    fn quadrotor(plant_obs: &[&str; 6]) -> Wiring {
+        Wiring {
+            observe: plant_obs
+                .iter()
+                .zip(OBSERVATIONS)
+                .map(|(y, n)| (y.to_string(), n.to_string()))
+                .collect(),
+            commands: COMMANDS.iter().map(|c| c.to_string()).collect(),
+        }
+    }
+
+    /// A task io: `plant → name` for each input, the outputs by name.
+    fn of_io(io: &TaskIo) -> Wiring {
+        Wiring {
+            observe: io
+                .inputs
+                .iter()
+                .map(|i| (i.plant.clone(), i.name.clone()))
+                .collect(),
+            commands: io.outputs.iter().map(|o| o.name.clone()).collect(),
+        }
+    }
+
+    /// The plant's outputs this wiring reads, each once, in first-use order.
+    fn plant_outputs(&self) -> Vec<&str> {
+        let mut v: Vec<&str> = Vec::new();
+        for (y, _) in &self.observe {
+            if !v.contains(&y.as_str()) {
+                v.push(y);
+            }
+        }
+        v
+    }
 }
 
 /// A start value bound in the SSD.
@@ -129,13 +211,20 @@ struct Binding {
     value: f64,
 }
 
+/// What the SSD takes from the plant's model description besides the
+/// bindings: its modelIdentifier and default experiment (start, stop, step).
+struct PlantInfo {
+    model_identifier: String,
+    experiment: Option<(f64, f64, f64)>,
+}
+
 /// Checks `--set` against the plant's model description: parameters only,
-/// Real or Integer, not calculated; and that the plant has the observed
-/// outputs the controller is fed from.
-fn bindings(plant: &Path, set: &[String]) -> Result<Vec<Binding>> {
+/// Real or Integer, not calculated; that the plant has the observed
+/// outputs the controller is fed from and the inputs its commands drive.
+fn bindings(plant: &Path, set: &[String], wiring: &Wiring) -> Result<(Vec<Binding>, PlantInfo)> {
     let fmu = fmu_path::open(plant)?;
     let md = fmu.model_description();
-    for name in rsddpg_task::quadrotor::OBS {
+    for name in wiring.plant_outputs() {
         let ok = md
             .variable(name)
             .is_ok_and(|v| v.causality == Causality::Output && v.ty == VarType::Real);
@@ -146,6 +235,27 @@ fn bindings(plant: &Path, set: &[String]) -> Result<Vec<Binding>> {
             );
         }
     }
+    for name in &wiring.commands {
+        let ok = md
+            .variable(name)
+            .is_ok_and(|v| v.causality == Causality::Input && v.ty == VarType::Real);
+        if !ok {
+            bail!(
+                "{}: no Real input {name:?} for the controller's command",
+                plant.display()
+            );
+        }
+    }
+    let info = PlantInfo {
+        model_identifier: md.co_simulation.model_identifier.clone(),
+        experiment: md.default_experiment.as_ref().map(|d| {
+            (
+                d.start_time.unwrap_or(START),
+                d.stop_time.unwrap_or(STOP),
+                d.step_size.unwrap_or(STEP),
+            )
+        }),
+    };
     let mut out: Vec<Binding> = Vec::new();
     for s in set {
         let (name, value) = crate::simulate::parse_set(s)?;
@@ -173,21 +283,23 @@ fn bindings(plant: &Path, set: &[String]) -> Result<Vec<Binding>> {
             value,
         });
     }
-    Ok(out)
+    Ok((out, info))
 }
 
 fn esc(s: &str) -> String {
     attitude_controller::model_description::esc(s)
 }
 
-/// The `SystemStructure.ssd` text (SSP 1.0); the plant's outputs
-/// `plant_obs` feed the controller's inputs [`OBSERVATIONS`].
+/// The `SystemStructure.ssd` text (SSP 1.0): the two components wired by
+/// `wiring`, `description` the system's, the default experiment
+/// `(start, stop, step)`.
 fn ssd_xml(
     plant_source: &str,
     controller_source: &str,
-    law: Law,
-    plant_obs: &[&str; 6],
+    description: &str,
+    wiring: &Wiring,
     bindings: &[Binding],
+    (start, stop, step): (f64, f64, f64),
 ) -> String {
     use std::fmt::Write as _;
     let mut x = String::with_capacity(8 * 1024);
@@ -200,8 +312,8 @@ fn ssd_xml(
     );
     let _ = writeln!(
         w,
-        r#"  <ssd:System name="ClosedLoop" description="QuadrotorAttitude plant in closed loop with the rsddpg {} controller (a sampled law with direct feedthrough)">"#,
-        law.word()
+        r#"  <ssd:System name="ClosedLoop" description="{}">"#,
+        esc(description)
     );
     let _ = writeln!(w, "    <ssd:Elements>");
     let connectors = |w: &mut String, inputs: &[&str], outputs: &[&str]| {
@@ -210,18 +322,21 @@ fn ssd_xml(
             for n in names {
                 let _ = writeln!(
                     w,
-                    r#"          <ssd:Connector name="{n}" kind="{kind}"><ssc:Real/></ssd:Connector>"#
+                    r#"          <ssd:Connector name="{}" kind="{kind}"><ssc:Real/></ssd:Connector>"#,
+                    esc(n)
                 );
             }
         }
         let _ = writeln!(w, "        </ssd:Connectors>");
     };
+    let commands: Vec<&str> = wiring.commands.iter().map(String::as_str).collect();
+    let controller_inputs: Vec<&str> = wiring.observe.iter().map(|(_, n)| n.as_str()).collect();
     let _ = writeln!(
         w,
         r#"      <ssd:Component name="{PLANT}" type="application/x-fmu-sharedlibrary" source="{}">"#,
         esc(plant_source)
     );
-    connectors(w, &COMMANDS, plant_obs);
+    connectors(w, &commands, &wiring.plant_outputs());
     if !bindings.is_empty() {
         let _ = writeln!(w, "        <ssd:ParameterBindings>");
         let _ = writeln!(w, "          <ssd:ParameterBinding>");
@@ -256,32 +371,35 @@ fn ssd_xml(
         r#"      <ssd:Component name="{CONTROLLER}" type="application/x-fmu-sharedlibrary" source="{}">"#,
         esc(controller_source)
     );
-    connectors(w, &OBSERVATIONS, &COMMANDS);
+    connectors(w, &controller_inputs, &commands);
     let _ = writeln!(w, "      </ssd:Component>");
     let _ = writeln!(w, "    </ssd:Elements>");
     let _ = writeln!(w, "    <ssd:Connections>");
-    for (y, n) in plant_obs.iter().zip(OBSERVATIONS) {
+    for (y, n) in &wiring.observe {
         let _ = writeln!(
             w,
-            r#"      <ssd:Connection startElement="{PLANT}" startConnector="{y}" endElement="{CONTROLLER}" endConnector="{n}"/>"#
+            r#"      <ssd:Connection startElement="{PLANT}" startConnector="{}" endElement="{CONTROLLER}" endConnector="{}"/>"#,
+            esc(y),
+            esc(n)
         );
     }
-    for n in COMMANDS {
+    for n in &commands {
         let _ = writeln!(
             w,
-            r#"      <ssd:Connection startElement="{CONTROLLER}" startConnector="{n}" endElement="{PLANT}" endConnector="{n}"/>"#
+            r#"      <ssd:Connection startElement="{CONTROLLER}" startConnector="{n}" endElement="{PLANT}" endConnector="{n}"/>"#,
+            n = esc(n)
         );
     }
     let _ = writeln!(w, "    </ssd:Connections>");
     let _ = writeln!(w, "  </ssd:System>");
     let _ = writeln!(
         w,
-        r#"  <ssd:DefaultExperiment startTime="{START:?}" stopTime="{STOP:?}">"#
+        r#"  <ssd:DefaultExperiment startTime="{start:?}" stopTime="{stop:?}">"#
     );
     let _ = writeln!(w, "    <ssd:Annotations>");
     let _ = writeln!(
         w,
-        r#"      <ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{STEP:?}"/></osp:Algorithm></ssc:Annotation>"#
+        r#"      <ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{step:?}"/></osp:Algorithm></ssc:Annotation>"#
     );
     let _ = writeln!(w, "    </ssd:Annotations>");
     let _ = writeln!(w, "  </ssd:DefaultExperiment>");
@@ -291,15 +409,50 @@ fn ssd_xml(
 
 /// Runs `export-ssp`.
 pub fn run_ssp(args: SspArgs) -> Result<()> {
-    let (law, controller) = controller_fmu(&args.controller, args.controller_template.as_deref())?;
+    let (law, controller, io) =
+        controller_fmu(&args.controller, args.controller_template.as_deref())?;
     let plant_path = fmu_path::resolve(args.fmu.as_deref())?;
-    let bindings = bindings(&plant_path, &args.set)?;
+    let wiring = match &io {
+        Some(io) => Wiring::of_io(io),
+        None => Wiring::quadrotor(&rsddpg_task::quadrotor::OBS),
+    };
+    let (bindings, info) = bindings(&plant_path, &args.set, &wiring)?;
     let plant =
         std::fs::read(&plant_path).with_context(|| format!("reading {}", plant_path.display()))?;
-    let plant_source = "resources/QuadrotorAttitude.fmu";
     let controller_source = "resources/AttitudeController.fmu";
-    let obs = rsddpg_task::quadrotor::OBS;
-    let ssd = ssd_xml(plant_source, controller_source, law, &obs, &bindings);
+    // The quadrotor's SSP as it always was; a task io's from its plant.
+    let (plant_source, description, experiment) = match &io {
+        None => (
+            "resources/QuadrotorAttitude.fmu".to_string(),
+            format!(
+                "QuadrotorAttitude plant in closed loop with the rsddpg {} controller (a sampled law with direct feedthrough)",
+                law.word()
+            ),
+            (START, STOP, STEP),
+        ),
+        Some(_) => (
+            format!("resources/{}.fmu", info.model_identifier),
+            format!(
+                "{} plant in closed loop with the rsddpg policy controller of its task (a sampled law with direct feedthrough)",
+                info.model_identifier
+            ),
+            info.experiment.unwrap_or((START, STOP, STEP)),
+        ),
+    };
+    if plant_source == controller_source {
+        bail!(
+            "{}: the plant's modelIdentifier is AttitudeController, the controller's",
+            plant_path.display()
+        );
+    }
+    let ssd = ssd_xml(
+        &plant_source,
+        controller_source,
+        &description,
+        &wiring,
+        &bindings,
+        experiment,
+    );
     let write = || -> zip::result::ZipResult<Vec<u8>> {
         let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
         let opts = zip::write::SimpleFileOptions::default()
@@ -310,7 +463,7 @@ pub fn run_ssp(args: SspArgs) -> Result<()> {
         zip.write_all(ssd.as_bytes())?;
         // The FMUs are zip archives already: stored, not deflated again.
         let stored = opts.compression_method(zip::CompressionMethod::Stored);
-        zip.start_file(plant_source, stored)?;
+        zip.start_file(plant_source.as_str(), stored)?;
         zip.write_all(&plant)?;
         zip.start_file(controller_source, stored)?;
         zip.write_all(&controller)?;
@@ -319,10 +472,10 @@ pub fn run_ssp(args: SspArgs) -> Result<()> {
     let bytes = write().context("writing the SSP archive")?;
     write_atomically(&args.out, &bytes).map_err(anyhow::Error::msg)?;
     eprintln!(
-        "wrote {} (plant {}, controller law {}, {} start value(s))",
+        "wrote {} (plant {}, controller {}, {} start value(s))",
         args.out.display(),
         plant_path.display(),
-        law.word(),
+        describe(law, io.as_ref()),
         bindings.len()
     );
     Ok(())
@@ -341,6 +494,8 @@ mod tests {
         assert_eq!(parse_controller("cascade").unwrap().0, Law::Cascade);
     }
 
+    const EXPERIMENT: (f64, f64, f64) = (START, STOP, STEP);
+
     #[test]
     fn ssd_connects_both_ways_and_binds_start_values() {
         let b = [Binding {
@@ -351,9 +506,10 @@ mod tests {
         let x = ssd_xml(
             "resources/P.fmu",
             "resources/C.fmu",
-            Law::Pd,
-            &OBSERVATIONS,
+            "d",
+            &Wiring::quadrotor(&OBSERVATIONS),
             &b,
+            EXPERIMENT,
         );
         assert_eq!(x.matches("<ssd:Connection ").count(), 9);
         let meas = [
@@ -364,11 +520,58 @@ mod tests {
             "q_meas",
             "r_meas",
         ];
-        let x2 = ssd_xml("resources/P.fmu", "resources/C.fmu", Law::Pd, &meas, &b);
+        let x2 = ssd_xml(
+            "resources/P.fmu",
+            "resources/C.fmu",
+            "d",
+            &Wiring::quadrotor(&meas),
+            &b,
+            EXPERIMENT,
+        );
         assert!(x2.contains(r#"startElement="plant" startConnector="q_meas" endElement="controller" endConnector="q""#));
         assert!(x2.contains(r#"<ssd:Connector name="r_meas" kind="output">"#));
         assert!(x.contains(r#"startElement="controller" startConnector="u_x" endElement="plant" endConnector="u_x""#));
         assert!(x.contains(&format!(r#"<ssv:Real value="{:?}"/>"#, 30f64.to_radians())));
         assert!(x.contains(r#"baseStepSize="0.01""#));
+    }
+
+    #[test]
+    fn a_task_io_wires_plant_outputs_to_inputs_and_outputs_to_plant_inputs() {
+        let io: TaskIo = serde_json::from_str(
+            r#"{"inputs": [{"name": "e_theta", "plant": "theta_meas", "setpoint": 0, "wrap": true},
+                           {"name": "omega", "plant": "omega_meas"},
+                           {"name": "theta_raw", "plant": "theta_meas"}],
+                "setpoints": [{"name": "theta_ref", "start": 1.0}],
+                "outputs": [{"name": "u", "range": [-2.0, 6.0], "trim": 0.5}]}"#,
+        )
+        .unwrap();
+        let w = Wiring::of_io(&io);
+        assert_eq!(w.plant_outputs(), ["theta_meas", "omega_meas"], "each once");
+        let x = ssd_xml(
+            "resources/ServoMotor.fmu",
+            "resources/AttitudeController.fmu",
+            "a <servo> & its policy",
+            &w,
+            &[],
+            (0.0, 3.0, 0.005),
+        );
+        assert_eq!(x.matches("<ssd:Connection ").count(), 4);
+        for want in [
+            r#"startElement="plant" startConnector="theta_meas" endElement="controller" endConnector="e_theta""#,
+            r#"startElement="plant" startConnector="omega_meas" endElement="controller" endConnector="omega""#,
+            r#"startElement="plant" startConnector="theta_meas" endElement="controller" endConnector="theta_raw""#,
+            r#"startElement="controller" startConnector="u" endElement="plant" endConnector="u""#,
+            r#"<ssd:Connector name="u" kind="input">"#,
+            r#"<ssd:Connector name="theta_raw" kind="input">"#,
+            r#"description="a &lt;servo&gt; &amp; its policy""#,
+            r#"stopTime="3.0""#,
+            r#"baseStepSize="0.005""#,
+        ] {
+            assert!(x.contains(want), "{want}\n{x}");
+        }
+        assert_eq!(x.matches(r#"<ssd:Connector name="theta_meas""#).count(), 1);
+        assert!(!x.contains("ParameterBindings"));
+        assert!(describe(Law::Policy, Some(&io))
+            .contains("inputs e_theta, omega, theta_raw; setpoints theta_ref; outputs u"));
     }
 }

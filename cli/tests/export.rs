@@ -1,7 +1,8 @@
 //! `rsddpg export-fmu` / `export-ssp` end to end (the controller template
 //! is built with `cargo xtask fmu` when missing), and `simulate
-//! --controller-delay`: archives as documented; bad input gives a one-line
-//! error, a non-zero exit and writes nothing.
+//! --controller-delay`: archives as documented (a policy with a task io:
+//! its own variable table, the servo loop wired by the io); bad input gives
+//! a one-line error, a non-zero exit and writes nothing.
 
 use std::io::Read;
 use std::path::Path;
@@ -185,6 +186,95 @@ fn export_ssp_connects_both_fmus_and_binds_start_values() {
         assert_eq!(err.lines().count(), 1, "{err}");
         assert!(!bad.exists());
     }
+}
+
+#[test]
+fn a_task_io_policy_exports_its_own_table_and_wires_the_servo_loop() {
+    let dir = tempfile::tempdir().unwrap();
+    let policy = dir.path().join("servo-io.json");
+    let text = rsddpg_fixtures::servo_io_policy([-0.6, 1.0], 0.1, 1);
+    std::fs::write(&policy, &text).unwrap();
+    let out = dir.path().join("c.fmu");
+    let o = rsddpg(&[
+        "export-fmu",
+        "--controller",
+        policy.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("task io: inputs theta_meas, omega_meas; setpoints theta_ref; outputs u"),
+        "{err}"
+    );
+    let md = entry(&out, "modelDescription.xml");
+    for want in [
+        r#"name="theta_meas" valueReference="0""#,
+        r#"name="omega_meas" valueReference="1""#,
+        r#"name="u" valueReference="2""#,
+        r#"name="theta_ref" valueReference="3""#,
+        r#"<Real min="-0.6" max="1"/>"#,
+    ] {
+        assert!(md.contains(want), "{want}");
+    }
+    assert!(!md.contains(r#"name="law""#) && !md.contains(r#"name="phi""#));
+    assert_eq!(entry(&out, "resources/policy.json"), text, "byte for byte");
+
+    let ssp = dir.path().join("servo.ssp");
+    let servo = rsddpg_fixtures::servo_fmu();
+    let o = rsddpg(&[
+        "export-ssp",
+        "--controller",
+        policy.to_str().unwrap(),
+        "--fmu",
+        servo.to_str().unwrap(),
+        "--set",
+        "sensor_noise_theta=0.001",
+        "--out",
+        ssp.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        entries(&ssp),
+        [
+            "SystemStructure.ssd",
+            "resources/AttitudeController.fmu",
+            "resources/ServoMotor.fmu"
+        ]
+    );
+    let ssd = entry(&ssp, "SystemStructure.ssd");
+    assert_eq!(ssd.matches("<ssd:Connection ").count(), 3);
+    for want in [
+        r#"startElement="plant" startConnector="theta_meas" endElement="controller" endConnector="theta_meas""#,
+        r#"startElement="plant" startConnector="omega_meas" endElement="controller" endConnector="omega_meas""#,
+        r#"startElement="controller" startConnector="u" endElement="plant" endConnector="u""#,
+        r#"source="resources/ServoMotor.fmu""#,
+        r#"<ssv:Parameter name="sensor_noise_theta"><ssv:Real value="0.001"/>"#,
+    ] {
+        assert!(ssd.contains(want), "{want}\n{ssd}");
+    }
+
+    // On the quadrotor (the default plant) the io's variables are missing:
+    // one line, nothing written.
+    let bad = dir.path().join("bad.ssp");
+    let o = rsddpg(&[
+        "export-ssp",
+        "--controller",
+        policy.to_str().unwrap(),
+        "--fmu",
+        fmu().to_str().unwrap(),
+        "--out",
+        bad.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(
+        err.contains(r#"no Real output "omega_meas" to feed the controller"#),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(!bad.exists());
 }
 
 #[test]
