@@ -10,6 +10,11 @@
   (libcosimpy) from the nominal state equals `rsddpg simulate --controller …
   --controller-delay 1` (fill `zero` for fmpy, `initial` for libcosim) to
   ≤ 1e-12, and PD and the cascade settle;
+- a policy with a task io (issue #18: the servo-like fixture of
+  `rsddpg_fixtures::servo_io_policy`, an identity and an asymmetric
+  range with a trim): fmpy validate clean, the variable table is the io's,
+  and stepped once per point (setting the tunable setpoint too) it equals
+  `Policy::act_raw` bit for bit (`act_grid --raw`);
 - a policy with action history (issue #17: history 2, built here at random):
   the FMU stepped once per communication point equals `Controller::act`
   called once per step, and the closed loop in both masters equals `rsddpg
@@ -131,15 +136,59 @@ def history_policy(workdir):
     return path
 
 
+def servo_io_policy(rng, trim, history):
+    """The policy of `rsddpg_fixtures::servo_io_policy` (the same fixed
+    weights): inputs theta_meas (minus the setpoint theta_ref, start 1,
+    wrapped) and omega_meas, output u over `rng` about `trim`."""
+    def w(n, s, k):
+        return [float(np.float32((((i * 7919 + k) % 23) / np.float32(11.5) - 1) * np.float32(s)))
+                for i in range(n)]
+
+    inputs = 2 + history
+    return {
+        "format": "rsddpg-policy/2",
+        "obs_scale": [1.0, 10.0],
+        "layers": [
+            {"inputs": inputs, "outputs": 5, "activation": "relu", "weights": w(5 * inputs, 1.1, 3),
+             "bias": w(5, 0.2, 5)},
+            {"inputs": 5, "outputs": 1, "activation": "linear", "weights": w(5, 1.7, 11), "bias": w(1, 0.3, 2)},
+        ],
+        "actor_zero": {"form": "subtract", "x_ref": [0.0] * inputs, "activation": "tanh"},
+        "history": history,
+        "io": {
+            "inputs": [{"name": "theta_meas", "plant": "theta_meas", "setpoint": 0, "wrap": True},
+                       {"name": "omega_meas", "plant": "omega_meas"}],
+            "setpoints": [{"name": "theta_ref", "start": 1.0}],
+            "outputs": [{"name": "u", "range": list(rng), "trim": trim}],
+        },
+        "meta": {"preset": "servo-io-fixture"},
+    }
+
+
 @pytest.fixture(scope="session")
-def policies(tiny_policy, history_policy):
-    return {"tiny-policy": tiny_policy, "history-policy": history_policy}
+def io_policies(workdir):
+    """Two servo-like io policies: the identity map, and an asymmetric range
+    with a trim and an action history of 2."""
+    out = {}
+    for name, (rng, trim, k) in {"servo-io": ((-1.0, 1.0), 0.0, 0),
+                                 "servo-io-trim": ((-2.0, 6.0), 0.5, 2)}.items():
+        path = workdir / f"{name}.json"
+        path.write_text(json.dumps(servo_io_policy(rng, trim, k)))
+        out[name] = path
+    return out
+
+
+@pytest.fixture(scope="session")
+def policies(tiny_policy, history_policy, io_policies):
+    return {"tiny-policy": tiny_policy, "history-policy": history_policy, **io_policies}
 
 
 def controller_spec(name, policies):
     return {"pd": "pd", "cascade": "cascade", "saved-policy": str(SAVED_POLICY),
             "tiny-policy": str(policies["tiny-policy"]),
-            "history-policy": str(policies["history-policy"])}[name]
+            "history-policy": str(policies["history-policy"]),
+            "servo-io": str(policies["servo-io"]),
+            "servo-io-trim": str(policies["servo-io-trim"])}[name]
 
 
 @pytest.fixture(scope="session")
@@ -206,7 +255,8 @@ def act_reference(act_grid, spec, grid):
 
 # ----- the FMU itself ---------------------------------------------------------
 
-@pytest.mark.parametrize("name", ["template", "pd", "cascade", "saved-policy", "tiny-policy", "history-policy"])
+@pytest.mark.parametrize("name", ["template", "pd", "cascade", "saved-policy", "tiny-policy", "history-policy",
+                                  "servo-io", "servo-io-trim"])
 def test_fmpy_validate_no_problems(name, template, export, policies):
     from fmpy.validation import validate_fmu
     path = template if name == "template" else export(controller_spec(name, policies))
@@ -255,6 +305,64 @@ def test_history_policy_stepped_once_per_point_equals_act_once_per_step(
     finally:
         s.close()
     assert (frozen != ref).any(axis=1).sum() > len(grid) // 2
+
+
+def act_raw_reference(act_grid, spec, rows):
+    text = "\n".join(",".join(repr(float(x)) for x in row) for row in rows) + "\n"
+    out = subprocess.run([act_grid, spec, "--raw"], input=text, check=True, stdout=subprocess.PIPE,
+                         text=True).stdout
+    return np.array([[float(x) for x in line.split(",")] for line in out.splitlines()])
+
+
+@pytest.mark.parametrize("name", ["servo-io", "servo-io-trim"])
+def test_io_policy_table_is_the_io_s(name, template, export, policies):
+    from fmpy import read_model_description
+    md = read_model_description(str(export(controller_spec(name, policies))))
+    v = {x.name: x for x in md.modelVariables}
+    assert list(v) == ["theta_meas", "omega_meas", "u", "theta_ref"]
+    assert [v[n].causality for n in v] == ["input", "input", "output", "parameter"]
+    assert v["theta_ref"].variability == "tunable" and float(v["theta_ref"].start) == 1.0
+    rng = json.loads(policies[name].read_text())["io"]["outputs"][0]["range"]
+    assert (float(v["u"].min), float(v["u"].max)) == tuple(rng)
+    assert md.guid != read_model_description(str(template)).guid, "the io's own GUID"
+
+
+@pytest.mark.parametrize("name", ["servo-io", "servo-io-trim"])
+def test_io_policy_stepped_once_per_point_equals_act_raw_bit_for_bit(name, export, act_grid, policies, tmp_path):
+    """fmpy sets theta_meas, omega_meas and the tunable theta_ref, reads u,
+    steps; act_grid --raw calls Policy::act_raw once per row."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    spec = controller_spec(name, policies)
+    rng = np.random.default_rng(23)
+    rows = np.column_stack([rng.uniform(-4, 4, 300), rng.uniform(-12, 12, 300),
+                            np.repeat([1.0, -0.4, 2.5], 100)])
+    rows[:5] = [[1.0, 0.0, 1.0], [0.0, 0.0, 0.0], [np.pi, 0.0, -np.pi], [3.0, 1e-9, -3.0], [0.2, -3.0, 0.2]]
+    ref = act_raw_reference(act_grid, spec, rows)
+    path = export(spec)
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path), unzipdir=str(tmp_path / "x")),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="io")
+    fmu.instantiate()
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        got = []
+        for k, row in enumerate(rows):
+            fmu.setReal([vr["theta_meas"], vr["omega_meas"], vr["theta_ref"]], [float(x) for x in row])
+            got.append(fmu.getReal([vr["u"]]))
+            fmu.doStep(currentCommunicationPoint=k * 0.01, communicationStepSize=0.01)
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
+    got = np.array(got)
+    assert got.shape == ref.shape == (len(rows), 1)
+    mismatch = np.nonzero((got != ref).any(axis=1))[0]
+    assert mismatch.size == 0, f"rows {mismatch[:5]}: FMU {got[mismatch[:1]]} vs act_raw {ref[mismatch[:1]]}"
+    trim = json.loads(policies[name].read_text())["io"]["outputs"][0]["trim"]
+    assert got[0, 0] == trim, "at the setpoint, at rest: the trim exactly"
 
 
 def test_law_parameter_start_and_template_default(template, export, tiny_policy):
