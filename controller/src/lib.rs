@@ -12,7 +12,8 @@
 //! environment and the controller FMU.
 //!
 //! Invariant: controllers never allocate in `act`, and every command they
-//! return is finite and inside [−1, 1].
+//! return is finite and inside [−1, 1] (`Policy::act_raw`'s physical
+//! command: inside its io's output ranges).
 
 pub mod classical;
 pub mod io;
