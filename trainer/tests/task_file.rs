@@ -43,14 +43,26 @@ fn the_quadrotor_through_its_task_file_trains_the_same_bytes() {
     let plain_cfg = Config::resolve(None, None, &short()).unwrap();
     let mut plain_env = FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).unwrap();
     let plain = tempfile::tempdir().unwrap();
-    train(&plain_cfg, &mut plain_env, plain.path(), TrainOptions::default()).unwrap();
+    train(
+        &plain_cfg,
+        &mut plain_env,
+        plain.path(),
+        TrainOptions::default(),
+    )
+    .unwrap();
 
     let task_cfg =
         Config::resolve_task(None, Some(&task.config_defaults()), None, &short()).unwrap();
     assert!(task_cfg.x0_range.is_some() && task_cfg.io.is_some());
     let mut task_env = TaskEnv::new(&task, FmuEnv::new(&fmu, task.env_spec()).unwrap());
     let through = tempfile::tempdir().unwrap();
-    train(&task_cfg, &mut task_env, through.path(), TrainOptions::default()).unwrap();
+    train(
+        &task_cfg,
+        &mut task_env,
+        through.path(),
+        TrainOptions::default(),
+    )
+    .unwrap();
 
     let curve = |d: &tempfile::TempDir| std::fs::read(d.path().join("curve.csv")).unwrap();
     assert_eq!(curve(&plain), curve(&through), "curve.csv byte for byte");
