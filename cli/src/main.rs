@@ -38,7 +38,7 @@ enum Command {
     Simulate(simulate::Args),
     /// Evaluate a controller on a SPEC §4 scenario through the FMU
     Evaluate(evaluate::Args),
-    /// Inertia-uncertainty grid: Monte Carlo per (Ixx = Iyy, Izz) scale → CSV + heatmap
+    /// Robustness sweep: Monte Carlo per value of any FMU parameter (--param, any task), or the quadrotor's inertia grid → CSV + figure
     Sweep(sweep::Args),
     /// Train every preset × seed, evaluate everything, write results/ (figures, REPORT.md)
     Reproduce(reproduce::Args),

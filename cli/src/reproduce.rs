@@ -115,6 +115,7 @@ pub fn study(args: &Args, presets: &[String]) -> Result<StudyFile> {
     Ok(StudyFile {
         name: "reproduce".into(),
         description: "Every preset × seed of `rsddpg reproduce`.".into(),
+        task: None,
         preset: "rs-ddpg".into(),
         set,
         episodes: Some(args.episodes),
@@ -216,7 +217,7 @@ pub fn run(args: Args) -> Result<()> {
         let o = study_run::run_local(
             &dir,
             &plan,
-            &fmu_abs,
+            Some(&fmu_abs),
             args.jobs,
             study_run::Locking::default(),
         )?;

@@ -127,6 +127,8 @@ fn plan_resolves_every_variant_and_seed() {
     study["seeds"] = serde_json::json!([0, 1, 2]);
     let dir = plan(tmp.path(), "p", &study);
     let p = read_plan(&dir);
+    // No task: the plan is as it was before tasks existed.
+    assert!(p.get("task").is_none() && p["study"].get("task").is_none());
     let jobs = p["jobs"].as_array().unwrap();
     assert_eq!(jobs.len(), 2 * 3, "variants × seeds");
     for (i, j) in jobs.iter().enumerate() {

@@ -1,7 +1,8 @@
 //! `rsddpg study`: a study is configs × seeds as independent jobs.
 //!
-//! - [`plan`]: a study file (JSON: name, base preset, named variants of
-//!   config overrides, seeds, episodes, the summary's evaluation) resolves
+//! - [`plan`]: a study file (JSON: name, optionally a task file, base
+//!   preset, named variants of config overrides, seeds, episodes, the
+//!   summary's evaluation) resolves
 //!   into `DIR/plan.json`, one entry per (variant, seed) job with its full
 //!   config and config hash. Every input error is found here, before
 //!   anything runs.
@@ -12,7 +13,9 @@
 //!   normal `rsddpg train` run folder, under a lock file.
 //! - [`summarize`]: evaluates every finished job's selected policy (Monte
 //!   Carlo and nominal) and writes `DIR/STUDY.md`, `DIR/study.csv` and
-//!   `DIR/study.png`.
+//!   `DIR/study.png`; [`summarize_task`] does it for a study on a task
+//!   other than the quadrotor (the generic task evaluation, the task's
+//!   baselines as reference rows).
 //!
 //! Side files (never inside a run folder, so run folders stay byte-identical
 //! whichever runner made them): `DIR/jobs/<variant>/seed<k>.json` (attempts:
@@ -27,6 +30,7 @@ pub mod job;
 pub mod plan;
 pub mod run;
 pub mod summarize;
+pub mod summarize_task;
 
 /// Arguments of `rsddpg study`.
 #[derive(clap::Args, Debug)]

@@ -30,6 +30,26 @@
 //! next seed), so a study stopped part-way has every variant at the same
 //! number of seeds. `plan.json` holds each job's full resolved config: the
 //! runners train exactly that, whatever the defaults are when they run.
+//!
+//! # A task
+//! `"task": "path/to/task.json"` (relative to the study file, as external
+//! runs are) makes every job train and be evaluated on that task file
+//! (README "Task files") instead of the built-in quadrotor task. The plan
+//! loads it and checks it against its FMU, and every job's config is
+//! resolved with the task's layer between the preset and the study's sets:
+//! preset → the task's `config_defaults` → the study's `set` → the
+//! variant's `set` → `seed`, `episodes` (as `rsddpg train --task`). The
+//! task file's path is stored **relative to the study folder** (or
+//! absolute when the two share no ancestor but the root), in `plan.json`'s
+//! `task` and in every job's config `task`: the folder `study run` trains
+//! from (it changes into the study folder), so the path is usable there
+//! whichever machine made the plan. (`rsddpg train --resume` of such a
+//! run folder must run from the study folder too, or be given the run's
+//! config with an absolute `task`.) A study without `task` plans exactly
+//! as before: its `plan.json` has no `task` key. On a task other than the
+//! quadrotor, the summary evaluates the task's Monte Carlo starts and
+//! nominal case only: the quadrotor's evaluation options (`inertia_draws`,
+//! `sweep_runs`, `deployment`, `controller_delay`) are refused.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -74,6 +94,10 @@ pub struct StudyFile {
     /// What the study asks.
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub description: String,
+    /// The task file of every job, relative to the study file (None: the
+    /// built-in quadrotor task).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub task: Option<PathBuf>,
     /// The base preset of every variant (default rs-ddpg).
     #[serde(default = "default_preset")]
     pub preset: String,
@@ -186,6 +210,11 @@ pub struct Plan {
     /// The study's description.
     #[serde(default)]
     pub description: String,
+    /// The study's task file, relative to the study folder (or absolute):
+    /// the `task` of every job's config (None: the built-in quadrotor
+    /// task).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub task: Option<String>,
     /// The study file as it was read.
     pub study: StudyFile,
     /// The variants in order (trained and external).
@@ -337,7 +366,7 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
     if study.variants.is_empty() {
         bail!("the study has no variants");
     }
-    for key in ["preset", "seed", "episodes"] {
+    for key in ["preset", "seed", "episodes", "task"] {
         if study.set.contains_key(key) {
             bail!("study \"set\" must not hold {key:?}: use the study's own \"{key}\"");
         }
@@ -362,13 +391,51 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
     if !trained.is_empty() && study.seeds.is_empty() {
         bail!("the study has no seeds");
     }
+    // The task: loaded and checked against its FMU now; its config layer
+    // names it relative to the study folder (where `study run` trains).
+    let (task, task_layer) = match &study.task {
+        None => (None, None),
+        Some(t) => {
+            let file = study_dir.join(t);
+            let loaded = crate::task::load(Some(&file), None)
+                .with_context(|| format!("the study's task {}", t.display()))?;
+            if !loaded.is_quadrotor() {
+                let ev = &study.evaluation;
+                let mut quad = Vec::new();
+                if ev.inertia_draws.is_some() {
+                    quad.push("inertia_draws");
+                }
+                if ev.sweep_runs.is_some() {
+                    quad.push("sweep_runs");
+                }
+                if ev.deployment {
+                    quad.push("deployment");
+                }
+                if ev.controller_delay > 0 {
+                    quad.push("controller_delay");
+                }
+                if !quad.is_empty() {
+                    bail!(
+                        "evaluation {} {} the quadrotor's; task {} is evaluated on its Monte Carlo starts and nominal case (mc_runs, mc_seed); sweep one of its FMU parameters with `rsddpg sweep --task`",
+                        quad.join(", "),
+                        if quad.len() == 1 { "is" } else { "are" },
+                        loaded.task.name
+                    );
+                }
+            }
+            let rel = relative_to(&file, out)?;
+            let mut layer = loaded.config_defaults();
+            layer.insert("task".into(), Value::from(rel.clone()));
+            (Some(rel), Some(layer))
+        }
+    };
     // Resolve every trained variant × seed; errors name the variant.
     let mut configs: BTreeMap<(usize, u64), Config> = BTreeMap::new();
     for (vi, v) in trained.iter().enumerate() {
-        for key in ["preset", "seed", "episodes"] {
+        for key in ["preset", "seed", "episodes", "task"] {
             if v.set.contains_key(key) {
                 bail!(
-                    "variant {:?}: \"set\" must not hold {key:?} (use the variant's \"preset\", the study's \"seeds\" and \"episodes\")",
+                    "variant {:?}: \"set\" must not hold {key:?} (use the variant's \"preset\", the study's \"seeds\", \"episodes\" and \"task\")",
                     v.name
                 );
             }
@@ -381,8 +448,13 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
             if let Some(e) = study.episodes {
                 file.insert("episodes".into(), Value::from(e));
             }
-            let cfg = Config::resolve(Some(preset), Some(&Value::Object(file)), &[])
-                .with_context(|| format!("variant {:?}", v.name))?;
+            let cfg = Config::resolve_task(
+                Some(preset),
+                task_layer.as_ref(),
+                Some(&Value::Object(file)),
+                &[],
+            )
+            .with_context(|| format!("variant {:?}", v.name))?;
             if cfg.eval_seed == study.evaluation.mc_seed {
                 bail!(
                     "variant {:?}: evaluation.mc_seed {} equals the training evaluation seed (eval_seed): the summary must use other states than the ones the policy was selected on",
@@ -458,6 +530,7 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
         format: FORMAT.into(),
         name: study.name.clone(),
         description: study.description.clone(),
+        task,
         study: study.clone(),
         variants: study.variants.iter().map(|v| v.name.clone()).collect(),
         jobs,
@@ -488,8 +561,12 @@ pub fn run(args: Args) -> Result<()> {
         .with_context(|| format!("study {}", args.study.display()))?;
     let p = plan.write(&args.out)?;
     eprintln!(
-        "study {}: {} jobs ({} trained variants × {} seeds){} -> {}",
+        "study {}{}: {} jobs ({} trained variants × {} seeds){} -> {}",
         plan.name,
+        study
+            .task
+            .as_ref()
+            .map_or(String::new(), |t| format!(" on task {}", t.display())),
         plan.jobs.len(),
         plan.jobs.len() / study.seeds.len().max(1),
         study.seeds.len(),

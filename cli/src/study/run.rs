@@ -9,6 +9,11 @@
 //! Slurm array (`--array=0-(N-1)`), a Kubernetes Indexed Job, GNU parallel,
 //! the Ray driver in `tools/ray/`.
 //!
+//! A job of a study with a task (its config's `task`, relative to the
+//! study folder) trains on the task's environment ([`crate::task`]: the
+//! task file's FMU, or `--fmu`); a job without one on the quadrotor's, as
+//! it always has.
+//!
 //! `--jobs N` (default 1) runs the unfinished jobs N at a time, each as a
 //! child `rsddpg study run DIR --index I` process: the same code path as a
 //! scheduler's. Ctrl-C stops every job at the end of its episode with a
@@ -21,8 +26,9 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use rsddpg_harness::{Fmu, FmuEnv};
-use rsddpg_trainer::{Progress, TrainOptions};
+use rsddpg_harness::{Env, Fmu, FmuEnv};
+use rsddpg_task::TaskEnv;
+use rsddpg_trainer::{Config, Progress, RunSummary, TrainError, TrainOptions};
 
 use super::job::{self, JobRecord, RecordWrite, State};
 use super::plan::{Job, Plan};
@@ -48,7 +54,8 @@ pub struct Args {
     /// after every episode), s.
     #[arg(long, value_name = "SECS", default_value_t = DEFAULT_STALE_AFTER)]
     pub stale_after: f64,
-    /// The FMU (default: target/fmu/QuadrotorAttitude.fmu, built if missing).
+    /// The FMU (default: the study's task's; without a task
+    /// target/fmu/QuadrotorAttitude.fmu, built if missing).
     #[arg(long, value_name = "PATH")]
     pub fmu: Option<PathBuf>,
     /// Test hook: exit abruptly (as if killed) after this many episodes of
@@ -95,9 +102,16 @@ pub fn run(args: Args) -> Result<()> {
         .canonicalize()
         .with_context(|| format!("study folder {}", args.dir.display()))?;
     let plan = Plan::load(&dir)?;
-    let fmu = fmu_path::resolve(args.fmu.as_deref())?
-        .canonicalize()
-        .context("resolving the FMU path")?;
+    // A task's FMU is the task file's unless --fmu names one.
+    let fmu = match (&plan.task, &args.fmu) {
+        (Some(_), None) => None,
+        (_, explicit) => Some(
+            fmu_path::resolve(explicit.as_deref())?
+                .canonicalize()
+                .context("resolving the FMU path")?,
+        ),
+    };
+    let fmu = fmu.as_deref();
     install_stop_handler();
     match args.index {
         Some(i) => {
@@ -112,14 +126,14 @@ pub fn run(args: Args) -> Result<()> {
                 force: args.force_unlock,
                 stale_after: args.stale_after,
             };
-            run_index(&dir, job, &fmu, locking, args.kill_after_episodes)
+            run_index(&dir, job, fmu, locking, args.kill_after_episodes)
         }
         None => {
             let locking = Locking {
                 force: args.force_unlock,
                 stale_after: args.stale_after,
             };
-            let o = run_local(&dir, &plan, &fmu, args.jobs.unwrap_or(1), locking)?;
+            let o = run_local(&dir, &plan, fmu, args.jobs.unwrap_or(1), locking)?;
             if o.interrupted {
                 bail!("interrupted: run the same command again to continue");
             }
@@ -156,11 +170,12 @@ impl Default for Locking {
     }
 }
 
-/// Runs one job in this process (see the module documentation).
+/// Runs one job in this process (see the module documentation). `fmu`:
+/// the FMU to train on (None: the job's task's).
 pub fn run_index(
     dir: &Path,
     job: &Job,
-    fmu: &Path,
+    fmu: Option<&Path>,
     locking: Locking,
     kill_after: Option<usize>,
 ) -> Result<()> {
@@ -183,9 +198,19 @@ pub fn run_index(
     record.begin(from_episode);
     record.save(Path::new("."))?;
 
-    let fmu = Fmu::open(fmu).with_context(|| format!("opening {}", fmu.display()))?;
-    let mut env =
-        FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).context("instantiating the FMU")?;
+    // The environment: the task's (its path is relative to the study
+    // folder, the current directory now), else the quadrotor's as ever.
+    let mut env = match &cfg.task {
+        Some(_) => JobEnv::Task(crate::task::of_config(&cfg, fmu)?.env()?),
+        None => {
+            let path = fmu.context("a study without a task needs the quadrotor FMU")?;
+            let fmu = Fmu::open(path).with_context(|| format!("opening {}", path.display()))?;
+            JobEnv::Quadrotor(
+                FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec())
+                    .context("instantiating the FMU")?,
+            )
+        }
+    };
     let start = Instant::now();
     let mut done_here = 0usize;
     let mut hook = |p: &Progress<'_>| {
@@ -213,7 +238,7 @@ pub fn run_index(
     let result = match state {
         State::Resumable { episode } => {
             eprintln!("{tag} resuming after episode {episode}");
-            rsddpg_trainer::resume(&run_dir, &mut env, opts)
+            env.fit(&cfg, &run_dir, true, opts)
         }
         _ => {
             eprintln!(
@@ -222,7 +247,7 @@ pub fn run_index(
                 cfg.episode_steps,
                 dir.join(&run_dir).display()
             );
-            rsddpg_trainer::train(&cfg, &mut env, &run_dir, opts)
+            env.fit(&cfg, &run_dir, false, opts)
         }
     };
     match result {
@@ -253,13 +278,50 @@ pub fn run_index(
     }
 }
 
+/// A job's environment: the quadrotor's (a study without a task, exactly
+/// as before tasks existed) or a task's.
+enum JobEnv {
+    Quadrotor(FmuEnv),
+    Task(TaskEnv<FmuEnv>),
+}
+
+impl JobEnv {
+    /// Trains `cfg` into `run_dir` (`resume`: from its checkpoint).
+    fn fit(
+        &mut self,
+        cfg: &Config,
+        run_dir: &Path,
+        resume: bool,
+        opts: TrainOptions<'_>,
+    ) -> Result<RunSummary, TrainError> {
+        fn go<E: Env>(
+            env: &mut E,
+            cfg: &Config,
+            run_dir: &Path,
+            resume: bool,
+            opts: TrainOptions<'_>,
+        ) -> Result<RunSummary, TrainError> {
+            if resume {
+                rsddpg_trainer::resume(run_dir, env, opts)
+            } else {
+                rsddpg_trainer::train(cfg, env, run_dir, opts)
+            }
+        }
+        match self {
+            JobEnv::Quadrotor(e) => go(e, cfg, run_dir, resume, opts),
+            JobEnv::Task(e) => go(e, cfg, run_dir, resume, opts),
+        }
+    }
+}
+
 /// Runs the unfinished jobs of `plan`, `jobs` at a time, each as a child
-/// `rsddpg study run DIR --index I`. Refuses to start anything when a job
-/// cannot run (a folder whose config differs from the plan, …).
+/// `rsddpg study run DIR --index I` (with `--fmu` when `fmu` is given;
+/// None: each job's task names its FMU). Refuses to start anything when a
+/// job cannot run (a folder whose config differs from the plan, …).
 pub fn run_local(
     dir: &Path,
     plan: &Plan,
-    fmu: &Path,
+    fmu: Option<&Path>,
     jobs: usize,
     locking: Locking,
 ) -> Result<LocalOutcome> {
@@ -307,9 +369,10 @@ pub fn run_local(
                 c.args(["study", "run"])
                     .arg(dir)
                     .arg("--index")
-                    .arg(j.index.to_string())
-                    .arg("--fmu")
-                    .arg(fmu);
+                    .arg(j.index.to_string());
+                if let Some(f) = fmu {
+                    c.arg("--fmu").arg(f);
+                }
                 if locking.force {
                     c.arg("--force-unlock");
                 }

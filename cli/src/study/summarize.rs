@@ -24,6 +24,13 @@
 //! `DIR/study.csv` (one row per run) and `DIR/study.png` (per variant:
 //! success and median t_s, one point per seed). A partly finished study is
 //! summarised over what is finished, and the report lists what is missing.
+//!
+//! A study whose `task` is another task than the quadrotor is summarised
+//! by [`super::summarize_task`] (the generic task evaluation, the task's
+//! baselines); the quadrotor's task file named as `task` is summarised
+//! here, on its FMU. The pieces both share live here: the run list
+//! ([`collect_entries`]), the cache ([`cached_as`]), the variants and
+//! missing-runs sections, the study figure ([`figure`]).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -53,7 +60,8 @@ pub struct Args {
     /// Parallel plants per evaluation (0: one per core).
     #[arg(long, default_value_t = 0)]
     pub workers: usize,
-    /// The FMU (default: target/fmu/QuadrotorAttitude.fmu, built if missing).
+    /// The FMU (default: the study's task's; without a task
+    /// target/fmu/QuadrotorAttitude.fmu, built if missing).
     #[arg(long, value_name = "PATH")]
     pub fmu: Option<PathBuf>,
 }
@@ -71,6 +79,10 @@ struct Cached<T> {
     /// The controller's exchange delay, steps (absent: 0).
     #[serde(default, skip_serializing_if = "is_zero")]
     controller_delay: usize,
+    /// A task study's [`super::json_hash`] of the task and its FMU
+    /// (absent: the built-in quadrotor's evaluation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    task_hash: Option<String>,
     #[serde(flatten)]
     value: T,
 }
@@ -81,7 +93,7 @@ fn is_zero(n: &usize) -> bool {
 
 /// A cache entry's key: the scenario (None: the sweep), runs, seed, the
 /// controller's exchange delay.
-type Key = (Option<String>, usize, u64, usize);
+pub(super) type Key = (Option<String>, usize, u64, usize);
 
 /// A cached scenario evaluation's payload.
 #[derive(Debug, Serialize, Deserialize)]
@@ -108,9 +120,30 @@ fn cached<T: Serialize + serde::de::DeserializeOwned>(
     current: impl Fn(&T) -> bool,
     compute: impl FnOnce(&ControllerSource) -> Result<T>,
 ) -> Result<T> {
-    let (scenario, runs, seed, controller_delay) = key;
     let bytes = std::fs::read(policy).with_context(|| format!("reading {}", policy.display()))?;
     let hash = fnv1a64(&bytes);
+    let (value, _) = cached_as(&hash, None, path, key, current, || {
+        let file: PolicyFile = serde_json::from_slice(&bytes)
+            .with_context(|| format!("parsing {}", policy.display()))?;
+        let ctrl = ControllerSource::from_policy_file(file, name)?;
+        compute(&ctrl)
+    })?;
+    Ok(value)
+}
+
+/// The cache itself: the value cached in `path` when its controller hash
+/// (`hash`: a policy file's FNV-1a, or a built-in law's name), `task_hash`
+/// and `key` are the same and it is still `current`, else `compute`'s,
+/// written there atomically. The flag: true when it came from the cache.
+pub(super) fn cached_as<T: Serialize + serde::de::DeserializeOwned>(
+    hash: &str,
+    task_hash: Option<&str>,
+    path: &Path,
+    key: Key,
+    current: impl Fn(&T) -> bool,
+    compute: impl FnOnce() -> Result<T>,
+) -> Result<(T, bool)> {
+    let (scenario, runs, seed, controller_delay) = key;
     if let Some(c) = std::fs::read_to_string(path)
         .ok()
         .and_then(|t| serde_json::from_str::<Cached<T>>(&t).ok())
@@ -120,31 +153,30 @@ fn cached<T: Serialize + serde::de::DeserializeOwned>(
             && c.seed == seed
             && c.scenario == scenario
             && c.controller_delay == controller_delay
+            && c.task_hash.as_deref() == task_hash
             && current(&c.value)
         {
-            return Ok(c.value);
+            return Ok((c.value, true));
         }
     }
-    let file: PolicyFile =
-        serde_json::from_slice(&bytes).with_context(|| format!("parsing {}", policy.display()))?;
-    let ctrl = ControllerSource::from_policy_file(file, name)?;
-    let value = compute(&ctrl)?;
+    let value = compute()?;
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     let c = Cached {
-        policy_hash: hash,
+        policy_hash: hash.to_owned(),
         scenario,
         runs,
         seed,
         controller_delay,
+        task_hash: task_hash.map(str::to_owned),
         value,
     };
     let mut text = serde_json::to_vec_pretty(&c)?;
     text.push(b'\n');
     rsddpg_trainer::checkpoint::atomic_write(path, &text)
         .with_context(|| format!("writing {}", path.display()))?;
-    Ok(c.value)
+    Ok((c.value, false))
 }
 
 /// The inertia sweep of a policy (cached in `cache`/sweep.json).
@@ -178,23 +210,24 @@ fn cached_sweep(
     Ok(v.points)
 }
 
-/// One run of the study, finished or not.
+/// One run of the study, finished or not, and its evaluation `R` (the
+/// quadrotor's [`RunResult`], or a task's).
 #[derive(Debug)]
-struct Entry {
-    variant: String,
-    seed: u64,
+pub(super) struct Entry<R = RunResult> {
+    pub(super) variant: String,
+    pub(super) seed: u64,
     /// `job I`, or `external`.
-    source: String,
-    run: PathBuf,
+    pub(super) source: String,
+    pub(super) run: PathBuf,
     /// The run folder as the plan names it (relative to the study folder).
-    rel: String,
-    result: Option<RunResult>,
+    pub(super) rel: String,
+    pub(super) result: Option<R>,
     /// Why there is no result.
-    missing: Option<String>,
+    pub(super) missing: Option<String>,
 }
 
 #[derive(Debug)]
-struct RunResult {
+pub(super) struct RunResult {
     mc: Summary,
     nominal: Summary,
     best_return: Option<f64>,
@@ -236,7 +269,7 @@ fn command_at_setpoint(policy: &Path) -> Result<f64> {
     Ok(u.iter().fold(0.0f64, |m, v| m.max(v.abs())))
 }
 
-fn git(args: &[&str], dir: &Path) -> Option<String> {
+pub(super) fn git(args: &[&str], dir: &Path) -> Option<String> {
     let out = std::process::Command::new("git")
         .args(args)
         .current_dir(dir)
@@ -286,19 +319,9 @@ fn cached_eval(
     Ok(v.summary)
 }
 
-/// Runs `rsddpg study summarize`.
-pub fn run(args: Args) -> Result<()> {
-    let command = std::iter::once("rsddpg".to_owned())
-        .chain(std::env::args().skip(1))
-        .collect::<Vec<_>>()
-        .join(" ");
-    let dir = args.dir.clone();
-    let plan = Plan::load(&dir)?;
-    let path = fmu_path::resolve(args.fmu.as_deref())?;
-    let fmu = FmuPlant::open_fmu(&path).with_context(|| format!("opening {}", path.display()))?;
-    let ev = &plan.study.evaluation;
-
-    // 1. Every run and its state.
+/// Every run of the plan (the jobs, then the external runs), each with why
+/// it has no result yet (`missing`: unfinished, unusable), unevaluated.
+pub(super) fn collect_entries<R>(plan: &Plan, dir: &Path) -> Vec<Entry<R>> {
     let mut entries = Vec::new();
     for j in &plan.jobs {
         let run = dir.join(&j.run);
@@ -342,6 +365,37 @@ pub fn run(args: Args) -> Result<()> {
             missing,
         });
     }
+    entries
+}
+
+/// Runs `rsddpg study summarize`.
+pub fn run(args: Args) -> Result<()> {
+    let command = std::iter::once("rsddpg".to_owned())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let dir = args.dir.clone();
+    let plan = Plan::load(&dir)?;
+    // A study on a task: its own evaluation (the quadrotor's task file
+    // keeps the quadrotor's, on the task's FMU).
+    let mut task_fmu = None;
+    if let Some(t) = &plan.task {
+        let loaded = crate::task::load(Some(&dir.join(t)), args.fmu.as_deref())
+            .with_context(|| format!("the study's task {t} (relative to {})", dir.display()))?;
+        if !loaded.is_quadrotor() {
+            return super::summarize_task::run(&args, &plan, &loaded, &command);
+        }
+        task_fmu = Some(loaded.fmu_path);
+    }
+    let path = match task_fmu {
+        Some(p) => p,
+        None => fmu_path::resolve(args.fmu.as_deref())?,
+    };
+    let fmu = FmuPlant::open_fmu(&path).with_context(|| format!("opening {}", path.display()))?;
+    let ev = &plan.study.evaluation;
+
+    // 1. Every run and its state.
+    let mut entries: Vec<Entry> = collect_entries(&plan, &dir);
 
     // 2. Evaluate the finished ones.
     let total = entries.iter().filter(|e| e.missing.is_none()).count();
@@ -449,7 +503,20 @@ pub fn run(args: Args) -> Result<()> {
     // 3. Outputs.
     write_csv(&dir.join("study.csv"), &entries)?;
     let fig = dir.join("study.png");
-    figure(&fig, &plan, &entries)?;
+    figure(
+        &fig,
+        &plan,
+        &entries,
+        &FigureLook::QUADROTOR,
+        &|r: &RunResult| {
+            (
+                r.mc.success_rate,
+                Some(r.mc.success_rate_2deg),
+                r.mc.settling_time_median,
+            )
+        },
+        &[],
+    )?;
     let revision = git(&["rev-parse", "HEAD"], &dir).unwrap_or_else(|| "unknown".into());
     let dirty = git(&["status", "--porcelain", "--untracked-files=no"], &dir)
         .is_some_and(|s| !s.is_empty());
@@ -471,7 +538,7 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-fn pct(x: f64) -> String {
+pub(super) fn pct(x: f64) -> String {
     if x.is_finite() {
         format!("{:.1} %", 100.0 * x)
     } else {
@@ -480,7 +547,7 @@ fn pct(x: f64) -> String {
 }
 
 /// A command magnitude (an exact 0 shown as 0).
-fn fmt_u(u: f64) -> String {
+pub(super) fn fmt_u(u: f64) -> String {
     if u == 0.0 {
         "0".into()
     } else {
@@ -488,13 +555,13 @@ fn fmt_u(u: f64) -> String {
     }
 }
 
-fn secs(x: Option<f64>) -> String {
+pub(super) fn secs(x: Option<f64>) -> String {
     x.filter(|t| t.is_finite())
         .map_or("never".into(), |t| format!("{t:.2} s"))
 }
 
 /// Mean and sample standard deviation.
-fn mean_sd(xs: &[f64]) -> Option<(f64, Option<f64>)> {
+pub(super) fn mean_sd(xs: &[f64]) -> Option<(f64, Option<f64>)> {
     if xs.is_empty() {
         return None;
     }
@@ -505,7 +572,7 @@ fn mean_sd(xs: &[f64]) -> Option<(f64, Option<f64>)> {
     Some((m, sd))
 }
 
-fn fmt_mean_sd(xs: &[f64], f: impl Fn(f64) -> String) -> String {
+pub(super) fn fmt_mean_sd(xs: &[f64], f: impl Fn(f64) -> String) -> String {
     match mean_sd(xs) {
         None => "—".into(),
         Some((m, None)) => f(m),
@@ -634,34 +701,7 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
         }
     );
     let _ = writeln!(s);
-    let _ = writeln!(s, "## Variants");
-    let _ = writeln!(s);
-    let base = if plan.study.set.is_empty() {
-        String::new()
-    } else {
-        format!(", with {}", fmt_set(&plan.study.set))
-    };
-    for v in &plan.study.variants {
-        let what = if v.runs.is_some() {
-            "external runs, summarised as they are".to_owned()
-        } else {
-            let preset = v.preset.as_deref().unwrap_or(&plan.study.preset);
-            let mut w = format!("`{preset}`{base}");
-            if !v.set.is_empty() {
-                w.push_str(&format!(", {}", fmt_set(&v.set)));
-            }
-            match plan.study.episodes {
-                Some(e) => format!("{w}; {e} episodes"),
-                None => w,
-            }
-        };
-        let desc = if v.description.is_empty() {
-            String::new()
-        } else {
-            format!("{} — ", v.description)
-        };
-        let _ = writeln!(s, "- **{}**: {desc}{what}", v.name);
-    }
+    render_variants(&mut s, plan);
     let _ = writeln!(s);
     let _ = writeln!(s, "Mean ± sd over seeds:");
     let _ = writeln!(s);
@@ -783,7 +823,47 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
             }
         }
     }
-    let missing: Vec<&Entry> = entries.iter().filter(|e| e.result.is_none()).collect();
+    render_missing(&mut s, entries);
+    s
+}
+
+/// The `## Variants` list: what each variant trains (or that it is
+/// external).
+pub(super) fn render_variants(s: &mut String, plan: &Plan) {
+    let _ = writeln!(s, "## Variants");
+    let _ = writeln!(s);
+    let base = if plan.study.set.is_empty() {
+        String::new()
+    } else {
+        format!(", with {}", fmt_set(&plan.study.set))
+    };
+    for v in &plan.study.variants {
+        let what = if v.runs.is_some() {
+            "external runs, summarised as they are".to_owned()
+        } else {
+            let preset = v.preset.as_deref().unwrap_or(&plan.study.preset);
+            let mut w = format!("`{preset}`{base}");
+            if !v.set.is_empty() {
+                w.push_str(&format!(", {}", fmt_set(&v.set)));
+            }
+            match plan.study.episodes {
+                Some(e) => format!("{w}; {e} episodes"),
+                None => w,
+            }
+        };
+        let desc = if v.description.is_empty() {
+            String::new()
+        } else {
+            format!("{} — ", v.description)
+        };
+        let _ = writeln!(s, "- **{}**: {desc}{what}", v.name);
+    }
+}
+
+/// The closing lines: every job complete, or the missing runs and how to
+/// finish them.
+pub(super) fn render_missing<R>(s: &mut String, entries: &[Entry<R>]) {
+    let missing: Vec<&Entry<R>> = entries.iter().filter(|e| e.result.is_none()).collect();
     let _ = writeln!(s);
     if missing.is_empty() {
         let _ = writeln!(s, "Every job is complete.");
@@ -806,7 +886,6 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
             "Run them with `rsddpg study run DIR --jobs N` (or `--index I`), then summarise again."
         );
     }
-    s
 }
 
 /// The robustness table (inertia scenario, inertia sweep), when the study
@@ -882,7 +961,7 @@ fn render_robustness(s: &mut String, plan: &Plan, entries: &[Entry]) {
 }
 
 /// `key = value` pairs of a config override map.
-fn fmt_set(m: &serde_json::Map<String, serde_json::Value>) -> String {
+pub(super) fn fmt_set(m: &serde_json::Map<String, serde_json::Value>) -> String {
     m.iter()
         .map(|(k, v)| format!("`{k} = {v}`"))
         .collect::<Vec<_>>()
@@ -979,9 +1058,41 @@ fn study_panel<'a, 'b>(
     Ok(c)
 }
 
-/// Two panels: Monte Carlo success (0.5° filled, 2° hollow) and median t_s
-/// (a cross at the top: never settled), one point per seed, variants on x.
-fn figure(path: &Path, plan: &Plan, entries: &[Entry]) -> Result<()> {
+/// The captions and time scale of the study figure.
+pub(super) struct FigureLook<'a> {
+    /// The success panel's caption.
+    pub(super) success: &'a str,
+    /// The settling panel's caption.
+    pub(super) settling: &'a str,
+    /// The settling axis reaches at least this, s (the success time).
+    pub(super) t_min: f64,
+}
+
+impl FigureLook<'static> {
+    /// The quadrotor's: two floors, 3 s.
+    pub(super) const QUADROTOR: FigureLook<'static> = FigureLook {
+        success: "Monte Carlo success (● 0.5° floor, ○ 2° floor)",
+        settling: "Monte Carlo median t_s (0.5° floor; × at the top: never)",
+        t_min: 3.0,
+    };
+}
+
+/// A point of the study figure: (success, second success (a hollow
+/// circle), median t_s) of one run.
+pub(super) type FigurePoint = (f64, Option<f64>, Option<f64>);
+
+/// Two panels: Monte Carlo success (filled; a second success, e.g. the 2°
+/// floor, hollow) and median t_s (a cross at the top: never settled), one
+/// point per seed, variants on x; `refs` (name, success, median t_s): a
+/// horizontal line each across both panels (the baselines).
+pub(super) fn figure<R>(
+    path: &Path,
+    plan: &Plan,
+    entries: &[Entry<R>],
+    look: &FigureLook<'_>,
+    point: &dyn Fn(&R) -> FigurePoint,
+    refs: &[(String, FigurePoint)],
+) -> Result<()> {
     rsddpg_eval::plot::init_font()?;
     let n = plan.variants.len().max(1);
     let width = (220 * n as u32).clamp(700, 1800);
@@ -995,7 +1106,7 @@ fn figure(path: &Path, plan: &Plan, entries: &[Entry]) -> Result<()> {
         )
         .map_err(|e| pe(e.to_string()))?;
     let panels = root.split_evenly((2, 1));
-    let x_of = |e: &Entry| {
+    let x_of = |e: &Entry<R>| {
         let vi = plan
             .variants
             .iter()
@@ -1023,7 +1134,7 @@ fn figure(path: &Path, plan: &Plan, entries: &[Entry]) -> Result<()> {
             String::new()
         }
     };
-    let variant_color = |e: &Entry| {
+    let variant_color = |e: &Entry<R>| {
         let vi = plan
             .variants
             .iter()
@@ -1031,42 +1142,60 @@ fn figure(path: &Path, plan: &Plan, entries: &[Entry]) -> Result<()> {
             .unwrap_or(0);
         rsddpg_eval::plot::color(vi)
     };
-    let finished = || entries.iter().filter_map(|e| Some((e, e.result.as_ref()?)));
-    let mut c = study_panel(
-        &panels[0],
-        "Monte Carlo success (● 0.5° floor, ○ 2° floor)",
-        (n, &label),
-        105.0,
-        "success, %",
-    )
-    .map_err(|e| pe(e.to_string()))?;
-    for (e, r) in finished() {
-        let (col, x) = (variant_color(e), x_of(e));
-        c.draw_series([Circle::new((x, 100.0 * r.mc.success_rate), 6, col.filled())])
-            .map_err(|e| pe(e.to_string()))?;
-        c.draw_series([Circle::new(
-            (x, 100.0 * r.mc.success_rate_2deg),
-            6,
-            col.stroke_width(2),
-        )])
+    let finished = || {
+        entries
+            .iter()
+            .filter_map(|e| Some((e, point(e.result.as_ref()?))))
+    };
+    let (xlo, xhi) = (-0.6f64, n as f64 - 0.4);
+    let ref_color = |i: usize| [BLACK, RGBColor(120, 120, 120), RED][i % 3];
+    let mut c = study_panel(&panels[0], look.success, (n, &label), 105.0, "success, %")
         .map_err(|e| pe(e.to_string()))?;
+    for (e, (ok, ok2, _)) in finished() {
+        let (col, x) = (variant_color(e), x_of(e));
+        c.draw_series([Circle::new((x, 100.0 * ok), 6, col.filled())])
+            .map_err(|e| pe(e.to_string()))?;
+        if let Some(ok2) = ok2 {
+            c.draw_series([Circle::new((x, 100.0 * ok2), 6, col.stroke_width(2))])
+                .map_err(|e| pe(e.to_string()))?;
+        }
+    }
+    for (i, (name, (ok, _, _))) in refs.iter().enumerate() {
+        let col = ref_color(i);
+        c.draw_series([PathElement::new(
+            vec![(xlo, 100.0 * ok), (xhi, 100.0 * ok)],
+            col.stroke_width(1),
+        )])
+        .map_err(|e| pe(e.to_string()))?
+        .label(name.clone())
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], col.stroke_width(1)));
+    }
+    if !refs.is_empty() {
+        c.configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .label_font(("sans-serif", 13))
+            .draw()
+            .map_err(|e| pe(e.to_string()))?;
     }
     let tmax = finished()
-        .filter_map(|(_, r)| r.mc.settling_time_median)
+        .filter_map(|(_, (_, _, t))| t)
+        .chain(refs.iter().filter_map(|(_, (_, _, t))| *t))
         .filter(|t| t.is_finite())
-        .fold(3.0f64, f64::max)
+        .fold(look.t_min, f64::max)
         * 1.15;
     let mut c = study_panel(
         &panels[1],
-        "Monte Carlo median t_s (0.5° floor; × at the top: never)",
+        look.settling,
         (n, &label),
         tmax,
         "median t_s, s",
     )
     .map_err(|e| pe(e.to_string()))?;
-    for (e, r) in finished() {
+    for (e, (_, _, t)) in finished() {
         let (col, x) = (variant_color(e), x_of(e));
-        match r.mc.settling_time_median.filter(|t| t.is_finite()) {
+        match t.filter(|t| t.is_finite()) {
             Some(t) => c
                 .draw_series([Circle::new((x, t), 6, col.filled())])
                 .map(|_| ()),
@@ -1075,6 +1204,15 @@ fn figure(path: &Path, plan: &Plan, entries: &[Entry]) -> Result<()> {
                 .map(|_| ()),
         }
         .map_err(|e| pe(e.to_string()))?;
+    }
+    for (i, (_, (_, _, t))) in refs.iter().enumerate() {
+        if let Some(t) = t.filter(|t| t.is_finite()) {
+            c.draw_series([PathElement::new(
+                vec![(xlo, t), (xhi, t)],
+                ref_color(i).stroke_width(1),
+            )])
+            .map_err(|e| pe(e.to_string()))?;
+        }
     }
     root.present().map_err(|e| pe(e.to_string()))?;
     Ok(())

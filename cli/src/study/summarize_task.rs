@@ -1,0 +1,614 @@
+//! `rsddpg study summarize DIR` on a study whose task (plan.json's `task`)
+//! is not the quadrotor: the generic task evaluation of `rsddpg evaluate
+//! --task` for every finished run, the task's baselines beside them.
+//!
+//! 1. Every finished run's selected policy (`policy.json`, which must have
+//!    been trained on the task: its `io` is the task's) is evaluated with
+//!    [`rsddpg_eval::evaluate_task`] on the task's nominal case and the
+//!    study's `evaluation.mc_runs` Monte Carlo starts (initial states and
+//!    setpoints, seed `evaluation.mc_seed`), through the task's FMU (or
+//!    `--fmu`). The [`TaskSummary`] is cached in
+//!    `DIR/eval/<variant>/seed<k>/monte-carlo.json` under the quadrotor's
+//!    key (the policy file's FNV-1a hash, runs, seed) and a hash of the
+//!    task file and the FMU's bytes: summarising again evaluates nothing
+//!    unless the policy, the protocol, the task or its FMU changed.
+//! 2. Each of the task's `baselines` (a built-in classical law, e.g.
+//!    `servo-pid`) is evaluated once on the same starts, cached in
+//!    `DIR/eval/baselines/<name>.json` (keyed on its name and the task
+//!    hash): the reference rows of every table.
+//! 3. `DIR/STUDY.md`: per variant mean ± sd over seeds, then one row per
+//!    seed: success, median and p95 t_s, the nominal case's t_s, the
+//!    tracking error (median over the starts of the mean ‖e‖ over the
+//!    steady-state window), mean |u| and TV(u) over that window, the best
+//!    training-evaluation return and the training's wall time;
+//!    `DIR/study.csv` (one row per run and per baseline) and
+//!    `DIR/study.png` (success and median t_s, one point per seed; a line
+//!    per baseline).
+//!
+//! The quadrotor's extra sections (deployment, robustness to inertia, the
+//! inertia sweep, the command at the setpoint) are not part of a task's
+//! report: `study plan` refuses those evaluation options on another task
+//! (`rsddpg sweep --task … --param NAME` sweeps any FMU parameter).
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use rsddpg_eval::{evaluate_task, EvalError, TaskProtocol, TaskSummary};
+use rsddpg_trainer::train::files;
+use serde::{Deserialize, Serialize};
+
+use super::job::{self, JobRecord};
+use super::plan::{Evaluation, Plan, PLAN_FILE};
+use super::summarize::{
+    cached_as, collect_entries, figure, fmt_mean_sd, fmt_u, git, pct, render_missing,
+    render_variants, secs, Args, Entry, FigureLook, FigurePoint, Key, EVAL_DIR,
+};
+use super::{fnv1a64, json_hash};
+use crate::task::Loaded;
+
+/// A run's cached task evaluation, in `eval/<variant>/seed<k>/`.
+pub const MC_FILE: &str = "monte-carlo.json";
+/// The baselines' cache folder, in `eval/`.
+pub const BASELINES_DIR: &str = "baselines";
+/// The cache key's scenario.
+const SCENARIO: &str = "monte-carlo";
+
+/// A cached task evaluation's payload.
+#[derive(Debug, Serialize, Deserialize)]
+struct TaskValue {
+    summary: TaskSummary,
+}
+
+/// What the report shows of one finished run.
+#[derive(Debug)]
+pub(super) struct TaskResult {
+    mc: TaskSummary,
+    best_return: Option<f64>,
+    best_episode: Option<usize>,
+    episodes: usize,
+    wall_seconds: Option<f64>,
+}
+
+/// The hash that ties a cached evaluation to the task: the task file (as
+/// parsed) and the FMU's bytes.
+fn task_hash(loaded: &Loaded) -> Result<String> {
+    let fmu = std::fs::read(&loaded.fmu_path)
+        .with_context(|| format!("reading {}", loaded.fmu_path.display()))?;
+    json_hash(&serde_json::json!({ "task": loaded.task, "fmu": fnv1a64(&fmu) }))
+}
+
+/// Evaluates the controller `word` (a policy file or a baseline) on the
+/// task's nominal case and the study's Monte Carlo starts.
+fn evaluate(
+    loaded: &Loaded,
+    protocol: &TaskProtocol,
+    ev: &Evaluation,
+    workers: usize,
+    word: &str,
+    name: &str,
+) -> Result<TaskSummary> {
+    let invalid = |e: anyhow::Error| EvalError::Invalid(format!("{e:#}"));
+    // The controller is checked (a policy's io against the task) before
+    // any plant starts.
+    loaded.controller(word)?;
+    let evaluation = evaluate_task(
+        protocol,
+        ev.mc_seed,
+        ev.mc_runs,
+        workers,
+        &|_| false,
+        || loaded.env().map_err(invalid),
+        || loaded.controller(word).map_err(invalid),
+    )
+    .with_context(|| format!("evaluating {name} on task {}", loaded.task.name))?;
+    Ok(TaskSummary::new(
+        &loaded.task.name,
+        name,
+        protocol,
+        &evaluation,
+    ))
+}
+
+/// `v` as the cache gives it back: serde_json parses a float to within an
+/// ulp of the shortest text it writes, not always to the same bits, so a
+/// fresh evaluation goes through its JSON once; the first report and
+/// every cached one then agree to the byte (a median of 1.215 s printed
+/// as 1.22 s once and 1.21 s after).
+fn through_json<T: Serialize + serde::de::DeserializeOwned>(v: T) -> Result<T> {
+    Ok(serde_json::from_slice(&serde_json::to_vec(&v)?)?)
+}
+
+/// The cache key of every evaluation of the study.
+fn key(ev: &Evaluation) -> Key {
+    (Some(SCENARIO.to_owned()), ev.mc_runs, ev.mc_seed, 0)
+}
+
+fn took(hit: bool, start: Instant) -> String {
+    if hit {
+        "cached".into()
+    } else {
+        format!("evaluated in {:.1} s", start.elapsed().as_secs_f64())
+    }
+}
+
+/// Runs `rsddpg study summarize` on a task study (module docs).
+pub(super) fn run(args: &Args, plan: &Plan, loaded: &Loaded, command: &str) -> Result<()> {
+    let dir = &args.dir;
+    let ev = &plan.study.evaluation;
+    let protocol = loaded.protocol(Vec::new());
+    let thash = task_hash(loaded)?;
+
+    // 1. Every run, and the evaluation of the finished ones.
+    let mut entries: Vec<Entry<TaskResult>> = collect_entries(plan, dir);
+    let total = entries.iter().filter(|e| e.missing.is_none()).count();
+    let mut k = 0;
+    for e in entries.iter_mut().filter(|e| e.missing.is_none()) {
+        k += 1;
+        let policy = e.run.join(files::POLICY);
+        if !policy.is_file() {
+            e.missing = Some("finished but has no policy.json".into());
+            continue;
+        }
+        let word = policy
+            .to_str()
+            .with_context(|| format!("{}: not a UTF-8 path", policy.display()))?
+            .to_owned();
+        let bytes =
+            std::fs::read(&policy).with_context(|| format!("reading {}", policy.display()))?;
+        let name = format!("{} seed{}", e.variant, e.seed);
+        let cache = dir
+            .join(EVAL_DIR)
+            .join(&e.variant)
+            .join(format!("seed{}", e.seed))
+            .join(MC_FILE);
+        let start = Instant::now();
+        let (v, hit) = cached_as(
+            &fnv1a64(&bytes),
+            Some(&thash),
+            &cache,
+            key(ev),
+            |_: &TaskValue| true,
+            || {
+                through_json(TaskValue {
+                    summary: evaluate(loaded, &protocol, ev, args.workers, &word, &name)?,
+                })
+            },
+        )?;
+        eprintln!(
+            "study summarize: [{k}/{total}] {name}: {}",
+            took(hit, start)
+        );
+        let s = job::completed_summary(&e.run);
+        let record = JobRecord::load(dir, &e.variant, e.seed);
+        e.result = Some(TaskResult {
+            mc: v.summary,
+            best_return: s
+                .as_ref()
+                .and_then(|s| s.best_eval.as_ref().map(|b| b.mean_return)),
+            best_episode: s.as_ref().and_then(|s| s.best_episode),
+            episodes: s.as_ref().map_or(0, |s| s.episodes),
+            wall_seconds: record.wall_seconds(),
+        });
+    }
+
+    // 2. The task's baselines, once each.
+    let mut baselines = Vec::new();
+    for b in &loaded.task.baselines {
+        let cache = dir
+            .join(EVAL_DIR)
+            .join(BASELINES_DIR)
+            .join(format!("{b}.json"));
+        let start = Instant::now();
+        let (v, hit) = cached_as(
+            &format!("baseline {b}"),
+            Some(&thash),
+            &cache,
+            key(ev),
+            |_: &TaskValue| true,
+            || {
+                through_json(TaskValue {
+                    summary: evaluate(loaded, &protocol, ev, args.workers, b, b)?,
+                })
+            },
+        )?;
+        eprintln!("study summarize: baseline {b}: {}", took(hit, start));
+        baselines.push((b.clone(), v.summary));
+    }
+
+    // Order: the plan's variants, then seeds.
+    let order = |v: &str| {
+        plan.variants
+            .iter()
+            .position(|n| n == v)
+            .unwrap_or(usize::MAX)
+    };
+    entries.sort_by_key(|e| (order(&e.variant), e.seed));
+
+    // 3. Outputs.
+    write_csv(&dir.join("study.csv"), &entries, &baselines)?;
+    let fig = dir.join("study.png");
+    let t = &loaded.task;
+    let success = format!(
+        "Monte Carlo success (settled within {} s, floor {}; lines: baselines)",
+        t.success.time, t.success.floor
+    );
+    let settling = format!(
+        "Monte Carlo median t_s (floor {}; × at the top: never)",
+        t.success.floor
+    );
+    let look = FigureLook {
+        success: &success,
+        settling: &settling,
+        t_min: t.success.time,
+    };
+    let point = |s: &TaskSummary| -> FigurePoint {
+        (s.success_rate.unwrap_or(0.0), None, s.settling_time_median)
+    };
+    let refs: Vec<(String, FigurePoint)> = baselines
+        .iter()
+        .map(|(b, s)| (format!("{b} (baseline)"), point(s)))
+        .collect();
+    figure(
+        &fig,
+        plan,
+        &entries,
+        &look,
+        &|r: &TaskResult| point(&r.mc),
+        &refs,
+    )?;
+    let revision = git(&["rev-parse", "HEAD"], dir).unwrap_or_else(|| "unknown".into());
+    let dirty =
+        git(&["status", "--porcelain", "--untracked-files=no"], dir).is_some_and(|s| !s.is_empty());
+    let md = render(&Report {
+        plan,
+        loaded,
+        protocol: &protocol,
+        entries: &entries,
+        baselines: &baselines,
+        command,
+        revision: &revision,
+        dirty,
+    });
+    let md_path = dir.join("STUDY.md");
+    std::fs::write(&md_path, md).with_context(|| format!("writing {}", md_path.display()))?;
+    let missing = entries.iter().filter(|e| e.result.is_none()).count();
+    eprintln!(
+        "study summarize: {} of {} runs evaluated{}, {} baselines -> {}, study.csv, study.png",
+        entries.len() - missing,
+        entries.len(),
+        if missing > 0 {
+            format!(" ({missing} missing: see STUDY.md)")
+        } else {
+            String::new()
+        },
+        baselines.len(),
+        md_path.display()
+    );
+    Ok(())
+}
+
+/// A number in the tracked errors' units: 4 significant digits, or
+/// scientific notation when very small or large.
+fn fmt_sig(x: f64) -> String {
+    let a = x.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if (1e-3..1e4).contains(&a) {
+        let digits = (3 - a.log10().floor() as i32).max(0) as usize;
+        format!("{x:.digits$}")
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+fn opt_sig(x: Option<f64>) -> String {
+    x.filter(|v| v.is_finite()).map_or("—".into(), fmt_sig)
+}
+
+/// TV(u) per second (a classical law's is often far below 0.01 /s).
+fn tv(x: f64) -> String {
+    format!("{} /s", fmt_sig(x))
+}
+
+/// Everything the report is made of.
+struct Report<'a> {
+    plan: &'a Plan,
+    loaded: &'a Loaded,
+    protocol: &'a TaskProtocol,
+    entries: &'a [Entry<TaskResult>],
+    baselines: &'a [(String, TaskSummary)],
+    command: &'a str,
+    revision: &'a str,
+    dirty: bool,
+}
+
+fn render(r: &Report<'_>) -> String {
+    let (plan, t) = (r.plan, &r.loaded.task);
+    let ev = &plan.study.evaluation;
+    let mut s = String::new();
+    let _ = writeln!(s, "# Study: {}", plan.name);
+    let _ = writeln!(s);
+    if !plan.description.is_empty() {
+        let _ = writeln!(s, "{}", plan.description);
+        let _ = writeln!(s);
+    }
+    let _ = writeln!(
+        s,
+        "Generated by `{}` at git revision `{}`{} from `{PLAN_FILE}` ({} jobs, {} external runs). Do not edit: run the command again.",
+        r.command,
+        r.revision,
+        if r.dirty { " (with uncommitted changes)" } else { "" },
+        plan.jobs.len(),
+        plan.external.len()
+    );
+    let _ = writeln!(s);
+    let fmu = r.loaded.fmu_path.file_name().map_or_else(
+        || r.loaded.fmu_path.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let _ = writeln!(
+        s,
+        "Task **{}** (`{}`, relative to this folder; FMU `{fmu}`){}",
+        t.name,
+        plan.task.as_deref().unwrap_or("?"),
+        if t.description.is_empty() {
+            ".".to_owned()
+        } else {
+            format!(": {}", t.description)
+        }
+    );
+    let _ = writeln!(s);
+    let [w0, w1] = r.protocol.window;
+    let baselines = if t.baselines.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " The task's baselines ({}) are evaluated on the same starts: the reference rows.",
+            t.baselines
+                .iter()
+                .map(|b| format!("`{b}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
+    let _ = writeln!(
+        s,
+        "Each run's selected policy (`policy.json`) is evaluated through the task's FMU as `rsddpg evaluate --task` does, on the task's nominal case and {} Monte Carlo starts over its initial states and setpoints (seed {}, not the training evaluation states), {} steps each. Success: ‖e‖ (the tracked errors) settled within {} s, band max(2 % of ‖e(0)‖, {}); t_s: settling time over the Monte Carlo starts (\"never\" when too few settle); nominal t_s: the nominal case's; tracking error: the mean ‖e‖ over {w0}–{w1} s, median over the starts (the tracked variables' units); mean abs u and TV(u): the command's size (fraction of full range) and total variation per second over {w0}–{w1} s, means over the starts; best return: the mean return of the selected policy in its training evaluation (and its episode); wall time: the training's, summed over the attempts that ended (from `jobs/`).{baselines}",
+        ev.mc_runs, ev.mc_seed, r.protocol.episode_steps, t.success.time, t.success.floor
+    );
+    let _ = writeln!(s);
+    render_variants(&mut s, plan);
+    let _ = writeln!(s);
+    let _ = writeln!(s, "Mean ± sd over seeds:");
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "| variant | seeds | success | median t_s | p95 t_s | nominal t_s | tracking error | mean abs u | TV(u) | best return | wall time |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
+    for v in &plan.variants {
+        let rs: Vec<&TaskResult> = r
+            .entries
+            .iter()
+            .filter(|e| &e.variant == v)
+            .filter_map(|e| e.result.as_ref())
+            .collect();
+        let planned = r.entries.iter().filter(|e| &e.variant == v).count();
+        if rs.is_empty() {
+            let _ = writeln!(
+                s,
+                "| {v} | 0 of {planned} | — | — | — | — | — | — | — | — | — |"
+            );
+            continue;
+        }
+        // Mean ± sd of the finite per-seed values, saying how many seeds
+        // have one when not all do.
+        let col = |f: &dyn Fn(&TaskResult) -> Option<f64>, fmt: &dyn Fn(f64) -> String| {
+            let xs: Vec<f64> = rs
+                .iter()
+                .filter_map(|r| f(r))
+                .filter(|x| x.is_finite())
+                .collect();
+            match xs.len() {
+                0 => "never".to_owned(),
+                n if n < rs.len() => {
+                    format!("{} ({n} of {} seeds)", fmt_mean_sd(&xs, fmt), rs.len())
+                }
+                _ => fmt_mean_sd(&xs, fmt),
+            }
+        };
+        let t = |x: f64| format!("{x:.2} s");
+        let p = |x: f64| format!("{:.1} %", 100.0 * x);
+        let other = |f: &dyn Fn(&TaskResult) -> Option<f64>, fmt: &dyn Fn(f64) -> String| {
+            let xs: Vec<f64> = rs
+                .iter()
+                .filter_map(|r| f(r))
+                .filter(|x| x.is_finite())
+                .collect();
+            if xs.is_empty() {
+                "—".into()
+            } else {
+                fmt_mean_sd(&xs, fmt)
+            }
+        };
+        let _ = writeln!(
+            s,
+            "| {v} | {}{} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            rs.len(),
+            if rs.len() < planned {
+                format!(" of {planned}")
+            } else {
+                String::new()
+            },
+            other(&|r| r.mc.success_rate, &p),
+            col(&|r| r.mc.settling_time_median, &t),
+            col(&|r| r.mc.settling_time_p95, &t),
+            col(&|r| r.mc.nominal.settling_time, &t),
+            other(&|r| r.mc.tracking_error_median, &fmt_sig),
+            other(&|r| r.mc.u_mean_abs_mean, &fmt_u),
+            other(&|r| r.mc.u_tv_mean, &tv),
+            other(&|r| r.best_return, &|x| format!("{x:.1}")),
+            other(&|r| r.wall_seconds, &|x| format!("{x:.1} s")),
+        );
+    }
+    for (b, m) in r.baselines {
+        let _ = writeln!(
+            s,
+            "| {b} (baseline) | — | {} | {} | {} | {} | {} | {} | {} | — | — |",
+            m.success_rate.map_or("—".into(), pct),
+            secs(m.settling_time_median),
+            secs(m.settling_time_p95),
+            secs(m.nominal.settling_time),
+            opt_sig(m.tracking_error_median),
+            m.u_mean_abs_mean.map_or("—".into(), fmt_u),
+            m.u_tv_mean.map_or("—".into(), tv),
+        );
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "![per-variant success and median t_s, one point per seed](study.png)"
+    );
+    let _ = writeln!(s);
+    let _ = writeln!(s, "## Runs");
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "| variant | seed | job | success | never settled | median t_s | p95 t_s | nominal t_s | tracking error | mean abs u | TV(u) | best return (episode) | episodes | wall time | run folder |"
+    );
+    let _ = writeln!(
+        s,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    let row = |m: &TaskSummary| {
+        format!(
+            "{} | {} | {} | {} | {} | {} | {} | {}",
+            m.success_rate.map_or("—".into(), pct),
+            m.never_settled,
+            secs(m.settling_time_median),
+            secs(m.settling_time_p95),
+            secs(m.nominal.settling_time),
+            opt_sig(m.tracking_error_median),
+            m.u_mean_abs_mean.map_or("—".into(), fmt_u),
+            m.u_tv_mean.map_or("—".into(), tv),
+        )
+    };
+    for e in r.entries {
+        let folder = &e.rel;
+        match &e.result {
+            Some(x) => {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {} | {} | {} | `{folder}` |",
+                    e.variant,
+                    e.seed,
+                    e.source,
+                    row(&x.mc),
+                    match (x.best_return, x.best_episode) {
+                        (Some(v), Some(ep)) => format!("{v:.1} ({ep})"),
+                        (Some(v), None) => format!("{v:.1}"),
+                        _ => "—".into(),
+                    },
+                    x.episodes,
+                    x.wall_seconds.map_or("—".into(), |w| format!("{w:.1} s")),
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | missing | | | | | | | | | | | `{folder}` |",
+                    e.variant, e.seed, e.source
+                );
+            }
+        }
+    }
+    for (b, m) in r.baselines {
+        let _ = writeln!(
+            s,
+            "| {b} (baseline) | — | baseline | {} | — | — | — | `{EVAL_DIR}/{BASELINES_DIR}/{b}.json` |",
+            row(m)
+        );
+    }
+    render_missing(&mut s, r.entries);
+    s
+}
+
+/// `study.csv`: one row per run (`status` complete or missing), then one
+/// per baseline (`job` = baseline, no seed); an empty field where a value
+/// is undefined or infinite.
+fn write_csv(
+    path: &Path,
+    entries: &[Entry<TaskResult>],
+    baselines: &[(String, TaskSummary)],
+) -> Result<()> {
+    let opt = |x: Option<f64>| {
+        x.filter(|v| v.is_finite())
+            .map_or(String::new(), |v| v.to_string())
+    };
+    let stats = |m: &TaskSummary| {
+        [
+            opt(m.success_rate),
+            m.never_settled.to_string(),
+            m.diverged.to_string(),
+            opt(m.settling_time_median),
+            opt(m.settling_time_p95),
+            opt(m.settling_time_max),
+            opt(m.nominal.settling_time),
+            u8::from(m.nominal.success).to_string(),
+            opt(m.tracking_error_median),
+            opt(m.tracking_error_p95),
+            opt(m.nominal.tracking_error),
+            opt(m.u_mean_abs_mean),
+            opt(m.u_tv_mean),
+        ]
+        .join(",")
+    };
+    let mut s = String::from(
+        "variant,seed,job,status,success,never_settled,diverged,settling_median,settling_p95,settling_max,nominal_settling,nominal_success,tracking_error_median,tracking_error_p95,nominal_tracking_error,u_mean_abs,u_tv,best_return,best_episode,episodes,wall_seconds\n",
+    );
+    for e in entries {
+        match &e.result {
+            Some(r) => {
+                let _ = writeln!(
+                    s,
+                    "{},{},{},complete,{},{},{},{},{}",
+                    e.variant,
+                    e.seed,
+                    e.source,
+                    stats(&r.mc),
+                    opt(r.best_return),
+                    r.best_episode.map_or(String::new(), |x| x.to_string()),
+                    r.episodes,
+                    opt(r.wall_seconds),
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "{},{},{},missing,,,,,,,,,,,,,,,,,",
+                    e.variant, e.seed, e.source
+                );
+            }
+        }
+    }
+    for (b, m) in baselines {
+        let _ = writeln!(s, "{b},,baseline,complete,{},,,,", stats(m));
+    }
+    std::fs::write(path, s).with_context(|| format!("writing {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fmt_sig_keeps_four_significant_digits() {
+        assert_eq!(fmt_sig(0.0), "0");
+        assert_eq!(fmt_sig(1.23456), "1.235");
+        assert_eq!(fmt_sig(0.0123456), "0.01235");
+        assert_eq!(fmt_sig(123.456), "123.5");
+        assert_eq!(fmt_sig(1.5e-5), "1.500e-5");
+    }
+}
