@@ -58,9 +58,17 @@ impl Loaded {
     /// The evaluation protocol of the task (README "Task files"): Monte
     /// Carlo over the x0 ranges, the nominal x0, the success metric, the
     /// smoothness and tracking window (the episode's second half), with
-    /// the parameter overrides `params` on every run.
-    pub fn protocol(&self, params: Vec<(String, f64)>) -> TaskProtocol {
+    /// the task's `fmu_set` and the overrides on every run.
+    pub fn protocol(&self, overrides: Vec<(String, f64)>) -> TaskProtocol {
         let t = &self.task;
+        // The task's fixed parameters, then the command line's.
+        let mut params: Vec<(String, f64)> = t
+            .fmu_set
+            .iter()
+            .filter(|(n, _)| !overrides.iter().any(|(o, _)| o == *n))
+            .map(|(n, v)| (n.clone(), *v))
+            .collect();
+        params.extend(overrides);
         let mut names: Vec<String> = t.initial.iter().map(|i| i.parameter.clone()).collect();
         names.extend(t.drawn_targets().map(|(_, t, _)| t.name.clone()));
         TaskProtocol {

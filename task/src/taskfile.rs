@@ -232,7 +232,7 @@ impl Task {
         };
         let text = std::fs::read_to_string(path).map_err(|e| err(format!("cannot read: {e}")))?;
         let dir = path.parent().unwrap_or(Path::new(".")).to_owned();
-        Task::parse(&text, dir).map_err(|m| err(m))
+        Task::parse(&text, dir).map_err(err)
     }
 
     /// The built-in quadrotor task ([`QUADROTOR_JSON`]), its paths relative

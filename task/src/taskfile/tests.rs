@@ -85,10 +85,13 @@ fn the_servo_task_draws_its_setpoint_after_the_initial_state() {
     assert_eq!(d["episodes"], 150);
 }
 
+/// One edit of the servo task file.
+type Edit = Box<dyn FnOnce(&mut serde_json::Value)>;
+
 #[test]
 fn every_bad_name_or_range_is_one_line() {
     use serde_json::json;
-    let cases: Vec<(Box<dyn FnOnce(&mut serde_json::Value)>, &str)> = vec![
+    let cases: Vec<(Edit, &str)> = vec![
         (
             Box::new(|v| v["observations"][0]["variable"] = json!("thet_meas")),
             "\"thet_meas\" is not a variable of ServoMotor",
