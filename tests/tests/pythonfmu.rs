@@ -566,6 +566,77 @@ fn survives_unloading_another_copy(path: &std::path::Path) {
     init(&c, "c").do_step(0.0, DT, true).unwrap();
 }
 
+/// 7: a tiny task on it trains and evaluates through its task file
+/// (tasks/mass-spring-damper.json) with no code written for it: the
+/// evaluation's return and success rise over 16 short episodes, and the
+/// generic task evaluation runs the selected policy.
+fn trains_through_its_task_file(fmu: &Fmu) {
+    use rsddpg_task::{Task, TaskEnv};
+    let task = Task::load(&support::root().join("tasks/mass-spring-damper.json")).unwrap();
+    task.check(fmu.model_description())
+        .expect("the task fits the FMU");
+    let sets: Vec<String> = [
+        "episodes=16",
+        "eval_every=4",
+        "eval_states=5",
+        "warmup_steps=250",
+        "curriculum_episodes=12",
+    ]
+    .map(String::from)
+    .to_vec();
+    let cfg =
+        rsddpg_trainer::Config::resolve_task(None, Some(&task.config_defaults()), None, &sets)
+            .unwrap();
+    let mut env = TaskEnv::new(&task, FmuEnv::new(fmu, task.env_spec()).unwrap());
+    let dir = tempfile::tempdir().unwrap();
+    let s = rsddpg_trainer::train(&cfg, &mut env, dir.path(), Default::default()).unwrap();
+    let curve = std::fs::read_to_string(dir.path().join("curve.csv")).unwrap();
+    let evals: Vec<(f64, f64)> = curve
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            Some((f[5].parse().ok()?, f[6].parse().ok()?))
+        })
+        .collect();
+    eprintln!("mass-spring-damper evaluations (return, success): {evals:?}");
+    let best = s.best_eval.unwrap();
+    assert!(
+        best.mean_return > evals[0].0 && best.success > evals[0].1,
+        "best {best:?}, first {:?}",
+        evals[0]
+    );
+    // The selected policy on 10 Monte Carlo starts of the task.
+    let policy = dir.path().join("policy.json");
+    let p = rsddpg_eval::TaskProtocol {
+        x0_range: task.x0_range(),
+        nominal: task.nominal_x0(),
+        x0_names: vec![],
+        floor: task.success.floor,
+        success_time: task.success.time,
+        episode_steps: task.episode_steps(),
+        window: rsddpg_eval::TaskProtocol::last_half(task.episode_time),
+        params: vec![],
+    };
+    let ev = rsddpg_eval::evaluate_task(
+        &p,
+        0,
+        10,
+        1,
+        &|_| false,
+        || {
+            Ok(TaskEnv::new(
+                &task,
+                FmuEnv::new(fmu, task.env_spec()).unwrap(),
+            ))
+        },
+        || Ok(Box::new(rsddpg_controller::Policy::load(&policy)?)),
+    )
+    .unwrap();
+    assert_eq!(ev.runs.len(), 11);
+    assert!(ev.runs.iter().all(|r| r.metrics.finite));
+}
+
 #[test]
 #[ignore = "needs the pythonfmu FMU, its Python and fmpy: run by cargo xtask test"]
 fn pythonfmu_fmu_through_our_importer() {
@@ -584,6 +655,7 @@ fn pythonfmu_fmu_through_our_importer() {
     reports_a_python_exception(&fmu);
     agrees_with_fmpy(&fmu, &path);
     fmpy_validate_finds_only_the_missing_initial_unknowns(&path);
+    trains_through_its_task_file(&fmu);
     drop(fmu);
     survives_unloading_another_copy(&path);
 }
