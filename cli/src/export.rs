@@ -54,6 +54,34 @@ pub struct FmuArgs {
     /// The .fmu to write
     #[arg(long, value_name = "AttitudeController.fmu")]
     pub out: PathBuf,
+    /// Check the policy against this task file (its io must be the task's)
+    #[command(flatten)]
+    pub task: crate::task::TaskArg,
+}
+
+/// With `--task FILE`: the task (and its FMU), after checking that the
+/// exported policy was trained on it (`io` the task's; none = the
+/// quadrotor's).
+fn task_of(
+    task: &crate::task::TaskArg,
+    fmu: Option<&Path>,
+    io: Option<&TaskIo>,
+) -> Result<Option<crate::task::Loaded>> {
+    let Some(file) = task.task.as_deref() else {
+        return Ok(None);
+    };
+    let loaded = crate::task::load(Some(file), fmu)?;
+    let fits = match io {
+        Some(io) => *io == loaded.task.io(),
+        None => loaded.is_quadrotor(),
+    };
+    if !fits {
+        bail!(
+            "the policy was not trained on task {} (its io is not the task's)",
+            file.display()
+        );
+    }
+    Ok(Some(loaded))
 }
 
 /// Arguments of `rsddpg export-ssp`.
@@ -75,6 +103,10 @@ pub struct SspArgs {
     /// The .ssp to write
     #[arg(long, value_name = "closed-loop.ssp")]
     pub out: PathBuf,
+    /// The task file: its FMU is the plant (unless --fmu), and the policy
+    /// must have been trained on it
+    #[command(flatten)]
+    pub task: crate::task::TaskArg,
 }
 
 /// The controller's inputs (fed from the plant's observed outputs,
@@ -147,6 +179,7 @@ fn describe(law: Law, io: Option<&TaskIo>) -> String {
 /// Runs `export-fmu`.
 pub fn run_fmu(args: FmuArgs) -> Result<()> {
     let (law, bytes, io) = controller_fmu(&args.controller, args.controller_template.as_deref())?;
+    task_of(&args.task, None, io.as_ref())?;
     write_atomically(&args.out, &bytes).map_err(anyhow::Error::msg)?;
     eprintln!(
         "wrote {} ({})",
@@ -411,7 +444,10 @@ fn ssd_xml(
 pub fn run_ssp(args: SspArgs) -> Result<()> {
     let (law, controller, io) =
         controller_fmu(&args.controller, args.controller_template.as_deref())?;
-    let plant_path = fmu_path::resolve(args.fmu.as_deref())?;
+    let plant_path = match task_of(&args.task, args.fmu.as_deref(), io.as_ref())? {
+        Some(loaded) => loaded.fmu_path,
+        None => fmu_path::resolve(args.fmu.as_deref())?,
+    };
     let wiring = match &io {
         Some(io) => Wiring::of_io(io),
         None => Wiring::quadrotor(&rsddpg_task::quadrotor::OBS),
