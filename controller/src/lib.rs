@@ -5,7 +5,8 @@
 //! the learned policy (an MLP loaded from a policy file, no trainer needed),
 //! and the classical baselines of SPEC §4 (PD and a PX4-style cascade).
 //! [`servo`] holds the second plant's baseline (the ServoMotor FMU's PID
-//! with anti-windup: observation [e, ω], one command).
+//! with anti-windup and dead-zone compensation: observation [e, ω], one
+//! command).
 //!
 //! Invariant: controllers never allocate in `act`, and every command they
 //! return is finite and inside [−1, 1].
@@ -20,7 +21,7 @@ pub use policy::{
     network_input, push_history, Activation, ActorZero, BaseLaw, Layer, Policy, PolicyError,
     PolicyFile, ZeroForm,
 };
-pub use servo::{ServoPid, ServoPidTask};
+pub use servo::{AntiWindup, ServoPid, ServoPidTask};
 
 /// A feedback controller: observation in, command out.
 pub trait Controller {

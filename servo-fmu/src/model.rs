@@ -98,7 +98,8 @@ const STOP_BISECTIONS: u32 = 52;
 /// friction 2e-3 N·m (6.7 % of the stall torque: the shaft sticks when the
 /// command is within ≈ 0.12 of zero, dead zone included) and a 5 % dead
 /// zone. A 1 rad step is then a saturating manoeuvre (bang-bang needs
-/// ≈ 0.25 s) that a well-tuned PID settles in ≈ 0.36 s.
+/// ≈ 0.25 s) that the task-tuned PID (`rsddpg_controller::ServoPid`)
+/// settles in 0.34 s.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Params {
     /// Inertia J [kg·m²], > 0. Default 4e-4.

@@ -1,11 +1,14 @@
 //! The classical baseline on the packaged FMU through the harness: the
 //! servo PID (`rsddpg_controller::ServoPid`, default gains) settles a 1 rad
 //! step from rest within its stated time
-//! (`rsddpg_controller::servo::SERVO_PID_STEP_SETTLING`), without
-//! overshoot beyond the band, and the closed loop through the FMU equals
-//! the model driven directly bit for bit.
+//! (`rsddpg_controller::servo::SERVO_PID_STEP_SETTLING`), overshooting by
+//! no more than its stated overshoot (`SERVO_PID_STEP_OVERSHOOT`: the gains
+//! are tuned on the servo task's distribution, whose 2 % band allows large
+//! steps to overshoot), with the friction offset removed (final error a
+//! tenth of the band), and the closed loop through the FMU equals the model
+//! driven directly bit for bit.
 
-use rsddpg_controller::servo::SERVO_PID_STEP_SETTLING;
+use rsddpg_controller::servo::{SERVO_PID_STEP_OVERSHOOT, SERVO_PID_STEP_SETTLING};
 use rsddpg_controller::{Controller, ServoPid};
 use rsddpg_harness::{Fmu, Instance};
 use servo_motor::model::{Model, Params};
@@ -44,16 +47,23 @@ fn closed_loop_fmu() -> (Vec<f64>, Vec<f64>) {
 fn pid_settles_a_1_rad_step_through_the_fmu() {
     let (thetas, cmds) = closed_loop_fmu();
     let last_out = thetas.iter().rposition(|th| (1.0 - th).abs() > BAND);
-    let ts = last_out.map_or(0.0, |k| (k + 1) as f64 * DT);
+    // thetas[k] is the sample at (k + 1)·DT: settled from the next sample
+    // on, as the task counts (rsddpg_task::settling_time_dt; θ(0) = 0 is
+    // outside the band).
+    let ts = last_out.map_or(DT, |k| (k + 2) as f64 * DT);
     let overshoot = thetas.iter().fold(0.0_f64, |m, th| m.max(th - 1.0));
     let final_err = (1.0 - thetas[STEPS - 1]).abs();
     println!(
         "servo PID, 1 rad step: settling {ts:.2} s (stated {SERVO_PID_STEP_SETTLING} s), \
-         overshoot {overshoot:.4} rad, final |e| {final_err:.2e} rad, first command {}",
+         overshoot {overshoot:.4} rad (stated ≤ {SERVO_PID_STEP_OVERSHOOT} rad), \
+         final |e| {final_err:.2e} rad, first command {}",
         cmds[0]
     );
     assert!(ts <= SERVO_PID_STEP_SETTLING, "settled at {ts} s");
-    assert!(overshoot < BAND, "overshoot {overshoot}");
+    assert!(
+        overshoot <= SERVO_PID_STEP_OVERSHOOT,
+        "overshoot {overshoot}"
+    );
     assert!(final_err < 2e-3, "final error {final_err}");
     assert_eq!(cmds[0], 1.0, "a 1 rad step starts saturated");
 
