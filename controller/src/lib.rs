@@ -5,11 +5,11 @@
 //! the learned policy (an MLP loaded from a policy file, no trainer needed),
 //! and the classical baselines of SPEC §4 (PD and a PX4-style cascade).
 //! [`servo`] holds the second plant's baseline (the ServoMotor FMU's PID
-//! with anti-windup: observation [e, ω], one command). [`io`] is the
-//! controller side of a task (issue #18): which plant values a policy reads
-//! (raw, minus a setpoint, wrapped) and what its commands mean physically
-//! (range and trim), stored in the policy file and shared by the task
-//! environment and the controller FMU.
+//! with anti-windup and dead-zone compensation: observation [e, ω], one
+//! command). [`io`] is the controller side of a task (issue #18): which
+//! plant values a policy reads (raw, minus a setpoint, wrapped) and what its
+//! commands mean physically (range and trim), stored in the policy file and
+//! shared by the task environment and the controller FMU.
 //!
 //! Invariant: controllers never allocate in `act`, and every command they
 //! return is finite and inside [−1, 1] (`Policy::act_raw`'s physical
@@ -26,7 +26,7 @@ pub use policy::{
     network_input, push_history, Activation, ActorZero, BaseLaw, Layer, Policy, PolicyError,
     PolicyFile, ZeroForm,
 };
-pub use servo::{ServoPid, ServoPidTask};
+pub use servo::{AntiWindup, ServoPid, ServoPidTask};
 
 /// A feedback controller: observation in, command out.
 pub trait Controller {
