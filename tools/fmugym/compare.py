@@ -551,7 +551,8 @@ def write_table(out_dir, task, meta):
             la = s.get("loadavg_during") or []
             load = f"; 1-min load average during training {min(la):.1f}–{max(la):.1f} on {s['meta']['machine']['cores']} cores" if la else ""
             notes.append(f"- `{f}`: {s['algo']} stopped by {s['stop_reason']}; train CPU time "
-                         f"{fmt(s.get('train_cpu_s'), '{:.0f}')} s of {fmt(s['train_wall_s'], '{:.0f}')} s wall{load}; SB3 defaults "
+                         f"{fmt(s.get('train_cpu_s'), '{:.0f}')} s of {fmt(s['train_wall_s'], '{:.0f}')} s wall "
+                         f"({fmt(s['steps'] / s['train_cpu_s'] if s.get('train_cpu_s') else None, '{:.0f}')} steps per CPU second){load}; SB3 defaults "
                          f"({', '.join(f'{k}={v}' for k, v in s['hyperparameters'].items())}).")
         elif side == "rsddpg":
             ev = s.get("evaluate", {})
@@ -592,12 +593,22 @@ def write_table(out_dir, task, meta):
                          f"environment: a check of the environment and the metric (not a learner). The fmugym "
                          f"environment alone, random actions: {fmt(s['random_action_steps_per_s'], '{:.0f}')} steps/s.")
     lines += ["", "Notes:"] + notes
-    lines += ["", "Machine and versions (last invocation): " + ", ".join(f"{k} {v}" for k, v in meta.items()
-                                                                      if not isinstance(v, dict))]
-    if isinstance(meta.get("versions"), dict):
-        lines.append("Packages: " + ", ".join(f"{k} {v}" for k, v in meta["versions"].items()))
-    if isinstance(meta.get("machine"), dict):
-        lines.append("Machine: " + ", ".join(f"{k}: {v}" for k, v in meta["machine"].items()))
+    lines += ["", "Runs (each side's own record):"]
+    seen = set()
+    for f, s in sides:
+        m = s.get("meta", {})
+        la = m.get("loadavg_at_start")
+        lines.append(f"- `{f}`: {m.get('date', '?')}, git {m.get('git', '?')}, FMU sha256 "
+                     f"{str(m.get('fmu_sha256', '?'))[:16]}…, torch threads {m.get('torch_threads', '?')}, "
+                     f"load average at start {', '.join(f'{x:.1f}' for x in la) if la else '?'}; "
+                     f"command `{' '.join(os.path.basename(c) if i == 0 else c for i, c in enumerate(m.get('command', [])))}`")
+        for key, title in (("versions", "Packages"), ("machine", "Machine")):
+            v = m.get(key)
+            if isinstance(v, dict):
+                line = f"{title}: " + ", ".join(f"{k} {x}" for k, x in v.items())
+                if line not in seen:
+                    seen.add(line)
+                    lines.append(f"- {line}")
     with open(os.path.join(out_dir, "table.md"), "w") as fh:
         fh.write("\n".join(lines) + "\n")
     write_json(os.path.join(out_dir, "comparison.json"), {"meta": meta, "sides": {f: s for f, s in sides}})
