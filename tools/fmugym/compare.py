@@ -14,7 +14,7 @@ Both sides read one task file (default tasks/servo.json). For each learner:
 
 SB3 trains through fmugym's FMUGym (tools/fmugym/taskenv.py) with the
 algorithm's defaults. rsddpg (when --rsddpg BIN is given) runs as
-`BIN train --task TASK --seed S --out DIR` (its probe: its own periodic
+`BIN train --task TASK --seed S --out DIR [--fmu FMU]` (its probe: its own periodic
 evaluation in curve.csv, whose rows are timestamped as they appear) and
 `BIN evaluate --task TASK --controller DIR/policy.json --runs N --json`.
 
@@ -381,6 +381,8 @@ def run_rsddpg(args, task):
     except OSError as e:
         raise SystemExit(f"--rsddpg {bin_}: {e}")
     result["version"] = ver
+    # The same FMU as the Python side: --fmu given to this script goes to rsddpg too.
+    fmu_arg = ["--fmu", task.fmu] if args.fmu else []
     if args.rsddpg_policy:
         policy = os.path.abspath(args.rsddpg_policy)
         result["policy"] = policy
@@ -389,7 +391,7 @@ def run_rsddpg(args, task):
         if os.path.exists(run_dir):
             raise SystemExit(f"{run_dir} exists: remove it or give --rsddpg-out")
         os.makedirs(os.path.dirname(run_dir), exist_ok=True)
-        cmd = [bin_, "train", "--task", task.path, "--seed", str(args.seed), "--out", run_dir] + args.rsddpg_arg
+        cmd = [bin_, "train", "--task", task.path, "--seed", str(args.seed), "--out", run_dir] + fmu_arg + args.rsddpg_arg
         result["command"] = cmd
         log("rsddpg: " + " ".join(cmd))
         t0 = time.perf_counter()
@@ -458,7 +460,7 @@ def run_rsddpg(args, task):
     evals = {}
     for label, controller in (("selected", policy), ("servo-pid", "servo-pid")):
         cmd = [bin_, "evaluate", "--task", task.path, "--controller", controller, "--runs", str(args.mc_runs),
-               "--json"] + args.rsddpg_eval_arg
+               "--json"] + fmu_arg + args.rsddpg_eval_arg
         log("rsddpg: " + " ".join(cmd))
         t0 = time.perf_counter()
         p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=sys.stderr, text=True, cwd=ROOT)
