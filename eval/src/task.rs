@@ -245,6 +245,19 @@ pub struct TaskMetrics {
     pub u_tv: Option<f64>,
     /// Every state value stayed finite.
     pub finite: bool,
+    /// A termination bound of the task ended the run early
+    /// ([`Env::terminated`]): it has not settled, and its window metrics
+    /// cover only what it ran.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub terminated: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 impl TaskMetrics {
@@ -280,6 +293,7 @@ impl TaskMetrics {
             u_mean_abs: u_mean_abs_in(&t, u, act_dim, protocol.window),
             u_tv: u_tv_in(&t, u, act_dim, protocol.window),
             finite: finite_state,
+            terminated: false,
         }
     }
 }
@@ -430,6 +444,7 @@ pub fn run_task_episode<E: Env>(
     let mut e_norm = Vec::with_capacity(n + 1);
     let mut u_all = Vec::with_capacity(n * ad);
     let mut finite_state = true;
+    let mut terminated = false;
     let mut trace = record.then(|| TaskTrace {
         t: (0..=n).map(|k| k as f64 * dt).collect(),
         state: Vec::with_capacity(n + 1),
@@ -459,8 +474,25 @@ pub fn run_task_episode<E: Env>(
         }
         env.step(&u, &mut obs).map_err(EvalError::env)?;
         env.state(&mut x).map_err(EvalError::env)?;
+        if env.terminated() {
+            // The terminal state is the run's last record.
+            terminated = true;
+            finite_state &= x.iter().all(|v| v.is_finite());
+            e_norm.push(norm(&x[..ed]));
+            if let Some(tr) = trace.as_mut() {
+                tr.state.push(x.clone());
+                tr.obs.push(obs.clone());
+                tr.t.truncate(tr.state.len());
+            }
+            break;
+        }
     }
-    let metrics = TaskMetrics::compute(protocol, dt, &e_norm, &u_all, ad, finite_state);
+    let mut metrics = TaskMetrics::compute(protocol, dt, &e_norm, &u_all, ad, finite_state);
+    if terminated {
+        metrics.terminated = true;
+        metrics.settling_time = None;
+        metrics.success = false;
+    }
     Ok((metrics, trace))
 }
 
@@ -587,6 +619,10 @@ pub struct TaskSummary {
     pub never_settled: usize,
     /// Runs whose state became non-finite.
     pub diverged: usize,
+    /// Runs a termination bound of the task ended (counted in
+    /// `never_settled` too).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub terminated: usize,
     /// Median over runs of the tracking error (a run without one = +∞).
     pub tracking_error_median: Option<f64>,
     /// 95th percentile over runs of the tracking error.
@@ -649,6 +685,7 @@ impl TaskSummary {
             settling_time_max: stat(&ts, 100.0),
             never_settled: ts.iter().filter(|t| t.is_infinite()).count(),
             diverged: mc.iter().filter(|r| !r.metrics.finite).count(),
+            terminated: mc.iter().filter(|r| r.metrics.terminated).count(),
             tracking_error_median: stat(&err, 50.0),
             tracking_error_p95: stat(&err, 95.0),
             u_mean_abs_median: u_abs.0,
@@ -754,12 +791,17 @@ pub fn print_task_summary(out: &mut impl Write, s: &TaskSummary) -> std::io::Res
     )?;
     writeln!(
         out,
-        "  settling time median {}  p95 {}  max {}  (never settled: {}, diverged: {})",
+        "  settling time median {}  p95 {}  max {}  (never settled: {}, diverged: {}{})",
         secs(s.settling_time_median),
         secs(s.settling_time_p95),
         secs(s.settling_time_max),
         s.never_settled,
-        s.diverged
+        s.diverged,
+        if s.terminated > 0 {
+            format!(", ended by a termination bound: {}", s.terminated)
+        } else {
+            String::new()
+        }
     )?;
     writeln!(
         out,
@@ -1220,6 +1262,7 @@ mod tests {
                 u_mean_abs: Some(u),
                 u_tv: Some(2.0 * u),
                 finite: true,
+                terminated: false,
             },
             trace: None,
         }

@@ -78,6 +78,16 @@ pub trait Env {
         self.state_dim() / 2
     }
 
+    /// Whether the last [`Env::step`] ended the episode in a true terminal
+    /// state (a task's termination bounds: the plant left the region the
+    /// task allows). Not a time limit: a learner must not bootstrap
+    /// through it, and a run that ends so has not settled. False after
+    /// [`Env::reset`]; after a terminal step the episode must not go on.
+    /// Default: never (episodes end only at their time limit).
+    fn terminated(&self) -> bool {
+        false
+    }
+
     /// Describes the parameter `name` that [`Env::reset`] may override, or
     /// says why it cannot be overridden (unknown, not a parameter, …). The
     /// default: an environment without parameters.

@@ -11,6 +11,9 @@
 //!   FMU input's range.
 //! - `state()`: [tracked errors…, rates…] of the TRUE outputs; the first
 //!   [`Env::error_dim`] values are the errors.
+//! - `terminated()`: after a step, whether a `termination` bound of the task
+//!   is violated (the true value of a tracked variable or rate, or an
+//!   observed output as measured, outside its range or not finite).
 //!
 //! For the quadrotor task (setpoints 0, actions in [−1, 1]) every value is
 //! exactly the inner environment's: x − 0.0 is x, and the identity action
@@ -19,7 +22,7 @@
 use rsddpg_controller::io::{wrap_angle, TaskIo};
 use rsddpg_harness::{Env, ParamInfo};
 
-use crate::taskfile::Task;
+use crate::taskfile::{Task, TermSource};
 
 /// A task's MDP over the environment `E` (module docs).
 #[derive(Debug)]
@@ -36,6 +39,12 @@ pub struct TaskEnv<E> {
     wrap: Vec<bool>,
     raw: Vec<f64>,
     u: Vec<f64>,
+    /// The termination bounds (source, lo, hi).
+    bounds: Vec<(TermSource, f64, f64)>,
+    /// The inner true state, read for bounds on state variables.
+    inner_state: Vec<f64>,
+    /// The last step violated a bound.
+    terminal: bool,
 }
 
 impl<E: Env> TaskEnv<E> {
@@ -43,7 +52,16 @@ impl<E: Env> TaskEnv<E> {
     pub fn new(task: &Task, inner: E) -> Self {
         let io = task.io();
         let setpoints = io.setpoints.iter().map(|s| s.start).collect();
+        let bounds = task
+            .termination_sources()
+            .into_iter()
+            .flatten()
+            .map(|(src, [lo, hi])| (src, lo, hi))
+            .collect();
         TaskEnv {
+            bounds,
+            inner_state: vec![0.0; inner.state_dim()],
+            terminal: false,
             raw: vec![0.0; inner.obs_dim()],
             u: vec![0.0; io.outputs.len()],
             n_init: task.initial.len(),
@@ -122,6 +140,7 @@ impl<E: Env> Env for TaskEnv<E> {
             self.setpoints[t] = v;
         }
         self.u.fill(0.0);
+        self.terminal = false;
         self.inner.reset(&x0[..n], params, &mut self.raw)?;
         self.io.observe(&self.raw, &self.setpoints, obs);
         Ok(())
@@ -131,7 +150,27 @@ impl<E: Env> Env for TaskEnv<E> {
         self.io.actuate(action, &mut self.u);
         self.inner.step(&self.u, &mut self.raw)?;
         self.io.observe(&self.raw, &self.setpoints, obs);
+        if !self.bounds.is_empty() {
+            if self
+                .bounds
+                .iter()
+                .any(|(s, _, _)| matches!(s, TermSource::State(_)))
+            {
+                self.inner.state(&mut self.inner_state)?;
+            }
+            self.terminal = self.bounds.iter().any(|&(src, lo, hi)| {
+                let v = match src {
+                    TermSource::State(i) => self.inner_state[i],
+                    TermSource::Obs(i) => self.raw[i],
+                };
+                !(lo..=hi).contains(&v)
+            });
+        }
         Ok(())
+    }
+
+    fn terminated(&self) -> bool {
+        self.terminal
     }
 
     fn state(&mut self, out: &mut [f64]) -> Result<(), Self::Error> {

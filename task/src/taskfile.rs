@@ -101,6 +101,11 @@ pub struct Task {
     /// `randomize` syntax).
     #[serde(default)]
     pub randomize: serde_json::Map<String, serde_json::Value>,
+    /// Bounds whose violation ends an episode in a true terminal state
+    /// (not a time limit: the TD target does not bootstrap through it, and
+    /// the run counts as not settled).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub termination: Vec<Termination>,
     /// Built-in classical laws to evaluate beside a learned policy.
     #[serde(default)]
     pub baselines: Vec<String>,
@@ -184,6 +189,28 @@ pub struct Initial {
     pub range: [f64; 2],
     /// Its value in the nominal case.
     pub nominal: f64,
+}
+
+/// A termination bound: the episode ends in a terminal state at the first
+/// step after which `variable` is outside `range` (or not finite).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Termination {
+    /// A task variable: a target's tracked variable or a rate (its TRUE
+    /// value, not the error), or an observed output (as measured).
+    pub variable: String,
+    /// The allowed range [lo, hi] (inclusive).
+    pub range: [f64; 2],
+}
+
+/// Where a termination bound's value comes from ([`Task::termination_sources`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TermSource {
+    /// Index into the true state (targets' variables, then the rates),
+    /// before the setpoints are subtracted.
+    State(usize),
+    /// Index into the observed outputs (raw, as measured).
+    Obs(usize),
 }
 
 /// The success metric: settled (‖errors‖ inside max(2 %·‖e(0)‖, floor) from
@@ -291,6 +318,34 @@ impl Task {
                 .map(|(_, t, r)| t.nominal.unwrap_or(0.5 * (r[0] + r[1]))),
         );
         v
+    }
+
+    /// Each termination bound's source and range, in file order (a
+    /// variable of the true state first, else an observation; `None` for a
+    /// variable that is neither, which [`Task::check_self`] reports).
+    pub fn termination_sources(&self) -> Vec<Option<(TermSource, [f64; 2])>> {
+        let state: Vec<&str> = self
+            .targets
+            .iter()
+            .map(|t| t.variable.as_str())
+            .chain(self.rates.iter().map(String::as_str))
+            .collect();
+        self.termination
+            .iter()
+            .map(|b| {
+                let src = state
+                    .iter()
+                    .position(|v| *v == b.variable)
+                    .map(TermSource::State)
+                    .or_else(|| {
+                        self.observations
+                            .iter()
+                            .position(|o| o.variable == b.variable)
+                            .map(TermSource::Obs)
+                    });
+                src.map(|s| (s, b.range))
+            })
+            .collect()
     }
 
     /// The harness spec: observe the observations' variables, score the
@@ -516,6 +571,22 @@ impl Task {
                 p.push(format!(
                     "reward: {k:?} is not a reward key (one of {})",
                     REWARD_KEYS.join(", ")
+                ));
+            }
+        }
+        for (b, src) in self.termination.iter().zip(self.termination_sources()) {
+            let [lo, hi] = b.range;
+            if src.is_none() {
+                p.push(format!(
+                    "termination {:?}: not a variable of the task (a target's variable, a rate \
+                     or an observation)",
+                    b.variable
+                ));
+            }
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                p.push(format!(
+                    "termination {:?}: range [{lo}, {hi}] is not lo < hi",
+                    b.variable
                 ));
             }
         }

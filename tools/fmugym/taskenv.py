@@ -441,11 +441,15 @@ class ServoPid:
     A check of this environment against `rsddpg evaluate --controller
     servo-pid` (same plant, same metric), not part of the comparison."""
 
-    def __init__(self, task, n, kp=8.0, ki=2.0, kd=0.8):
+    def __init__(self, task, n, kp=15.5, ki=11.5, kd=0.8, c=0.05):
         self.s0 = float(task.observations[0]["scale"])
         self.s1 = float(task.observations[1]["scale"])
-        self.kp, self.ki, self.kd, self.dt = kp, ki, kd, task.dt
+        self.kp, self.ki, self.kd, self.c, self.dt = kp, ki, kd, c, task.dt
         self.integral = np.zeros(n)
+
+    def _compensate(self, v):
+        # The dead-zone feedforward v + c*sign(v), 0 at v = 0.
+        return v + self.c * np.sign(v)
 
     def __call__(self, obs, first):
         if first:
@@ -455,10 +459,11 @@ class ServoPid:
         w = obs[:, 1].astype(np.float64) * self.s1
         integ = self.integral[:n]
         nxt = integ + e * self.dt
-        raw = self.kp * e + self.ki * nxt - self.kd * w
-        hold = (np.abs(raw) > 1.0) & (np.sign(raw) == np.sign(e))
+        raw = self._compensate(self.kp * e + self.ki * nxt - self.kd * w)
+        # AntiWindup::Saturated: hold the integral whenever saturated.
+        hold = np.abs(raw) > 1.0
         integ[:] = np.where(hold, integ, nxt)
-        u = np.clip(self.kp * e + self.ki * integ - self.kd * w, -1.0, 1.0)
+        u = np.clip(self._compensate(self.kp * e + self.ki * integ - self.kd * w), -1.0, 1.0)
         return u[:, None]
 
 

@@ -183,6 +183,9 @@ pub fn selection_reason(
 /// parameter of `seed_params` set to i. The input is the observation and
 /// the action history (zeros at each reset); the return (the run's reward,
 /// with its command penalties) and the settling time are on the true state.
+/// A run the environment ends in a terminal state ([`Env::terminated`])
+/// stops there: its return is what it earned so far, and it has not
+/// settled.
 pub fn evaluate<E: Env>(
     cfg: &Config,
     actor: &Mlp<f32>,
@@ -226,6 +229,7 @@ pub fn evaluate<E: Env>(
         eta.clear();
         eta.push(angle_error(&state, n_err));
         let mut ret = 0.0;
+        let mut terminal = false;
         let (mut u_abs, mut n_window) = (0.0, 0usize);
         for k in 0..cfg.episode_steps {
             network_input(&obs, &cfg.obs_scale, &hist, &mut x);
@@ -241,9 +245,18 @@ pub fn evaluate<E: Env>(
             push_command(&mut hist, &u);
             u_prev.copy_from_slice(&u);
             eta.push(angle_error(&state, n_err));
+            if env.terminated() {
+                terminal = true;
+                break;
+            }
         }
         returns.push(ret);
-        settling.push(settling_time(&eta, dt, floor));
+        // A run ended by a termination bound has not settled.
+        settling.push(if terminal {
+            f64::INFINITY
+        } else {
+            settling_time(&eta, dt, floor)
+        });
         if cfg.eval_u_max.is_some() {
             steady_u.push(if n_window > 0 {
                 u_abs / n_window as f64

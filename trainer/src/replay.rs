@@ -243,6 +243,32 @@ impl NStep {
         }
     }
 
+    /// Adds the step (s, a, r, s′) that ended the episode in a true
+    /// terminal state s′: stores it and every pending transition with
+    /// bootstrap factor 0 (their returns end at the terminal state).
+    pub fn push_terminal(
+        &mut self,
+        obs: &[f32],
+        act: &[f32],
+        rew: f32,
+        next_obs: &[f32],
+        rb: &mut ReplayBuffer,
+    ) {
+        if self.n == 1 {
+            rb.push(obs, act, rew, next_obs, true);
+            return;
+        }
+        let slot = (self.head + self.len) % self.n;
+        let (od, ad) = (self.obs_dim, self.act_dim);
+        self.obs[slot * od..(slot + 1) * od].copy_from_slice(obs);
+        self.act[slot * ad..(slot + 1) * ad].copy_from_slice(act);
+        self.rew[slot] = f64::from(rew);
+        self.len += 1;
+        while self.len > 0 {
+            self.emit_as(next_obs, true, rb);
+        }
+    }
+
     /// At an episode's end: stores every pending transition, each
     /// bootstrapping from `last_obs` (the episode's last state).
     pub fn flush(&mut self, last_obs: &[f32], rb: &mut ReplayBuffer) {
@@ -257,6 +283,11 @@ impl NStep {
     }
 
     fn emit(&mut self, next_obs: &[f32], rb: &mut ReplayBuffer) {
+        self.emit_as(next_obs, false, rb);
+    }
+
+    /// Stores the oldest pending transition; `terminal`: with factor 0.
+    fn emit_as(&mut self, next_obs: &[f32], terminal: bool, rb: &mut ReplayBuffer) {
         let (od, ad) = (self.obs_dim, self.act_dim);
         let (mut ret, mut disc) = (0.0, 1.0);
         for i in 0..self.len {
@@ -271,7 +302,7 @@ impl NStep {
             &self.act[h * ad..(h + 1) * ad],
             ret as f32,
             next_obs,
-            disc as f32,
+            if terminal { 0.0 } else { disc as f32 },
         );
         self.head = (self.head + 1) % self.n;
         self.len -= 1;
@@ -282,6 +313,29 @@ impl NStep {
 mod tests {
     use super::*;
     use rand::SeedableRng;
+
+    #[test]
+    fn a_terminal_step_stores_every_pending_transition_without_bootstrap() {
+        // n = 3, γ = 0.5: three steps r = 1, 2, 4, the third terminal.
+        let mut rb = ReplayBuffer::new(8, 1, 1);
+        let mut ns = NStep::new(3, 0.5, 1, 1);
+        ns.push(&[0.0], &[0.0], 1.0, &[1.0], &mut rb);
+        ns.push(&[1.0], &[0.0], 2.0, &[2.0], &mut rb);
+        ns.push_terminal(&[2.0], &[0.0], 4.0, &[3.0], &mut rb);
+        assert_eq!((rb.len(), ns.pending()), (3, 0));
+        // (R, boot): 1 + 0.5·2 + 0.25·4, then 2 + 0.5·4, then 4; all 0.
+        let want = [(3.0f32, 0.0f32), (4.0, 0.0), (4.0, 0.0)];
+        for (i, (r, b)) in want.iter().enumerate() {
+            assert_eq!((rb.rew[i], rb.boot[i]), (*r, *b), "transition {i}");
+            assert_eq!(rb.next_obs[i], 3.0, "s' is the terminal state");
+        }
+        // n = 1: the step is stored as done.
+        let mut rb1 = ReplayBuffer::new(4, 1, 1);
+        let mut ns1 = NStep::new(1, 0.5, 1, 1);
+        ns1.push(&[0.0], &[0.0], 1.0, &[1.0], &mut rb1);
+        ns1.push_terminal(&[1.0], &[0.0], 2.0, &[2.0], &mut rb1);
+        assert_eq!((rb1.boot[0], rb1.boot[1]), (1.0, 0.0));
+    }
 
     #[test]
     fn n_step_targets_on_a_hand_made_trajectory_with_truncation() {

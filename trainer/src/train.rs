@@ -17,10 +17,13 @@
 //! 3. **Step and store.** `env.step(u)`; r = reward of the TRUE state s′
 //!    ([`Env::state`], not the observation) minus the command penalties
 //!    (`w_du`, `w_u`; [`step_reward`]); u becomes the newest history entry;
-//!    store (x, a, r, x′, done = false): an episode only ends at its time
-//!    limit, a truncation, so the target bootstraps there. With `n_step` > 1
-//!    the steps go through [`NStep`], which stores n-step transitions and,
-//!    at the episode's end, the shorter tail ones.
+//!    store (x, a, r, x′, done): done only when the environment ends the
+//!    episode in a true terminal state ([`Env::terminated`], a task's
+//!    termination bounds), after which the episode stops; otherwise it
+//!    ends at its time limit, a truncation, so the target bootstraps there.
+//!    With `n_step` > 1 the steps go through [`NStep`], which stores n-step
+//!    transitions and, at the episode's end, the shorter tail ones (with
+//!    factor 0 after a terminal state).
 //! 4. **Learn.** From the `warmup_steps`-th step on, one [`Agent::update`]
 //!    per environment step (critic every step, actor and targets every
 //!    `policy_delay`-th). A non-finite loss stops the run with
@@ -633,7 +636,14 @@ fn run<E: Env>(
             push_command(&mut hist, &u);
             u_prev.copy_from_slice(&u);
             network_input(&obs, &cfg.obs_scale, &hist, &mut x2);
-            nstep.push(&x, &a, r as f32, &x2, &mut st.replay);
+            // A task's termination bound ends the episode in a true
+            // terminal state: no bootstrap through it.
+            let terminal = env.terminated();
+            if terminal {
+                nstep.push_terminal(&x, &a, r as f32, &x2, &mut st.replay);
+            } else {
+                nstep.push(&x, &a, r as f32, &x2, &mut st.replay);
+            }
             st.total_steps += 1;
             // 4. Learn.
             if st.total_steps >= cfg.warmup_steps as u64 && st.replay.len() >= cfg.batch_size {
@@ -658,9 +668,13 @@ fn run<E: Env>(
                 }
             }
             std::mem::swap(&mut x, &mut x2);
+            if terminal {
+                break;
+            }
         }
         // The time limit: the pending n-step tail bootstraps from the last
-        // state (x, after the swap).
+        // state (x, after the swap); nothing is pending after a terminal
+        // state.
         nstep.flush(&x, &mut st.replay);
         st.episode += 1;
         // 5. Evaluate.

@@ -109,3 +109,68 @@ fn a_short_run_on_the_servo_task_learns_to_track_the_setpoint() {
         evals[0]
     );
 }
+
+/// The servo task with a bound |ω| ≤ `w_max` rad/s ending the episode.
+fn servo_with_speed_bound(w_max: f64) -> Task {
+    let root = rsddpg_fixtures::workspace_root();
+    let text = std::fs::read_to_string(root.join("tasks/servo.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["termination"] = serde_json::json!([{"variable": "omega", "range": [-w_max, w_max]}]);
+    Task::parse(&v.to_string(), root.join("tasks")).unwrap()
+}
+
+#[test]
+fn a_termination_bound_ends_episodes_in_training() {
+    use rsddpg_harness::Env;
+    let fmu = Fmu::open(rsddpg_fixtures::servo_fmu()).expect("open the servo FMU");
+    let task = servo_with_speed_bound(2.0);
+    task.check(fmu.model_description()).expect("fits the FMU");
+    let mut env = TaskEnv::new(&task, FmuEnv::new(&fmu, task.env_spec()).unwrap());
+
+    // Full command from rest: terminal at the first step whose true ω
+    // leaves [−2, 2], not before; a reset clears it.
+    let mut obs = vec![0.0; env.obs_dim()];
+    let mut state = vec![0.0; env.state_dim()];
+    env.reset(&task.nominal_x0(), &[], &mut obs).unwrap();
+    let mut k = 0;
+    loop {
+        env.step(&[1.0], &mut obs).unwrap();
+        env.state(&mut state).unwrap();
+        k += 1;
+        if env.terminated() {
+            break;
+        }
+        assert!(
+            state[1].abs() <= 2.0,
+            "step {k}: ω {} not terminal",
+            state[1]
+        );
+        assert!(k < 100, "never terminated");
+    }
+    assert!(state[1] > 2.0, "terminal at ω = {}", state[1]);
+    env.reset(&task.nominal_x0(), &[], &mut obs).unwrap();
+    assert!(!env.terminated());
+
+    // Training: the random warm-up leaves the bound, so the episodes end
+    // early (fewer steps than episodes × 300) and the run completes.
+    let sets: Vec<String> = [
+        "episodes=3",
+        "eval_every=3",
+        "eval_states=3",
+        "warmup_steps=400",
+    ]
+    .map(String::from)
+    .to_vec();
+    let cfg = Config::resolve_task(None, Some(&task.config_defaults()), None, &sets).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let s = train(&cfg, &mut env, dir.path(), TrainOptions::default()).unwrap();
+    eprintln!("3 episodes with |ω| ≤ 2 rad/s: {} steps", s.total_steps);
+    assert!(s.total_steps < 3 * 300, "{} steps", s.total_steps);
+    assert!(s.total_steps >= 3);
+    // Without the bound the same run takes every step.
+    let plain = Task::load(&rsddpg_fixtures::workspace_root().join("tasks/servo.json")).unwrap();
+    let mut plain_env = TaskEnv::new(&plain, FmuEnv::new(&fmu, plain.env_spec()).unwrap());
+    let dir2 = tempfile::tempdir().unwrap();
+    let s2 = train(&cfg, &mut plain_env, dir2.path(), TrainOptions::default()).unwrap();
+    assert_eq!(s2.total_steps, 3 * 300);
+}

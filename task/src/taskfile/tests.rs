@@ -144,6 +144,14 @@ fn every_bad_name_or_range_is_one_line() {
             "\"J2\" is not a variable",
         ),
         (
+            Box::new(|v| v["termination"] = json!([{"variable": "speed", "range": [-5.0, 5.0]}])),
+            "termination \"speed\": not a variable of the task",
+        ),
+        (
+            Box::new(|v| v["termination"] = json!([{"variable": "omega", "range": [5.0, -5.0]}])),
+            "termination \"omega\": range [5, -5] is not lo < hi",
+        ),
+        (
             Box::new(|v| v["format"] = json!("rsddpg-task/9")),
             "format is \"rsddpg-task/9\"",
         ),
@@ -163,4 +171,34 @@ fn every_bad_name_or_range_is_one_line() {
         v["rates"] = json!(["omega", "speed"]);
     });
     assert_eq!(p.len(), 2, "{p:?}");
+}
+
+#[test]
+fn termination_bounds_read_the_true_state_first_then_the_observations() {
+    use serde_json::json;
+    let root = rsddpg_fixtures::workspace_root();
+    let text = std::fs::read_to_string(root.join("tasks/servo.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["termination"] = json!([
+        {"variable": "omega", "range": [-40.0, 40.0]},
+        {"variable": "theta", "range": [-3.0, 3.0]},
+        {"variable": "theta_meas", "range": [-3.5, 3.5]},
+    ]);
+    let t = Task::parse(&v.to_string(), root.join("tasks")).unwrap();
+    let (_, fmu) = servo();
+    assert_eq!(t.check(fmu.model_description()), Ok(()));
+    // The true state is [theta (the target's variable), omega (the rate)].
+    assert_eq!(
+        t.termination_sources(),
+        vec![
+            Some((TermSource::State(1), [-40.0, 40.0])),
+            Some((TermSource::State(0), [-3.0, 3.0])),
+            Some((TermSource::Obs(0), [-3.5, 3.5])),
+        ]
+    );
+    // Without bounds the file serialises as before (no `termination` key).
+    let (plain, _) = servo();
+    assert!(!serde_json::to_string(&plain)
+        .unwrap()
+        .contains("termination"));
 }
