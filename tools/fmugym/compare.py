@@ -513,7 +513,8 @@ def reach_cell(r, key):
     if r is None:
         return "not reached"
     cpu = f" (CPU {fmt(r['train_cpu_s'], '{:.0f}')} s)" if r.get("train_cpu_s") is not None else ""
-    return f"{fmt(r[key], '{:.0f}')} s{cpu}"
+    spec = '{:.1f}' if r[key] is not None and r[key] < 10 else '{:.0f}'
+    return f"{fmt(r[key], spec)} s{cpu}"
 
 
 def write_table(out_dir, task, meta):
@@ -529,11 +530,12 @@ def write_table(out_dir, task, meta):
         f"(`tools/fmugym/run.sh`) from the JSON files in this folder. Time to target: the first training wall "
         f"time / environment steps at which the deterministic policy's success on the probe set (20 random starts "
         f"+ the nominal) reaches the level; SB3's probe time is excluded, rsddpg's own evaluations are included. "
-        f"Final quality: Monte Carlo over the task's full initial-state and setpoint ranges. IAE = ∫|θ − r| dt over "
-        f"the episode (rad·s).",
+        f"Final quality: Monte Carlo over the task's full initial-state and setpoint ranges. Tracking error: the "
+        f"mean ‖e‖ over the episode's second half, median over the starts (rsddpg evaluate's "
+        f"`tracking_error_median`, computed the same way on the Python side; rad).",
         "",
         "| learner | seed | time to 95 % | steps to 95 % | time to 100 % | steps to 100 % | trained steps (wall) "
-        "| train steps/s | MC runs | MC success | median t_s | p95 t_s | mean IAE | nominal t_s |",
+        "| train steps/s | MC runs | MC success | median t_s | p95 t_s | tracking error | nominal t_s |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     notes = []
@@ -548,7 +550,7 @@ def write_table(out_dir, task, meta):
                     f"{reach_cell(s['to_100'], 'train_wall_s')} | {fmt(s['to_100'] and s['to_100']['steps'], '{:d}', 'not reached')} | "
                     f"{s['steps']} ({fmt(s['train_wall_s'], '{:.0f}')} s) | {fmt(s['train_steps_per_s'], '{:.0f}')} | "
                     f"{mc['runs']} | {fmt(100 * mc['success'], '{:.1f}')} % | {fmt(mc['median_settling_time'], '{:.3f}')} s | "
-                    f"{fmt(mc['p95_settling_time'], '{:.3f}')} s | {fmt(mc['mean_iae'], '{:.4f}')} | "
+                    f"{fmt(mc['p95_settling_time'], '{:.3f}')} s | {fmt(mc.get('median_tracking_error'), '{:.2e}')} | "
                     f"{fmt(mc['nominal']['settling_time'], '{:.2f}')} s |")
             la = s.get("loadavg_during") or []
             load = f"; 1-min load average during training {min(la):.1f}–{max(la):.1f} on {s['meta']['machine']['cores']} cores" if la else ""
@@ -564,7 +566,7 @@ def write_table(out_dir, task, meta):
                 succ = find_key(j, ["success", "success_rate"]) if j else None
                 med = find_key(j, ["median_settling_time", "settling_time_median", "median_ts"]) if j else None
                 p95 = find_key(j, ["p95_settling_time", "settling_time_p95", "p95_ts"]) if j else None
-                iae = find_key(j, ["mean_iae", "iae", "tracking_error", "mean_tracking_error"]) if j else None
+                iae = find_key(j, ["tracking_error_median"]) if j else None
                 nom = None
                 if j and isinstance(j, dict) and isinstance(j.get("nominal"), dict):
                     nom = find_key(j["nominal"], ["settling_time", "median_settling_time"])
@@ -577,19 +579,19 @@ def write_table(out_dir, task, meta):
                         f"{fmt(s.get('to_100') and s['to_100']['steps'], '{:d}', 'not reached')} | "
                         f"{s.get('steps', '–')} ({fmt(s.get('train_wall_s'), '{:.0f}')} s) | "
                         f"{fmt(s.get('train_steps_per_s'), '{:.0f}')} | {args_runs(j)} | {succ_cell} | "
-                        f"{fmt(med, '{:.3f}')} s | {fmt(p95, '{:.3f}')} s | {fmt(iae, '{:.4f}')} | {fmt(nom)} s |")
+                        f"{fmt(med, '{:.3f}')} s | {fmt(p95, '{:.3f}')} s | {fmt(iae, '{:.2e}')} | {fmt(nom)} s |")
                 else:
                     lines.append(
                         f"| servo-pid (rsddpg evaluate) | – | – | – | – | – | – | – | {args_runs(j)} | {succ_cell} | "
-                        f"{fmt(med, '{:.3f}')} s | {fmt(p95, '{:.3f}')} s | {fmt(iae, '{:.4f}')} | {fmt(nom)} s |")
+                        f"{fmt(med, '{:.3f}')} s | {fmt(p95, '{:.3f}')} s | {fmt(iae, '{:.2e}')} | {fmt(nom)} s |")
             notes.append(f"- `{f}`: rsddpg {s.get('version', '')}, {s.get('stop_reason', '')}; the evaluate "
-                         f"JSON is kept whole in the file (the table reads its success / settling / IAE keys).")
+                         f"JSON is kept whole in the file (the table reads its success / settling / tracking_error_median keys).")
         elif side.startswith("servo-pid"):
             mc = s["monte_carlo"]
             lines.append(
                 f"| servo-pid (Python, same fmugym env) | – | – | – | – | – | – | – | {mc['runs']} | "
                 f"{fmt(100 * mc['success'], '{:.1f}')} % | {fmt(mc['median_settling_time'], '{:.3f}')} s | "
-                f"{fmt(mc['p95_settling_time'], '{:.3f}')} s | {fmt(mc['mean_iae'], '{:.4f}')} | "
+                f"{fmt(mc['p95_settling_time'], '{:.3f}')} s | {fmt(mc.get('median_tracking_error'), '{:.2e}')} | "
                 f"{fmt(s['nominal']['settling_time'])} s |")
             notes.append(f"- `{f}`: the repository's servo-pid law re-implemented in Python on the same fmugym "
                          f"environment: a check of the environment and the metric (not a learner). The fmugym "

@@ -375,6 +375,11 @@ def episode_metrics(task, e, u, ret, x0):
     iae = float(np.sum(0.5 * (e[1:] + e[:-1])) * dt)  # trapezoid of |e| (e >= 0 here: norms)
     after = t >= task.success_time - 1e-9
     rms_after = float(np.sqrt(np.mean(e[after] ** 2)))
+    # rsddpg evaluate's tracking error: the mean ||e|| over the states with t
+    # in the episode's second half [T/2, T] (1e-9 s tolerance).
+    T = task.steps * dt
+    half = (t >= 0.5 * T - 1e-9) & (t <= T + 1e-9)
+    tracking = float(np.mean(e[half])) if np.any(half) else math.inf
     # Commands u_k held on [t_k, t_k+1): those issued at t_k >= success.time.
     ku = np.arange(len(u)) * dt >= task.success_time - 1e-9
     uw = u[ku]
@@ -388,6 +393,7 @@ def episode_metrics(task, e, u, ret, x0):
         "success": bool(ts <= task.success_time + 1e-9),
         "iae": iae,
         "rms_after": rms_after,
+        "tracking_error": tracking if math.isfinite(tracking) else math.inf,
         "final_error": float(e[-1]),
         "mean_abs_u": mean_abs_u,
         "tv_u": tv,
@@ -428,6 +434,8 @@ def summarize(runs):
         "mean_iae": float(np.mean([r["iae"] for r in runs])),
         "median_iae": float(np.median([r["iae"] for r in runs])),
         "mean_rms_after": float(np.mean([r["rms_after"] for r in runs])),
+        # As rsddpg evaluate's tracking_error_median (a run without one = +inf).
+        "median_tracking_error": percentile([r["tracking_error"] for r in runs], 50),
         "median_final_error": float(np.median([abs(r["final_error"]) for r in runs])),
         "mean_abs_u_after": float(np.mean([r["mean_abs_u"] for r in runs])),
         "mean_tv_u_after": float(np.mean([r["tv_u"] for r in runs])),

@@ -81,8 +81,8 @@ fn the_servo_task_draws_its_setpoint_after_the_initial_state() {
     let d = t.config_defaults();
     assert_eq!(d["episode_steps"], 300);
     assert_eq!(d["settle_floor"], 0.005);
-    assert_eq!(d["k_prec"], 100.0);
-    assert_eq!(d["episodes"], 150);
+    assert_eq!(d["k_prec"], 1000.0);
+    assert_eq!(d["episodes"], 300);
 }
 
 /// One edit of the servo task file.
