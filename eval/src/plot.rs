@@ -40,6 +40,38 @@ pub fn color(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
 }
 
+/// Re-encodes the PNG file at `path` in place at the best compression with
+/// adaptive filtering (the pixels unchanged): plotters' bitmap encoder
+/// writes fast-compressed files about 3× larger. Every figure writer calls
+/// it after `present()`.
+pub fn compress_png(path: &Path) -> Result<(), EvalError> {
+    use std::io::{BufReader, BufWriter};
+    let pe = |e: String| EvalError::Plot {
+        path: path.to_owned(),
+        reason: format!("re-encoding the PNG: {e}"),
+    };
+    let file = std::fs::File::open(path).map_err(|e| pe(e.to_string()))?;
+    let mut reader = png::Decoder::new(BufReader::new(file))
+        .read_info()
+        .map_err(|e| pe(e.to_string()))?;
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).map_err(|e| pe(e.to_string()))?;
+    let tmp = path.with_extension("png.tmp");
+    {
+        let out = std::fs::File::create(&tmp).map_err(|e| pe(e.to_string()))?;
+        let mut enc = png::Encoder::new(BufWriter::new(out), info.width, info.height);
+        enc.set_color(info.color_type);
+        enc.set_depth(info.bit_depth);
+        enc.set_compression(png::Compression::Best);
+        enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+        let mut w = enc.write_header().map_err(|e| pe(e.to_string()))?;
+        w.write_image_data(&buf[..info.buffer_size()])
+            .map_err(|e| pe(e.to_string()))?;
+        w.finish().map_err(|e| pe(e.to_string()))?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| pe(e.to_string()))
+}
+
 /// Registers the vendored font (once per process).
 pub fn init_font() -> Result<(), EvalError> {
     static ONCE: Once = Once::new();
@@ -171,7 +203,9 @@ impl Figure {
             };
             r.map_err(pe)?;
         }
-        root.present().map_err(|e| pe(e.to_string()))
+        root.present().map_err(|e| pe(e.to_string()))?;
+        drop(root);
+        compress_png(path)
     }
 }
 
@@ -541,7 +575,8 @@ pub fn heatmaps(path: &Path, title: &str, maps: &[Heatmap]) -> Result<(), EvalEr
             }
         }
     }
-    root.present().map_err(|e| pe(e.to_string()))
+    root.present().map_err(|e| pe(e.to_string()))?;
+    compress_png(path)
 }
 
 #[cfg(test)]
@@ -593,6 +628,44 @@ mod tests {
         };
         heatmaps(&p, "Sweep", &[m.clone(), m]).unwrap();
         assert!(is_png(&p));
+    }
+
+    /// The decoded pixels of a PNG file (8-bit RGB as plotters writes it).
+    fn pixels(path: &Path) -> (u32, u32, Vec<u8>) {
+        let f = std::fs::File::open(path).unwrap();
+        let mut r = png::Decoder::new(std::io::BufReader::new(f))
+            .read_info()
+            .unwrap();
+        let mut buf = vec![0; r.output_buffer_size()];
+        let info = r.next_frame(&mut buf).unwrap();
+        buf.truncate(info.buffer_size());
+        (info.width, info.height, buf)
+    }
+
+    #[test]
+    fn compressing_a_figure_keeps_every_pixel_and_shrinks_the_file() {
+        let (_keep, dir) = out_dir();
+        let p = dir.join("plain.png");
+        {
+            let root = BitMapBackend::new(&p, (400, 300)).into_drawing_area();
+            root.fill(&WHITE).unwrap();
+            let mut c = ChartBuilder::on(&root)
+                .margin(10)
+                .build_cartesian_2d(0.0..10.0, -1.0..1.0)
+                .unwrap();
+            c.draw_series(LineSeries::new(
+                (0..200).map(|i| (i as f64 / 20.0, (i as f64 / 10.0).sin())),
+                &BLUE,
+            ))
+            .unwrap();
+            root.present().unwrap();
+        }
+        let before = (pixels(&p), std::fs::metadata(&p).unwrap().len());
+        compress_png(&p).unwrap();
+        let after = (pixels(&p), std::fs::metadata(&p).unwrap().len());
+        assert_eq!(before.0, after.0, "the same pixels");
+        assert!(after.1 < before.1, "{} -> {} bytes", before.1, after.1);
+        assert!(!p.with_extension("png.tmp").exists());
     }
 
     #[test]

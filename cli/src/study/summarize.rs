@@ -1215,5 +1215,6 @@ pub(super) fn figure<R>(
         }
     }
     root.present().map_err(|e| pe(e.to_string()))?;
+    rsddpg_eval::plot::compress_png(path)?;
     Ok(())
 }
