@@ -374,8 +374,8 @@ def fnum(s):
 
 def run_rsddpg(args, task):
     bin_ = os.path.abspath(args.rsddpg)
-    run_dir = os.path.abspath(args.rsddpg_out or os.path.join(args.out, "runs", f"rsddpg-s{args.seed}"))
-    result = {"side": "rsddpg", "seed": args.seed, "binary": bin_}
+    run_dir = os.path.abspath(args.rsddpg_out or os.path.join(args.out, "runs", f"{args.rsddpg_name}-s{args.seed}"))
+    result = {"side": "rsddpg", "name": args.rsddpg_name, "seed": args.seed, "binary": bin_}
     try:
         ver = subprocess.run([bin_, "--version"], capture_output=True, text=True).stdout.strip()
     except OSError as e:
@@ -561,6 +561,8 @@ def write_table(out_dir, task, meta):
         elif side == "rsddpg":
             ev = s.get("evaluate", {})
             for label in ("selected", "servo-pid"):
+                if label == "servo-pid" and s.get("name", "rsddpg") != "rsddpg":
+                    continue  # the baseline's row comes once, from the primary rsddpg side
                 e = ev.get(label, {})
                 j = e.get("json")
                 succ = find_key(j, ["success", "success_rate"]) if j else None
@@ -573,7 +575,7 @@ def write_table(out_dir, task, meta):
                 succ_cell = "error" if "error" in e else fmt(succ if succ is None else 100 * float(succ), "{:.1f}") + " %"
                 if label == "selected":
                     lines.append(
-                        f"| rsddpg (selected) | {s['seed']} | {reach_cell(s.get('to_95'), 'total_wall_s')} | "
+                        f"| {s.get('name', 'rsddpg')} (selected) | {s['seed']} | {reach_cell(s.get('to_95'), 'total_wall_s')} | "
                         f"{fmt(s.get('to_95') and s['to_95']['steps'], '{:d}', 'not reached')} | "
                         f"{reach_cell(s.get('to_100'), 'total_wall_s')} | "
                         f"{fmt(s.get('to_100') and s['to_100']['steps'], '{:d}', 'not reached')} | "
@@ -648,6 +650,9 @@ def main():
     ap.add_argument("--stop-at-target", action="store_true", help="stop SB3 at the first 100 %% probe")
     ap.add_argument("--pid", action="store_true", help="also evaluate the Python servo-pid on the fmugym env")
     ap.add_argument("--rsddpg", metavar="BIN", help="the rsddpg binary: also train and evaluate rsddpg")
+    ap.add_argument("--rsddpg-name", default="rsddpg",
+                    help="the rsddpg side's name: its JSON file (NAME-s<seed>.json), run folder and table row "
+                         "(e.g. a second rsddpg run with other --rsddpg-arg)")
     ap.add_argument("--rsddpg-policy", help="evaluate this rsddpg policy instead of training one")
     ap.add_argument("--rsddpg-out", help="rsddpg's run folder [default: OUT/runs/rsddpg-s<seed>]")
     ap.add_argument("--rsddpg-arg", action="append", default=[], help="extra argument for rsddpg train (repeatable)")
@@ -694,7 +699,7 @@ def main():
     if args.rsddpg:
         r = run_rsddpg(args, task)
         r["meta"] = meta
-        write_json(os.path.join(args.out, f"rsddpg-s{args.seed}.json"), r)
+        write_json(os.path.join(args.out, f"{args.rsddpg_name}-s{args.seed}.json"), r)
     table = write_table(args.out, task, meta)
     print(table)
 
