@@ -201,14 +201,14 @@ pub fn run_index(
     // The environment: the task's (its path is relative to the study
     // folder, the current directory now), else the quadrotor's as ever.
     let mut env = match &cfg.task {
-        Some(_) => JobEnv::Task(crate::task::of_config(&cfg, fmu)?.env()?),
+        Some(_) => JobEnv::Task(Box::new(crate::task::of_config(&cfg, fmu)?.env()?)),
         None => {
             let path = fmu.context("a study without a task needs the quadrotor FMU")?;
             let fmu = Fmu::open(path).with_context(|| format!("opening {}", path.display()))?;
-            JobEnv::Quadrotor(
+            JobEnv::Quadrotor(Box::new(
                 FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec())
                     .context("instantiating the FMU")?,
-            )
+            ))
         }
     };
     let start = Instant::now();
@@ -281,8 +281,8 @@ pub fn run_index(
 /// A job's environment: the quadrotor's (a study without a task, exactly
 /// as before tasks existed) or a task's.
 enum JobEnv {
-    Quadrotor(FmuEnv),
-    Task(TaskEnv<FmuEnv>),
+    Quadrotor(Box<FmuEnv>),
+    Task(Box<TaskEnv<FmuEnv>>),
 }
 
 impl JobEnv {
@@ -308,8 +308,8 @@ impl JobEnv {
             }
         }
         match self {
-            JobEnv::Quadrotor(e) => go(e, cfg, run_dir, resume, opts),
-            JobEnv::Task(e) => go(e, cfg, run_dir, resume, opts),
+            JobEnv::Quadrotor(e) => go(e.as_mut(), cfg, run_dir, resume, opts),
+            JobEnv::Task(e) => go(e.as_mut(), cfg, run_dir, resume, opts),
         }
     }
 }
