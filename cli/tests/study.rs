@@ -597,3 +597,39 @@ fn external_runs_are_summarised_and_never_trained() {
     ]));
     assert!(err.contains("variant \"prior\" seed 4"), "{err}");
 }
+
+#[test]
+fn a_child_refuses_a_job_the_study_was_planned_again_for() {
+    // `--jobs` hands each child the config hash it read; a plan made again
+    // in between (another job at that index) is refused, not trained.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = plan(tmp.path(), "replanned", &tiny_study());
+    let p = read_plan(&dir);
+    let h0 = p["jobs"][0]["config_hash"].as_str().unwrap().to_owned();
+    let h1 = p["jobs"][1]["config_hash"].as_str().unwrap().to_owned();
+    assert_ne!(h0, h1);
+    let d = dir.to_str().unwrap();
+    let err = fails(&rsddpg(&[
+        "study",
+        "run",
+        d,
+        "--index",
+        "0",
+        "--expect-config-hash",
+        &h1,
+    ]));
+    assert!(err.contains("planned again"), "{err}");
+    assert!(
+        !dir.join("runs/base/seed0/config.json").exists(),
+        "nothing trained"
+    );
+    ok(&rsddpg(&[
+        "study",
+        "run",
+        d,
+        "--index",
+        "0",
+        "--expect-config-hash",
+        &h0,
+    ]));
+}

@@ -62,6 +62,11 @@ pub struct Args {
     /// this attempt, leaving the lock and the files as a kill would.
     #[arg(long, value_name = "N", hide = true, requires = "index")]
     pub kill_after_episodes: Option<usize>,
+    /// Set by `--jobs` on its children: the config hash job I had when the
+    /// runner read the plan. A plan made again since (other jobs at that
+    /// index) is refused instead of training another job.
+    #[arg(long, value_name = "HASH", hide = true, requires = "index")]
+    pub expect_config_hash: Option<String>,
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -122,6 +127,19 @@ pub fn run(args: Args) -> Result<()> {
                     plan.jobs.len().saturating_sub(1)
                 )
             })?;
+            if let Some(h) = &args.expect_config_hash {
+                if &job.config_hash != h {
+                    bail!(
+                        "job {i} of {} is now {} seed {} (config {}), not the job this runner \
+                         read (config {h}): the study was planned again while it ran; run \
+                         `rsddpg study run` again",
+                        dir.display(),
+                        job.variant,
+                        job.seed,
+                        job.config_hash
+                    );
+                }
+            }
             let locking = Locking {
                 force: args.force_unlock,
                 stale_after: args.stale_after,
@@ -369,7 +387,9 @@ pub fn run_local(
                 c.args(["study", "run"])
                     .arg(dir)
                     .arg("--index")
-                    .arg(j.index.to_string());
+                    .arg(j.index.to_string())
+                    .arg("--expect-config-hash")
+                    .arg(&j.config_hash);
                 if let Some(f) = fmu {
                     c.arg("--fmu").arg(f);
                 }
