@@ -1,0 +1,23 @@
+#!/bin/sh
+# The real-loop-4 policies (every finished run) on the sensor-noise and
+# latency scenarios (1000 Monte Carlo starts each, seed 2027; latency at 0,
+# 10, 20, 30, 40 ms), and the cascade and PD beside them: JSON summaries here
+# (<variant>-<seed>-<scenario>.json). Run from the repository root:
+#   sh results/studies/real-loop-4/extra/run.sh [path/to/rsddpg]
+set -e
+B=${1:-target/release/rsddpg}
+S=results/studies/real-loop-4
+D=$S/extra
+for c in cascade pd; do
+  for sc in sensor-noise latency; do
+    [ -s "$D/$c-$sc.json" ] || "$B" evaluate --controller $c --scenario $sc --seed 2027 --json > "$D/$c-$sc.json"
+  done
+done
+for p in $S/runs/*/seed*/policy.json; do
+  run=$(dirname "$p")
+  grep -q '"stopped": false' "$run/summary.json" 2>/dev/null || continue
+  n=$(basename "$(dirname "$run")")-$(basename "$run")
+  for sc in sensor-noise latency; do
+    [ -s "$D/$n-$sc.json" ] || "$B" evaluate --controller "$p" --scenario $sc --seed 2027 --json > "$D/$n-$sc.json"
+  done
+done
