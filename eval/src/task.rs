@@ -463,7 +463,8 @@ pub fn run_task_episode<E: Env>(
             tr.state.push(x.clone());
             tr.obs.push(obs.clone());
         }
-        if k == n {
+        // A terminal state is the run's last record.
+        if k == n || terminated {
             break;
         }
         u.fill(0.0);
@@ -474,18 +475,10 @@ pub fn run_task_episode<E: Env>(
         }
         env.step(&u, &mut obs).map_err(EvalError::env)?;
         env.state(&mut x).map_err(EvalError::env)?;
-        if env.terminated() {
-            // The terminal state is the run's last record.
-            terminated = true;
-            finite_state &= x.iter().all(|v| v.is_finite());
-            e_norm.push(norm(&x[..ed]));
-            if let Some(tr) = trace.as_mut() {
-                tr.state.push(x.clone());
-                tr.obs.push(obs.clone());
-                tr.t.truncate(tr.state.len());
-            }
-            break;
-        }
+        terminated = env.terminated();
+    }
+    if let Some(tr) = trace.as_mut() {
+        tr.t.truncate(tr.state.len());
     }
     let mut metrics = TaskMetrics::compute(protocol, dt, &e_norm, &u_all, ad, finite_state);
     if terminated {

@@ -43,6 +43,9 @@ pub struct TaskEnv<E> {
     bounds: Vec<(TermSource, f64, f64)>,
     /// The inner true state, read for bounds on state variables.
     inner_state: Vec<f64>,
+    /// `inner_state` holds the state after the last step (read for a
+    /// bound): `state()` serves it instead of reading the plant again.
+    inner_state_fresh: bool,
     /// The last step violated a bound.
     terminal: bool,
 }
@@ -61,6 +64,7 @@ impl<E: Env> TaskEnv<E> {
         TaskEnv {
             bounds,
             inner_state: vec![0.0; inner.state_dim()],
+            inner_state_fresh: false,
             terminal: false,
             raw: vec![0.0; inner.obs_dim()],
             u: vec![0.0; io.outputs.len()],
@@ -141,6 +145,7 @@ impl<E: Env> Env for TaskEnv<E> {
         }
         self.u.fill(0.0);
         self.terminal = false;
+        self.inner_state_fresh = false;
         self.inner.reset(&x0[..n], params, &mut self.raw)?;
         self.io.observe(&self.raw, &self.setpoints, obs);
         Ok(())
@@ -150,6 +155,7 @@ impl<E: Env> Env for TaskEnv<E> {
         self.io.actuate(action, &mut self.u);
         self.inner.step(&self.u, &mut self.raw)?;
         self.io.observe(&self.raw, &self.setpoints, obs);
+        self.inner_state_fresh = false;
         if !self.bounds.is_empty() {
             if self
                 .bounds
@@ -157,6 +163,7 @@ impl<E: Env> Env for TaskEnv<E> {
                 .any(|(s, _, _)| matches!(s, TermSource::State(_)))
             {
                 self.inner.state(&mut self.inner_state)?;
+                self.inner_state_fresh = true;
             }
             self.terminal = self.bounds.iter().any(|&(src, lo, hi)| {
                 let v = match src {
@@ -174,7 +181,11 @@ impl<E: Env> Env for TaskEnv<E> {
     }
 
     fn state(&mut self, out: &mut [f64]) -> Result<(), Self::Error> {
-        self.inner.state(out)?;
+        if self.inner_state_fresh {
+            out.copy_from_slice(&self.inner_state);
+        } else {
+            self.inner.state(out)?;
+        }
         for ((x, sp), &w) in out.iter_mut().zip(&self.setpoints).zip(&self.wrap) {
             *x -= sp;
             if w {

@@ -232,12 +232,7 @@ impl NStep {
             rb.push(obs, act, rew, next_obs, false);
             return;
         }
-        let slot = (self.head + self.len) % self.n;
-        let (od, ad) = (self.obs_dim, self.act_dim);
-        self.obs[slot * od..(slot + 1) * od].copy_from_slice(obs);
-        self.act[slot * ad..(slot + 1) * ad].copy_from_slice(act);
-        self.rew[slot] = f64::from(rew);
-        self.len += 1;
+        self.stage(obs, act, rew);
         if self.len == self.n {
             self.emit(next_obs, rb);
         }
@@ -258,12 +253,7 @@ impl NStep {
             rb.push(obs, act, rew, next_obs, true);
             return;
         }
-        let slot = (self.head + self.len) % self.n;
-        let (od, ad) = (self.obs_dim, self.act_dim);
-        self.obs[slot * od..(slot + 1) * od].copy_from_slice(obs);
-        self.act[slot * ad..(slot + 1) * ad].copy_from_slice(act);
-        self.rew[slot] = f64::from(rew);
-        self.len += 1;
+        self.stage(obs, act, rew);
         while self.len > 0 {
             self.emit_as(next_obs, true, rb);
         }
@@ -275,6 +265,17 @@ impl NStep {
         while self.len > 0 {
             self.emit(last_obs, rb);
         }
+    }
+
+    /// Appends (s, a, r) as the newest pending step (n > 1, fewer than n
+    /// pending).
+    fn stage(&mut self, obs: &[f32], act: &[f32], rew: f32) {
+        let slot = (self.head + self.len) % self.n;
+        let (od, ad) = (self.obs_dim, self.act_dim);
+        self.obs[slot * od..(slot + 1) * od].copy_from_slice(obs);
+        self.act[slot * ad..(slot + 1) * ad].copy_from_slice(act);
+        self.rew[slot] = f64::from(rew);
+        self.len += 1;
     }
 
     /// Pending steps (0 after a flush).

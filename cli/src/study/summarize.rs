@@ -555,6 +555,20 @@ pub(super) fn fmt_u(u: f64) -> String {
     }
 }
 
+/// The runs tables' "best return (episode)" cell.
+pub(super) fn best_return_cell(ret: Option<f64>, episode: Option<usize>) -> String {
+    match (ret, episode) {
+        (Some(x), Some(ep)) => format!("{x:.1} ({ep})"),
+        (Some(x), None) => format!("{x:.1}"),
+        _ => "—".into(),
+    }
+}
+
+/// The runs tables' wall-time cell.
+pub(super) fn wall_cell(seconds: Option<f64>) -> String {
+    seconds.map_or("—".into(), |w| format!("{w:.1} s"))
+}
+
 pub(super) fn secs(x: Option<f64>) -> String {
     x.filter(|t| t.is_finite())
         .map_or("never".into(), |t| format!("{t:.2} s"))
@@ -805,13 +819,9 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
                     r.mc.u_mean_abs_mean.map_or("—".into(), fmt_u),
                     r.mc.u_tv_mean.map_or("—".into(), |x| format!("{x:.2} /s")),
                     fmt_u(r.u_at_setpoint),
-                    match (r.best_return, r.best_episode) {
-                        (Some(x), Some(ep)) => format!("{x:.1} ({ep})"),
-                        (Some(x), None) => format!("{x:.1}"),
-                        _ => "—".into(),
-                    },
+                    best_return_cell(r.best_return, r.best_episode),
                     r.episodes,
-                    r.wall_seconds.map_or("—".into(), |w| format!("{w:.1} s")),
+                    wall_cell(r.wall_seconds),
                 );
             }
             None => {

@@ -42,8 +42,9 @@ use serde::{Deserialize, Serialize};
 use super::job::{self, JobRecord};
 use super::plan::{Evaluation, Plan, PLAN_FILE};
 use super::summarize::{
-    cached_as, collect_entries, figure, fmt_mean_sd, fmt_u, git, pct, render_missing,
-    render_variants, secs, Args, Entry, FigureLook, FigurePoint, Key, EVAL_DIR,
+    best_return_cell, cached_as, collect_entries, figure, fmt_mean_sd, fmt_u, git, pct,
+    render_missing, render_variants, secs, wall_cell, Args, Entry, FigureLook, FigurePoint, Key,
+    EVAL_DIR,
 };
 use super::{fnv1a64, json_hash};
 use crate::task::Loaded;
@@ -506,13 +507,9 @@ fn render(r: &Report<'_>) -> String {
                     e.seed,
                     e.source,
                     row(&x.mc),
-                    match (x.best_return, x.best_episode) {
-                        (Some(v), Some(ep)) => format!("{v:.1} ({ep})"),
-                        (Some(v), None) => format!("{v:.1}"),
-                        _ => "—".into(),
-                    },
+                    best_return_cell(x.best_return, x.best_episode),
                     x.episodes,
-                    x.wall_seconds.map_or("—".into(), |w| format!("{w:.1} s")),
+                    wall_cell(x.wall_seconds),
                 );
             }
             None => {

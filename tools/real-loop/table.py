@@ -1,10 +1,11 @@
-"""Per-seed goal table of real-loop-3 (README "Third round"): the study's
-study.csv (deployment, ideal loop) and extra/*.json (latency, sensor noise),
-beside the cascade's. Run from the repository root after `study summarize`
-and extra/run.sh:  python3 results/studies/real-loop-3/extra/table.py"""
-import csv, json, os, statistics as st
+"""Per-seed goal table of a real-loop study (README "Third round", "Fourth
+round"): the study's study.csv (deployment, ideal loop) and extra/*.json
+(latency, sensor noise; tools/real-loop/extra.sh), beside the cascade's.
+Run from the repository root after `study summarize` and extra.sh:
+    python3 tools/real-loop/table.py results/studies/real-loop-4"""
+import csv, json, os, statistics as st, sys
 
-S = "results/studies/real-loop-3"
+S = sys.argv[1] if len(sys.argv) > 1 else sys.exit("usage: table.py STUDY_DIR")
 rows = list(csv.DictReader(open(f"{S}/study.csv")))
 
 
