@@ -38,9 +38,10 @@ pub struct Args {
     /// Seeds per preset (seeds 0 … N−1).
     #[arg(long, default_value_t = 3)]
     pub seeds: u64,
-    /// Training episodes per run.
-    #[arg(long, default_value_t = 300)]
-    pub episodes: usize,
+    /// Training episodes per run [default: the task's (the built-in
+    /// quadrotor task: 600)]
+    #[arg(long)]
+    pub episodes: Option<usize>,
     /// Training runs side by side.
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
@@ -118,7 +119,7 @@ pub fn study(args: &Args, presets: &[String]) -> Result<StudyFile> {
         task: None,
         preset: "rs-ddpg".into(),
         set,
-        episodes: Some(args.episodes),
+        episodes: args.episodes,
         seeds: (0..args.seeds).collect(),
         variants: presets
             .iter()
@@ -188,7 +189,7 @@ pub fn run(args: Args) -> Result<()> {
                 plan.jobs.len(),
                 presets.len(),
                 args.seeds,
-                args.episodes,
+                plan_episodes(&plan),
                 plan_file.display()
             );
             eprintln!(
@@ -203,7 +204,7 @@ pub fn run(args: Args) -> Result<()> {
             plan.jobs.len(),
             presets.len(),
             args.seeds,
-            args.episodes,
+            plan_episodes(&plan),
             args.jobs
         );
         study_run::install_stop_handler();
@@ -288,4 +289,20 @@ pub fn run(args: Args) -> Result<()> {
     let report = write_report(&args.out, &meta)?;
     eprintln!("reproduce: wrote {}", report.display());
     Ok(())
+}
+
+/// The training episodes of the plan's jobs, as one number when they agree
+/// (the presets take the task's), else the distinct values.
+fn plan_episodes(plan: &study_plan::Plan) -> String {
+    let mut e: Vec<u64> = plan
+        .jobs
+        .iter()
+        .filter_map(|j| j.config.get("episodes").and_then(|v| v.as_u64()))
+        .collect();
+    e.sort_unstable();
+    e.dedup();
+    e.iter()
+        .map(|n| n.to_string())
+        .collect::<Vec<_>>()
+        .join("/")
 }

@@ -9,7 +9,7 @@
 //! read from the `config.json` beside `curve.csv` (its `reward` field,
 //! "exponential" or "quadratic").
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::EvalError;
 
@@ -62,13 +62,36 @@ pub fn read_reward(config: &Path) -> Result<Option<Reward>, EvalError> {
     }
 }
 
+/// A run folder's learning curve: `curve.csv`, else `curve.csv.gz` (a
+/// decided study's curves, gzipped to keep `results/` small); `None` when
+/// the folder has neither.
+pub fn curve_file(run_dir: &Path) -> Option<PathBuf> {
+    let plain = run_dir.join("curve.csv");
+    let gz = run_dir.join("curve.csv.gz");
+    [plain, gz].into_iter().find(|p| p.is_file())
+}
+
 impl Curve {
-    /// Reads a `curve.csv`, and the reward from the `config.json` beside it.
+    /// Reads a `curve.csv` (gzipped when the name ends in `.gz`; a missing
+    /// `curve.csv` is read from `curve.csv.gz` beside it when that exists),
+    /// and the reward from the `config.json` beside it.
     pub fn read(path: &Path) -> Result<Self, EvalError> {
-        let mut r = csv::ReaderBuilder::new()
-            .flexible(true)
-            .from_path(path)
-            .map_err(EvalError::csv(path))?;
+        let gz = path.with_file_name(format!(
+            "{}.gz",
+            path.file_name().map_or("".into(), |n| n.to_string_lossy())
+        ));
+        let path = if !path.exists() && gz.is_file() {
+            gz.as_path()
+        } else {
+            path
+        };
+        let file = std::fs::File::open(path).map_err(EvalError::io(path))?;
+        let input: Box<dyn std::io::Read> = if path.extension().is_some_and(|e| e == "gz") {
+            Box::new(flate2::read::GzDecoder::new(file))
+        } else {
+            Box::new(file)
+        };
+        let mut r = csv::ReaderBuilder::new().flexible(true).from_reader(input);
         let headers = r.headers().map_err(EvalError::csv(path))?.clone();
         let col = |name: &str| headers.iter().position(|h| h.trim() == name);
         let (ep, tr, la, er, es, et) = (
@@ -191,6 +214,44 @@ pub fn smooth(points: &[(f64, f64)], w: usize) -> Vec<(f64, f64)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_gzipped_curve_reads_as_the_plain_one() {
+        use std::io::Write;
+        let text = "episode,train_return,lambda,critic_loss,actor_loss,eval_return,eval_success,eval_settling_time\n\
+                    1,10,0.1,1,1,,,\n\
+                    2,20,0.2,1,1,100,0.5,2.5\n";
+        let plain = tempfile::tempdir().unwrap();
+        std::fs::write(plain.path().join("curve.csv"), text).unwrap();
+        std::fs::write(
+            plain.path().join("config.json"),
+            r#"{"reward":"quadratic"}"#,
+        )
+        .unwrap();
+        let packed = tempfile::tempdir().unwrap();
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+        gz.write_all(text.as_bytes()).unwrap();
+        std::fs::write(packed.path().join("curve.csv.gz"), gz.finish().unwrap()).unwrap();
+        std::fs::write(
+            packed.path().join("config.json"),
+            r#"{"reward":"quadratic"}"#,
+        )
+        .unwrap();
+
+        let want = Curve::read(&plain.path().join("curve.csv")).unwrap();
+        assert_eq!(want.reward, Some(Reward::Quadratic));
+        assert_eq!(
+            curve_file(packed.path()),
+            Some(packed.path().join("curve.csv.gz"))
+        );
+        // By its own name, and by the plain name it stands in for.
+        assert_eq!(
+            Curve::read(&packed.path().join("curve.csv.gz")).unwrap(),
+            want
+        );
+        assert_eq!(Curve::read(&packed.path().join("curve.csv")).unwrap(), want);
+        assert_eq!(curve_file(&packed.path().join("none")), None);
+    }
 
     #[test]
     fn reads_sparse_evaluation_columns_and_aggregates_seeds() {

@@ -53,9 +53,19 @@ pub const FORMAT: &str = "rsddpg-task/1";
 pub const QUADROTOR_JSON: &str = include_str!("../../tasks/quadrotor.json");
 
 /// The trainer's reward keys a task's `reward` section may set.
-pub const REWARD_KEYS: [&str; 11] = [
-    "reward", "w_eta", "k_eta", "w_omega", "k_omega", "w_prec", "k_prec", "q_eta", "q_omega",
-    "w_du", "w_u",
+pub const REWARD_KEYS: [&str; 12] = [
+    "reward",
+    "w_eta",
+    "k_eta",
+    "w_omega",
+    "k_omega",
+    "w_prec",
+    "k_prec",
+    "prec_shape",
+    "q_eta",
+    "q_omega",
+    "w_du",
+    "w_u",
 ];
 
 /// A task file (module docs).

@@ -26,6 +26,19 @@ pub enum RewardKind {
     Quadratic,
 }
 
+/// The shape of the exponential reward's precision term (`prec_shape`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PrecShape {
+    /// w_p·exp(−k_p‖η‖): a cusp at zero (slope −w_p·k_p at ‖η‖ = 0), which
+    /// pays for the last 0.1° as much as for the degree before it.
+    #[default]
+    Exp,
+    /// w_p·exp(−(k_p‖η‖)²): flat at zero (slope 0), the same 1/k_p width;
+    /// pays for the last degree without asking for a gain at the setpoint.
+    Gauss,
+}
+
 /// Which evaluation becomes a run's selected policy (SPEC §3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -202,6 +215,10 @@ pub struct Config {
     /// width of 1°).
     #[serde(default = "default_k_prec")]
     pub k_prec: f64,
+    /// Exponential reward: the precision term's shape, `exp` (default:
+    /// exp(−k_p‖η‖)) or `gauss` (exp(−(k_p‖η‖)²), flat at the setpoint).
+    #[serde(default)]
+    pub prec_shape: PrecShape,
     /// Quadratic penalty: angle weight, 1/rad².
     pub q_eta: f64,
     /// Quadratic penalty: rate weight, s²/rad².
@@ -406,6 +423,7 @@ impl Default for Config {
             // SPEC".
             w_prec: 1.0,
             k_prec: default_k_prec(),
+            prec_shape: PrecShape::Exp,
             q_eta: 10.0,
             q_omega: 1.0,
             grad_clip: Some(1.0),
@@ -977,6 +995,7 @@ mod tests {
             "select_on",
             "w_prec",
             "k_prec",
+            "prec_shape",
             "exploration_noise_final",
             "noise_decay_episodes",
             "n_step",

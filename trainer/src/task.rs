@@ -12,7 +12,7 @@
 //! action history (`action_history` = k: the last k commands sent, newest
 //! first, [`push_command`]).
 
-use crate::config::{Config, RewardKind};
+use crate::config::{Config, PrecShape, RewardKind};
 
 /// ‖η‖ and ‖ω‖ of a true state whose first `n_err` values are the
 /// tracked errors η ([`Env::error_dim`](rsddpg_harness::Env::error_dim)).
@@ -30,7 +30,8 @@ pub fn angle_error(state: &[f64], n_err: usize) -> f64 {
 
 /// The reward for arriving at the true state `obs` (SPEC §2):
 /// exponential w_η·exp(−k_η‖η‖) + w_ω·exp(−k_ω‖ω‖) (+ w_p·exp(−k_p‖η‖),
-/// the optional precision term), or quadratic −(q_η‖η‖² + q_ω‖ω‖²).
+/// the optional precision term, or w_p·exp(−(k_p‖η‖)²) with `prec_shape`
+/// gauss), or quadratic −(q_η‖η‖² + q_ω‖ω‖²).
 /// η is the first half of `state` (the quadrotor's angles; [`reward_split`]
 /// for another split).
 #[inline]
@@ -46,7 +47,12 @@ pub fn reward_split(cfg: &Config, state: &[f64], n_err: usize) -> f64 {
         RewardKind::Exponential => {
             let r = cfg.w_eta * (-cfg.k_eta * e).exp() + cfg.w_omega * (-cfg.k_omega * w).exp();
             if cfg.w_prec > 0.0 {
-                r + cfg.w_prec * (-cfg.k_prec * e).exp()
+                let x = cfg.k_prec * e;
+                r + cfg.w_prec
+                    * match cfg.prec_shape {
+                        PrecShape::Exp => (-x).exp(),
+                        PrecShape::Gauss => (-x * x).exp(),
+                    }
             } else {
                 r
             }
@@ -194,6 +200,30 @@ mod tests {
             ..Preset::Td3.config()
         };
         assert_eq!(reward(&q, &[0.0; 6]), 0.0);
+    }
+
+    #[test]
+    fn a_gaussian_precision_term_is_flat_at_the_setpoint() {
+        let g = Config {
+            w_prec: 0.5,
+            k_prec: 60.0,
+            prec_shape: PrecShape::Gauss,
+            ..Preset::RsDdpg.config()
+        };
+        assert_eq!(reward(&g, &[0.0; 6]), 2.5);
+        let at = |c: &Config, x: f64| reward(c, &[x, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        let want = (-0.05f64).exp() + 1.0 + 0.5 * (-0.36f64).exp();
+        assert!((at(&g, 0.01) - want).abs() < 1e-12);
+        // Slope at zero: the angle term's alone (−w_η·k_η = −5), where the
+        // exp shape adds −w_p·k_p = −30.
+        let h = 1e-7;
+        let slope = |c: &Config| (at(c, h) - at(c, 0.0)) / h;
+        assert!((slope(&g) + 5.0).abs() < 1e-3, "{}", slope(&g));
+        let e = Config {
+            prec_shape: PrecShape::Exp,
+            ..g.clone()
+        };
+        assert!((slope(&e) + 35.0).abs() < 1e-3, "{}", slope(&e));
     }
 
     #[test]

@@ -133,11 +133,9 @@ pub fn scan(root: &Path) -> Result<ResultsIndex, EvalError> {
         let mut seeds = Vec::new();
         for seed in sorted_names(&runs.join(&preset), |p| p.is_dir())? {
             let dir = runs.join(&preset).join(&seed);
-            let curve_path = dir.join("curve.csv");
-            let curve = if curve_path.is_file() {
-                Some(Curve::read(&curve_path)?)
-            } else {
-                None
+            let curve = match crate::curves::curve_file(&dir) {
+                Some(p) => Some(Curve::read(&p)?),
+                None => None,
             };
             seeds.push(SeedRun {
                 evals: read_evals(&root.join(EVAL_DIR).join(&preset).join(&seed))?,
