@@ -2,7 +2,7 @@
 # A real-loop study's finished policies (every run whose summary.json says it
 # completed) on the sensor-noise and latency scenarios (1000 Monte Carlo
 # starts each, seed 2027; latency at 0, 10, 20, 30, 40 ms), and the cascade
-# and PD beside them: JSON summaries in STUDY/extra/
+# and PD beside them (and their deployment scenario, the goals' reference): JSON summaries in STUDY/extra/
 # (<variant>-<seed>-<scenario>.json; files already there are kept). Run from
 # the repository root:
 #   sh tools/real-loop/extra.sh results/studies/real-loop-4 [path/to/rsddpg]
@@ -12,7 +12,7 @@ B=${2:-target/release/rsddpg}
 D=$S/extra
 mkdir -p "$D"
 for c in cascade pd; do
-  for sc in sensor-noise latency; do
+  for sc in sensor-noise latency deployment; do
     [ -s "$D/$c-$sc.json" ] || "$B" evaluate --controller $c --scenario $sc --seed 2027 --json > "$D/$c-$sc.json"
   done
 done
