@@ -44,14 +44,25 @@ impl Loaded {
         Ok(TaskEnv::new(&self.task, inner))
     }
 
-    /// Whether this is the quadrotor task (built in, or a file equal to
-    /// it): the commands then run their quadrotor scenarios, figures and
-    /// controller FMU as before.
+    /// Whether this is the quadrotor task (built in, or a file that poses
+    /// the same control problem: equal to it but for its name, description,
+    /// FMU path (the FMU was checked against the task's variables) and
+    /// training layers — `reward`, `randomize`, `config` — which change how
+    /// a policy is trained, not the plant's interface or the metric; e.g.
+    /// `tasks/quadrotor-ideal.json`): the commands then run their quadrotor
+    /// scenarios, baselines, figures and controller FMU as before.
     pub fn is_quadrotor(&self) -> bool {
         self.file.is_none() || {
-            let mut builtin = Task::quadrotor(Path::new("."));
-            builtin.dir = self.task.dir.clone();
-            builtin == self.task
+            let builtin = Task::quadrotor(Path::new("."));
+            let mut t = self.task.clone();
+            t.dir = builtin.dir.clone();
+            t.fmu = builtin.fmu.clone();
+            t.name = builtin.name.clone();
+            t.description = builtin.description.clone();
+            t.reward = builtin.reward.clone();
+            t.randomize = builtin.randomize.clone();
+            t.config = builtin.config.clone();
+            builtin == t
         }
     }
 

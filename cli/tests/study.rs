@@ -145,6 +145,11 @@ fn plan_resolves_every_variant_and_seed() {
         assert_eq!(c["actor_hidden"], serde_json::json!([16, 16]));
         assert_eq!(c["k_eta"], if v == "sharp" { 20.0 } else { 5.0 });
         assert_eq!(c["preset"], "rs-ddpg");
+        // The built-in quadrotor task's training layer, as `rsddpg train`
+        // takes it (the real loop).
+        assert_eq!(c["action_history"], 4);
+        assert_eq!(c["eval_both"], true);
+        assert!(c["randomize"].get("actuator_dead_time").is_some());
         assert_eq!(j["config_hash"].as_str().unwrap().len(), 16);
     }
     let hashes: std::collections::BTreeSet<&str> = jobs
@@ -507,6 +512,11 @@ fn reproduce_plan_only_is_a_study_of_presets_by_seeds() {
     );
     assert_eq!(jobs[3]["config"]["preset"], "td3");
     assert_eq!(jobs[3]["config"]["critics"], 2);
+    // Every preset trains for the real loop (the quadrotor task's layer).
+    for j in jobs {
+        assert_eq!(j["config"]["action_history"], 4);
+        assert_eq!(j["config"]["w_du"], 0.3);
+    }
     assert_eq!(
         jobs[3]["config"]["actor_hidden"],
         serde_json::json!([16, 16])

@@ -182,3 +182,45 @@ fn a_servo_task_trains_evaluates_and_simulates() {
     assert!(csv.starts_with("time,theta,omega"), "{}", &csv[..80]);
     assert_eq!(csv.lines().count(), 52);
 }
+
+/// A copy of a repository task file in `dir`, its FMU path made absolute.
+fn repo_task(dir: &Path, name: &str) -> PathBuf {
+    let root = rsddpg_fixtures::workspace_root();
+    let text = std::fs::read_to_string(root.join("tasks").join(name)).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["fmu"] = rsddpg_fixtures::plant_fmu().display().to_string().into();
+    let path = dir.join(name);
+    std::fs::write(&path, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    path
+}
+
+#[test]
+fn the_ideal_loop_task_is_the_quadrotor_with_its_scenarios_and_baselines() {
+    // tasks/quadrotor-ideal.json differs from the built-in task only in its
+    // training layers: the cascade (a quadrotor baseline) and the quadrotor's
+    // §4 scenarios run on it, as on the built-in task.
+    let dir = tempfile::tempdir().unwrap();
+    let task = repo_task(dir.path(), "quadrotor-ideal.json");
+    let fmu = rsddpg_fixtures::plant_fmu().display().to_string();
+    let run = |task: Option<&Path>| {
+        let mut args = vec![
+            "evaluate",
+            "--fmu",
+            fmu.as_str(),
+            "--controller",
+            "cascade",
+            "--scenario",
+            "nominal",
+            "--json",
+        ];
+        let t;
+        if let Some(p) = task {
+            t = p.display().to_string();
+            args.extend(["--task", t.as_str()]);
+        }
+        let o = rsddpg(dir.path(), &args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).expect("--json is JSON")
+    };
+    assert_eq!(run(Some(&task)), run(None), "the same evaluation");
+}

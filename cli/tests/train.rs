@@ -73,7 +73,16 @@ fn train_writes_the_run_folder_and_resumes() {
     assert_eq!(cfg["episode_steps"], 50);
     let curve = std::fs::read_to_string(out.join("curve.csv")).unwrap();
     assert_eq!(curve.lines().count(), 5);
-    assert_eq!(curve.lines().nth(2).unwrap().split(',').count(), 8);
+    // The default (the quadrotor task's real-loop layer): both evaluations'
+    // columns beside the selected one, and each episode's draws of the
+    // plant's loop parameters.
+    let header: Vec<&str> = curve.lines().next().unwrap().split(',').collect();
+    assert_eq!(header.len(), 8 + 6 + 5, "{header:?}");
+    assert!(header.contains(&"eval_real_success") && header.contains(&"param:actuator_dead_time"));
+    assert_eq!(
+        curve.lines().nth(2).unwrap().split(',').count(),
+        header.len()
+    );
     rsddpg_controller::Policy::load(out.join("policy.json")).unwrap();
 
     // A second run into the same folder is refused; --resume of a finished

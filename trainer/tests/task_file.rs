@@ -2,8 +2,9 @@
 //!
 //! - The quadrotor through `tasks/quadrotor.json` is the quadrotor without
 //!   it: the same curve.csv and policy weights byte for byte (a short run
-//!   here; the committed seed-0 curve retrains byte for byte through it,
-//!   README "Task files").
+//!   here, with the task's real-loop training layers as a plain config;
+//!   the committed seed-0 curve retrains byte for byte through it, README
+//!   "Task files").
 //! - A short run on the servo task (a plant nobody wrote the trainer for,
 //!   with a setpoint drawn per episode) raises the evaluation's success
 //!   and return above the first evaluation's.
@@ -40,7 +41,19 @@ fn the_quadrotor_through_its_task_file_trains_the_same_bytes() {
     let task = Task::load(&root.join("tasks/quadrotor.json")).expect("the task file");
     task.check(fmu.model_description()).expect("fits the FMU");
 
-    let plain_cfg = Config::resolve(None, None, &short()).unwrap();
+    // The task's training layers (its reward keys, randomisation and
+    // config: the real loop of issue 17) as a plain config file, so that
+    // the two runs differ only in the environment: FmuEnv alone, or the
+    // task's TaskEnv over it.
+    let mut layers = serde_json::Map::new();
+    layers.extend(task.reward.clone());
+    layers.insert("randomize".into(), task.randomize.clone().into());
+    layers.extend(task.config.clone());
+    assert!(
+        layers.contains_key("action_history") && !task.randomize.is_empty(),
+        "the quadrotor task trains for the real loop"
+    );
+    let plain_cfg = Config::resolve(None, Some(&layers.into()), &short()).unwrap();
     let mut plain_env = FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).unwrap();
     let plain = tempfile::tempdir().unwrap();
     train(
@@ -173,4 +186,24 @@ fn a_termination_bound_ends_episodes_in_training() {
     let dir2 = tempfile::tempdir().unwrap();
     let s2 = train(&cfg, &mut plain_env, dir2.path(), TrainOptions::default()).unwrap();
     assert_eq!(s2.total_steps, 3 * 300);
+}
+
+#[test]
+fn the_ideal_loop_task_trains_with_the_defaults_of_before_the_real_loop() {
+    // tasks/quadrotor-ideal.json: the quadrotor without the real-loop
+    // training layer, i.e. the plain trainer defaults (what every run
+    // before issue 17 trained with; results/ideal-loop/rs-ddpg/seed0
+    // retrains byte for byte from it).
+    let root = rsddpg_fixtures::workspace_root();
+    let ideal = Task::load(&root.join("tasks/quadrotor-ideal.json")).expect("the task file");
+    let mut cfg = Config::resolve_task(None, Some(&ideal.config_defaults()), None, &[]).unwrap();
+    let plain = Config::resolve(None, None, &[]).unwrap();
+    assert!(cfg.io.is_some() && cfg.x0_range.is_some());
+    // The task layer's own keys (the task's interface, the same quadrotor).
+    (cfg.io, cfg.x0_range, cfg.settle_floor) = (None, None, None);
+    assert_eq!(cfg, plain);
+    let real = Task::load(&root.join("tasks/quadrotor.json")).unwrap();
+    let real = Config::resolve_task(None, Some(&real.config_defaults()), None, &[]).unwrap();
+    assert_eq!((real.action_history, real.episodes), (4, 600));
+    assert_eq!((plain.action_history, plain.episodes), (0, 300));
 }
