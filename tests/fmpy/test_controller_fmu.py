@@ -20,11 +20,16 @@
   called once per step, and the closed loop in both masters equals `rsddpg
   simulate` bit for bit, in the ideal plant and (when the plant has them)
   with the deployment parameters (10 ms dead time + the master's 10 ms,
-  30 ms lag, 0.2° / 0.01 rad/s sensor noise).
+  30 ms lag, 0.2° / 0.01 rad/s sensor noise);
+- the reproduction's selected policy (`results/rs-ddpg-policy.json`, or
+  RSDDPG_SAVED_POLICY), trained for the real loop, in the deployment loop
+  in both masters: bit for bit `rsddpg simulate`, and it settles from the
+  nominal state (skipped for a policy trained in the ideal loop).
 
 Environment (set by `cargo xtask test`; built on demand otherwise):
 RSDDPG_CONTROLLER_FMU (the template .fmu), RSDDPG_BIN (the `rsddpg` binary),
-RSDDPG_ACT_GRID (the act_grid example), plus conftest's RSDDPG_FMU / RSDDPG_ROOT.
+RSDDPG_ACT_GRID (the act_grid example), plus conftest's RSDDPG_FMU / RSDDPG_ROOT;
+RSDDPG_SAVED_POLICY (optional: another policy file as the saved policy).
 """
 
 import json
@@ -50,7 +55,9 @@ CMD = ["u_x", "u_y", "u_z"]
 PLANT_Y_VR = list(range(6, 12))  # QuadrotorAttitude: phi..r
 PLANT_U_VR = [0, 1, 2]  # QuadrotorAttitude: u_x..u_z
 CTRL_U_VR = [6, 7, 8]  # AttitudeController: u_x..u_z
-SAVED_POLICY = ROOT / "results" / "rs-ddpg-policy.json"
+# The reproduction's selected rs-ddpg policy (RSDDPG_SAVED_POLICY: another
+# policy file in its place, e.g. a study's run).
+SAVED_POLICY = pathlib.Path(os.environ.get("RSDDPG_SAVED_POLICY", ROOT / "results" / "rs-ddpg-policy.json"))
 TOL = 1e-12  # the issue's bar; measured: 0 (bit for bit) on the constant grid
 
 
@@ -546,7 +553,21 @@ LOOP_CASES = ["pd", "cascade", "saved-policy", "tiny-policy", "history-policy"]
 # (when the plant has them) for the history policy and the cascade.
 PLANTS = {"ideal": {}, "deployment": DEPLOYMENT}
 LOOP_PLANT_CASES = [(n, "ideal") for n in LOOP_CASES] + [
-    ("history-policy", "deployment"), ("cascade", "deployment")]
+    ("history-policy", "deployment"), ("cascade", "deployment"), ("saved-policy", "deployment")]
+
+
+def trained_for_the_real_loop(path):
+    """Whether a policy file was trained for the real loop (issue 17: the
+    default since then sees its last commands, `history` > 0); a policy
+    trained in the ideal loop is known not to settle in the deployment loop
+    (README "The real loop"), so it is not asserted there."""
+    return json.loads(pathlib.Path(path).read_text()).get("history", 0) > 0
+
+
+def skip_ideal_loop_policy(name, plant):
+    if name == "saved-policy" and plant == "deployment" and not trained_for_the_real_loop(SAVED_POLICY):
+        pytest.skip(f"{SAVED_POLICY} was trained in the ideal loop (no action history): "
+                    "`rsddpg reproduce` writes the real-loop one")
 
 
 def plant_extra(plant, fmu_path):
@@ -567,6 +588,7 @@ def test_closed_loop_fmpy_simulate_ssp_equals_rsddpg_simulate_delay_1_zero(
     exchanged; row k holds the values after step k (time label t_k)."""
     spec = controller_spec(name, policies)
     extra = plant_extra(plant, fmu_path)
+    skip_ideal_loop_policy(name, plant)
     res = fmpy_closed_loop(ssp(spec, extra))
     tr = simulate_cli(rsddpg, fmu_path, spec, 1, "zero", tmp_path / "t.csv", extra=extra)
     n = 1000
@@ -596,6 +618,7 @@ def test_closed_loop_libcosim_equals_rsddpg_simulate_delay_1_initial(
     a step: a history policy's history starts with the first step's command)."""
     spec = controller_spec(name, policies)
     extra = plant_extra(plant, fmu_path)
+    skip_ideal_loop_policy(name, plant)
     ys, us = libcosim_closed_loop(ssp(spec, extra))
     tr = simulate_cli(rsddpg, fmu_path, spec, 1, "initial", tmp_path / "t.csv", grid="nanoseconds", extra=extra)
     n = 1000
