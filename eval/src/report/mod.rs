@@ -202,7 +202,7 @@ fn definitions(w: &mut String) {
          - Overshoot (in the per-run tables `eval/**/<scenario>-runs.csv` — the Monte Carlo-sized ones are not committed: `rsddpg reproduce --skip-train` rewrites them — and the JSON summaries): per axis, the largest excursion \
          past zero to the side opposite the start, in degrees — not SPEC §4's % of |x_i(0)|, which divides by \
          almost nothing for a channel that starts near 0 (PD's Monte Carlo maximum read 59,158 %).\n\
-         - Returns of presets trained on different rewards (exponential, max 2000; quadratic penalty, ≤ 0) are \
+         - Returns of presets trained on different rewards (exponential, max 2000 over an episode, 3000 with the precision term, less the command penalties; quadratic penalty, ≤ 0) are \
          not comparable with each other; the success rate and settling time are.\n\
          - Statistics over runs count a never-settled run as +∞; a median or p95 that is infinite is shown as \"never\".\n"
     );
