@@ -53,8 +53,8 @@ pub fn run(args: Args) -> Result<()> {
         What::Curves { runs, out, title } => {
             let mut groups: Vec<(String, Vec<Curve>)> = Vec::new();
             for dir in &runs {
-                let path =
-                    rsddpg_eval::curves::curve_file(dir).unwrap_or_else(|| dir.join("curve.csv"));
+                // Curve::read takes curve.csv.gz in a missing curve.csv's place.
+                let path = dir.join("curve.csv");
                 let c =
                     Curve::read(&path).with_context(|| format!("reading {}", path.display()))?;
                 let p = preset_of(dir);

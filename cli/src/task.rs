@@ -157,16 +157,20 @@ impl Loaded {
     }
 }
 
+/// The built-in quadrotor task, its paths relative to the workspace (the
+/// task of every command run without `--task`).
+pub fn builtin() -> Task {
+    let root = fmu_path::workspace_root().unwrap_or_else(|| PathBuf::from("."));
+    Task::quadrotor(&root)
+}
+
 /// Loads the task (`file`, else the built-in quadrotor task), resolves and
 /// opens its FMU (`fmu` replaces the task's), and checks every name of the
 /// task against the FMU's model description (all problems, one line each;
 /// nothing runs on a bad task).
 pub fn load(file: Option<&Path>, fmu: Option<&Path>) -> Result<Loaded> {
     let (task, fmu_path) = match file {
-        None => {
-            let root = fmu_path::workspace_root().unwrap_or_else(|| PathBuf::from("."));
-            (Task::quadrotor(&root), fmu_path::resolve(fmu)?)
-        }
+        None => (builtin(), fmu_path::resolve(fmu)?),
         Some(f) => {
             let task = Task::load(f)?;
             let path = fmu_path::resolve_task_fmu(fmu, &task.fmu_path())?;

@@ -396,13 +396,7 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
     // Without one, the built-in quadrotor task's layer, as `rsddpg train`
     // takes it (its real-loop training: README "Deviations from SPEC").
     let (task, task_layer) = match &study.task {
-        None => {
-            let root = crate::fmu_path::workspace_root().unwrap_or_else(|| PathBuf::from("."));
-            (
-                None,
-                Some(rsddpg_task::Task::quadrotor(&root).config_defaults()),
-            )
-        }
+        None => (None, Some(crate::task::builtin().config_defaults())),
         Some(t) => {
             let file = study_dir.join(t);
             let loaded = crate::task::load(Some(&file), None)

@@ -44,7 +44,8 @@ pub fn fig_learning_curves(
     presets: &[(&str, Vec<Curve>)],
 ) -> Result<(), EvalError> {
     let mut exp = Panel {
-        title: "evaluation return, exponential reward (max 2000, + 1000 with the precision term)".into(),
+        title: "evaluation return, exponential reward (max 2000, + 1000 with the precision term)"
+            .into(),
         y_label: "return".into(),
         legend: Some(SeriesLabelPosition::LowerRight),
         ..Panel::default()
