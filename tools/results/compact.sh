@@ -7,15 +7,33 @@
 # POLICIES.md that says how to bring one back. STUDY.md, study.csv,
 # study.png, eval/, extra/ and each run's config.json and summary.json stay.
 #
-#   sh tools/results/compact.sh results/studies/real-loop-3 [--keep-policies]
+# --drop-curves (for screening studies whose figure and table are all that
+# is read) takes the gzipped curves out of the tree as well; they must be
+# committed first, and POLICIES.md names the commit that still holds them.
+#
+#   sh tools/results/compact.sh results/studies/real-loop-3 [--keep-policies | --drop-curves]
 set -eu
-dir=${1:?usage: compact.sh STUDY_DIR [--keep-policies]}
+dir=${1:?usage: compact.sh STUDY_DIR [--keep-policies | --drop-curves]}
 keep=${2:-}
+case "$keep" in
+    "" | --keep-policies | --drop-curves) ;;
+    *) echo "compact.sh: unknown option $keep (--keep-policies or --drop-curves)" >&2; exit 2 ;;
+esac
 [ -f "$dir/plan.json" ] || { echo "compact.sh: $dir/plan.json not found (not a study folder)" >&2; exit 2; }
 if [ -f "$dir/study.lock" ]; then
     echo "compact.sh: $dir/study.lock exists: a runner may be using the study" >&2; exit 2
 fi
 name=$(basename "$dir")
+if [ "$keep" = "--drop-curves" ]; then
+    # The curves leave only from a compacted, committed folder, so that the
+    # commit named in POLICIES.md holds every one of them.
+    if ls "$dir"/runs/*/*/curve.csv > /dev/null 2>&1; then
+        echo "compact.sh: $dir has plain curve.csv files: compact it and commit first" >&2; exit 2
+    fi
+    if ! git diff --quiet HEAD -- "$dir" || [ -n "$(git ls-files --others --exclude-standard -- "$dir")" ]; then
+        echo "compact.sh: $dir has uncommitted changes: commit them first, so that a commit holds the curves" >&2; exit 2
+    fi
+fi
 curves=0
 policies=0
 for c in "$dir"/runs/*/*/curve.csv; do
@@ -57,4 +75,23 @@ Each run's \`curve.csv\` is gzipped as well (\`curve.csv.gz\`, \`gzip -9n\`):
 \`rsddpg plot\` reads it as it reads curve.csv, \`zcat\` shows it.
 MD
 fi
-echo "compact.sh: $dir: $curves curves gzipped, $policies policy files removed"
+dropped=0
+if [ "$keep" = "--drop-curves" ]; then
+    commit=$(git rev-parse --short=12 HEAD)
+    for c in "$dir"/runs/*/*/curve.csv.gz; do
+        [ -f "$c" ] || continue
+        git ls-files --error-unmatch "$c" > /dev/null 2>&1 || { echo "compact.sh: $c is not tracked" >&2; exit 2; }
+        rm "$c"
+        dropped=$((dropped + 1))
+    done
+    if [ "$dropped" -gt 0 ]; then
+        cat >> "$dir/POLICIES.md" <<MD
+
+The learning curves (\`curve.csv.gz\`) left the tree too (results/ tracks
+≤ 15 MB, issue 17); \`study.png\` and \`study.csv\` show what they held. The
+last commit that holds them is $commit:
+\`git checkout $commit -- $dir/runs\` brings them back.
+MD
+    fi
+fi
+echo "compact.sh: $dir: $curves curves gzipped, $policies policy files removed, $dropped curves dropped"
