@@ -466,6 +466,31 @@ fn summarize_names_every_job_and_lists_the_missing_ones() {
     ok(&rsddpg(&["study", "summarize", s]));
     let md2 = std::fs::read_to_string(dir.join("STUDY.md")).unwrap();
     assert_eq!(md, md2);
+
+    // Compacted (tools/results/compact.sh: curves gzipped, policies out of
+    // the tree, POLICIES.md): summarising again refuses and leaves the
+    // decided STUDY.md and study.csv as they were.
+    let compact = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/results/compact.sh");
+    let out = Command::new("sh").arg(&compact).arg(&dir).output().unwrap();
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{said}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        said.contains("4 curves gzipped, 8 policy files removed"),
+        "{said}"
+    );
+    assert!(dir.join("runs/base/seed0/curve.csv.gz").is_file());
+    assert!(dir.join("POLICIES.md").is_file());
+    let err = fails(&rsddpg(&["study", "summarize", s]));
+    assert!(
+        err.contains("was compacted (POLICIES.md): 4 finished run(s) have no policy.json"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(dir.join("STUDY.md")).unwrap(), md);
+    assert_eq!(std::fs::read_to_string(dir.join("study.csv")).unwrap(), csv);
 }
 
 #[test]

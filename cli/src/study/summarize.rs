@@ -368,6 +368,37 @@ pub(super) fn collect_entries<R>(plan: &Plan, dir: &Path) -> Vec<Entry<R>> {
     entries
 }
 
+/// The note a compacted study folder keeps (`tools/results/compact.sh`).
+pub(super) const COMPACTED_NOTE: &str = "POLICIES.md";
+
+/// A compacted study (its policies taken out of the tree, `POLICIES.md`
+/// says so) keeps the STUDY.md, study.csv and study.png it was decided on:
+/// summarising it without its policies would rewrite them with every
+/// finished run missing. The error names the runs and the way back.
+pub(super) fn refuse_compacted(plan: &Plan, dir: &Path) -> Result<()> {
+    if !dir.join(COMPACTED_NOTE).is_file() {
+        return Ok(());
+    }
+    let gone: Vec<String> = collect_entries::<()>(plan, dir)
+        .into_iter()
+        .filter(|e| e.missing.is_none() && !e.run.join(files::POLICY).is_file())
+        .map(|e| e.rel)
+        .collect();
+    if gone.is_empty() {
+        return Ok(());
+    }
+    anyhow::bail!(
+        "{} was compacted ({COMPACTED_NOTE}): {} finished run(s) have no {} ({}{}), so summarising \
+         would rewrite STUDY.md, study.csv and study.png with them missing; these stay as written. \
+         Bring the policies back as {COMPACTED_NOTE} says, then summarise",
+        dir.display(),
+        gone.len(),
+        files::POLICY,
+        gone.iter().take(3).cloned().collect::<Vec<_>>().join(", "),
+        if gone.len() > 3 { ", …" } else { "" }
+    )
+}
+
 /// Runs `rsddpg study summarize`.
 pub fn run(args: Args) -> Result<()> {
     let command = std::iter::once("rsddpg".to_owned())
@@ -376,6 +407,7 @@ pub fn run(args: Args) -> Result<()> {
         .join(" ");
     let dir = args.dir.clone();
     let plan = Plan::load(&dir)?;
+    refuse_compacted(&plan, &dir)?;
     // A study on a task: its own evaluation (the quadrotor's task file
     // keeps the quadrotor's, on the task's FMU).
     let mut task_fmu = None;
