@@ -270,48 +270,51 @@ def test_fmpy_validate_no_problems(name, template, export, policies):
     assert validate_fmu(str(path)) == []
 
 
-@pytest.mark.parametrize("name", ["pd", "cascade", "saved-policy", "tiny-policy"])
-def test_outputs_equal_controller_act_bit_for_bit(name, export, act_grid, policies, tmp_path):
-    spec = controller_spec(name, policies)
-    grid = input_grid()
-    ref = act_reference(act_grid, spec, grid)
-    s = Slave(export(spec), tmp_path / "x")
-    try:
-        got = np.array([s.act(y) for y in grid])
-    finally:
-        s.close()
-    assert got.shape == ref.shape == (len(grid), 3)
-    mismatch = np.nonzero((got != ref).any(axis=1))[0]
-    assert mismatch.size == 0, f"rows {mismatch[:5]}: FMU {got[mismatch[:1]]} vs act {ref[mismatch[:1]]}"
+def has_history(spec):
+    """Whether a controller spec is a policy file with action history: its
+    command depends on the commands before, so the FMU must step between
+    the points (a built-in law or a history-free policy is a pure map)."""
+    path = pathlib.Path(spec)
+    return path.suffix == ".json" and path.is_file() and \
+        json.loads(path.read_text()).get("history", 0) > 0
 
 
-def test_history_policy_stepped_once_per_point_equals_act_once_per_step(
-        export, act_grid, history_policy, tmp_path):
-    """act_grid calls Controller::act once per row (the history advancing);
-    the FMU gets y_k, is read, then steps (the held command pushed)."""
-    spec = str(history_policy)
-    grid = input_grid()
-    ref = act_reference(act_grid, spec, grid)
-    s = Slave(export(spec), tmp_path / "x")
+def fmu_outputs(fmu_path, grid, workdir, stepped):
+    """The FMU's commands for the rows of `grid`, read after each row is
+    set; with `stepped` the FMU then steps (the held command pushed into
+    its history), as act_grid calls Controller::act once per row."""
+    s = Slave(fmu_path, workdir)
     try:
         got = []
         for k, y in enumerate(grid):
             got.append(s.act(y))
-            s.fmu.doStep(currentCommunicationPoint=k * 0.01, communicationStepSize=0.01)
-            # after the step the outputs still hold the command (a Jacobi read)
-            assert s.fmu.getReal([s.vr[n] for n in CMD]) == got[-1]
-        got = np.array(got)
+            if stepped:
+                s.fmu.doStep(currentCommunicationPoint=k * 0.01, communicationStepSize=0.01)
+                # after the step the outputs still hold the command (a Jacobi read)
+                assert s.fmu.getReal([s.vr[n] for n in CMD]) == got[-1]
+        return np.array(got)
     finally:
         s.close()
+
+
+@pytest.mark.parametrize("name", ["pd", "cascade", "saved-policy", "tiny-policy", "history-policy"])
+def test_outputs_equal_controller_act_bit_for_bit(name, export, act_grid, policies, tmp_path):
+    """act_grid calls Controller::act once per row (a policy's history
+    advancing); the FMU gets y_k, is read, and steps when the policy has
+    history. The saved policy has history once it was trained for the real
+    loop (issue 17)."""
+    spec = controller_spec(name, policies)
+    grid = input_grid()
+    ref = act_reference(act_grid, spec, grid)
+    stepped = has_history(spec)
+    got = fmu_outputs(export(spec), grid, tmp_path / "x", stepped)
+    assert got.shape == ref.shape == (len(grid), 3)
     mismatch = np.nonzero((got != ref).any(axis=1))[0]
     assert mismatch.size == 0, f"rows {mismatch[:5]}: FMU {got[mismatch[:1]]} vs act {ref[mismatch[:1]]}"
-    # the history matters: without steps (history stays 0) the commands differ
-    s = Slave(export(spec), tmp_path / "y")
-    try:
-        frozen = np.array([s.act(y) for y in grid])
-    finally:
-        s.close()
-    assert (frozen != ref).any(axis=1).sum() > len(grid) // 2
+    if stepped:
+        # the history matters: without steps (history stays 0) the commands differ
+        frozen = fmu_outputs(export(spec), grid, tmp_path / "y", False)
+        assert (frozen != ref).any(axis=1).sum() > len(grid) // 2
 
 
 def act_raw_reference(act_grid, spec, rows):
