@@ -32,7 +32,15 @@ fn entry(path: &Path, name: &str) -> String {
     s
 }
 
+/// A policy file without a task io (the ideal-loop default's, trained
+/// before issue 18's io): exported on the template, `law` 0.
 fn policy_path() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../results/ideal-loop/rs-ddpg/seed0/policy.json")
+}
+
+/// The reproduction's selected policy: trained through the quadrotor task,
+/// so it records the task's io (issue 18).
+fn saved_policy_path() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../results/rs-ddpg-policy.json")
 }
 
@@ -81,6 +89,29 @@ fn export_fmu_writes_the_law_and_the_policy() {
     assert_eq!(
         entry(&out, "resources/policy.json"),
         std::fs::read_to_string(&policy).unwrap(),
+        "the policy file is copied byte for byte"
+    );
+
+    // A policy with the quadrotor task's io gets the io's table: the
+    // same inputs and outputs, the task's setpoints, no law switch.
+    let saved = saved_policy_path();
+    let out = dir.path().join("s.fmu");
+    let o = rsddpg(&[
+        "export-fmu",
+        "--controller",
+        saved.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = entry(&out, "modelDescription.xml");
+    for v in ["phi", "r", "phi_ref", "psi_ref", "u_x", "u_z"] {
+        assert!(md.contains(&format!("name=\"{v}\"")), "{v}: {md}");
+    }
+    assert!(!md.contains(r#"name="law""#), "{md}");
+    assert_eq!(
+        entry(&out, "resources/policy.json"),
+        std::fs::read_to_string(&saved).unwrap(),
         "the policy file is copied byte for byte"
     );
 }
