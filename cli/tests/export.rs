@@ -18,6 +18,21 @@ fn rsddpg(args: &[&str]) -> Output {
         .unwrap()
 }
 
+/// `rsddpg export-fmu --controller SPEC --out OUT`, which must succeed; its
+/// log (stderr).
+fn export_fmu(spec: &str, out: &Path) -> String {
+    let o = rsddpg(&[
+        "export-fmu",
+        "--controller",
+        spec,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "export-fmu {spec}: {err}");
+    err
+}
+
 fn entries(path: &Path) -> Vec<String> {
     let z = zip::ZipArchive::new(std::fs::File::open(path).unwrap()).unwrap();
     let mut v: Vec<String> = z.file_names().map(String::from).collect();
@@ -56,14 +71,7 @@ fn law_start(md: &str) -> &str {
 fn export_fmu_writes_the_law_and_the_policy() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("c.fmu");
-    let o = rsddpg(&[
-        "export-fmu",
-        "--controller",
-        "cascade",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    export_fmu("cascade", &out);
     assert_eq!(
         entries(&out),
         [
@@ -77,14 +85,7 @@ fn export_fmu_writes_the_law_and_the_policy() {
 
     let policy = policy_path();
     let out = dir.path().join("p.fmu");
-    let o = rsddpg(&[
-        "export-fmu",
-        "--controller",
-        policy.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    export_fmu(policy.to_str().unwrap(), &out);
     assert_eq!(law_start(&entry(&out, "modelDescription.xml")), "0");
     assert_eq!(
         entry(&out, "resources/policy.json"),
@@ -96,14 +97,7 @@ fn export_fmu_writes_the_law_and_the_policy() {
     // same inputs and outputs, the task's setpoints, no law switch.
     let saved = saved_policy_path();
     let out = dir.path().join("s.fmu");
-    let o = rsddpg(&[
-        "export-fmu",
-        "--controller",
-        saved.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    export_fmu(saved.to_str().unwrap(), &out);
     let md = entry(&out, "modelDescription.xml");
     for v in ["phi", "r", "phi_ref", "psi_ref", "u_x", "u_z"] {
         assert!(md.contains(&format!("name=\"{v}\"")), "{v}: {md}");
@@ -226,15 +220,7 @@ fn a_task_io_policy_exports_its_own_table_and_wires_the_servo_loop() {
     let text = rsddpg_fixtures::servo_io_policy([-0.6, 1.0], 0.1, 1);
     std::fs::write(&policy, &text).unwrap();
     let out = dir.path().join("c.fmu");
-    let o = rsddpg(&[
-        "export-fmu",
-        "--controller",
-        policy.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
+    let err = export_fmu(policy.to_str().unwrap(), &out);
     assert!(
         err.contains("task io: inputs theta_meas, omega_meas; setpoints theta_ref; outputs u"),
         "{err}"
@@ -418,14 +404,7 @@ fn export_fmu_packages_a_history_policy() {
     let dir = tempfile::tempdir().unwrap();
     let policy = history_policy(dir.path());
     let out = dir.path().join("AttitudeController.fmu");
-    let o = rsddpg(&[
-        "export-fmu",
-        "--controller",
-        policy.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    export_fmu(policy.to_str().unwrap(), &out);
     assert_eq!(
         entry(&out, "resources/policy.json"),
         std::fs::read_to_string(&policy).unwrap()

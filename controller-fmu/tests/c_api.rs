@@ -160,10 +160,10 @@ fn outputs_equal_controller_act_bit_for_bit_for_every_law() {
     // the quadrotor table. (The reproduction's `rs-ddpg-policy.json` records
     // the quadrotor task's io, so its FMU carries the io table and GUID:
     // `rsddpg export-fmu` and tests/fmpy check it.)
-    let saved = Path::new(env!("CARGO_MANIFEST_DIR"))
+    let trained = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../results/ideal-loop/rs-ddpg/seed0/policy.json");
-    let d = resources("policy", Some(&std::fs::read_to_string(&saved).unwrap()));
-    let mut policy = Policy::load(&saved).unwrap();
+    let d = resources("policy", Some(&std::fs::read_to_string(&trained).unwrap()));
+    let mut policy = Policy::load(&trained).unwrap();
     assert_bit_for_bit(&Fmu::new(Some(d.path()), guid()).init(), &mut policy);
 }
 

@@ -559,16 +559,13 @@ LOOP_PLANT_CASES = [(n, "ideal") for n in LOOP_CASES] + [
     ("history-policy", "deployment"), ("cascade", "deployment"), ("saved-policy", "deployment")]
 
 
-def trained_for_the_real_loop(path):
-    """Whether a policy file was trained for the real loop (issue 17: the
-    default since then sees its last commands, `history` > 0); a policy
-    trained in the ideal loop is known not to settle in the deployment loop
-    (README "The real loop"), so it is not asserted there."""
-    return json.loads(pathlib.Path(path).read_text()).get("history", 0) > 0
-
-
 def skip_ideal_loop_policy(name, plant):
-    if name == "saved-policy" and plant == "deployment" and not trained_for_the_real_loop(SAVED_POLICY):
+    """A saved policy trained for the real loop has action history (issue
+    17: the default since then sees its last commands); one trained in the
+    ideal loop is known not to settle in the deployment loop (README "The
+    real loop"), so it is not asserted there."""
+    if name == "saved-policy" and plant == "deployment" and not has_history(SAVED_POLICY):
+        assert SAVED_POLICY.is_file(), f"no saved policy at {SAVED_POLICY}"
         pytest.skip(f"{SAVED_POLICY} was trained in the ideal loop (no action history): "
                     "`rsddpg reproduce` writes the real-loop one")
 
