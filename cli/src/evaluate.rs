@@ -17,7 +17,7 @@ use rsddpg_eval::{fmu::evaluate, ControllerSource, Scenario, ScenarioOptions};
 
 use crate::simulate::DelayFill;
 use crate::task;
-use rsddpg_eval::task::{print_task_summary, write_task_runs_csv};
+use rsddpg_eval::task::{print_task_summary, write_task_runs_csv, write_task_traces_csv};
 use rsddpg_eval::{evaluate_task, TaskSummary};
 
 /// Arguments of `rsddpg evaluate`.
@@ -67,8 +67,8 @@ pub struct Args {
     /// Print the JSON summary on stdout.
     #[arg(long)]
     pub json: bool,
-    /// Traces to write with --out (the first N runs; figures use up to 100
-    /// Monte Carlo runs regardless).
+    /// Traces to write with --out (the first N runs, in <scenario>-traces.csv;
+    /// on the quadrotor the figures use up to 100 Monte Carlo runs regardless).
     #[arg(long, default_value_t = 20, value_name = "N")]
     pub traces: usize,
     /// Parallel plants (0: one per core).
@@ -152,9 +152,15 @@ fn run_task(args: &Args, loaded: &task::Loaded) -> Result<()> {
             &protocol,
             &ev.runs,
         )?;
+        write_task_traces_csv(
+            &dir.join(format!("{scenario}-traces.csv")),
+            &loaded.trace_columns(),
+            &ev.runs,
+        )?;
         eprintln!(
-            "wrote {} ({scenario}.json, {scenario}-runs.csv)",
-            dir.display()
+            "wrote {} ({scenario}.json, {scenario}-runs.csv, {scenario}-traces.csv: {} runs)",
+            dir.display(),
+            ev.runs.iter().filter(|r| r.trace.is_some()).count()
         );
     }
     if args.json {

@@ -34,7 +34,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use attitude_controller::package::{fmu_bytes, read_binary, write_atomically};
+use attitude_controller::package::{fmu_bytes_with_experiment, read_binary, write_atomically};
 use attitude_controller::Law;
 use rsddpg_controller::{Policy, TaskIo};
 use rsddpg_harness::model_description::{Causality, Initial, VarType};
@@ -148,13 +148,40 @@ fn parse_controller(spec: &str) -> Result<(Law, Option<Vec<u8>>, Option<TaskIo>)
     Ok((Law::Policy, Some(bytes), io))
 }
 
-/// The controller FMU's bytes for `spec`, its law and the policy's task io.
-fn controller_fmu(spec: &str, template: Option<&Path>) -> Result<(Law, Vec<u8>, Option<TaskIo>)> {
+/// An exported controller FMU.
+struct ControllerFmu {
+    law: Law,
+    /// The archive.
+    bytes: Vec<u8>,
+    /// The policy's task io.
+    io: Option<TaskIo>,
+    /// The checked `--task`, when given.
+    task: Option<crate::task::Loaded>,
+}
+
+/// The controller FMU for `spec`, checked against `--task` when given,
+/// whose episode and step become a task policy's DefaultExperiment.
+fn controller_fmu(
+    spec: &str,
+    template: Option<&Path>,
+    task: &crate::task::TaskArg,
+    fmu: Option<&Path>,
+) -> Result<ControllerFmu> {
     let (law, policy, io) = parse_controller(spec)?;
+    let task = task_of(task, fmu, io.as_ref())?;
+    let experiment = task
+        .as_ref()
+        .map(|l| (0.0, l.task.episode_time, l.task.step));
     let template = fmu_path::resolve_controller(template)?;
     let so = read_binary(&template).map_err(anyhow::Error::msg)?;
-    let bytes = fmu_bytes(&so, law, policy.as_deref()).map_err(anyhow::Error::msg)?;
-    Ok((law, bytes, io))
+    let bytes = fmu_bytes_with_experiment(&so, law, policy.as_deref(), experiment)
+        .map_err(anyhow::Error::msg)?;
+    Ok(ControllerFmu {
+        law,
+        bytes,
+        io,
+        task,
+    })
 }
 
 /// `a, b, c` of names.
@@ -178,8 +205,12 @@ fn describe(law: Law, io: Option<&TaskIo>) -> String {
 
 /// Runs `export-fmu`.
 pub fn run_fmu(args: FmuArgs) -> Result<()> {
-    let (law, bytes, io) = controller_fmu(&args.controller, args.controller_template.as_deref())?;
-    task_of(&args.task, None, io.as_ref())?;
+    let ControllerFmu { law, bytes, io, .. } = controller_fmu(
+        &args.controller,
+        args.controller_template.as_deref(),
+        &args.task,
+        None,
+    )?;
     write_atomically(&args.out, &bytes).map_err(anyhow::Error::msg)?;
     eprintln!(
         "wrote {} ({})",
@@ -442,9 +473,18 @@ fn ssd_xml(
 
 /// Runs `export-ssp`.
 pub fn run_ssp(args: SspArgs) -> Result<()> {
-    let (law, controller, io) =
-        controller_fmu(&args.controller, args.controller_template.as_deref())?;
-    let plant_path = match task_of(&args.task, args.fmu.as_deref(), io.as_ref())? {
+    let ControllerFmu {
+        law,
+        bytes: controller,
+        io,
+        task: loaded,
+    } = controller_fmu(
+        &args.controller,
+        args.controller_template.as_deref(),
+        &args.task,
+        args.fmu.as_deref(),
+    )?;
+    let plant_path = match loaded {
         Some(loaded) => loaded.fmu_path,
         None => fmu_path::resolve(args.fmu.as_deref())?,
     };

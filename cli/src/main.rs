@@ -23,7 +23,7 @@ mod train;
 #[command(
     name = "rsddpg",
     version,
-    about = "Learned quadrotor attitude control through an FMI 2.0 FMU"
+    about = "Learned control through FMI 2.0 Co-Simulation FMUs: train, evaluate and export a controller for any task file (the built-in task: quadrotor attitude)"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -32,11 +32,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    // Subcommands are added here by their issues (simulate, train, bench,
-    // evaluate, sweep, reproduce).
     /// Simulate an FMU (open loop or with a controller) and write a trace CSV
     Simulate(simulate::Args),
-    /// Evaluate a controller on a SPEC §4 scenario through the FMU
+    /// Evaluate a controller on a task through its FMU (Monte Carlo; the quadrotor's SPEC §4 scenarios)
     Evaluate(evaluate::Args),
     /// Robustness sweep: Monte Carlo per value of any FMU parameter (--param, any task), or the quadrotor's inertia grid → CSV + figure
     Sweep(sweep::Args),
@@ -44,11 +42,11 @@ enum Command {
     Reproduce(reproduce::Args),
     /// Figures from existing files (`plot curves RUN_DIR...`: learning curves)
     Plot(plot::Args),
-    /// Train RS-DDPG / DDPG / TD3 (a preset) through the FMU into a run folder
+    /// Train RS-DDPG / DDPG / TD3 (a preset) on a task through its FMU into a run folder
     Train(train::Args),
     /// Benchmarks (`bench train`: updates/s, FLOPs, GFLOP/s, env steps/s; `bench eval`: Monte Carlo evaluation time)
     Bench(bench::Args),
-    /// Export a controller (policy file, pd, cascade) as AttitudeController.fmu (FMI 2.0 CS)
+    /// Export a controller (a policy file; pd, cascade on the quadrotor) as an FMI 2.0 CS FMU
     ExportFmu(export::FmuArgs),
     /// Export the closed loop (plant + controller FMUs) as an SSP 1.0 archive
     ExportSsp(export::SspArgs),

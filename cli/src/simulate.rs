@@ -4,10 +4,12 @@
 //! (units, parameter values, GUID) beside it.
 //!
 //! Without `--controller` the run is open loop: inputs keep their start
-//! values unless the input table drives them. With a controller, it writes
-//! u_x, u_y, u_z from (φ, θ, ψ, p, q, r) at every communication point; the
-//! table may drive the other inputs (d_x, …) — a table column for an input
-//! the controller drives is an error.
+//! values unless the input table drives them. Without `--task` too it is a
+//! plain simulation of any FMU (`--fmu`), as fmpy's `simulate_fmu`. With a
+//! controller the run is a task's closed loop (`--task`, else the built-in
+//! quadrotor task): the controller's commands drive the task's actions at
+//! every communication point; the table may drive the other inputs (d_x,
+//! …) — a table column for an input the controller drives is an error.
 
 use std::path::PathBuf;
 
@@ -38,7 +40,8 @@ pub struct Args {
     /// Stop time, s [default: the FMU's DefaultExperiment stopTime, else 10]
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub t_end: Option<f64>,
-    /// Communication step, s [default: the FMU's DefaultExperiment stepSize, else 0.01]
+    /// Communication step, s [default: with --task the task's step, else the
+    /// FMU's DefaultExperiment stepSize, else 0.01]
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub dt: Option<f64>,
     /// Delay the controller by N communication steps: u_k = law(y_(k-N)),
@@ -171,12 +174,33 @@ pub fn run(args: Args) -> Result<()> {
         .as_deref()
         .map(InputTable::from_csv)
         .transpose()?;
-    let loaded = crate::task::load(args.task.task.as_deref(), args.fmu.as_deref())?;
-    let io = (!loaded.is_quadrotor()).then(|| loaded.task.io());
+    // Open loop without a task is a plain FMU simulation: any FMU, no task
+    // checked against it (the importer's own use). A controller or a
+    // setpoint needs a task: `--task`, else the built-in quadrotor task.
+    let plain = args.task.task.is_none() && args.controller.is_none() && args.setpoint.is_empty();
+    let loaded = if plain {
+        None
+    } else {
+        Some(crate::task::load(
+            args.task.task.as_deref(),
+            args.fmu.as_deref(),
+        )?)
+    };
+    let io = loaded
+        .as_ref()
+        .filter(|l| !l.is_quadrotor())
+        .map(|l| l.task.io());
     if io.is_none() && !args.setpoint.is_empty() {
         bail!("--setpoint needs a --task with setpoints (the quadrotor's are 0)");
     }
-    let (path, fmu) = (loaded.fmu_path.clone(), loaded.fmu.clone());
+    let (path, fmu) = match &loaded {
+        Some(l) => (l.fmu_path.clone(), l.fmu.clone()),
+        None => {
+            let path = crate::fmu_path::resolve(args.fmu.as_deref())?;
+            let fmu = crate::fmu_path::open(&path)?;
+            (path, fmu)
+        }
+    };
     // `--set NAME=TEXT` sets a String variable as text; everything else is a number.
     let (mut start_values, mut start_strings) = (Vec::new(), Vec::new());
     for s in &args.set {
@@ -194,6 +218,11 @@ pub fn run(args: Args) -> Result<()> {
     }
 
     let mut opts = SimOptions::from_default_experiment(&fmu);
+    // A task file's run steps at the task's step (its controller's sample
+    // time), not the FMU's DefaultExperiment.
+    if let Some(l) = loaded.as_ref().filter(|l| l.file.is_some()) {
+        opts.dt = l.task.step;
+    }
     if let Some(t) = args.t_end {
         opts.t_end = t;
     }
@@ -211,7 +240,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     // A task's run starts from its nominal initial state unless --set
     // says otherwise.
-    if io.is_some() {
+    if let Some(loaded) = loaded.as_ref().filter(|_| io.is_some()) {
         for i in &loaded.task.initial {
             if !start_values.iter().any(|(n, _)| n == &i.parameter) {
                 start_values.insert(0, (i.parameter.clone(), i.nominal));
@@ -227,6 +256,8 @@ pub fn run(args: Args) -> Result<()> {
         .as_deref()
         .map(|spec| {
             loaded
+                .as_ref()
+                .expect("a controller loads a task")
                 .controller(spec)
                 .with_context(|| format!("--controller {spec}"))
         })
@@ -306,7 +337,7 @@ pub fn run(args: Args) -> Result<()> {
             .unwrap_or(serde_json::Value::Null),
     );
     trace.meta.insert("set".into(), args.set.clone().into());
-    if let Some(io) = &io {
+    if let Some((io, loaded)) = io.as_ref().zip(loaded.as_ref()) {
         trace
             .meta
             .insert("task".into(), loaded.task.name.clone().into());

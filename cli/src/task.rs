@@ -17,7 +17,7 @@ use crate::fmu_path;
 /// The `--task` argument every task-aware command takes.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct TaskArg {
-    /// The task file (JSON; README "Task files") [default: the built-in
+    /// The task file (JSON; docs/tasks.md) [default: the built-in
     /// quadrotor task, tasks/quadrotor.json]
     #[arg(long, value_name = "FILE")]
     pub task: Option<PathBuf>,
@@ -66,7 +66,7 @@ impl Loaded {
         }
     }
 
-    /// The evaluation protocol of the task (README "Task files"): Monte
+    /// The evaluation protocol of the task (docs/tasks.md): Monte
     /// Carlo over the x0 ranges, the nominal x0, the success metric, the
     /// smoothness and tracking window (the episode's second half), with
     /// the task's `fmu_set` and the overrides on every run.
@@ -143,6 +143,32 @@ impl Loaded {
                     .map(|b| format!("{b}, "))
                     .collect::<String>()
             ),
+        }
+    }
+
+    /// The column names of a task evaluation's traces
+    /// (`rsddpg_eval::task::write_task_traces_csv`): the tracked errors
+    /// `e_<target>`, the rates, the observations `obs_<variable>` (what the
+    /// controller sees) and the commands `a_<input>` (in [−1, 1], before the
+    /// task maps them onto the input's range).
+    pub fn trace_columns(&self) -> rsddpg_eval::task::TraceColumns {
+        let t = &self.task;
+        rsddpg_eval::task::TraceColumns {
+            state: t
+                .targets
+                .iter()
+                .map(|g| format!("e_{}", g.name))
+                .chain(t.rates.iter().cloned())
+                .collect(),
+            obs: t
+                .observations
+                .iter()
+                .map(|o| format!("obs_{}", o.variable))
+                .collect(),
+            u: t.actions
+                .iter()
+                .map(|a| format!("a_{}", a.variable))
+                .collect(),
         }
     }
 

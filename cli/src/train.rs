@@ -27,7 +27,8 @@ pub struct Args {
     /// Seed [default: 0]
     #[arg(long, value_name = "N")]
     pub seed: Option<u64>,
-    /// Training episodes [default: 300]
+    /// Training episodes [default: the task's (600 for the built-in
+    /// quadrotor task; a task file's "config" may set it), else 300]
     #[arg(long, value_name = "N")]
     pub episodes: Option<usize>,
     /// A JSON file of config keys, applied over the preset

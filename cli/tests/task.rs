@@ -4,20 +4,10 @@
 //! the quadrotor.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-/// A copy of tasks/servo.json in `dir` (its FMU path made absolute), with
-/// `edit` applied.
-fn servo_task(dir: &Path, edit: impl FnOnce(&mut serde_json::Value)) -> PathBuf {
-    let root = rsddpg_fixtures::workspace_root();
-    let text = std::fs::read_to_string(root.join("tasks/servo.json")).unwrap();
-    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    v["fmu"] = rsddpg_fixtures::servo_fmu().display().to_string().into();
-    edit(&mut v);
-    let path = dir.join("task.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&v).unwrap()).unwrap();
-    path
-}
+mod common;
+use common::servo_task;
+use std::process::Command;
 
 fn rsddpg(dir: &Path, args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_rsddpg"))

@@ -33,12 +33,14 @@ pub fn model_description_xml(law: Law) -> String {
         "rsddpg attitude controller (law {}): a sampled law u = law(phi, theta, psi, p, q, r) with direct feedthrough; 0 a learned policy (resources/policy.json), 1 PD, 2 PX4-style cascade",
         law.word()
     );
-    xml(&vars, guid(), &description, UNITS)
+    xml(&vars, guid(), &description, UNITS, DEFAULT_EXPERIMENT)
 }
 
 /// The complete `modelDescription.xml` for a policy with a task's io: the
-/// table `t` generated from it, its GUID.
-pub fn io_model_description_xml(t: &IoTable) -> String {
+/// table `t` generated from it, its GUID, and `experiment` (start, stop,
+/// step [s]: the task's episode and step) as the DefaultExperiment, else
+/// [`DEFAULT_EXPERIMENT`].
+pub fn io_model_description_xml(t: &IoTable, experiment: Option<(f64, f64, f64)>) -> String {
     let names = |r: std::ops::Range<u32>| -> String {
         let v = t.variables();
         let n: Vec<&str> = v[r.start as usize..r.end as usize]
@@ -58,12 +60,24 @@ pub fn io_model_description_xml(t: &IoTable) -> String {
     description.push_str(
         ") with direct feedthrough, the learned policy in resources/policy.json; values in the plant's units",
     );
-    xml(t.variables(), t.guid(), &description, &[])
+    xml(
+        t.variables(),
+        t.guid(),
+        &description,
+        &[],
+        experiment.unwrap_or(DEFAULT_EXPERIMENT),
+    )
 }
 
 /// The XML of a table: outputs depending on every input, initial unknowns
 /// on every input and parameter.
-fn xml(vars: &[Variable], guid: &str, description: &str, units: &[(&str, [i32; 4])]) -> String {
+fn xml(
+    vars: &[Variable],
+    guid: &str,
+    description: &str,
+    units: &[(&str, [i32; 4])],
+    default_experiment: (f64, f64, f64),
+) -> String {
     let of = |c: Causality| -> Vec<usize> {
         vars.iter()
             .filter(|v| v.causality == c)
@@ -91,7 +105,7 @@ fn xml(vars: &[Variable], guid: &str, description: &str, units: &[(&str, [i32; 4
         description,
         generation_tool: concat!("rsddpg-controller-fmu ", env!("CARGO_PKG_VERSION")),
         units,
-        default_experiment: DEFAULT_EXPERIMENT,
+        default_experiment,
         variables: vars.iter().map(VariableInfo::scalar).collect(),
         outputs: unknowns(&inputs),
         initial_unknowns: unknowns(&knowns),
@@ -147,7 +161,7 @@ mod tests {
         )
         .unwrap();
         let t = IoTable::new(&io);
-        let xml = io_model_description_xml(&t);
+        let xml = io_model_description_xml(&t, None);
         assert!(xml.contains(t.guid()));
         assert!(!xml.contains("UnitDefinitions") && !xml.contains("unit="));
         assert!(!xml.contains(r#"name="law""#));

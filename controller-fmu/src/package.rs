@@ -40,8 +40,13 @@ the variable table is generated from the io). controller.json names the law
 ";
 
 /// The model description for `law` and, for a policy, the policy file's
-/// bytes: the io's table when the policy has one.
-fn description_for(law: Law, policy: Option<&[u8]>) -> Result<(String, &'static str), String> {
+/// bytes: the io's table when the policy has one (with `experiment` as its
+/// DefaultExperiment, when given).
+fn description_for(
+    law: Law,
+    policy: Option<&[u8]>,
+    experiment: Option<(f64, f64, f64)>,
+) -> Result<(String, &'static str), String> {
     let io = match policy {
         Some(p) => {
             serde_json::from_slice::<PolicyFile>(p)
@@ -53,7 +58,10 @@ fn description_for(law: Law, policy: Option<&[u8]>) -> Result<(String, &'static 
     Ok(match io {
         Some(io) => {
             io.validate().map_err(|e| format!("the policy's io: {e}"))?;
-            (io_model_description_xml(&IoTable::new(&io)), IO_README)
+            (
+                io_model_description_xml(&IoTable::new(&io), experiment),
+                IO_README,
+            )
         }
         None => (model_description_xml(law), README),
     })
@@ -63,10 +71,22 @@ fn description_for(law: Law, policy: Option<&[u8]>) -> Result<(String, &'static 
 /// [`Law::Policy`], the policy file's bytes (validated by the caller; its
 /// task io, if any, gives the variable table).
 pub fn fmu_bytes(so: &[u8], law: Law, policy: Option<&[u8]>) -> Result<Vec<u8>, String> {
+    fmu_bytes_with_experiment(so, law, policy, None)
+}
+
+/// [`fmu_bytes`] with a task's DefaultExperiment (start, stop, step [s])
+/// for a policy with a task io, so that a tool simulating the controller
+/// FMU by its defaults samples at the task's step.
+pub fn fmu_bytes_with_experiment(
+    so: &[u8],
+    law: Law,
+    policy: Option<&[u8]>,
+    experiment: Option<(f64, f64, f64)>,
+) -> Result<Vec<u8>, String> {
     if (law == Law::Policy) != policy.is_some() {
         return Err("a policy file is needed exactly for the policy law".into());
     }
-    let (md, readme) = description_for(law, policy)?;
+    let (md, readme) = description_for(law, policy, experiment)?;
     let write = || -> zip::result::ZipResult<Vec<u8>> {
         let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
         let opts = zip::write::SimpleFileOptions::default()
@@ -170,7 +190,7 @@ mod tests {
             .unwrap()
             .io
             .unwrap();
-        assert_eq!(md, io_model_description_xml(&IoTable::new(&io)));
+        assert_eq!(md, io_model_description_xml(&IoTable::new(&io), None));
         assert!(md.contains(r#"name="theta_ref""#) && !md.contains(r#"name="law""#));
         let mut p = String::new();
         z.by_name("resources/policy.json")

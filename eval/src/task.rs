@@ -765,6 +765,67 @@ pub fn write_task_runs_csv(
     w.flush().map_err(EvalError::io(path))
 }
 
+/// The column names of [`write_task_traces_csv`]: one per value of a
+/// trace's state, observation and command rows.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TraceColumns {
+    /// The true state's values (the tracked errors, then the rates).
+    pub state: Vec<String>,
+    /// The controller's observation.
+    pub obs: Vec<String>,
+    /// The commands.
+    pub u: Vec<String>,
+}
+
+/// The recorded runs' traces, one row per run and sample: `run`, `time`,
+/// the state, the observation, then the command held from that sample on
+/// (empty on a run's last sample, which has none). Runs without a trace
+/// are left out. Numbers in Rust's shortest round-trip form.
+pub fn write_task_traces_csv(
+    path: &Path,
+    columns: &TraceColumns,
+    runs: &[TaskRun],
+) -> Result<(), EvalError> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(EvalError::io(dir))?;
+    }
+    let f = std::fs::File::create(path).map_err(EvalError::io(path))?;
+    let mut w = csv::Writer::from_writer(f);
+    let mut header = vec!["run".to_owned(), "time".to_owned()];
+    header.extend(columns.state.iter().cloned());
+    header.extend(columns.obs.iter().cloned());
+    header.extend(columns.u.iter().cloned());
+    w.write_record(&header).map_err(EvalError::csv(path))?;
+    for r in runs {
+        let Some(tr) = &r.trace else { continue };
+        let widths = |rows: &[Vec<f64>], n: usize| rows.iter().all(|v| v.len() == n);
+        if !(widths(&tr.state, columns.state.len())
+            && widths(&tr.obs, columns.obs.len())
+            && widths(&tr.u, columns.u.len()))
+        {
+            return Err(EvalError::Invalid(format!(
+                "run {}: its trace does not have {} state, {} observation and {} command values",
+                r.index,
+                columns.state.len(),
+                columns.obs.len(),
+                columns.u.len()
+            )));
+        }
+        for (k, t) in tr.t.iter().enumerate() {
+            let mut row = vec![r.index.to_string(), t.to_string()];
+            let mut put = |values: Option<&Vec<f64>>, n: usize| match values {
+                Some(v) => row.extend(v.iter().map(f64::to_string)),
+                None => row.extend(std::iter::repeat_n(String::new(), n)),
+            };
+            put(tr.state.get(k), columns.state.len());
+            put(tr.obs.get(k), columns.obs.len());
+            put(tr.u.get(k), columns.u.len());
+            w.write_record(&row).map_err(EvalError::csv(path))?;
+        }
+    }
+    w.flush().map_err(EvalError::io(path))
+}
+
 /// Prints a short human-readable summary.
 pub fn print_task_summary(out: &mut impl Write, s: &TaskSummary) -> std::io::Result<()> {
     let secs = |x: Option<f64>| x.map_or("never".to_owned(), |v| format!("{v:.3} s"));

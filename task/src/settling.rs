@@ -3,9 +3,11 @@
 //! t_s is the first sample time after which the error stays within its
 //! band, max(0.02·|e(0)|, floor), to the end of the record. A NaN counts
 //! as outside the band (a diverged run never settles). "Never settles"
-//! means outside the band at the last sample: `None` in the `Option`
-//! forms, +∞ in [`settling_time_dt`] (statistics over runs treat `None` as
-//! +∞, see [`crate::stats`]).
+//! means outside the band at the last sample, or inside it only at the last
+//! sample of a longer record (one sample shows no staying: such a run
+//! would otherwise report the record's end as its settling time): `None`
+//! in the `Option` forms, +∞ in [`settling_time_dt`] (statistics over runs
+//! treat `None` as +∞, see [`crate::stats`]).
 
 /// 0.5° in rad: the settling floor without noise (SPEC §4).
 pub const FLOOR_NOMINAL: f64 = 0.5 * std::f64::consts::PI / 180.0;
@@ -24,14 +26,16 @@ pub fn settling_band(initial: f64, floor: f64) -> f64 {
 }
 
 /// The first sample index k with |e[j]| ≤ `band` for every j ≥ k; `None`
-/// when the last sample is outside (or there are no samples). NaN is outside.
+/// when the last sample is outside, when only the last sample of two or
+/// more is inside (module docs), or when there are no samples. NaN is
+/// outside.
 #[inline]
 pub fn settled_from(e: &[f64], band: f64) -> Option<usize> {
     // A NaN counts as outside.
     match e.iter().rposition(|x| x.is_nan() || x.abs() > band) {
         None if e.is_empty() => None,
         None => Some(0),
-        Some(i) if i + 1 == e.len() => None,
+        Some(i) if i + 2 >= e.len() => None,
         Some(i) => Some(i + 1),
     }
 }
@@ -94,6 +98,23 @@ mod tests {
     }
 
     #[test]
+    fn inside_only_at_the_last_sample_is_not_settled() {
+        // The regression: a run that enters the band at its last sample
+        // reported the record's end (here 0.4 s) as a settling time.
+        let e = [1.0, 0.5, 0.3, 0.2, 0.01];
+        assert_eq!(settling_time(&grid(5, 0.1), &e, 0.05), None);
+        assert_eq!(settling_time_dt(&e, 0.1, 0.05), f64::INFINITY);
+        // Two samples inside at the end do settle, at the first of them.
+        let e2 = [1.0, 0.5, 0.3, 0.01, 0.01];
+        assert_eq!(
+            settling_time(&grid(5, 0.1), &e2, 0.05),
+            Some(grid(5, 0.1)[3])
+        );
+        // A one-sample record inside the band settles at once.
+        assert_eq!(settling_time(&[0.0], &[0.01], 0.05), Some(0.0));
+    }
+
+    #[test]
     fn leaving_the_band_again_resets_settling() {
         let t = grid(11, 1.0);
         // Inside at 2..4, out at 5, inside again from 6.
@@ -110,10 +131,13 @@ mod tests {
     #[test]
     fn a_nan_counts_as_outside_the_band() {
         // (The case the old trainer-vs-eval reconciling test covered.)
-        let norms = [0.1, f64::NAN, 0.0];
+        let norms = [0.1, f64::NAN, 0.0, 0.0];
         let floor = 0.5f64.to_radians();
         assert_eq!(settling_time_dt(&norms, 0.01, floor), 0.02);
-        assert_eq!(settling_time(&[0.0, 0.01, 0.02], &norms, floor), Some(0.02));
+        assert_eq!(
+            settling_time(&[0.0, 0.01, 0.02, 0.03], &norms, floor),
+            Some(0.02)
+        );
         assert_eq!(
             settling_time_dt(&[0.0, f64::NAN], 0.01, floor),
             f64::INFINITY
@@ -162,6 +186,7 @@ mod tests {
                 let band = settling_band(norms[0], floor);
                 let brute = (0..n)
                     .find(|&k| norms[k..].iter().all(|e| *e <= band))
+                    .filter(|&k| k + 1 < n || n == 1)
                     .map_or(f64::INFINITY, |k| t[k]);
                 assert_eq!(a, brute, "case {case}");
             }

@@ -8,7 +8,7 @@
 //! which outputs track a setpoint (fixed, or drawn per episode), which
 //! are the rates, how each episode starts (FMU parameters drawn from
 //! ranges), the reward's weights, the success metric, and defaults of the
-//! trainer's config. The schema is [`Task`]; README "Task files" documents
+//! trainer's config. The schema is [`Task`]; docs/tasks.md documents
 //! it with the quadrotor's and the servo's files as examples.
 //!
 //! # What a task defines

@@ -562,8 +562,8 @@ LOOP_PLANT_CASES = [(n, "ideal") for n in LOOP_CASES] + [
 def skip_ideal_loop_policy(name, plant):
     """A saved policy trained for the real loop has action history (issue
     17: the default since then sees its last commands); one trained in the
-    ideal loop is known not to settle in the deployment loop (README "The
-    real loop"), so it is not asserted there."""
+    ideal loop is known not to settle in the deployment loop (results/FINDINGS.md,
+    "The real loop"), so it is not asserted there."""
     if name == "saved-policy" and plant == "deployment" and not has_history(SAVED_POLICY):
         assert SAVED_POLICY.is_file(), f"no saved policy at {SAVED_POLICY}"
         pytest.skip(f"{SAVED_POLICY} was trained in the ideal loop (no action history): "

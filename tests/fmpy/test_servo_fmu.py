@@ -8,7 +8,8 @@ Environment (set by `cargo xtask test`; defaults otherwise):
 RSDDPG_SERVO_FMU (default <root>/target/fmu/ServoMotor.fmu, made by
 `cargo xtask fmu`), RSDDPG_SERVO_TRACE (the `servo_trace` example; built on
 demand with `cargo build --release -p rsddpg-servo-fmu --example
-servo_trace`), RSDDPG_ROOT.
+servo_trace`), RSDDPG_BIN (the `rsddpg` binary, for `rsddpg simulate` without a
+task; built on demand likewise), RSDDPG_ROOT.
 """
 
 import json
@@ -37,21 +38,30 @@ def servo_fmu():
     return str(path)
 
 
-@pytest.fixture(scope="session")
-def servo_trace():
-    if os.environ.get("RSDDPG_SERVO_TRACE"):
-        return os.environ["RSDDPG_SERVO_TRACE"]
-    cmd = ["cargo", "build", "--release", "-p", "rsddpg-servo-fmu", "--example", "servo_trace",
-           "--message-format=json-render-diagnostics"]
+def _cargo_executable(args, name):
+    """The executable `name` that `cargo build --release ARGS` reports."""
+    cmd = ["cargo", "build", "--release", *args, "--message-format=json-render-diagnostics"]
     out = subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.PIPE, text=True).stdout
     for line in out.splitlines():
         try:
             msg = json.loads(line)
         except ValueError:
             continue
-        if msg.get("reason") == "compiler-artifact" and msg["target"]["name"] == "servo_trace":
+        if msg.get("reason") == "compiler-artifact" and msg["target"]["name"] == name \
+                and msg.get("executable"):
             return msg["executable"]
-    raise RuntimeError("cargo did not report the servo_trace executable")
+    raise RuntimeError(f"cargo did not report the {name} executable")
+
+
+@pytest.fixture(scope="session")
+def servo_trace():
+    return os.environ.get("RSDDPG_SERVO_TRACE") or _cargo_executable(
+        ["-p", "rsddpg-servo-fmu", "--example", "servo_trace"], "servo_trace")
+
+
+@pytest.fixture(scope="session")
+def rsddpg():
+    return os.environ.get("RSDDPG_BIN") or _cargo_executable(["-p", "rsddpg", "--bin", "rsddpg"], "rsddpg")
 
 
 def test_fmpy_validate_reports_no_problem(servo_fmu):
@@ -117,3 +127,28 @@ def test_simulate_equals_the_rust_harness_bit_for_bit(servo_fmu, servo_trace, tm
         i, w = names.index("tau_motor"), names.index("omega")
         inside = [r for r in rows if 0.8 < r[0] < 1.2345]
         assert inside and all(abs(r[i] + 0.02 ** 2 / 4.0 * r[w]) < 1e-15 for r in inside)
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_rsddpg_simulate_without_a_task_equals_fmpy(servo_fmu, rsddpg, tmp_path, case):
+    """`rsddpg simulate --fmu` of an FMU that is not the quadrotor, open loop
+    and with no `--task`: a plain FMU simulation (issue #24's regression: it
+    used to check the FMU against the built-in quadrotor task and refuse)."""
+    zoh = tmp_path / "zoh.csv"
+    zoh.write_text("\n".join(",".join(repr(x) if isinstance(x, float) else x for x in r) for r in ZOH) + "\n")
+    trace = tmp_path / "rsddpg.csv"
+    start = CASES[case]
+    cmd = [rsddpg, "simulate", "--fmu", servo_fmu, "--input", str(zoh), "--dt", repr(DT),
+           "--t-end", repr(T_END), "--out", str(trace)]
+    for k, v in start.items():
+        cmd += ["--set", f"{k}={v!r}"]
+    subprocess.run(cmd, check=True, cwd=tmp_path)
+    names, rows = read_csv(trace)
+    col = {n: i for i, n in enumerate(names)}
+    res = simulate_fmu(servo_fmu, start_values=start, input=fmpy_input(zoh, DT, T_END),
+                       output=OUTPUTS, output_interval=DT, stop_time=T_END)
+    by_time = {float(r["time"]): r for r in res}
+    assert len(rows) == int(round(T_END / DT)) + 1
+    for r in rows:
+        for n in OUTPUTS:
+            assert float(by_time[r[0]][n]) == r[col[n]], (case, r[0], n)

@@ -1,5 +1,5 @@
-"""Per-seed goal table of a real-loop study (README "Third round", "Fourth
-round"): the study's study.csv (deployment, ideal loop) and extra/*.json
+"""Per-seed goal table of a real-loop study (results/FINDINGS.md, "Third round",
+"Fourth round"): the study's study.csv (deployment, ideal loop) and extra/*.json
 (latency, sensor noise; tools/real-loop/extra.sh), beside the cascade's.
 Run from the repository root after `study summarize` and extra.sh:
     python3 tools/real-loop/table.py results/studies/real-loop-4"""

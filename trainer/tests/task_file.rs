@@ -3,8 +3,7 @@
 //! - The quadrotor through `tasks/quadrotor.json` is the quadrotor without
 //!   it: the same curve.csv and policy weights byte for byte (a short run
 //!   here, with the task's real-loop training layers as a plain config;
-//!   the committed seed-0 curve retrains byte for byte through it, README
-//!   "Task files").
+//!   the committed seed-0 curve retrains byte for byte through it, docs/tasks.md).
 //! - A short run on the servo task (a plant nobody wrote the trainer for,
 //!   with a setpoint drawn per episode) raises the evaluation's success
 //!   and return above the first evaluation's.

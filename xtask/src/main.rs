@@ -65,6 +65,7 @@ fn run() -> Result<ExitCode> {
     let args: Vec<String> = env::args().skip(1).collect();
     match args.first().map(String::as_str) {
         Some("fmu") => {
+            let _lock = package_lock()?;
             let built = build(false)?;
             let fmu = package(&built.library)?;
             let controller = build_controller(false)?;
@@ -328,6 +329,25 @@ project's SPEC section 1. License: MIT OR Apache-2.0.
 The FMU needs no resource files; this folder only carries this note.
 ";
 
+/// An exclusive lock on `target/fmu/.xtask-package.lock`, held while the
+/// FMUs are built and packaged: two `cargo xtask fmu` at once (two
+/// commands that each found an FMU missing) take turns instead of racing
+/// on the build and the archives. (Not the fixtures' lock, which is held
+/// around a whole `cargo xtask fmu`.)
+fn package_lock() -> Result<fs::File> {
+    let path = fmu_path().with_file_name(".xtask-package.lock");
+    fs::create_dir_all(path.parent().expect("has parent"))?;
+    let f = fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .with_context(|| format!("opening {}", path.display()))?;
+    f.lock()
+        .with_context(|| format!("locking {}", path.display()))?;
+    Ok(f)
+}
+
 /// Zips the package next to its final place and renames it into place.
 fn package(library: &Path) -> Result<PathBuf> {
     let out = fmu_path();
@@ -454,12 +474,14 @@ fn test(args: &[String]) -> Result<ExitCode> {
         }
     }
     let root = root();
+    let lock = package_lock()?;
     let built = build(true)?;
     let fmu = package(&built.library)?;
     let trace = built.model_trace.expect("built with example");
     let controller = build_controller(true)?;
     let act_grid = controller.act_grid.clone().expect("built with example");
     let servo = build_servo()?;
+    drop(lock);
     let cli = executable(
         &cargo_build(&["-p", "rsddpg", "--bin", "rsddpg"])?,
         "rsddpg",

@@ -34,7 +34,7 @@
 //! # A task
 //! `"task": "path/to/task.json"` (relative to the study file, as external
 //! runs are) makes every job train and be evaluated on that task file
-//! (README "Task files") instead of the built-in quadrotor task. The plan
+//! (docs/tasks.md) instead of the built-in quadrotor task. The plan
 //! loads it and checks it against its FMU, and every job's config is
 //! resolved with the task's layer between the preset and the study's sets:
 //! preset → the task's `config_defaults` → the study's `set` → the
@@ -394,7 +394,7 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
     // The task: loaded and checked against its FMU now; its config layer
     // names it relative to the study folder (where `study run` trains).
     // Without one, the built-in quadrotor task's layer, as `rsddpg train`
-    // takes it (its real-loop training: README "Deviations from SPEC").
+    // takes it (its real-loop training: docs/deviations.md).
     let (task, task_layer) = match &study.task {
         None => (None, Some(crate::task::builtin().config_defaults())),
         Some(t) => {
