@@ -130,8 +130,9 @@ pub trait Model: Sized + 'static {
     /// The serialised FMU-state format version.
     const STATE_FORMAT_VERSION: u32;
     /// Why `fmi2SetRealInputDerivatives` is not supported
-    /// (`canInterpolateInputs` is false).
-    const NO_INPUT_DERIVATIVES: &'static str;
+    /// (`canInterpolateInputs` is false); a plant holds its inputs.
+    const NO_INPUT_DERIVATIVES: &'static str =
+        "canInterpolateInputs is false: inputs are held over a step";
 
     /// A row of the variable table.
     type Var: VariableInfo + Debug + 'static;

@@ -22,8 +22,13 @@
 //! - [`snapshot`]: the serialised FMU-state envelope (magic, version,
 //!   interface hash, length, checksum) around the model's payload.
 //! - [`model_description`]: `modelDescription.xml` from a variable table.
+//! - [`table`]: a plant's variable table as data (the row type over the
+//!   plant's id enum, lookups, hash and GUID, the plant's model
+//!   description): a plant crate keeps only its rows.
 //! - [`variables`]: the FMI attribute enums, the [`ScalarVariable`] view a
 //!   table row gives, FNV-1a and the GUID derived from a table hash.
+//! - [`params`]: a plant's parameter-range error and its check (not FMI,
+//!   shared by the plant crates).
 //! - [`noise`]: seeded counter-based Gaussian draws on a hold grid (the
 //!   plants' sensor noise and random disturbance; not FMI, shared by the
 //!   plant crates).
@@ -57,7 +62,9 @@ pub mod ffi;
 pub mod instance;
 pub mod model_description;
 pub mod noise;
+pub mod params;
 pub mod snapshot;
+pub mod table;
 #[cfg(feature = "test-support")]
 pub mod test_support;
 pub mod variables;
@@ -65,6 +72,7 @@ pub mod variables;
 pub use instance::{
     refuse, FmiResult, Instance, LogSink, MachineState, Model, Refused, Status, LOG_CATEGORIES,
 };
+pub use params::ParamError;
 pub use snapshot::Snapshot;
 pub use variables::{
     Causality, Fnv64, Initial, ScalarVariable, VarType, Variability, VariableInfo,

@@ -15,9 +15,8 @@
 //!   may correct the value and call it again.
 //! - `fmuResourceLocation` is not read: the FMU needs no resources.
 
-use std::ffi::CStr;
-
 use rsddpg_fmi2::snapshot::stop_flag;
+use rsddpg_fmi2::table::Written;
 
 use crate::model::{output_index, ActuatorState, Model, Params, NUM_OUTPUTS};
 use crate::variables::{self, Causality, VarType, Variability, Variable, VARIABLES};
@@ -64,15 +63,15 @@ impl Plant {
         &mut self,
         pre_init: bool,
         var: &Variable,
-        value: Value,
+        value: Written,
     ) -> Result<(), crate::model::ModelError> {
         match (var.causality, value) {
-            (Causality::Input, Value::Real(x)) => self.model.set_real(var.id, x),
+            (Causality::Input, Written::Real(x)) => self.model.set_real(var.id, x),
             (Causality::Parameter, v) if pre_init => {
                 let mut p = self.params;
                 match v {
-                    Value::Real(x) => p.set_real(var.id, x)?,
-                    Value::Integer(n) => p.set_integer(var.id, n)?,
+                    Written::Real(x) => p.set_real(var.id, x)?,
+                    Written::Integer(n) => p.set_integer(var.id, n)?,
                 }
                 self.params = p;
                 let (u, d) = (self.model.u(), self.model.d());
@@ -80,8 +79,8 @@ impl Plant {
                 self.model.set_u(u)?;
                 self.model.set_d(d)
             }
-            (_, Value::Real(x)) => self.model.set_real(var.id, x),
-            (_, Value::Integer(n)) => self.model.set_integer(var.id, n),
+            (_, Written::Real(x)) => self.model.set_real(var.id, x),
+            (_, Written::Integer(n)) => self.model.set_integer(var.id, n),
         }
     }
 
@@ -110,7 +109,7 @@ impl Plant {
         state: MachineState,
         vrs: &[u32],
         values: &[T],
-        value: fn(T) -> Value,
+        value: fn(T) -> Written,
     ) -> FmiResult {
         // What a write can change: the parameters (as set, and the model's
         // tunable ones) and the inputs. Before initialisation the model is in
@@ -135,51 +134,16 @@ impl Plant {
     }
 }
 
-/// A value being written.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Value {
-    Real(f64),
-    Integer(i32),
-}
-
 impl rsddpg_fmi2::Model for Plant {
     const MODEL_IDENTIFIER: &'static str = crate::model_description::MODEL_IDENTIFIER;
     const STATE_MAGIC: [u8; 8] = *b"QATT-FMU";
     /// 2: the actuator parameters and state (delayed command, lag, delay
     /// line) and the sensor-noise parameters.
     const STATE_FORMAT_VERSION: u32 = 2;
-    const NO_INPUT_DERIVATIVES: &'static str =
-        "canInterpolateInputs is false: inputs are held over a step";
     type Var = Variable;
     type State = Plant;
 
-    fn guid() -> &'static str {
-        variables::guid()
-    }
-
-    fn table_hash() -> u64 {
-        variables::table_hash()
-    }
-
-    fn variable(vr: u32) -> Option<&'static Variable> {
-        variables::by_vr(vr)
-    }
-
-    fn instantiate(_resource_location: Option<&CStr>) -> Result<Self, String> {
-        Ok(Plant::new())
-    }
-
-    fn reset(&mut self) {
-        *self = Plant::new();
-    }
-
-    fn time(&self) -> f64 {
-        self.model.time()
-    }
-
-    fn setup_experiment(&mut self, start_time: f64) {
-        self.model.set_start_time(start_time);
-    }
+    rsddpg_fmi2::plant_model_table!(variables, model);
 
     /// Validates every parameter and starts the model from them.
     fn exit_initialization_mode(&mut self) -> FmiResult {
@@ -205,7 +169,7 @@ impl rsddpg_fmi2::Model for Plant {
     }
 
     fn set_real(&mut self, state: MachineState, vrs: &[u32], values: &[f64]) -> FmiResult {
-        self.set_values("fmi2SetReal", state, vrs, values, Value::Real)
+        self.set_values("fmi2SetReal", state, vrs, values, Written::Real)
     }
 
     fn check_integer(&self, var: &Variable, n: i32) -> FmiResult {
@@ -213,7 +177,7 @@ impl rsddpg_fmi2::Model for Plant {
     }
 
     fn set_integer(&mut self, state: MachineState, vrs: &[u32], values: &[i32]) -> FmiResult {
-        self.set_values("fmi2SetInteger", state, vrs, values, Value::Integer)
+        self.set_values("fmi2SetInteger", state, vrs, values, Written::Integer)
     }
 
     fn get_real(&self, vrs: &[u32], out: &mut [f64]) -> FmiResult {
@@ -414,6 +378,7 @@ mod tests {
     use super::*;
     use crate::variables::VarId;
     use std::cell::RefCell;
+    use std::ffi::CStr;
     use std::rc::Rc;
 
     #[derive(Default, Clone)]

@@ -320,28 +320,8 @@ impl Default for Params {
     }
 }
 
-/// A parameter outside its SPEC range (or not finite).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ParamError {
-    /// The FMI variable name, e.g. `"Ixx"`.
-    pub name: &'static str,
-    /// The rejected value.
-    pub value: f64,
-    /// The violated requirement, e.g. `"> 0"`.
-    pub requirement: &'static str,
-}
-
-impl fmt::Display for ParamError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "parameter {} = {} is out of range: must be {}",
-            self.name, self.value, self.requirement
-        )
-    }
-}
-
-impl std::error::Error for ParamError {}
+use rsddpg_fmi2::params::require;
+pub use rsddpg_fmi2::params::ParamError;
 
 /// Why a [`Model`] or [`Params`] operation was refused. Nothing is changed
 /// when an error is returned.
@@ -403,23 +383,6 @@ impl std::error::Error for ModelError {}
 impl From<ParamError> for ModelError {
     fn from(e: ParamError) -> Self {
         ModelError::Param(e)
-    }
-}
-
-fn require(
-    ok: bool,
-    name: &'static str,
-    value: f64,
-    requirement: &'static str,
-) -> Result<(), ParamError> {
-    if ok && value.is_finite() {
-        Ok(())
-    } else {
-        Err(ParamError {
-            name,
-            value,
-            requirement,
-        })
     }
 }
 

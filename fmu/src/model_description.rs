@@ -5,10 +5,9 @@
 //! same [`guid`]). What is the plant's: its name and description, its
 //! units, its default experiment and the dependencies of its outputs.
 
-use rsddpg_fmi2::model_description::{ModelDescription, Unknown};
-use rsddpg_fmi2::VariableInfo;
+use rsddpg_fmi2::table::{plant_model_description_xml, PlantInfo};
 
-use crate::variables::{guid, Causality, Initial, VarId, UNITS, VARIABLES};
+use crate::variables::{guid, UNITS, VARIABLES};
 
 /// The FMU's model name and modelIdentifier (a C identifier; the shared
 /// library inside the `.fmu` is `binaries/linux64/QuadrotorAttitude.so`).
@@ -17,42 +16,18 @@ pub const MODEL_IDENTIFIER: &str = "QuadrotorAttitude";
 /// DefaultExperiment (start, stop, step) [s], SPEC §1.
 pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 10.0, 0.01);
 
-/// Sorted 1-based indices of `ids`.
-fn indices(ids: &[VarId]) -> Vec<usize> {
-    let mut idx: Vec<usize> = ids.iter().map(|id| id.var().index()).collect();
-    idx.sort_unstable();
-    idx
-}
+/// What the plant says about itself besides its variables.
+pub const INFO: PlantInfo<'static> = PlantInfo {
+    model_identifier: MODEL_IDENTIFIER,
+    description: "Quadrotor attitude plant: rigid-body rotation (quaternion RK4), torque-limited actuator, built-in disturbances (rsddpg SPEC 1)",
+    generation_tool: concat!("rsddpg-fmu ", env!("CARGO_PKG_VERSION")),
+    units: UNITS,
+    default_experiment: DEFAULT_EXPERIMENT,
+};
 
 /// The complete `modelDescription.xml` text.
 pub fn model_description_xml() -> String {
-    let outputs = VARIABLES
-        .iter()
-        .filter(|v| v.causality == Causality::Output);
-    ModelDescription {
-        model_identifier: MODEL_IDENTIFIER,
-        guid: guid(),
-        description: "Quadrotor attitude plant: rigid-body rotation (quaternion RK4), torque-limited actuator, built-in disturbances (rsddpg SPEC 1)",
-        generation_tool: concat!("rsddpg-fmu ", env!("CARGO_PKG_VERSION")),
-        units: UNITS,
-        default_experiment: DEFAULT_EXPERIMENT,
-        variables: VARIABLES.iter().map(VariableInfo::scalar).collect(),
-        outputs: outputs
-            .clone()
-            .map(|v| Unknown {
-                index: v.index(),
-                dependencies: indices(v.output_dependencies),
-            })
-            .collect(),
-        initial_unknowns: outputs
-            .filter(|v| v.initial == Some(Initial::Calculated))
-            .map(|v| Unknown {
-                index: v.index(),
-                dependencies: indices(v.initial_dependencies),
-            })
-            .collect(),
-    }
-    .to_xml()
+    plant_model_description_xml(&INFO, guid(), &VARIABLES)
 }
 
 #[cfg(test)]

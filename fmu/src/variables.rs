@@ -11,9 +11,6 @@
 //! - the 1-based `ScalarVariable` index used in `<ModelStructure>` is `i + 1`;
 //! - names are exactly SPEC §1's.
 
-use std::sync::OnceLock;
-
-use rsddpg_fmi2::variables::{guid_from_hash, interface_hash, ScalarVariable, VariableInfo};
 pub use rsddpg_fmi2::variables::{Causality, Initial, VarType, Variability};
 
 /// Identifies one variable; `id as usize` is its position in [`VARIABLES`]
@@ -118,114 +115,18 @@ pub enum VarId {
     RMeas,
 }
 
-impl VarId {
-    /// The value reference (FMI `valueReference`).
-    pub const fn vr(self) -> u32 {
-        self as u32
-    }
-
-    /// The table row of this variable.
-    pub fn var(self) -> &'static Variable {
-        &VARIABLES[self as usize]
-    }
-
-    /// The variable's SPEC name.
-    pub fn name(self) -> &'static str {
-        self.var().name
-    }
-}
-
-/// One row of the variable table: everything `modelDescription.xml` says
-/// about a `ScalarVariable`.
-#[derive(Debug, Clone, Copy)]
-pub struct Variable {
-    /// Which variable this row describes (also its position and value reference).
-    pub id: VarId,
-    /// The FMI variable name (SPEC §1), e.g. `"phi"`.
-    pub name: &'static str,
-    /// The FMI base type (`<Real>` or `<Integer>`).
-    pub ty: VarType,
-    /// The FMI `causality` attribute.
-    pub causality: Causality,
-    /// The FMI `variability` attribute.
-    pub variability: Variability,
-    /// The FMI `initial` attribute; `None` = not written (inputs).
-    pub initial: Option<Initial>,
-    /// Start value (Integer starts are whole numbers); `None` for
-    /// `initial="calculated"` variables.
-    pub start: Option<f64>,
-    /// Inclusive bounds written as `min` / `max` (documentation for tools; the
-    /// FMU checks the SPEC ranges itself, including strict ones).
-    pub min: Option<f64>,
-    /// Inclusive upper bound written as `max` (see `min`).
-    pub max: Option<f64>,
-    /// Unit name (defined in `<UnitDefinitions>`); Integers have none.
-    pub unit: Option<&'static str>,
-    /// The `description` attribute written to `modelDescription.xml`.
-    pub description: &'static str,
-    /// For outputs: the inputs it depends on directly (`<Outputs>`
-    /// `dependencies`).
-    pub output_dependencies: &'static [VarId],
-    /// For `initial="calculated"` outputs: the knowns its initial value
-    /// depends on (`<InitialUnknowns>` `dependencies`).
-    pub initial_dependencies: &'static [VarId],
-}
-
-impl Variable {
-    /// The value reference.
-    pub fn vr(&self) -> u32 {
-        self.id.vr()
-    }
-
-    /// 1-based `ScalarVariable` index (what `<ModelStructure>` refers to).
-    pub fn index(&self) -> usize {
-        self.id as usize + 1
-    }
-}
-
-impl VariableInfo for Variable {
-    fn scalar(&self) -> ScalarVariable<'_> {
-        ScalarVariable {
-            name: self.name,
-            value_reference: self.vr(),
-            description: self.description,
-            ty: self.ty,
-            causality: self.causality,
-            variability: self.variability,
-            initial: self.initial,
-            start: self.start,
-            min: self.min,
-            max: self.max,
-            unit: self.unit,
-        }
-    }
-}
-
 /// Number of variables.
 pub const NUM_VARIABLES: usize = 47;
 
-use Causality as C;
 use VarId as Id;
 use Variability as V;
 
+/// A command-unit input.
 const fn input(id: VarId, name: &'static str, description: &'static str) -> Variable {
-    Variable {
-        id,
-        name,
-        ty: VarType::Real,
-        causality: C::Input,
-        variability: V::Continuous,
-        initial: None,
-        start: Some(0.0),
-        min: None,
-        max: None,
-        unit: Some("1"),
-        description,
-        output_dependencies: &[],
-        initial_dependencies: &[],
-    }
+    Variable::input(id, name, "1", description)
 }
 
+/// A state output: no direct feedthrough, its initial value from parameters.
 const fn state_output(
     id: VarId,
     name: &'static str,
@@ -233,21 +134,7 @@ const fn state_output(
     description: &'static str,
     initial_dependencies: &'static [VarId],
 ) -> Variable {
-    Variable {
-        id,
-        name,
-        ty: VarType::Real,
-        causality: C::Output,
-        variability: V::Continuous,
-        initial: Some(Initial::Calculated),
-        start: None,
-        min: None,
-        max: None,
-        unit: Some(unit),
-        description,
-        output_dependencies: &[],
-        initial_dependencies,
-    }
+    Variable::output(id, name, unit, description, &[], initial_dependencies)
 }
 
 /// A measured output: the true value plus sensor noise, no direct feedthrough.
@@ -261,6 +148,7 @@ const fn meas_output(
     state_output(id, name, unit, description, initial_dependencies)
 }
 
+/// A torque output (direct feedthrough from its command and disturbance).
 const fn torque_output(
     id: VarId,
     name: &'static str,
@@ -268,23 +156,17 @@ const fn torque_output(
     output_dependencies: &'static [VarId],
     initial_dependencies: &'static [VarId],
 ) -> Variable {
-    Variable {
+    Variable::output(
         id,
         name,
-        ty: VarType::Real,
-        causality: C::Output,
-        variability: V::Continuous,
-        initial: Some(Initial::Calculated),
-        start: None,
-        min: None,
-        max: None,
-        unit: Some("N.m"),
+        "N.m",
         description,
         output_dependencies,
         initial_dependencies,
-    }
+    )
 }
 
+/// A parameter of either type (an Integer one has no unit).
 #[allow(clippy::too_many_arguments)]
 const fn param(
     id: VarId,
@@ -298,19 +180,9 @@ const fn param(
     description: &'static str,
 ) -> Variable {
     Variable {
-        id,
-        name,
         ty,
-        causality: C::Parameter,
-        variability,
-        initial: Some(Initial::Exact),
-        start: Some(start),
-        min,
-        max,
         unit,
-        description,
-        output_dependencies: &[],
-        initial_dependencies: &[],
+        ..Variable::parameter(id, name, variability, start, min, max, "", description)
     }
 }
 
@@ -767,15 +639,7 @@ pub static VARIABLES: [Variable; NUM_VARIABLES] = [
     ),
 ];
 
-/// The row with value reference `vr`, if any.
-pub fn by_vr(vr: u32) -> Option<&'static Variable> {
-    VARIABLES.get(vr as usize)
-}
-
-/// The row named `name` (exact, case-sensitive), if any.
-pub fn by_name(name: &str) -> Option<&'static Variable> {
-    VARIABLES.iter().find(|v| v.name == name)
-}
+rsddpg_fmi2::plant_table!(VarId, VARIABLES, b"QuadrotorAttitude/fmi2/cs/v1");
 
 /// Units used in the table: (name, SI base-unit exponents kg, m, s, rad).
 pub const UNITS: &[(&str, [i32; 4])] = &[
@@ -788,43 +652,9 @@ pub const UNITS: &[(&str, [i32; 4])] = &[
     ("Hz", [0, 0, -1, 0]),
 ];
 
-/// 64-bit FNV-1a over the variable table: names, types, causalities,
-/// variabilities, initials, starts and units. Feeds [`guid`] and the
-/// serialized-state header, so a changed interface gets a new GUID.
-pub fn table_hash() -> u64 {
-    static HASH: OnceLock<u64> = OnceLock::new();
-    *HASH.get_or_init(|| {
-        interface_hash(
-            b"QuadrotorAttitude/fmi2/cs/v1",
-            VARIABLES.iter().map(VariableInfo::scalar),
-            true,
-            |_| true,
-        )
-    })
-}
-
-/// The FMU's GUID, derived from [`table_hash`]; the same string is written
-/// into `modelDescription.xml` and checked by `fmi2Instantiate`.
-pub fn guid() -> &'static str {
-    static GUID: OnceLock<String> = OnceLock::new();
-    GUID.get_or_init(|| guid_from_hash(table_hash()))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn ids_positions_and_vrs_agree() {
-        for (i, v) in VARIABLES.iter().enumerate() {
-            assert_eq!(v.id as usize, i, "{}", v.name);
-            assert_eq!(v.vr() as usize, i);
-            assert_eq!(v.index(), i + 1);
-            assert_eq!(by_vr(v.vr()).unwrap().name, v.name);
-            assert_eq!(by_name(v.name).unwrap().id, v.id);
-        }
-        assert!(by_vr(NUM_VARIABLES as u32).is_none());
-    }
 
     #[test]
     fn names_are_the_spec_names() {
@@ -882,27 +712,15 @@ mod tests {
     }
 
     #[test]
-    fn every_unit_is_defined_and_starts_are_consistent() {
-        for v in &VARIABLES {
-            if let Some(u) = v.unit {
-                assert!(UNITS.iter().any(|(n, _)| *n == u), "{}: unit {u}", v.name);
-            }
-            match v.initial {
-                Some(Initial::Calculated) => assert!(v.start.is_none(), "{}", v.name),
-                _ => assert!(v.start.is_some(), "{}", v.name),
-            }
-            if v.ty == VarType::Integer {
-                assert!(v.unit.is_none());
-                assert_eq!(v.start.unwrap().fract(), 0.0);
-            }
+    fn the_table_is_valid_and_integers_are_whole() {
+        assert_eq!(
+            rsddpg_fmi2::table::check_table(&VARIABLES, UNITS),
+            Vec::<String>::new()
+        );
+        assert_eq!(by_vr(NUM_VARIABLES as u32 - 1).unwrap().id, VarId::RMeas);
+        for v in VARIABLES.iter().filter(|v| v.ty == VarType::Integer) {
+            assert!(v.unit.is_none());
+            assert_eq!(v.start.unwrap().fract(), 0.0);
         }
-    }
-
-    #[test]
-    fn guid_is_stable_format() {
-        let g = guid();
-        assert_eq!(g.len(), 38, "{g}");
-        assert!(g.starts_with('{') && g.ends_with('}'));
-        assert_eq!(g, guid());
     }
 }

@@ -14,9 +14,8 @@
 //!   initialization mode, so the importer may correct it and call again.
 //! - `fmuResourceLocation` is not read: the FMU needs no resources.
 
-use std::ffi::CStr;
-
 use rsddpg_fmi2::snapshot::stop_flag;
+use rsddpg_fmi2::table::Written;
 
 use crate::model::{output_index, Model, Params};
 use crate::variables::{self, Causality, VarType, Variable, VARIABLES};
@@ -60,19 +59,19 @@ impl Servo {
     /// parameters (writable only before initialisation ends: the instance's
     /// fixed-parameter rule) into the parameters, the model reset from them
     /// with its inputs and start time kept.
-    fn store(&mut self, vrs: &[u32], value: impl Fn(usize, &Variable) -> Stored) -> FmiResult {
+    fn store(&mut self, vrs: &[u32], value: impl Fn(usize, &Variable) -> Written) -> FmiResult {
         let mut next = self.model.clone();
         let mut params = *next.params();
         let mut params_changed = false;
         for (i, &vr) in vrs.iter().enumerate() {
             let var = variables::by_vr(vr).expect("checked by the instance");
             let r = match (var.causality, value(i, var)) {
-                (Causality::Input, Stored::Real(x)) => next.set_real(var.id, x),
-                (Causality::Parameter, Stored::Real(x)) => {
+                (Causality::Input, Written::Real(x)) => next.set_real(var.id, x),
+                (Causality::Parameter, Written::Real(x)) => {
                     params_changed = true;
                     params.set_real(var.id, x)
                 }
-                (Causality::Parameter, Stored::Integer(n)) => {
+                (Causality::Parameter, Written::Integer(n)) => {
                     params_changed = true;
                     params.set_integer(var.id, n)
                 }
@@ -91,49 +90,14 @@ impl Servo {
     }
 }
 
-/// A value being written.
-#[derive(Debug, Clone, Copy)]
-enum Stored {
-    Real(f64),
-    Integer(i32),
-}
-
 impl rsddpg_fmi2::Model for Servo {
     const MODEL_IDENTIFIER: &'static str = crate::model_description::MODEL_IDENTIFIER;
     const STATE_MAGIC: [u8; 8] = *b"SERVOFMU";
     const STATE_FORMAT_VERSION: u32 = 1;
-    const NO_INPUT_DERIVATIVES: &'static str =
-        "canInterpolateInputs is false: inputs are held over a step";
     type Var = Variable;
     type State = Servo;
 
-    fn guid() -> &'static str {
-        variables::guid()
-    }
-
-    fn table_hash() -> u64 {
-        variables::table_hash()
-    }
-
-    fn variable(vr: u32) -> Option<&'static Variable> {
-        variables::by_vr(vr)
-    }
-
-    fn instantiate(_resource_location: Option<&CStr>) -> Result<Self, String> {
-        Ok(Servo::new())
-    }
-
-    fn reset(&mut self) {
-        *self = Servo::new();
-    }
-
-    fn time(&self) -> f64 {
-        self.model.time()
-    }
-
-    fn setup_experiment(&mut self, start_time: f64) {
-        self.model.set_start_time(start_time);
-    }
+    rsddpg_fmi2::plant_model_table!(variables, model);
 
     /// Validates every parameter (the message names the first bad one) and
     /// starts the model from them.
@@ -165,7 +129,7 @@ impl rsddpg_fmi2::Model for Servo {
     }
 
     fn set_real(&mut self, _state: MachineState, vrs: &[u32], values: &[f64]) -> FmiResult {
-        self.store(vrs, |i, _| Stored::Real(values[i]))
+        self.store(vrs, |i, _| Written::Real(values[i]))
             .map_err(|e| Refused(format!("fmi2SetReal: {}", e.0)))
     }
 
@@ -174,7 +138,7 @@ impl rsddpg_fmi2::Model for Servo {
     }
 
     fn set_integer(&mut self, _state: MachineState, vrs: &[u32], values: &[i32]) -> FmiResult {
-        self.store(vrs, |i, _| Stored::Integer(values[i]))
+        self.store(vrs, |i, _| Written::Integer(values[i]))
             .map_err(|e| Refused(format!("fmi2SetInteger: {}", e.0)))
     }
 
@@ -297,6 +261,7 @@ impl rsddpg_fmi2::Model for Servo {
 mod tests {
     use super::*;
     use crate::variables::VarId;
+    use std::ffi::CStr;
 
     struct Quiet;
     impl LogSink for Quiet {

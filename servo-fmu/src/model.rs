@@ -135,28 +135,7 @@ pub struct Params {
     pub sensor_noise_hold: f64,
 }
 
-/// A parameter outside its range (or not finite).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ParamError {
-    /// The FMI variable name.
-    pub name: &'static str,
-    /// The rejected value.
-    pub value: f64,
-    /// The violated requirement, e.g. `"> 0"`.
-    pub requirement: &'static str,
-}
-
-impl fmt::Display for ParamError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "parameter {} = {} is out of range: must be {}",
-            self.name, self.value, self.requirement
-        )
-    }
-}
-
-impl std::error::Error for ParamError {}
+pub use rsddpg_fmi2::params::ParamError;
 
 /// Why a [`Model`] or [`Params`] operation was refused; nothing is changed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -196,16 +175,9 @@ impl From<ParamError> for ModelError {
     }
 }
 
+/// [`rsddpg_fmi2::params::require`] for the variable `id`.
 fn require(ok: bool, id: VarId, value: f64, requirement: &'static str) -> Result<(), ParamError> {
-    if ok && value.is_finite() {
-        Ok(())
-    } else {
-        Err(ParamError {
-            name: id.name(),
-            value,
-            requirement,
-        })
-    }
+    rsddpg_fmi2::params::require(ok, id.name(), value, requirement)
 }
 
 impl Default for Params {

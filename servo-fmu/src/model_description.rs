@@ -3,10 +3,9 @@
 //! [`rsddpg_fmi2::model_description`]. What is the servo's: its name and
 //! description, its units, its default experiment and its dependencies.
 
-use rsddpg_fmi2::model_description::{ModelDescription, Unknown};
-use rsddpg_fmi2::VariableInfo;
+use rsddpg_fmi2::table::{plant_model_description_xml, PlantInfo};
 
-use crate::variables::{guid, Causality, Initial, VarId, UNITS, VARIABLES};
+use crate::variables::{guid, UNITS, VARIABLES};
 
 /// The FMU's model name and modelIdentifier (the library inside the `.fmu`
 /// is `binaries/linux64/ServoMotor.so`).
@@ -16,41 +15,18 @@ pub const MODEL_IDENTIFIER: &str = "ServoMotor";
 /// sampled every 10 ms.
 pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 2.0, 0.01);
 
-fn indices(ids: &[VarId]) -> Vec<usize> {
-    let mut idx: Vec<usize> = ids.iter().map(|id| id.var().index()).collect();
-    idx.sort_unstable();
-    idx
-}
+/// What the servo says about itself besides its variables.
+pub const INFO: PlantInfo<'static> = PlantInfo {
+    model_identifier: MODEL_IDENTIFIER,
+    description: "DC motor position servo: voltage saturation, command dead zone, Coulomb friction with stiction, load torque; RK4 with a stick/slip switch per sub-step",
+    generation_tool: concat!("rsddpg-servo-fmu ", env!("CARGO_PKG_VERSION")),
+    units: UNITS,
+    default_experiment: DEFAULT_EXPERIMENT,
+};
 
 /// The complete `modelDescription.xml` text.
 pub fn model_description_xml() -> String {
-    let outputs = VARIABLES
-        .iter()
-        .filter(|v| v.causality == Causality::Output);
-    ModelDescription {
-        model_identifier: MODEL_IDENTIFIER,
-        guid: guid(),
-        description: "DC motor position servo: voltage saturation, command dead zone, Coulomb friction with stiction, load torque; RK4 with a stick/slip switch per sub-step",
-        generation_tool: concat!("rsddpg-servo-fmu ", env!("CARGO_PKG_VERSION")),
-        units: UNITS,
-        default_experiment: DEFAULT_EXPERIMENT,
-        variables: VARIABLES.iter().map(VariableInfo::scalar).collect(),
-        outputs: outputs
-            .clone()
-            .map(|v| Unknown {
-                index: v.index(),
-                dependencies: indices(v.output_dependencies),
-            })
-            .collect(),
-        initial_unknowns: outputs
-            .filter(|v| v.initial == Some(Initial::Calculated))
-            .map(|v| Unknown {
-                index: v.index(),
-                dependencies: indices(v.initial_dependencies),
-            })
-            .collect(),
-    }
-    .to_xml()
+    plant_model_description_xml(&INFO, guid(), &VARIABLES)
 }
 
 #[cfg(test)]

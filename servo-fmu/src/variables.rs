@@ -10,9 +10,6 @@
 //! reference equals the 0-based position, and the 1-based `ScalarVariable`
 //! index used in `<ModelStructure>` is `i + 1`.
 
-use std::sync::OnceLock;
-
-use rsddpg_fmi2::variables::{guid_from_hash, interface_hash, ScalarVariable, VariableInfo};
 pub use rsddpg_fmi2::variables::{Causality, Initial, VarType, Variability};
 
 /// Identifies one variable; `id as usize` is its position in [`VARIABLES`]
@@ -64,141 +61,13 @@ pub enum VarId {
     SensorNoiseHold,
 }
 
-impl VarId {
-    /// The value reference (FMI `valueReference`).
-    pub const fn vr(self) -> u32 {
-        self as u32
-    }
-
-    /// The table row of this variable.
-    pub fn var(self) -> &'static Variable {
-        &VARIABLES[self as usize]
-    }
-
-    /// The variable's FMI name.
-    pub fn name(self) -> &'static str {
-        self.var().name
-    }
-}
-
-/// One row of the variable table: everything `modelDescription.xml` says
-/// about a `ScalarVariable`.
-#[derive(Debug, Clone, Copy)]
-pub struct Variable {
-    /// Which variable this row describes (also its position and value reference).
-    pub id: VarId,
-    /// The FMI variable name, e.g. `"theta"`.
-    pub name: &'static str,
-    /// The FMI base type (`<Real>` or `<Integer>`).
-    pub ty: VarType,
-    /// The FMI `causality` attribute.
-    pub causality: Causality,
-    /// The FMI `variability` attribute.
-    pub variability: Variability,
-    /// The FMI `initial` attribute; `None` = not written (inputs).
-    pub initial: Option<Initial>,
-    /// Start value; `None` for `initial="calculated"` variables.
-    pub start: Option<f64>,
-    /// Inclusive lower bound written as `min` (the FMU checks strict bounds itself).
-    pub min: Option<f64>,
-    /// Inclusive upper bound written as `max`.
-    pub max: Option<f64>,
-    /// Unit name (defined in [`UNITS`]); Integers have none.
-    pub unit: Option<&'static str>,
-    /// The `description` attribute.
-    pub description: &'static str,
-    /// For outputs: the inputs it depends on directly (`<Outputs>` `dependencies`).
-    pub output_dependencies: &'static [VarId],
-    /// For `initial="calculated"` outputs: the knowns its initial value
-    /// depends on (`<InitialUnknowns>` `dependencies`).
-    pub initial_dependencies: &'static [VarId],
-}
-
-impl Variable {
-    /// The value reference.
-    pub fn vr(&self) -> u32 {
-        self.id.vr()
-    }
-
-    /// 1-based `ScalarVariable` index (what `<ModelStructure>` refers to).
-    pub fn index(&self) -> usize {
-        self.id as usize + 1
-    }
-}
-
-impl VariableInfo for Variable {
-    fn scalar(&self) -> ScalarVariable<'_> {
-        ScalarVariable {
-            name: self.name,
-            value_reference: self.vr(),
-            description: self.description,
-            ty: self.ty,
-            causality: self.causality,
-            variability: self.variability,
-            initial: self.initial,
-            start: self.start,
-            min: self.min,
-            max: self.max,
-            unit: self.unit,
-        }
-    }
-}
-
 /// Number of variables.
 pub const NUM_VARIABLES: usize = 21;
 
-use Causality as C;
 use VarId as Id;
 use Variability as V;
 
-const fn input(
-    id: VarId,
-    name: &'static str,
-    unit: &'static str,
-    description: &'static str,
-) -> Variable {
-    Variable {
-        id,
-        name,
-        ty: VarType::Real,
-        causality: C::Input,
-        variability: V::Continuous,
-        initial: None,
-        start: Some(0.0),
-        min: None,
-        max: None,
-        unit: Some(unit),
-        description,
-        output_dependencies: &[],
-        initial_dependencies: &[],
-    }
-}
-
-const fn output(
-    id: VarId,
-    name: &'static str,
-    unit: &'static str,
-    description: &'static str,
-    output_dependencies: &'static [VarId],
-    initial_dependencies: &'static [VarId],
-) -> Variable {
-    Variable {
-        id,
-        name,
-        ty: VarType::Real,
-        causality: C::Output,
-        variability: V::Continuous,
-        initial: Some(Initial::Calculated),
-        start: None,
-        min: None,
-        max: None,
-        unit: Some(unit),
-        description,
-        output_dependencies,
-        initial_dependencies,
-    }
-}
-
+/// A fixed Real parameter.
 const fn param(
     id: VarId,
     name: &'static str,
@@ -208,21 +77,7 @@ const fn param(
     unit: &'static str,
     description: &'static str,
 ) -> Variable {
-    Variable {
-        id,
-        name,
-        ty: VarType::Real,
-        causality: C::Parameter,
-        variability: V::Fixed,
-        initial: Some(Initial::Exact),
-        start: Some(start),
-        min,
-        max,
-        unit: Some(unit),
-        description,
-        output_dependencies: &[],
-        initial_dependencies: &[],
-    }
+    Variable::parameter(id, name, V::Fixed, start, min, max, unit, description)
 }
 
 /// What `tau_motor` depends on initially: the command, the speed's start
@@ -245,11 +100,11 @@ const OMEGA_MEAS0: &[VarId] = &[
 /// model's defaults (a small lab servo; why each was chosen:
 /// [`crate::model::Params`]).
 pub static VARIABLES: [Variable; NUM_VARIABLES] = [
-    input(Id::U, "u", "1", "Voltage command (clipped to [-1, 1]; 1 = v_max; dead zone |u| <= dead_zone gives no torque)"),
-    input(Id::TauLoad, "tau_load", "N.m", "Load torque disturbance, opposing positive motion"),
-    output(Id::Theta, "theta", "rad", "Shaft angle (multi-turn, not wrapped)", &[], &[Id::Theta0]),
-    output(Id::Omega, "omega", "rad/s", "Shaft speed", &[], &[Id::Omega0]),
-    output(
+    Variable::input(Id::U, "u", "1", "Voltage command (clipped to [-1, 1]; 1 = v_max; dead zone |u| <= dead_zone gives no torque)"),
+    Variable::input(Id::TauLoad, "tau_load", "N.m", "Load torque disturbance, opposing positive motion"),
+    Variable::output(Id::Theta, "theta", "rad", "Shaft angle (multi-turn, not wrapped)", &[], &[Id::Theta0]),
+    Variable::output(Id::Omega, "omega", "rad/s", "Shaft speed", &[], &[Id::Omega0]),
+    Variable::output(
         Id::TauMotor,
         "tau_motor",
         "N.m",
@@ -257,8 +112,8 @@ pub static VARIABLES: [Variable; NUM_VARIABLES] = [
         &[Id::U],
         TAU0,
     ),
-    output(Id::ThetaMeas, "theta_meas", "rad", "Measured angle: theta + noise", &[], THETA_MEAS0),
-    output(Id::OmegaMeas, "omega_meas", "rad/s", "Measured speed: omega + noise", &[], OMEGA_MEAS0),
+    Variable::output(Id::ThetaMeas, "theta_meas", "rad", "Measured angle: theta + noise", &[], THETA_MEAS0),
+    Variable::output(Id::OmegaMeas, "omega_meas", "rad/s", "Measured speed: omega + noise", &[], OMEGA_MEAS0),
     param(Id::J, "J", 4e-4, None, None, "kg.m2", "Rotor + load inertia (> 0)"),
     param(Id::B, "b", 1e-5, Some(0.0), None, "N.m.s/rad", "Viscous friction coefficient (>= 0)"),
     param(Id::TauC, "tau_c", 2e-3, Some(0.0), None, "N.m", "Coulomb friction torque, also the breakaway torque of stiction (>= 0)"),
@@ -271,33 +126,11 @@ pub static VARIABLES: [Variable; NUM_VARIABLES] = [
     param(Id::InternalStep, "internal_step", 0.001, Some(1e-5), Some(0.1), "s", "Longest RK4 sub-step (1e-5 .. 0.1)"),
     param(Id::SensorNoiseTheta, "sensor_noise_theta", 0.0, Some(0.0), Some(1.0), "rad", "Standard deviation of the Gaussian noise on theta_meas (0 .. 1)"),
     param(Id::SensorNoiseOmega, "sensor_noise_omega", 0.0, Some(0.0), Some(100.0), "rad/s", "Standard deviation of the Gaussian noise on omega_meas (0 .. 100)"),
-    Variable {
-        id: Id::SensorNoiseSeed,
-        name: "sensor_noise_seed",
-        ty: VarType::Integer,
-        causality: C::Parameter,
-        variability: V::Fixed,
-        initial: Some(Initial::Exact),
-        start: Some(0.0),
-        min: None,
-        max: None,
-        unit: None,
-        description: "Seed of the sensor noise",
-        output_dependencies: &[],
-        initial_dependencies: &[],
-    },
+    Variable::integer_parameter(Id::SensorNoiseSeed, "sensor_noise_seed", V::Fixed, 0, None, None, "Seed of the sensor noise"),
     param(Id::SensorNoiseHold, "sensor_noise_hold", 0.01, Some(1e-4), Some(1.0), "s", "Hold interval of the sensor noise, grid counted from t = 0 (1e-4 .. 1)"),
 ];
 
-/// The row with value reference `vr`, if any.
-pub fn by_vr(vr: u32) -> Option<&'static Variable> {
-    VARIABLES.get(vr as usize)
-}
-
-/// The row named `name` (exact, case-sensitive), if any.
-pub fn by_name(name: &str) -> Option<&'static Variable> {
-    VARIABLES.iter().find(|v| v.name == name)
-}
+rsddpg_fmi2::plant_table!(VarId, VARIABLES, b"ServoMotor/fmi2/cs/v1");
 
 /// Units used in the table: (name, SI base-unit exponents kg, m, s, rad).
 /// The electrical units (V, Ohm, N.m/A) involve the ampere, which the
@@ -316,63 +149,20 @@ pub const UNITS: &[(&str, [i32; 4])] = &[
     ("V", [0, 0, 0, 0]),
 ];
 
-/// 64-bit FNV-1a over the variable table (names, types, causalities,
-/// variabilities, initials, starts, units). Feeds [`guid`] and the
-/// serialised-state header, so a changed interface gets a new GUID.
-pub fn table_hash() -> u64 {
-    static HASH: OnceLock<u64> = OnceLock::new();
-    *HASH.get_or_init(|| {
-        interface_hash(
-            b"ServoMotor/fmi2/cs/v1",
-            VARIABLES.iter().map(VariableInfo::scalar),
-            true,
-            |_| true,
-        )
-    })
-}
-
-/// The FMU's GUID, derived from [`table_hash`]; the same string is written
-/// into `modelDescription.xml` and checked by `fmi2Instantiate`.
-pub fn guid() -> &'static str {
-    static GUID: OnceLock<String> = OnceLock::new();
-    GUID.get_or_init(|| guid_from_hash(table_hash()))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn ids_positions_and_vrs_agree() {
-        for (i, v) in VARIABLES.iter().enumerate() {
-            assert_eq!(v.id as usize, i, "{}", v.name);
-            assert_eq!(v.vr() as usize, i);
-            assert_eq!(v.index(), i + 1);
-            assert_eq!(by_name(v.name).unwrap().id, v.id);
-        }
-        assert!(by_vr(NUM_VARIABLES as u32).is_none());
-    }
-
-    #[test]
-    fn every_unit_is_defined_and_starts_are_consistent() {
+    fn the_table_is_valid_and_parameters_are_fixed() {
+        assert_eq!(
+            rsddpg_fmi2::table::check_table(&VARIABLES, UNITS),
+            Vec::<String>::new()
+        );
         for v in &VARIABLES {
-            if let Some(u) = v.unit {
-                assert!(UNITS.iter().any(|(n, _)| *n == u), "{}: unit {u}", v.name);
-            }
-            match v.initial {
-                Some(Initial::Calculated) => assert!(v.start.is_none(), "{}", v.name),
-                _ => assert!(v.start.is_some(), "{}", v.name),
-            }
             if v.causality == Causality::Parameter {
                 assert_eq!(v.variability, Variability::Fixed, "{}", v.name);
             }
         }
-    }
-
-    #[test]
-    fn guid_format() {
-        let g = guid();
-        assert_eq!(g.len(), 38, "{g}");
-        assert!(g.starts_with('{') && g.ends_with('}'));
     }
 }
