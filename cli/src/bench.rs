@@ -5,7 +5,7 @@
 //!
 //! `rsddpg bench eval`: the Monte Carlo evaluation of a controller through
 //! the FMU, in lockstep (one batched controller call per step for
-//! [`rsddpg_eval::LANES`] plants) and one plant at a time; median wall
+//! [`rsddpg_quadrotor::LANES`] plants) and one plant at a time; median wall
 //! times over repeats, their ratio, and whether the two gave the same
 //! metrics bit for bit. One JSON line.
 
@@ -91,7 +91,7 @@ pub fn run(args: Args) -> Result<()> {
 }
 
 fn eval(a: EvalArgs) -> Result<()> {
-    use rsddpg_eval::{run_all_lanes, ControllerSource, FmuPlant, Scenario, ScenarioOptions};
+    use rsddpg_quadrotor::{run_all_lanes, ControllerSource, FmuPlant, Scenario, ScenarioOptions};
     if a.runs == 0 || a.repeats == 0 {
         bail!("--runs and --repeats must be at least 1");
     }
@@ -122,7 +122,7 @@ fn eval(a: EvalArgs) -> Result<()> {
     let mut identical = true;
     // Interleaved, so a change in the machine's load hits both modes.
     for _ in 0..a.repeats {
-        let (tl, ml) = timed(rsddpg_eval::LANES)?;
+        let (tl, ml) = timed(rsddpg_quadrotor::LANES)?;
         let (ts, ms) = timed(1)?;
         identical &= ml == ms;
         lockstep.push(tl);
@@ -136,7 +136,7 @@ fn eval(a: EvalArgs) -> Result<()> {
         "runs": a.runs,
         "jobs": a.jobs,
         "repeats": a.repeats,
-        "lanes": rsddpg_eval::LANES,
+        "lanes": rsddpg_quadrotor::LANES,
         "lockstep_median_s": l,
         "single_median_s": s1,
         "speedup": s1 / l,

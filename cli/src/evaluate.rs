@@ -10,10 +10,10 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use rsddpg_eval::figures::{record_for_figures, scenario_figures};
-use rsddpg_eval::scenario::parse_override;
-use rsddpg_eval::summary::{print_summary, write_runs_csv, write_traces_csv};
-use rsddpg_eval::{fmu::evaluate, ControllerSource, Scenario, ScenarioOptions};
+use rsddpg_quadrotor::figures::{record_for_figures, scenario_figures};
+use rsddpg_quadrotor::scenario::parse_override;
+use rsddpg_quadrotor::summary::{print_summary, write_runs_csv, write_traces_csv};
+use rsddpg_quadrotor::{fmu::evaluate, ControllerSource, Scenario, ScenarioOptions};
 
 use crate::simulate::DelayFill;
 use crate::task;

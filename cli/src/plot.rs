@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use rsddpg_eval::curves::Curve;
-use rsddpg_eval::figures::fig_learning_curves;
+use rsddpg_quadrotor::figures::fig_learning_curves;
 
 /// Arguments of `rsddpg plot`.
 #[derive(clap::Args, Debug)]

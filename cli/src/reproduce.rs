@@ -11,7 +11,7 @@
 //!    this step.
 //! 2. **Evaluate** every run's selected policy and the pd and cascade
 //!    baselines on every scenario, select the best rs-ddpg policy, draw the
-//!    figures, run the inertia sweeps ([`rsddpg_eval::pipeline`]).
+//!    figures, run the inertia sweeps ([`rsddpg_quadrotor::pipeline`]).
 //! 3. **Report**: `OUT/REPORT.md`, generated, with the command and the git
 //!    revision.
 //!
@@ -22,9 +22,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Result};
-use rsddpg_eval::pipeline::{evaluate_results, PipelineOptions};
-use rsddpg_eval::report::{write_report, ReportMeta};
-use rsddpg_eval::sweep::SweepOptions;
+use rsddpg_quadrotor::pipeline::{evaluate_results, PipelineOptions};
+use rsddpg_quadrotor::report::{write_report, ReportMeta};
+use rsddpg_quadrotor::sweep::SweepOptions;
 use rsddpg_trainer::Preset;
 
 use crate::fmu_path;

@@ -18,10 +18,11 @@ use std::time::Instant;
 
 use anyhow::{anyhow, bail, Context, Result};
 use rsddpg_eval::plot::{color, Figure, Panel, Series};
-use rsddpg_eval::scenario::parse_override;
-use rsddpg_eval::sweep::{plot_sweep, run_sweep, write_sweep_csv, SweepOptions};
-use rsddpg_eval::{evaluate_task, ControllerSource, EvalError, FmuPlant, TaskSummary};
+use rsddpg_eval::{evaluate_task, EvalError, TaskSummary};
 use rsddpg_harness::Env;
+use rsddpg_quadrotor::scenario::parse_override;
+use rsddpg_quadrotor::sweep::{plot_sweep, run_sweep, write_sweep_csv, SweepOptions};
+use rsddpg_quadrotor::{ControllerSource, FmuPlant};
 
 use crate::fmu_path;
 use crate::task;

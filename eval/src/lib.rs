@@ -1,77 +1,53 @@
-//! rsddpg-eval: the evaluation protocol of SPEC §4 and the evidence it makes.
+//! rsddpg-eval: the evaluation of any control task and the evidence it
+//! makes, with no plant of its own.
 //!
 //! Code map:
-//! - [`metrics`]: settling time (the task crate's, applied to ‖η‖ and to
-//!   single axes), overshoot, IAE/ITAE, effort, windowed RMS and peak —
-//!   pure functions on sampled signals.
-//! - [`stats`]: percentiles and means over runs (a never-settled run is
-//!   +∞): `rsddpg_task::stats`, re-exported.
-//! - [`runner`]: one episode of a controller on a [`runner::Plant`], and the
-//!   parallel runner (one plant and one controller per worker thread).
-//! - [`scenario`]: the named scenarios (nominal, monte-carlo,
-//!   random-disturbance, periodic-disturbance, inertia, and the real loop's
-//!   sensor-noise, actuator-lag, latency, deployment): their initial
-//!   states, FMU parameters, loop delays and metric windows.
-//! - [`summary`]: the per-scenario JSON summary and the CSV tables.
 //! - [`task`]: the evaluation of any setpoint task on any `Env` (a task
 //!   file's Monte Carlo over its initial states and setpoints, its nominal
 //!   case): success, settling, tracking error, mean |u|, TV(u) per run, the
-//!   summary and the per-run CSV.
-//! - [`sweep`]: the inertia-uncertainty grid.
+//!   summary, the per-run CSV and the traces.
+//! - [`parallel`]: the one scheduler of parallel runs (blocks of indices
+//!   on the rayon pool, results in index order whatever the workers).
+//! - [`metrics`]: settling time (the task crate's, applied to a norm and to
+//!   single channels), overshoot, IAE/ITAE, effort, windowed RMS and peak —
+//!   pure functions on sampled signals.
+//! - [`stats`]: percentiles and means over runs (a never-settled run is
+//!   +∞): `rsddpg_task::stats`, re-exported.
 //! - [`curves`]: reading training runs (`curve.csv`, and the reward from
 //!   `config.json`).
-//! - [`figures`]: the paper's figures: `learning` (Figs 1–2 from training
-//!   runs), `scenario` (Figs 3–11 from evaluation results).
+//! - [`jobs`]: a study job's attempt records and wall time.
 //! - [`plot`]: the figure building blocks (figure, panel, heatmap) as PNG,
 //!   drawn with a vendored font.
-//! - [`pipeline`]: the evaluation half of `rsddpg reproduce`.
-//! - [`report`]: `REPORT.md`, generated from a results folder (`layout`:
-//!   the folder and its scan; `format`; `tables`; `claims` against
-//!   [`report::Verdicts`]).
-//! - [`fmu`]: the QuadrotorAttitude FMU as a [`runner::Plant`].
-//! - `testenv`: small pure-Rust stand-in plants for tests, the quadrotor's
-//!   and a one-axis setpoint task's (compiled for this crate's unit tests,
-//!   or with the `testenv` feature).
+//! - `testenv`: a small pure-Rust one-axis setpoint plant behind `Env`
+//!   for tests (this crate's unit tests, or the `testenv` feature).
 //!
-//! Invariants: every number in a table, JSON summary or report comes from a
-//! simulation through [`runner::run_episode`] (the quadrotor's scenarios)
-//! or [`task::run_task_episode`] (any task), metrics on the plant's true
-//! state, the controller on its observation; a run's result depends only
-//! on its controller, its [`runner::RunSpec`] or [`task::TaskSpec`] and the
-//! episode options or [`task::TaskProtocol`], never on the worker that ran
-//! it or the number of workers (both runners schedule through one
-//! `par_blocks`).
+//! A plant's own scenarios, figures and report (the quadrotor's: the
+//! `rsddpg-quadrotor` crate) build on these.
+//!
+//! Invariants: every number in a task summary comes from a simulation
+//! through [`task::run_task_episode`], metrics on the plant's true state,
+//! the controller on its observation; a run's result depends only on its
+//! controller, its [`task::TaskSpec`] and the [`task::TaskProtocol`],
+//! never on the worker that ran it or the number of workers
+//! ([`parallel::par_blocks`]).
 
 pub mod curves;
-pub mod figures;
-pub mod fmu;
 pub mod jobs;
 pub mod metrics;
-pub mod pipeline;
+pub mod parallel;
 pub mod plot;
-pub mod report;
-pub mod runner;
-pub mod scenario;
 pub mod stats;
-pub mod summary;
-pub mod sweep;
 pub mod task;
 #[cfg(any(test, feature = "testenv"))]
 pub mod testenv;
 
-pub use fmu::FmuPlant;
 pub use metrics::RunMetrics;
-pub use runner::{
-    run_all, run_all_lanes, run_episode, run_lockstep, ControllerSource, EpisodeOptions, Plant,
-    RunResult, RunSpec, Trace, LANES,
-};
-pub use scenario::{Scenario, ScenarioOptions, ScenarioPlan};
-pub use summary::Summary;
 pub use task::{
     evaluate_task, run_task_all, run_task_episode, TaskEvaluation, TaskMetrics, TaskProtocol,
     TaskRun, TaskSpec, TaskSummary,
 };
 
+use std::path::Path;
 use std::path::PathBuf;
 
 /// Why an evaluation, a figure or a report could not be made.
@@ -115,9 +91,6 @@ pub enum EvalError {
         /// What went wrong.
         reason: String,
     },
-    /// A scenario name that is not one of [`Scenario::ALL`].
-    #[error("unknown scenario {0:?} (known: nominal, monte-carlo, random-disturbance, periodic-disturbance, inertia, sensor-noise, actuator-lag, latency, deployment)")]
-    UnknownScenario(String),
     /// Inconsistent options or inputs.
     #[error("{0}")]
     Invalid(String),
@@ -129,18 +102,29 @@ impl EvalError {
         EvalError::Env(Box::new(e))
     }
 
-    pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Self {
+    /// The error of a failed read or write of `path`.
+    pub fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Self {
         let path = path.into();
         move |source| EvalError::Io { path, source }
     }
 
-    pub(crate) fn csv(path: impl Into<PathBuf>) -> impl FnOnce(csv::Error) -> Self {
+    /// The error of a failed CSV read or write of `path`.
+    pub fn csv(path: impl Into<PathBuf>) -> impl FnOnce(csv::Error) -> Self {
         let path = path.into();
         move |source| EvalError::Csv { path, source }
     }
 
-    pub(crate) fn json(path: impl Into<PathBuf>) -> impl FnOnce(serde_json::Error) -> Self {
+    /// The error of a failed JSON read or parse of `path`.
+    pub fn json(path: impl Into<PathBuf>) -> impl FnOnce(serde_json::Error) -> Self {
         let path = path.into();
         move |source| EvalError::Json { path, source }
     }
+}
+
+/// Writes `bytes` to `path`, creating its folder.
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), EvalError> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(EvalError::io(dir))?;
+    }
+    std::fs::write(path, bytes).map_err(EvalError::io(path))
 }

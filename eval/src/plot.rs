@@ -579,13 +579,14 @@ pub fn heatmaps(path: &Path, title: &str, maps: &[Heatmap]) -> Result<(), EvalEr
     compress_png(path)
 }
 
-#[cfg(test)]
-pub(crate) mod testing {
-    //! Shared by the figure tests.
+#[cfg(any(test, feature = "testenv"))]
+pub mod testing {
+    //! Shared by the figure tests (this crate's, and with the `testenv`
+    //! feature other crates').
     use std::path::Path;
 
     /// A temp folder, or RSDDPG_TEST_PLOT_DIR to keep the PNGs for a look.
-    pub(crate) fn out_dir() -> (Option<tempfile::TempDir>, std::path::PathBuf) {
+    pub fn out_dir() -> (Option<tempfile::TempDir>, std::path::PathBuf) {
         match std::env::var_os("RSDDPG_TEST_PLOT_DIR") {
             Some(d) => (None, d.into()),
             None => {
@@ -596,7 +597,8 @@ pub(crate) mod testing {
         }
     }
 
-    pub(crate) fn is_png(p: &Path) -> bool {
+    /// Whether `p` is a PNG file of some size.
+    pub fn is_png(p: &Path) -> bool {
         let b = std::fs::read(p).unwrap();
         b.len() > 1000 && b[..8] == [0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a]
     }

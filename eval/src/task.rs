@@ -70,9 +70,9 @@ use rsddpg_controller::Controller;
 use rsddpg_harness::Env;
 use serde::{Deserialize, Serialize};
 
-use crate::runner::par_blocks;
+use crate::parallel::par_blocks;
 use crate::stats::{finite, mean, median_sorted, percentile_sorted, settling_values, sorted};
-use crate::summary::write_file;
+use crate::write_file;
 use crate::EvalError;
 
 /// What the evaluation knows of a task (built from a task file by the
@@ -882,7 +882,7 @@ pub fn print_task_summary(out: &mut impl Write, s: &TaskSummary) -> std::io::Res
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::testenv::{ToyPlant, TrackPlant};
+    use crate::testenv::TrackPlant;
 
     /// The tracking plant's task: p0 ∈ [−1, 1], v0 = 0, r ∈ [−1, 1];
     /// nominal p0 = 0, r = 1 (a unit step); floor 0.005, success within
@@ -978,18 +978,10 @@ mod tests {
     }
 
     #[test]
-    fn monte_carlo_draws_are_mid_plus_half_u_and_the_quadrotor_states_for_its_ranges() {
-        use crate::scenario::{monte_carlo_states, NOMINAL_X0, STATE_SCALE};
-        let quad = TaskProtocol {
-            x0_range: STATE_SCALE.iter().map(|c| [-c, *c]).collect(),
-            nominal: NOMINAL_X0.to_vec(),
-            ..servo_like(0.01)
-        };
-        let mc = quad.monte_carlo_x0(2027, 200);
-        for (a, b) in mc.iter().zip(monte_carlo_states(2027, 200)) {
-            assert_eq!(a[..], b[..]);
-        }
-        assert_eq!(quad.monte_carlo_x0(2027, 20)[..], mc[..20]);
+    fn monte_carlo_draws_are_mid_plus_half_u() {
+        let p = servo_like(0.01);
+        let mc = p.monte_carlo_x0(2027, 200);
+        assert_eq!(p.monte_carlo_x0(2027, 20)[..], mc[..20]);
         // Asymmetric ranges: inside [lo, hi), one draw per entry also for
         // a range of width 0 (the next entry's draw does not move).
         let p = servo_like(0.01);
@@ -1240,59 +1232,6 @@ mod tests {
         )
         .unwrap();
         assert_ne!(other.runs[1].spec.x0, one.runs[1].spec.x0);
-    }
-
-    #[test]
-    fn on_the_quadrotor_stand_in_the_task_metrics_are_the_scenarios() {
-        // The quadrotor as a task (x0 = phi0..r0 in ±c, η the first three
-        // state values): the same starts, settling times, success and
-        // smoothness as the monte-carlo and nominal scenarios, bit for bit.
-        use crate::runner::run_all;
-        use crate::scenario::{Scenario, ScenarioOptions, NOMINAL_X0, STATE_SCALE};
-        use rsddpg_controller::Pd;
-        let p = TaskProtocol {
-            x0_range: STATE_SCALE.iter().map(|c| [-c, *c]).collect(),
-            nominal: NOMINAL_X0.to_vec(),
-            x0_names: vec![],
-            floor: rsddpg_task::FLOOR_NOMINAL,
-            success_time: rsddpg_task::SUCCESS_TIME,
-            episode_steps: 1000,
-            window: TaskProtocol::last_half(10.0),
-            params: vec![],
-        };
-        let pd = || Ok(Box::new(Pd::default()) as Box<dyn Controller + Send>);
-        let ev =
-            evaluate_task(&p, 2027, 12, 2, &|_| false, || Ok(ToyPlant::default()), pd).unwrap();
-        let opts = ScenarioOptions {
-            runs: Some(12),
-            seed: 2027,
-            ..Default::default()
-        };
-        let mut quad = Vec::new();
-        for sc in [Scenario::Nominal, Scenario::MonteCarlo] {
-            let plan = sc.plan(&opts).unwrap();
-            quad.extend(
-                run_all(
-                    &plan.specs,
-                    &plan.episode,
-                    2,
-                    &|_| false,
-                    || Ok(ToyPlant::default()),
-                    pd,
-                )
-                .unwrap(),
-            );
-        }
-        assert_eq!(quad.len(), ev.runs.len());
-        for (a, b) in ev.runs.iter().zip(&quad) {
-            let m = &a.metrics;
-            assert_eq!(a.spec.x0[..], b.spec.x0[..], "{}", a.spec.label);
-            assert_eq!(m.settling_time, b.metrics.settling_time, "{}", a.spec.label);
-            assert_eq!(m.success, b.metrics.success());
-            assert_eq!(m.u_mean_abs, b.metrics.u_mean_abs);
-            assert_eq!(m.u_tv, b.metrics.u_tv);
-            assert!(m.settling_time.is_some());
-        }
     }
 
     fn run_with(ts: Option<f64>, err: Option<f64>, u: f64, index: usize) -> TaskRun {

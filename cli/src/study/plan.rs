@@ -68,7 +68,7 @@ pub const FORMAT: &str = "rsddpg-study-plan/1";
 pub const PLAN_FILE: &str = "plan.json";
 /// The run folders' parent in the study folder (the same as a results
 /// folder's, so `reproduce` is a study).
-pub const RUNS_DIR: &str = rsddpg_eval::report::RUNS_DIR;
+pub const RUNS_DIR: &str = rsddpg_quadrotor::report::RUNS_DIR;
 /// The default Monte Carlo seed of a study's summary: not the trainer's
 /// evaluation seed (12345), so the summary's starts are not the states the
 /// policy was selected on.

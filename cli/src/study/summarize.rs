@@ -38,8 +38,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use plotters::prelude::*;
 use rsddpg_controller::policy::PolicyFile;
-use rsddpg_eval::sweep::{run_sweep, SweepOptions, SweepPoint};
-use rsddpg_eval::{fmu::evaluate, ControllerSource, FmuPlant, Scenario, ScenarioOptions, Summary};
+use rsddpg_quadrotor::sweep::{run_sweep, SweepOptions, SweepPoint};
+use rsddpg_quadrotor::{
+    fmu::evaluate, ControllerSource, FmuPlant, Scenario, ScenarioOptions, Summary,
+};
 use rsddpg_trainer::train::files;
 use serde::{Deserialize, Serialize};
 

@@ -7,9 +7,9 @@ use std::fmt::Write as _;
 use super::format::{big, mean_sd, pct, secs};
 use super::layout::{ResultsIndex, SeedRun};
 use super::tables::{inertia_random_ok, inertia_scaled_ok, inertia_x2, of_seeds};
-use crate::curves::Curve;
 use crate::scenario::Scenario;
-use crate::stats::mean;
+use rsddpg_eval::curves::Curve;
+use rsddpg_eval::stats::mean;
 use rsddpg_task::presets::{ABLATIONS, RS_DDPG};
 
 /// The thresholds behind the verdicts (the paper's claims and the
@@ -294,7 +294,7 @@ fn seed_goals(w: &mut String, idx: &ResultsIndex) {
         .iter()
         .map(|s| s.settling_time_median.unwrap_or(f64::INFINITY))
         .collect();
-    let med = crate::stats::median(&medians);
+    let med = rsddpg_eval::stats::median(&medians);
     let best = medians.iter().copied().fold(f64::INFINITY, f64::min);
     let cascade = idx
         .baseline("cascade")

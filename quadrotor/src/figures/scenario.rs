@@ -10,10 +10,10 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::plot::{color, Figure, Panel, Series};
 use crate::runner::{RunResult, Trace};
 use crate::scenario::{Scenario, PERIODIC_ONSET};
 use crate::EvalError;
+use rsddpg_eval::plot::{color, Figure, Panel, Series};
 
 const DEG: f64 = 180.0 / std::f64::consts::PI;
 
@@ -432,7 +432,7 @@ pub fn fig_settling_histogram(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::testing::{is_png, out_dir};
+    use rsddpg_eval::plot::testing::{is_png, out_dir};
 
     fn trace(k: f64) -> Trace {
         let t: Vec<f64> = (0..=500).map(|i| i as f64 * 0.01).collect();

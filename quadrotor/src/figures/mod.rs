@@ -1,4 +1,4 @@
-//! The paper's figures (SPEC §5) as PNG, drawn with [`crate::plot`]'s
+//! The paper's figures (SPEC §5) as PNG, drawn with [`rsddpg_eval::plot`]'s
 //! building blocks: [`learning`] the learning curves (Figs 1–2) from
 //! training runs, [`scenario`] the scenario figures (Figs 3–11) from
 //! evaluation results, [`latency`] success and t_s against the loop delay

@@ -21,11 +21,11 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::metrics::{FLOOR_NOISY, SUCCESS_TIME};
 use crate::runner::RunResult;
 use crate::scenario::ScenarioPlan;
-use crate::stats::{finite, mean, median_sorted, percentile_sorted, settling_values, sorted};
 use crate::EvalError;
+use rsddpg_eval::metrics::{FLOOR_NOISY, SUCCESS_TIME};
+use rsddpg_eval::stats::{finite, mean, median_sorted, percentile_sorted, settling_values, sorted};
 
 const DEG: f64 = 180.0 / std::f64::consts::PI;
 
@@ -156,7 +156,7 @@ pub struct Summary {
     /// Median per-axis settling time (φ, θ, ψ), scenario floor, s.
     pub settling_time_axis_median: [Option<f64>; 3],
     /// Largest per-axis overshoot over the runs, deg (see
-    /// [`crate::metrics::overshoot`]; `None` without runs, and in summaries
+    /// [`rsddpg_eval::metrics::overshoot`]; `None` without runs, and in summaries
     /// written before it existed).
     #[serde(default)]
     pub overshoot_max_deg: [Option<f64>; 3],
@@ -347,13 +347,7 @@ impl Summary {
     }
 }
 
-/// Writes `bytes` to `path`, creating its folder.
-pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), EvalError> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(EvalError::io(dir))?;
-    }
-    std::fs::write(path, bytes).map_err(EvalError::io(path))
-}
+pub use rsddpg_eval::write_file;
 
 fn opt(x: Option<f64>) -> String {
     x.map(|v| format!("{v}")).unwrap_or_default()

@@ -15,8 +15,8 @@ use super::layout::ResultsIndex;
 use super::tables::{of_seeds, rows, Row};
 use crate::figures::LATENCY_FIGURE;
 use crate::scenario::{Scenario, LATENCY_MS};
-use crate::stats::median;
 use crate::summary::Summary;
+use rsddpg_eval::stats::median;
 use rsddpg_task::presets::RS_DDPG;
 
 /// Whether any controller of the folder has a real-loop summary.

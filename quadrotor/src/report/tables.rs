@@ -6,9 +6,9 @@ use std::fmt::Write as _;
 
 use super::format::{big, mean_sd, pct, secs};
 use super::layout::{ResultsIndex, SeedRun};
-use crate::curves::Curve;
 use crate::scenario::Scenario;
 use crate::summary::{CaseSummary, Summary};
+use rsddpg_eval::curves::Curve;
 
 pub(super) fn of_seeds<'a>(
     runs: &'a [SeedRun],

@@ -6,12 +6,12 @@
 //! `<workspace>/target/fmu/QuadrotorAttitude.fmu`, built when missing).
 
 use rsddpg_controller::{Activation, Layer, PolicyFile};
-use rsddpg_eval::figures::{record_for_figures, scenario_figures};
-use rsddpg_eval::fmu::evaluate;
-use rsddpg_eval::scenario::STATE_SCALE;
-use rsddpg_eval::sweep::{run_sweep, SweepOptions};
-use rsddpg_eval::{ControllerSource, FmuPlant, Scenario, ScenarioOptions};
 use rsddpg_harness::Fmu;
+use rsddpg_quadrotor::figures::{record_for_figures, scenario_figures};
+use rsddpg_quadrotor::fmu::evaluate;
+use rsddpg_quadrotor::scenario::STATE_SCALE;
+use rsddpg_quadrotor::sweep::{run_sweep, SweepOptions};
+use rsddpg_quadrotor::{ControllerSource, FmuPlant, Scenario, ScenarioOptions};
 
 fn fmu() -> Fmu {
     FmuPlant::open_fmu(&rsddpg_fixtures::plant_fmu()).unwrap()
@@ -97,13 +97,13 @@ fn lockstep_evaluation_equals_one_plant_at_a_time_through_the_fmu() {
         (2, rsddpg_harness::DelayFill::Initial),
         (2, rsddpg_harness::DelayFill::Zero),
     ] {
-        let episode = rsddpg_eval::EpisodeOptions {
+        let episode = rsddpg_quadrotor::EpisodeOptions {
             controller_delay: delay,
             controller_delay_fill: fill,
             ..plan.episode
         };
         let go = |lanes| {
-            rsddpg_eval::run_all_lanes(
+            rsddpg_quadrotor::run_all_lanes(
                 &plan.specs,
                 &episode,
                 1,
@@ -115,7 +115,7 @@ fn lockstep_evaluation_equals_one_plant_at_a_time_through_the_fmu() {
             .unwrap()
         };
         let one = go(1);
-        let batched = go(rsddpg_eval::LANES);
+        let batched = go(rsddpg_quadrotor::LANES);
         assert_eq!(one.len(), 37);
         for (a, b) in one.iter().zip(&batched) {
             assert_eq!(a.metrics, b.metrics, "delay {delay}, run {}", a.index);

@@ -7,12 +7,12 @@ use std::path::Path;
 
 use rsddpg_controller::Controller;
 
-use crate::metrics::SUCCESS_TIME;
-use crate::plot::{heatmaps, Heatmap};
 use crate::runner::{run_all, EpisodeOptions, Plant, RunSpec};
 use crate::scenario::{base_inertia, monte_carlo_states, with_inertia};
-use crate::stats::{finite, median_sorted, percentile_sorted, settling_values};
 use crate::EvalError;
+use rsddpg_eval::metrics::SUCCESS_TIME;
+use rsddpg_eval::plot::{heatmaps, Heatmap};
+use rsddpg_eval::stats::{finite, median_sorted, percentile_sorted, settling_values};
 
 /// The grid and its Monte Carlo.
 #[derive(Debug, Clone, PartialEq)]

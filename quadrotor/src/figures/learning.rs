@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::SeriesLabelPosition;
 
-use crate::curves::{band, smooth, Curve, CurveColumn, Reward};
-use crate::plot::{color, Band, Figure, Panel, Series};
 use crate::report::ResultsIndex;
 use crate::EvalError;
+use rsddpg_eval::curves::{band, smooth, Curve, CurveColumn, Reward};
+use rsddpg_eval::plot::{color, Band, Figure, Panel, Series};
 
 /// Presets of Fig 1 (the paper's comparison, plus td3-exp).
 pub const FIG1_PRESETS: [&str; 4] = rsddpg_task::presets::ALGORITHMS;
@@ -164,7 +164,7 @@ pub fn learning_curve_figures(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::testing::{is_png, out_dir};
+    use rsddpg_eval::plot::testing::{is_png, out_dir};
 
     #[test]
     fn learning_curves_render_and_the_reward_is_the_runs() {

@@ -36,9 +36,9 @@ use std::str::FromStr;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::metrics::{FLOOR_NOISY, FLOOR_NOMINAL};
 use crate::runner::{EpisodeOptions, RunSpec};
 use crate::EvalError;
+use rsddpg_eval::metrics::{FLOOR_NOISY, FLOOR_NOMINAL};
 use rsddpg_harness::DelayFill;
 
 /// The FMU's default inertia (Ixx, Iyy, Izz), kg·m² (SPEC §1): the task crate's.
@@ -339,7 +339,7 @@ impl FromStr for Scenario {
         Scenario::ALL
             .into_iter()
             .find(|sc| sc.name() == s)
-            .ok_or_else(|| EvalError::UnknownScenario(s.to_owned()))
+            .ok_or_else(|| EvalError::Invalid(format!("unknown scenario {s:?} (known: nominal, monte-carlo, random-disturbance, periodic-disturbance, inertia, sensor-noise, actuator-lag, latency, deployment)")))
     }
 }
 

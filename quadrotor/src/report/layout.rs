@@ -5,11 +5,11 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use crate::curves::Curve;
-use crate::jobs::JobRecord;
 use crate::scenario::Scenario;
 use crate::summary::Summary;
 use crate::EvalError;
+use rsddpg_eval::curves::Curve;
+use rsddpg_eval::jobs::JobRecord;
 
 /// Training runs, under the results folder.
 pub const RUNS_DIR: &str = "runs";
@@ -133,7 +133,7 @@ pub fn scan(root: &Path) -> Result<ResultsIndex, EvalError> {
         let mut seeds = Vec::new();
         for seed in sorted_names(&runs.join(&preset), |p| p.is_dir())? {
             let dir = runs.join(&preset).join(&seed);
-            let curve = match crate::curves::curve_file(&dir) {
+            let curve = match rsddpg_eval::curves::curve_file(&dir) {
                 Some(p) => Some(Curve::read(&p)?),
                 None => None,
             };

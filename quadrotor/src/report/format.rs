@@ -3,7 +3,7 @@
 
 use std::fmt::Write as _;
 
-use crate::stats::{mean, std_dev};
+use rsddpg_eval::stats::{mean, std_dev};
 
 pub(super) fn pct(x: f64) -> String {
     if x.is_finite() {

@@ -7,12 +7,12 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::SeriesLabelPosition;
 
-use crate::plot::{color, Figure, Panel, Series};
 use crate::report::ResultsIndex;
 use crate::scenario::Scenario;
-use crate::stats::{mean, median};
 use crate::summary::{GroupSummary, Summary};
 use crate::EvalError;
+use rsddpg_eval::plot::{color, Figure, Panel, Series};
+use rsddpg_eval::stats::{mean, median};
 
 /// One controller's curve: (loop delay ms, success %, median t_s s) per level.
 type Curve = Vec<(f64, f64, f64)>;
