@@ -77,9 +77,14 @@ pub struct TrainArgs {
     /// Override a config key (repeatable)
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// The .fmu [default: target/fmu/QuadrotorAttitude.fmu, built if missing]
+    /// The .fmu [default: the task's; target/fmu/QuadrotorAttitude.fmu,
+    /// built if missing, for the built-in task]
     #[arg(long, value_name = "PATH")]
     pub fmu: Option<PathBuf>,
+    /// The task whose training config (its layer over the preset) and
+    /// environment are timed
+    #[command(flatten)]
+    pub task: crate::task::TaskArg,
 }
 
 /// Runs `rsddpg bench`.
@@ -168,9 +173,16 @@ fn train(a: TrainArgs) -> Result<()> {
     if a.updates == 0 {
         bail!("--updates must be at least 1");
     }
-    let base = Config::resolve(Some(&a.preset), None, &a.set)?;
+    let loaded = crate::task::load(a.task.task.as_deref(), a.fmu.as_deref())?;
+    let base = Config::resolve_task(
+        Some(&a.preset),
+        Some(&loaded.config_defaults()),
+        None,
+        &a.set,
+    )?;
+    let act_dim = loaded.task.actions.len();
     let mut env = if a.env_steps > 0 {
-        Some(crate::train::open_env(a.fmu.as_deref())?)
+        Some(loaded.env()?)
     } else {
         None
     };
@@ -179,7 +191,7 @@ fn train(a: TrainArgs) -> Result<()> {
             backend: be,
             ..base.clone()
         };
-        let ub = bench_updates(&cfg, cfg.obs_scale.len(), 3, a.updates, a.fill);
+        let ub = bench_updates(&cfg, cfg.obs_scale.len(), act_dim, a.updates, a.fill);
         let mut line = serde_json::to_value(&ub)?;
         if let Some(env) = env.as_mut() {
             let sb = bench_env_steps(&cfg, env, a.env_steps)?;

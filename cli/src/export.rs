@@ -9,7 +9,7 @@
 //!   byte, validated first).
 //! - `export-ssp --controller … --out closed-loop.ssp [--set NAME=VALUE]…`:
 //!   `SystemStructure.ssd` connecting the plant's observed outputs (the
-//!   task's [`rsddpg_task::quadrotor::OBS`], what `simulate --controller`
+//!   task's [`rsddpg_quadrotor::plant::OBS`], what `simulate --controller`
 //!   feeds the law) to the controller's inputs `phi theta psi p q r` and
 //!   the controller's `u_x u_y u_z` back to the
 //!   plant, both FMUs under `resources/`, the default experiment (0–10 s;
@@ -110,7 +110,7 @@ pub struct SspArgs {
 }
 
 /// The controller's inputs (fed from the plant's observed outputs,
-/// [`rsddpg_task::quadrotor::OBS`], in this order).
+/// [`rsddpg_quadrotor::plant::OBS`], in this order).
 const OBSERVATIONS: [&str; 6] = ["phi", "theta", "psi", "p", "q", "r"];
 /// The controller's outputs = the plant's command inputs.
 const COMMANDS: [&str; 3] = ["u_x", "u_y", "u_z"];
@@ -490,7 +490,7 @@ pub fn run_ssp(args: SspArgs) -> Result<()> {
     };
     let wiring = match &io {
         Some(io) => Wiring::of_io(io),
-        None => Wiring::quadrotor(&rsddpg_task::quadrotor::OBS),
+        None => Wiring::quadrotor(&rsddpg_quadrotor::plant::OBS),
     };
     let (bindings, info) = bindings(&plant_path, &args.set, &wiring)?;
     let plant =

@@ -290,7 +290,7 @@ pub fn run(args: Args) -> Result<()> {
         let mut delayed = Delayed::new(delay, fill);
         match io.clone() {
             None => {
-                let spec = rsddpg_task::quadrotor::env_spec();
+                let spec = rsddpg_quadrotor::plant::env_spec();
                 Feedback {
                     obs: spec.obs,
                     act: spec.act,

@@ -53,7 +53,7 @@ impl Loaded {
     /// scenarios, baselines, figures and controller FMU as before.
     pub fn is_quadrotor(&self) -> bool {
         self.file.is_none() || {
-            let builtin = Task::quadrotor(Path::new("."));
+            let builtin = rsddpg_quadrotor::task(Path::new("."));
             let mut t = self.task.clone();
             t.dir = builtin.dir.clone();
             t.fmu = builtin.fmu.clone();
@@ -187,7 +187,7 @@ impl Loaded {
 /// task of every command run without `--task`).
 pub fn builtin() -> Task {
     let root = fmu_path::workspace_root().unwrap_or_else(|| PathBuf::from("."));
-    Task::quadrotor(&root)
+    rsddpg_quadrotor::task(&root)
 }
 
 /// Loads the task (`file`, else the built-in quadrotor task), resolves and

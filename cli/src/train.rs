@@ -10,8 +10,6 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use rsddpg_harness::FmuEnv;
-use rsddpg_task::TaskEnv;
 use rsddpg_trainer::train::files;
 use rsddpg_trainer::{Config, Progress, RunSummary, TrainOptions};
 
@@ -61,11 +59,6 @@ pub struct Args {
 
 static STOP: AtomicBool = AtomicBool::new(false);
 static INTERRUPTS: AtomicUsize = AtomicUsize::new(0);
-
-/// Opens the built-in quadrotor task's FMU as SPEC §2's environment.
-pub fn open_env(fmu: Option<&Path>) -> Result<TaskEnv<FmuEnv>> {
-    task::load(None, fmu)?.env()
-}
 
 /// Resolves the config of a new run from the arguments and the task.
 fn resolve_config(args: &Args, task: &task::Loaded) -> Result<Config> {

@@ -368,7 +368,7 @@ fn history_policy(dir: &Path) -> std::path::PathBuf {
     };
     let text = serde_json::json!({
         "format": "rsddpg-policy/2",
-        "obs_scale": rsddpg_task::quadrotor::STATE_SCALE,
+        "obs_scale": rsddpg_quadrotor::plant::STATE_SCALE,
         "layers": [
             {"inputs": 12, "outputs": 10, "activation": "relu", "weights": w(120, 1.5), "bias": w(10, 0.2)},
             {"inputs": 10, "outputs": 3, "activation": "linear", "weights": w(30, 2.0), "bias": w(3, 0.2)}
@@ -435,7 +435,7 @@ fn simulate_acts_through_a_history_policy_once_per_step() {
     let dir = tempfile::tempdir().unwrap();
     let policy = history_policy(dir.path());
     let plant = fmu();
-    let obs = rsddpg_task::quadrotor::OBS;
+    let obs = rsddpg_quadrotor::plant::OBS;
     let cmd = ["u_x", "u_y", "u_z"];
     let run = |delay: &str, fill: &str, name: &str| {
         let out = dir.path().join(name);

@@ -21,8 +21,8 @@
 //! - `testenv`: a small pure-Rust one-axis setpoint plant behind `Env`
 //!   for tests (this crate's unit tests, or the `testenv` feature).
 //!
-//! A plant's own scenarios, figures and report (the quadrotor's: the
-//! `rsddpg-quadrotor` crate) build on these.
+//! A plant's own scenarios, figures and report build on these, in a crate
+//! of that plant's above this one.
 //!
 //! Invariants: every number in a task summary comes from a simulation
 //! through [`task::run_task_episode`], metrics on the plant's true state,

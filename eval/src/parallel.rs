@@ -9,7 +9,8 @@ use rayon::prelude::*;
 use crate::EvalError;
 
 /// The scheduling of every parallel evaluation (the task evaluation,
-/// [`crate::task::run_task_all`], and the quadrotor's lockstep runner), once: runs `0..n` in blocks of at most
+/// [`crate::task::run_task_all`], and a plant's own lockstep runner),
+/// once: runs `0..n` in blocks of at most
 /// `max_block` consecutive indices on up to `workers` threads of the current
 /// rayon pool (0: as many as the pool has). Each worker builds its state
 /// once with `make_worker` (its plants and controller), then takes the next

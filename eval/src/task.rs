@@ -1,7 +1,7 @@
 //! The evaluation of any setpoint task on any [`Env`] (issue #18): Monte
 //! Carlo over the task's initial states and setpoints, its nominal case,
-//! and the task metrics of every run, summarised; the quadrotor's own
-//! scenarios ([`crate::scenario`]) stay beside it.
+//! and the task metrics of every run, summarised. (A plant's own named
+//! scenarios live above this crate.)
 //!
 //! A [`TaskProtocol`] is what the evaluation needs to know of a task: the
 //! range of every `x0` entry ([`Env::reset`]'s layout; for rsddpg-task's
@@ -19,10 +19,8 @@
 //! x0_j = mid_j + half_j·U(−1, 1) with mid = (lo + hi)/2 and half =
 //! (hi − lo)/2 of entry j's range, drawn from ChaCha8 seeded with `seed`,
 //! run by run, entry by entry (one draw per entry, also for a range of
-//! width 0), as [`crate::scenario::monte_carlo_states`] draws the
-//! quadrotor's: for the ranges ±c the draws are exactly its states, and
-//! the first 100 of 1000 runs are the 100-run set. (The studies' evaluation
-//! seed is 2027.)
+//! width 0), so the first 100 of 1000 runs are the 100-run set. (The
+//! studies' evaluation seed is 2027.)
 //!
 //! # The metrics of a run ([`TaskMetrics`])
 //! The record has n + 1 states (t_k = k·dt, k = 0 … n, n =
@@ -30,8 +28,8 @@
 //! - `settling_time`: [`rsddpg_task::settling_time_dt`] on ‖e(t_k)‖ (the
 //!   Euclidean norm of the tracked errors), band max(0.02·‖e(0)‖, `floor`):
 //!   the first t_k after which ‖e‖ stays in the band to the end; `None`
-//!   (+∞ in the statistics) when the last sample is outside, or when any
-//!   state value became non-finite (as the quadrotor's
+//!   (+∞ in the statistics) when the last sample is outside, or only the
+//!   last is inside, or when any state value became non-finite (as
 //!   [`crate::metrics::RunMetrics`]).
 //! - `success`: settled and t_s ≤ `success_time`.
 //! - `tracking_error`: the mean of ‖e(t_k)‖ over the samples with t_k in
@@ -57,7 +55,7 @@
 //! before every episode, and results come back in plan order.
 //!
 //! A worker runs its episodes one at a time with [`Controller::act`],
-//! unlike the quadrotor runner's lockstep batches: a stateful controller
+//! unlike a lockstep runner's batches: a stateful controller
 //! whose `act_batch` shares its state across lanes (the default `act_batch`
 //! of a controller with an integrator, e.g. `ServoPid`) stays correct here.
 
@@ -103,8 +101,8 @@ pub struct TaskProtocol {
 
 impl TaskProtocol {
     /// The last half of an episode of `episode_time` s, [T/2, T]: the
-    /// default steady-state window (for the quadrotor's 10 s, SPEC §4's
-    /// 5–10 s of [`rsddpg_task::smoothness`]; for a 3 s servo step, 1.5–3 s).
+    /// default steady-state window (for a 10 s episode SPEC §4's 5–10 s of
+    /// [`rsddpg_task::smoothness`]; for a 3 s step, 1.5–3 s).
     pub fn last_half(episode_time: f64) -> [f64; 2] {
         [0.5 * episode_time, episode_time]
     }
@@ -707,7 +705,7 @@ fn opt(x: Option<f64>) -> String {
     x.map(|v| v.to_string()).unwrap_or_default()
 }
 
-/// The per-run table (as the quadrotor's `runs.csv`): one row per run
+/// The per-run table: one row per run
 /// with its index, label, x0 (one column per entry, named by
 /// [`TaskProtocol::x0_name`]), overrides (`name=value;…`), e0,
 /// settling_time, success (0/1), tracking_error, final_error, u_mean_abs,

@@ -1,7 +1,7 @@
 //! The FMI 2.0 Co-Simulation slave machinery shared by the rsddpg FMUs
-//! (the QuadrotorAttitude plant in `fmu/`, the AttitudeController in
-//! `controller-fmu/`, the ServoMotor plant in `servo-fmu/`): one implementation of everything that is FMI rather
-//! than model.
+//! (the plants in `fmu/` and `servo-fmu/`, the controller in
+//! `controller-fmu/`): one implementation of everything that is FMI
+//! rather than model.
 //!
 //! An FMU crate implements [`Model`] (its variables, what a set or a get
 //! does, a step, its FMU-state payload) and emits the 34 `fmi2*` C symbols

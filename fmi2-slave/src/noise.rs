@@ -1,6 +1,5 @@
 //! Seeded, counter-based noise on a hold grid, shared by the plants' real
-//! loop (the quadrotor's sensor noise and random disturbance, the servo's
-//! sensor noise). Not FMI machinery, but the one home of what every rsddpg
+//! loop (sensor noise, random disturbances). Not FMI machinery, but the one home of what every rsddpg
 //! plant draws, so that a plant crate keeps one dependency and no FMU
 //! re-implements it.
 //!

@@ -58,7 +58,7 @@ fn main() {
     // Default: the workspace's packaged FMU, built when missing.
     let fmu_path = fmu_path.unwrap_or_else(rsddpg_fixtures::plant_fmu);
     let fmu = Fmu::open(&fmu_path).unwrap_or_else(|e| panic!("{e}"));
-    let mut env = FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).unwrap();
+    let mut env = FmuEnv::new(&fmu, rsddpg_quadrotor::plant::env_spec()).unwrap();
     let (mut obs, mut u) = ([0.0; 6], [0.0; 3]);
 
     // 1. Closed-loop episode through the harness (reset excluded).

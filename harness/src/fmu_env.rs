@@ -2,9 +2,8 @@
 //! instance.
 //!
 //! What the environment observes, actuates and initialises is data
-//! ([`EnvSpec`]), so any Co-Simulation FMU with Real variables can serve;
-//! SPEC §2's MDP on the QuadrotorAttitude plant is
-//! `rsddpg_task::quadrotor::env_spec()` (the task crate, not the importer).
+//! ([`EnvSpec`]), so any Co-Simulation FMU with Real variables can serve; a
+//! task file gives it (`rsddpg_task::Task::env_spec`).
 //!
 //! An episode reset is fmi2Reset → fmi2SetupExperiment → the initial-state
 //! parameters and the overrides → fmi2EnterInitializationMode →

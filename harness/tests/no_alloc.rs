@@ -12,7 +12,7 @@ static ALLOC: CountingAlloc = CountingAlloc;
 #[test]
 fn fmu_env_step_does_not_allocate() {
     let fmu = Fmu::open(plant_fmu()).unwrap();
-    let mut env = FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).unwrap();
+    let mut env = FmuEnv::new(&fmu, rsddpg_quadrotor::plant::env_spec()).unwrap();
     let mut obs = [0.0; 6];
     env.reset(&[0.3, -0.2, 0.1, 0.0, 0.0, 0.0], &[], &mut obs)
         .unwrap();

@@ -1,5 +1,5 @@
 //! The QuadrotorAttitude FMU as a [`Plant`]: an [`FmuEnv`] with
-//! [`rsddpg_task::quadrotor::env_spec`] that also reads the applied torque (tau_x..tau_z).
+//! [`crate::plant::env_spec`] that also reads the applied torque (tau_x..tau_z).
 
 use rsddpg_harness::{Env, Fmu, FmuEnv};
 
@@ -9,7 +9,7 @@ use crate::summary::Summary;
 use crate::EvalError;
 
 /// The torque outputs of the plant (SPEC §1), N·m: the task crate's.
-pub use rsddpg_task::quadrotor::TORQUE as TORQUE_OUTPUTS;
+pub use crate::plant::TORQUE as TORQUE_OUTPUTS;
 
 /// One instance of the FMU, observed and actuated as in SPEC §2.
 #[derive(Debug)]
@@ -21,7 +21,7 @@ pub struct FmuPlant {
 impl FmuPlant {
     /// Instantiates the (already opened) FMU.
     pub fn new(fmu: &Fmu) -> Result<Self, EvalError> {
-        let env = FmuEnv::new(fmu, rsddpg_task::quadrotor::env_spec()).map_err(EvalError::env)?;
+        let env = FmuEnv::new(fmu, crate::plant::env_spec()).map_err(EvalError::env)?;
         let tau_vr = env.resolve(&TORQUE_OUTPUTS).map_err(EvalError::env)?;
         Ok(Self { env, tau_vr })
     }

@@ -19,6 +19,9 @@
 //!   the folder and its scan; `format`; `tables`; `claims` against
 //!   [`report::Verdicts`]; `real_loop`).
 //! - [`fmu`]: the QuadrotorAttitude FMU as a [`runner::Plant`].
+//! - [`plant`]: the plant's names as the MDP sees them (observed, scored,
+//!   actuated, initial-state variables; the step, the nominal state, the
+//!   scale c), its `EnvSpec`, and the built-in task ([`plant::task`]).
 //! - `testenv`: [`testenv::ToyPlant`], a pure-Rust stand-in for the FMU in
 //!   tests (this crate's unit tests, or the `testenv` feature).
 //!
@@ -31,6 +34,7 @@
 pub mod figures;
 pub mod fmu;
 pub mod pipeline;
+pub mod plant;
 pub mod report;
 pub mod runner;
 pub mod scenario;
@@ -41,6 +45,7 @@ mod task_agreement;
 pub mod testenv;
 
 pub use fmu::FmuPlant;
+pub use plant::task;
 pub use rsddpg_eval::{EvalError, RunMetrics};
 pub use runner::{
     run_all, run_all_lanes, run_episode, run_lockstep, ControllerSource, EpisodeOptions, Plant,

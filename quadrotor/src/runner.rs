@@ -567,7 +567,7 @@ mod tests {
             |n: usize, k: f32| -> Vec<f32> { (0..n).map(|i| (i as f32 * k).sin() * 0.6).collect() };
         let file = PolicyFile {
             format: rsddpg_controller::policy::FORMAT.into(),
-            obs_scale: rsddpg_task::quadrotor::STATE_SCALE.to_vec(),
+            obs_scale: crate::plant::STATE_SCALE.to_vec(),
             layers: vec![
                 Layer {
                     inputs: 12,

@@ -42,12 +42,12 @@ use rsddpg_eval::metrics::{FLOOR_NOISY, FLOOR_NOMINAL};
 use rsddpg_harness::DelayFill;
 
 /// The FMU's default inertia (Ixx, Iyy, Izz), kg·m² (SPEC §1): the task crate's.
-pub use rsddpg_task::quadrotor::DEFAULT_INERTIA;
+pub use crate::plant::DEFAULT_INERTIA;
 /// The inertia names of the FMU: the task crate's.
-pub use rsddpg_task::quadrotor::INERTIA as INERTIA_NAMES;
+pub use crate::plant::INERTIA as INERTIA_NAMES;
 /// The nominal initial state of SPEC §4 and the initial-state scale c of
 /// SPEC §2: the task crate's.
-pub use rsddpg_task::quadrotor::{NOMINAL_X0, STATE_SCALE};
+pub use crate::plant::{NOMINAL_X0, STATE_SCALE};
 /// The inertia scenario's uniform scales.
 pub const INERTIA_SCALES: [f64; 4] = [0.5, 1.5, 2.0, 3.0];
 /// Onset of the periodic disturbance, s.
@@ -294,7 +294,7 @@ pub const SENSOR_NOISE_RATE: f64 = 0.01;
 /// controller `controller_delay` steps of dt behind: L − n·dt, s (computed
 /// in ms, so 20 ms − 1 step is exactly 0.01); an error when negative.
 pub fn dead_time(loop_ms: u32, controller_delay: usize) -> Result<f64, EvalError> {
-    let dt_ms = rsddpg_task::quadrotor::DT * 1000.0;
+    let dt_ms = crate::plant::DT * 1000.0;
     let dead_ms = f64::from(loop_ms) - controller_delay as f64 * dt_ms;
     if dead_ms < -1e-9 {
         return Err(EvalError::Invalid(format!(

@@ -15,7 +15,7 @@
 //!   is violated (the true value of a tracked variable or rate, or an
 //!   observed output as measured, outside its range or not finite).
 //!
-//! For the quadrotor task (setpoints 0, actions in [−1, 1]) every value is
+//! For a task with setpoints 0 and actions in [−1, 1] every value is
 //! exactly the inner environment's: x − 0.0 is x, and the identity action
 //! map does no arithmetic.
 

@@ -1,5 +1,6 @@
-//! rsddpg-task: the control task of SPEC §2 and §4, defined once, below the
-//! trainer and the evaluation that both use it.
+//! rsddpg-task: the control task (SPEC §2 and §4), defined once for any
+//! plant, below the trainer and the evaluation that both use it. A plant's
+//! own tables live above it.
 //!
 //! Code map:
 //! - [`taskfile`]: the task file (any FMU as a control task: observations,
@@ -7,9 +8,6 @@
 //!   success metric), its checks against the model description, and what
 //!   it gives the trainer (config defaults), the harness (`EnvSpec`) and
 //!   the controller (`TaskIo`); [`env::TaskEnv`], its MDP over any `Env`.
-//! - [`quadrotor`]: the QuadrotorAttitude variables the MDP observes,
-//!   actuates and initialises (and the torque and inertia names), the
-//!   control step, the nominal initial state and the state scale c; [`quadrotor::env_spec`] as a harness `EnvSpec`.
 //! - [`settling`]: settling time (the band, the floors, NaN counts as
 //!   outside) and success.
 //! - [`smoothness`]: the command's steady-state effort (mean |u|) and
@@ -26,7 +24,6 @@
 
 pub mod env;
 pub mod presets;
-pub mod quadrotor;
 pub mod settling;
 pub mod smoothness;
 pub mod stats;

@@ -9,7 +9,7 @@
 //! are the rates, how each episode starts (FMU parameters drawn from
 //! ranges), the reward's weights, the success metric, and defaults of the
 //! trainer's config. The schema is [`Task`]; docs/tasks.md documents
-//! it with the quadrotor's and the servo's files as examples.
+//! it with the repository's task files as examples.
 //!
 //! # What a task defines
 //! - **x0** (what [`crate::env::TaskEnv::reset`] takes, and what the
@@ -47,10 +47,6 @@ use serde::{Deserialize, Serialize};
 
 /// The `format` of a task file.
 pub const FORMAT: &str = "rsddpg-task/1";
-
-/// The quadrotor's task file (`tasks/quadrotor.json`), built into the
-/// binaries: the task of every command run without `--task`.
-pub const QUADROTOR_JSON: &str = include_str!("../../tasks/quadrotor.json");
 
 /// The trainer's reward keys a task's `reward` section may set.
 pub const REWARD_KEYS: [&str; 12] = [
@@ -242,7 +238,7 @@ fn is_false(b: &bool) -> bool {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{}", self.lines())]
 pub struct TaskError {
-    /// The task file (or "the built-in quadrotor task").
+    /// The task file (or the name of a built-in task).
     pub source_name: String,
     /// One message per problem.
     pub problems: Vec<String>,
@@ -270,13 +266,6 @@ impl Task {
         let text = std::fs::read_to_string(path).map_err(|e| err(format!("cannot read: {e}")))?;
         let dir = path.parent().unwrap_or(Path::new(".")).to_owned();
         Task::parse(&text, dir).map_err(err)
-    }
-
-    /// The built-in quadrotor task ([`QUADROTOR_JSON`]), its paths relative
-    /// to `tasks/` under `workspace` (where the repository keeps it).
-    pub fn quadrotor(workspace: &Path) -> Task {
-        Task::parse(QUADROTOR_JSON, workspace.join("tasks"))
-            .expect("the built-in quadrotor task parses")
     }
 
     /// Parses a task file's text; `dir` is the folder its paths are

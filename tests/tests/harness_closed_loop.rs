@@ -6,7 +6,7 @@ mod support;
 
 use rsddpg_controller::{Cascade, Controller, Pd};
 use rsddpg_harness::{Env, Fmu, FmuEnv};
-use rsddpg_task::quadrotor;
+use rsddpg_quadrotor::plant as quadrotor;
 
 fn settle(ctrl: &mut dyn Controller) -> f64 {
     let fmu = Fmu::open(support::quadrotor_fmu()).unwrap();

@@ -13,8 +13,6 @@ pub use rsddpg_controller::policy::{BaseLaw, ZeroForm};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-use rsddpg_task::quadrotor::{DEG, NOMINAL_X0, STATE_SCALE};
-
 /// The reward function (SPEC §2). η is the first half of the observation
 /// (the angles), ω the second half (the rates).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -291,8 +289,8 @@ pub struct Config {
     pub eval_states: usize,
     /// Seed of the evaluation states (the same for every variant).
     pub eval_seed: u64,
-    /// An extra evaluation state (SPEC §4 nominal: 30°, −20°, 45°, 0, 0, 0);
-    /// None for none.
+    /// An extra evaluation state (a task's nominal case, SPEC §4); None for
+    /// none.
     pub eval_nominal: Option<Vec<f64>>,
     /// Settling band floor, degrees (SPEC §4: 0.5° without noise).
     pub settle_floor_deg: f64,
@@ -305,7 +303,8 @@ pub struct Config {
     pub select_on: SelectOn,
 
     /// Observation scale c: the network input is obs / c; the initial
-    /// states are λ·c ⊙ U(−1, 1).
+    /// states are λ·c ⊙ U(−1, 1) unless `x0_range` says otherwise. Empty
+    /// by default: the task's layer sets it.
     pub obs_scale: Vec<f64>,
     /// Action history k: the network input is `[obs / c, u_{t−1}, …,
     /// u_{t−k}]` (newest first), u the commands actually sent to the plant
@@ -344,8 +343,7 @@ pub struct Config {
 
     /// The initial-state ranges [lo, hi], one per x0 entry (a task file's
     /// initial parameters, then its drawn setpoints): x0_i = mid_i +
-    /// λ·half_i·U(−1, 1) ([`Config::draw_x0`]). None: ±obs_scale (the
-    /// quadrotor's x0 = λ·c ⊙ U(−1, 1)⁶ of SPEC §2).
+    /// λ·half_i·U(−1, 1) ([`Config::draw_x0`]). None: ±obs_scale.
     #[serde(default)]
     pub x0_range: Option<Vec<[f64; 2]>>,
     /// The settling band's floor in the tracked errors' own units (a task
@@ -354,7 +352,8 @@ pub struct Config {
     pub settle_floor: Option<f64>,
     /// The task's controller side (observation and command maps), written
     /// into every policy file so that the controller FMU and `simulate`
-    /// act as the trainer did (None: the quadrotor's, implicit).
+    /// act as the trainer did (None: the observation and command as they
+    /// are, as in a policy file written before task files).
     #[serde(default)]
     pub io: Option<TaskIo>,
     /// The task file the run trains on (provenance and `--resume`; None:
@@ -457,11 +456,11 @@ impl Default for Config {
             eval_every: 10,
             eval_states: 20,
             eval_seed: 12345,
-            eval_nominal: Some(NOMINAL_X0.to_vec()),
+            eval_nominal: None,
             settle_floor_deg: 0.5,
             success_time: 3.0,
             select_on: SelectOn::Task,
-            obs_scale: STATE_SCALE.to_vec(),
+            obs_scale: Vec::new(),
             action_history: 0,
             w_du: 0.0,
             w_u: 0.0,
@@ -482,6 +481,9 @@ impl Default for Config {
         }
     }
 }
+
+/// 1° in rad.
+const DEG: f64 = std::f64::consts::PI / 180.0;
 
 fn default_k_prec() -> f64 {
     1.0 / DEG
@@ -636,8 +638,8 @@ impl Config {
         if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.tau) {
             return bad("gamma and tau must be in [0, 1]".into());
         }
-        if self.obs_scale.is_empty() || self.obs_scale.iter().any(|c| !(c.is_finite() && *c > 0.0))
-        {
+        // Empty: no task layer yet (the environment check says so).
+        if self.obs_scale.iter().any(|c| !(c.is_finite() && *c > 0.0)) {
             return bad("obs_scale values must be positive".into());
         }
         if let Some(r) = &self.x0_range {
@@ -780,6 +782,12 @@ impl Config {
 
     /// Checks the config against an environment's dimensions.
     pub fn check_env(&self, obs_dim: usize, act_dim: usize) -> Result<(), TrainError> {
+        if self.obs_scale.is_empty() {
+            return Err(TrainError::Config(format!(
+                "obs_scale is empty: the config has no task layer (a task file's observation \
+                 scales; `rsddpg train` adds the task's), and the environment observes {obs_dim}"
+            )));
+        }
         if self.obs_scale.len() != obs_dim {
             return Err(TrainError::Config(format!(
                 "obs_scale has {} values but the environment observes {obs_dim}",

@@ -12,7 +12,7 @@ use rsddpg_trainer::{train, Config, TrainOptions};
 
 fn open_env() -> FmuEnv {
     let fmu = Fmu::open(rsddpg_fixtures::plant_fmu()).expect("open the FMU");
-    FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).expect("instantiate the FMU")
+    FmuEnv::new(&fmu, rsddpg_quadrotor::plant::env_spec()).expect("instantiate the FMU")
 }
 
 /// Mean return of uniformly random actions from the evaluation states.
@@ -35,16 +35,16 @@ fn random_policy_return(cfg: &Config, env: &mut FmuEnv) -> f64 {
 #[test]
 fn short_rs_ddpg_run_beats_the_random_policy() {
     let mut env = open_env();
-    let cfg = Config::resolve(
-        Some("rs-ddpg"),
-        None,
-        &[
+    let sets = [
+        rsddpg_quadrotor::plant::config_sets(),
+        vec![
             "episodes=20".into(),
             "episode_steps=300".into(),
             "eval_every=5".into(),
         ],
-    )
-    .unwrap();
+    ]
+    .concat();
+    let cfg = Config::resolve(Some("rs-ddpg"), None, &sets).unwrap();
     let random = random_policy_return(&cfg, &mut env);
     let dir = tempfile::tempdir().unwrap();
     let s = train(&cfg, &mut env, dir.path(), TrainOptions::default()).unwrap();
@@ -67,12 +67,12 @@ fn residual_preset_starts_at_the_cascade_and_saves_its_base_law() {
     use rsddpg_controller::{BaseLaw, Cascade, Controller, Policy};
     let mut env = open_env();
     // One episode of warm-up only: the actor is still its initialisation.
-    let cfg = Config::resolve(
-        Some("rs-ddpg-residual"),
-        None,
-        &["episodes=1".into(), "episode_steps=200".into()],
-    )
-    .unwrap();
+    let sets = [
+        rsddpg_quadrotor::plant::config_sets(),
+        vec!["episodes=1".into(), "episode_steps=200".into()],
+    ]
+    .concat();
+    let cfg = Config::resolve(Some("rs-ddpg-residual"), None, &sets).unwrap();
     assert_eq!(cfg.base_law, Some(BaseLaw::Cascade));
     let dir = tempfile::tempdir().unwrap();
     train(&cfg, &mut env, dir.path(), TrainOptions::default()).unwrap();

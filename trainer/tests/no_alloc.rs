@@ -22,7 +22,9 @@ fn agent_update_does_not_allocate() {
         caps_spatial: 0.5,
         ..Preset::RsDdpg.config()
     });
-    for cfg in configs {
+    for mut cfg in configs {
+        // Six observations, three commands (the quadrotor's widths).
+        cfg.obs_scale = vec![1.0; 6];
         let preset = cfg.preset;
         let (od, ad) = (cfg.input_dim(cfg.obs_scale.len(), 3), 3);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);

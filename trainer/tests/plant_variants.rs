@@ -73,7 +73,7 @@ impl Env for Recording {
 fn env() -> Recording {
     let fmu = Fmu::open(rsddpg_fixtures::plant_fmu()).expect("open the FMU");
     Recording {
-        env: FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).expect("instantiate"),
+        env: FmuEnv::new(&fmu, rsddpg_quadrotor::plant::env_spec()).expect("instantiate"),
         seen: Vec::new(),
         seeds: Vec::new(),
         extra: Vec::new(),
@@ -84,20 +84,22 @@ fn env() -> Recording {
 
 /// A tiny run: 4 episodes of 30 steps, evaluations at 2 and 4 on 2 states.
 fn tiny(sets: &[&str]) -> Result<Config, TrainError> {
-    let mut s: Vec<String> = [
-        "episodes=4",
-        "episode_steps=30",
-        "eval_every=2",
-        "eval_states=2",
-        "eval_nominal=null",
-        "warmup_steps=40",
-        "batch_size=16",
-        "actor_hidden=[16,16]",
-        "critic_hidden=[16,16]",
-    ]
-    .iter()
-    .map(|x| x.to_string())
-    .collect();
+    let mut s: Vec<String> = rsddpg_quadrotor::plant::config_sets();
+    s.extend(
+        [
+            "episodes=4",
+            "episode_steps=30",
+            "eval_every=2",
+            "eval_states=2",
+            "eval_nominal=null",
+            "warmup_steps=40",
+            "batch_size=16",
+            "actor_hidden=[16,16]",
+            "critic_hidden=[16,16]",
+        ]
+        .iter()
+        .map(|x| x.to_string()),
+    );
     s.extend(sets.iter().map(|x| x.to_string()));
     Config::resolve(Some("rs-ddpg"), None, &s)
 }

@@ -48,12 +48,17 @@ fn the_quadrotor_through_its_task_file_trains_the_same_bytes() {
     layers.extend(task.reward.clone());
     layers.insert("randomize".into(), task.randomize.clone().into());
     layers.extend(task.config.clone());
+    // The plant's interface, which the bare FMU environment does not carry.
+    let defaults = task.config_defaults();
+    for key in ["obs_scale", "eval_nominal"] {
+        layers.insert(key.into(), defaults[key].clone());
+    }
     assert!(
         layers.contains_key("action_history") && !task.randomize.is_empty(),
         "the quadrotor task trains for the real loop"
     );
     let plain_cfg = Config::resolve(None, Some(&layers.into()), &short()).unwrap();
-    let mut plain_env = FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec()).unwrap();
+    let mut plain_env = FmuEnv::new(&fmu, rsddpg_quadrotor::plant::env_spec()).unwrap();
     let plain = tempfile::tempdir().unwrap();
     train(
         &plain_cfg,
@@ -198,8 +203,12 @@ fn the_ideal_loop_task_trains_with_the_defaults_of_before_the_real_loop() {
     let mut cfg = Config::resolve_task(None, Some(&ideal.config_defaults()), None, &[]).unwrap();
     let plain = Config::resolve(None, None, &[]).unwrap();
     assert!(cfg.io.is_some() && cfg.x0_range.is_some());
-    // The task layer's own keys (the task's interface, the same quadrotor).
+    // The task layer's own keys (the task's interface: the plain defaults
+    // know no plant).
+    assert_eq!(cfg.obs_scale.len(), 6);
+    assert!(plain.obs_scale.is_empty() && plain.eval_nominal.is_none());
     (cfg.io, cfg.x0_range, cfg.settle_floor) = (None, None, None);
+    (cfg.obs_scale, cfg.eval_nominal) = (Vec::new(), None);
     assert_eq!(cfg, plain);
     let real = Task::load(&root.join("tasks/quadrotor.json")).unwrap();
     let real = Config::resolve_task(None, Some(&real.config_defaults()), None, &[]).unwrap();

@@ -224,7 +224,7 @@ pub fn run_index(
             let path = fmu.context("a study without a task needs the quadrotor FMU")?;
             let fmu = Fmu::open(path).with_context(|| format!("opening {}", path.display()))?;
             JobEnv::Quadrotor(Box::new(
-                FmuEnv::new(&fmu, rsddpg_task::quadrotor::env_spec())
+                FmuEnv::new(&fmu, rsddpg_quadrotor::plant::env_spec())
                     .context("instantiating the FMU")?,
             ))
         }

@@ -8,13 +8,6 @@ fn servo() -> (Task, Fmu) {
     (t, fmu)
 }
 
-fn quadrotor() -> (Task, Fmu) {
-    let root = rsddpg_fixtures::workspace_root();
-    let t = Task::quadrotor(&root);
-    let fmu = Fmu::open(rsddpg_fixtures::plant_fmu()).expect("the plant FMU opens");
-    (t, fmu)
-}
-
 /// The problems `edit` of the servo task causes, checked against its FMU.
 fn problems(edit: impl FnOnce(&mut serde_json::Value)) -> Vec<String> {
     let root = rsddpg_fixtures::workspace_root();
@@ -29,40 +22,9 @@ fn problems(edit: impl FnOnce(&mut serde_json::Value)) -> Vec<String> {
 }
 
 #[test]
-fn the_repository_tasks_check_against_their_fmus() {
-    for (t, fmu) in [servo(), quadrotor()] {
-        assert_eq!(t.check(fmu.model_description()), Ok(()), "{}", t.name);
-    }
-    // The built-in task is the file in the repository.
-    let root = rsddpg_fixtures::workspace_root();
-    let file = Task::load(&root.join("tasks/quadrotor.json")).unwrap();
-    assert_eq!(file, Task::quadrotor(&root));
-}
-
-#[test]
-fn the_quadrotor_task_is_the_spec_tables() {
-    use crate::quadrotor as q;
-    let (t, _) = quadrotor();
-    let spec = t.env_spec();
-    assert_eq!(
-        spec,
-        q::env_spec(),
-        "observe OBS, score STATE, drive ACT, start X0_PARAMS"
-    );
-    assert_eq!(t.episode_steps(), 1000);
-    // Bit for bit the constants the trainer's defaults use.
-    let scales: Vec<f64> = t.observations.iter().map(|o| o.scale).collect();
-    assert_eq!(scales, q::STATE_SCALE);
-    assert_eq!(t.nominal_x0(), q::NOMINAL_X0);
-    for ([lo, hi], c) in t.x0_range().into_iter().zip(q::STATE_SCALE) {
-        assert_eq!((lo, hi), (-c, c));
-        assert_eq!((0.5 * (lo + hi), 0.5 * (hi - lo)), (0.0, c));
-    }
-    assert_eq!(t.success.floor, 0.5f64.to_radians());
-    // The controller FMU keeps today's input names.
-    let io = t.io();
-    let names: Vec<&str> = io.inputs.iter().map(|i| i.name.as_str()).collect();
-    assert_eq!(names, q::STATE);
+fn the_servo_task_checks_against_its_fmu() {
+    let (t, fmu) = servo();
+    assert_eq!(t.check(fmu.model_description()), Ok(()), "{}", t.name);
 }
 
 #[test]

@@ -1,9 +1,23 @@
 //! The QuadrotorAttitude plant as the MDP of SPEC §2 sees it: which FMU
-//! variables are observed, actuated and initialised, and the control step.
-//! (The generic FMI importer, `rsddpg-harness`, knows no quadrotor: this is
-//! where its [`EnvSpec`] for this plant is made.)
+//! variables are observed, actuated and initialised, and the control step;
+//! and the built-in quadrotor task ([`task`], `tasks/quadrotor.json`).
+//! (The generic layers — the importer, the task crate, the trainer, the
+//! evaluation — know no quadrotor: this is where its [`EnvSpec`] is made.)
+
+use std::path::Path;
 
 use rsddpg_harness::EnvSpec;
+use rsddpg_task::Task;
+
+/// The quadrotor's task file (`tasks/quadrotor.json`), built into the
+/// binaries: the task of every command run without `--task`.
+pub const TASK_JSON: &str = include_str!("../../tasks/quadrotor.json");
+
+/// The built-in quadrotor task ([`TASK_JSON`]), its paths relative to
+/// `tasks/` under `workspace` (where the repository keeps it).
+pub fn task(workspace: &Path) -> Task {
+    Task::parse(TASK_JSON, workspace.join("tasks")).expect("the built-in quadrotor task parses")
+}
 
 /// 1° in rad.
 pub const DEG: f64 = std::f64::consts::PI / 180.0;
@@ -44,6 +58,18 @@ pub const NOMINAL_X0: [f64; 6] = [30.0 * DEG, -20.0 * DEG, 45.0 * DEG, 0.0, 0.0,
 /// x0 = λ · c ⊙ U(−1, 1)⁶, and the network input is obs / c.
 pub const STATE_SCALE: [f64; 6] = [30.0 * DEG, 30.0 * DEG, 45.0 * DEG, 1.0, 1.0, 1.0];
 
+/// The quadrotor's MDP as trainer config keys (`--set` form), for a run on
+/// the bare FMU environment ([`env_spec`]) without the task's layer: the
+/// observation scale c and the nominal evaluation state. (A run through the
+/// task gets them from the task file.)
+pub fn config_sets() -> Vec<String> {
+    let json = |v: &[f64]| serde_json::to_string(v).expect("numbers serialise");
+    vec![
+        format!("obs_scale={}", json(&STATE_SCALE)),
+        format!("eval_nominal={}", json(&NOMINAL_X0)),
+    ]
+}
+
 /// SPEC §2 on QuadrotorAttitude as an [`EnvSpec`]: observe [`OBS`],
 /// actuate [`ACT`], start from [`X0_PARAMS`], step [`DT`].
 pub fn env_spec() -> EnvSpec {
@@ -60,6 +86,41 @@ pub fn env_spec() -> EnvSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rsddpg_harness::Fmu;
+
+    #[test]
+    fn the_built_in_task_is_the_file_and_fits_the_plant() {
+        let root = rsddpg_fixtures::workspace_root();
+        let t = task(&root);
+        let file = Task::load(&root.join("tasks/quadrotor.json")).unwrap();
+        assert_eq!(file, t);
+        let fmu = Fmu::open(rsddpg_fixtures::plant_fmu()).expect("the plant FMU opens");
+        assert_eq!(t.check(fmu.model_description()), Ok(()));
+    }
+
+    #[test]
+    fn the_task_is_the_spec_tables() {
+        let t = task(&rsddpg_fixtures::workspace_root());
+        assert_eq!(
+            t.env_spec(),
+            env_spec(),
+            "observe OBS, score STATE, drive ACT, start X0_PARAMS"
+        );
+        assert_eq!(t.episode_steps(), 1000);
+        // Bit for bit the constants the scenarios use.
+        let scales: Vec<f64> = t.observations.iter().map(|o| o.scale).collect();
+        assert_eq!(scales, STATE_SCALE);
+        assert_eq!(t.nominal_x0(), NOMINAL_X0);
+        for ([lo, hi], c) in t.x0_range().into_iter().zip(STATE_SCALE) {
+            assert_eq!((lo, hi), (-c, c));
+            assert_eq!((0.5 * (lo + hi), 0.5 * (hi - lo)), (0.0, c));
+        }
+        assert_eq!(t.success.floor, 0.5f64.to_radians());
+        // The controller FMU keeps today's input names.
+        let io = t.io();
+        let names: Vec<&str> = io.inputs.iter().map(|i| i.name.as_str()).collect();
+        assert_eq!(names, STATE);
+    }
 
     #[test]
     fn the_spec_is_the_tables() {

@@ -1,0 +1,73 @@
+//! The generic layers know no plant (issue #24): no quadrotor name appears
+//! in the sources of the FMI slave machinery, the importer, the task crate
+//! or the generic evaluation. What is the quadrotor's lives in
+//! `rsddpg-quadrotor` (and, for now, in the trainer's residual preset, the
+//! controller's classical laws and the controller FMU: see ARCHITECTURE.md).
+
+use std::path::{Path, PathBuf};
+
+/// The crates checked, relative to the workspace root.
+const GENERIC: [&str; 4] = ["fmi2-slave/src", "harness/src", "task/src", "eval/src"];
+
+/// Words that name the quadrotor, matched without regard to case.
+const WORDS: [&str; 3] = ["quadrotor", "cascade", "attitudecontroller"];
+/// Names of its tables, matched as written.
+const NAMES: [&str; 4] = ["phi_meas", "NOMINAL_X0", "STATE_SCALE", "DEFAULT_INERTIA"];
+
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display())) {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            rust_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+/// Every line of `files` that names the quadrotor, as `path:line: text`.
+fn offending(root: &Path, files: &[PathBuf]) -> Vec<String> {
+    let mut hits = Vec::new();
+    for f in files {
+        let text = std::fs::read_to_string(f).unwrap();
+        for (i, line) in text.lines().enumerate() {
+            let lower = line.to_lowercase();
+            if WORDS.iter().any(|w| lower.contains(w)) || NAMES.iter().any(|n| line.contains(n)) {
+                let rel = f.strip_prefix(root).unwrap_or(f);
+                hits.push(format!("{}:{}: {}", rel.display(), i + 1, line.trim()));
+            }
+        }
+    }
+    hits
+}
+
+#[test]
+fn no_quadrotor_name_in_the_generic_crates() {
+    let root = rsddpg_fixtures::workspace_root();
+    let mut files = Vec::new();
+    for dir in GENERIC {
+        rust_files(&root.join(dir), &mut files);
+    }
+    assert!(files.len() > 20, "found {} source files", files.len());
+    let hits = offending(&root, &files);
+    assert!(
+        hits.is_empty(),
+        "the generic crates name the quadrotor:\n{}",
+        hits.join("\n")
+    );
+}
+
+#[test]
+fn the_check_finds_a_quadrotor_name() {
+    // The check itself, on a file that names the plant.
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("x.rs");
+    std::fs::write(
+        &f,
+        "fn f() {}\n// the Quadrotor's\nconst X: [f64; 6] = STATE_SCALE;\n",
+    )
+    .unwrap();
+    let hits = offending(dir.path(), &[f]);
+    assert_eq!(hits.len(), 2, "{hits:?}");
+    assert!(hits[0].starts_with("x.rs:2:"), "{hits:?}");
+}
