@@ -270,6 +270,12 @@ pub struct Config {
     /// written before the key existed reads as 1.
     #[serde(default = "legacy_n_step")]
     pub n_step: usize,
+    /// One gradient update every this many environment steps (the
+    /// update-to-data ratio is 1 / `update_every`; default 1, one update a
+    /// step). Written to config.json only when it is not 1, so configs and
+    /// policy files of runs at the default keep their bytes.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub update_every: usize,
     /// The actor's output layer is initialised U(±actor_out_init).
     pub actor_out_init: f64,
     /// A classical law the policy is a residual on: the command is
@@ -450,6 +456,7 @@ impl Default for Config {
             exploration_noise_final: None,
             noise_decay_episodes: default_noise_decay_episodes(),
             n_step: 3,
+            update_every: 1,
             actor_out_init: 3e-3,
             base_law: None,
             actor_zero: ZeroForm::Subtract,
@@ -500,6 +507,14 @@ fn default_noise_decay_episodes() -> usize {
 /// The longest action history (1 s of commands at dt = 0.01 s): a bound
 /// against a typo, not a limit of the method.
 pub const MAX_ACTION_HISTORY: usize = 100;
+
+fn one() -> usize {
+    1
+}
+
+fn is_one(n: &usize) -> bool {
+    *n == 1
+}
 
 /// What a config.json without `n_step` meant: the one-step target.
 fn legacy_n_step() -> usize {
@@ -569,6 +584,9 @@ impl Config {
         let obj = v
             .as_object_mut()
             .ok_or_else(|| TrainError::Config("config is not an object".into()))?;
+        // Keys a config.json leaves out at their default are still keys.
+        obj.entry("update_every")
+            .or_insert_with(|| base.update_every.into());
         for (k, val) in task.into_iter().flatten() {
             set_key(obj, k, val.clone())
                 .map_err(|e| TrainError::Config(format!("the task: {e}")))?;
@@ -616,6 +634,9 @@ impl Config {
         }
         if self.n_step == 0 {
             return bad("n_step must be ≥ 1".into());
+        }
+        if self.update_every == 0 {
+            return bad("update_every must be ≥ 1".into());
         }
         if let Some(f) = self.exploration_noise_final {
             if !(f.is_finite() && f >= 0.0) {

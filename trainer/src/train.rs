@@ -646,7 +646,10 @@ fn run<E: Env>(
             }
             st.total_steps += 1;
             // 4. Learn.
-            if st.total_steps >= cfg.warmup_steps as u64 && st.replay.len() >= cfg.batch_size {
+            if st.total_steps >= cfg.warmup_steps as u64
+                && st.replay.len() >= cfg.batch_size
+                && st.total_steps.is_multiple_of(cfg.update_every as u64)
+            {
                 let s = st.agent.update(&st.replay, &mut st.rng_upd);
                 let diverged = |what: &str, value: f64| TrainError::Diverged {
                     episode: k + 1,

@@ -351,3 +351,48 @@ fn a_diverging_run_stops_with_a_clear_error_and_keeps_its_checkpoint() {
     );
     assert!(!dir.path().join(files::FINAL_POLICY).exists());
 }
+
+#[test]
+fn update_every_k_steps_makes_one_update_in_k_and_is_not_written_at_1() {
+    // 10 episodes of 100 steps: 500 of them after the warm-up.
+    let base = toy_config(10);
+    assert_eq!(base.update_every, 1);
+    let text = serde_json::to_string(&base).unwrap();
+    assert!(
+        !text.contains("update_every"),
+        "the default keeps config bytes"
+    );
+    let every2 = Config {
+        update_every: 2,
+        ..base.clone()
+    };
+    assert!(serde_json::to_string(&every2)
+        .unwrap()
+        .contains("\"update_every\":2"));
+    let run = |cfg: &Config| {
+        let d = tempfile::tempdir().unwrap();
+        train(
+            cfg,
+            &mut DoubleIntegrator::default(),
+            d.path(),
+            TrainOptions::default(),
+        )
+        .unwrap()
+    };
+    let (a, b) = (run(&base), run(&every2));
+    assert_eq!(a.total_steps, b.total_steps);
+    // Updates start once warm-up is over and the batch is full; from then
+    // on one every step, or one every second step.
+    let steps_learning = a.critic_updates;
+    assert!(steps_learning > 0);
+    assert!(
+        b.critic_updates.abs_diff(steps_learning / 2) <= 1,
+        "{} updates against {steps_learning}",
+        b.critic_updates
+    );
+    let bad = Config {
+        update_every: 0,
+        ..base
+    };
+    assert!(bad.validate().is_err());
+}
