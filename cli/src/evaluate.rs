@@ -172,7 +172,7 @@ fn run_task(args: &Args, loaded: &task::Loaded) -> Result<()> {
 /// Runs `rsddpg evaluate`.
 pub fn run(args: Args) -> Result<()> {
     let loaded = task::load(args.task.task.as_deref(), args.fmu.as_deref())?;
-    if !loaded.is_quadrotor() {
+    if loaded.quadrotor().is_none() {
         return run_task(&args, &loaded);
     }
     let Some(scenario) = args.scenario.as_deref() else {

@@ -73,7 +73,7 @@ fn task_of(
     let loaded = crate::task::load(Some(file), fmu)?;
     let fits = match io {
         Some(io) => *io == loaded.task.io(),
-        None => loaded.is_quadrotor(),
+        None => loaded.quadrotor().is_some(),
     };
     if !fits {
         bail!(

@@ -188,7 +188,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     let io = loaded
         .as_ref()
-        .filter(|l| !l.is_quadrotor())
+        .filter(|l| l.quadrotor().is_none())
         .map(|l| l.task.io());
     if io.is_none() && !args.setpoint.is_empty() {
         bail!("--setpoint needs a --task with setpoints (the quadrotor's are 0)");

@@ -104,7 +104,7 @@ pub fn run(args: Args) -> Result<()> {
         None => fmu_path::resolve(args.fmu.as_deref())?,
         Some(f) => {
             let loaded = task::load(Some(f), args.fmu.as_deref())?;
-            if !loaded.is_quadrotor() {
+            if loaded.quadrotor().is_none() {
                 bail!(
                     "the inertia grid is the quadrotor's; on task {} sweep one of its FMU parameters with --param NAME --values LIST",
                     loaded.task.name

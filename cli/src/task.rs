@@ -23,6 +23,47 @@ pub struct TaskArg {
     pub task: Option<PathBuf>,
 }
 
+/// The plant extensions the tool has, by the name a task file declares
+/// (`"extension"`): a plant's own scenarios, baselines, figures and report
+/// on top of the generic task.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Extension {
+    /// `quadrotor` (`rsddpg-quadrotor`): the SPEC §4 scenarios, PD and the
+    /// cascade, the paper's figures, REPORT.md.
+    Quadrotor,
+}
+
+impl Extension {
+    /// Every extension, by name.
+    pub const ALL: [(&'static str, Extension); 1] =
+        [(rsddpg_quadrotor::plant::EXTENSION, Extension::Quadrotor)];
+
+    /// The extension a task declares, checked against the task: None when
+    /// it declares none; an error for an unknown name or a task the
+    /// extension does not serve.
+    fn of(task: &Task) -> Result<Option<Extension>, String> {
+        let Some(name) = task.extension.as_deref() else {
+            return Ok(None);
+        };
+        let Some((_, ext)) = Extension::ALL.iter().find(|(n, _)| *n == name) else {
+            let known: Vec<&str> = Extension::ALL.iter().map(|(n, _)| *n).collect();
+            return Err(format!(
+                "extension {name:?} is not one this tool has ({})",
+                known.join(", ")
+            ));
+        };
+        match ext {
+            Extension::Quadrotor => rsddpg_quadrotor::plant::serves(task)
+                .map_err(|e| format!("extension {name:?} does not serve this task: {e} (remove \"extension\" to run it as a generic task)"))?,
+        }
+        Ok(Some(*ext))
+    }
+}
+
+/// The quadrotor extension of a loaded task ([`Loaded::quadrotor`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Quadrotor;
+
 /// A task, checked against its opened FMU.
 #[derive(Debug)]
 pub struct Loaded {
@@ -34,6 +75,8 @@ pub struct Loaded {
     pub fmu_path: PathBuf,
     /// The opened FMU.
     pub fmu: Fmu,
+    /// The plant extension the task declares (checked).
+    pub extension: Option<Extension>,
 }
 
 impl Loaded {
@@ -44,26 +87,12 @@ impl Loaded {
         Ok(TaskEnv::new(&self.task, inner))
     }
 
-    /// Whether this is the quadrotor task (built in, or a file that poses
-    /// the same control problem: equal to it but for its name, description,
-    /// FMU path (the FMU was checked against the task's variables) and
-    /// training layers — `reward`, `randomize`, `config` — which change how
-    /// a policy is trained, not the plant's interface or the metric; e.g.
-    /// `tasks/quadrotor-ideal.json`): the commands then run their quadrotor
-    /// scenarios, baselines, figures and controller FMU as before.
-    pub fn is_quadrotor(&self) -> bool {
-        self.file.is_none() || {
-            let builtin = rsddpg_quadrotor::task(Path::new("."));
-            let mut t = self.task.clone();
-            t.dir = builtin.dir.clone();
-            t.fmu = builtin.fmu.clone();
-            t.name = builtin.name.clone();
-            t.description = builtin.description.clone();
-            t.reward = builtin.reward.clone();
-            t.randomize = builtin.randomize.clone();
-            t.config = builtin.config.clone();
-            builtin == t
-        }
+    /// The quadrotor extension, when the task declares it (the built-in
+    /// task does; `"extension": "quadrotor"` in a file, checked at load):
+    /// the commands then add the quadrotor's scenarios, baselines, figures
+    /// and controller FMU to the generic task's.
+    pub fn quadrotor(&self) -> Option<Quadrotor> {
+        (self.extension == Some(Extension::Quadrotor)).then_some(Quadrotor)
     }
 
     /// The evaluation protocol of the task (docs/tasks.md): Monte
@@ -108,7 +137,7 @@ impl Loaded {
                     dt: self.task.step,
                     ..ServoPid::default()
                 }))),
-                "pd" | "cascade" if self.is_quadrotor() => {
+                "pd" | "cascade" if self.quadrotor().is_some() => {
                     Ok(rsddpg_controller::from_spec(word)?)
                 }
                 other => bail!(
@@ -127,7 +156,7 @@ impl Loaded {
                         "{path} was trained on another task (its inputs/outputs are not {}'s)",
                         self.task.name
                     ),
-                    None if self.is_quadrotor() => {}
+                    None if self.quadrotor().is_some() => {}
                     None => bail!(
                         "{path} is a quadrotor policy (no task io); {} needs a policy trained on it",
                         self.task.name
@@ -204,10 +233,11 @@ pub fn load(file: Option<&Path>, fmu: Option<&Path>) -> Result<Loaded> {
         }
     };
     let opened = fmu_path::open(&fmu_path)?;
+    let name = file.map_or("the built-in quadrotor task".into(), |f| {
+        f.display().to_string()
+    });
+    let extension = Extension::of(&task).map_err(|e| anyhow::anyhow!("task {name}: {e}"))?;
     if let Err(problems) = task.check(opened.model_description()) {
-        let name = file.map_or("the built-in quadrotor task".into(), |f| {
-            f.display().to_string()
-        });
         bail!(
             "task {name} does not fit {}:\n  {}",
             fmu_path.display(),
@@ -219,6 +249,7 @@ pub fn load(file: Option<&Path>, fmu: Option<&Path>) -> Result<Loaded> {
         file: file.map(Path::to_owned),
         fmu_path,
         fmu: opened,
+        extension,
     })
 }
 

@@ -214,3 +214,65 @@ fn the_ideal_loop_task_is_the_quadrotor_with_its_scenarios_and_baselines() {
     };
     assert_eq!(run(Some(&task)), run(None), "the same evaluation");
 }
+
+#[test]
+fn a_task_declares_the_quadrotor_extension_and_it_is_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = rsddpg_fixtures::workspace_root();
+    let write = |name: &str, edit: &dyn Fn(&mut serde_json::Value)| {
+        let text = std::fs::read_to_string(root.join("tasks/quadrotor-ideal.json")).unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v["fmu"] = rsddpg_fixtures::plant_fmu().display().to_string().into();
+        edit(&mut v);
+        let p = dir.path().join(name);
+        std::fs::write(&p, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+        p.display().to_string()
+    };
+    let evaluate = |task: &str, scenario: &str| {
+        rsddpg(
+            dir.path(),
+            &[
+                "evaluate",
+                "--task",
+                task,
+                "--controller",
+                "zero",
+                "--scenario",
+                scenario,
+                "--runs",
+                "3",
+            ],
+        )
+    };
+    // A quadrotor task with another success time is not the quadrotor's
+    // problem: declaring the extension is refused, naming the field.
+    let changed = write("changed.json", &|v| v["success"]["time"] = 2.0.into());
+    let o = evaluate(&changed, "nominal");
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("extension \"quadrotor\" does not serve this task: its success differ"),
+        "{err}"
+    );
+    // Without the key it is a generic task: monte-carlo and nominal only.
+    let generic = write("generic.json", &|v| {
+        v["success"]["time"] = 2.0.into();
+        v.as_object_mut().unwrap().remove("extension");
+    });
+    let o = evaluate(&generic, "monte-carlo");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = evaluate(&generic, "deployment");
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("has the scenarios monte-carlo and nominal")
+    );
+    // An extension the tool does not have.
+    let unknown = write("unknown.json", &|v| v["extension"] = "hexacopter".into());
+    let o = evaluate(&unknown, "nominal");
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("extension \"hexacopter\" is not one this tool has (quadrotor)"),
+        "{err}"
+    );
+}

@@ -58,6 +58,54 @@ pub const NOMINAL_X0: [f64; 6] = [30.0 * DEG, -20.0 * DEG, 45.0 * DEG, 0.0, 0.0,
 /// x0 = λ · c ⊙ U(−1, 1)⁶, and the network input is obs / c.
 pub const STATE_SCALE: [f64; 6] = [30.0 * DEG, 30.0 * DEG, 45.0 * DEG, 1.0, 1.0, 1.0];
 
+/// The name a task file declares (`"extension": "quadrotor"`) to have the
+/// quadrotor's scenarios, baselines, figures and report.
+pub const EXTENSION: &str = "quadrotor";
+
+/// Whether `t` poses the built-in task's control problem, so that the
+/// quadrotor's scenarios, baselines and figures apply to it: equal to the
+/// built-in task but for its name, description, FMU path (checked against
+/// its own FMU) and training layers (`reward`, `randomize`, `config`: how
+/// a policy is trained, not the plant's interface or the metric; e.g.
+/// `tasks/quadrotor-ideal.json`). Err: what differs, one field per line.
+pub fn serves(t: &Task) -> Result<(), String> {
+    let builtin = task(Path::new("."));
+    let mut other = t.clone();
+    other.dir = builtin.dir.clone();
+    other.fmu = builtin.fmu.clone();
+    other.name = builtin.name.clone();
+    other.description = builtin.description.clone();
+    other.reward = builtin.reward.clone();
+    other.randomize = builtin.randomize.clone();
+    other.config = builtin.config.clone();
+    if other == builtin {
+        return Ok(());
+    }
+    let (a, b) = (
+        serde_json::to_value(&other).expect("a task serialises"),
+        serde_json::to_value(&builtin).expect("a task serialises"),
+    );
+    let keys: Vec<String> = match (a, b) {
+        (serde_json::Value::Object(a), serde_json::Value::Object(b)) => {
+            let mut k: Vec<String> = a
+                .iter()
+                .filter(|(k, v)| b.get(*k) != Some(v))
+                .map(|(k, _)| k.clone())
+                .chain(b.keys().filter(|k| !a.contains_key(*k)).cloned())
+                .collect();
+            k.sort();
+            k.dedup();
+            k
+        }
+        _ => Vec::new(),
+    };
+    Err(format!(
+        "its {} differ from the built-in quadrotor task's (tasks/quadrotor.json); only the name, \
+         description, fmu and the training layers (reward, randomize, config) may",
+        keys.join(", ")
+    ))
+}
+
 /// The quadrotor's MDP as trainer config keys (`--set` form), for a run on
 /// the bare FMU environment ([`env_spec`]) without the task's layer: the
 /// observation scale c and the nominal evaluation state. (A run through the
@@ -96,6 +144,21 @@ mod tests {
         assert_eq!(file, t);
         let fmu = Fmu::open(rsddpg_fixtures::plant_fmu()).expect("the plant FMU opens");
         assert_eq!(t.check(fmu.model_description()), Ok(()));
+    }
+
+    #[test]
+    fn the_extension_serves_the_quadrotor_tasks_and_names_what_differs() {
+        let root = rsddpg_fixtures::workspace_root();
+        for f in ["tasks/quadrotor.json", "tasks/quadrotor-ideal.json"] {
+            let t = Task::load(&root.join(f)).unwrap();
+            assert_eq!(t.extension.as_deref(), Some(EXTENSION), "{f}");
+            assert_eq!(serves(&t), Ok(()), "{f}");
+        }
+        let mut t = task(&root);
+        t.observations[0].scale = 1.0;
+        t.success.time = 2.0;
+        let e = serves(&t).unwrap_err();
+        assert!(e.starts_with("its observations, success differ"), "{e}");
     }
 
     #[test]

@@ -119,6 +119,12 @@ pub struct Task {
     /// the preset and under the user's config file and `--set`.
     #[serde(default)]
     pub config: serde_json::Map<String, serde_json::Value>,
+    /// A plant extension the tool adds to this task (its own scenarios,
+    /// baselines, figures and report), by the name the tool registers it
+    /// under; the tool checks that the task is one its extension serves.
+    /// None: the generic task alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extension: Option<String>,
     /// The folder the task file was read from (paths are relative to it).
     #[serde(skip)]
     pub dir: PathBuf,

@@ -401,7 +401,7 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
             let file = study_dir.join(t);
             let loaded = crate::task::load(Some(&file), None)
                 .with_context(|| format!("the study's task {}", t.display()))?;
-            if !loaded.is_quadrotor() {
+            if loaded.quadrotor().is_none() {
                 let ev = &study.evaluation;
                 let mut quad = Vec::new();
                 if ev.inertia_draws.is_some() {

@@ -416,7 +416,7 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(t) = &plan.task {
         let loaded = crate::task::load(Some(&dir.join(t)), args.fmu.as_deref())
             .with_context(|| format!("the study's task {t} (relative to {})", dir.display()))?;
-        if !loaded.is_quadrotor() {
+        if loaded.quadrotor().is_none() {
             return super::summarize_task::run(&args, &plan, &loaded, &command);
         }
         task_fmu = Some(loaded.fmu_path);
