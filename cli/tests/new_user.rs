@@ -8,15 +8,9 @@ use std::path::{Path, PathBuf};
 
 mod common;
 use common::servo_task;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn rsddpg(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rsddpg"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run rsddpg")
-}
+use common::rsddpg_in as rsddpg;
 
 fn ok(o: &Output) {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

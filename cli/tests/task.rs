@@ -7,15 +7,8 @@ use std::path::{Path, PathBuf};
 
 mod common;
 use common::servo_task;
-use std::process::Command;
 
-fn rsddpg(dir: &Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_rsddpg"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run rsddpg")
-}
+use common::rsddpg_in as rsddpg;
 
 #[test]
 fn a_bad_task_is_every_problem_one_line_and_nothing_written() {

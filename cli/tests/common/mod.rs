@@ -23,3 +23,13 @@ pub fn servo_task(dir: &std::path::Path, edit: impl FnOnce(&mut serde_json::Valu
     std::fs::write(&path, serde_json::to_string_pretty(&v).unwrap()).unwrap();
     path
 }
+
+/// Runs the `rsddpg` binary with `args` in the directory `dir`.
+#[allow(dead_code)] // not every test binary uses it
+pub fn rsddpg_in(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_rsddpg"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run rsddpg")
+}
