@@ -1,8 +1,8 @@
 //! `rsddpg evaluate`: one controller on one SPEC §4 scenario through the FMU.
 //!
 //! Prints a human summary (stderr when `--json` puts the JSON summary on
-//! stdout). With `--out DIR`: DIR/<scenario>.json (the summary),
-//! <scenario>-runs.csv (one row per run), <scenario>-traces.csv (time,
+//! stdout). With `--out DIR`: `DIR/<scenario>.json` (the summary),
+//! `<scenario>-runs.csv` (one row per run), `<scenario>-traces.csv` (time,
 //! phi..r, u, tau for the recorded runs) and the scenario's figures.
 
 use std::io::Write;
@@ -67,7 +67,7 @@ pub struct Args {
     /// Print the JSON summary on stdout.
     #[arg(long)]
     pub json: bool,
-    /// Traces to write with --out (the first N runs, in <scenario>-traces.csv;
+    /// Traces to write with --out (the first N runs, in SCENARIO-traces.csv;
     /// on the quadrotor the figures use up to 100 Monte Carlo runs regardless).
     #[arg(long, default_value_t = 20, value_name = "N")]
     pub traces: usize,

@@ -1,5 +1,6 @@
 //! Where a command's FMU comes from when `--fmu` is not given (and the
-//! AttitudeController.fmu template, [`resolve_controller`]).
+//! AttitudeController.fmu template, [`resolve_controller`]); shared by
+//! every subcommand that takes `--fmu`.
 //!
 //! The default is `target/fmu/QuadrotorAttitude.fmu` under the workspace:
 //! the nearest ancestor of the current directory that is the rsddpg

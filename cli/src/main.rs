@@ -9,7 +9,6 @@ use clap::{Parser, Subcommand};
 mod bench;
 mod evaluate;
 mod export;
-/// Shared by every subcommand that takes `--fmu`: `fmu_path::resolve(args.fmu.as_deref())`.
 mod fmu_path;
 mod plot;
 mod reproduce;

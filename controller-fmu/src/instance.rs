@@ -391,7 +391,7 @@ impl rsddpg_fmi2::Model for AttitudeController {
             .map_or(variables::table_hash(), |io| io.table.hash())
     }
 
-    /// With an io: [`read_io_state`] for its table's widths.
+    /// With an io: `read_io_state` for its table's widths.
     fn instance_read_state(&self, payload: &[u8]) -> Result<Snapshot, String> {
         match &self.io {
             Some(io) => read_io_state(&io.table, self.history().len(), payload),
@@ -646,7 +646,7 @@ impl rsddpg_fmi2::Model for AttitudeController {
 
     /// `state u8 | law u8 | stop flag u8 | time, stop time, inputs, gains,
     /// outputs (f64 each) | history length u32 | history (f64 each)`.
-    /// With an io: [`write_io_state`].
+    /// With an io: `write_io_state`.
     fn write_state(snap: &Snapshot, p: &mut Vec<u8>) {
         let s = &snap.model;
         if let Some(v) = &s.io {

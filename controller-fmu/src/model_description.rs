@@ -23,7 +23,7 @@ pub use rsddpg_fmi2::model_description::esc;
 /// `binaries/linux64/AttitudeController.so`).
 pub const MODEL_IDENTIFIER: &str = "AttitudeController";
 
-/// DefaultExperiment (start, stop, step) [s]: the plant's (SPEC §1).
+/// DefaultExperiment (start, stop, step) \[s\]: the plant's (SPEC §1).
 pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 10.0, 0.01);
 
 /// The complete `modelDescription.xml` for an FMU whose `law` starts at `law`.
@@ -38,7 +38,7 @@ pub fn model_description_xml(law: Law) -> String {
 
 /// The complete `modelDescription.xml` for a policy with a task's io: the
 /// table `t` generated from it, its GUID, and `experiment` (start, stop,
-/// step [s]: the task's episode and step) as the DefaultExperiment, else
+/// step \[s\]: the task's episode and step) as the DefaultExperiment, else
 /// [`DEFAULT_EXPERIMENT`].
 pub fn io_model_description_xml(t: &IoTable, experiment: Option<(f64, f64, f64)>) -> String {
     let names = |r: std::ops::Range<u32>| -> String {

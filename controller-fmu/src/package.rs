@@ -74,7 +74,7 @@ pub fn fmu_bytes(so: &[u8], law: Law, policy: Option<&[u8]>) -> Result<Vec<u8>, 
     fmu_bytes_with_experiment(so, law, policy, None)
 }
 
-/// [`fmu_bytes`] with a task's DefaultExperiment (start, stop, step [s])
+/// [`fmu_bytes`] with a task's DefaultExperiment (start, stop, step \[s\])
 /// for a policy with a task io, so that a tool simulating the controller
 /// FMU by its defaults samples at the task's step.
 pub fn fmu_bytes_with_experiment(

@@ -1,7 +1,7 @@
 //! rsddpg-controller: attitude controllers for inference.
 //!
 //! Everything here maps an observation of the QuadrotorAttitude plant
-//! (φ, θ, ψ [rad], p, q, r [rad/s]) to a command u ∈ [−1, 1]³ (SPEC §1–2):
+//! (φ, θ, ψ \[rad\], p, q, r [rad/s]) to a command u ∈ [−1, 1]³ (SPEC §1–2):
 //! the learned policy (an MLP loaded from a policy file, no trainer needed),
 //! and the classical baselines of SPEC §4 (PD and a PX4-style cascade).
 //! [`servo`] holds the second plant's baseline (the ServoMotor FMU's PID

@@ -87,7 +87,7 @@ pub struct ServoPid {
     /// When the integral is held. Default [`AntiWindup::Saturated`] (the
     /// tuner's choice).
     pub anti_windup: AntiWindup,
-    /// The sample time [s] the integral advances by per `act`.
+    /// The sample time \[s\] the integral advances by per `act`.
     pub dt: f64,
     /// The error integral [rad·s].
     pub integral: f64,
@@ -106,7 +106,7 @@ pub enum AntiWindup {
     Saturated,
 }
 
-/// The settling time [s] of a 1 rad step from rest the default gains
+/// The settling time \[s\] of a 1 rad step from rest the default gains
 /// achieve on the default plant (2 % band, dt = 0.01 s; the first sample
 /// from which the error stays in the band, as the task counts it:
 /// `rsddpg evaluate --task tasks/servo.json`'s nominal run is this step):
@@ -114,7 +114,7 @@ pub enum AntiWindup {
 /// (measured 0.34 s by the tuner and the test, whose output prints it).
 pub const SERVO_PID_STEP_SETTLING: f64 = 0.34;
 
-/// The largest overshoot [rad] of that 1 rad step the test accepts
+/// The largest overshoot \[rad\] of that 1 rad step the test accepts
 /// (measured 0.107 rad: the task-tuned gains brake late on large steps,
 /// module docs).
 pub const SERVO_PID_STEP_OVERSHOOT: f64 = 0.11;
@@ -190,7 +190,7 @@ impl Controller for ServoPid {
 
 /// [`ServoPid`] on a task file's observation `[θ − r, ω]` (tasks/servo.json:
 /// the error is measured − setpoint, as every task's is): the PID's
-/// e = r − θ is −obs[0]. What `--controller servo-pid` runs on the servo task.
+/// e = r − θ is −obs\[0\]. What `--controller servo-pid` runs on the servo task.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ServoPidTask(pub ServoPid);
 

@@ -1,5 +1,5 @@
-//! The figure building blocks, drawn as PNG with plotters (the figures
-//! themselves are [`crate::figures`]'s).
+//! The figure building blocks, drawn as PNG with plotters (a plant's
+//! figures are drawn with them in that plant's crate).
 //!
 //! Text is drawn with DejaVu Sans, vendored in `eval/assets/` (with its
 //! license) and compiled into the binary, registered with plotters' ab_glyph

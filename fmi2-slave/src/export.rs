@@ -15,7 +15,7 @@
 //! `fmi2Instantiate`, freed only by `fmi2FreeInstance`; an `fmi2FMUstate`
 //! is a `Box<Snapshot<M>>` from `fmi2GetFMUstate` /
 //! `fmi2DeSerializeFMUstate`, freed only by `fmi2FreeFMUstate`. Every raw
-//! slice is built by [`slice`] / [`slice_mut`], which check NULL and length
+//! slice is built by [`slice()`] / [`slice_mut`], which check NULL and length
 //! first.
 //!
 //! # Safety (every `unsafe fn` here)
@@ -151,7 +151,7 @@ pub unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> FmiResult<&'a [
     Ok(unsafe { std::slice::from_raw_parts(p, n) })
 }
 
-/// The mutable counterpart of [`slice`].
+/// The mutable counterpart of [`slice()`].
 ///
 /// # Safety
 /// If `p` is non-NULL it must point to `n` writable `T`s, unaliased for `'a`.

@@ -179,7 +179,7 @@ pub trait Model: Sized + 'static {
     }
     /// fmi2Reset: back to what [`Model::instantiate`] gave.
     fn reset(&mut self);
-    /// The FMU's current time [s].
+    /// The FMU's current time \[s\].
     fn time(&self) -> f64;
     /// fmi2SetupExperiment (start time checked finite).
     fn setup_experiment(&mut self, start_time: f64);

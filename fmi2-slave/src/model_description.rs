@@ -46,7 +46,7 @@ pub struct ModelDescription<'a> {
     /// `<UnitDefinitions>`: (name, SI base-unit exponents of kg, m, s, rad);
     /// omitted when empty.
     pub units: &'a [(&'a str, [i32; 4])],
-    /// `<DefaultExperiment>` (start, stop, step) [s].
+    /// `<DefaultExperiment>` (start, stop, step) \[s\].
     pub default_experiment: (f64, f64, f64),
     /// `<ModelVariables>`, in `ScalarVariable` order (index = position + 1).
     pub variables: Vec<ScalarVariable<'a>>,

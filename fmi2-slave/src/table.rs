@@ -376,7 +376,7 @@ pub struct PlantInfo<'a> {
     pub generation_tool: &'a str,
     /// `<UnitDefinitions>`: (name, SI exponents kg, m, s, rad).
     pub units: &'a [(&'a str, [i32; 4])],
-    /// `<DefaultExperiment>` (start, stop, step) [s].
+    /// `<DefaultExperiment>` (start, stop, step) \[s\].
     pub default_experiment: (f64, f64, f64),
 }
 

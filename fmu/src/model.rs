@@ -105,14 +105,14 @@ pub fn output_index(id: VarId) -> Option<usize> {
     })
 }
 
-/// The shortest average communication step [s] over one dead time that the
+/// The shortest average communication step \[s\] over one dead time that the
 /// actuator delay line is sized for: it holds `ceil(actuator_dead_time /
 /// DELAY_LINE_MIN_STEP) + 2` pending commands (allocated when the model is
 /// built, at most 5002), and a step that would push one more is refused
 /// ([`ModelError::DelayLineFull`]).
 pub const DELAY_LINE_MIN_STEP: f64 = 1e-4;
 
-/// The largest supported `actuator_dead_time` [s].
+/// The largest supported `actuator_dead_time` \[s\].
 pub const MAX_DEAD_TIME: f64 = 0.5;
 
 /// Relative float tolerance used to recognise "the same time instant" when
@@ -177,29 +177,29 @@ pub struct Params {
     pub q0: f64,
     /// Initial body yaw rate r0 [rad/s].
     pub r0: f64,
-    /// Longest RK4 sub-step [s], in [1e-5, 0.1]. Default 0.0025 (4 sub-steps
+    /// Longest RK4 sub-step \[s\], in [1e-5, 0.1]. Default 0.0025 (4 sub-steps
     /// per 0.01 s control step: RK4 error far below anything a controller sees).
     pub internal_step: f64,
     /// Built-in disturbance mode (tunable).
     pub disturbance_mode: DisturbanceMode,
     /// Random-mode standard deviation [command units], ≥ 0 (tunable). Default 0.1.
     pub disturbance_std: f64,
-    /// Random-mode hold interval [s], ≥ 1e-4. Default 0.01 (one control step).
+    /// Random-mode hold interval \[s\], ≥ 1e-4. Default 0.01 (one control step).
     pub disturbance_hold: f64,
     /// Random-mode seed.
     pub disturbance_seed: i32,
     /// Periodic-mode amplitude A [command units] (tunable). Default 1.0.
     pub periodic_amplitude: f64,
-    /// Periodic-mode frequency f [Hz], ≥ 0 (tunable). Default 1.0.
+    /// Periodic-mode frequency f \[Hz\], ≥ 0 (tunable). Default 1.0.
     pub periodic_frequency: f64,
-    /// Onset t_on [s] of modes 1 and 2 (tunable). Default 0.
+    /// Onset t_on \[s\] of modes 1 and 2 (tunable). Default 0.
     pub disturbance_start: f64,
-    /// Actuator dead time T_d [s], in [0, 0.5]: the clipped command reaches
+    /// Actuator dead time T_d \[s\], in [0, 0.5]: the clipped command reaches
     /// the actuator T_d later, u_d(t) = clip(u)(t − T_d), 0 before the start
     /// time + T_d. Exact for any value (sub-steps are cut at every switch
     /// time of u_d). Default 0 (none).
     pub actuator_dead_time: f64,
-    /// Actuator lag time constant T [s], in [0, 1]: ȧ = (u_d − a)/T, a(0) = 0,
+    /// Actuator lag time constant T \[s\], in [0, 1]: ȧ = (u_d − a)/T, a(0) = 0,
     /// solved exactly on each sub-step; 0 = no lag (a = u_d). Default 0.
     pub actuator_time_constant: f64,
     /// σ of the Gaussian noise on `phi_meas, theta_meas, psi_meas` \[rad\],
@@ -211,7 +211,7 @@ pub struct Params {
     /// Seed of the sensor noise (its own stream, independent of
     /// `disturbance_seed`'s).
     pub sensor_noise_seed: i32,
-    /// Sensor noise hold interval [s], in [1e-4, 1]: one sample per interval
+    /// Sensor noise hold interval \[s\], in [1e-4, 1]: one sample per interval
     /// [k·hold, (k+1)·hold) of the time axis. Default 0.01 (one control step).
     pub sensor_noise_hold: f64,
 }
@@ -352,7 +352,7 @@ pub enum ModelError {
     DelayLineFull {
         /// The number of pending commands the line holds.
         capacity: usize,
-        /// `actuator_dead_time` [s].
+        /// `actuator_dead_time` \[s\].
         dead_time: f64,
     },
 }
@@ -645,7 +645,7 @@ impl Model {
         Self::with_start_time(params, 0.0)
     }
 
-    /// Like [`Model::new`], starting at time `start_time` [s] (must be finite).
+    /// Like [`Model::new`], starting at time `start_time` \[s\] (must be finite).
     /// The random hold grid stays anchored at t = 0.
     pub fn with_start_time(params: Params, start_time: f64) -> Result<Self, ParamError> {
         params.validate()?;
@@ -687,7 +687,7 @@ impl Model {
         }
     }
 
-    /// Sets a new initial state (Euler angles [rad], body rates [rad/s]),
+    /// Sets a new initial state (Euler angles \[rad\], body rates [rad/s]),
     /// i.e. `phi0..r0`, and [`reset`](Self::reset)s to it: the cheap episode
     /// reset for in-process users.
     pub fn set_initial_state(
@@ -723,12 +723,12 @@ impl Model {
         &self.params
     }
 
-    /// Current time [s].
+    /// Current time \[s\].
     pub fn time(&self) -> f64 {
         self.time
     }
 
-    /// The start time [s].
+    /// The start time \[s\].
     pub fn start_time(&self) -> f64 {
         self.start_time
     }
@@ -823,7 +823,7 @@ impl Model {
         self.quat
     }
 
-    /// ZYX Euler angles (φ, θ, ψ) [rad]: φ, ψ ∈ (−π, π], θ ∈ [−π/2, π/2].
+    /// ZYX Euler angles (φ, θ, ψ) \[rad\]: φ, ψ ∈ (−π, π], θ ∈ [−π/2, π/2].
     pub fn euler(&self) -> [f64; 3] {
         euler_from_quat(self.quat)
     }

@@ -13,7 +13,7 @@ use crate::variables::{guid, UNITS, VARIABLES};
 /// library inside the `.fmu` is `binaries/linux64/QuadrotorAttitude.so`).
 pub const MODEL_IDENTIFIER: &str = "QuadrotorAttitude";
 
-/// DefaultExperiment (start, stop, step) [s], SPEC §1.
+/// DefaultExperiment (start, stop, step) \[s\], SPEC §1.
 pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 10.0, 0.01);
 
 /// What the plant says about itself besides its variables.

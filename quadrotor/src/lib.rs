@@ -22,7 +22,7 @@
 //! - [`plant`]: the plant's names as the MDP sees them (observed, scored,
 //!   actuated, initial-state variables; the step, the nominal state, the
 //!   scale c), its `EnvSpec`, and the built-in task ([`plant::task`]).
-//! - `testenv`: [`testenv::ToyPlant`], a pure-Rust stand-in for the FMU in
+//! - `testenv`: `ToyPlant`, a pure-Rust stand-in for the FMU in
 //!   tests (this crate's unit tests, or the `testenv` feature).
 //!
 //! Invariants: every number in a table, JSON summary or report comes from

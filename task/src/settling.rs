@@ -25,7 +25,7 @@ pub fn settling_band(initial: f64, floor: f64) -> f64 {
     (SETTLING_FRACTION * initial.abs()).max(floor)
 }
 
-/// The first sample index k with |e[j]| ≤ `band` for every j ≥ k; `None`
+/// The first sample index k with |e\[j\]| ≤ `band` for every j ≥ k; `None`
 /// when the last sample is outside, when only the last sample of two or
 /// more is inside (module docs), or when there are no samples. NaN is
 /// outside.

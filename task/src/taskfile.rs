@@ -12,7 +12,7 @@
 //! it with the repository's task files as examples.
 //!
 //! # What a task defines
-//! - **x0** (what [`crate::env::TaskEnv::reset`] takes, and what the
+//! - **x0** (what [`crate::env::TaskEnv`]'s `reset` takes, and what the
 //!   trainer's curriculum and the evaluation's Monte Carlo draw): the
 //!   `initial` parameters in order, then the setpoints of the targets whose
 //!   `setpoint` is a range, in target order. Each entry is drawn

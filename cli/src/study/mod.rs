@@ -6,7 +6,7 @@
 //!   into `DIR/plan.json`, one entry per (variant, seed) job with its full
 //!   config and config hash. Every input error is found here, before
 //!   anything runs.
-//! - [`run`]: runs the jobs that are not complete (`--jobs N` locally, or
+//! - [`mod@run`]: runs the jobs that are not complete (`--jobs N` locally, or
 //!   exactly one with `--index I`: the entry point of a Slurm array, a
 //!   Kubernetes Indexed Job, GNU parallel or the Ray driver in
 //!   `tools/ray/`). A job trains into `DIR/runs/<variant>/seed<k>/`, a

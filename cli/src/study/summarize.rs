@@ -282,7 +282,7 @@ pub(super) fn git(args: &[&str], dir: &Path) -> Option<String> {
         .then(|| String::from_utf8_lossy(&out.stdout).trim().to_owned())
 }
 
-/// A scenario evaluation of a policy (cached in `cache`/<scenario>.json).
+/// A scenario evaluation of a policy (cached in `cache/<scenario>.json`).
 fn cached_eval(
     fmu: &rsddpg_harness::Fmu,
     policy: &Path,
