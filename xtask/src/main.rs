@@ -16,7 +16,8 @@
 //!   --include-ignored` (the Rust tests that need Python with fmpy are
 //!   `#[ignore]`d so that a plain `cargo test` is green without it; here they
 //!   run, and so do the trainer's comparison GEMM backends),
-//!   `pytest tests/fmpy` and `fmpy validate`.
+//!   `cargo doc --workspace --no-deps` with broken intra-doc links as
+//!   errors, `pytest tests/fmpy` and `fmpy validate`.
 //!   Also the Ray runner's test: `tools/ray/setup.sh` makes `.venv-ray`
 //!   (pinned Ray from PyPI), then `pytest tests/ray`. Before the cargo
 //!   tests, `tools/pythonfmu/build.sh` makes `.venv-pythonfmu` (pinned
@@ -531,6 +532,22 @@ fn test(args: &[String]) -> Result<ExitCode> {
         .envs(envs.iter().map(|(k, v)| (k, v)));
         if !c.status().context("running cargo test")?.success() {
             failed.push("cargo test --workspace");
+        }
+    }
+
+    // The API docs build with no broken intra-doc link (issue #24).
+    if !skip_cargo {
+        eprintln!("xtask: cargo doc --workspace --no-deps (broken links are errors)");
+        let st = cargo()
+            .args(["doc", "--workspace", "--no-deps", "--quiet"])
+            .env(
+                "RUSTDOCFLAGS",
+                "-D rustdoc::broken_intra_doc_links -D rustdoc::private_intra_doc_links",
+            )
+            .status()
+            .context("running cargo doc")?;
+        if !st.success() {
+            failed.push("cargo doc --workspace --no-deps");
         }
     }
 
