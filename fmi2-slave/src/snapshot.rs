@@ -59,6 +59,15 @@ pub fn stop_flag(b: u8) -> Result<bool, String> {
 }
 
 impl<M: Model> Snapshot<M> {
+    /// Writes the fields every plant's payload starts with: the machine
+    /// state (u8), whether a stop time is defined (u8) and the stop time
+    /// (f64 little-endian; 0 when none). [`PayloadReader::header`] reads them.
+    pub fn write_header(&self, payload: &mut Vec<u8>) {
+        payload.push(self.state as u8);
+        payload.push(u8::from(self.stop_time.is_some()));
+        payload.extend_from_slice(&self.stop_time.unwrap_or(0.0).to_le_bytes());
+    }
+
     /// The serialised bytes under the binary's interface hash
     /// ([`Model::table_hash`]).
     pub fn to_bytes(&self) -> Vec<u8> {
@@ -137,5 +146,70 @@ impl<M: Model> Snapshot<M> {
             return Err("checksum mismatch: the FMU state bytes are corrupted".into());
         }
         read(&body[HEADER_LEN..])
+    }
+}
+
+/// Reads a model's FMU-state payload field by field: fixed-size fields,
+/// finite f64s and the common header ([`Snapshot::write_header`]); every
+/// short read or bad value is an error naming it, never a panic.
+#[derive(Debug)]
+pub struct PayloadReader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> PayloadReader<'a> {
+    /// A reader at the start of `bytes`.
+    pub fn new(bytes: &'a [u8]) -> Self {
+        PayloadReader { bytes, pos: 0 }
+    }
+
+    /// The next `N` bytes.
+    pub fn take<const N: usize>(&mut self) -> Result<[u8; N], String> {
+        let end = self.pos + N;
+        let s = self.bytes.get(self.pos..end).ok_or("truncated payload")?;
+        self.pos = end;
+        Ok(s.try_into().expect("length N"))
+    }
+
+    /// The next f64 (little-endian), which must be finite.
+    pub fn f64(&mut self) -> Result<f64, String> {
+        let x = f64::from_le_bytes(self.take()?);
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err("non-finite value in payload".into())
+        }
+    }
+
+    /// The next i32 (little-endian).
+    pub fn i32(&mut self) -> Result<i32, String> {
+        Ok(i32::from_le_bytes(self.take()?))
+    }
+
+    /// The next `N` finite f64s.
+    pub fn arr<const N: usize>(&mut self) -> Result<[f64; N], String> {
+        let mut a = [0.0; N];
+        for x in &mut a {
+            *x = self.f64()?;
+        }
+        Ok(a)
+    }
+
+    /// The common header: the machine state and the stop time.
+    pub fn header(&mut self) -> Result<(MachineState, Option<f64>), String> {
+        let state = MachineState::from_byte(self.take::<1>()?[0])?;
+        let defined = stop_flag(self.take::<1>()?[0])?;
+        let stop = self.f64()?;
+        Ok((state, defined.then_some(stop)))
+    }
+
+    /// Ok when every byte was read.
+    pub fn finish(&self) -> Result<(), String> {
+        if self.pos == self.bytes.len() {
+            Ok(())
+        } else {
+            Err("trailing bytes in payload".into())
+        }
     }
 }

@@ -316,14 +316,22 @@ macro_rules! plant_table {
     };
 }
 
-/// The [`crate::Model`] methods every plant writes the same way, inside
-/// `impl rsddpg_fmi2::Model for MyPlant { … }`: `guid`, `table_hash` and
+/// The [`crate::Model`] items every plant writes the same way, inside
+/// `impl rsddpg_fmi2::Model for MyPlant { … }`: `MODEL_IDENTIFIER`
+/// (`$identifier`), `Var` (the table's row) and `State` (the plant
+/// itself); `guid`, `table_hash` and
 /// `variable` from the module `$vars` where [`plant_table!`] was invoked;
 /// `instantiate` / `reset` as the plant's `new()` (a plant reads no
-/// resources); `time` / `setup_experiment` from its field `$model`.
+/// resources); `save_state` / `restore_state` as a clone (the plant is its
+/// own FMU-state payload, `type State = Self`); `time` /
+/// `setup_experiment` from its field `$model`.
 #[macro_export]
 macro_rules! plant_model_table {
-    ($vars:ident, $model:ident) => {
+    ($vars:ident, $model:ident, $identifier:expr) => {
+        const MODEL_IDENTIFIER: &'static str = $identifier;
+        type Var = $vars::Variable;
+        type State = Self;
+
         fn time(&self) -> f64 {
             self.$model.time()
         }
@@ -338,6 +346,15 @@ macro_rules! plant_model_table {
 
         fn reset(&mut self) {
             *self = Self::new();
+        }
+
+        fn save_state(&self) -> Self {
+            self.clone()
+        }
+
+        fn restore_state(&mut self, state: &Self) -> $crate::FmiResult {
+            *self = state.clone();
+            Ok(())
         }
 
         fn guid() -> &'static str {

@@ -15,7 +15,7 @@
 //!   may correct the value and call it again.
 //! - `fmuResourceLocation` is not read: the FMU needs no resources.
 
-use rsddpg_fmi2::snapshot::stop_flag;
+use rsddpg_fmi2::snapshot::PayloadReader;
 use rsddpg_fmi2::table::Written;
 
 use crate::model::{output_index, ActuatorState, Model, Params, NUM_OUTPUTS};
@@ -135,15 +135,11 @@ impl Plant {
 }
 
 impl rsddpg_fmi2::Model for Plant {
-    const MODEL_IDENTIFIER: &'static str = crate::model_description::MODEL_IDENTIFIER;
     const STATE_MAGIC: [u8; 8] = *b"QATT-FMU";
     /// 2: the actuator parameters and state (delayed command, lag, delay
     /// line) and the sensor-noise parameters.
     const STATE_FORMAT_VERSION: u32 = 2;
-    type Var = Variable;
-    type State = Plant;
-
-    rsddpg_fmi2::plant_model_table!(variables, model);
+    rsddpg_fmi2::plant_model_table!(variables, model, crate::model_description::MODEL_IDENTIFIER);
 
     /// Validates every parameter and starts the model from them.
     fn exit_initialization_mode(&mut self) -> FmiResult {
@@ -212,23 +208,12 @@ impl rsddpg_fmi2::Model for Plant {
         Ok(())
     }
 
-    fn save_state(&self) -> Plant {
-        self.clone()
-    }
-
-    fn restore_state(&mut self, state: &Plant) -> FmiResult {
-        *self = state.clone();
-        Ok(())
-    }
-
     /// `state u8 | stop flag u8 | stop f64 | parameters as set | the
     /// model's parameters | quaternion, ω, u, d, time, start time |
     /// delayed command u_d, lag state a | n u32 | n × (switch time, u_d)`
     /// (the delay line's pending commands, oldest first; f64 little-endian).
     fn write_state(snap: &Snapshot, payload: &mut Vec<u8>) {
-        payload.push(snap.state as u8);
-        payload.push(u8::from(snap.stop_time.is_some()));
-        payload.extend_from_slice(&snap.stop_time.unwrap_or(0.0).to_le_bytes());
+        snap.write_header(payload);
         write_params(payload, &snap.model.params);
         let (mp, quat, omega, u, d, time, start) = snap.model.model.parts();
         write_params(payload, mp);
@@ -256,15 +241,10 @@ impl rsddpg_fmi2::Model for Plant {
 
     /// Rejects contents that could not have come from this FMU.
     fn read_state(payload: &[u8]) -> Result<Snapshot, String> {
-        let mut r = Reader {
-            bytes: payload,
-            pos: 0,
-        };
-        let state = MachineState::from_byte(r.take::<1>()?[0])?;
-        let stop_defined = stop_flag(r.take::<1>()?[0])?;
-        let stop = r.f64()?;
-        let params = r.params()?;
-        let model_params = r.params()?;
+        let mut r = PayloadReader::new(payload);
+        let (state, stop_time) = r.header()?;
+        let params = read_params(&mut r)?;
+        let model_params = read_params(&mut r)?;
         let quat: [f64; 4] = r.arr()?;
         let omega: [f64; 3] = r.arr()?;
         let u: [f64; 3] = r.arr()?;
@@ -284,9 +264,7 @@ impl rsddpg_fmi2::Model for Plant {
             let [ts, a, b, c]: [f64; 4] = r.arr()?;
             pending.push((ts, [a, b, c]));
         }
-        if r.pos != r.bytes.len() {
-            return Err("trailing bytes in payload".into());
-        }
+        r.finish()?;
         let norm = quat.iter().map(|x| x * x).sum::<f64>().sqrt();
         if (norm - 1.0).abs() > 1e-9 {
             return Err("attitude quaternion is not a unit quaternion".into());
@@ -296,7 +274,7 @@ impl rsddpg_fmi2::Model for Plant {
         }
         Ok(Snapshot {
             state,
-            stop_time: stop_defined.then_some(stop),
+            stop_time,
             model: Plant {
                 params,
                 model: Model::from_parts(
@@ -330,47 +308,20 @@ fn write_params(out: &mut Vec<u8>, p: &Params) {
     }
 }
 
-struct Reader<'a> {
-    bytes: &'a [u8],
-    pos: usize,
-}
-
-impl Reader<'_> {
-    fn take<const N: usize>(&mut self) -> Result<[u8; N], String> {
-        let end = self.pos + N;
-        let s = self.bytes.get(self.pos..end).ok_or("truncated payload")?;
-        self.pos = end;
-        Ok(s.try_into().expect("length N"))
-    }
-    fn f64(&mut self) -> Result<f64, String> {
-        let x = f64::from_le_bytes(self.take()?);
-        if x.is_finite() {
-            Ok(x)
-        } else {
-            Err("non-finite value in payload".into())
+/// The plant's parameters, in table order (Real f64, Integer i32).
+fn read_params(r: &mut PayloadReader) -> Result<Params, String> {
+    let mut p = Params::default();
+    for v in VARIABLES
+        .iter()
+        .filter(|v| v.causality == Causality::Parameter)
+    {
+        match v.ty {
+            VarType::Real => p.set_real(v.id, r.f64()?),
+            VarType::Integer => p.set_integer(v.id, r.i32()?),
         }
+        .map_err(|e| e.to_string())?;
     }
-    fn arr<const N: usize>(&mut self) -> Result<[f64; N], String> {
-        let mut a = [0.0; N];
-        for x in &mut a {
-            *x = self.f64()?;
-        }
-        Ok(a)
-    }
-    fn params(&mut self) -> Result<Params, String> {
-        let mut p = Params::default();
-        for v in VARIABLES
-            .iter()
-            .filter(|v| v.causality == Causality::Parameter)
-        {
-            match v.ty {
-                VarType::Real => p.set_real(v.id, self.f64()?),
-                VarType::Integer => p.set_integer(v.id, i32::from_le_bytes(self.take()?)),
-            }
-            .map_err(|e| e.to_string())?;
-        }
-        Ok(p)
-    }
+    Ok(p)
 }
 
 #[cfg(test)]

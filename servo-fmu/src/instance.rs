@@ -14,7 +14,7 @@
 //!   initialization mode, so the importer may correct it and call again.
 //! - `fmuResourceLocation` is not read: the FMU needs no resources.
 
-use rsddpg_fmi2::snapshot::stop_flag;
+use rsddpg_fmi2::snapshot::PayloadReader;
 use rsddpg_fmi2::table::Written;
 
 use crate::model::{output_index, Model, Params};
@@ -91,13 +91,9 @@ impl Servo {
 }
 
 impl rsddpg_fmi2::Model for Servo {
-    const MODEL_IDENTIFIER: &'static str = crate::model_description::MODEL_IDENTIFIER;
     const STATE_MAGIC: [u8; 8] = *b"SERVOFMU";
     const STATE_FORMAT_VERSION: u32 = 1;
-    type Var = Variable;
-    type State = Servo;
-
-    rsddpg_fmi2::plant_model_table!(variables, model);
+    rsddpg_fmi2::plant_model_table!(variables, model, crate::model_description::MODEL_IDENTIFIER);
 
     /// Validates every parameter (the message names the first bad one) and
     /// starts the model from them.
@@ -168,22 +164,11 @@ impl rsddpg_fmi2::Model for Servo {
         Ok(())
     }
 
-    fn save_state(&self) -> Servo {
-        self.clone()
-    }
-
-    fn restore_state(&mut self, state: &Servo) -> FmiResult {
-        *self = state.clone();
-        Ok(())
-    }
-
     /// `state u8 | stop flag u8 | stop f64 | the parameters in table order
     /// (Real f64, Integer i32) | θ, ω, u, τ_load, time, start time` (little
     /// endian).
     fn write_state(snap: &Snapshot, payload: &mut Vec<u8>) {
-        payload.push(snap.state as u8);
-        payload.push(u8::from(snap.stop_time.is_some()));
-        payload.extend_from_slice(&snap.stop_time.unwrap_or(0.0).to_le_bytes());
+        snap.write_header(payload);
         let (p, x) = snap.model.model.parts();
         for v in VARIABLES
             .iter()
@@ -206,50 +191,27 @@ impl rsddpg_fmi2::Model for Servo {
     /// length, a non-finite number, an invalid machine state or stop flag,
     /// parameters out of range in an initialised state.
     fn read_state(payload: &[u8]) -> Result<Snapshot, String> {
-        let mut pos = 0;
-        let mut take = |n: usize| -> Result<&[u8], String> {
-            let s = payload.get(pos..pos + n).ok_or("truncated payload")?;
-            pos += n;
-            Ok(s)
-        };
-        let state = MachineState::from_byte(take(1)?[0])?;
-        let stop_defined = stop_flag(take(1)?[0])?;
-        let f64_of = |b: &[u8]| -> Result<f64, String> {
-            let x = f64::from_le_bytes(b.try_into().expect("8 bytes"));
-            if x.is_finite() {
-                Ok(x)
-            } else {
-                Err("non-finite value in payload".into())
-            }
-        };
-        let stop = f64_of(take(8)?)?;
+        let mut r = PayloadReader::new(payload);
+        let (state, stop_time) = r.header()?;
         let mut params = Params::default();
         for v in VARIABLES
             .iter()
             .filter(|v| v.causality == Causality::Parameter)
         {
             match v.ty {
-                VarType::Real => params.set_real(v.id, f64_of(take(8)?)?),
-                VarType::Integer => params.set_integer(
-                    v.id,
-                    i32::from_le_bytes(take(4)?.try_into().expect("4 bytes")),
-                ),
+                VarType::Real => params.set_real(v.id, r.f64()?),
+                VarType::Integer => params.set_integer(v.id, r.i32()?),
             }
             .map_err(|e| e.to_string())?;
         }
-        let mut x = [0.0; 6];
-        for xi in &mut x {
-            *xi = f64_of(take(8)?)?;
-        }
-        if pos != payload.len() {
-            return Err("trailing bytes in payload".into());
-        }
+        let x: [f64; 6] = r.arr()?;
+        r.finish()?;
         if matches!(state, MachineState::StepComplete | MachineState::Terminated) {
             params.validate().map_err(|e| e.to_string())?;
         }
         Ok(Snapshot {
             state,
-            stop_time: stop_defined.then_some(stop),
+            stop_time,
             model: Servo {
                 model: Model::from_parts(params, x),
             },
