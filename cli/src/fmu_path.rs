@@ -168,7 +168,9 @@ pub fn open(path: &Path) -> Result<Fmu> {
         ..InstanceOptions::default()
     };
     let fmu = match Fmu::open(path) {
-        Err(rsddpg_harness::Error::LoadLibrary { message, .. }) if needs_libpython(&message) => {
+        Err(rsddpg_harness::Error::LoadLibrary { message, .. })
+            if rsddpg_harness::fmu::needs_host_python(&message) =>
+        {
             let lib = libpython().with_context(|| {
                 format!(
                     "{} is a pythonfmu FMU: it needs a shared libpython (set RSDDPG_LIBPYTHON)",
@@ -189,14 +191,6 @@ pub fn open(path: &Path) -> Result<Fmu> {
     Ok(fmu
         .with_context(|| format!("opening {}", path.display()))?
         .with_instance_options(options))
-}
-
-/// Whether a loader message is a missing CPython symbol.
-fn needs_libpython(message: &str) -> bool {
-    message
-        .split("undefined symbol: ")
-        .nth(1)
-        .is_some_and(|s| s.starts_with("Py") || s.starts_with("_Py"))
 }
 
 /// The shared libpython to preload for a pythonfmu FMU (see [`open`]).

@@ -121,6 +121,15 @@ impl EvalError {
     }
 }
 
+/// A CSV writer on a new file at `path`, creating its folder.
+pub fn csv_writer(path: &Path) -> Result<csv::Writer<std::fs::File>, EvalError> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(EvalError::io(dir))?;
+    }
+    let f = std::fs::File::create(path).map_err(EvalError::io(path))?;
+    Ok(csv::Writer::from_writer(f))
+}
+
 /// Writes `bytes` to `path`, creating its folder.
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), EvalError> {
     if let Some(dir) = path.parent() {

@@ -716,11 +716,7 @@ pub fn write_task_runs_csv(
     protocol: &TaskProtocol,
     runs: &[TaskRun],
 ) -> Result<(), EvalError> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(EvalError::io(dir))?;
-    }
-    let f = std::fs::File::create(path).map_err(EvalError::io(path))?;
-    let mut w = csv::Writer::from_writer(f);
+    let mut w = crate::csv_writer(path)?;
     let mut header = vec!["run".to_owned(), "label".to_owned()];
     header.extend((0..protocol.x0_range.len()).map(|j| protocol.x0_name(j)));
     header.extend(
@@ -784,11 +780,7 @@ pub fn write_task_traces_csv(
     columns: &TraceColumns,
     runs: &[TaskRun],
 ) -> Result<(), EvalError> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(EvalError::io(dir))?;
-    }
-    let f = std::fs::File::create(path).map_err(EvalError::io(path))?;
-    let mut w = csv::Writer::from_writer(f);
+    let mut w = crate::csv_writer(path)?;
     let mut header = vec!["run".to_owned(), "time".to_owned()];
     header.extend(columns.state.iter().cloned());
     header.extend(columns.obs.iter().cloned());

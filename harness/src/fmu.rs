@@ -278,12 +278,21 @@ pub fn preload_global(path: impl AsRef<Path>) -> Result<()> {
     Ok(())
 }
 
+/// Whether a loader's `message` is a missing CPython symbol: the binary
+/// expects its host to provide the CPython C API (a pythonfmu FMU outside
+/// a Python host; [`preload_global`] a libpython first).
+pub fn needs_host_python(message: &str) -> bool {
+    message
+        .split("undefined symbol: ")
+        .nth(1)
+        .is_some_and(|s| s.starts_with("Py") || s.starts_with("_Py"))
+}
+
 /// What to do when the loader's `message` is a missing host symbol of a
 /// known kind (CPython's: a pythonfmu FMU outside a Python host).
 #[cfg(unix)]
 fn load_error_hint(message: &str) -> Option<&'static str> {
-    let symbol = message.split("undefined symbol: ").nth(1)?;
-    (symbol.starts_with("Py") || symbol.starts_with("_Py")).then_some(
+    needs_host_python(message).then_some(
         "the binary expects its host to provide the CPython C API \
          (a pythonfmu FMU): load the libpython3.X.so of the Python that built \
          it into the global scope first (rsddpg_harness::fmu::preload_global, \

@@ -347,6 +347,7 @@ impl Summary {
     }
 }
 
+use rsddpg_eval::csv_writer;
 pub use rsddpg_eval::write_file;
 
 fn opt(x: Option<f64>) -> String {
@@ -474,14 +475,6 @@ pub fn write_traces_csv(path: &Path, results: &[RunResult]) -> Result<(), EvalEr
         }
     }
     w.flush().map_err(EvalError::io(path))
-}
-
-fn csv_writer(path: &Path) -> Result<csv::Writer<std::fs::File>, EvalError> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(EvalError::io(dir))?;
-    }
-    let f = std::fs::File::create(path).map_err(EvalError::io(path))?;
-    Ok(csv::Writer::from_writer(f))
 }
 
 /// Prints a short human-readable summary.
