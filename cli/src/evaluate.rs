@@ -18,7 +18,8 @@ use rsddpg_quadrotor::{fmu::evaluate, ControllerSource, Scenario, ScenarioOption
 use crate::simulate::DelayFill;
 use crate::task;
 use rsddpg_eval::task::{print_task_summary, write_task_runs_csv, write_task_traces_csv};
-use rsddpg_eval::{evaluate_task, TaskSummary};
+use rsddpg_eval::task::evaluate_task_plan;
+use rsddpg_eval::TaskSummary;
 
 /// Arguments of `rsddpg evaluate`.
 #[derive(clap::Args, Debug)]
@@ -71,6 +72,12 @@ pub struct Args {
     /// on the quadrotor the figures use up to 100 Monte Carlo runs regardless).
     #[arg(long, default_value_t = 20, value_name = "N")]
     pub traces: usize,
+    /// Draw the task's `randomize` parameters afresh for every Monte Carlo
+    /// run (the plant's uncertainty, as in training; run i's draws come
+    /// from the evaluation seed alone, never from a training episode's
+    /// stream); the nominal run keeps the nominal plant.
+    #[arg(long)]
+    pub randomized: bool,
     /// Parallel plants (0: one per core).
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
@@ -110,11 +117,17 @@ fn run_task(args: &Args, loaded: &task::Loaded) -> Result<()> {
     let traces = args.traces;
     let keep = args.out.is_some();
     let record = move |i: usize| keep && i < traces;
+    let mut specs = protocol.plan(args.seed, runs);
+    let randomized = if args.randomized {
+        draw_plants(loaded, args.seed, &mut specs[1..])?
+    } else {
+        Vec::new()
+    };
     let start = Instant::now();
-    let ev = evaluate_task(
+    let ev = evaluate_task_plan(
         &protocol,
         args.seed,
-        runs,
+        specs,
         args.jobs,
         &record,
         || {
@@ -129,7 +142,8 @@ fn run_task(args: &Args, loaded: &task::Loaded) -> Result<()> {
         },
     )
     .with_context(|| format!("evaluating {ctrl_name} on task {}", loaded.task.name))?;
-    let summary = TaskSummary::new(&loaded.task.name, &ctrl_name, &protocol, &ev);
+    let mut summary = TaskSummary::new(&loaded.task.name, &ctrl_name, &protocol, &ev);
+    summary.randomized = randomized;
     {
         let mut human: Box<dyn Write> = if args.json {
             Box::new(std::io::stderr())
@@ -169,11 +183,49 @@ fn run_task(args: &Args, loaded: &task::Loaded) -> Result<()> {
     Ok(())
 }
 
+/// The seed offset of an evaluation's plant draws: run i of `--seed s`
+/// draws `PlantVariant::draw(EVAL_DRAW_SEED + s, i)`, a seed no training run
+/// of seed < 2^40 uses.
+pub const EVAL_DRAW_SEED: u64 = 1 << 40;
+
+/// Draws the task's `randomize` parameters for every run of `specs` (the
+/// Monte Carlo runs), after the run's fixed overrides (a `--set` of a
+/// randomised name keeps the drawn value out); returns the drawn names.
+pub fn draw_plants(
+    loaded: &task::Loaded,
+    seed: u64,
+    specs: &mut [rsddpg_eval::task::TaskSpec],
+) -> Result<Vec<String>> {
+    if loaded.task.randomize.is_empty() {
+        anyhow::bail!(
+            "--randomized: task {} has no \"randomize\" parameters (its plant is fixed)",
+            loaded.task.name
+        );
+    }
+    let cfg = rsddpg_trainer::Config::resolve_task(None, Some(&loaded.config_defaults()), None, &[])?;
+    let env = loaded.env()?;
+    let variant = rsddpg_trainer::plant::PlantVariant::resolve(&cfg, &env)?;
+    let names: Vec<String> = variant.random_names().map(str::to_owned).collect();
+    let mut drawn = Vec::new();
+    for (i, spec) in specs.iter_mut().enumerate() {
+        variant.draw(EVAL_DRAW_SEED + seed, i, &mut drawn);
+        spec.params.retain(|(n, _)| !names.contains(n));
+        spec.params
+            .extend(names.iter().cloned().zip(drawn.iter().copied()));
+    }
+    Ok(names)
+}
+
 /// Runs `rsddpg evaluate`.
 pub fn run(args: Args) -> Result<()> {
     let loaded = task::load(args.task.task.as_deref(), args.fmu.as_deref())?;
     if loaded.quadrotor().is_none() {
         return run_task(&args, &loaded);
+    }
+    if args.randomized {
+        anyhow::bail!(
+            "--randomized is the generic task's Monte Carlo; the quadrotor's uncertainty has its own scenarios (inertia, deployment)"
+        );
     }
     let Some(scenario) = args.scenario.as_deref() else {
         anyhow::bail!("--scenario NAME is needed on the quadrotor (nominal, monte-carlo, …, all)");

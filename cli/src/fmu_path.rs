@@ -32,8 +32,13 @@ pub const OWN_FMUS: &[(&str, &[&str])] = &[
     ("ServoMotor.fmu", &["cargo", "xtask", "fmu"]),
     (
         "MassSpringDamper.fmu",
-        &["bash", "tools/pythonfmu/build.sh"],
+        &["bash", "tools/pythonfmu/build.sh", "MassSpringDamper"],
     ),
+    (
+        "CoupledLags.fmu",
+        &["bash", "tools/pythonfmu/build.sh", "CoupledLags"],
+    ),
+    ("CartPole.fmu", &["bash", "tools/pythonfmu/build.sh", "CartPole"]),
 ];
 
 /// Returns `explicit` if given (it must exist), else the default FMU,

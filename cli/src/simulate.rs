@@ -301,14 +301,18 @@ pub fn run(args: Args) -> Result<()> {
             // outputs and the setpoints, its command is actuated onto the
             // inputs' ranges (as in training and in the controller FMU).
             Some(io) => {
-                let mut x = vec![0.0; io.inputs.len()];
+                // The observation's integrals advance with the command
+                // applied (as TaskEnv's and the controller FMU's).
+                let mut x = vec![0.0; io.obs_dim()];
                 let mut a = vec![0.0; io.outputs.len()];
+                let mut integral = rsddpg_controller::io::IntegralState::new(&io);
                 Feedback {
                     obs: io.inputs.iter().map(|i| i.plant.clone()).collect(),
                     act: io.outputs.iter().map(|o| o.name.clone()).collect(),
                     law: Box::new(move |raw: &[f64], u: &mut [f64]| {
-                        io.observe(raw, &setpoints, &mut x);
+                        io.observe_full(&mut integral, raw, &setpoints, &mut x);
                         delayed.act(&mut **c, &x, &mut a);
+                        integral.commit(&a);
                         io.actuate(&a, u);
                     }),
                 }

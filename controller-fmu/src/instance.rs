@@ -215,6 +215,9 @@ pub struct IoValues {
     command: Vec<f64>,
     /// The outputs u = actuate(a), plant units.
     outputs: Vec<f64>,
+    /// The policy's integral-of-error state (`Policy::integral_values`;
+    /// empty without integrals), filled when a state is saved.
+    integral: Vec<f64>,
 }
 
 impl IoValues {
@@ -226,6 +229,7 @@ impl IoValues {
             setpoints: io.setpoints.iter().map(|s| s.start).collect(),
             command: vec![0.0; io.outputs.len()],
             outputs: vec![0.0; io.outputs.len()],
+            integral: Vec::new(),
         }
     }
 }
@@ -316,6 +320,14 @@ impl AttitudeController {
         self.outputs
     }
 
+    /// The width of the policy's integral state (0 without integrals).
+    fn integral_width(&self) -> usize {
+        self.resources
+            .policy
+            .as_ref()
+            .map_or(0, |p| p.integral_values().len())
+    }
+
     /// The policy's action history (empty without a policy).
     pub fn history(&self) -> &[f64] {
         self.resources.policy.as_ref().map_or(&[], |p| p.history())
@@ -394,7 +406,12 @@ impl rsddpg_fmi2::Model for AttitudeController {
     /// With an io: `read_io_state` for its table's widths.
     fn instance_read_state(&self, payload: &[u8]) -> Result<Snapshot, String> {
         match &self.io {
-            Some(io) => read_io_state(&io.table, self.history().len(), payload),
+            Some(io) => read_io_state(
+                &io.table,
+                self.history().len(),
+                self.integral_width(),
+                payload,
+            ),
             None => Self::read_state(payload),
         }
     }
@@ -584,7 +601,14 @@ impl rsddpg_fmi2::Model for AttitudeController {
             gains: self.gains,
             outputs: self.outputs,
             history: self.history().to_vec(),
-            io: self.io.as_ref().map(|io| io.values.clone()),
+            io: self.io.as_ref().map(|io| IoValues {
+                integral: self
+                    .resources
+                    .policy
+                    .as_ref()
+                    .map_or(Vec::new(), |p| p.integral_values()),
+                ..io.values.clone()
+            }),
         }
     }
 
@@ -601,6 +625,7 @@ impl rsddpg_fmi2::Model for AttitudeController {
                 self.history().len()
             ));
         }
+        let n_integral = self.integral_width();
         match (self.io.as_mut(), &s.io) {
             (None, None) => {}
             (Some(io), Some(v)) => {
@@ -612,7 +637,7 @@ impl rsddpg_fmi2::Model for AttitudeController {
                         v.outputs.len(),
                     ]
                 };
-                if widths(v) != widths(&io.values) {
+                if widths(v) != widths(&io.values) || v.integral.len() != n_integral {
                     return refuse(
                         "fmi2SetFMUstate: the state is of another task io (its widths differ)",
                     );
@@ -621,6 +646,9 @@ impl rsddpg_fmi2::Model for AttitudeController {
                 self.time = s.time;
                 if let Some(p) = self.resources.policy.as_mut() {
                     p.set_history(&s.history);
+                    if let Err(e) = p.set_integral_values(&v.integral) {
+                        return refuse(format!("fmi2SetFMUstate: {e}"));
+                    }
                 }
                 return Ok(());
             }
@@ -725,7 +753,8 @@ impl rsddpg_fmi2::Model for AttitudeController {
 
 /// The payload of an instance with a task io: `state u8 | stop flag u8 |
 /// time, stop time | then, each as a u32 count and f64 values: inputs,
-/// setpoints, commands a, outputs u, history` (little endian).
+/// setpoints, commands a, outputs u, history`, and the integral state when
+/// the policy has integrals (little endian).
 fn write_io_state(snap: &Snapshot, v: &IoValues, p: &mut Vec<u8>) {
     let s = &snap.model;
     p.push(snap.state as u8);
@@ -733,7 +762,9 @@ fn write_io_state(snap: &Snapshot, v: &IoValues, p: &mut Vec<u8>) {
     for x in [s.time, snap.stop_time.unwrap_or(0.0)] {
         p.extend_from_slice(&x.to_le_bytes());
     }
-    for part in [&v.inputs, &v.setpoints, &v.command, &v.outputs, &s.history] {
+    let parts = [&v.inputs, &v.setpoints, &v.command, &v.outputs, &s.history];
+    let integral = (!v.integral.is_empty()).then_some(&v.integral);
+    for part in parts.into_iter().chain(integral) {
         let n = u32::try_from(part.len()).expect("fewer than 2³² values");
         p.extend_from_slice(&n.to_le_bytes());
         for x in part.iter() {
@@ -746,14 +777,22 @@ fn write_io_state(snap: &Snapshot, v: &IoValues, p: &mut Vec<u8>) {
 /// of `n_hist` values: every width must be this table's, every value
 /// finite, the commands and the history in [−1, 1], the outputs in their
 /// ranges.
-fn read_io_state(t: &IoTable, n_hist: usize, p: &[u8]) -> Result<Snapshot, String> {
-    let widths = [
+fn read_io_state(
+    t: &IoTable,
+    n_hist: usize,
+    n_integral: usize,
+    p: &[u8],
+) -> Result<Snapshot, String> {
+    let mut widths = vec![
         t.inputs().len(),
         t.setpoints().len(),
         t.outputs().len(),
         t.outputs().len(),
         n_hist,
     ];
+    if n_integral > 0 {
+        widths.push(n_integral);
+    }
     let want = widths.iter().map(|n| 4 + 8 * n).sum::<usize>() + 2 + 16;
     if p.len() != want {
         return Err("payload has the wrong length for this task io".into());
@@ -763,8 +802,8 @@ fn read_io_state(t: &IoTable, n_hist: usize, p: &[u8]) -> Result<Snapshot, Strin
     let stop_defined = stop_flag(p[1])?;
     let (time, stop) = (f64_at(2), f64_at(10));
     let mut at = 18;
-    let mut parts = Vec::with_capacity(5);
-    for n in widths {
+    let mut parts = Vec::with_capacity(6);
+    for &n in &widths {
         let got = u32::from_le_bytes(p[at..at + 4].try_into().expect("4 bytes")) as usize;
         if got != n {
             return Err("payload widths differ from this task io".into());
@@ -780,6 +819,11 @@ fn read_io_state(t: &IoTable, n_hist: usize, p: &[u8]) -> Result<Snapshot, Strin
     {
         return Err("non-finite value in payload".into());
     }
+    let integral = if n_integral > 0 {
+        parts.pop().expect("the integral part")
+    } else {
+        Vec::new()
+    };
     let [inputs, setpoints, command, outputs, history]: [Vec<f64>; 5] =
         parts.try_into().expect("five parts");
     if command.iter().chain(&history).any(|a| a.abs() > 1.0) {
@@ -809,6 +853,7 @@ fn read_io_state(t: &IoTable, n_hist: usize, p: &[u8]) -> Result<Snapshot, Strin
                 setpoints,
                 command,
                 outputs,
+                integral,
             }),
         },
     })
@@ -844,7 +889,12 @@ mod tests {
     /// An initialised instance of the servo io fixture (`range`, `trim`,
     /// history `k`) and a second copy of its policy.
     fn io_inst(range: [f64; 2], trim: f64, k: usize) -> (Instance, Policy) {
-        let text = rsddpg_fixtures::servo_io_policy(range, trim, k);
+        io_inst_with(range, trim, k, false)
+    }
+
+    /// [`io_inst`], with the fixture's integral when `integral`.
+    fn io_inst_with(range: [f64; 2], trim: f64, k: usize, integral: bool) -> (Instance, Policy) {
+        let text = rsddpg_fixtures::servo_io_policy_with(range, trim, k, integral);
         let policy = Policy::new(serde_json::from_str(&text).unwrap()).unwrap();
         let r = Resources {
             law: Law::Policy,
@@ -862,8 +912,12 @@ mod tests {
 
     #[test]
     fn an_io_instance_acts_as_act_raw_once_per_step() {
-        for (range, trim, k) in [([-1.0, 1.0], 0.0, 0), ([-2.0, 6.0], 0.5, 2)] {
-            let (mut i, mut p) = io_inst(range, trim, k);
+        for (range, trim, k, integral) in [
+            ([-1.0, 1.0], 0.0, 0, false),
+            ([-2.0, 6.0], 0.5, 2, false),
+            ([-2.0, 6.0], 0.5, 1, true),
+        ] {
+            let (mut i, mut p) = io_inst_with(range, trim, k, integral);
             let t = i.model().io_table().unwrap().clone();
             assert_eq!(rsddpg_fmi2::Model::instance_guid(i.model()), t.guid());
             let (y, sp) = (t.inputs().start, t.setpoints().start);
@@ -886,6 +940,28 @@ mod tests {
                 assert_eq!([got[0], got[1], got[3]], [raw[0], raw[1], r]);
                 i.do_step(0.01 * step as f64, 0.01).unwrap();
                 assert_eq!(i.model().history(), p.history());
+                assert_eq!(
+                    i.model().resources.policy.as_ref().unwrap().integral_values(),
+                    p.integral_values()
+                );
+            }
+            if integral {
+                // The integral moved, and an FMU state holds it.
+                let v = p.integral_values();
+                assert!(v[0] != 0.0 && v[2] == 1.0, "{v:?}");
+                let s = i.get_state().unwrap();
+                let b = i.serialize_state(&s);
+                assert_eq!(i.deserialize_state(&b).unwrap(), s);
+                i.do_step(0.3, 0.01).unwrap();
+                i.set_real(&[y], &[0.9]).unwrap();
+                i.do_step(0.31, 0.01).unwrap();
+                let moved = i.model().resources.policy.as_ref().unwrap().integral_values();
+                assert_ne!(moved, v);
+                i.set_state(&s).unwrap();
+                let back = i.model().resources.policy.as_ref().unwrap().integral_values();
+                assert_eq!(back, v);
+                // A payload without the integral part is refused.
+                assert!(i.deserialize_state(&b[..b.len() - 4 - 8 * v.len()]).is_err());
             }
         }
     }

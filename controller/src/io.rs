@@ -41,6 +41,101 @@ pub struct TaskIo {
     pub setpoints: Vec<IoSetpoint>,
     /// One per command, in the network's output order.
     pub outputs: Vec<IoOutput>,
+    /// Integral-of-error observations after the inputs ([`IoIntegral`];
+    /// absent: none, the observation is the inputs alone).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub integral: Option<IoIntegral>,
+}
+
+/// Integral-of-error observations (issue #26): offset-free tracking for a
+/// policy, as the I of a PI controller. Integral j integrates the error
+/// observation `inputs[j]` (an input with a setpoint): with `e` the
+/// observation after step k and `a` the command held over that step,
+///
+/// ```text
+/// z_j ← clamp(z_j + e·dt, −limit_j, limit_j)   if |e| ≤ band_j and every |a_i| < saturation
+/// z_j ← z_j                                     otherwise (anti-windup: frozen)
+/// ```
+///
+/// from z = 0 at the episode's start, and the observation is `z_j /
+/// limit_j` ∈ [−1, 1]. Integrating only inside the band keeps the large
+/// errors of a transient out of it (no windup from the step itself);
+/// freezing while a command saturates is conditional integration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IoIntegral {
+    /// The input each integral integrates (indices into
+    /// [`TaskIo::inputs`], each with a setpoint).
+    pub inputs: Vec<usize>,
+    /// The error band inside which each integrates (|e| ≤ band), > 0.
+    pub band: Vec<f64>,
+    /// The clamp |z| ≤ limit, > 0; the observation is z / limit.
+    pub limit: Vec<f64>,
+    /// A command |a| ≥ this (in the actor's [−1, 1]) freezes every
+    /// integral, in (0, 1].
+    pub saturation: f64,
+    /// The control step the integrals advance by, s, > 0.
+    pub dt: f64,
+}
+
+/// The integrals' state over an episode ([`TaskIo::observe_full`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct IntegralState {
+    /// The committed integrals z (after the last command).
+    z: Vec<f64>,
+    /// The integrals the last observation used (committed by
+    /// [`IntegralState::commit`]).
+    next: Vec<f64>,
+    /// The last committed command (the anti-windup's saturation test).
+    last_a: Vec<f64>,
+    /// A command has been committed since the reset (the first observation
+    /// of an episode integrates nothing).
+    has_a: bool,
+}
+
+impl IntegralState {
+    /// The state of an episode's start for `io` (z = 0, no command yet).
+    pub fn new(io: &TaskIo) -> Self {
+        let n = io.integral.as_ref().map_or(0, |i| i.inputs.len());
+        IntegralState {
+            z: vec![0.0; n],
+            next: vec![0.0; n],
+            last_a: vec![0.0; io.outputs.len()],
+            has_a: false,
+        }
+    }
+
+    /// Back to the episode's start.
+    pub fn reset(&mut self) {
+        self.z.fill(0.0);
+        self.next.fill(0.0);
+        self.last_a.fill(0.0);
+        self.has_a = false;
+    }
+
+    /// Commits the integrals the last observation used and `a`, the
+    /// command acted on it (held over the next step).
+    pub fn commit(&mut self, a: &[f64]) {
+        self.z.copy_from_slice(&self.next);
+        if self.last_a.len() == a.len() {
+            self.last_a.copy_from_slice(a);
+        }
+        self.has_a = true;
+    }
+
+    /// The committed integrals z, the last command, and whether one was
+    /// committed (an FMU state's payload).
+    pub fn parts(&self) -> (&[f64], &[f64], bool) {
+        (&self.z, &self.last_a, self.has_a)
+    }
+
+    /// Restores [`IntegralState::parts`] (widths must match).
+    pub fn set_parts(&mut self, z: &[f64], last_a: &[f64], has_a: bool) {
+        self.z.copy_from_slice(z);
+        self.next.copy_from_slice(z);
+        self.last_a.copy_from_slice(last_a);
+        self.has_a = has_a;
+    }
 }
 
 /// One observation: a plant variable read raw, optionally as an error
@@ -140,6 +235,43 @@ impl IoOutput {
 }
 
 impl TaskIo {
+    /// The observation's width: the inputs, then the integrals.
+    pub fn obs_dim(&self) -> usize {
+        self.inputs.len() + self.integral.as_ref().map_or(0, |i| i.inputs.len())
+    }
+
+    /// The full observation ([`TaskIo::obs_dim`] values): [`TaskIo::observe`]
+    /// of the inputs, then each integral's z / limit after integrating this
+    /// observation's errors ([`IoIntegral`]; the state's `next`, committed
+    /// by [`IntegralState::commit`] once the command is chosen). Without
+    /// integrals exactly `observe`. Allocation-free.
+    pub fn observe_full(
+        &self,
+        st: &mut IntegralState,
+        raw: &[f64],
+        setpoints: &[f64],
+        obs: &mut [f64],
+    ) {
+        let n = self.inputs.len();
+        assert_eq!(obs.len(), self.obs_dim(), "io: full observation width");
+        let (head, tail) = obs.split_at_mut(n);
+        self.observe(raw, setpoints, head);
+        let Some(ig) = &self.integral else {
+            return;
+        };
+        let frozen = !st.has_a || st.last_a.iter().any(|a| a.abs() >= ig.saturation);
+        for (j, &i) in ig.inputs.iter().enumerate() {
+            let e = head[i];
+            let z = st.z[j];
+            st.next[j] = if frozen || !(e.abs() <= ig.band[j]) {
+                z
+            } else {
+                (z + e * ig.dt).clamp(-ig.limit[j], ig.limit[j])
+            };
+            tail[j] = st.next[j] / ig.limit[j];
+        }
+    }
+
     /// The observation from the raw plant values (`raw`, one per input, in
     /// input order) and the setpoints (one per [`TaskIo::setpoints`]):
     /// `obs_i = raw_i − setpoints[setpoint_i]` (exactly `raw_i` when the
@@ -211,6 +343,9 @@ impl TaskIo {
                 }
             }
         }
+        if let Some(ig) = &self.integral {
+            p.extend(ig.problems(self));
+        }
         for (j, sp) in self.setpoints.iter().enumerate() {
             name(format!("io.setpoints[{j}]"), &sp.name, &mut p);
             if !sp.start.is_finite() {
@@ -246,6 +381,50 @@ impl TaskIo {
         } else {
             Err(p.join("; "))
         }
+    }
+}
+
+impl IoIntegral {
+    /// Every problem with these integrals in `io`, one message each.
+    pub fn problems(&self, io: &TaskIo) -> Vec<String> {
+        let mut p = Vec::new();
+        let n = self.inputs.len();
+        if n == 0 {
+            p.push("io.integral has no inputs (leave it out instead)".to_owned());
+        }
+        if self.band.len() != n || self.limit.len() != n {
+            p.push(format!(
+                "io.integral: {n} inputs but {} bands and {} limits",
+                self.band.len(),
+                self.limit.len()
+            ));
+        }
+        for (j, &i) in self.inputs.iter().enumerate() {
+            match io.inputs.get(i) {
+                None => p.push(format!("io.integral.inputs[{j}] = {i}: no such input")),
+                Some(inp) if inp.setpoint.is_none() => p.push(format!(
+                    "io.integral.inputs[{j}] ({}) is not an error against a setpoint",
+                    inp.name
+                )),
+                _ => {}
+            }
+        }
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        for (what, v) in [("band", &self.band), ("limit", &self.limit)] {
+            if let Some(x) = v.iter().find(|&&x| !positive(x)) {
+                p.push(format!("io.integral.{what}: {x} is not finite and > 0"));
+            }
+        }
+        if !(self.saturation > 0.0 && self.saturation <= 1.0) {
+            p.push(format!(
+                "io.integral.saturation {} is not in (0, 1]",
+                self.saturation
+            ));
+        }
+        if !positive(self.dt) {
+            p.push(format!("io.integral.dt {} is not finite and > 0", self.dt));
+        }
+        p
     }
 }
 
@@ -286,6 +465,7 @@ mod tests {
     /// theta_meas (error against theta_ref, wrapped), omega_meas; u.
     fn servo() -> TaskIo {
         TaskIo {
+            integral: None,
             inputs: vec![
                 input("theta_meas", Some(0), true),
                 input("omega_meas", None, false),
@@ -295,6 +475,95 @@ mod tests {
                 start: 1.0,
             }],
             outputs: vec![output("u", [-1.0, 1.0], 0.0)],
+        }
+    }
+
+    /// The servo io with an integral on its error: band 0.1, limit 0.05,
+    /// saturation 0.9, dt 0.01.
+    fn servo_integral() -> TaskIo {
+        TaskIo {
+            integral: Some(IoIntegral {
+                inputs: vec![0],
+                band: vec![0.1],
+                limit: vec![0.05],
+                saturation: 0.9,
+                dt: 0.01,
+            }),
+            ..servo()
+        }
+    }
+
+    /// One observation of the integral io for θ_meas = `theta` (setpoint
+    /// 1), after committing `a`.
+    fn integral_after(io: &TaskIo, st: &mut IntegralState, theta: f64, a: Option<f64>) -> f64 {
+        if let Some(a) = a {
+            st.commit(&[a]);
+        }
+        let mut o = [0.0; 3];
+        io.observe_full(st, &[theta, 0.0], &[1.0], &mut o);
+        assert_eq!(o[0], theta - 1.0);
+        o[2]
+    }
+
+    #[test]
+    fn the_integral_integrates_inside_its_band_and_clamps_at_its_limit() {
+        let io = servo_integral();
+        assert_eq!(io.obs_dim(), 3);
+        assert!(io.validate().is_ok());
+        let mut st = IntegralState::new(&io);
+        // The episode's first observation integrates nothing.
+        assert_eq!(integral_after(&io, &mut st, 0.95, None), 0.0);
+        // e = −0.05 inside the band: z = −0.05·0.01 → obs −0.01.
+        let z = integral_after(&io, &mut st, 0.95, Some(0.2));
+        assert!((z - (-0.0005 / 0.05)).abs() < 1e-15, "{z}");
+        // A peek without a commit does not advance it.
+        let mut o = [0.0; 3];
+        io.observe_full(&mut st, &[0.95, 0.0], &[1.0], &mut o);
+        assert_eq!(o[2], z);
+        // Outside the band (|e| = 0.5): held.
+        assert_eq!(integral_after(&io, &mut st, 0.5, Some(0.2)), z);
+        // Many steps inside: clamped at −limit, observation −1 exactly.
+        for _ in 0..200 {
+            integral_after(&io, &mut st, 0.95, Some(0.2));
+        }
+        assert_eq!(integral_after(&io, &mut st, 0.95, Some(0.2)), -1.0);
+        // And back: a positive error unwinds it.
+        let back = integral_after(&io, &mut st, 1.05, Some(0.2));
+        assert!(back > -1.0, "{back}");
+        // Reset: zero again, and the first observation integrates nothing.
+        st.reset();
+        assert_eq!(integral_after(&io, &mut st, 0.95, None), 0.0);
+    }
+
+    #[test]
+    fn a_saturated_command_freezes_the_integral() {
+        let io = servo_integral();
+        let mut st = IntegralState::new(&io);
+        integral_after(&io, &mut st, 0.95, None);
+        let z1 = integral_after(&io, &mut st, 0.95, Some(0.5));
+        for a in [0.9, -0.95, 1.0] {
+            assert_eq!(integral_after(&io, &mut st, 0.95, Some(a)), z1, "a = {a}");
+        }
+        let z2 = integral_after(&io, &mut st, 0.95, Some(0.89));
+        assert!(z2 < z1, "{z2} {z1}");
+    }
+
+    #[test]
+    fn bad_integrals_are_named() {
+        let mut io = servo_integral();
+        let ig = io.integral.as_mut().unwrap();
+        ig.inputs = vec![1, 5];
+        ig.band = vec![0.0];
+        ig.saturation = 1.5;
+        let p = io.problems().join("\n");
+        for want in [
+            "1 bands and 1 limits",
+            "(omega_meas) is not an error against a setpoint",
+            "inputs[1] = 5: no such input",
+            "band: 0 is not finite and > 0",
+            "saturation 1.5 is not in (0, 1]",
+        ] {
+            assert!(p.contains(want), "{want}: {p}");
         }
     }
 
@@ -329,6 +598,7 @@ mod tests {
     #[test]
     fn the_identity_map_returns_a_bit_for_bit() {
         let io = TaskIo {
+            integral: None,
             inputs: vec![input("y", None, false)],
             setpoints: vec![],
             outputs: vec![
@@ -348,6 +618,7 @@ mod tests {
     #[test]
     fn observe_without_setpoint_or_wrap_is_the_raw_value_bit_for_bit() {
         let io = TaskIo {
+            integral: None,
             inputs: vec![input("y", None, false)],
             setpoints: vec![],
             outputs: vec![output("u", [-1.0, 1.0], 0.0)],
@@ -472,6 +743,7 @@ mod tests {
         assert_eq!(o.actuate(0.5), 7.5);
         assert_eq!(o.actuate(-0.5), 1.5);
         let io = TaskIo {
+            integral: None,
             inputs: vec![input("y", None, false)],
             setpoints: vec![],
             outputs: vec![o, output("v", [-1.0, 1.0], 0.0)],
@@ -529,6 +801,7 @@ mod tests {
         );
 
         let io = TaskIo {
+            integral: None,
             inputs: vec![],
             setpoints: vec![],
             outputs: vec![],

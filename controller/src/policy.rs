@@ -67,7 +67,7 @@
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-use crate::io::TaskIo;
+use crate::io::{IntegralState, TaskIo};
 use crate::Controller;
 
 /// The format tag written into every new policy file.
@@ -350,10 +350,10 @@ impl PolicyFile {
                 return Err(format!("{FORMAT_V1:?} files have no io"));
             }
             io.validate()?;
-            if io.inputs.len() != self.obs_scale.len() {
+            if io.obs_dim() != self.obs_scale.len() {
                 return Err(format!(
-                    "io has {} inputs but obs_scale has {} values",
-                    io.inputs.len(),
+                    "io has {} observations (inputs and integrals) but obs_scale has {} values",
+                    io.obs_dim(),
                     self.obs_scale.len()
                 ));
             }
@@ -558,6 +558,10 @@ pub struct Policy {
     /// observation (obs_dim) and the command a (act_dim).
     raw_obs: Vec<f64>,
     raw_a: Vec<f64>,
+    /// The io's integral-of-error observations over the episode
+    /// ([`TaskIo::observe_full`]): advanced by [`Policy::act_raw`] and
+    /// [`Policy::record`], cleared by reset.
+    integral: IntegralState,
 }
 
 impl Policy {
@@ -595,6 +599,7 @@ impl Policy {
             simd: detect_simd(),
             raw_obs: vec![0.0; file.obs_scale.len()],
             raw_a: vec![0.0; out],
+            integral: file.io.as_ref().map(IntegralState::new).unwrap_or_default(),
             file,
         };
         if let Some(z) = &p.file.actor_zero {
@@ -655,7 +660,7 @@ impl Policy {
     pub fn act_raw(&mut self, raw: &[f64], setpoints: &[f64], u: &mut [f64]) {
         let mut a = std::mem::take(&mut self.raw_a);
         self.peek_raw(raw, setpoints, &mut a, u);
-        push_history(&mut self.history, &a);
+        self.record(&a);
         self.raw_a = a;
     }
 
@@ -666,7 +671,7 @@ impl Policy {
     pub fn peek_raw(&mut self, raw: &[f64], setpoints: &[f64], a: &mut [f64], u: &mut [f64]) {
         let mut obs = std::mem::take(&mut self.raw_obs);
         match &self.file.io {
-            Some(io) => io.observe(raw, setpoints, &mut obs),
+            Some(io) => io.observe_full(&mut self.integral, raw, setpoints, &mut obs),
             None => {
                 assert!(setpoints.is_empty(), "policy: no io, so no setpoints");
                 obs.copy_from_slice(raw);
@@ -705,6 +710,55 @@ impl Policy {
     /// FMU).
     pub fn record(&mut self, u: &[f64]) {
         push_history(&mut self.history, u);
+        if self.file.io.as_ref().is_some_and(|io| io.integral.is_some()) {
+            self.integral.commit(u);
+        }
+    }
+
+    /// The integral-of-error observations' state as values (a saved
+    /// controller state): the committed integrals z, the last command, then
+    /// 1.0 if a command was committed since the reset, else 0.0. Empty
+    /// without integrals.
+    pub fn integral_values(&self) -> Vec<f64> {
+        if !self.file.io.as_ref().is_some_and(|io| io.integral.is_some()) {
+            return Vec::new();
+        }
+        let (z, a, has_a) = self.integral.parts();
+        let mut v = z.to_vec();
+        v.extend_from_slice(a);
+        v.push(if has_a { 1.0 } else { 0.0 });
+        v
+    }
+
+    /// Restores [`Policy::integral_values`]; refuses values of another
+    /// width, a non-finite value, |z| past its limit or a command outside
+    /// [−1, 1].
+    pub fn set_integral_values(&mut self, v: &[f64]) -> Result<(), String> {
+        let Some(ig) = self.file.io.as_ref().and_then(|io| io.integral.as_ref()) else {
+            return if v.is_empty() {
+                Ok(())
+            } else {
+                Err("integral values for a policy without integrals".into())
+            };
+        };
+        let (n, k) = (ig.inputs.len(), self.act_dim());
+        if v.len() != n + k + 1 {
+            return Err(format!(
+                "{} integral values, this policy keeps {}",
+                v.len(),
+                n + k + 1
+            ));
+        }
+        let (z, rest) = v.split_at(n);
+        let (a, flag) = rest.split_at(k);
+        if z.iter().zip(&ig.limit).any(|(z, l)| !(z.abs() <= *l))
+            || a.iter().any(|a| !(a.abs() <= 1.0))
+            || !(flag[0] == 0.0 || flag[0] == 1.0)
+        {
+            return Err("integral values out of range".into());
+        }
+        self.integral.set_parts(z, a, flag[0] == 1.0);
+        Ok(())
     }
 
     /// The command for `obs` with the history `hist` (the network input
@@ -1122,6 +1176,7 @@ impl Controller for Policy {
     fn reset(&mut self) {
         self.history.fill(0.0);
         self.lane_history.fill(0.0);
+        self.integral.reset();
     }
 }
 
@@ -1360,6 +1415,7 @@ mod tests {
     fn io6() -> TaskIo {
         use crate::io::{IoInput, IoOutput, IoSetpoint};
         TaskIo {
+            integral: None,
             inputs: (0..6)
                 .map(|i| IoInput {
                     name: format!("y{i}"),
@@ -1480,7 +1536,7 @@ mod tests {
         let mut bad = f.clone();
         bad.io.as_mut().unwrap().inputs.pop();
         assert!(
-            e(bad).contains("io has 5 inputs but obs_scale has 6 values"),
+            e(bad).contains("io has 5 observations (inputs and integrals) but obs_scale has 6 values"),
             "inputs"
         );
         let mut bad = f.clone();

@@ -79,6 +79,7 @@ fn acting_does_not_allocate_with_or_without_history() {
 fn acting_from_raw_values_does_not_allocate() {
     let mut f = file(2, ZeroForm::Subtract);
     f.io = Some(TaskIo {
+        integral: None,
         inputs: (0..6)
             .map(|i| IoInput {
                 name: format!("y{i}"),

@@ -570,6 +570,26 @@ where
     FC: Fn() -> Result<Box<dyn Controller + Send>, EvalError> + Sync,
 {
     let specs = protocol.plan(seed, runs);
+    evaluate_task_plan(protocol, seed, specs, workers, record, make_env, make_ctrl)
+}
+
+/// [`evaluate_task`] over a plan the caller has built (from
+/// [`TaskProtocol::plan`], e.g. with per-run plant parameters drawn from
+/// the task's uncertainty): `specs[0]` is the nominal case.
+pub fn evaluate_task_plan<E, FE, FC>(
+    protocol: &TaskProtocol,
+    seed: u64,
+    specs: Vec<TaskSpec>,
+    workers: usize,
+    record: &(dyn Fn(usize) -> bool + Sync),
+    make_env: FE,
+    make_ctrl: FC,
+) -> Result<TaskEvaluation, EvalError>
+where
+    E: Env,
+    FE: Fn() -> Result<E, EvalError> + Sync,
+    FC: Fn() -> Result<Box<dyn Controller + Send>, EvalError> + Sync,
+{
     let runs = run_task_all(protocol, &specs, workers, record, make_env, make_ctrl)?;
     Ok(TaskEvaluation { seed, runs })
 }
@@ -628,6 +648,10 @@ pub struct TaskSummary {
     pub u_tv_mean: Option<f64>,
     /// The FMU parameter overrides of every run.
     pub params: Vec<(String, f64)>,
+    /// The FMU parameters drawn per Monte Carlo run from the task's
+    /// `randomize` (empty: every run on the nominal plant).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub randomized: Vec<String>,
     /// The nominal run's metrics.
     pub nominal: TaskMetrics,
 }
@@ -684,6 +708,7 @@ impl TaskSummary {
             u_tv_median: u_tv.0,
             u_tv_mean: u_tv.1,
             params: protocol.params.clone(),
+            randomized: Vec::new(),
             nominal: evaluation.nominal().metrics.clone(),
         }
     }
@@ -822,8 +847,16 @@ pub fn print_task_summary(out: &mut impl Write, s: &TaskSummary) -> std::io::Res
     let num = |x: Option<f64>| x.map_or("—".to_owned(), |v| format!("{v:.4}"));
     writeln!(
         out,
-        "{} on {} ({} Monte Carlo runs, seed {}):",
-        s.controller, s.task, s.runs, s.seed
+        "{} on {} ({} Monte Carlo runs, seed {}; {}):",
+        s.controller,
+        s.task,
+        s.runs,
+        s.seed,
+        if s.randomized.is_empty() {
+            "nominal plant".to_owned()
+        } else {
+            format!("plant drawn per run: {}", s.randomized.join(", "))
+        }
     )?;
     writeln!(
         out,

@@ -4,9 +4,10 @@
 //!
 //! - `reset(x0)`: x0 = [initial-state parameters…, drawn setpoints…]
 //!   ([`crate::taskfile`]); the inner environment starts from the first part.
-//! - the observation: [`TaskIo::observe`] of the inner environment's
-//!   observed outputs and the episode's setpoints (what the controller FMU
-//!   computes from the same values: one implementation).
+//! - the observation: [`TaskIo::observe_full`] of the inner environment's
+//!   observed outputs and the episode's setpoints, then the task's
+//!   integral-of-error observations (what the controller FMU computes from
+//!   the same values: one implementation).
 //! - `step(a)`: a ∈ [−1, 1] per action, [`TaskIo::actuate`]d onto the
 //!   FMU input's range.
 //! - `state()`: [tracked errors…, rates…] of the TRUE outputs; the first
@@ -19,7 +20,7 @@
 //! exactly the inner environment's: x − 0.0 is x, and the identity action
 //! map does no arithmetic.
 
-use rsddpg_controller::io::{wrap_angle, TaskIo};
+use rsddpg_controller::io::{wrap_angle, IntegralState, TaskIo};
 use rsddpg_harness::{Env, ParamInfo};
 
 use crate::taskfile::{Task, TermSource};
@@ -48,6 +49,8 @@ pub struct TaskEnv<E> {
     inner_state_fresh: bool,
     /// The last step violated a bound.
     terminal: bool,
+    /// The integral-of-error observations' state ([`TaskIo::observe_full`]).
+    integral: IntegralState,
 }
 
 impl<E: Env> TaskEnv<E> {
@@ -72,6 +75,7 @@ impl<E: Env> TaskEnv<E> {
             drawn: task.drawn_targets().map(|(i, _, _)| i).collect(),
             wrap: task.targets.iter().map(|t| t.wrap).collect(),
             setpoints,
+            integral: IntegralState::new(&io),
             io,
             inner,
         }
@@ -107,7 +111,7 @@ impl<E: Env> Env for TaskEnv<E> {
     type Error = E::Error;
 
     fn obs_dim(&self) -> usize {
-        self.io.inputs.len()
+        self.io.obs_dim()
     }
 
     fn act_dim(&self) -> usize {
@@ -147,14 +151,18 @@ impl<E: Env> Env for TaskEnv<E> {
         self.terminal = false;
         self.inner_state_fresh = false;
         self.inner.reset(&x0[..n], params, &mut self.raw)?;
-        self.io.observe(&self.raw, &self.setpoints, obs);
+        self.integral.reset();
+        self.io
+            .observe_full(&mut self.integral, &self.raw, &self.setpoints, obs);
         Ok(())
     }
 
     fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Result<(), Self::Error> {
         self.io.actuate(action, &mut self.u);
         self.inner.step(&self.u, &mut self.raw)?;
-        self.io.observe(&self.raw, &self.setpoints, obs);
+        self.integral.commit(action);
+        self.io
+            .observe_full(&mut self.integral, &self.raw, &self.setpoints, obs);
         self.inner_state_fresh = false;
         if !self.bounds.is_empty() {
             if self

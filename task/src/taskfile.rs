@@ -40,7 +40,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use rsddpg_controller::io::{IoInput, IoOutput, IoSetpoint, TaskIo};
+use rsddpg_controller::io::{IoInput, IoIntegral, IoOutput, IoSetpoint, TaskIo};
 use rsddpg_harness::model_description::{Causality, ModelDescription, VarType};
 use rsddpg_harness::EnvSpec;
 use serde::{Deserialize, Serialize};
@@ -119,6 +119,9 @@ pub struct Task {
     /// the preset and under the user's config file and `--set`.
     #[serde(default)]
     pub config: serde_json::Map<String, serde_json::Value>,
+    /// Integral-of-error observations ([`Integral`]; default on).
+    #[serde(default, skip_serializing_if = "Integral::is_default")]
+    pub integral: Integral,
     /// A plant extension the tool adds to this task (its own scenarios,
     /// baselines, figures and report), by the name the tool registers it
     /// under; the tool checks that the task is one its extension serves.
@@ -129,6 +132,55 @@ pub struct Task {
     #[serde(skip)]
     pub dir: PathBuf,
 }
+
+/// The task's integral-of-error observations
+/// ([`rsddpg_controller::io::IoIntegral`]): one per target that an
+/// observation tracks (the first observation with that target), after the
+/// observations. `true` (the default) uses the defaults below, `false`
+/// none; an object overrides any of them:
+/// - `band`, per integral: it integrates while |e| ≤ band (default a
+///   quarter of its observation's `scale`);
+/// - `limit`, per integral: the clamp |z| ≤ limit (default band ×
+///   `success.time`), the observation z / limit;
+/// - `saturation`: a command |a| ≥ it freezes them (default 0.99).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Integral {
+    /// On with the defaults (`true`) or off (`false`).
+    Switch(bool),
+    /// On, with overrides.
+    Custom(IntegralOverrides),
+}
+
+/// The keys of an [`Integral`] object.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegralOverrides {
+    /// Bands, one per integral.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub band: Option<Vec<f64>>,
+    /// Limits, one per integral.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit: Option<Vec<f64>>,
+    /// The freezing command level.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub saturation: Option<f64>,
+}
+
+impl Default for Integral {
+    fn default() -> Self {
+        Integral::Switch(true)
+    }
+}
+
+impl Integral {
+    fn is_default(&self) -> bool {
+        *self == Integral::Switch(true)
+    }
+}
+
+/// The default freezing level of the integrals.
+pub const INTEGRAL_SATURATION: f64 = 0.99;
 
 /// One observed output.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -416,7 +468,53 @@ impl Task {
                     trim: a.trim,
                 })
                 .collect(),
+            integral: self.io_integral(),
         }
+    }
+
+    /// The observations the integrals integrate: for each target with an
+    /// observation tracking it, the first such observation's index.
+    pub fn integral_inputs(&self) -> Vec<usize> {
+        if self.integral == Integral::Switch(false) {
+            return Vec::new();
+        }
+        self.targets
+            .iter()
+            .filter_map(|t| {
+                self.observations
+                    .iter()
+                    .position(|o| o.target.as_deref() == Some(t.name.as_str()))
+            })
+            .collect()
+    }
+
+    /// The io's integrals ([`Integral`]; None when off or when no
+    /// observation tracks a target).
+    fn io_integral(&self) -> Option<IoIntegral> {
+        let inputs = self.integral_inputs();
+        if inputs.is_empty() {
+            return None;
+        }
+        let o = match &self.integral {
+            Integral::Custom(o) => o.clone(),
+            Integral::Switch(_) => IntegralOverrides::default(),
+        };
+        let band = o.band.unwrap_or_else(|| {
+            inputs
+                .iter()
+                .map(|&i| 0.25 * self.observations[i].scale)
+                .collect()
+        });
+        let limit = o
+            .limit
+            .unwrap_or_else(|| band.iter().map(|b| b * self.success.time).collect());
+        Some(IoIntegral {
+            inputs,
+            band,
+            limit,
+            saturation: o.saturation.unwrap_or(INTEGRAL_SATURATION),
+            dt: self.step,
+        })
     }
 
     /// The trainer config keys the task sets (the layer between the preset
@@ -426,7 +524,13 @@ impl Task {
     pub fn config_defaults(&self) -> serde_json::Map<String, serde_json::Value> {
         use serde_json::{json, Value};
         let mut m = serde_json::Map::new();
-        let scales: Vec<f64> = self.observations.iter().map(|o| o.scale).collect();
+        // The integrals' observations are z / limit, already in [−1, 1].
+        let scales: Vec<f64> = self
+            .observations
+            .iter()
+            .map(|o| o.scale)
+            .chain(self.integral_inputs().iter().map(|_| 1.0))
+            .collect();
         m.insert("obs_scale".into(), json!(scales));
         m.insert("x0_range".into(), json!(self.x0_range()));
         m.insert("eval_nominal".into(), json!(self.nominal_x0()));
@@ -606,6 +710,19 @@ impl Task {
                 "success.time {} s must be in (0, episode_time = {} s]",
                 self.success.time, self.episode_time
             ));
+        }
+        if let Some(ig) = self.io_integral() {
+            let io = TaskIo {
+                integral: None,
+                ..self.io()
+            };
+            p.extend(
+                ig.problems(&io)
+                    .into_iter()
+                    .map(|m| m.replace("io.integral", "integral")),
+            );
+        } else if matches!(self.integral, Integral::Custom(_)) {
+            p.push("integral: no observation tracks a target, so there is nothing to integrate".into());
         }
         p
     }

@@ -1,11 +1,18 @@
 #!/usr/bin/env bash
-# Builds target/fmu/MassSpringDamper.fmu with pythonfmu (PyPI) from
-# tools/pythonfmu/MassSpringDamper.py: an FMU exported by another tool, for
-# tests/tests/pythonfmu.rs. Creates <workspace>/.venv-pythonfmu with the pinned
+# Builds target/fmu/<Model>.fmu with pythonfmu (PyPI) from
+# tools/pythonfmu/<Model>.py: FMUs exported by another tool, for
+# tests/tests/pythonfmu.rs and the tasks over them (MassSpringDamper,
+# CoupledLags, CartPole). Creates <workspace>/.venv-pythonfmu with the pinned
 # pythonfmu of requirements.txt when missing (reinstalls when it changed).
-# Usage: tools/pythonfmu/build.sh   (prints the venv's python, then the .fmu, on stdout)
+# Usage: tools/pythonfmu/build.sh [Model]   (default MassSpringDamper; prints
+# the venv's python, then the .fmu, on stdout)
 set -euo pipefail
+model="${1:-MassSpringDamper}"
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+if [ ! -f "$here/$model.py" ]; then
+    echo "build.sh: no model $here/$model.py" >&2
+    exit 2
+fi
 root="$(cd "$here/../.." && pwd)"
 venv="${RSDDPG_PYTHONFMU_VENV:-$root/.venv-pythonfmu}"
 req="$here/requirements.txt"
@@ -37,9 +44,9 @@ tmp="$(mktemp -d "$out/.pythonfmu-XXXXXX")"
 trap 'rm -rf "$tmp"' EXIT
 # canGetAndSetFMUstate / canSerializeFMUstate: pythonfmu implements both
 # (the registered variables as a dict / JSON), off unless asked for.
-(cd "$here" && "$venv/bin/pythonfmu" build -f MassSpringDamper.py -d "$tmp" \
+(cd "$here" && "$venv/bin/pythonfmu" build -f "$model.py" -d "$tmp" \
     --handle-state --serialize-state >&2)
-mv "$tmp/MassSpringDamper.fmu" "$out/MassSpringDamper.fmu"
-echo "build.sh: wrote $out/MassSpringDamper.fmu" >&2
+mv "$tmp/$model.fmu" "$out/$model.fmu"
+echo "build.sh: wrote $out/$model.fmu" >&2
 echo "$python"
-echo "$out/MassSpringDamper.fmu"
+echo "$out/$model.fmu"

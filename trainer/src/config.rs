@@ -695,10 +695,10 @@ impl Config {
         if let Some(io) = &self.io {
             io.validate()
                 .map_err(|e| TrainError::Config(format!("io: {e}")))?;
-            if io.inputs.len() != self.obs_scale.len() {
+            if io.obs_dim() != self.obs_scale.len() {
                 return bad(format!(
-                    "io has {} inputs, obs_scale {} values",
-                    io.inputs.len(),
+                    "io has {} observations (inputs and integrals), obs_scale {} values",
+                    io.obs_dim(),
                     self.obs_scale.len()
                 ));
             }
