@@ -17,8 +17,8 @@ use rsddpg_quadrotor::{fmu::evaluate, ControllerSource, Scenario, ScenarioOption
 
 use crate::simulate::DelayFill;
 use crate::task;
-use rsddpg_eval::task::{print_task_summary, write_task_runs_csv, write_task_traces_csv};
 use rsddpg_eval::task::evaluate_task_plan;
+use rsddpg_eval::task::{print_task_summary, write_task_runs_csv, write_task_traces_csv};
 use rsddpg_eval::TaskSummary;
 
 /// Arguments of `rsddpg evaluate`.
@@ -202,7 +202,8 @@ pub fn draw_plants(
             loaded.task.name
         );
     }
-    let cfg = rsddpg_trainer::Config::resolve_task(None, Some(&loaded.config_defaults()), None, &[])?;
+    let cfg =
+        rsddpg_trainer::Config::resolve_task(None, Some(&loaded.config_defaults()), None, &[])?;
     let env = loaded.env()?;
     let variant = rsddpg_trainer::plant::PlantVariant::resolve(&cfg, &env)?;
     let names: Vec<String> = variant.random_names().map(str::to_owned).collect();

@@ -38,7 +38,10 @@ pub const OWN_FMUS: &[(&str, &[&str])] = &[
         "CoupledLags.fmu",
         &["bash", "tools/pythonfmu/build.sh", "CoupledLags"],
     ),
-    ("CartPole.fmu", &["bash", "tools/pythonfmu/build.sh", "CartPole"]),
+    (
+        "CartPole.fmu",
+        &["bash", "tools/pythonfmu/build.sh", "CartPole"],
+    ),
 ];
 
 /// Returns `explicit` if given (it must exist), else the default FMU,

@@ -6,6 +6,7 @@
 
 use clap::{Parser, Subcommand};
 
+mod baseline;
 mod bench;
 mod evaluate;
 mod export;
@@ -43,6 +44,8 @@ enum Command {
     Plot(plot::Args),
     /// Train RS-DDPG / DDPG / TD3 (a preset) on a task through its FMU into a run folder
     Train(train::Args),
+    /// Tune a classical baseline (a saturated PID with anti-windup) for a task on its own distribution
+    Baseline(baseline::Args),
     /// Benchmarks (`bench train`: updates/s, FLOPs, GFLOP/s, env steps/s; `bench eval`: Monte Carlo evaluation time)
     Bench(bench::Args),
     /// Export a controller (a policy file; pd, cascade on the quadrotor) as an FMI 2.0 CS FMU
@@ -77,6 +80,7 @@ fn main() {
         Command::Plot(args) => plot::run(args),
         Command::Train(args) => train::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Baseline(args) => baseline::run(args),
         Command::ExportFmu(args) => export::run_fmu(args),
         Command::ExportSsp(args) => export::run_ssp(args),
         Command::Study(args) => study::run(args),

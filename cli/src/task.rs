@@ -7,7 +7,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use rsddpg_controller::{Controller, ControllerSpec, Policy, ServoPid, ServoPidTask};
+use rsddpg_controller::{
+    Controller, ControllerSpec, PidFile, PidLaw, Policy, ServoPid, ServoPidTask, TaskIo,
+};
 use rsddpg_eval::TaskProtocol;
 use rsddpg_harness::{Fmu, FmuEnv};
 use rsddpg_task::{Task, TaskEnv};
@@ -140,12 +142,16 @@ impl Loaded {
                 "pd" | "cascade" if self.quadrotor().is_some() => {
                     Ok(rsddpg_controller::from_spec(word)?)
                 }
+                other if other.ends_with(".json") => self.pid_law(&self.task.dir.join(other)),
                 other => bail!(
-                    "the task's baseline {other:?} is not a built-in law (servo-pid; pd and cascade on the quadrotor)"
+                    "the task's baseline {other:?} is not a built-in law (servo-pid; pd and cascade on the quadrotor) nor a tuned baseline file (.json, relative to the task file)"
                 ),
             };
         }
         match rsddpg_controller::parse_spec(word) {
+            Ok(ControllerSpec::PolicyFile(path)) if is_pid_file(Path::new(path)) => {
+                self.pid_law(Path::new(path))
+            }
             Ok(ControllerSpec::PolicyFile(path)) => {
                 let policy = Policy::load(Path::new(path))?;
                 let file = policy.file();
@@ -175,10 +181,28 @@ impl Loaded {
         }
     }
 
+    /// A tuned baseline file (`rsddpg baseline`) as this task's controller:
+    /// its io must be the task's (integrals aside: the law keeps its own).
+    fn pid_law(&self, path: &Path) -> Result<Box<dyn Controller + Send>> {
+        let law = PidLaw::load(path)?;
+        let strip = |io: TaskIo| TaskIo {
+            integral: None,
+            ..io
+        };
+        if strip(law.file().io.clone()) != strip(self.task.io()) {
+            bail!(
+                "{} is a baseline tuned on another task (its inputs/outputs are not {}'s)",
+                path.display(),
+                self.task.name
+            );
+        }
+        Ok(Box::new(law))
+    }
+
     /// The column names of a task evaluation's traces
     /// (`rsddpg_eval::task::write_task_traces_csv`): the tracked errors
-    /// `e_<target>`, the rates, the observations `obs_<variable>` (what the
-    /// controller sees) and the commands `a_<input>` (in [−1, 1], before the
+    /// `e_<target>`, the rates, the observations `obs_<variable>` and the
+    /// integrals `int_<target>` (what the controller sees) and the commands `a_<input>` (in [−1, 1], before the
     /// task maps them onto the input's range).
     pub fn trace_columns(&self) -> rsddpg_eval::task::TraceColumns {
         let t = &self.task;
@@ -193,6 +217,9 @@ impl Loaded {
                 .observations
                 .iter()
                 .map(|o| format!("obs_{}", o.variable))
+                .chain(t.integral_inputs().iter().map(|&i| {
+                    format!("int_{}", t.observations[i].target.as_deref().unwrap_or("e"))
+                }))
                 .collect(),
             u: t.actions
                 .iter()
@@ -210,6 +237,11 @@ impl Loaded {
         }
         m
     }
+}
+
+/// Whether `path` holds a tuned baseline ([`PidFile`]) rather than a policy.
+pub fn is_pid_file(path: &Path) -> bool {
+    std::fs::read_to_string(path).is_ok_and(|t| PidFile::is_pid_json(&t))
 }
 
 /// The built-in quadrotor task, its paths relative to the workspace (the

@@ -941,7 +941,12 @@ mod tests {
                 i.do_step(0.01 * step as f64, 0.01).unwrap();
                 assert_eq!(i.model().history(), p.history());
                 assert_eq!(
-                    i.model().resources.policy.as_ref().unwrap().integral_values(),
+                    i.model()
+                        .resources
+                        .policy
+                        .as_ref()
+                        .unwrap()
+                        .integral_values(),
                     p.integral_values()
                 );
             }
@@ -955,13 +960,27 @@ mod tests {
                 i.do_step(0.3, 0.01).unwrap();
                 i.set_real(&[y], &[0.9]).unwrap();
                 i.do_step(0.31, 0.01).unwrap();
-                let moved = i.model().resources.policy.as_ref().unwrap().integral_values();
+                let moved = i
+                    .model()
+                    .resources
+                    .policy
+                    .as_ref()
+                    .unwrap()
+                    .integral_values();
                 assert_ne!(moved, v);
                 i.set_state(&s).unwrap();
-                let back = i.model().resources.policy.as_ref().unwrap().integral_values();
+                let back = i
+                    .model()
+                    .resources
+                    .policy
+                    .as_ref()
+                    .unwrap()
+                    .integral_values();
                 assert_eq!(back, v);
                 // A payload without the integral part is refused.
-                assert!(i.deserialize_state(&b[..b.len() - 4 - 8 * v.len()]).is_err());
+                assert!(i
+                    .deserialize_state(&b[..b.len() - 4 - 8 * v.len()])
+                    .is_err());
             }
         }
     }

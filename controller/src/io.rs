@@ -97,10 +97,16 @@ impl IntegralState {
     /// The state of an episode's start for `io` (z = 0, no command yet).
     pub fn new(io: &TaskIo) -> Self {
         let n = io.integral.as_ref().map_or(0, |i| i.inputs.len());
+        Self::with_widths(n, io.outputs.len())
+    }
+
+    /// The state of `n` integrals over `act_dim` commands.
+    pub fn with_widths(n: usize, act_dim: usize) -> Self {
+        let io_outputs = act_dim;
         IntegralState {
             z: vec![0.0; n],
             next: vec![0.0; n],
-            last_a: vec![0.0; io.outputs.len()],
+            last_a: vec![0.0; io_outputs],
             has_a: false,
         }
     }
@@ -256,19 +262,8 @@ impl TaskIo {
         assert_eq!(obs.len(), self.obs_dim(), "io: full observation width");
         let (head, tail) = obs.split_at_mut(n);
         self.observe(raw, setpoints, head);
-        let Some(ig) = &self.integral else {
-            return;
-        };
-        let frozen = !st.has_a || st.last_a.iter().any(|a| a.abs() >= ig.saturation);
-        for (j, &i) in ig.inputs.iter().enumerate() {
-            let e = head[i];
-            let z = st.z[j];
-            st.next[j] = if frozen || !(e.abs() <= ig.band[j]) {
-                z
-            } else {
-                (z + e * ig.dt).clamp(-ig.limit[j], ig.limit[j])
-            };
-            tail[j] = st.next[j] / ig.limit[j];
+        if let Some(ig) = &self.integral {
+            ig.advance(st, head, tail);
         }
     }
 
@@ -385,6 +380,25 @@ impl TaskIo {
 }
 
 impl IoIntegral {
+    /// Integrates the error observations `obs` (the inputs' part of an
+    /// observation) into the state's `next` and writes each z / limit into
+    /// `out` (one per integral); see [`TaskIo::observe_full`].
+    pub fn advance(&self, st: &mut IntegralState, obs: &[f64], out: &mut [f64]) {
+        let frozen = !st.has_a || st.last_a.iter().any(|a| a.abs() >= self.saturation);
+        for (j, &i) in self.inputs.iter().enumerate() {
+            let e = obs[i];
+            let z = st.z[j];
+            // NaN is outside every band.
+            let inside = e.abs() <= self.band[j];
+            st.next[j] = if frozen || !inside {
+                z
+            } else {
+                (z + e * self.dt).clamp(-self.limit[j], self.limit[j])
+            };
+            out[j] = st.next[j] / self.limit[j];
+        }
+    }
+
     /// Every problem with these integrals in `io`, one message each.
     pub fn problems(&self, io: &TaskIo) -> Vec<String> {
         let mut p = Vec::new();

@@ -17,11 +17,13 @@
 
 pub mod classical;
 pub mod io;
+pub mod pid;
 pub mod policy;
 pub mod servo;
 
 pub use classical::{Cascade, Pd, Zero};
 pub use io::{wrap_angle, IoInput, IoOutput, IoSetpoint, TaskIo};
+pub use pid::{PidFile, PidLaw};
 pub use policy::{
     network_input, push_history, Activation, ActorZero, BaseLaw, Layer, Policy, PolicyError,
     PolicyFile, ZeroForm,

@@ -710,7 +710,12 @@ impl Policy {
     /// FMU).
     pub fn record(&mut self, u: &[f64]) {
         push_history(&mut self.history, u);
-        if self.file.io.as_ref().is_some_and(|io| io.integral.is_some()) {
+        if self
+            .file
+            .io
+            .as_ref()
+            .is_some_and(|io| io.integral.is_some())
+        {
             self.integral.commit(u);
         }
     }
@@ -720,7 +725,7 @@ impl Policy {
     /// 1.0 if a command was committed since the reset, else 0.0. Empty
     /// without integrals.
     pub fn integral_values(&self) -> Vec<f64> {
-        if !self.file.io.as_ref().is_some_and(|io| io.integral.is_some()) {
+        if self.file.io.as_ref().is_none_or(|io| io.integral.is_none()) {
             return Vec::new();
         }
         let (z, a, has_a) = self.integral.parts();
@@ -751,8 +756,9 @@ impl Policy {
         }
         let (z, rest) = v.split_at(n);
         let (a, flag) = rest.split_at(k);
-        if z.iter().zip(&ig.limit).any(|(z, l)| !(z.abs() <= *l))
-            || a.iter().any(|a| !(a.abs() <= 1.0))
+        let within = |x: f64, l: f64| x.abs() <= l;
+        if !z.iter().zip(&ig.limit).all(|(z, l)| within(*z, *l))
+            || !a.iter().all(|a| within(*a, 1.0))
             || !(flag[0] == 0.0 || flag[0] == 1.0)
         {
             return Err("integral values out of range".into());
@@ -1536,7 +1542,9 @@ mod tests {
         let mut bad = f.clone();
         bad.io.as_mut().unwrap().inputs.pop();
         assert!(
-            e(bad).contains("io has 5 observations (inputs and integrals) but obs_scale has 6 values"),
+            e(bad).contains(
+                "io has 5 observations (inputs and integrals) but obs_scale has 6 values"
+            ),
             "inputs"
         );
         let mut bad = f.clone();

@@ -248,6 +248,10 @@ pub struct TaskMetrics {
     /// cover only what it ran.
     #[serde(default, skip_serializing_if = "is_false")]
     pub terminated: bool,
+    /// The control steps the run took (fewer than the episode's when a
+    /// termination bound ended it); not serialised.
+    #[serde(skip)]
+    pub steps_run: usize,
 }
 
 fn is_false(b: &bool) -> bool {
@@ -292,6 +296,7 @@ impl TaskMetrics {
             u_tv: u_tv_in(&t, u, act_dim, protocol.window),
             finite: finite_state,
             terminated: false,
+            steps_run: u.len() / act_dim.max(1),
         }
     }
 }
@@ -1279,6 +1284,7 @@ mod tests {
                 u_tv: Some(2.0 * u),
                 finite: true,
                 terminated: false,
+                steps_run: 300,
             },
             trace: None,
         }

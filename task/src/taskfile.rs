@@ -722,7 +722,9 @@ impl Task {
                     .map(|m| m.replace("io.integral", "integral")),
             );
         } else if matches!(self.integral, Integral::Custom(_)) {
-            p.push("integral: no observation tracks a target, so there is nothing to integrate".into());
+            p.push(
+                "integral: no observation tracks a target, so there is nothing to integrate".into(),
+            );
         }
         p
     }

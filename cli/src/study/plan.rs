@@ -173,6 +173,10 @@ pub struct Evaluation {
     /// delay stays 20 ms in total).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub controller_delay: usize,
+    /// A task study: draw the task's `randomize` parameters for every Monte
+    /// Carlo run (`rsddpg evaluate --randomized`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub randomized: bool,
 }
 
 fn is_zero(n: &usize) -> bool {
@@ -196,6 +200,7 @@ impl Default for Evaluation {
             sweep_runs: None,
             deployment: false,
             controller_delay: 0,
+            randomized: false,
         }
     }
 }
@@ -424,6 +429,11 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
                         loaded.task.name
                     );
                 }
+            }
+            if loaded.quadrotor().is_some() && study.evaluation.randomized {
+                bail!(
+                    "evaluation randomized is a generic task's; the quadrotor's uncertainty has its own evaluations (inertia_draws, deployment)"
+                );
             }
             let rel = relative_to(&file, out)?;
             let mut layer = loaded.config_defaults();

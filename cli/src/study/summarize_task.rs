@@ -35,7 +35,8 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use rsddpg_eval::{evaluate_task, EvalError, TaskProtocol, TaskSummary};
+use rsddpg_eval::task::evaluate_task_plan;
+use rsddpg_eval::{EvalError, TaskProtocol, TaskSummary};
 use rsddpg_trainer::train::files;
 use serde::{Deserialize, Serialize};
 
@@ -94,22 +95,34 @@ fn evaluate(
     // The controller is checked (a policy's io against the task) before
     // any plant starts.
     loaded.controller(word)?;
-    let evaluation = evaluate_task(
+    let mut specs = protocol.plan(ev.mc_seed, ev.mc_runs);
+    let randomized = if ev.randomized {
+        crate::evaluate::draw_plants(loaded, ev.mc_seed, &mut specs[1..])?
+    } else {
+        Vec::new()
+    };
+    let evaluation = evaluate_task_plan(
         protocol,
         ev.mc_seed,
-        ev.mc_runs,
+        specs,
         workers,
         &|_| false,
         || loaded.env().map_err(invalid),
         || loaded.controller(word).map_err(invalid),
     )
     .with_context(|| format!("evaluating {name} on task {}", loaded.task.name))?;
-    Ok(TaskSummary::new(
-        &loaded.task.name,
-        name,
-        protocol,
-        &evaluation,
-    ))
+    let mut summary = TaskSummary::new(&loaded.task.name, name, protocol, &evaluation);
+    summary.randomized = randomized;
+    Ok(summary)
+}
+
+/// A baseline's name in tables: a built-in law's word, a tuned baseline
+/// file's stem.
+fn baseline_name(b: &str) -> &str {
+    match std::path::Path::new(b).file_stem().and_then(|s| s.to_str()) {
+        Some(stem) if b.ends_with(".json") => stem,
+        _ => b,
+    }
 }
 
 /// `v` as the cache gives it back: serde_json parses a float to within an
@@ -123,7 +136,12 @@ fn through_json<T: Serialize + serde::de::DeserializeOwned>(v: T) -> Result<T> {
 
 /// The cache key of every evaluation of the study.
 fn key(ev: &Evaluation) -> Key {
-    (Some(SCENARIO.to_owned()), ev.mc_runs, ev.mc_seed, 0)
+    let scenario = if ev.randomized {
+        format!("{SCENARIO}-randomized")
+    } else {
+        SCENARIO.to_owned()
+    };
+    (Some(scenario), ev.mc_runs, ev.mc_seed, 0)
 }
 
 fn took(hit: bool, start: Instant) -> String {
@@ -200,7 +218,7 @@ pub(super) fn run(args: &Args, plan: &Plan, loaded: &Loaded, command: &str) -> R
         let cache = dir
             .join(EVAL_DIR)
             .join(BASELINES_DIR)
-            .join(format!("{b}.json"));
+            .join(format!("{}.json", baseline_name(b)));
         let start = Instant::now();
         let (v, hit) = cached_as(
             &format!("baseline {b}"),
@@ -210,12 +228,12 @@ pub(super) fn run(args: &Args, plan: &Plan, loaded: &Loaded, command: &str) -> R
             |_: &TaskValue| true,
             || {
                 through_json(TaskValue {
-                    summary: evaluate(loaded, &protocol, ev, args.workers, b, b)?,
+                    summary: evaluate(loaded, &protocol, ev, args.workers, b, baseline_name(b))?,
                 })
             },
         )?;
         eprintln!("study summarize: baseline {b}: {}", took(hit, start));
-        baselines.push((b.clone(), v.summary));
+        baselines.push((baseline_name(b).to_owned(), v.summary));
     }
 
     // Order: the plan's variants, then seeds.

@@ -164,3 +164,59 @@ fn termination_bounds_read_the_true_state_first_then_the_observations() {
         .unwrap()
         .contains("termination"));
 }
+
+/// The servo task parsed after `edit`.
+fn edited(edit: impl FnOnce(&mut serde_json::Value)) -> Task {
+    let root = rsddpg_fixtures::workspace_root();
+    let text = std::fs::read_to_string(root.join("tasks/servo.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    edit(&mut v);
+    Task::parse(&v.to_string(), root.join("tasks")).expect("parses")
+}
+
+#[test]
+fn integrals_are_on_by_default_off_by_false_and_overridable() {
+    // The servo file says false: no integral, the observation is the inputs.
+    let (off, _) = servo();
+    assert_eq!(off.integral, Integral::Switch(false));
+    assert_eq!(off.io().integral, None);
+    assert_eq!(off.io().obs_dim(), 2);
+    // Left out (a new task file): one integral per tracked target, band a
+    // quarter of its observation's scale, limit band × success time.
+    let on = edited(|v| {
+        v.as_object_mut().unwrap().remove("integral");
+    });
+    let ig = on.io().integral.expect("on by default");
+    assert_eq!(ig.inputs, [0]);
+    assert_eq!(ig.band, [0.25]);
+    assert_eq!(ig.limit, [0.25 * on.success.time]);
+    assert_eq!((ig.saturation, ig.dt), (INTEGRAL_SATURATION, on.step));
+    assert_eq!(on.io().obs_dim(), 3);
+    assert_eq!(
+        on.config_defaults()["obs_scale"],
+        serde_json::json!([1.0, 10.0, 1.0])
+    );
+    // Overrides.
+    let custom = edited(|v| {
+        v["integral"] = serde_json::json!({"band": [0.1], "saturation": 0.95});
+    });
+    let ig = custom.io().integral.unwrap();
+    assert_eq!(
+        (ig.band[0], ig.limit[0], ig.saturation),
+        (0.1, 0.1 * custom.success.time, 0.95)
+    );
+    // A bad override is one line of the task's problems.
+    let p = problems(|v| {
+        v["integral"] = serde_json::json!({"band": [0.1, 0.2], "limit": [-1.0]});
+    });
+    assert!(
+        p.iter()
+            .any(|l| l.contains("integral: 1 inputs but 2 bands and 1 limits")),
+        "{p:?}"
+    );
+    assert!(
+        p.iter()
+            .any(|l| l.contains("integral.limit: -1 is not finite and > 0")),
+        "{p:?}"
+    );
+}

@@ -1,0 +1,220 @@
+//! Issue #26 from the command line, on the servo FMU: a task with
+//! integral-of-error observations trains and its policy carries them;
+//! `rsddpg baseline` tunes a PID that every command takes, the same seed
+//! giving the same file; `evaluate --randomized` draws the task's plant per
+//! run and says so.
+
+mod common;
+use common::rsddpg_in as rsddpg;
+use common::servo_task;
+
+/// The servo task with the integral on (the default) and its gain-like
+/// parameters drawn per episode.
+fn uncertain_servo(dir: &std::path::Path) -> std::path::PathBuf {
+    servo_task(dir, |v| {
+        v.as_object_mut().unwrap().remove("integral");
+        v["randomize"] =
+            serde_json::json!({"K": {"scale": [0.8, 1.2]}, "J": {"scale": [0.8, 1.25]}});
+        v["baselines"] = serde_json::json!(["servo-pid", "pid.json"]);
+    })
+}
+
+fn ok(o: &std::process::Output) -> String {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stderr).into_owned() + &String::from_utf8_lossy(&o.stdout)
+}
+
+#[test]
+fn a_task_with_integrals_trains_and_its_policy_carries_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = uncertain_servo(dir.path());
+    let t = t.to_str().unwrap();
+    ok(&rsddpg(
+        dir.path(),
+        &[
+            "train",
+            "--task",
+            t,
+            "--episodes",
+            "2",
+            "--set",
+            "eval_every=2",
+            "--set",
+            "eval_states=2",
+            "--set",
+            "warmup_steps=300",
+            "--out",
+            "run",
+        ],
+    ));
+    let p: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("run/policy.json")).unwrap())
+            .unwrap();
+    // Two observations and one integral (of the angle error).
+    assert_eq!(p["obs_scale"].as_array().unwrap().len(), 3);
+    assert_eq!(p["io"]["integral"]["inputs"], serde_json::json!([0]));
+    // It evaluates and simulates with them (the simulate path integrates
+    // as the task environment does).
+    let out = ok(&rsddpg(
+        dir.path(),
+        &[
+            "evaluate",
+            "--task",
+            t,
+            "--controller",
+            "run/policy.json",
+            "--runs",
+            "3",
+        ],
+    ));
+    assert!(out.contains("nominal plant"), "{out}");
+    ok(&rsddpg(
+        dir.path(),
+        &[
+            "simulate",
+            "--task",
+            t,
+            "--controller",
+            "run/policy.json",
+            "--setpoint",
+            "theta_ref=0.5",
+            "--t-end",
+            "0.3",
+            "--out",
+            "sim.csv",
+        ],
+    ));
+}
+
+#[test]
+fn the_tuned_baseline_reproduces_from_its_seed_and_every_command_takes_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = uncertain_servo(dir.path());
+    let t = t.to_str().unwrap();
+    let tune = |out: &str| {
+        ok(&rsddpg(
+            dir.path(),
+            &[
+                "baseline",
+                "--task",
+                t,
+                "--seed",
+                "3",
+                "--episodes",
+                "3",
+                "--population",
+                "6",
+                "--iterations",
+                "2",
+                "--out",
+                out,
+            ],
+        ))
+    };
+    let log = tune("pid.json");
+    assert!(log.contains("plants drawn: J, K"), "{log}");
+    tune("again.json");
+    let a = std::fs::read_to_string(dir.path().join("pid.json")).unwrap();
+    assert_eq!(
+        a,
+        std::fs::read_to_string(dir.path().join("again.json")).unwrap()
+    );
+    let f: serde_json::Value = serde_json::from_str(&a).unwrap();
+    assert_eq!(f["format"], "rsddpg-pid/1");
+    // 1 command × (2 observations + 1 integral).
+    assert_eq!(f["gain"][0].as_array().unwrap().len(), 2);
+    assert_eq!(f["integral_gain"][0].as_array().unwrap().len(), 1);
+    // By path, and as the task's baseline (relative to the task file).
+    let out = ok(&rsddpg(
+        dir.path(),
+        &[
+            "evaluate",
+            "--task",
+            t,
+            "--controller",
+            "pid.json",
+            "--runs",
+            "4",
+            "--randomized",
+            "--json",
+        ],
+    ));
+    assert!(out.contains("plant drawn per run: J, K"), "{out}");
+    let s: serde_json::Value = serde_json::from_str(&out[out.find("{\n").unwrap()..]).unwrap();
+    assert_eq!(s["randomized"], serde_json::json!(["J", "K"]));
+    // Each run's drawn values are in its parameters (runs.csv).
+    ok(&rsddpg(
+        dir.path(),
+        &[
+            "evaluate",
+            "--task",
+            t,
+            "--controller",
+            "pid.json",
+            "--runs",
+            "4",
+            "--randomized",
+            "--out",
+            "ev",
+        ],
+    ));
+    let runs = std::fs::read_to_string(dir.path().join("ev/monte-carlo-runs.csv")).unwrap();
+    let rows: Vec<&str> = runs.lines().skip(1).collect();
+    assert_eq!(rows.len(), 5);
+    assert!(
+        !rows[0].contains("J="),
+        "the nominal run keeps the nominal plant: {}",
+        rows[0]
+    );
+    assert!(
+        rows[1..]
+            .iter()
+            .all(|r| r.contains("J=") && r.contains("K=")),
+        "{runs}"
+    );
+    assert_ne!(rows[1].split(',').nth(4), rows[2].split(',').nth(4));
+    // A baseline tuned on another task is refused.
+    let other = servo_task(dir.path(), |v| {
+        v["observations"].as_array_mut().unwrap().pop();
+    });
+    let o = rsddpg(
+        dir.path(),
+        &[
+            "evaluate",
+            "--task",
+            other.to_str().unwrap(),
+            "--controller",
+            "pid.json",
+            "--runs",
+            "2",
+        ],
+    );
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("tuned on another task"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn randomized_evaluation_needs_a_task_with_randomize() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = servo_task(dir.path(), |_| {});
+    let o = rsddpg(
+        dir.path(),
+        &[
+            "evaluate",
+            "--task",
+            t.to_str().unwrap(),
+            "--controller",
+            "servo-pid",
+            "--runs",
+            "2",
+            "--randomized",
+        ],
+    );
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("has no \"randomize\" parameters"), "{err}");
+}
