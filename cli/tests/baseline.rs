@@ -218,3 +218,60 @@ fn randomized_evaluation_needs_a_task_with_randomize() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("has no \"randomize\" parameters"), "{err}");
 }
+
+/// The issue-26 plants (pythonfmu FMUs, built by `tools/pythonfmu/build.sh`
+/// when missing): each task fits its FMU, trains through it, and its
+/// committed tuned baseline holds the plant drawn per run.
+#[test]
+#[ignore = "needs pythonfmu and libpython: run by cargo xtask test"]
+fn the_hard_plants_train_and_their_tuned_baselines_hold_them() {
+    let root = rsddpg_fixtures::workspace_root();
+    let dir = tempfile::tempdir().unwrap();
+    for (task, floor) in [("coupled-lags", 0.9), ("cart-pole", 0.6)] {
+        let t = root.join(format!("tasks/{task}.json"));
+        let t = t.to_str().unwrap();
+        let b = root.join(format!("results/baselines/{task}.json"));
+        let out = ok(&rsddpg(
+            dir.path(),
+            &[
+                "evaluate",
+                "--task",
+                t,
+                "--controller",
+                b.to_str().unwrap(),
+                "--runs",
+                "40",
+                "--randomized",
+                "--json",
+            ],
+        ));
+        let s: serde_json::Value = serde_json::from_str(&out[out.find("{\n").unwrap()..]).unwrap();
+        let rate = s["success_rate"].as_f64().unwrap();
+        assert!(
+            rate >= floor,
+            "{task}: the tuned baseline settles {rate} of 40 drawn plants"
+        );
+        ok(&rsddpg(
+            dir.path(),
+            &[
+                "train",
+                "--task",
+                t,
+                "--episodes",
+                "2",
+                "--set",
+                "eval_every=2",
+                "--set",
+                "eval_states=2",
+                "--set",
+                "warmup_steps=100",
+                "--out",
+                task,
+            ],
+        ));
+        assert!(
+            dir.path().join(task).join("policy.json").is_file(),
+            "{task}"
+        );
+    }
+}

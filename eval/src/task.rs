@@ -224,7 +224,7 @@ pub struct TaskSpec {
 /// The metrics of one run (see the module doc for each definition); units
 /// are the tracked errors' (native) units, s, and fractions of the
 /// command range.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TaskMetrics {
     /// ‖e(0)‖: the band is max(0.02·e0, floor).
     pub e0: f64,
@@ -252,6 +252,27 @@ pub struct TaskMetrics {
     /// termination bound ended it); not serialised.
     #[serde(skip)]
     pub steps_run: usize,
+}
+
+/// Equal metrics: every serialised field (`steps_run`, which a summary
+/// read back from JSON does not have, aside).
+impl PartialEq for TaskMetrics {
+    fn eq(&self, o: &Self) -> bool {
+        let key = |m: &Self| {
+            (
+                m.e0,
+                m.settling_time,
+                m.success,
+                m.tracking_error,
+                m.final_error,
+                m.u_mean_abs,
+                m.u_tv,
+                m.finite,
+                m.terminated,
+            )
+        };
+        key(self) == key(o)
+    }
 }
 
 fn is_false(b: &bool) -> bool {
