@@ -92,22 +92,34 @@ pub fn run(args: Args) -> Result<()> {
     }
     let loaded = task::load(args.task.task.as_deref(), args.fmu.as_deref())?;
     let t = &loaded.task;
-    // The law's integrals: the task's defaults (on), whatever the task's
-    // own observation does.
-    let with_integral = rsddpg_task::Task {
-        integral: match &t.integral {
-            Integral::Switch(false) => Integral::Switch(true),
-            other => other.clone(),
-        },
-        ..t.clone()
+    // The law's integrals: the task observation's when it has them (the
+    // law is then stateless, a residual policy's base), else its own with
+    // the task's defaults.
+    let (io, integral) = match t.io() {
+        io if io.integral.is_some() => (io, None),
+        io => {
+            let with_integral = rsddpg_task::Task {
+                integral: Integral::Switch(true),
+                ..t.clone()
+            };
+            (io, with_integral.io().integral)
+        }
     };
-    let io = TaskIo {
-        integral: None,
-        ..t.io()
-    };
-    let integral = with_integral.io().integral;
     let (n, k) = (io.inputs.len(), io.outputs.len());
-    let n_int = integral.as_ref().map_or(0, |i| i.inputs.len());
+    // The io the law is checked against has no integrals of its own when
+    // the law keeps them.
+    let io = if integral.is_some() {
+        TaskIo {
+            integral: None,
+            ..io
+        }
+    } else {
+        io
+    };
+    let n_int = integral
+        .as_ref()
+        .or(io.integral.as_ref())
+        .map_or(0, |i| i.inputs.len());
     let n_gains = k * (n + n_int);
     if n_gains > 24 {
         bail!(

@@ -185,8 +185,14 @@ impl Loaded {
     /// its io must be the task's (integrals aside: the law keeps its own).
     fn pid_law(&self, path: &Path) -> Result<Box<dyn Controller + Send>> {
         let law = PidLaw::load(path)?;
+        // A law that reads the observation's integrals needs this task's;
+        // one with its own reads the inputs alone.
         let strip = |io: TaskIo| TaskIo {
-            integral: None,
+            integral: if law.file().is_stateless() {
+                io.integral
+            } else {
+                None
+            },
             ..io
         };
         if strip(law.file().io.clone()) != strip(self.task.io()) {

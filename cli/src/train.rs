@@ -32,6 +32,13 @@ pub struct Args {
     /// A JSON file of config keys, applied over the preset
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
+    /// Train a residual policy on this tuned baseline (`rsddpg baseline`,
+    /// on a task with its integral on): the command is clip(pid(obs) + a),
+    /// so the first evaluation is the baseline's and the best-model
+    /// selection keeps only what beats it. The file is copied into the run's
+    /// config and policy (the same as --set base_law={"pid": …})
+    #[arg(long, value_name = "PID.json")]
+    pub residual: Option<PathBuf>,
     /// Override one config key (repeatable; applied after --config, before
     /// --seed/--episodes), e.g. --set episode_steps=300 --set grad_clip=null
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -86,12 +93,23 @@ fn resolve_config(args: &Args, task: &task::Loaded) -> Result<Config> {
     if let Some(e) = args.episodes {
         sets.push(format!("episodes={e}"));
     }
+    if let Some(r) = &args.residual {
+        sets.push(format!("base_law={}", residual_base(r)?));
+    }
     Ok(Config::resolve_task(
         args.preset.as_deref(),
         Some(&task.config_defaults()),
         file.as_ref(),
         &sets,
     )?)
+}
+
+/// The config value of `base_law` for a tuned baseline file: `{"pid":
+/// FILE}` (checked as a baseline file first).
+pub fn residual_base(path: &Path) -> Result<serde_json::Value> {
+    let law = rsddpg_controller::PidLaw::load(path)?;
+    let file = serde_json::to_value(law.file())?;
+    Ok(serde_json::json!({ "pid": file }))
 }
 
 /// `results/runs/<preset>-s<seed>-<n>` for the smallest unused n ≥ 1.

@@ -6,10 +6,11 @@
 //! ```
 //!
 //! `obs` is the task's observation (errors against the setpoints, rates,
-//! other outputs: only the inputs' part, any integrals of the task's own
-//! observation are not read), `z` the law's own integrals of the errors
-//! ([`IoIntegral`], with its band and its freezing while a command
-//! saturates: conditional-integration anti-windup). An error observation
+//! other outputs), `z` the integrals of the errors ([`IoIntegral`], with
+//! their band and their freezing while a command saturates:
+//! conditional-integration anti-windup): the task observation's own when
+//! its io has them (the law is then stateless, and can be a residual
+//! policy's base), else the law's own (`integral`). An error observation
 //! with its gain is the P term, a rate observation the D term, `z` the I
 //! term: a PID per target and command, with the cross terms a MIMO plant
 //! needs. `rsddpg baseline` tunes the gains on the task's own distribution
@@ -76,26 +77,77 @@ impl PidFile {
         if !finite_rows(&self.gain, n) {
             p.push(format!("gain: {k} rows of {n} finite gains expected"));
         }
-        match &self.integral {
-            Some(ig) => {
-                let io = TaskIo {
-                    integral: None,
-                    ..self.io.clone()
-                };
-                p.extend(ig.problems(&io));
-                if !finite_rows(&self.integral_gain, ig.inputs.len()) {
-                    p.push(format!(
-                        "integral_gain: {k} rows of {} finite gains expected",
-                        ig.inputs.len()
-                    ));
-                }
+        if let Some(ig) = &self.integral {
+            let io = TaskIo {
+                integral: None,
+                ..self.io.clone()
+            };
+            p.extend(ig.problems(&io));
+            if self.io.integral.is_some() {
+                p.push(
+                    "integral: the io's observation has integrals already (the law reads those)"
+                        .into(),
+                );
             }
-            None if !self.integral_gain.is_empty() => {
-                p.push("integral_gain without integral".into());
-            }
-            None => {}
+        }
+        let n_int = self.n_integrals();
+        if n_int == 0 && !self.integral_gain.is_empty() {
+            p.push("integral_gain without integral".into());
+        } else if n_int > 0 && !finite_rows(&self.integral_gain, n_int) {
+            p.push(format!(
+                "integral_gain: {k} rows of {n_int} finite gains expected"
+            ));
         }
         p
+    }
+
+    /// The integrals the law's I terms read: its own (`integral`), else the
+    /// io's observation's (its tail).
+    pub fn n_integrals(&self) -> usize {
+        self.integral
+            .as_ref()
+            .or(self.io.integral.as_ref())
+            .map_or(0, |i| i.inputs.len())
+    }
+
+    /// Whether the law keeps no state: its integrals, if any, are the
+    /// observation's (a residual policy's base must be).
+    pub fn is_stateless(&self) -> bool {
+        self.integral.is_none()
+    }
+
+    /// The law's command for the observation `obs` with the integrals
+    /// `zn` (z / limit each): `clamp(K·obs/scale + Ki·zn, −1, 1)` per
+    /// command (0 for a non-finite sum).
+    fn law(&self, obs: &[f64], zn: &[f64], u: &mut [f64]) {
+        let n = self.io.inputs.len();
+        for (j, uj) in u.iter_mut().enumerate() {
+            let mut v = 0.0;
+            for ((g, o), s) in self.gain[j].iter().zip(&obs[..n]).zip(&self.obs_scale) {
+                v += g * (o / s);
+            }
+            if let Some(row) = self.integral_gain.get(j) {
+                for (g, z) in row.iter().zip(zn) {
+                    v += g * z;
+                }
+            }
+            *uj = if v.is_finite() {
+                v.clamp(-1.0, 1.0)
+            } else {
+                0.0
+            };
+        }
+    }
+
+    /// The command of a stateless law ([`PidFile::is_stateless`]) for the
+    /// full observation `obs` (the inputs, then the io's integrals).
+    pub fn act_stateless(&self, obs: &[f64], u: &mut [f64]) {
+        assert!(
+            self.is_stateless(),
+            "pid: a law with its own integrals keeps state"
+        );
+        let n = self.io.inputs.len();
+        self.law(obs, &obs[n..], u);
     }
 
     /// Reads a file and checks it.
@@ -218,26 +270,14 @@ impl Controller for PidLaw {
         let f = &self.file;
         let n = f.io.inputs.len();
         assert!(obs.len() >= n, "pid: observation width");
-        if let Some(ig) = &f.integral {
-            ig.advance(&mut self.state, &obs[..n], &mut self.zn);
-        }
-        for (j, uj) in u.iter_mut().enumerate() {
-            let mut v = 0.0;
-            for ((g, o), s) in f.gain[j].iter().zip(&obs[..n]).zip(&f.obs_scale) {
-                v += g * (o / s);
+        match &f.integral {
+            Some(ig) => {
+                ig.advance(&mut self.state, &obs[..n], &mut self.zn);
+                f.law(obs, &self.zn, u);
+                self.state.commit(u);
             }
-            if let Some(row) = f.integral_gain.get(j) {
-                for (g, z) in row.iter().zip(&self.zn) {
-                    v += g * z;
-                }
-            }
-            *uj = if v.is_finite() {
-                v.clamp(-1.0, 1.0)
-            } else {
-                0.0
-            };
+            None => f.act_stateless(obs, u),
         }
-        self.state.commit(u);
     }
 
     fn peek(&mut self, obs: &[f64], u: &mut [f64]) {

@@ -68,6 +68,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 use crate::io::{IntegralState, TaskIo};
+use crate::pid::PidFile;
 use crate::Controller;
 
 /// The format tag written into every new policy file.
@@ -124,13 +125,16 @@ impl ZeroForm {
 }
 
 /// The classical law a residual policy adds to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BaseLaw {
-    /// [`crate::Pd`] with the default (SPEC §4) gains.
+    /// [`crate::Pd`] with the default (SPEC §4) gains (the quadrotor).
     Pd,
-    /// [`crate::Cascade`] with the default gains.
+    /// [`crate::Cascade`] with the default gains (the quadrotor).
     Cascade,
+    /// A tuned baseline of any task (`rsddpg baseline`), stateless: its
+    /// integrals are the task observation's ([`PidFile::is_stateless`]).
+    Pid(Box<PidFile>),
 }
 
 /// The network input `[obs / obs_scale, history]` of a policy (see the
@@ -169,7 +173,7 @@ pub fn push_history(history: &mut [f64], u: &[f64]) {
 /// The command from a policy output `a`: u = clip(a), or with a base law
 /// u = clip(base(obs) + clip(a)) (a NaN output counts as 0). The one rule,
 /// used by `Policy::act` and by the trainer's acting and evaluation.
-pub fn command(base: Option<BaseLaw>, obs: &[f64], a: &[f32], u: &mut [f64]) {
+pub fn command(base: Option<&BaseLaw>, obs: &[f64], a: &[f32], u: &mut [f64]) {
     use crate::classical::clip_unit;
     match base {
         None => {
@@ -181,6 +185,7 @@ pub fn command(base: Option<BaseLaw>, obs: &[f64], a: &[f32], u: &mut [f64]) {
             match law {
                 BaseLaw::Pd => crate::Pd::default().act(obs, u),
                 BaseLaw::Cascade => crate::Cascade::default().act(obs, u),
+                BaseLaw::Pid(f) => f.act_stateless(obs, u),
             }
             for (ui, &ai) in u.iter_mut().zip(a) {
                 *ui = clip_unit(*ui + clip_unit(f64::from(ai)));
@@ -334,15 +339,36 @@ impl PolicyFile {
         if self.history > 0 && self.format == FORMAT_V1 {
             return Err(format!("{FORMAT_V1:?} files have no action history"));
         }
-        if self.base.is_some() {
+        if let Some(base) = &self.base {
             if self.format == FORMAT_V1 {
                 return Err(format!("{FORMAT_V1:?} files have no base law"));
             }
-            if self.obs_scale.len() != 6 || act_dim != 3 {
-                return Err(format!(
-                    "a residual policy acts on the quadrotor (6 observations, 3 commands), not {} → {act_dim}",
-                    self.obs_scale.len()
-                ));
+            match base {
+                BaseLaw::Pd | BaseLaw::Cascade => {
+                    if self.obs_scale.len() != 6 || act_dim != 3 {
+                        return Err(format!(
+                            "a residual policy on pd or the cascade acts on the quadrotor (6 observations, 3 commands), not {} → {act_dim}",
+                            self.obs_scale.len()
+                        ));
+                    }
+                }
+                BaseLaw::Pid(f) => {
+                    let p = f.problems();
+                    if !p.is_empty() {
+                        return Err(format!("base pid: {}", p.join("; ")));
+                    }
+                    if !f.is_stateless() {
+                        return Err("base pid: a residual's base reads its integrals from the observation (tune it on the task with its integral on)".into());
+                    }
+                    if f.io.obs_dim() != self.obs_scale.len() || f.io.outputs.len() != act_dim {
+                        return Err(format!(
+                            "base pid: it reads {} observations and gives {} commands, the policy {} and {act_dim}",
+                            f.io.obs_dim(),
+                            f.io.outputs.len(),
+                            self.obs_scale.len()
+                        ));
+                    }
+                }
             }
         }
         if let Some(io) = &self.io {
@@ -773,9 +799,11 @@ impl Policy {
         assert!(obs.len() == self.obs_dim(), "policy: observation width");
         let mut x = std::mem::take(&mut self.x);
         network_input(&self.file.obs_scale, obs, hist, &mut x);
-        let base = self.file.base;
+        // Moved out and back (no allocation): y borrows self.
+        let base = self.file.base.take();
         let y = self.forward_scaled(&x);
-        command(base, obs, y, u);
+        command(base.as_ref(), obs, y, u);
+        self.file.base = base;
         self.x = x;
     }
 
@@ -1108,7 +1136,9 @@ impl Controller for Policy {
         let mut lanes = std::mem::take(&mut self.lane_history);
         let form = self.zero_form();
         let activation = self.file.actor_zero.as_ref().map(|z| z.activation);
-        let base = self.file.base;
+        // Moved out for the block path (its y borrows self) and back around
+        // the one-sample path (which reads it from the file): no allocation.
+        let mut base = self.file.base.take();
         for (b, (obs_b, u_b)) in obs
             .chunks(BLOCK * od)
             .zip(u.chunks_mut(BLOCK * ad))
@@ -1125,7 +1155,9 @@ impl Controller for Policy {
                     .zip(u_b.chunks_exact_mut(ad))
                     .enumerate()
                 {
+                    self.file.base = base.take();
                     self.command_with(o, &hist_b[hist(s)], ui);
+                    base = self.file.base.take();
                     push_history(&mut hist_b[hist(s)], ui);
                 }
                 continue;
@@ -1161,11 +1193,12 @@ impl Controller for Policy {
                     _ => &self.g_one,
                 };
                 let ui = &mut u_b[s * ad..(s + 1) * ad];
-                command(base, &obs_b[s * od..(s + 1) * od], y, ui);
+                command(base.as_ref(), &obs_b[s * od..(s + 1) * od], y, ui);
                 push_history(&mut hist_b[hist(s)], ui);
             }
         }
         self.lane_history = lanes;
+        self.file.base = base;
     }
     /// The command for `obs` and the history; then records it.
     fn act(&mut self, obs: &[f64], u: &mut [f64]) {
@@ -1297,7 +1330,7 @@ mod tests {
     fn a_history_batch_acts_bit_for_bit_as_one_policy_per_lane() {
         for (c, (form, base)) in CASES.into_iter().enumerate() {
             for k in [1usize, 2, 3] {
-                let file = random_file_k(40 + c as u64, form, base, k);
+                let file = random_file_k(40 + c as u64, form, base.clone(), k);
                 let fast = Policy::new(file.clone()).unwrap();
                 for level in [Simd::Avx512, Simd::Avx2, Simd::None] {
                     if simd_rank(level) > simd_rank(fast.simd) {
@@ -1402,7 +1435,7 @@ mod tests {
     fn corrected_history_policies_are_exactly_zero_at_the_all_zero_input() {
         for form in [ZeroForm::Subtract, ZeroForm::Odd] {
             for base in [None, Some(BaseLaw::Cascade)] {
-                let mut p = Policy::new(random_file_k(7, form, base, 2)).unwrap();
+                let mut p = Policy::new(random_file_k(7, form, base.clone(), 2)).unwrap();
                 let mut u = [1.0; 3];
                 p.act(&[0.0; 6], &mut u);
                 assert_eq!(u, [0.0; 3], "{form:?} {base:?}");
@@ -1638,7 +1671,7 @@ mod tests {
         .into_iter()
         .enumerate()
         {
-            let single_file = random_file(k as u64, form, base);
+            let single_file = random_file(k as u64, form, base.clone());
             let mut single = Policy::new(single_file.clone()).unwrap();
             // Every block pass this CPU has (AVX-512, AVX2), and the portable one.
             let fast = Policy::new(single_file).unwrap();
@@ -1766,6 +1799,120 @@ mod tests {
         }
         p.act(&[0.0; 6], &mut u);
         assert_eq!(u, [0.0; 3]);
+    }
+
+    /// A stateless tuned baseline over io6's first four inputs and the
+    /// integrals of its two errors (6 observations, 3 commands).
+    fn pid_base() -> PidFile {
+        let mut io = io6();
+        io.inputs.truncate(4);
+        io.integral = Some(crate::io::IoIntegral {
+            inputs: vec![0, 1],
+            band: vec![0.5, 0.5],
+            limit: vec![1.0, 1.0],
+            saturation: 0.99,
+            dt: 0.01,
+        });
+        PidFile {
+            format: crate::pid::PID_FORMAT.into(),
+            io,
+            obs_scale: vec![1.0, 2.0, 0.5, 4.0],
+            gain: vec![
+                vec![-1.5, 0.2, -0.3, 0.0],
+                vec![0.4, -2.0, 0.0, -0.7],
+                vec![0.1, 0.1, -1.0, 0.3],
+            ],
+            integral: None,
+            integral_gain: vec![vec![-0.8, 0.0], vec![0.0, -1.2], vec![0.2, 0.2]],
+            meta: Default::default(),
+        }
+    }
+
+    #[test]
+    fn a_residual_on_a_tuned_baseline_starts_at_the_baseline_exactly() {
+        let base = pid_base();
+        let mut f = random_file(
+            21,
+            ZeroForm::Subtract,
+            Some(BaseLaw::Pid(Box::new(base.clone()))),
+        );
+        f.io = Some(base.io.clone());
+        f.obs_scale = vec![1.0; 6];
+        // A zero last layer: the correction is tanh(0 − 0) = 0 everywhere.
+        let last = f.layers.last_mut().unwrap();
+        last.weights.iter_mut().for_each(|w| *w = 0.0);
+        last.bias.iter_mut().for_each(|b| *b = 0.0);
+        let mut p = Policy::new(f.clone()).unwrap();
+        let obs: Vec<[f64; 6]> = (0..40)
+            .map(|i| std::array::from_fn(|j| ((i * 6 + j) as f64 * 0.77).sin() * 1.5))
+            .collect();
+        let (mut u, mut want) = ([0.0; 3], [0.0; 3]);
+        for o in &obs {
+            p.act(o, &mut u);
+            base.act_stateless(o, &mut want);
+            assert_eq!(u.map(f64::to_bits), want.map(f64::to_bits), "{o:?}");
+        }
+        // Batched: the same commands.
+        let flat: Vec<f64> = obs.iter().flatten().copied().collect();
+        let mut ub = vec![0.0; 3 * obs.len()];
+        p.act_batch(obs.len(), &flat, &mut ub);
+        for (o, ui) in obs.iter().zip(ub.chunks_exact(3)) {
+            base.act_stateless(o, &mut want);
+            assert_eq!(ui, want, "{o:?}");
+        }
+        // A trained correction adds to it, clipped.
+        let f2 = random_file(
+            21,
+            ZeroForm::Subtract,
+            Some(BaseLaw::Pid(Box::new(base.clone()))),
+        );
+        let f2 = PolicyFile {
+            io: Some(base.io.clone()),
+            obs_scale: vec![1.0; 6],
+            ..f2
+        };
+        let mut r = Policy::new(f2.clone()).unwrap();
+        let mut plain = Policy::new(PolicyFile { base: None, ..f2 }).unwrap();
+        let mut a = [0.0; 3];
+        for o in &obs {
+            r.act(o, &mut u);
+            plain.act(o, &mut a);
+            base.act_stateless(o, &mut want);
+            for i in 0..3 {
+                assert_eq!(u[i], (want[i] + a[i]).clamp(-1.0, 1.0));
+            }
+        }
+        // A base with its own integrals, or of other widths, is refused.
+        let mut own = base.clone();
+        own.io.integral = None;
+        own.integral = Some(crate::io::IoIntegral {
+            inputs: vec![0],
+            band: vec![0.5],
+            limit: vec![1.0],
+            saturation: 0.99,
+            dt: 0.01,
+        });
+        own.integral_gain = vec![vec![0.0]; 3];
+        let e = Policy::new(PolicyFile {
+            base: Some(BaseLaw::Pid(Box::new(own))),
+            ..f.clone()
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("reads its integrals from the observation"),
+            "{e}"
+        );
+        let mut narrow = base;
+        narrow.io.integral = None;
+        narrow.integral_gain.clear();
+        let e = Policy::new(PolicyFile {
+            base: Some(BaseLaw::Pid(Box::new(narrow))),
+            ..f
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("it reads 4 observations"), "{e}");
     }
 
     #[test]

@@ -815,10 +815,38 @@ impl Config {
                 self.obs_scale.len()
             )));
         }
-        if self.base_law.is_some() && (obs_dim, act_dim) != (6, 3) {
-            return Err(TrainError::Config(format!(
-                "base_law needs the quadrotor's 6 observations and 3 commands, not {obs_dim} and {act_dim}"
-            )));
+        match &self.base_law {
+            Some(BaseLaw::Pd | BaseLaw::Cascade) if (obs_dim, act_dim) != (6, 3) => {
+                return Err(TrainError::Config(format!(
+                    "base_law pd and cascade need the quadrotor's 6 observations and 3 commands, not {obs_dim} and {act_dim} (a task's residual base is a tuned baseline: train --residual FILE)"
+                )));
+            }
+            Some(BaseLaw::Pid(f)) => {
+                let p = f.problems();
+                if !p.is_empty() || !f.is_stateless() {
+                    return Err(TrainError::Config(format!(
+                        "base_law pid: {}",
+                        if p.is_empty() {
+                            "it keeps its own integrals; a residual's base reads the task observation's (tune it on the task with its integral on)".to_owned()
+                        } else {
+                            p.join("; ")
+                        }
+                    )));
+                }
+                if f.io.obs_dim() != obs_dim || f.io.outputs.len() != act_dim {
+                    return Err(TrainError::Config(format!(
+                        "base_law pid reads {} observations and gives {} commands; the environment observes {obs_dim} and takes {act_dim}",
+                        f.io.obs_dim(),
+                        f.io.outputs.len()
+                    )));
+                }
+                if self.io.as_ref().is_some_and(|io| *io != f.io) {
+                    return Err(TrainError::Config(
+                        "base_law pid was tuned on another task (its io is not this run's)".into(),
+                    ));
+                }
+            }
+            _ => {}
         }
         if act_dim == 0 || obs_dim == 0 {
             return Err(TrainError::Config(

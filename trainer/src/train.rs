@@ -478,7 +478,7 @@ pub fn policy_file(
         obs_scale: cfg.obs_scale.clone(),
         layers: actor.to_layers(),
         actor_zero: head.policy_zero(),
-        base: cfg.base_law,
+        base: cfg.base_law.clone(),
         history: cfg.action_history,
         io: cfg.io.clone(),
         meta: serde_json::json!({
@@ -627,7 +627,7 @@ fn run<E: Env>(
                     *ai = clip_unit(f64::from(*ai) + sigma * e) as f32;
                 }
             }
-            command(cfg.base_law, &obs, &a, &mut u);
+            command(cfg.base_law.as_ref(), &obs, &a, &mut u);
             // 3. Step and store (a time limit is not a terminal state).
             env.step(&u, &mut obs).map_err(env_err)?;
             env.state(&mut state).map_err(env_err)?;

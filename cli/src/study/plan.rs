@@ -456,6 +456,16 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
         for &seed in &study.seeds {
             let mut file = study.set.clone();
             file.extend(v.set.clone());
+            // A tuned baseline named by its file (relative to the study
+            // folder) is copied in: the config holds the law itself.
+            if let Some(Value::String(b)) = file.get("base_law") {
+                if b.ends_with(".json") {
+                    let path = study_dir.join(b);
+                    let law = crate::train::residual_base(&path)
+                        .with_context(|| format!("variant {:?}: base_law {b}", v.name))?;
+                    file.insert("base_law".into(), law);
+                }
+            }
             file.insert("seed".into(), Value::from(seed));
             if let Some(e) = study.episodes {
                 file.insert("episodes".into(), Value::from(e));

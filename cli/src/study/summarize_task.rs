@@ -116,6 +116,15 @@ fn evaluate(
     Ok(summary)
 }
 
+/// The cache key of a baseline: its word, and for a tuned baseline file
+/// its bytes' hash (a re-tuned file is evaluated again).
+fn baseline_key(loaded: &Loaded, b: &str) -> String {
+    match std::fs::read(loaded.task.dir.join(b)) {
+        Ok(bytes) if b.ends_with(".json") => format!("baseline {b} {}", fnv1a64(&bytes)),
+        _ => format!("baseline {b}"),
+    }
+}
+
 /// A baseline's name in tables: a built-in law's word, a tuned baseline
 /// file's stem.
 fn baseline_name(b: &str) -> &str {
@@ -221,7 +230,7 @@ pub(super) fn run(args: &Args, plan: &Plan, loaded: &Loaded, command: &str) -> R
             .join(format!("{}.json", baseline_name(b)));
         let start = Instant::now();
         let (v, hit) = cached_as(
-            &format!("baseline {b}"),
+            &baseline_key(loaded, b),
             Some(&thash),
             &cache,
             key(ev),
