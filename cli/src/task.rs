@@ -184,7 +184,14 @@ impl Loaded {
     /// A tuned baseline file (`rsddpg baseline`) as this task's controller:
     /// its io must be the task's (integrals aside: the law keeps its own).
     fn pid_law(&self, path: &Path) -> Result<Box<dyn Controller + Send>> {
-        let law = PidLaw::load(path)?;
+        let mut file = PidFile::read(path)?;
+        if file.is_stateless() && file.io.integral.is_some() && self.task.io().integral.is_none() {
+            // On the task without its integral observations the law keeps
+            // the same integrals itself (the same law: it alone commands, so
+            // its own command is the one that freezes them).
+            file.integral = file.io.integral.take();
+        }
+        let law = PidLaw::new(file)?;
         // A law that reads the observation's integrals needs this task's;
         // one with its own reads the inputs alone.
         let strip = |io: TaskIo| TaskIo {

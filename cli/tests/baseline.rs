@@ -173,6 +173,45 @@ fn the_tuned_baseline_reproduces_from_its_seed_and_every_command_takes_it() {
         "{runs}"
     );
     assert_ne!(rows[1].split(',').nth(4), rows[2].split(',').nth(4));
+    // On the task without its integral observations it keeps them itself.
+    let plain = servo_task(dir.path(), |v| {
+        v["randomize"] =
+            serde_json::json!({"K": {"scale": [0.8, 1.2]}, "J": {"scale": [0.8, 1.25]}});
+    });
+    let o = rsddpg(
+        dir.path(),
+        &[
+            "evaluate",
+            "--task",
+            plain.to_str().unwrap(),
+            "--controller",
+            "pid.json",
+            "--runs",
+            "4",
+            "--json",
+        ],
+    );
+    let with = ok(&rsddpg(
+        dir.path(),
+        &[
+            "evaluate",
+            "--task",
+            t,
+            "--controller",
+            "pid.json",
+            "--runs",
+            "4",
+            "--json",
+        ],
+    ));
+    let (a, b): (serde_json::Value, serde_json::Value) = (
+        serde_json::from_slice(&o.stdout).unwrap(),
+        serde_json::from_str(&with[with.find("{\n").unwrap()..]).unwrap(),
+    );
+    assert_eq!(
+        a["settling_time_median"], b["settling_time_median"],
+        "the same law either way"
+    );
     // A baseline tuned on another task is refused.
     let other = servo_task(dir.path(), |v| {
         v["observations"].as_array_mut().unwrap().pop();
