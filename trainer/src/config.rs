@@ -393,6 +393,13 @@ pub struct Config {
     /// overrides.
     #[serde(default)]
     pub eval_both: bool,
+    /// Evaluate during training under the plant's uncertainty: evaluation
+    /// episode i draws the `randomize` parameters from its own fixed
+    /// stream ([`crate::plant::PlantVariant::eval_draw`]: the same plants
+    /// at every evaluation, so evaluations compare), over `fmu_set` and
+    /// under `eval_fmu_set`. Default off: the nominal plant.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub eval_randomize: bool,
     /// A quiet steady state is part of success during training (selection
     /// only; the §4 tables report success and smoothness separately): an
     /// evaluation state counts as a success only when it settled within
@@ -480,6 +487,7 @@ impl Default for Config {
             eval_fmu_set: BTreeMap::new(),
             eval_seed_params: Vec::new(),
             eval_both: false,
+            eval_randomize: false,
             eval_u_max: None,
             x0_range: None,
             settle_floor: None,
@@ -587,6 +595,8 @@ impl Config {
         // Keys a config.json leaves out at their default are still keys.
         obj.entry("update_every")
             .or_insert_with(|| base.update_every.into());
+        obj.entry("eval_randomize")
+            .or_insert_with(|| base.eval_randomize.into());
         for (k, val) in task.into_iter().flatten() {
             set_key(obj, k, val.clone())
                 .map_err(|e| TrainError::Config(format!("the task: {e}")))?;
@@ -753,6 +763,9 @@ impl Config {
                 "eval_u_max must be finite and ≥ 0, found {:?}",
                 self.eval_u_max
             ));
+        }
+        if self.eval_randomize && self.randomize.is_empty() {
+            return bad("eval_randomize needs randomize (the parameters to draw)".into());
         }
         if self.eval_both && self.eval_fmu_set.is_empty() && self.eval_seed_params.is_empty() {
             return bad(

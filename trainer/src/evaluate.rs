@@ -176,6 +176,18 @@ pub fn selection_reason(
     }
 }
 
+/// The plant of the training evaluation's episodes ([`evaluate`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct EvalPlant<'a> {
+    /// Overrides of every episode.
+    pub params: &'a [(&'a str, f64)],
+    /// Integer parameters episode i sets to i.
+    pub seed_params: &'a [&'a str],
+    /// Episode i's own overrides, before `params` (`eval_randomize`; empty:
+    /// none).
+    pub state_params: &'a [Vec<(String, f64)>],
+}
+
 /// Runs one deterministic `episode_steps`-long episode per state with the
 /// policy's single-sample forward (the controller crate's `dense_raw` and
 /// setpoint correction, so exactly what the saved policy does), on the
@@ -192,9 +204,13 @@ pub fn evaluate<E: Env>(
     head: &ActorHead,
     env: &mut E,
     states: &[Vec<f64>],
-    params: &[(&str, f64)],
-    seed_params: &[&str],
+    plant: EvalPlant<'_>,
 ) -> Result<EvalResult, TrainError> {
+    let EvalPlant {
+        params,
+        seed_params,
+        state_params,
+    } = plant;
     let (od, ad, sd) = (env.obs_dim(), env.act_dim(), env.state_dim());
     let env_err = |e: E::Error| TrainError::Env(Box::new(e));
     let mut obs = vec![0.0f64; od];
@@ -220,6 +236,9 @@ pub fn evaluate<E: Env>(
     let dt = env.dt();
     for (i, x0) in states.iter().enumerate() {
         p.clear();
+        if let Some(sp) = state_params.get(i) {
+            p.extend(sp.iter().map(|(n, v)| (n.as_str(), *v)));
+        }
         p.extend_from_slice(params);
         p.extend(seed_params.iter().map(|n| (*n, i as f64)));
         env.reset(x0, &p, &mut obs).map_err(env_err)?;

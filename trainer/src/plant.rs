@@ -44,6 +44,11 @@ use serde::{Deserialize, Serialize};
 /// The first ChaCha stream of the per-episode draws (episode k uses this + k).
 pub const DRAW_STREAM_BASE: u64 = 1 << 32;
 
+/// The seed offset of the training evaluation's plant draws
+/// (`eval_randomize`), apart from the training runs' seeds and from
+/// `rsddpg evaluate --randomized`'s.
+pub const EVAL_DRAW_SEED: u64 = 3 << 40;
+
 /// How a randomised parameter is drawn at each training episode's reset.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
@@ -284,6 +289,13 @@ impl PlantVariant {
                 out[k] = out[*i];
             }
         }
+    }
+
+    /// The draws of evaluation episode `i` under `eval_randomize`: the
+    /// stream of [`PlantVariant::draw`] for seed [`EVAL_DRAW_SEED`] +
+    /// `eval_seed` and episode `i`, apart from every training episode's.
+    pub fn eval_draw(&self, eval_seed: u64, i: usize, out: &mut Vec<f64>) {
+        self.draw(EVAL_DRAW_SEED.wrapping_add(eval_seed), i, out);
     }
 
     /// The overrides of a training episode: the fixed ones, then the

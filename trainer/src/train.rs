@@ -49,7 +49,9 @@
 use crate::agent::{Agent, AgentParams};
 use crate::checkpoint::{atomic_write, Checkpoint};
 use crate::config::{Config, SelectOn};
-use crate::evaluate::{eval_states, evaluate, is_better, selection_reason, worse, EvalResult};
+use crate::evaluate::{
+    eval_states, evaluate, is_better, selection_reason, worse, EvalPlant, EvalResult,
+};
 use crate::plant::PlantVariant;
 use crate::replay::{NStep, ReplayBuffer};
 use crate::task::{clip_unit, network_input, push_command, step_reward};
@@ -598,6 +600,20 @@ fn run<E: Env>(
     let mut nstep = NStep::new(cfg.n_step, cfg.gamma, input, ad);
     let eval_params = variant.eval_params();
     let eval_seeds: Vec<&str> = variant.eval_seed_params().collect();
+    // eval_randomize: each evaluation state's plant, drawn once.
+    let eval_plants: Vec<Vec<(String, f64)>> = if cfg.eval_randomize {
+        let mut d = Vec::new();
+        let mut p = Vec::new();
+        (0..states.len())
+            .map(|i| {
+                variant.eval_draw(cfg.eval_seed, i, &mut d);
+                variant.training_params(&d, &mut p);
+                p.iter().map(|(n, v)| ((*n).to_owned(), *v)).collect()
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     let (mut drawn, mut params) = (Vec::new(), Vec::new());
     let mut stopped = false;
     while st.episode < cfg.episodes {
@@ -686,9 +702,14 @@ fn run<E: Env>(
         let mut both = None;
         if evaluated {
             let (actor, head) = (&st.agent.actor, &st.agent.head);
-            let real = evaluate(&cfg, actor, head, env, &states, &eval_params, &eval_seeds)?;
+            let plant = EvalPlant {
+                params: &eval_params,
+                seed_params: &eval_seeds,
+                state_params: &eval_plants,
+            };
+            let real = evaluate(&cfg, actor, head, env, &states, plant)?;
             let ev = if cfg.eval_both {
-                let ideal = evaluate(&cfg, actor, head, env, &states, &[], &[])?;
+                let ideal = evaluate(&cfg, actor, head, env, &states, EvalPlant::default())?;
                 both = Some((ideal.clone(), real.clone()));
                 worse(cfg.select_on, ideal, real)
             } else {

@@ -180,6 +180,40 @@ fn randomized_draws_lie_in_range_follow_the_seed_and_link() {
 }
 
 #[test]
+fn eval_randomize_evaluates_on_drawn_plants_the_same_at_every_evaluation() {
+    let sets = [
+        r#"randomize.Ixx={"scale":[0.5,1.5]}"#,
+        r#"randomize.Izz={"uniform":[0.01,0.02]}"#,
+        "eval_randomize=true",
+        "eval_fmu_set.Iyy=0.009",
+    ];
+    let cfg = tiny(&sets).unwrap();
+    assert!(cfg.eval_randomize);
+    let (e, _) = run(&cfg);
+    // The evaluation resets: after episode 2 (indices 2, 3) and 4 (6, 7).
+    let (first, second) = ([e.seen[2], e.seen[3]], [e.seen[6], e.seen[7]]);
+    assert_eq!(first, second, "the same plants at every evaluation");
+    assert_ne!(first[0], first[1], "each evaluation state its own plant");
+    for v in first {
+        assert!(
+            (0.00375..=0.01125).contains(&v[0]) && v[0] != 7.5e-3,
+            "Ixx {v:?}"
+        );
+        assert_eq!(v[1], 0.009, "eval_fmu_set on top");
+        assert!((0.01..=0.02).contains(&v[2]), "Izz {v:?}");
+    }
+    // Not a training episode's draws.
+    assert!(training_resets(&e.seen).iter().all(|t| !first.contains(t)));
+    // Off by default, and refused without anything to draw.
+    assert!(!tiny(&[]).unwrap().eval_randomize);
+    let err = tiny(&["eval_randomize=true"]).unwrap_err().to_string();
+    assert!(err.contains("eval_randomize needs randomize"), "{err}");
+    // A config.json written without the key keeps its bytes.
+    let v = serde_json::to_value(tiny(&[]).unwrap()).unwrap();
+    assert!(v.get("eval_randomize").is_none());
+}
+
+#[test]
 fn integer_draws_and_evaluation_seeds_reach_the_fmu() {
     let cfg = tiny(&[
         "fmu_set.disturbance_mode=1",

@@ -374,7 +374,15 @@ fn eval_u_max_makes_a_quiet_steady_state_part_of_success() {
         actor.params[n - 1] = 0.5;
         // The true state is pinned at zero: every state settles at t = 0.
         let mut env = Sensor::new(true);
-        evaluate(&cfg, &actor, &head, &mut env, &eval_states(&cfg), &[], &[]).unwrap()
+        evaluate(
+            &cfg,
+            &actor,
+            &head,
+            &mut env,
+            &eval_states(&cfg),
+            Default::default(),
+        )
+        .unwrap()
     };
     let plain = eval_with(&[]);
     assert_eq!(plain.success, 1.0);
