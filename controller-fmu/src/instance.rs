@@ -325,7 +325,7 @@ impl AttitudeController {
         self.resources
             .policy
             .as_ref()
-            .map_or(0, |p| p.integral_values().len())
+            .map_or(0, Policy::integral_width)
     }
 
     /// The policy's action history (empty without a policy).
@@ -910,6 +910,16 @@ mod tests {
         (i, policy)
     }
 
+    /// The integral state of an instance's policy.
+    fn integral_of(i: &Instance) -> Vec<f64> {
+        i.model()
+            .resources
+            .policy
+            .as_ref()
+            .unwrap()
+            .integral_values()
+    }
+
     #[test]
     fn an_io_instance_acts_as_act_raw_once_per_step() {
         for (range, trim, k, integral) in [
@@ -940,15 +950,7 @@ mod tests {
                 assert_eq!([got[0], got[1], got[3]], [raw[0], raw[1], r]);
                 i.do_step(0.01 * step as f64, 0.01).unwrap();
                 assert_eq!(i.model().history(), p.history());
-                assert_eq!(
-                    i.model()
-                        .resources
-                        .policy
-                        .as_ref()
-                        .unwrap()
-                        .integral_values(),
-                    p.integral_values()
-                );
+                assert_eq!(integral_of(&i), p.integral_values());
             }
             if integral {
                 // The integral moved, and an FMU state holds it.
@@ -960,22 +962,10 @@ mod tests {
                 i.do_step(0.3, 0.01).unwrap();
                 i.set_real(&[y], &[0.9]).unwrap();
                 i.do_step(0.31, 0.01).unwrap();
-                let moved = i
-                    .model()
-                    .resources
-                    .policy
-                    .as_ref()
-                    .unwrap()
-                    .integral_values();
+                let moved = integral_of(&i);
                 assert_ne!(moved, v);
                 i.set_state(&s).unwrap();
-                let back = i
-                    .model()
-                    .resources
-                    .policy
-                    .as_ref()
-                    .unwrap()
-                    .integral_values();
+                let back = integral_of(&i);
                 assert_eq!(back, v);
                 // A payload without the integral part is refused.
                 assert!(i

@@ -102,11 +102,10 @@ impl IntegralState {
 
     /// The state of `n` integrals over `act_dim` commands.
     pub fn with_widths(n: usize, act_dim: usize) -> Self {
-        let io_outputs = act_dim;
         IntegralState {
             z: vec![0.0; n],
             next: vec![0.0; n],
-            last_a: vec![0.0; io_outputs],
+            last_a: vec![0.0; act_dim],
             has_a: false,
         }
     }
@@ -120,12 +119,11 @@ impl IntegralState {
     }
 
     /// Commits the integrals the last observation used and `a`, the
-    /// command acted on it (held over the next step).
+    /// command acted on it (held over the next step; one value per
+    /// command).
     pub fn commit(&mut self, a: &[f64]) {
         self.z.copy_from_slice(&self.next);
-        if self.last_a.len() == a.len() {
-            self.last_a.copy_from_slice(a);
-        }
+        self.last_a.copy_from_slice(a);
         self.has_a = true;
     }
 

@@ -736,14 +736,19 @@ impl Policy {
     /// FMU).
     pub fn record(&mut self, u: &[f64]) {
         push_history(&mut self.history, u);
-        if self
-            .file
-            .io
-            .as_ref()
-            .is_some_and(|io| io.integral.is_some())
-        {
+        if self.integral_width() > 0 {
             self.integral.commit(u);
         }
+    }
+
+    /// The number of values of [`Policy::integral_values`]: the integrals,
+    /// the last command and the flag; 0 without integrals.
+    pub fn integral_width(&self) -> usize {
+        self.file
+            .io
+            .as_ref()
+            .and_then(|io| io.integral.as_ref())
+            .map_or(0, |ig| ig.inputs.len() + self.act_dim() + 1)
     }
 
     /// The integral-of-error observations' state as values (a saved
@@ -751,7 +756,7 @@ impl Policy {
     /// 1.0 if a command was committed since the reset, else 0.0. Empty
     /// without integrals.
     pub fn integral_values(&self) -> Vec<f64> {
-        if self.file.io.as_ref().is_none_or(|io| io.integral.is_none()) {
+        if self.integral_width() == 0 {
             return Vec::new();
         }
         let (z, a, has_a) = self.integral.parts();
@@ -773,11 +778,11 @@ impl Policy {
             };
         };
         let (n, k) = (ig.inputs.len(), self.act_dim());
-        if v.len() != n + k + 1 {
+        if v.len() != self.integral_width() {
             return Err(format!(
                 "{} integral values, this policy keeps {}",
                 v.len(),
-                n + k + 1
+                self.integral_width()
             ));
         }
         let (z, rest) = v.split_at(n);
