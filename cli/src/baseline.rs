@@ -28,9 +28,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use rsddpg_controller::pid::{PidFile, PidLaw, PID_FORMAT};
-use rsddpg_controller::TaskIo;
 use rsddpg_eval::parallel::par_blocks;
-use rsddpg_eval::task::{run_task_episode, TaskMetrics, TaskSpec};
+use rsddpg_eval::task::{run_task_episode, TaskMetrics};
 use rsddpg_eval::EvalError;
 use rsddpg_task::taskfile::Integral;
 
@@ -106,16 +105,6 @@ pub fn run(args: Args) -> Result<()> {
         }
     };
     let (n, k) = (io.inputs.len(), io.outputs.len());
-    // The io the law is checked against has no integrals of its own when
-    // the law keeps them.
-    let io = if integral.is_some() {
-        TaskIo {
-            integral: None,
-            ..io
-        }
-    } else {
-        io
-    };
     let n_int = integral
         .as_ref()
         .or(io.integral.as_ref())
@@ -141,14 +130,15 @@ pub fn run(args: Args) -> Result<()> {
         meta: Default::default(),
     };
     let protocol = loaded.protocol(Vec::new());
-    let mut specs: Vec<TaskSpec> = protocol
-        .plan(TUNE_DRAW_SEED + args.seed, args.episodes)
-        .split_off(1);
-    let randomized = if t.randomize.is_empty() {
-        Vec::new()
-    } else {
-        crate::evaluate::draw_plants(&loaded, TUNE_DRAW_SEED + args.seed, &mut specs)?
-    };
+    // The Monte Carlo runs of the plan (not its nominal case).
+    let (mut plan, randomized) = crate::evaluate::task_plan(
+        &loaded,
+        &protocol,
+        TUNE_DRAW_SEED + args.seed,
+        args.episodes,
+        !t.randomize.is_empty(),
+    )?;
+    let specs = plan.split_off(1);
     let steps = protocol.episode_steps;
     let cost_of = |m: &TaskMetrics| run_cost(m, t.episode_time, steps, protocol.floor);
 
@@ -166,6 +156,7 @@ pub fn run(args: Args) -> Result<()> {
     );
     let start = Instant::now();
     let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
+    let unit = Normal::new(0.0, 1.0).expect("σ 1");
     let mut mean = vec![0.0; n_gains];
     let mut std = vec![3.0; n_gains];
     let mut best: (f64, Vec<f64>) = (f64::INFINITY, mean.clone());
@@ -177,7 +168,7 @@ pub fn run(args: Args) -> Result<()> {
             cands.push(
                 mean.iter()
                     .zip(&std)
-                    .map(|(m, s)| m + s * Normal::new(0.0, 1.0).expect("σ 1").sample(&mut rng))
+                    .map(|(m, s)| m + s * unit.sample(&mut rng))
                     .collect(),
             );
         }

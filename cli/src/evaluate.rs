@@ -17,9 +17,9 @@ use rsddpg_quadrotor::{fmu::evaluate, ControllerSource, Scenario, ScenarioOption
 
 use crate::simulate::DelayFill;
 use crate::task;
-use rsddpg_eval::task::evaluate_task_plan;
+use rsddpg_eval::task::{evaluate_task_plan, TaskSpec};
 use rsddpg_eval::task::{print_task_summary, write_task_runs_csv, write_task_traces_csv};
-use rsddpg_eval::TaskSummary;
+use rsddpg_eval::{TaskProtocol, TaskSummary};
 
 /// Arguments of `rsddpg evaluate`.
 #[derive(clap::Args, Debug)]
@@ -117,12 +117,7 @@ fn run_task(args: &Args, loaded: &task::Loaded) -> Result<()> {
     let traces = args.traces;
     let keep = args.out.is_some();
     let record = move |i: usize| keep && i < traces;
-    let mut specs = protocol.plan(args.seed, runs);
-    let randomized = if args.randomized {
-        draw_plants(loaded, args.seed, &mut specs[1..])?
-    } else {
-        Vec::new()
-    };
+    let (specs, randomized) = task_plan(loaded, &protocol, args.seed, runs, args.randomized)?;
     let start = Instant::now();
     let ev = evaluate_task_plan(
         &protocol,
@@ -188,14 +183,31 @@ fn run_task(args: &Args, loaded: &task::Loaded) -> Result<()> {
 /// of seed < 2^40 uses.
 pub const EVAL_DRAW_SEED: u64 = 1 << 40;
 
+/// The runs of a task evaluation: the nominal case, then `runs` Monte
+/// Carlo starts of `seed` ([`TaskProtocol::plan`]), each Monte Carlo run on
+/// a plant of its own drawn from the task's `randomize` when `randomized`
+/// ([`draw_plants`]); and the drawn parameters' names (empty when not
+/// `randomized`).
+pub fn task_plan(
+    loaded: &task::Loaded,
+    protocol: &TaskProtocol,
+    seed: u64,
+    runs: usize,
+    randomized: bool,
+) -> Result<(Vec<TaskSpec>, Vec<String>)> {
+    let mut specs = protocol.plan(seed, runs);
+    let names = if randomized {
+        draw_plants(loaded, seed, &mut specs[1..])?
+    } else {
+        Vec::new()
+    };
+    Ok((specs, names))
+}
+
 /// Draws the task's `randomize` parameters for every run of `specs` (the
 /// Monte Carlo runs), after the run's fixed overrides (a `--set` of a
 /// randomised name keeps the drawn value out); returns the drawn names.
-pub fn draw_plants(
-    loaded: &task::Loaded,
-    seed: u64,
-    specs: &mut [rsddpg_eval::task::TaskSpec],
-) -> Result<Vec<String>> {
+fn draw_plants(loaded: &task::Loaded, seed: u64, specs: &mut [TaskSpec]) -> Result<Vec<String>> {
     if loaded.task.randomize.is_empty() {
         anyhow::bail!(
             "--randomized: task {} has no \"randomize\" parameters (its plant is fixed)",

@@ -24,17 +24,21 @@ fn ok(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned() + &String::from_utf8_lossy(&o.stdout)
 }
 
-#[test]
-fn a_task_with_integrals_trains_and_its_policy_carries_them() {
-    let dir = tempfile::tempdir().unwrap();
-    let t = uncertain_servo(dir.path());
-    let t = t.to_str().unwrap();
+/// The JSON summary a successful `--json` command printed on stdout.
+fn stdout_json(o: &std::process::Output) -> serde_json::Value {
+    ok(o);
+    serde_json::from_slice(&o.stdout).expect("stdout is JSON")
+}
+
+/// Trains 2 episodes of `task` into `out` with `warmup` steps before the
+/// first update: a run that shows the task trains, not what it learns.
+fn train_two(dir: &std::path::Path, task: &str, warmup: &str, out: &str) {
     ok(&rsddpg(
-        dir.path(),
+        dir,
         &[
             "train",
             "--task",
-            t,
+            task,
             "--episodes",
             "2",
             "--set",
@@ -42,11 +46,19 @@ fn a_task_with_integrals_trains_and_its_policy_carries_them() {
             "--set",
             "eval_states=2",
             "--set",
-            "warmup_steps=300",
+            &format!("warmup_steps={warmup}"),
             "--out",
-            "run",
+            out,
         ],
     ));
+}
+
+#[test]
+fn a_task_with_integrals_trains_and_its_policy_carries_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = uncertain_servo(dir.path());
+    let t = t.to_str().unwrap();
+    train_two(dir.path(), t, "300", "run");
     let p: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("run/policy.json")).unwrap())
             .unwrap();
@@ -125,7 +137,7 @@ fn the_tuned_baseline_reproduces_from_its_seed_and_every_command_takes_it() {
     assert_eq!(f["gain"][0].as_array().unwrap().len(), 2);
     assert_eq!(f["integral_gain"][0].as_array().unwrap().len(), 1);
     // By path, and as the task's baseline (relative to the task file).
-    let out = ok(&rsddpg(
+    let o = rsddpg(
         dir.path(),
         &[
             "evaluate",
@@ -138,9 +150,10 @@ fn the_tuned_baseline_reproduces_from_its_seed_and_every_command_takes_it() {
             "--randomized",
             "--json",
         ],
-    ));
-    assert!(out.contains("plant drawn per run: J, K"), "{out}");
-    let s: serde_json::Value = serde_json::from_str(&out[out.find("{\n").unwrap()..]).unwrap();
+    );
+    let s = stdout_json(&o);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("plant drawn per run: J, K"), "{err}");
     assert_eq!(s["randomized"], serde_json::json!(["J", "K"]));
     // Each run's drawn values are in its parameters (runs.csv).
     ok(&rsddpg(
@@ -191,7 +204,7 @@ fn the_tuned_baseline_reproduces_from_its_seed_and_every_command_takes_it() {
             "--json",
         ],
     );
-    let with = ok(&rsddpg(
+    let with = rsddpg(
         dir.path(),
         &[
             "evaluate",
@@ -203,11 +216,8 @@ fn the_tuned_baseline_reproduces_from_its_seed_and_every_command_takes_it() {
             "4",
             "--json",
         ],
-    ));
-    let (a, b): (serde_json::Value, serde_json::Value) = (
-        serde_json::from_slice(&o.stdout).unwrap(),
-        serde_json::from_str(&with[with.find("{\n").unwrap()..]).unwrap(),
     );
+    let (a, b) = (stdout_json(&o), stdout_json(&with));
     assert_eq!(
         a["settling_time_median"], b["settling_time_median"],
         "the same law either way"
@@ -270,7 +280,7 @@ fn the_hard_plants_train_and_their_tuned_baselines_hold_them() {
         let t = root.join(format!("tasks/{task}.json"));
         let t = t.to_str().unwrap();
         let b = root.join(format!("results/baselines/{task}.json"));
-        let out = ok(&rsddpg(
+        let s = stdout_json(&rsddpg(
             dir.path(),
             &[
                 "evaluate",
@@ -284,30 +294,12 @@ fn the_hard_plants_train_and_their_tuned_baselines_hold_them() {
                 "--json",
             ],
         ));
-        let s: serde_json::Value = serde_json::from_str(&out[out.find("{\n").unwrap()..]).unwrap();
         let rate = s["success_rate"].as_f64().unwrap();
         assert!(
             rate >= floor,
             "{task}: the tuned baseline settles {rate} of 40 drawn plants"
         );
-        ok(&rsddpg(
-            dir.path(),
-            &[
-                "train",
-                "--task",
-                t,
-                "--episodes",
-                "2",
-                "--set",
-                "eval_every=2",
-                "--set",
-                "eval_states=2",
-                "--set",
-                "warmup_steps=100",
-                "--out",
-                task,
-            ],
-        ));
+        train_two(dir.path(), t, "100", task);
         assert!(
             dir.path().join(task).join("policy.json").is_file(),
             "{task}"

@@ -95,12 +95,8 @@ fn evaluate(
     // The controller is checked (a policy's io against the task) before
     // any plant starts.
     loaded.controller(word)?;
-    let mut specs = protocol.plan(ev.mc_seed, ev.mc_runs);
-    let randomized = if ev.randomized {
-        crate::evaluate::draw_plants(loaded, ev.mc_seed, &mut specs[1..])?
-    } else {
-        Vec::new()
-    };
+    let (specs, randomized) =
+        crate::evaluate::task_plan(loaded, protocol, ev.mc_seed, ev.mc_runs, ev.randomized)?;
     let evaluation = evaluate_task_plan(
         protocol,
         ev.mc_seed,
