@@ -33,10 +33,12 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Train a residual policy on this tuned baseline (`rsddpg baseline`,
-    /// on a task with its integral on): the command is clip(pid(obs) + a),
+    /// on a task with its integral on): the command is clip(pid(obs) + a).
+    /// The actor starts at zero and is evaluated before the first episode,
     /// so the first evaluation is the baseline's and the best-model
     /// selection keeps only what beats it. The file is copied into the run's
-    /// config and policy (the same as --set base_law={"pid": …})
+    /// config and policy (the same as --set base_law={"pid": …} --set
+    /// actor_out_init=0 --set eval_at_start=true)
     #[arg(long, value_name = "PID.json")]
     pub residual: Option<PathBuf>,
     /// Override one config key (repeatable; applied after --config, before
@@ -80,7 +82,14 @@ fn resolve_config(args: &Args, task: &task::Loaded) -> Result<Config> {
         }
         None => None,
     };
-    let mut sets = args.set.clone();
+    // --residual first, so that --set may still change what it implies.
+    let mut sets = Vec::new();
+    if let Some(r) = &args.residual {
+        sets.push(format!("base_law={}", residual_base(r)?));
+        sets.push("actor_out_init=0".to_owned());
+        sets.push("eval_at_start=true".to_owned());
+    }
+    sets.extend(args.set.iter().cloned());
     for s in &args.fmu_set {
         let (name, value) = s
             .split_once('=')
@@ -92,9 +101,6 @@ fn resolve_config(args: &Args, task: &task::Loaded) -> Result<Config> {
     }
     if let Some(e) = args.episodes {
         sets.push(format!("episodes={e}"));
-    }
-    if let Some(r) = &args.residual {
-        sets.push(format!("base_law={}", residual_base(r)?));
     }
     Ok(Config::resolve_task(
         args.preset.as_deref(),

@@ -186,6 +186,66 @@ fn the_tuned_baseline_reproduces_from_its_seed_and_every_command_takes_it() {
         "{runs}"
     );
     assert_ne!(rows[1].split(',').nth(4), rows[2].split(',').nth(4));
+    // A residual on it starts as it: the actor's zero output layer is the
+    // first candidate (episode 0), and without an update (the warm-up
+    // outlasts the run) nothing beats it, so the selected policy is the
+    // baseline's law, evaluated to the same numbers.
+    ok(&rsddpg(
+        dir.path(),
+        &[
+            "train",
+            "--task",
+            t,
+            "--residual",
+            "pid.json",
+            "--episodes",
+            "2",
+            "--set",
+            "eval_every=1",
+            "--set",
+            "eval_states=3",
+            "--set",
+            "warmup_steps=100000",
+            "--out",
+            "res",
+        ],
+    ));
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("res/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["best_episode"], 0, "{summary}");
+    assert!(
+        summary["selection"]
+            .as_str()
+            .unwrap()
+            .contains("episode 0 (before training) of 3 evaluations"),
+        "{summary}"
+    );
+    let eval_of = |controller: &str| {
+        stdout_json(&rsddpg(
+            dir.path(),
+            &[
+                "evaluate",
+                "--task",
+                t,
+                "--controller",
+                controller,
+                "--runs",
+                "6",
+                "--randomized",
+                "--json",
+            ],
+        ))
+    };
+    let (res, pid) = (eval_of("res/policy.json"), eval_of("pid.json"));
+    for key in [
+        "success_rate",
+        "settling_time_median",
+        "tracking_error_median",
+        "u_tv_median",
+    ] {
+        assert_eq!(res[key], pid[key], "{key}: {res} vs {pid}");
+    }
     // On the task without its integral observations it keeps them itself.
     let plain = servo_task(dir.path(), |v| {
         v["randomize"] =

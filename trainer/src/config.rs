@@ -276,7 +276,9 @@ pub struct Config {
     /// policy files of runs at the default keep their bytes.
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub update_every: usize,
-    /// The actor's output layer is initialised U(±actor_out_init).
+    /// The actor's output layer is initialised U(±actor_out_init); 0 leaves
+    /// it at zero (π ≡ 0 until the first update: a residual starts as its
+    /// base law).
     pub actor_out_init: f64,
     /// A classical law the policy is a residual on: the command is
     /// clip(base(obs) + a) (None: the policy alone).
@@ -400,6 +402,13 @@ pub struct Config {
     /// under `eval_fmu_set`. Default off: the nominal plant.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub eval_randomize: bool,
+    /// Evaluate the untrained actor before the first episode and make it
+    /// the first candidate for selection (its episode is 0). With
+    /// `actor_out_init` 0 (a zero output layer, so π ≡ 0) and a `base_law`
+    /// this is the base law itself: a learned correction is then selected
+    /// only if it evaluates better than the law it corrects. Default off.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub eval_at_start: bool,
     /// A quiet steady state is part of success during training (selection
     /// only; the §4 tables report success and smoothness separately): an
     /// evaluation state counts as a success only when it settled within
@@ -488,6 +497,7 @@ impl Default for Config {
             eval_seed_params: Vec::new(),
             eval_both: false,
             eval_randomize: false,
+            eval_at_start: false,
             eval_u_max: None,
             x0_range: None,
             settle_floor: None,
@@ -597,6 +607,8 @@ impl Config {
             .or_insert_with(|| base.update_every.into());
         obj.entry("eval_randomize")
             .or_insert_with(|| base.eval_randomize.into());
+        obj.entry("eval_at_start")
+            .or_insert_with(|| base.eval_at_start.into());
         for (k, val) in task.into_iter().flatten() {
             set_key(obj, k, val.clone())
                 .map_err(|e| TrainError::Config(format!("the task: {e}")))?;

@@ -159,16 +159,22 @@ pub fn selection_reason(
     } else {
         "never".into()
     };
+    // eval_at_start's evaluation is episode 0: the actor before training.
+    let episode = if episode == 0 {
+        "episode 0 (before training)".to_owned()
+    } else {
+        format!("episode {episode}")
+    };
     match on {
         SelectOn::Task => format!(
-            "select_on = task: episode {episode} of {evaluations} evaluations has the highest \
+            "select_on = task: {episode} of {evaluations} evaluations has the highest \
              success ({:.1} %), then the lowest median settling time ({ts}), then the highest \
              return ({:.1})",
             100.0 * eval.success,
             eval.mean_return
         ),
         SelectOn::Return => format!(
-            "select_on = return: episode {episode} of {evaluations} evaluations has the highest \
+            "select_on = return: {episode} of {evaluations} evaluations has the highest \
              mean return ({:.1}; success {:.1} %, median settling time {ts})",
             eval.mean_return,
             100.0 * eval.success

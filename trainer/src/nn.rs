@@ -122,8 +122,12 @@ impl<T: Scalar> Mlp<T> {
                 _ => 1.0 / (s.inputs as f64).sqrt(),
             };
             let (wo, bo) = net.offs[l];
-            for p in &mut net.params[wo..bo + s.outputs] {
-                *p = T::from_f64(rng.gen_range(-bound..bound));
+            // A zero bound (`actor_out_init` 0) leaves the layer at zero
+            // and draws nothing.
+            if bound > 0.0 {
+                for p in &mut net.params[wo..bo + s.outputs] {
+                    *p = T::from_f64(rng.gen_range(-bound..bound));
+                }
             }
             if s.norm {
                 let g = bo + s.outputs;

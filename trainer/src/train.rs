@@ -385,7 +385,8 @@ impl State {
             select_on: Some(self.cfg.select_on),
             selection: self.best.as_ref().map(|b| {
                 let evaluations = self.episode / self.cfg.eval_every.max(1)
-                    + usize::from(!self.episode.is_multiple_of(self.cfg.eval_every.max(1)));
+                    + usize::from(!self.episode.is_multiple_of(self.cfg.eval_every.max(1)))
+                    + usize::from(self.cfg.eval_at_start);
                 selection_reason(self.cfg.select_on, b.episode, &b.eval, evaluations)
             }),
             final_eval: self.last_eval.clone(),
@@ -573,6 +574,40 @@ pub fn run_config(out_dir: &Path) -> Result<Config, TrainError> {
     serde_json::from_str(&text).map_err(|e| TrainError::Config(format!("{}: {e}", p.display())))
 }
 
+/// The evaluation of step 5 on the actor as it is now: the evaluation
+/// that counts (with `eval_both` the worse of the two, which are returned
+/// too) and, when it is better than the best so far, the selected policy.
+fn evaluate_and_select<E: Env>(
+    st: &mut State,
+    env: &mut E,
+    states: &[Vec<f64>],
+    plant: EvalPlant<'_>,
+    out: &Path,
+) -> Result<(EvalResult, Option<(EvalResult, EvalResult)>), TrainError> {
+    let cfg = &st.cfg;
+    let (actor, head) = (&st.agent.actor, &st.agent.head);
+    let real = evaluate(cfg, actor, head, env, states, plant)?;
+    let mut both = None;
+    let ev = if cfg.eval_both {
+        let ideal = evaluate(cfg, actor, head, env, states, EvalPlant::default())?;
+        both = Some((ideal.clone(), real.clone()));
+        worse(cfg.select_on, ideal, real)
+    } else {
+        real
+    };
+    if is_better(cfg.select_on, &ev, st.best.as_ref().map(|b| &b.eval)) {
+        st.best = Some(Best {
+            episode: st.episode,
+            eval: ev.clone(),
+        });
+        st.best_params.clone_from(&st.agent.actor.params);
+        let pf = policy_file(cfg, actor, head, st.episode, Some(&ev));
+        write_policy(&out.join(files::POLICY), &pf)?;
+    }
+    st.last_eval = Some(ev.clone());
+    Ok((ev, both))
+}
+
 fn opt_cell(v: Option<f64>) -> String {
     v.map(|x| x.to_string()).unwrap_or_default()
 }
@@ -614,6 +649,16 @@ fn run<E: Env>(
     } else {
         Vec::new()
     };
+    let plant = EvalPlant {
+        params: &eval_params,
+        seed_params: &eval_seeds,
+        state_params: &eval_plants,
+    };
+    // eval_at_start: the untrained actor is the first candidate (with a
+    // zero output layer and a base law, the base law itself).
+    if cfg.eval_at_start && st.episode == 0 && st.best.is_none() {
+        evaluate_and_select(&mut st, env, &states, plant, out)?;
+    }
     let (mut drawn, mut params) = (Vec::new(), Vec::new());
     let mut stopped = false;
     while st.episode < cfg.episodes {
@@ -701,30 +746,8 @@ fn run<E: Env>(
         let mut eval = None;
         let mut both = None;
         if evaluated {
-            let (actor, head) = (&st.agent.actor, &st.agent.head);
-            let plant = EvalPlant {
-                params: &eval_params,
-                seed_params: &eval_seeds,
-                state_params: &eval_plants,
-            };
-            let real = evaluate(&cfg, actor, head, env, &states, plant)?;
-            let ev = if cfg.eval_both {
-                let ideal = evaluate(&cfg, actor, head, env, &states, EvalPlant::default())?;
-                both = Some((ideal.clone(), real.clone()));
-                worse(cfg.select_on, ideal, real)
-            } else {
-                real
-            };
-            if is_better(cfg.select_on, &ev, st.best.as_ref().map(|b| &b.eval)) {
-                st.best = Some(Best {
-                    episode: st.episode,
-                    eval: ev.clone(),
-                });
-                st.best_params.clone_from(&st.agent.actor.params);
-                let pf = policy_file(&cfg, &st.agent.actor, &st.agent.head, st.episode, Some(&ev));
-                write_policy(&out.join(files::POLICY), &pf)?;
-            }
-            st.last_eval = Some(ev.clone());
+            let (ev, b) = evaluate_and_select(&mut st, env, &states, plant, out)?;
+            both = b;
             eval = Some(ev);
         }
         // 6. Record.
