@@ -87,13 +87,22 @@ pub enum Error {
         /// What is wrong.
         message: String,
     },
-    /// fmiVersion is not "2.0".
-    #[error("{path}: fmiVersion is \"{version}\", only FMI 2.0 is supported")]
+    /// fmiVersion is neither "2.0" nor "3.x".
+    #[error("{path}: fmiVersion is \"{version}\", only FMI 2.0 and 3.0 are supported")]
     UnsupportedFmiVersion {
         /// The .fmu or XML file.
         path: PathBuf,
         /// The declared version.
         version: String,
+    },
+    /// An FMI 3.0 feature the importer does not support (no Co-Simulation
+    /// interface, clocks).
+    #[error("{path}: {what}")]
+    Unsupported3 {
+        /// The .fmu or XML file.
+        path: PathBuf,
+        /// What it is, in one line.
+        what: String,
     },
     /// The FMU has no CoSimulation element (e.g. Model Exchange only).
     #[error("{path}: the FMU does not support Co-Simulation (no <CoSimulation> element)")]

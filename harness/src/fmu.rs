@@ -1,5 +1,5 @@
 //! An opened FMU: the extracted archive, its model description and the loaded
-//! binary with its resolved fmi2* functions.
+//! binary with its resolved fmi2* or fmi3* functions.
 //!
 //! [`Fmu`] is a cheap, clonable, thread-safe handle (`Arc` inside): every
 //! [`Instance`](crate::Instance) keeps one, so the library stays loaded and the
@@ -12,6 +12,7 @@ use std::sync::Arc;
 
 use crate::error::{Error, Result};
 use crate::ffi::Api;
+use crate::ffi3::Api3;
 use crate::instance::InstanceOptions;
 use crate::model_description::ModelDescription;
 
@@ -28,6 +29,22 @@ pub const PLATFORM: &str = if cfg!(all(target_os = "linux", target_pointer_width
     "win32"
 };
 
+/// The binaries/ folder of this platform for FMI 3.0 (its platform tuple,
+/// FMI 3.0 §2.5.1.1).
+pub const PLATFORM3: &str = if cfg!(all(target_os = "linux", target_arch = "x86_64")) {
+    "x86_64-linux"
+} else if cfg!(all(target_os = "linux", target_arch = "aarch64")) {
+    "aarch64-linux"
+} else if cfg!(all(target_os = "macos", target_arch = "aarch64")) {
+    "aarch64-darwin"
+} else if cfg!(target_os = "macos") {
+    "x86_64-darwin"
+} else if cfg!(target_pointer_width = "64") {
+    "x86_64-windows"
+} else {
+    "x86-windows"
+};
+
 /// The shared-library extension of this platform.
 pub const LIB_EXT: &str = if cfg!(target_os = "windows") {
     "dll"
@@ -37,8 +54,14 @@ pub const LIB_EXT: &str = if cfg!(target_os = "windows") {
     "so"
 };
 
+/// The resolved functions of the FMU's ABI.
+pub(crate) enum Binding {
+    V2(Api),
+    V3(Api3),
+}
+
 pub(crate) struct FmuInner {
-    pub(crate) api: Api,
+    pub(crate) api: Binding,
     // Declared before `_dir`: fields drop in order, so the library is unloaded
     // before the extracted files are removed.
     _lib: libloading::Library,
@@ -50,7 +73,26 @@ pub(crate) struct FmuInner {
     _dir: tempfile::TempDir,
 }
 
-/// A loaded FMI 2.0 Co-Simulation FMU.
+impl FmuInner {
+    /// The FMI 2.0 functions. Only a 2.0 instance calls this, and one is
+    /// made only for a 2.0 FMU ([`crate::Instance::with_options`]).
+    pub(crate) fn api2(&self) -> &Api {
+        match &self.api {
+            Binding::V2(a) => a,
+            Binding::V3(_) => unreachable!("an FMI 2.0 call on an FMI 3.0 FMU"),
+        }
+    }
+
+    /// The FMI 3.0 functions (as [`FmuInner::api2`], for 3.0).
+    pub(crate) fn api3(&self) -> &Api3 {
+        match &self.api {
+            Binding::V3(a) => a,
+            Binding::V2(_) => unreachable!("an FMI 3.0 call on an FMI 2.0 FMU"),
+        }
+    }
+}
+
+/// A loaded FMI 2.0 or 3.0 Co-Simulation FMU.
 #[derive(Clone)]
 pub struct Fmu {
     pub(crate) inner: Arc<FmuInner>,
@@ -79,7 +121,8 @@ unsafe impl Sync for FmuInner {}
 impl Fmu {
     /// Opens a .fmu: extracts it into a fresh temporary directory, parses
     /// modelDescription.xml, loads `binaries/<platform>/<modelIdentifier>.<ext>`
-    /// and resolves the FMI 2.0 functions.
+    /// (the platform is [`PLATFORM`] for FMI 2.0, [`PLATFORM3`] for 3.0) and
+    /// resolves the FMI 2.0 or 3.0 functions.
     pub fn open(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
         let file = std::fs::File::open(path).map_err(|source| Error::Io {
@@ -112,14 +155,15 @@ impl Fmu {
         };
         let md = ModelDescription::parse(&xml, path)?;
 
+        let platform = if md.is_fmi3() { PLATFORM3 } else { PLATFORM };
         let expected = format!(
-            "binaries/{PLATFORM}/{}.{LIB_EXT}",
+            "binaries/{platform}/{}.{LIB_EXT}",
             md.co_simulation.model_identifier
         );
         if archive.by_name(&expected).is_err() {
             return Err(Error::MissingBinary {
                 fmu: path.to_path_buf(),
-                platform: PLATFORM.into(),
+                platform: platform.into(),
                 expected,
             });
         }
@@ -142,9 +186,14 @@ impl Fmu {
         let resource_uri = file_uri(&resources);
 
         let lib = load_library(&library_path)?;
-        // SAFETY: an FMI 2.0 binary (its model description says so); the
-        // pointers are kept together with `lib` in FmuInner.
-        let api = unsafe { Api::load(&lib, &library_path) }?;
+        let api = if md.is_fmi3() {
+            // SAFETY: an FMI 3.0 binary (its model description says so); the
+            // pointers are kept together with `lib` in FmuInner.
+            Binding::V3(unsafe { Api3::load(&lib, &library_path) }?)
+        } else {
+            // SAFETY: as above, for FMI 2.0.
+            Binding::V2(unsafe { Api::load(&lib, &library_path) }?)
+        };
 
         Ok(Fmu {
             inner: Arc::new(FmuInner {
@@ -201,16 +250,25 @@ impl Fmu {
         &self.inner.resource_uri
     }
 
-    /// fmi2GetTypesPlatform() ("default" for a standard FMU).
+    /// fmi2GetTypesPlatform() ("default" for a standard FMU); FMI 3.0 has
+    /// none: "default".
     pub fn types_platform(&self) -> String {
-        // SAFETY: takes no arguments; returns a static string or NULL.
-        cstr_or_empty(unsafe { (self.inner.api.get_types_platform)() })
+        match &self.inner.api {
+            // SAFETY: takes no arguments; returns a static string or NULL.
+            Binding::V2(a) => cstr_or_empty(unsafe { (a.get_types_platform)() }),
+            Binding::V3(_) => "default".into(),
+        }
     }
 
-    /// fmi2GetVersion() ("2.0").
+    /// fmi2GetVersion() ("2.0") or fmi3GetVersion() ("3.0").
     pub fn version(&self) -> String {
         // SAFETY: takes no arguments; returns a static string or NULL.
-        cstr_or_empty(unsafe { (self.inner.api.get_version)() })
+        cstr_or_empty(unsafe {
+            match &self.inner.api {
+                Binding::V2(a) => (a.get_version)(),
+                Binding::V3(a) => (a.get_version)(),
+            }
+        })
     }
 }
 

@@ -266,6 +266,7 @@ impl Env for FmuEnv {
         let what = match v.causality {
             Causality::Parameter => None,
             Causality::CalculatedParameter => Some("a calculated parameter"),
+            Causality::StructuralParameter => Some("a structural parameter"),
             Causality::Input => Some("an input"),
             Causality::Output => Some("an output"),
             Causality::Local => Some("a local variable"),
@@ -290,6 +291,13 @@ impl Env for FmuEnv {
             min: v.min,
             max: v.max,
         })
+    }
+
+    /// An FMI 3.0 FMU asked to end the simulation in the last step
+    /// (terminateSimulation): a true terminal state. (An FMI 2.0 FMU says it
+    /// with fmi2Discard, which the step returns as an error.)
+    fn terminated(&self) -> bool {
+        self.inst.terminate_requested().is_some()
     }
 
     fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Result<()> {

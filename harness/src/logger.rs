@@ -91,6 +91,8 @@ pub struct LogEnv {
     sink: unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char),
     ctx: *mut c_void,
     buffer: LogBuffer,
+    /// The instance's name: FMI 3.0's callback does not pass it.
+    instance: String,
 }
 
 impl LogEnv {
@@ -104,6 +106,7 @@ impl LogEnv {
                 messages: Mutex::new(VecDeque::new()),
                 echo,
             },
+            instance: String::new(),
         });
         env.ctx = &env.buffer as *const LogBuffer as *mut c_void;
         env
@@ -113,6 +116,37 @@ impl LogEnv {
     pub fn buffer(&self) -> &LogBuffer {
         &self.buffer
     }
+
+    /// This environment for the FMI 3.0 instance `name` (its messages are
+    /// tagged with it).
+    pub fn named(mut self: Box<Self>, name: &str) -> Box<Self> {
+        self.instance = name.to_owned();
+        self
+    }
+}
+
+/// The FMI 3.0 `fmi3LogMessageCallback`: the instance environment is the
+/// instance's [`LogEnv`]; the message arrives formatted. Never unwinds.
+pub unsafe extern "C" fn log_message3(
+    env: *mut c_void,
+    status: c_int,
+    category: *const c_char,
+    message: *const c_char,
+) {
+    if env.is_null() {
+        return;
+    }
+    let _ = std::panic::catch_unwind(|| {
+        // SAFETY: env is a live LogEnv (the instance keeps the box until
+        // after fmi3FreeInstance).
+        let env = unsafe { &*(env as *const LogEnv) };
+        env.buffer.push(LogMessage {
+            instance: env.instance.clone(),
+            status: Status::from_raw(status),
+            category: lossy(category),
+            message: lossy(message),
+        });
+    });
 }
 
 fn lossy(p: *const c_char) -> String {

@@ -400,12 +400,17 @@ fn settable_start(v: &ScalarVariable) -> std::result::Result<(), String> {
     if v.causality == Causality::Independent {
         return Err("it is the independent variable".into());
     }
+    if v.causality == Causality::StructuralParameter {
+        return Err(
+            "it is a structural parameter (it sizes arrays, which stay as declared)".into(),
+        );
+    }
     let initial = v.initial.or(match v.causality {
         Causality::Parameter | Causality::Input => None,
         Causality::Output | Causality::Local | Causality::CalculatedParameter => {
             Some(Initial::Calculated)
         }
-        Causality::Independent => None,
+        Causality::Independent | Causality::StructuralParameter => None,
     });
     if initial == Some(Initial::Calculated) {
         return Err("it is calculated by the FMU (initial=\"calculated\")".into());
@@ -653,8 +658,9 @@ pub fn simulate_instance_on_grid(
             VarType::Real => Value::Real(inst.get_real_by_name(&v.name)?),
             VarType::Integer | VarType::Enumeration => {
                 let mut x = [0];
-                inst.get_integer(&[v.value_reference], &mut x)?;
-                Value::Integer(x[0])
+                inst.get_int64(&[v.value_reference], &mut x)?;
+                // An FMI 3.0 64-bit value outside i32 is kept as a number.
+                i32::try_from(x[0]).map_or(Value::Real(x[0] as f64), Value::Integer)
             }
             VarType::Boolean => Value::Boolean(inst.get_boolean_by_name(&v.name)?),
             VarType::String => Value::String(
@@ -689,7 +695,7 @@ pub fn simulate_instance_on_grid(
     let int_vr: Vec<u32> = int_out.iter().map(|x| x.1).collect();
     let bool_vr: Vec<u32> = bool_out.iter().map(|x| x.1).collect();
     let mut real_buf = vec![0.0; real_vr.len()];
-    let mut int_buf = vec![0; int_vr.len()];
+    let mut int_buf = vec![0i64; int_vr.len()];
     let mut bool_buf = vec![false; bool_vr.len()];
     let mut out_row = vec![0.0; outputs.len()];
     let mut fb_obs = vec![0.0; fb_obs_vr.len()];
@@ -708,13 +714,13 @@ pub fn simulate_instance_on_grid(
     'steps: loop {
         // Outputs at t_k.
         inst.get_real(&real_vr, &mut real_buf)?;
-        inst.get_integer(&int_vr, &mut int_buf)?;
+        inst.get_int64(&int_vr, &mut int_buf)?;
         inst.get_boolean(&bool_vr, &mut bool_buf)?;
         for (&(i, _), &x) in real_out.iter().zip(&real_buf) {
             out_row[i] = x;
         }
         for (&(i, _), &x) in int_out.iter().zip(&int_buf) {
-            out_row[i] = f64::from(x);
+            out_row[i] = x as f64;
         }
         for (&(i, _), &x) in bool_out.iter().zip(&bool_buf) {
             out_row[i] = if x { 1.0 } else { 0.0 };
@@ -829,9 +835,22 @@ pub fn simulate_instance_on_grid(
 /// when the FMU cannot report it). A Discard without fmi2Terminated (the
 /// step could not be completed; retrying with a smaller step is not
 /// supported here) and every worse status stay errors.
+///
+/// FMI 3.0 says it in the step's own outputs: fmi3DoStep sets
+/// terminateSimulation. Without early return the step still ends at the
+/// communication point, so the run's last row is t + h, as fmpy records it.
 fn step_or_stop(inst: &mut Instance, t: f64, h: f64) -> Result<Option<EarlyStop>> {
     let err = match inst.do_step(t, h, true) {
-        Ok(()) => return Ok(None),
+        Ok(()) => {
+            return Ok(inst.terminate_requested().map(|last| EarlyStop {
+                time: t + h,
+                message: format!(
+                    "the FMU asked to stop at t = {} (fmi3DoStep from t = {t} set \
+                     terminateSimulation; lastSuccessfulTime {last})",
+                    t + h
+                ),
+            }))
+        }
         Err(
             e @ Error::Call {
                 status: Status::Discard,

@@ -251,7 +251,7 @@ fn malformed_xml() {
 #[test]
 fn wrong_fmi_version() {
     let dir = tempfile::tempdir().unwrap();
-    for v in ["1.0", "3.0"] {
+    for v in ["1.0", "4.0"] {
         let xml =
             common::dahlquist_xml().replace(r#"fmiVersion="2.0""#, &format!(r#"fmiVersion="{v}""#));
         let p = fmu_with_xml(dir.path(), "v.fmu", &xml);
@@ -262,6 +262,12 @@ fn wrong_fmi_version() {
             e => panic!("{e:?}"),
         }
     }
+    // A 2.0 document that calls itself 3.0 is read as 3.0, and what is
+    // not 3.0 in it is named.
+    let xml = common::dahlquist_xml().replace(r#"fmiVersion="2.0""#, r#"fmiVersion="3.0""#);
+    let p = fmu_with_xml(dir.path(), "v3.fmu", &xml);
+    let e = open_err(&p).to_string();
+    assert!(e.contains("unknown variant `ScalarVariable`"), "{e}");
 }
 
 #[test]

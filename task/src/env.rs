@@ -181,6 +181,9 @@ impl<E: Env> Env for TaskEnv<E> {
                 !(lo..=hi).contains(&v)
             });
         }
+        // The plant itself may end the episode (an FMI 3.0 FMU's
+        // terminateSimulation).
+        self.terminal |= self.inner.terminated();
         Ok(())
     }
 

@@ -9,23 +9,23 @@ use super::raw::*;
 use super::*;
 use crate::error::{Error, Result};
 
-struct Ctx<'a> {
-    path: &'a Path,
+pub(super) struct Ctx<'a> {
+    pub(super) path: &'a Path,
 }
 
 impl Ctx<'_> {
-    fn err(&self, message: String) -> Error {
+    pub(super) fn err(&self, message: String) -> Error {
         Error::MalformedXml {
             path: PathBuf::from(self.path),
             message,
         }
     }
 
-    fn required(&self, v: Option<String>, what: &str) -> Result<String> {
+    pub(super) fn required(&self, v: Option<String>, what: &str) -> Result<String> {
         v.ok_or_else(|| self.err(format!("missing required attribute {what}")))
     }
 
-    fn bool(&self, v: &Option<String>, what: &str) -> Result<bool> {
+    pub(super) fn bool(&self, v: &Option<String>, what: &str) -> Result<bool> {
         match v.as_deref().map(str::trim) {
             None => Ok(false),
             Some("true") | Some("1") => Ok(true),
@@ -34,7 +34,7 @@ impl Ctx<'_> {
         }
     }
 
-    fn f64(&self, v: &Option<String>, what: &str) -> Result<Option<f64>> {
+    pub(super) fn f64(&self, v: &Option<String>, what: &str) -> Result<Option<f64>> {
         v.as_deref()
             .map(|s| {
                 s.trim()
@@ -44,7 +44,11 @@ impl Ctx<'_> {
             .transpose()
     }
 
-    fn int<T: std::str::FromStr>(&self, v: &Option<String>, what: &str) -> Result<Option<T>> {
+    pub(super) fn int<T: std::str::FromStr>(
+        &self,
+        v: &Option<String>,
+        what: &str,
+    ) -> Result<Option<T>> {
         v.as_deref()
             .map(|s| {
                 s.trim()
@@ -52,6 +56,18 @@ impl Ctx<'_> {
                     .map_err(|_| self.err(format!("{what}=\"{s}\" is not a valid integer")))
             })
             .transpose()
+    }
+
+    /// A modelIdentifier is a C identifier (it names the binary and, in
+    /// 2.0 with a prefix, the symbols).
+    pub(super) fn check_identifier(&self, id: &str) -> Result<()> {
+        if id.is_empty()
+            || !id.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+            || id.starts_with(|c: char| c.is_ascii_digit())
+        {
+            return Err(self.err(format!("modelIdentifier \"{id}\" is not a C identifier")));
+        }
+        Ok(())
     }
 }
 
@@ -64,16 +80,7 @@ pub(super) fn build(raw: RawModelDescription, path: &Path) -> Result<ModelDescri
         path: path.to_path_buf(),
     })?;
     let model_identifier = cx.required(cs.model_identifier, "CoSimulation modelIdentifier")?;
-    if model_identifier.is_empty()
-        || !model_identifier
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '_')
-        || model_identifier.starts_with(|c: char| c.is_ascii_digit())
-    {
-        return Err(cx.err(format!(
-            "modelIdentifier \"{model_identifier}\" is not a C identifier"
-        )));
-    }
+    cx.check_identifier(&model_identifier)?;
     let co_simulation = CoSimulation {
         model_identifier,
         needs_execution_tool: cx.bool(&cs.needs_execution_tool, "needsExecutionTool")?,
@@ -103,40 +110,7 @@ pub(super) fn build(raw: RawModelDescription, path: &Path) -> Result<ModelDescri
         )?,
     };
 
-    let mut units = Vec::new();
-    for u in raw.unit_definitions.map(|d| d.units).unwrap_or_default() {
-        let name = cx.required(u.name, "Unit name")?;
-        let what = |a: &str| format!("Unit \"{name}\" BaseUnit {a}");
-        let base_unit = match u.base_unit {
-            None => None,
-            Some(b) => Some(BaseUnit {
-                kg: cx.int(&b.kg, &what("kg"))?.unwrap_or(0),
-                m: cx.int(&b.m, &what("m"))?.unwrap_or(0),
-                s: cx.int(&b.s, &what("s"))?.unwrap_or(0),
-                a: cx.int(&b.a, &what("A"))?.unwrap_or(0),
-                k: cx.int(&b.k, &what("K"))?.unwrap_or(0),
-                mol: cx.int(&b.mol, &what("mol"))?.unwrap_or(0),
-                cd: cx.int(&b.cd, &what("cd"))?.unwrap_or(0),
-                rad: cx.int(&b.rad, &what("rad"))?.unwrap_or(0),
-                factor: cx.f64(&b.factor, &what("factor"))?.unwrap_or(1.0),
-                offset: cx.f64(&b.offset, &what("offset"))?.unwrap_or(0.0),
-            }),
-        };
-        let mut display_units = Vec::new();
-        for d in u.display_units {
-            let dname = cx.required(d.name, "DisplayUnit name")?;
-            display_units.push((
-                dname,
-                cx.f64(&d.factor, "DisplayUnit factor")?.unwrap_or(1.0),
-                cx.f64(&d.offset, "DisplayUnit offset")?.unwrap_or(0.0),
-            ));
-        }
-        units.push(Unit {
-            name,
-            base_unit,
-            display_units,
-        });
-    }
+    let units = units(&cx, raw.unit_definitions)?;
 
     let mut type_definitions = Vec::new();
     for t in raw.type_definitions.map(|d| d.types).unwrap_or_default() {
@@ -158,15 +132,7 @@ pub(super) fn build(raw: RawModelDescription, path: &Path) -> Result<ModelDescri
         .map(|c| Ok((cx.required(c.name, "Category name")?, c.description)))
         .collect::<Result<Vec<_>>>()?;
 
-    let default_experiment = match raw.default_experiment {
-        None => None,
-        Some(d) => Some(DefaultExperiment {
-            start_time: cx.f64(&d.start_time, "DefaultExperiment startTime")?,
-            stop_time: cx.f64(&d.stop_time, "DefaultExperiment stopTime")?,
-            tolerance: cx.f64(&d.tolerance, "DefaultExperiment tolerance")?,
-            step_size: cx.f64(&d.step_size, "DefaultExperiment stepSize")?,
-        }),
-    };
+    let default_experiment = default_experiment(&cx, raw.default_experiment)?;
 
     let mut variables = Vec::new();
     let mut by_name = HashMap::new();
@@ -251,6 +217,62 @@ pub(super) fn build(raw: RawModelDescription, path: &Path) -> Result<ModelDescri
         variables,
         model_structure,
         by_name,
+    })
+}
+
+/// UnitDefinitions (the same element in FMI 2.0 and 3.0).
+pub(super) fn units(cx: &Ctx<'_>, defs: Option<RawUnitDefinitions>) -> Result<Vec<Unit>> {
+    let mut units = Vec::new();
+    for u in defs.map(|d| d.units).unwrap_or_default() {
+        let name = cx.required(u.name, "Unit name")?;
+        let what = |a: &str| format!("Unit \"{name}\" BaseUnit {a}");
+        let base_unit = match u.base_unit {
+            None => None,
+            Some(b) => Some(BaseUnit {
+                kg: cx.int(&b.kg, &what("kg"))?.unwrap_or(0),
+                m: cx.int(&b.m, &what("m"))?.unwrap_or(0),
+                s: cx.int(&b.s, &what("s"))?.unwrap_or(0),
+                a: cx.int(&b.a, &what("A"))?.unwrap_or(0),
+                k: cx.int(&b.k, &what("K"))?.unwrap_or(0),
+                mol: cx.int(&b.mol, &what("mol"))?.unwrap_or(0),
+                cd: cx.int(&b.cd, &what("cd"))?.unwrap_or(0),
+                rad: cx.int(&b.rad, &what("rad"))?.unwrap_or(0),
+                factor: cx.f64(&b.factor, &what("factor"))?.unwrap_or(1.0),
+                offset: cx.f64(&b.offset, &what("offset"))?.unwrap_or(0.0),
+            }),
+        };
+        let mut display_units = Vec::new();
+        for d in u.display_units {
+            let dname = cx.required(d.name, "DisplayUnit name")?;
+            display_units.push((
+                dname,
+                cx.f64(&d.factor, "DisplayUnit factor")?.unwrap_or(1.0),
+                cx.f64(&d.offset, "DisplayUnit offset")?.unwrap_or(0.0),
+            ));
+        }
+        units.push(Unit {
+            name,
+            base_unit,
+            display_units,
+        });
+    }
+
+    Ok(units)
+}
+
+/// DefaultExperiment (the same element in FMI 2.0 and 3.0).
+pub(super) fn default_experiment(
+    cx: &Ctx<'_>,
+    d: Option<RawDefaultExperiment>,
+) -> Result<Option<DefaultExperiment>> {
+    Ok(match d {
+        None => None,
+        Some(d) => Some(DefaultExperiment {
+            start_time: cx.f64(&d.start_time, "DefaultExperiment startTime")?,
+            stop_time: cx.f64(&d.stop_time, "DefaultExperiment stopTime")?,
+            tolerance: cx.f64(&d.tolerance, "DefaultExperiment tolerance")?,
+            step_size: cx.f64(&d.step_size, "DefaultExperiment stepSize")?,
+        }),
     })
 }
 
@@ -339,6 +361,7 @@ fn build_variable(
         max: cx.f64(&a.max, &what("max"))?,
         nominal: cx.f64(&a.nominal, &what("nominal"))?,
         derivative: cx.int(&a.derivative, &what("derivative"))?,
+        fmi3: None,
         name,
     })
 }

@@ -1,4 +1,10 @@
-//! modelDescription.xml (FMI 2.0) parsed into typed structures.
+//! modelDescription.xml (FMI 2.0 or 3.0) parsed into typed structures.
+//!
+//! Both versions give one [`ModelDescription`]: what the rest of the
+//! importer, the task checks and the commands read. FMI 3.0's own facts —
+//! the exact type of a variable, its value reference and its place in an
+//! array — are in each scalar's [`Fmi3Scalar`] (`fmi3`, None for 2.0); see
+//! `fmi3` for how 3.0 arrays become scalars.
 //!
 //! Parsing is two-stage: serde (quick-xml) reads the document into `Raw*`
 //! mirrors whose attributes are all strings, then [`ModelDescription`] is
@@ -8,8 +14,9 @@
 //! false).
 //!
 //! Files: this one holds the public types and [`ModelDescription::parse`];
-//! `raw` the serde mirror of the XML (and the root pre-scan); `build` the
-//! checked conversion from raw to typed.
+//! `raw` the serde mirror of the 2.0 XML (and the root pre-scan); `build` the
+//! checked conversion from raw to typed; `fmi3` the 3.0 mirror and its
+//! conversion.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -17,16 +24,17 @@ use std::path::Path;
 use crate::error::{Error, Result};
 
 mod build;
+mod fmi3;
 mod raw;
 
 /// The parsed model description.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelDescription {
-    /// Always "2.0" (anything else is rejected).
+    /// "2.0" or "3.0" (anything else is rejected).
     pub fmi_version: String,
     /// modelName.
     pub model_name: String,
-    /// guid, passed back to fmi2Instantiate.
+    /// guid (2.0) or instantiationToken (3.0), passed back at instantiation.
     pub guid: String,
     /// description.
     pub description: Option<String>,
@@ -54,7 +62,8 @@ pub struct ModelDescription {
     pub log_categories: Vec<(String, Option<String>)>,
     /// DefaultExperiment, if any.
     pub default_experiment: Option<DefaultExperiment>,
-    /// ModelVariables, in document order (ScalarVariable index i + 1).
+    /// ModelVariables, in document order (ScalarVariable index i + 1); for
+    /// 3.0 one entry per scalar, an array's elements in row-major order.
     pub variables: Vec<ScalarVariable>,
     /// ModelStructure.
     pub model_structure: ModelStructure,
@@ -135,6 +144,9 @@ pub struct DefaultExperiment {
 pub enum Causality {
     Parameter,
     CalculatedParameter,
+    /// FMI 3.0: a parameter that may change the structure (array sizes);
+    /// the importer never changes one.
+    StructuralParameter,
     Input,
     Output,
     Local,
@@ -194,12 +206,77 @@ impl Value {
     }
 }
 
-/// A ScalarVariable.
+/// The exact FMI 3.0 type of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[allow(missing_docs)]
+pub enum Fmi3Type {
+    Float32,
+    Float64,
+    Int8,
+    UInt8,
+    Int16,
+    UInt16,
+    Int32,
+    UInt32,
+    Int64,
+    UInt64,
+    Boolean,
+    String,
+    Binary,
+    Enumeration,
+    Clock,
+}
+
+impl Fmi3Type {
+    /// Float32 or Float64.
+    pub fn is_float(self) -> bool {
+        matches!(self, Fmi3Type::Float32 | Fmi3Type::Float64)
+    }
+
+    /// One of the eight integer types (not Enumeration).
+    pub fn is_integer(self) -> bool {
+        use Fmi3Type::*;
+        matches!(
+            self,
+            Int8 | UInt8 | Int16 | UInt16 | Int32 | UInt32 | Int64 | UInt64
+        )
+    }
+
+    /// The 2.0-style category the rest of the importer works with: Real
+    /// (both floats), Integer (every integer type, read as i32 where it
+    /// fits), Boolean, String (Binary as hex text), Enumeration.
+    pub fn category(self) -> VarType {
+        match self {
+            t if t.is_float() => VarType::Real,
+            t if t.is_integer() => VarType::Integer,
+            Fmi3Type::Boolean => VarType::Boolean,
+            Fmi3Type::Enumeration => VarType::Enumeration,
+            _ => VarType::String,
+        }
+    }
+}
+
+/// Where an FMI 3.0 scalar lives in the FMU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Fmi3Scalar {
+    /// The exact type.
+    pub ty: Fmi3Type,
+    /// The FMU's value reference (an array's, for an element).
+    pub value_reference: u32,
+    /// For an array element: (flat row-major index, the array's length).
+    pub element: Option<(usize, usize)>,
+}
+
+/// A ScalarVariable (FMI 2.0), or one scalar of an FMI 3.0 variable.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScalarVariable {
-    /// name (unique).
+    /// name (unique); an FMI 3.0 array element is `x[i]` / `A[i,j]`
+    /// (1-based).
     pub name: String,
-    /// valueReference.
+    /// What the importer's [`Instance`](crate::Instance) addresses it by:
+    /// FMI 2.0's valueReference; for FMI 3.0 the scalar's index in
+    /// `variables` (an array element has no value reference of its own;
+    /// the FMU's is in `fmi3`).
     pub value_reference: u32,
     /// description.
     pub description: Option<String>,
@@ -225,6 +302,8 @@ pub struct ScalarVariable {
     pub nominal: Option<f64>,
     /// derivative: 1-based index of the state this is the derivative of.
     pub derivative: Option<usize>,
+    /// FMI 3.0: the exact type and where the value lives (None for 2.0).
+    pub fmi3: Option<Fmi3Scalar>,
 }
 
 /// ModelStructure: 1-based ScalarVariable indices.
@@ -250,13 +329,17 @@ pub struct Unknown {
 }
 
 impl ModelDescription {
-    /// Parses an FMI 2.0 model description. `path` names the source in errors.
+    /// Parses an FMI 2.0 or 3.0 model description. `path` names the source
+    /// in errors.
     pub fn parse(xml: &str, path: &Path) -> Result<Self> {
         let malformed = |message: String| Error::MalformedXml {
             path: path.to_path_buf(),
             message,
         };
         let version = raw::prescan_root(xml).map_err(&malformed)?;
+        if version.starts_with("3.") {
+            return fmi3::parse(xml, path);
+        }
         if version != "2.0" {
             return Err(Error::UnsupportedFmiVersion {
                 path: path.to_path_buf(),
@@ -291,6 +374,11 @@ impl ModelDescription {
     /// The variables with the given causality, in document order.
     pub fn with_causality(&self, c: Causality) -> impl Iterator<Item = &ScalarVariable> {
         self.variables.iter().filter(move |v| v.causality == c)
+    }
+
+    /// Whether this is an FMI 3.0 FMU.
+    pub fn is_fmi3(&self) -> bool {
+        self.fmi_version.starts_with("3.")
     }
 
     /// The unit definition named `name`.

@@ -1,5 +1,6 @@
-//! Test support: builds the C Dahlquist FMU (c-fmu/) and packs .fmu archives,
-//! including deliberately broken ones.
+//! Test support: builds the C test FMUs (Dahlquist, FMI 2.0, c-fmu/; Decay3,
+//! FMI 3.0, c-fmu3/) and packs .fmu archives, including deliberately broken
+//! ones.
 
 #![allow(dead_code)]
 
@@ -70,6 +71,21 @@ pub fn dahlquist_fmu_with(dir: &Path, xml: &str, defines: &[&str]) -> PathBuf {
         ],
     );
     fmu
+}
+
+/// The Decay3 (FMI 3.0) model description.
+pub fn decay3_xml() -> String {
+    std::fs::read_to_string(rsddpg_fixtures::decay3_dir().join("modelDescription.xml")).unwrap()
+}
+
+/// Builds Decay3.fmu (FMI 3.0) in `dir` with the given model description.
+pub fn decay3_fmu_with(dir: &Path, xml: &str) -> PathBuf {
+    rsddpg_fixtures::decay3_fmu(dir, Some(xml))
+}
+
+/// Builds the standard Decay3.fmu in `dir`.
+pub fn decay3_fmu(dir: &Path) -> PathBuf {
+    rsddpg_fixtures::decay3_fmu(dir, None)
 }
 
 /// Builds the standard Dahlquist.fmu in `dir`.

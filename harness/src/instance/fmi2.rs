@@ -1,108 +1,31 @@
-//! A Co-Simulation instance of an [`Fmu`]: RAII over fmi2Instantiate /
+//! The FMI 2.0 Co-Simulation instance: RAII over fmi2Instantiate /
 //! fmi2FreeInstance, with every fmi2* call wrapped so that its status becomes
 //! a `Result` here and nowhere else.
 //!
 //! fmi2OK and fmi2Warning are success (a warning's messages stay in the log,
-//! see [`Instance::take_log`]); fmi2Discard, fmi2Error, fmi2Fatal and
-//! fmi2Pending become [`Error::Call`] carrying the messages the FMU logged.
+//! see [`Instance::take_log`](super::Instance::take_log)); fmi2Discard,
+//! fmi2Error, fmi2Fatal and fmi2Pending become [`Error::Call`] carrying the
+//! messages the FMU logged.
 
 use std::ffi::{CStr, CString};
 use std::os::raw::c_void;
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Mutex;
+use std::sync::atomic::Ordering;
 
+use super::{same_len, FmuState, InstanceOptions, OncePerProcessSlot, NEXT_ID};
 use crate::error::{Error, Result, Status};
-use crate::ffi::{self, Fmi2CallbackFunctions, Fmi2Component, Fmi2FmuState, Fmi2StatusRaw};
+use crate::ffi::{self, Api, Fmi2CallbackFunctions, Fmi2Component, Fmi2FmuState, Fmi2StatusRaw};
 use crate::fmu::Fmu;
 use crate::logger::{LogEnv, LogMessage, LogMessages};
-use crate::model_description::{ScalarVariable, Value, VarType};
-
-/// Options for fmi2Instantiate and the importer's side of the instance
-/// (all false by default). [`Instance::new`] takes them from the [`Fmu`]
-/// handle ([`Fmu::with_instance_options`]), so a tool sets them once where
-/// it opens the FMU.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct InstanceOptions {
-    /// `visible`: false (no GUI; batch simulation).
-    pub visible: bool,
-    /// `loggingOn`: false by default. Most FMUs (ours, the Reference-FMUs)
-    /// still report errors and warnings through the logger (the status
-    /// categories), which is what [`Error::Call`] attaches; loggingOn adds
-    /// debug categories (every call, every event), which costs time on
-    /// every step. Some log nothing at all with it off — pythonfmu's binary
-    /// drops even the Python exception behind an fmi2Fatal —, and then
-    /// [`Error::Call`] says so. Messages go to a bounded per-instance
-    /// buffer, not to the terminal (see `echo_log`).
-    pub logging_on: bool,
-    /// Also print every message the FMU logs to stderr as it arrives
-    /// (`rsddpg` sets it from `RSDDPG_FMU_LOG=1`; the library reads no
-    /// environment variable).
-    pub echo_log: bool,
-}
-
-/// A saved FMU state (fmi2GetFMUstate). Belongs to the instance that made
-/// it; freed by [`Instance::free_fmu_state`] or, at the latest, when that
-/// instance is dropped.
-#[derive(Debug)]
-pub struct FmuState {
-    ptr: Fmi2FmuState,
-    owner: u64,
-}
-
-// SAFETY: an opaque pointer that is only ever passed back to the instance
-// that owns it (checked by `owner`), which is used from one thread at a time.
-unsafe impl Send for FmuState {}
-
-static NEXT_ID: AtomicU64 = AtomicU64::new(1);
-
-/// (GUID, instance name) of every live instance of an FMU that declares
-/// canBeInstantiatedOnlyOncePerProcess="true" (such FMUs keep global state:
-/// a second instance would corrupt the first).
-static ONCE_PER_PROCESS: Mutex<Vec<(String, String)>> = Mutex::new(Vec::new());
-
-/// Holds an FMU's once-per-process slot; frees it on drop (after
-/// fmi2FreeInstance: it is a field of [`Instance`]).
-#[derive(Debug)]
-struct OncePerProcessSlot {
-    guid: String,
-}
-
-impl OncePerProcessSlot {
-    fn take(fmu: &Fmu, name: &str) -> Result<Option<Self>> {
-        let md = &fmu.inner.md;
-        if !md.co_simulation.can_be_instantiated_only_once_per_process {
-            return Ok(None);
-        }
-        let mut live = ONCE_PER_PROCESS.lock().unwrap_or_else(|p| p.into_inner());
-        if let Some((_, other)) = live.iter().find(|(g, _)| *g == md.guid) {
-            return Err(Error::OncePerProcess {
-                model: md.model_name.clone(),
-                instance: name.to_string(),
-                live: other.clone(),
-            });
-        }
-        live.push((md.guid.clone(), name.to_string()));
-        Ok(Some(Self {
-            guid: md.guid.clone(),
-        }))
-    }
-}
-
-impl Drop for OncePerProcessSlot {
-    fn drop(&mut self) {
-        let mut live = ONCE_PER_PROCESS.lock().unwrap_or_else(|p| p.into_inner());
-        live.retain(|(g, _)| *g != self.guid);
-    }
-}
 
 /// One FMI 2.0 Co-Simulation instance.
-pub struct Instance {
+pub(crate) struct Instance2 {
     fmu: Fmu,
     component: Fmi2Component,
     name: String,
     id: u64,
     live_states: Vec<Fmi2FmuState>,
     bool_scratch: Vec<ffi::Fmi2Boolean>,
+    int_scratch: Vec<i32>,
     /// loggingOn as last told to the FMU (fmi2Instantiate,
     /// fmi2SetDebugLogging), for [`Error::Call`].
     logging_on: bool,
@@ -118,28 +41,22 @@ pub struct Instance {
 // calls on it are not concurrent; `Instance` is not `Sync` and every call takes
 // `&mut self` (or `&self` only for functions without FMU side effects on
 // shared data). The library stays loaded through the `Fmu` handle.
-unsafe impl Send for Instance {}
+unsafe impl Send for Instance2 {}
 
-impl std::fmt::Debug for Instance {
+impl std::fmt::Debug for Instance2 {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Instance")
+        f.debug_struct("Instance2")
             .field("name", &self.name)
             .field("model", &self.fmu.inner.md.model_name)
             .finish()
     }
 }
 
-impl Instance {
-    /// fmi2Instantiate as Co-Simulation with the options of the `fmu`
-    /// handle ([`Fmu::instance_options`]; default: all off).
-    pub fn new(fmu: &Fmu, name: &str) -> Result<Self> {
-        Self::with_options(fmu, name, fmu.instance_options())
-    }
-
+impl Instance2 {
     /// fmi2Instantiate as Co-Simulation. An FMU that declares
     /// canBeInstantiatedOnlyOncePerProcess="true" gets at most one live
     /// instance per process ([`Error::OncePerProcess`] otherwise).
-    pub fn with_options(fmu: &Fmu, name: &str, options: InstanceOptions) -> Result<Self> {
+    pub(crate) fn new(fmu: &Fmu, name: &str, options: InstanceOptions) -> Result<Self> {
         let md = &fmu.inner.md;
         let cname = CString::new(name)
             .map_err(|_| Error::InvalidArgument(format!("instance name {name:?} contains NUL")))?;
@@ -160,7 +77,7 @@ impl Instance {
         // FMU must copy what it keeps); callbacks and log are boxed and live
         // until after fmi2FreeInstance.
         let component = unsafe {
-            (fmu.inner.api.instantiate)(
+            (fmu.inner.api2().instantiate)(
                 cname.as_ptr(),
                 ffi::FMI2_COSIMULATION,
                 guid.as_ptr(),
@@ -177,18 +94,23 @@ impl Instance {
                 log: LogMessages(log.buffer().take()),
             });
         }
-        Ok(Instance {
+        Ok(Instance2 {
             fmu: fmu.clone(),
             component,
             name: name.to_string(),
             id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
             live_states: Vec::new(),
             bool_scratch: Vec::new(),
+            int_scratch: Vec::new(),
             logging_on: options.logging_on,
             _callbacks: callbacks,
             log,
             _once: once,
         })
+    }
+
+    fn api(&self) -> &Api {
+        self.fmu.inner.api2()
     }
 
     /// The FMU this is an instance of.
@@ -205,16 +127,6 @@ impl Instance {
     /// failed call, whose error carried them).
     pub fn take_log(&self) -> Vec<LogMessage> {
         self.log.buffer().take()
-    }
-
-    /// The variable named `name`, or [`Error::UnknownVariable`].
-    pub fn variable(&self, name: &str) -> Result<&ScalarVariable> {
-        self.fmu.inner.md.variable(name)
-    }
-
-    /// The value reference of `name`.
-    pub fn value_reference(&self, name: &str) -> Result<u32> {
-        Ok(self.variable(name)?.value_reference)
     }
 
     fn check(&self, function: &'static str, raw: Fmi2StatusRaw) -> Result<()> {
@@ -247,7 +159,7 @@ impl Instance {
         let ptrs: Vec<ffi::Fmi2String> = owned.iter().map(|c| c.as_ptr()).collect();
         // SAFETY: live component; ptrs has categories.len() valid C strings.
         let s = unsafe {
-            (self.fmu.inner.api.set_debug_logging)(
+            (self.api().set_debug_logging)(
                 self.component,
                 fmi_bool(logging_on),
                 ptrs.len(),
@@ -273,7 +185,7 @@ impl Instance {
     ) -> Result<()> {
         // SAFETY: live component; plain values.
         let s = unsafe {
-            (self.fmu.inner.api.setup_experiment)(
+            (self.api().setup_experiment)(
                 self.component,
                 fmi_bool(tolerance.is_some()),
                 tolerance.unwrap_or(0.0),
@@ -288,21 +200,21 @@ impl Instance {
     /// fmi2EnterInitializationMode.
     pub fn enter_initialization_mode(&mut self) -> Result<()> {
         // SAFETY: live component.
-        let s = unsafe { (self.fmu.inner.api.enter_initialization_mode)(self.component) };
+        let s = unsafe { (self.api().enter_initialization_mode)(self.component) };
         self.check("fmi2EnterInitializationMode", s)
     }
 
     /// fmi2ExitInitializationMode.
     pub fn exit_initialization_mode(&mut self) -> Result<()> {
         // SAFETY: live component.
-        let s = unsafe { (self.fmu.inner.api.exit_initialization_mode)(self.component) };
+        let s = unsafe { (self.api().exit_initialization_mode)(self.component) };
         self.check("fmi2ExitInitializationMode", s)
     }
 
     /// fmi2Terminate.
     pub fn terminate(&mut self) -> Result<()> {
         // SAFETY: live component.
-        let s = unsafe { (self.fmu.inner.api.terminate)(self.component) };
+        let s = unsafe { (self.api().terminate)(self.component) };
         self.check("fmi2Terminate", s)
     }
 
@@ -310,25 +222,22 @@ impl Instance {
     /// from the model description).
     pub fn reset(&mut self) -> Result<()> {
         // SAFETY: live component.
-        let s = unsafe { (self.fmu.inner.api.reset)(self.component) };
+        let s = unsafe { (self.api().reset)(self.component) };
         self.check("fmi2Reset", s)
     }
 
     /// fmi2DoStep from `t` over `h`.
     pub fn do_step(&mut self, t: f64, h: f64, no_set_fmu_state_prior: bool) -> Result<()> {
         // SAFETY: live component; plain values.
-        let s = unsafe {
-            (self.fmu.inner.api.do_step)(self.component, t, h, fmi_bool(no_set_fmu_state_prior))
-        };
+        let s =
+            unsafe { (self.api().do_step)(self.component, t, h, fmi_bool(no_set_fmu_state_prior)) };
         self.check("fmi2DoStep", s)
     }
 
     /// fmi2CancelStep.
     pub fn cancel_step(&mut self) -> Result<()> {
         let f = self
-            .fmu
-            .inner
-            .api
+            .api()
             .cancel_step
             .ok_or_else(|| self.unsupported("fmi2CancelStep"))?;
         // SAFETY: live component.
@@ -339,9 +248,7 @@ impl Instance {
     /// fmi2GetRealStatus(fmi2LastSuccessfulTime).
     pub fn last_successful_time(&mut self) -> Result<f64> {
         let f = self
-            .fmu
-            .inner
-            .api
+            .api()
             .get_real_status
             .ok_or_else(|| self.unsupported("fmi2GetRealStatus"))?;
         let mut v = 0.0;
@@ -354,9 +261,7 @@ impl Instance {
     /// fmi2GetBooleanStatus(fmi2Terminated).
     pub fn terminated(&mut self) -> Result<bool> {
         let f = self
-            .fmu
-            .inner
-            .api
+            .api()
             .get_boolean_status
             .ok_or_else(|| self.unsupported("fmi2GetBooleanStatus"))?;
         let mut v = ffi::FMI2_FALSE;
@@ -369,9 +274,7 @@ impl Instance {
     /// fmi2GetStatus(fmi2DoStepStatus) as a [`Status`].
     pub fn do_step_status(&mut self) -> Result<Status> {
         let f = self
-            .fmu
-            .inner
-            .api
+            .api()
             .get_status
             .ok_or_else(|| self.unsupported("fmi2GetStatus"))?;
         let mut v: Fmi2StatusRaw = 0;
@@ -385,9 +288,7 @@ impl Instance {
     /// pending asynchronous step.
     pub fn pending_status(&mut self) -> Result<String> {
         let f = self
-            .fmu
-            .inner
-            .api
+            .api()
             .get_string_status
             .ok_or_else(|| self.unsupported("fmi2GetStringStatus"))?;
         let mut v: ffi::Fmi2String = std::ptr::null();
@@ -413,9 +314,7 @@ impl Instance {
         same_len(known.len(), dv_known.len())?;
         same_len(unknown.len(), dv_unknown.len())?;
         let f = self
-            .fmu
-            .inner
-            .api
+            .api()
             .get_directional_derivative
             .ok_or_else(|| self.unsupported("fmi2GetDirectionalDerivative"))?;
         // SAFETY: live component; each pointer/length pair matches (checked).
@@ -443,9 +342,7 @@ impl Instance {
         same_len(vrs.len(), order.len())?;
         same_len(vrs.len(), values.len())?;
         let f = self
-            .fmu
-            .inner
-            .api
+            .api()
             .set_real_input_derivatives
             .ok_or_else(|| self.unsupported("fmi2SetRealInputDerivatives"))?;
         // SAFETY: live component; three slices of vrs.len() elements.
@@ -471,9 +368,7 @@ impl Instance {
         same_len(vrs.len(), order.len())?;
         same_len(vrs.len(), values.len())?;
         let f = self
-            .fmu
-            .inner
-            .api
+            .api()
             .get_real_output_derivatives
             .ok_or_else(|| self.unsupported("fmi2GetRealOutputDerivatives"))?;
         // SAFETY: live component; three slices of vrs.len() elements.
@@ -496,12 +391,7 @@ impl Instance {
         same_len(vrs.len(), values.len())?;
         // SAFETY: live component; both slices have vrs.len() elements.
         let s = unsafe {
-            (self.fmu.inner.api.get_real)(
-                self.component,
-                vrs.as_ptr(),
-                vrs.len(),
-                values.as_mut_ptr(),
-            )
+            (self.api().get_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
         };
         self.check("fmi2GetReal", s)
     }
@@ -511,7 +401,7 @@ impl Instance {
         same_len(vrs.len(), values.len())?;
         // SAFETY: live component; both slices have vrs.len() elements.
         let s = unsafe {
-            (self.fmu.inner.api.set_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr())
+            (self.api().set_real)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr())
         };
         self.check("fmi2SetReal", s)
     }
@@ -521,14 +411,23 @@ impl Instance {
         same_len(vrs.len(), values.len())?;
         // SAFETY: live component; both slices have vrs.len() elements.
         let s = unsafe {
-            (self.fmu.inner.api.get_integer)(
-                self.component,
-                vrs.as_ptr(),
-                vrs.len(),
-                values.as_mut_ptr(),
-            )
+            (self.api().get_integer)(self.component, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
         };
         self.check("fmi2GetInteger", s)
+    }
+
+    /// fmi2GetInteger, widened.
+    pub fn get_int64(&mut self, vrs: &[u32], values: &mut [i64]) -> Result<()> {
+        same_len(vrs.len(), values.len())?;
+        let mut scratch = std::mem::take(&mut self.int_scratch);
+        scratch.clear();
+        scratch.resize(vrs.len(), 0);
+        let r = self.get_integer(vrs, &mut scratch);
+        for (v, &x) in values.iter_mut().zip(&scratch) {
+            *v = i64::from(x);
+        }
+        self.int_scratch = scratch;
+        r
     }
 
     /// fmi2SetInteger.
@@ -536,12 +435,7 @@ impl Instance {
         same_len(vrs.len(), values.len())?;
         // SAFETY: live component; both slices have vrs.len() elements.
         let s = unsafe {
-            (self.fmu.inner.api.set_integer)(
-                self.component,
-                vrs.as_ptr(),
-                vrs.len(),
-                values.as_ptr(),
-            )
+            (self.api().set_integer)(self.component, vrs.as_ptr(), vrs.len(), values.as_ptr())
         };
         self.check("fmi2SetInteger", s)
     }
@@ -553,7 +447,7 @@ impl Instance {
         self.bool_scratch.resize(vrs.len(), ffi::FMI2_FALSE);
         // SAFETY: live component; scratch has vrs.len() elements.
         let s = unsafe {
-            (self.fmu.inner.api.get_boolean)(
+            (self.api().get_boolean)(
                 self.component,
                 vrs.as_ptr(),
                 vrs.len(),
@@ -575,7 +469,7 @@ impl Instance {
             .extend(values.iter().map(|&b| fmi_bool(b)));
         // SAFETY: live component; scratch has vrs.len() elements.
         let s = unsafe {
-            (self.fmu.inner.api.set_boolean)(
+            (self.api().set_boolean)(
                 self.component,
                 vrs.as_ptr(),
                 vrs.len(),
@@ -590,12 +484,7 @@ impl Instance {
         let mut ptrs: Vec<ffi::Fmi2String> = vec![std::ptr::null(); vrs.len()];
         // SAFETY: live component; ptrs has vrs.len() elements.
         let s = unsafe {
-            (self.fmu.inner.api.get_string)(
-                self.component,
-                vrs.as_ptr(),
-                vrs.len(),
-                ptrs.as_mut_ptr(),
-            )
+            (self.api().get_string)(self.component, vrs.as_ptr(), vrs.len(), ptrs.as_mut_ptr())
         };
         self.check("fmi2GetString", s)?;
         Ok(ptrs
@@ -623,137 +512,9 @@ impl Instance {
         let ptrs: Vec<ffi::Fmi2String> = owned.iter().map(|c| c.as_ptr()).collect();
         // SAFETY: live component; ptrs has vrs.len() valid C strings.
         let s = unsafe {
-            (self.fmu.inner.api.set_string)(self.component, vrs.as_ptr(), vrs.len(), ptrs.as_ptr())
+            (self.api().set_string)(self.component, vrs.as_ptr(), vrs.len(), ptrs.as_ptr())
         };
         self.check("fmi2SetString", s)
-    }
-
-    // ------------------------------------------------------ values by name
-
-    fn typed(&self, name: &str, ty: VarType) -> Result<u32> {
-        let v = self.variable(name)?;
-        let ok = v.ty == ty || (ty == VarType::Integer && v.ty == VarType::Enumeration);
-        if !ok {
-            return Err(Error::WrongType {
-                name: name.into(),
-                message: format!("is {:?}, not {:?}", v.ty, ty),
-            });
-        }
-        Ok(v.value_reference)
-    }
-
-    /// fmi2GetReal of the Real variable `name`.
-    pub fn get_real_by_name(&mut self, name: &str) -> Result<f64> {
-        let vr = self.typed(name, VarType::Real)?;
-        let mut v = [0.0];
-        self.get_real(&[vr], &mut v)?;
-        Ok(v[0])
-    }
-
-    /// fmi2SetReal of the Real variable `name`.
-    pub fn set_real_by_name(&mut self, name: &str, value: f64) -> Result<()> {
-        let vr = self.typed(name, VarType::Real)?;
-        self.set_real(&[vr], &[value])
-    }
-
-    /// fmi2GetInteger of the Integer (or Enumeration) variable `name`.
-    pub fn get_integer_by_name(&mut self, name: &str) -> Result<i32> {
-        let vr = self.typed(name, VarType::Integer)?;
-        let mut v = [0];
-        self.get_integer(&[vr], &mut v)?;
-        Ok(v[0])
-    }
-
-    /// fmi2SetInteger of the Integer (or Enumeration) variable `name`.
-    pub fn set_integer_by_name(&mut self, name: &str, value: i32) -> Result<()> {
-        let vr = self.typed(name, VarType::Integer)?;
-        self.set_integer(&[vr], &[value])
-    }
-
-    /// fmi2GetBoolean of the Boolean variable `name`.
-    pub fn get_boolean_by_name(&mut self, name: &str) -> Result<bool> {
-        let vr = self.typed(name, VarType::Boolean)?;
-        let mut v = [false];
-        self.get_boolean(&[vr], &mut v)?;
-        Ok(v[0])
-    }
-
-    /// fmi2SetBoolean of the Boolean variable `name`.
-    pub fn set_boolean_by_name(&mut self, name: &str, value: bool) -> Result<()> {
-        let vr = self.typed(name, VarType::Boolean)?;
-        self.set_boolean(&[vr], &[value])
-    }
-
-    /// Reads a Real, Integer, Enumeration or Boolean variable as a number
-    /// (Boolean as 0/1).
-    pub fn get_number(&mut self, name: &str) -> Result<f64> {
-        let v = self.variable(name)?;
-        let (ty, vr) = (v.ty, v.value_reference);
-        match ty {
-            VarType::Real => {
-                let mut x = [0.0];
-                self.get_real(&[vr], &mut x)?;
-                Ok(x[0])
-            }
-            VarType::Integer | VarType::Enumeration => {
-                let mut x = [0];
-                self.get_integer(&[vr], &mut x)?;
-                Ok(f64::from(x[0]))
-            }
-            VarType::Boolean => {
-                let mut x = [false];
-                self.get_boolean(&[vr], &mut x)?;
-                Ok(if x[0] { 1.0 } else { 0.0 })
-            }
-            VarType::String => Err(Error::WrongType {
-                name: name.into(),
-                message: "is a String, not a number".into(),
-            }),
-        }
-    }
-
-    /// Writes a number to a Real, Integer, Enumeration or Boolean variable,
-    /// converted to its type: an Integer must be integral and in range, a
-    /// Boolean must be 0 or 1.
-    pub fn set_number(&mut self, name: &str, value: f64) -> Result<()> {
-        let v = self.variable(name)?;
-        let (ty, vr) = (v.ty, v.value_reference);
-        match ty {
-            VarType::Real => self.set_real(&[vr], &[value]),
-            VarType::Integer | VarType::Enumeration => {
-                let i = number_to_i32(name, value)?;
-                self.set_integer(&[vr], &[i])
-            }
-            VarType::Boolean => {
-                let b = if value == 0.0 {
-                    false
-                } else if value == 1.0 {
-                    true
-                } else {
-                    return Err(Error::WrongType {
-                        name: name.into(),
-                        message: format!("is a Boolean; {value} is neither 0 nor 1"),
-                    });
-                };
-                self.set_boolean(&[vr], &[b])
-            }
-            VarType::String => Err(Error::WrongType {
-                name: name.into(),
-                message: "is a String, not a number".into(),
-            }),
-        }
-    }
-
-    /// Writes a typed value to the variable `name` (a String to a String
-    /// variable, a number via [`Instance::set_number`]).
-    pub fn set_value(&mut self, name: &str, value: &Value) -> Result<()> {
-        match value {
-            Value::String(s) => {
-                let vr = self.typed(name, VarType::String)?;
-                self.set_string(&[vr], &[s.as_str()])
-            }
-            other => self.set_number(name, other.as_f64().unwrap_or(0.0)),
-        }
     }
 
     // ------------------------------------------------------------ FMU state
@@ -761,9 +522,7 @@ impl Instance {
     /// fmi2GetFMUstate into a new state.
     pub fn get_fmu_state(&mut self) -> Result<FmuState> {
         let f = self
-            .fmu
-            .inner
-            .api
+            .api()
             .get_fmu_state
             .ok_or_else(|| self.unsupported("fmi2GetFMUstate"))?;
         let mut ptr: Fmi2FmuState = std::ptr::null_mut();
@@ -778,9 +537,7 @@ impl Instance {
     pub fn update_fmu_state(&mut self, state: &mut FmuState) -> Result<()> {
         self.owns(state)?;
         let f = self
-            .fmu
-            .inner
-            .api
+            .api()
             .get_fmu_state
             .ok_or_else(|| self.unsupported("fmi2GetFMUstate"))?;
         let old = state.ptr;
@@ -797,9 +554,7 @@ impl Instance {
     pub fn set_fmu_state(&mut self, state: &FmuState) -> Result<()> {
         self.owns(state)?;
         let f = self
-            .fmu
-            .inner
-            .api
+            .api()
             .set_fmu_state
             .ok_or_else(|| self.unsupported("fmi2SetFMUstate"))?;
         // SAFETY: live component; state.ptr is a live state of this instance.
@@ -817,7 +572,7 @@ impl Instance {
     /// fmi2SerializedFMUstateSize + fmi2SerializeFMUstate.
     pub fn serialize_fmu_state(&mut self, state: &FmuState) -> Result<Vec<u8>> {
         self.owns(state)?;
-        let api = &self.fmu.inner.api;
+        let api = self.api();
         let size_fn = api
             .serialized_fmu_state_size
             .ok_or_else(|| self.unsupported("fmi2SerializedFMUstateSize"))?;
@@ -838,9 +593,7 @@ impl Instance {
     /// fmi2DeSerializeFMUstate into a new state of this instance.
     pub fn deserialize_fmu_state(&mut self, bytes: &[u8]) -> Result<FmuState> {
         let f = self
-            .fmu
-            .inner
-            .api
+            .api()
             .deserialize_fmu_state
             .ok_or_else(|| self.unsupported("fmi2DeSerializeFMUstate"))?;
         let mut ptr: Fmi2FmuState = std::ptr::null_mut();
@@ -870,9 +623,7 @@ impl Instance {
 
     fn free_raw_state(&mut self, mut ptr: Fmi2FmuState) -> Result<()> {
         let f = self
-            .fmu
-            .inner
-            .api
+            .api()
             .free_fmu_state
             .ok_or_else(|| self.unsupported("fmi2FreeFMUstate"))?;
         // SAFETY: live component; ptr is a state of this instance not yet freed.
@@ -881,7 +632,7 @@ impl Instance {
     }
 }
 
-impl Drop for Instance {
+impl Drop for Instance2 {
     fn drop(&mut self) {
         for ptr in std::mem::take(&mut self.live_states) {
             let _ = self.free_raw_state(ptr);
@@ -889,7 +640,7 @@ impl Drop for Instance {
         // SAFETY: the component is live and freed exactly once; fmi2FreeInstance
         // is allowed in every state. The callbacks and the log environment are
         // dropped after this (fields drop after `drop` returns).
-        unsafe { (self.fmu.inner.api.free_instance)(self.component) };
+        unsafe { (self.api().free_instance)(self.component) };
     }
 }
 
@@ -899,23 +650,4 @@ fn fmi_bool(b: bool) -> ffi::Fmi2Boolean {
     } else {
         ffi::FMI2_FALSE
     }
-}
-
-fn same_len(vrs: usize, values: usize) -> Result<()> {
-    if vrs != values {
-        return Err(Error::InvalidArgument(format!(
-            "{vrs} value references but {values} values"
-        )));
-    }
-    Ok(())
-}
-
-pub(crate) fn number_to_i32(name: &str, value: f64) -> Result<i32> {
-    if value.fract() != 0.0 || !(f64::from(i32::MIN)..=f64::from(i32::MAX)).contains(&value) {
-        return Err(Error::WrongType {
-            name: name.into(),
-            message: format!("is an Integer; {value} is not an integer in range"),
-        });
-    }
-    Ok(value as i32)
 }
