@@ -366,3 +366,60 @@ fn the_hard_plants_train_and_their_tuned_baselines_hold_them() {
         );
     }
 }
+
+#[test]
+fn confirm_reselects_among_the_best_evaluations_on_fresh_states() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = uncertain_servo(dir.path());
+    let t = t.to_str().unwrap();
+    let train = |out: &str| {
+        ok(&rsddpg(
+            dir.path(),
+            &[
+                "train",
+                "--task",
+                t,
+                "--episodes",
+                "8",
+                "--set",
+                "eval_every=2",
+                "--set",
+                "eval_states=3",
+                "--set",
+                "eval_randomize=true",
+                "--set",
+                r#"confirm={"top":2,"states":6}"#,
+                "--out",
+                out,
+            ],
+        ))
+    };
+    train("a");
+    let read = |p: &str| std::fs::read(dir.path().join(p)).unwrap();
+    let s: serde_json::Value = serde_json::from_slice(&read("a/summary.json")).unwrap();
+    let c = s["confirmation"].as_array().expect("a confirmation");
+    assert_eq!(c.len(), 2, "{s}");
+    let best = s["best_episode"].as_u64().unwrap();
+    // The selected one is the better of the two on the fresh states.
+    let (w, other) = if c[0]["episode"] == best {
+        (&c[0], &c[1])
+    } else {
+        (&c[1], &c[0])
+    };
+    assert_eq!(w["episode"], best, "{s}");
+    let succ = |x: &serde_json::Value| x["eval"]["success"].as_f64().unwrap();
+    assert!(succ(w) >= succ(other), "{s}");
+    assert!(
+        s["selection"]
+            .as_str()
+            .unwrap()
+            .starts_with("confirmed on 6 fresh evaluation states"),
+        "{s}"
+    );
+    let p: serde_json::Value = serde_json::from_slice(&read("a/policy.json")).unwrap();
+    assert_eq!(p["meta"]["episode"].as_u64(), Some(best));
+    // The same seed, the same run.
+    train("b");
+    assert_eq!(read("a/summary.json"), read("b/summary.json"));
+    assert_eq!(read("a/policy.json"), read("b/policy.json"));
+}

@@ -409,6 +409,15 @@ pub struct Config {
     /// only if it evaluates better than the law it corrects. Default off.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub eval_at_start: bool,
+    /// Confirm the selection at the end of the run on states no evaluation
+    /// saw: the `top` best training evaluations' actors (under `select_on`)
+    /// are evaluated again on `states` fresh evaluation states (drawn like
+    /// the evaluation states, from `eval_seed` + 1; under `eval_randomize`
+    /// each with its own plant from that seed), and the best of them there
+    /// becomes the selected policy. A selection among 20 states cannot see
+    /// a failure rate of a few per cent; this can. Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confirm: Option<Confirm>,
     /// A quiet steady state is part of success during training (selection
     /// only; the §4 tables report success and smoothness separately): an
     /// evaluation state counts as a success only when it settled within
@@ -498,6 +507,7 @@ impl Default for Config {
             eval_both: false,
             eval_randomize: false,
             eval_at_start: false,
+            confirm: None,
             eval_u_max: None,
             x0_range: None,
             settle_floor: None,
@@ -609,6 +619,7 @@ impl Config {
             .or_insert_with(|| base.eval_randomize.into());
         obj.entry("eval_at_start")
             .or_insert_with(|| base.eval_at_start.into());
+        obj.entry("confirm").or_insert(serde_json::Value::Null);
         for (k, val) in task.into_iter().flatten() {
             set_key(obj, k, val.clone())
                 .map_err(|e| TrainError::Config(format!("the task: {e}")))?;
@@ -775,6 +786,14 @@ impl Config {
                 "eval_u_max must be finite and ≥ 0, found {:?}",
                 self.eval_u_max
             ));
+        }
+        if let Some(c) = self.confirm {
+            if c.top == 0 || c.states == 0 {
+                return bad(format!(
+                    "confirm needs top ≥ 1 and states ≥ 1, not top {} and states {}",
+                    c.top, c.states
+                ));
+            }
         }
         if self.eval_randomize && self.randomize.is_empty() {
             return bad("eval_randomize needs randomize (the parameters to draw)".into());
@@ -948,6 +967,16 @@ fn set_key(
             )))
         }
     }
+}
+
+/// The end-of-run confirmation of the selection (`confirm`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Confirm {
+    /// How many of the best training evaluations are confirmed.
+    pub top: usize,
+    /// On how many fresh evaluation states.
+    pub states: usize,
 }
 
 #[cfg(test)]

@@ -186,6 +186,20 @@ pub struct RunSummary {
     pub final_eval: Option<EvalResult>,
     /// True when the run stopped early on request (resume to continue).
     pub stopped: bool,
+    /// `confirm`: each candidate's episode and its evaluation on the
+    /// confirmation states, in the order of their training evaluations
+    /// (best first); the selected one is `best_episode`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confirmation: Option<Vec<ConfirmedCandidate>>,
+}
+
+/// One candidate of the end-of-run confirmation.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ConfirmedCandidate {
+    /// The episode of its training evaluation (0: before training).
+    pub episode: usize,
+    /// Its evaluation on the confirmation states.
+    pub eval: EvalResult,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -205,6 +219,12 @@ struct State {
     total_steps: u64,
     best: Option<Best>,
     best_params: Vec<f32>,
+    /// `confirm`: the best `top` evaluations so far, best first, and their
+    /// actors.
+    top: Vec<Best>,
+    top_params: Vec<Vec<f32>>,
+    /// `confirm`: the candidates' evaluations on the confirmation states.
+    confirmation: Option<Vec<Best>>,
     last_eval: Option<EvalResult>,
     curve: String,
 }
@@ -234,6 +254,9 @@ impl State {
             total_steps: 0,
             best: None,
             best_params: Vec::new(),
+            top: Vec::new(),
+            top_params: Vec::new(),
+            confirmation: None,
             last_eval: None,
             curve: curve_header(&cfg, variant),
             cfg,
@@ -257,6 +280,7 @@ impl State {
             rng_env: RngState::of(&self.rng_env),
             rng_upd: RngState::of(&self.rng_upd),
             best: self.best.clone(),
+            top: self.top.clone(),
             last_eval: self.last_eval.clone(),
             curve: self.curve.clone(),
             replay: ReplayHeader {
@@ -281,6 +305,9 @@ impl State {
             arrays.push((format!("critic{i}_v"), a.critic_opts[i].v.clone()));
         }
         arrays.push(("best_actor".into(), self.best_params.clone()));
+        for (i, p) in self.top_params.iter().enumerate() {
+            arrays.push((format!("top_actor{i}"), p.clone()));
+        }
         for (name, data) in [
             "replay_obs",
             "replay_act",
@@ -352,6 +379,10 @@ impl State {
         if st.best.is_some() && st.best_params.len() != st.agent.actor.len() {
             return Err(bad("best_actor has the wrong size"));
         }
+        st.top = h.top;
+        st.top_params = (0..st.top.len())
+            .map(|i| take(&mut ck, &format!("top_actor{i}"), st.agent.actor.len()))
+            .collect::<Result<_, _>>()?;
         st.last_eval = h.last_eval;
         st.curve = h.curve;
         st.episode = h.episode;
@@ -387,10 +418,40 @@ impl State {
                 let evaluations = self.episode / self.cfg.eval_every.max(1)
                     + usize::from(!self.episode.is_multiple_of(self.cfg.eval_every.max(1)))
                     + usize::from(self.cfg.eval_at_start);
-                selection_reason(self.cfg.select_on, b.episode, &b.eval, evaluations)
+                let reason = selection_reason(self.cfg.select_on, b.episode, &b.eval, evaluations);
+                match (&self.confirmation, self.cfg.confirm) {
+                    (Some(c), Some(conf)) => {
+                        let won = c.iter().find(|x| x.episode == b.episode).map(|x| &x.eval);
+                        let episodes: Vec<String> =
+                            c.iter().map(|x| x.episode.to_string()).collect();
+                        format!(
+                            "confirmed on {} fresh evaluation states among the best {} training \
+                             evaluations (episodes {}): episode {}{}; in training, {reason}",
+                            conf.states,
+                            c.len(),
+                            episodes.join(", "),
+                            b.episode,
+                            won.map(|e| format!(
+                                " ({:.1} % success, median settling {:.2} s)",
+                                100.0 * e.success,
+                                e.median_settling_time
+                            ))
+                            .unwrap_or_default(),
+                        )
+                    }
+                    _ => reason,
+                }
             }),
             final_eval: self.last_eval.clone(),
             stopped,
+            confirmation: self.confirmation.as_ref().map(|c| {
+                c.iter()
+                    .map(|b| ConfirmedCandidate {
+                        episode: b.episode,
+                        eval: b.eval.clone(),
+                    })
+                    .collect()
+            }),
         }
     }
 }
@@ -430,6 +491,9 @@ struct CheckpointHeader {
     rng_env: RngState,
     rng_upd: RngState,
     best: Option<Best>,
+    /// `confirm`'s candidates (their actors are the `top_actor{i}` arrays).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    top: Vec<Best>,
     last_eval: Option<EvalResult>,
     curve: String,
     replay: ReplayHeader,
@@ -604,8 +668,120 @@ fn evaluate_and_select<E: Env>(
         let pf = policy_file(cfg, actor, head, st.episode, Some(&ev));
         write_policy(&out.join(files::POLICY), &pf)?;
     }
+    if let Some(c) = cfg.confirm {
+        // Ranked best first; a tie goes to the earlier evaluation.
+        let at = st
+            .top
+            .iter()
+            .position(|b| is_better(cfg.select_on, &ev, Some(&b.eval)))
+            .unwrap_or(st.top.len());
+        if at < c.top && ev.mean_return.is_finite() {
+            st.top.insert(
+                at,
+                Best {
+                    episode: st.episode,
+                    eval: ev.clone(),
+                },
+            );
+            st.top_params.insert(at, st.agent.actor.params.clone());
+            st.top.truncate(c.top);
+            st.top_params.truncate(c.top);
+        }
+    }
     st.last_eval = Some(ev.clone());
     Ok((ev, both))
+}
+
+/// `confirm`: evaluates the best training evaluations' actors on fresh
+/// states and makes the best of them there the selected policy
+/// (`policy.json`). The agent's own actor is left as it was.
+fn confirm_selection<E: Env>(
+    st: &mut State,
+    variant: &PlantVariant,
+    env: &mut E,
+    plant: EvalPlant<'_>,
+    out: &Path,
+) -> Result<(), TrainError> {
+    let Some(c) = st.cfg.confirm else {
+        return Ok(());
+    };
+    if st.top.is_empty() {
+        return Ok(());
+    }
+    let cfg = st.cfg.clone();
+    let mut ccfg = cfg.clone();
+    ccfg.eval_seed = cfg.eval_seed.wrapping_add(1);
+    ccfg.eval_states = c.states;
+    let states = eval_states(&ccfg);
+    let plants = eval_plants(&ccfg, variant, states.len());
+    let plant = EvalPlant {
+        state_params: &plants,
+        ..plant
+    };
+    let own = std::mem::take(&mut st.agent.actor.params);
+    let mut confirmed = Vec::with_capacity(st.top.len());
+    let mut winner: Option<usize> = None;
+    for (i, params) in st.top_params.iter().enumerate() {
+        st.agent.actor.params.clone_from(params);
+        let (actor, head) = (&st.agent.actor, &st.agent.head);
+        let real = evaluate(&cfg, actor, head, env, &states, plant);
+        let ev = match real {
+            Ok(real) if cfg.eval_both => {
+                evaluate(&cfg, actor, head, env, &states, EvalPlant::default())
+                    .map(|ideal| worse(cfg.select_on, ideal, real))
+            }
+            other => other,
+        };
+        let ev = match ev {
+            Ok(ev) => ev,
+            Err(e) => {
+                st.agent.actor.params = own;
+                return Err(e);
+            }
+        };
+        let better =
+            winner.is_none_or(|w: usize| is_better(cfg.select_on, &ev, Some(&confirmed[w])));
+        if better {
+            winner = Some(i);
+        }
+        confirmed.push(ev);
+    }
+    st.agent.actor.params = own;
+    let w = winner.unwrap_or(0);
+    st.best = Some(st.top[w].clone());
+    st.best_params.clone_from(&st.top_params[w]);
+    st.confirmation = Some(
+        st.top
+            .iter()
+            .zip(confirmed)
+            .map(|(b, eval)| Best {
+                episode: b.episode,
+                eval,
+            })
+            .collect(),
+    );
+    let mut actor = st.agent.actor.clone();
+    actor.params.clone_from(&st.best_params);
+    let b = &st.top[w];
+    let pf = policy_file(&cfg, &actor, &st.agent.head, b.episode, Some(&b.eval));
+    write_policy(&out.join(files::POLICY), &pf)
+}
+
+/// `eval_randomize`: evaluation state i's plant, drawn once from the
+/// config's `eval_seed` (empty without `eval_randomize`).
+fn eval_plants(cfg: &Config, variant: &PlantVariant, n: usize) -> Vec<Vec<(String, f64)>> {
+    if !cfg.eval_randomize {
+        return Vec::new();
+    }
+    let mut d = Vec::new();
+    let mut p = Vec::new();
+    (0..n)
+        .map(|i| {
+            variant.eval_draw(cfg.eval_seed, i, &mut d);
+            variant.training_params(&d, &mut p);
+            p.iter().map(|(n, v)| ((*n).to_owned(), *v)).collect()
+        })
+        .collect()
 }
 
 fn opt_cell(v: Option<f64>) -> String {
@@ -636,19 +812,7 @@ fn run<E: Env>(
     let eval_params = variant.eval_params();
     let eval_seeds: Vec<&str> = variant.eval_seed_params().collect();
     // eval_randomize: each evaluation state's plant, drawn once.
-    let eval_plants: Vec<Vec<(String, f64)>> = if cfg.eval_randomize {
-        let mut d = Vec::new();
-        let mut p = Vec::new();
-        (0..states.len())
-            .map(|i| {
-                variant.eval_draw(cfg.eval_seed, i, &mut d);
-                variant.training_params(&d, &mut p);
-                p.iter().map(|(n, v)| ((*n).to_owned(), *v)).collect()
-            })
-            .collect()
-    } else {
-        Vec::new()
-    };
+    let eval_plants = eval_plants(&cfg, variant, states.len());
     let plant = EvalPlant {
         params: &eval_params,
         seed_params: &eval_seeds,
@@ -806,6 +970,7 @@ fn run<E: Env>(
         }
     }
     if !stopped {
+        confirm_selection(&mut st, variant, env, plant, out)?;
         let pf = policy_file(
             &cfg,
             &st.agent.actor,
