@@ -34,7 +34,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use attitude_controller::package::{fmu_bytes_with_experiment, read_binary, write_atomically};
+use attitude_controller::package::{fmu_bytes_for, read_binary, write_atomically};
 use attitude_controller::Law;
 use rsddpg_controller::{Policy, TaskIo};
 use rsddpg_harness::model_description::{Causality, Initial, VarType};
@@ -54,6 +54,9 @@ pub struct FmuArgs {
     /// The .fmu to write
     #[arg(long, value_name = "AttitudeController.fmu")]
     pub out: PathBuf,
+    /// The FMI version of the archive: 2 or 3 (the same binary exports both)
+    #[arg(long, value_name = "2|3", default_value_t = 2, value_parser = clap::value_parser!(u8).range(2..=3))]
+    pub fmi: u8,
     /// Check the policy against this task file (its io must be the task's)
     #[command(flatten)]
     pub task: crate::task::TaskArg,
@@ -166,6 +169,7 @@ fn controller_fmu(
     template: Option<&Path>,
     task: &crate::task::TaskArg,
     fmu: Option<&Path>,
+    fmi: u8,
 ) -> Result<ControllerFmu> {
     let (law, policy, io) = parse_controller(spec)?;
     let task = task_of(task, fmu, io.as_ref())?;
@@ -174,8 +178,8 @@ fn controller_fmu(
         .map(|l| (0.0, l.task.episode_time, l.task.step));
     let template = fmu_path::resolve_controller(template)?;
     let so = read_binary(&template).map_err(anyhow::Error::msg)?;
-    let bytes = fmu_bytes_with_experiment(&so, law, policy.as_deref(), experiment)
-        .map_err(anyhow::Error::msg)?;
+    let bytes =
+        fmu_bytes_for(&so, law, policy.as_deref(), experiment, fmi).map_err(anyhow::Error::msg)?;
     Ok(ControllerFmu {
         law,
         bytes,
@@ -210,11 +214,13 @@ pub fn run_fmu(args: FmuArgs) -> Result<()> {
         args.controller_template.as_deref(),
         &args.task,
         None,
+        args.fmi,
     )?;
     write_atomically(&args.out, &bytes).map_err(anyhow::Error::msg)?;
     eprintln!(
-        "wrote {} ({})",
+        "wrote {} (FMI {}.0, {})",
         args.out.display(),
+        args.fmi,
         describe(law, io.as_ref())
     );
     Ok(())
@@ -483,6 +489,7 @@ pub fn run_ssp(args: SspArgs) -> Result<()> {
         args.controller_template.as_deref(),
         &args.task,
         args.fmu.as_deref(),
+        2,
     )?;
     let plant_path = match loaded {
         Some(loaded) => loaded.fmu_path,

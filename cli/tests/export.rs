@@ -482,3 +482,62 @@ fn simulate_acts_through_a_history_policy_once_per_step() {
         assert!(changed > 50, "the history moves: {changed}");
     }
 }
+
+#[test]
+fn export_fmu_writes_an_fmi3_archive_that_acts_as_the_fmi2_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut outs = Vec::new();
+    for v in ["2", "3"] {
+        let out = dir.path().join(format!("c{v}.fmu"));
+        let o = rsddpg(&[
+            "export-fmu",
+            "--controller",
+            policy_path().to_str().unwrap(),
+            "--fmi",
+            v,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{err}");
+        assert!(err.contains(&format!("(FMI {v}.0, law policy")), "{err}");
+        outs.push(out);
+    }
+    let names = entries(&outs[1]);
+    assert!(names.contains(&"binaries/x86_64-linux/AttitudeController.so".to_owned()));
+    assert!(entry(&outs[1], "modelDescription.xml").contains(r#"fmiVersion="3.0""#));
+    // The same law through either ABI: the same commands, bit for bit.
+    let commands = |path: &Path| {
+        let fmu = rsddpg_harness::Fmu::open(path).unwrap();
+        let mut inst = rsddpg_harness::Instance::new(&fmu, "c").unwrap();
+        inst.setup_experiment(None, 0.0, None).unwrap();
+        inst.enter_initialization_mode().unwrap();
+        inst.exit_initialization_mode().unwrap();
+        let vr = |n: &str| inst.value_reference(n).unwrap();
+        let ins: Vec<u32> = ["phi", "theta", "psi", "p", "q", "r"].map(vr).to_vec();
+        let outs: Vec<u32> = ["u_x", "u_y", "u_z"].map(vr).to_vec();
+        let mut got = Vec::new();
+        for k in 0..50 {
+            let y: Vec<f64> = (0..6).map(|i| ((k * 7 + i) as f64 * 0.37).sin()).collect();
+            inst.set_real(&ins, &y).unwrap();
+            let mut u = [0.0; 3];
+            inst.get_real(&outs, &mut u).unwrap();
+            got.extend(u.map(f64::to_bits));
+            inst.do_step(k as f64 * 0.01, 0.01, true).unwrap();
+        }
+        got
+    };
+    assert_eq!(commands(&outs[0]), commands(&outs[1]));
+    // Only 2 and 3.
+    let o = rsddpg(&[
+        "export-fmu",
+        "--controller",
+        "pd",
+        "--fmi",
+        "4",
+        "--out",
+        dir.path().join("x.fmu").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(!dir.path().join("x.fmu").exists());
+}

@@ -13,3 +13,6 @@
 pub use rsddpg_fmi2::ffi::*;
 
 rsddpg_fmi2::export_fmi2!(crate::instance::AttitudeController);
+// The same model behind the FMI 3.0 ABI (one binary, a 2.0 and a 3.0
+// package: `cargo xtask fmu`).
+rsddpg_fmi2::export_fmi3!(crate::instance::AttitudeController);

@@ -1,4 +1,4 @@
-//! Generates `modelDescription.xml` (FMI 2.0, Co-Simulation) from the
+//! Generates `modelDescription.xml` (FMI 2.0 or 3.0, Co-Simulation) from the
 //! variable table [`crate::variables::table`], through the shared writer
 //! [`rsddpg_fmi2::model_description`]; the law's start value is the only
 //! thing an export changes (the GUID stays the binary's).
@@ -28,12 +28,25 @@ pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 10.0, 0.01);
 
 /// The complete `modelDescription.xml` for an FMU whose `law` starts at `law`.
 pub fn model_description_xml(law: Law) -> String {
+    model_description_xml_for(law, 2)
+}
+
+/// [`model_description_xml`] for FMI `version` 2 or 3 (the same table; the
+/// binary exports both ABIs).
+pub fn model_description_xml_for(law: Law, version: u8) -> String {
     let vars = table(law);
     let description = format!(
         "rsddpg attitude controller (law {}): a sampled law u = law(phi, theta, psi, p, q, r) with direct feedthrough; 0 a learned policy (resources/policy.json), 1 PD, 2 PX4-style cascade",
         law.word()
     );
-    xml(&vars, guid(), &description, UNITS, DEFAULT_EXPERIMENT)
+    xml(
+        &vars,
+        guid(),
+        &description,
+        UNITS,
+        DEFAULT_EXPERIMENT,
+        version,
+    )
 }
 
 /// The complete `modelDescription.xml` for a policy with a task's io: the
@@ -41,6 +54,15 @@ pub fn model_description_xml(law: Law) -> String {
 /// step \[s\]: the task's episode and step) as the DefaultExperiment, else
 /// [`DEFAULT_EXPERIMENT`].
 pub fn io_model_description_xml(t: &IoTable, experiment: Option<(f64, f64, f64)>) -> String {
+    io_model_description_xml_for(t, experiment, 2)
+}
+
+/// [`io_model_description_xml`] for FMI `version` 2 or 3.
+pub fn io_model_description_xml_for(
+    t: &IoTable,
+    experiment: Option<(f64, f64, f64)>,
+    version: u8,
+) -> String {
     let names = |r: std::ops::Range<u32>| -> String {
         let v = t.variables();
         let n: Vec<&str> = v[r.start as usize..r.end as usize]
@@ -66,6 +88,7 @@ pub fn io_model_description_xml(t: &IoTable, experiment: Option<(f64, f64, f64)>
         &description,
         &[],
         experiment.unwrap_or(DEFAULT_EXPERIMENT),
+        version,
     )
 }
 
@@ -77,6 +100,7 @@ fn xml(
     description: &str,
     units: &[(&str, [i32; 4])],
     default_experiment: (f64, f64, f64),
+    version: u8,
 ) -> String {
     let of = |c: Causality| -> Vec<usize> {
         vars.iter()
@@ -99,7 +123,7 @@ fn xml(
             })
             .collect()
     };
-    ModelDescription {
+    let md = ModelDescription {
         model_identifier: MODEL_IDENTIFIER,
         guid,
         description,
@@ -109,8 +133,12 @@ fn xml(
         variables: vars.iter().map(VariableInfo::scalar).collect(),
         outputs: unknowns(&inputs),
         initial_unknowns: unknowns(&knowns),
+    };
+    if version == 3 {
+        md.to_xml3()
+    } else {
+        md.to_xml()
     }
-    .to_xml()
 }
 
 #[cfg(test)]

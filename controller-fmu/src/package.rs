@@ -14,7 +14,9 @@ use std::path::Path;
 use rsddpg_controller::PolicyFile;
 
 use crate::instance::{MANIFEST, POLICY_FILE};
-use crate::model_description::{io_model_description_xml, model_description_xml, MODEL_IDENTIFIER};
+use crate::model_description::{
+    io_model_description_xml_for, model_description_xml_for, MODEL_IDENTIFIER,
+};
 use crate::variables::{IoTable, Law};
 
 /// The library's path inside the archive.
@@ -22,17 +24,22 @@ pub fn binary_entry() -> String {
     format!("binaries/linux64/{MODEL_IDENTIFIER}.so")
 }
 
+/// The binary's place in an FMI 3.0 archive (the 3.0 platform tuple).
+pub fn binary_entry3() -> String {
+    format!("binaries/x86_64-linux/{MODEL_IDENTIFIER}.so")
+}
+
 const README: &str = "\
-AttitudeController FMU (FMI 2.0 Co-Simulation), built from Rust by the rsddpg
-project. A sampled attitude law u = law(phi, theta, psi, p, q, r) with direct
+AttitudeController FMU (FMI 2.0 or 3.0 Co-Simulation, as modelDescription.xml
+says: the binary exports both), built from Rust by the rsddpg project. A sampled attitude law u = law(phi, theta, psi, p, q, r) with direct
 feedthrough. controller.json names the law this export selects (the `law`
 parameter's start value); policy.json, when present, is the learned policy
 (rsddpg-policy JSON) read by fmi2Instantiate. License: MIT OR Apache-2.0.
 ";
 
 const IO_README: &str = "\
-rsddpg policy controller FMU (FMI 2.0 Co-Simulation), built from Rust by the
-rsddpg project. A sampled law with direct feedthrough: the learned policy in
+rsddpg policy controller FMU (FMI 2.0 or 3.0 Co-Simulation, as
+modelDescription.xml says), built from Rust by the rsddpg project. A sampled law with direct feedthrough: the learned policy in
 policy.json acting through its task io (the inputs are raw plant values, the
 setpoints tunable parameters, the outputs plant inputs in the plant's units;
 the variable table is generated from the io). controller.json names the law
@@ -46,6 +53,7 @@ fn description_for(
     law: Law,
     policy: Option<&[u8]>,
     experiment: Option<(f64, f64, f64)>,
+    version: u8,
 ) -> Result<(String, &'static str), String> {
     let io = match policy {
         Some(p) => {
@@ -59,11 +67,11 @@ fn description_for(
         Some(io) => {
             io.validate().map_err(|e| format!("the policy's io: {e}"))?;
             (
-                io_model_description_xml(&IoTable::new(&io), experiment),
+                io_model_description_xml_for(&IoTable::new(&io), experiment, version),
                 IO_README,
             )
         }
-        None => (model_description_xml(law), README),
+        None => (model_description_xml_for(law, version), README),
     })
 }
 
@@ -83,10 +91,31 @@ pub fn fmu_bytes_with_experiment(
     policy: Option<&[u8]>,
     experiment: Option<(f64, f64, f64)>,
 ) -> Result<Vec<u8>, String> {
+    fmu_bytes_for(so, law, policy, experiment, 2)
+}
+
+/// [`fmu_bytes_with_experiment`] for FMI `version` 2 or 3: the same binary
+/// (it exports both ABIs), the version's model description and binaries
+/// folder.
+pub fn fmu_bytes_for(
+    so: &[u8],
+    law: Law,
+    policy: Option<&[u8]>,
+    experiment: Option<(f64, f64, f64)>,
+    version: u8,
+) -> Result<Vec<u8>, String> {
     if (law == Law::Policy) != policy.is_some() {
         return Err("a policy file is needed exactly for the policy law".into());
     }
-    let (md, readme) = description_for(law, policy, experiment)?;
+    if !matches!(version, 2 | 3) {
+        return Err(format!("FMI version {version}: 2 or 3"));
+    }
+    let (md, readme) = description_for(law, policy, experiment, version)?;
+    let binary = if version == 3 {
+        binary_entry3()
+    } else {
+        binary_entry()
+    };
     let write = || -> zip::result::ZipResult<Vec<u8>> {
         let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
         let opts = zip::write::SimpleFileOptions::default()
@@ -95,7 +124,7 @@ pub fn fmu_bytes_with_experiment(
             .unix_permissions(0o644);
         zip.start_file("modelDescription.xml", opts)?;
         zip.write_all(md.as_bytes())?;
-        zip.start_file(binary_entry(), opts.unix_permissions(0o755))?;
+        zip.start_file(binary.as_str(), opts.unix_permissions(0o755))?;
         zip.write_all(so)?;
         zip.start_file(format!("resources/{MANIFEST}"), opts)?;
         zip.write_all(format!("{{\"law\": \"{}\"}}\n", law.word()).as_bytes())?;

@@ -3,11 +3,12 @@
 //! harness: its variable table is the io's (inputs `theta_meas`,
 //! `omega_meas`, output `u`, tunable setpoint `theta_ref`), and stepped
 //! once per communication point it equals `Policy::act_raw` bit for bit —
-//! alone on a grid, and in closed loop around the ServoMotor plant FMU.
+//! alone on a grid (packaged as FMI 2.0 and as FMI 3.0: the same binary
+//! behind either ABI), and in closed loop around the ServoMotor plant FMU.
 
 use std::path::PathBuf;
 
-use attitude_controller::package::fmu_bytes;
+use attitude_controller::package::{fmu_bytes, fmu_bytes_for};
 use attitude_controller::Law;
 use rsddpg_controller::Policy;
 use rsddpg_harness::model_description::{Causality, Variability};
@@ -30,10 +31,25 @@ fn cdylib() -> PathBuf {
 /// The servo io fixture (`range`, `trim`, history `k`) packaged as an FMU
 /// in `dir`; its policy text.
 fn package(dir: &std::path::Path, range: [f64; 2], trim: f64, k: usize) -> (PathBuf, String) {
+    package_for(dir, range, trim, k, 2)
+}
+
+/// [`package`] as FMI `version` 2 or 3.
+fn package_for(
+    dir: &std::path::Path,
+    range: [f64; 2],
+    trim: f64,
+    k: usize,
+    version: u8,
+) -> (PathBuf, String) {
     let policy = rsddpg_fixtures::servo_io_policy(range, trim, k);
     let so = std::fs::read(cdylib()).unwrap();
-    let bytes = fmu_bytes(&so, Law::Policy, Some(policy.as_bytes())).unwrap();
-    let path = dir.join(format!("servo-io-{k}.fmu"));
+    let bytes = if version == 2 {
+        fmu_bytes(&so, Law::Policy, Some(policy.as_bytes())).unwrap()
+    } else {
+        fmu_bytes_for(&so, Law::Policy, Some(policy.as_bytes()), None, version).unwrap()
+    };
+    let path = dir.join(format!("servo-io-{k}-fmi{version}.fmu"));
     std::fs::write(&path, bytes).unwrap();
     (path, policy)
 }
@@ -76,9 +92,10 @@ fn the_io_fmu_declares_the_io_s_variables() {
 #[test]
 fn the_io_fmu_stepped_once_per_point_equals_act_raw_bit_for_bit() {
     let dir = tempfile::tempdir().unwrap();
-    for (range, trim, k) in CASES {
-        let (path, text) = package(dir.path(), range, trim, k);
+    for ((range, trim, k), version) in CASES.into_iter().flat_map(|c| [(c, 2), (c, 3)]) {
+        let (path, text) = package_for(dir.path(), range, trim, k, version);
         let fmu = Fmu::open(&path).unwrap();
+        assert_eq!(fmu.version(), format!("{version}.0"));
         let mut inst = Instance::new(&fmu, "ctrl").unwrap();
         let vr = |n: &str| inst.value_reference(n).unwrap();
         let (vth, vw, vu, vr_ref) = (vr("theta_meas"), vr("omega_meas"), vr("u"), vr("theta_ref"));

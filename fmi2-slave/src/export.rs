@@ -75,7 +75,7 @@ fn to_c(status: FmiResult) -> fmi2Status {
     }
 }
 
-fn panic_message(payload: &(dyn Any + Send)) -> String {
+pub(crate) fn panic_message(payload: &(dyn Any + Send)) -> String {
     if let Some(s) = payload.downcast_ref::<&str>() {
         format!("panic: {s}")
     } else if let Some(s) = payload.downcast_ref::<String>() {
@@ -170,7 +170,7 @@ pub unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> FmiResult<&'a
 ///
 /// # Safety
 /// If non-NULL, `p` must be valid for a write of `T`.
-unsafe fn write_out<T>(p: *mut T, v: T, what: &str) -> FmiResult {
+pub(crate) unsafe fn write_out<T>(p: *mut T, v: T, what: &str) -> FmiResult {
     if p.is_null() {
         return Err(Refused(format!("{what} is NULL")));
     }
@@ -184,7 +184,10 @@ unsafe fn write_out<T>(p: *mut T, v: T, what: &str) -> FmiResult {
 /// # Safety
 /// `s` must be NULL or a state from fmi2GetFMUstate / fmi2DeSerializeFMUstate
 /// of this FMU that has not been freed.
-unsafe fn snapshot<'a, M: Model>(s: fmi2FMUstate, fname: &str) -> FmiResult<&'a mut Snapshot<M>> {
+pub(crate) unsafe fn snapshot<'a, M: Model>(
+    s: fmi2FMUstate,
+    fname: &str,
+) -> FmiResult<&'a mut Snapshot<M>> {
     if s.is_null() {
         return Err(Refused(format!("{fname}: FMUstate is NULL")));
     }
@@ -198,7 +201,7 @@ unsafe fn snapshot<'a, M: Model>(s: fmi2FMUstate, fname: &str) -> FmiResult<&'a 
 /// # Safety
 /// `out` must be NULL or valid for reads and writes; `*out` must be NULL or
 /// a live state of this FMU.
-unsafe fn store_state<M: Model>(
+pub(crate) unsafe fn store_state<M: Model>(
     out: *mut fmi2FMUstate,
     snap: Snapshot<M>,
     fname: &str,
@@ -222,7 +225,7 @@ unsafe fn store_state<M: Model>(
 ///
 /// # Safety
 /// If non-NULL, `s` must be a valid NUL-terminated string.
-unsafe fn c_str<'a>(s: fmi2String, what: &str) -> FmiResult<&'a str> {
+pub(crate) unsafe fn c_str<'a>(s: fmi2String, what: &str) -> FmiResult<&'a str> {
     if s.is_null() {
         return Err(Refused(format!("{what} is NULL")));
     }
@@ -593,7 +596,7 @@ pub unsafe fn fmi2FreeFMUstate<M: Model>(c: fmi2Component, state: *mut fmi2FMUst
 
 /// # Safety
 /// See [`fmi2FreeFMUstate`].
-unsafe fn free_state<M: Model>(state: *mut fmi2FMUstate) -> FmiResult {
+pub(crate) unsafe fn free_state<M: Model>(state: *mut fmi2FMUstate) -> FmiResult {
     if state.is_null() {
         return Ok(());
     }

@@ -58,6 +58,7 @@
 //!   `(env, instanceName, status, category, "%s", message)`.
 
 pub mod export;
+pub mod export3;
 pub mod ffi;
 pub mod instance;
 pub mod model_description;

@@ -1,6 +1,8 @@
-//! Writes `modelDescription.xml` (FMI 2.0, Co-Simulation) from an FMU's
+//! Writes `modelDescription.xml` (FMI 2.0 with [`ModelDescription::to_xml`],
+//! FMI 3.0 with [`ModelDescription::to_xml3`], Co-Simulation) from an FMU's
 //! variable table: each FMU fills a [`ModelDescription`] from its table, so
-//! the XML and the binary cannot disagree (same table, same GUID).
+//! the XML and the binary cannot disagree (same table, same GUID, which 3.0
+//! calls the instantiation token).
 //!
 //! Element order follows the FMI 2.0 schema: CoSimulation, UnitDefinitions,
 //! LogCategories, DefaultExperiment, ModelVariables, ModelStructure
@@ -188,6 +190,147 @@ impl ModelDescription<'_> {
                 );
             }
             let _ = writeln!(w, "    </InitialUnknowns>");
+        }
+        let _ = writeln!(w, "  </ModelStructure>");
+        let _ = writeln!(w, "</fmiModelDescription>");
+        x
+    }
+
+    /// The FMI 3.0 `modelDescription.xml` of the same FMU (the binary's
+    /// `fmi3*` functions, [`crate::export3`]): a `<Float64>` per Real and an
+    /// `<Int32>` per Integer (a continuous Integer is `discrete`, as 3.0
+    /// requires), the independent variable `time` first
+    /// ([`crate::export3::TIME_VALUE_REFERENCE`]), `<ModelStructure>` by
+    /// value reference.
+    pub fn to_xml3(&self) -> String {
+        use crate::export3::TIME_VALUE_REFERENCE;
+        use crate::variables::{VarType, Variability};
+        assert!(
+            self.variables
+                .iter()
+                .all(|v| v.value_reference != TIME_VALUE_REFERENCE),
+            "a table variable uses the value reference of time"
+        );
+        let mut x = String::with_capacity(16 * 1024);
+        let w = &mut x;
+        let id = self.model_identifier;
+        let _ = writeln!(w, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+        let _ = writeln!(
+            w,
+            r#"<fmiModelDescription
+  fmiVersion="3.0"
+  modelName="{id}"
+  instantiationToken="{}"
+  description="{}"
+  generationTool="{}"
+  variableNamingConvention="flat">"#,
+            esc(self.guid),
+            esc(self.description),
+            esc(self.generation_tool)
+        );
+        let _ = writeln!(
+            w,
+            r#"  <CoSimulation
+    modelIdentifier="{id}"
+    canHandleVariableCommunicationStepSize="true"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    canGetAndSetFMUState="true"
+    canSerializeFMUState="true"
+    providesDirectionalDerivatives="false"
+    providesAdjointDerivatives="false"
+    hasEventMode="false"/>"#
+        );
+        if !self.units.is_empty() {
+            let _ = writeln!(w, "  <UnitDefinitions>");
+            for (name, exps) in self.units {
+                let mut base = String::new();
+                for (attr, e) in ["kg", "m", "s", "rad"].iter().zip(exps) {
+                    if *e != 0 {
+                        let _ = write!(base, r#" {attr}="{e}""#);
+                    }
+                }
+                if base.is_empty() {
+                    let _ = writeln!(w, r#"    <Unit name="{}"/>"#, esc(name));
+                } else {
+                    let _ = writeln!(w, r#"    <Unit name="{}">"#, esc(name));
+                    let _ = writeln!(w, "      <BaseUnit{base}/>");
+                    let _ = writeln!(w, "    </Unit>");
+                }
+            }
+            let _ = writeln!(w, "  </UnitDefinitions>");
+        }
+        let _ = writeln!(w, "  <LogCategories>");
+        for (name, description) in LOG_CATEGORIES {
+            let _ = writeln!(
+                w,
+                r#"    <Category name="{name}" description="{}"/>"#,
+                esc(description)
+            );
+        }
+        let _ = writeln!(w, "  </LogCategories>");
+        let (t0, t1, dt) = self.default_experiment;
+        let _ = writeln!(
+            w,
+            r#"  <DefaultExperiment startTime="{t0}" stopTime="{t1}" stepSize="{dt}"/>"#
+        );
+        let _ = writeln!(w, "  <ModelVariables>");
+        let _ = writeln!(
+            w,
+            r#"    <Float64 name="time" valueReference="{TIME_VALUE_REFERENCE}" causality="independent" variability="continuous" description="Simulation time"/>"#
+        );
+        for v in &self.variables {
+            let (element, variability) = match (v.ty, v.variability) {
+                (VarType::Real, var) => ("Float64", var.as_str()),
+                (VarType::Integer, Variability::Continuous) => ("Int32", "discrete"),
+                (VarType::Integer, var) => ("Int32", var.as_str()),
+            };
+            let mut attrs = format!(
+                r#"name="{}" valueReference="{}" description="{}" causality="{}" variability="{variability}""#,
+                esc(v.name),
+                v.value_reference,
+                esc(v.description),
+                v.causality.as_str(),
+            );
+            if let Some(initial) = v.initial {
+                let _ = write!(attrs, r#" initial="{}""#, initial.as_str());
+            }
+            if let (Some(u), VarType::Real) = (v.unit, v.ty) {
+                let _ = write!(attrs, r#" unit="{}""#, esc(u));
+            }
+            if let Some(min) = v.min {
+                let _ = write!(attrs, r#" min="{min}""#);
+            }
+            if let Some(max) = v.max {
+                let _ = write!(attrs, r#" max="{max}""#);
+            }
+            if let Some(start) = v.start {
+                let _ = write!(attrs, r#" start="{start}""#);
+            }
+            let _ = writeln!(w, "    <{element} {attrs}/>");
+        }
+        let _ = writeln!(w, "  </ModelVariables>");
+        let vr_of = |idx: &[usize]| {
+            idx.iter()
+                .map(|&i| self.variables[i - 1].value_reference.to_string())
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let _ = writeln!(w, "  <ModelStructure>");
+        for u in &self.outputs {
+            let _ = writeln!(
+                w,
+                r#"    <Output valueReference="{}" dependencies="{}"/>"#,
+                self.variables[u.index - 1].value_reference,
+                vr_of(&u.dependencies)
+            );
+        }
+        for u in &self.initial_unknowns {
+            let _ = writeln!(
+                w,
+                r#"    <InitialUnknown valueReference="{}" dependencies="{}"/>"#,
+                self.variables[u.index - 1].value_reference,
+                vr_of(&u.dependencies)
+            );
         }
         let _ = writeln!(w, "  </ModelStructure>");
         let _ = writeln!(w, "</fmiModelDescription>");

@@ -412,6 +412,24 @@ pub fn plant_model_description_xml<Id: VarKey>(
     guid: &str,
     table: &[Variable<Id>],
 ) -> String {
+    plant_model_description(info, guid, table).to_xml()
+}
+
+/// The FMI 3.0 counterpart of [`plant_model_description_xml`] (the same
+/// variables, outputs and dependencies; [`ModelDescription::to_xml3`]).
+pub fn plant_model_description_xml3<Id: VarKey>(
+    info: &PlantInfo<'_>,
+    guid: &str,
+    table: &[Variable<Id>],
+) -> String {
+    plant_model_description(info, guid, table).to_xml3()
+}
+
+fn plant_model_description<'a, Id: VarKey>(
+    info: &PlantInfo<'a>,
+    guid: &'a str,
+    table: &'a [Variable<Id>],
+) -> ModelDescription<'a> {
     let outputs = table.iter().filter(|v| v.causality == Causality::Output);
     ModelDescription {
         model_identifier: info.model_identifier,
@@ -436,7 +454,6 @@ pub fn plant_model_description_xml<Id: VarKey>(
             })
             .collect(),
     }
-    .to_xml()
 }
 
 #[cfg(test)]

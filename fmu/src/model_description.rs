@@ -5,7 +5,7 @@
 //! same [`guid`]). What is the plant's: its name and description, its
 //! units, its default experiment and the dependencies of its outputs.
 
-use rsddpg_fmi2::table::{plant_model_description_xml, PlantInfo};
+use rsddpg_fmi2::table::{plant_model_description_xml, plant_model_description_xml3, PlantInfo};
 
 use crate::variables::{guid, UNITS, VARIABLES};
 
@@ -28,6 +28,12 @@ pub const INFO: PlantInfo<'static> = PlantInfo {
 /// The complete `modelDescription.xml` text.
 pub fn model_description_xml() -> String {
     plant_model_description_xml(&INFO, guid(), &VARIABLES)
+}
+
+/// The FMI 3.0 `modelDescription.xml` of the same binary (its `fmi3*`
+/// functions).
+pub fn model_description_xml3() -> String {
+    plant_model_description_xml3(&INFO, guid(), &VARIABLES)
 }
 
 #[cfg(test)]
@@ -229,5 +235,42 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn the_fmi3_description_states_the_same_table() {
+        let els = elements(&model_description_xml3());
+        let root = &els[0].1;
+        assert_eq!(root["fmiVersion"], "3.0");
+        assert_eq!(root["instantiationToken"], guid());
+        let vars: Vec<&BTreeMap<String, String>> = els
+            .iter()
+            .filter(|(e, _)| e == "Float64" || e == "Int32")
+            .map(|(_, a)| a)
+            .collect();
+        // time first, then the table in order, the same value references.
+        assert_eq!(vars[0]["causality"], "independent");
+        assert_eq!(vars.len(), VARIABLES.len() + 1);
+        for (v, a) in VARIABLES.iter().zip(&vars[1..]) {
+            assert_eq!(a["name"], v.name);
+            assert_eq!(a["valueReference"], v.vr().to_string());
+        }
+        let ints = els.iter().filter(|(e, _)| e == "Int32").count();
+        let table_ints = VARIABLES
+            .iter()
+            .filter(|v| v.ty == VarType::Integer)
+            .count();
+        assert_eq!(ints, table_ints);
+        // Integers are never continuous in 3.0.
+        assert!(els
+            .iter()
+            .filter(|(e, _)| e == "Int32")
+            .all(|(_, a)| a["variability"] != "continuous"));
+        let outputs = els.iter().filter(|(e, _)| e == "Output").count();
+        let table_outputs = VARIABLES
+            .iter()
+            .filter(|v| v.causality == rsddpg_fmi2::Causality::Output)
+            .count();
+        assert_eq!(outputs, table_outputs);
     }
 }

@@ -3,7 +3,7 @@
 //! [`rsddpg_fmi2::model_description`]. What is the servo's: its name and
 //! description, its units, its default experiment and its dependencies.
 
-use rsddpg_fmi2::table::{plant_model_description_xml, PlantInfo};
+use rsddpg_fmi2::table::{plant_model_description_xml, plant_model_description_xml3, PlantInfo};
 
 use crate::variables::{guid, UNITS, VARIABLES};
 
@@ -27,6 +27,12 @@ pub const INFO: PlantInfo<'static> = PlantInfo {
 /// The complete `modelDescription.xml` text.
 pub fn model_description_xml() -> String {
     plant_model_description_xml(&INFO, guid(), &VARIABLES)
+}
+
+/// The FMI 3.0 `modelDescription.xml` of the same binary (its `fmi3*`
+/// functions).
+pub fn model_description_xml3() -> String {
+    plant_model_description_xml3(&INFO, guid(), &VARIABLES)
 }
 
 #[cfg(test)]

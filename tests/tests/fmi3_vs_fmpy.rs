@@ -3,7 +3,8 @@
 //! numeric output, every row, the same time stamps; an array output
 //! element by element).
 //!
-//! Subjects: Decay3 (an FMI 3.0 FMU written in C, built here:
+//! Subjects: our own plant and servo behind their FMI 3.0 ABI
+//! (`target/fmu/fmi3/`), Decay3 (an FMI 3.0 FMU written in C, built here:
 //! arrays, Float32, Int8, UInt64, Boolean outputs, terminateSimulation),
 //! and every .fmu in `$RSDDPG_REFERENCE_FMUS3` when it is set (e.g. a
 //! build of the Modelica Association's FMI 3.0 Reference FMUs; each is
@@ -91,6 +92,21 @@ fn the_fmi3_importer_equals_fmpy_bit_for_bit() {
         ),
         case("decay3-terminates", &decay3, &[("t_stop", 0.55)], 0.1, 2.0),
     ];
+    let plant = rsddpg_fixtures::fmi3_fmu("QuadrotorAttitude.fmu");
+    let servo = rsddpg_fixtures::fmi3_fmu("ServoMotor.fmu");
+    cases.push(case(
+        "quadrotor-fmi3",
+        &plant,
+        &[
+            ("phi0", 0.5),
+            ("q0", -0.7),
+            ("r0", 1.1),
+            ("disturbance_mode", 1.0),
+        ],
+        0.01,
+        3.0,
+    ));
+    cases.push(case("servo-fmi3", &servo, &[("theta0", 1.0)], 0.01, 2.0));
     cases.extend(outside_fmus());
     let mut json_cases = Vec::new();
     for c in &cases {
@@ -140,16 +156,20 @@ fn the_fmi3_importer_equals_fmpy_bit_for_bit() {
         stdout.contains(r#""name": "decay3-terminates", "rows": 7,"#),
         "{stdout}"
     );
-    // And fmpy finds nothing wrong with the test FMU itself.
-    let out = Command::new(&python)
-        .args(["-m", "fmpy", "validate"])
-        .arg(&decay3)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success() && String::from_utf8_lossy(&out.stdout).contains("No problems found"),
-        "fmpy validate Decay3.fmu: {}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
+    // And fmpy finds nothing wrong with our 3.0 FMUs or the test FMU.
+    for fmu in [&plant, &servo, &decay3] {
+        let out = Command::new(&python)
+            .args(["-m", "fmpy", "validate"])
+            .arg(fmu)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success()
+                && String::from_utf8_lossy(&out.stdout).contains("No problems found"),
+            "fmpy validate {}: {}{}",
+            fmu.display(),
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
 }

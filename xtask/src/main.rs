@@ -48,7 +48,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
 
 use anyhow::{bail, Context, Result};
-use quadrotor_attitude::model_description::{model_description_xml, MODEL_IDENTIFIER};
+use quadrotor_attitude::model_description::{
+    model_description_xml, model_description_xml3, MODEL_IDENTIFIER,
+};
 
 const USAGE: &str = "usage: cargo xtask fmu | cargo xtask test [--skip-cargo] [-- PYTEST-ARGS...]";
 
@@ -68,10 +70,12 @@ fn run() -> Result<ExitCode> {
         Some("fmu") => {
             let _lock = package_lock()?;
             let built = build(false)?;
-            let fmu = package(&built.library)?;
+            let fmu = package(&built.library, 2)?;
+            let fmu3 = package(&built.library, 3)?;
             let controller = build_controller(false)?;
             let servo = build_servo()?;
             println!("{}", fmu.display());
+            println!("{}", fmu3.display());
             println!("{}", controller.fmu.display());
             println!("{}", servo.display());
             Ok(ExitCode::SUCCESS)
@@ -102,6 +106,13 @@ fn fmu_path() -> PathBuf {
         .join("target")
         .join("fmu")
         .join(format!("{MODEL_IDENTIFIER}.fmu"))
+}
+
+/// Where an FMU's FMI 3.0 package goes: `target/fmu/fmi3/<same name>`
+/// beside the 2.0 one (the same binary, which exports both ABIs).
+fn fmi3_path(fmu: &Path) -> PathBuf {
+    fmu.with_file_name("fmi3")
+        .join(fmu.file_name().expect("a file"))
 }
 
 fn cargo() -> Command {
@@ -258,18 +269,21 @@ fn build_servo() -> Result<PathBuf> {
     let packager = executable(&artifacts, "package-servo-motor")
         .context("cargo did not report the package-servo-motor binary")?;
     let fmu = fmu_path().with_file_name(format!("{SERVO_IDENTIFIER}.fmu"));
-    let st = Command::new(&packager)
-        .arg("--so")
-        .arg(&library)
-        .arg("--out")
-        .arg(&fmu)
-        .stdout(Stdio::null())
-        .status()
-        .with_context(|| format!("running {}", packager.display()))?;
-    if !st.success() {
-        bail!("packaging {} failed ({st})", fmu.display());
+    for (version, out) in [("2", fmu.clone()), ("3", fmi3_path(&fmu))] {
+        let st = Command::new(&packager)
+            .arg("--so")
+            .arg(&library)
+            .arg("--out")
+            .arg(&out)
+            .args(["--fmi", version])
+            .stdout(Stdio::null())
+            .status()
+            .with_context(|| format!("running {}", packager.display()))?;
+        if !st.success() {
+            bail!("packaging {} failed ({st})", out.display());
+        }
+        eprintln!("xtask: wrote {}", out.display());
     }
-    eprintln!("xtask: wrote {}", fmu.display());
     Ok(fmu)
 }
 
@@ -322,8 +336,9 @@ fn ensure_libatomic() -> Result<()> {
 }
 
 const RESOURCES_README: &str = "\
-QuadrotorAttitude FMU (FMI 2.0 Co-Simulation), built from Rust by the rsddpg
-project (`cargo xtask fmu`). The plant: rigid-body attitude dynamics
+QuadrotorAttitude FMU (FMI 2.0 or 3.0 Co-Simulation, as modelDescription.xml
+says: the binary exports both), built from Rust by the rsddpg project
+(`cargo xtask fmu`). The plant: rigid-body attitude dynamics
 (quaternion RK4), torque-limited actuator, built-in random / periodic
 disturbances. Variables, units and defaults: modelDescription.xml and the
 project's SPEC section 1. License: MIT OR Apache-2.0.
@@ -349,9 +364,22 @@ fn package_lock() -> Result<fs::File> {
     Ok(f)
 }
 
-/// Zips the package next to its final place and renames it into place.
-fn package(library: &Path) -> Result<PathBuf> {
-    let out = fmu_path();
+/// Zips the FMI `version` (2 or 3) package next to its final place
+/// (`target/fmu/QuadrotorAttitude.fmu`, or [`fmi3_path`]) and renames it
+/// into place.
+fn package(library: &Path, version: u8) -> Result<PathBuf> {
+    let (out, xml, binary) = match version {
+        2 => (
+            fmu_path(),
+            model_description_xml(),
+            format!("binaries/linux64/{MODEL_IDENTIFIER}.so"),
+        ),
+        _ => (
+            fmi3_path(&fmu_path()),
+            model_description_xml3(),
+            format!("binaries/x86_64-linux/{MODEL_IDENTIFIER}.so"),
+        ),
+    };
     let dir = out.parent().expect("has parent");
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let so = fs::read(library).with_context(|| format!("reading {}", library.display()))?;
@@ -367,11 +395,8 @@ fn package(library: &Path) -> Result<PathBuf> {
             .last_modified_time(zip::DateTime::default())
             .unix_permissions(0o644);
         zip.start_file("modelDescription.xml", opts)?;
-        zip.write_all(model_description_xml().as_bytes())?;
-        zip.start_file(
-            format!("binaries/linux64/{MODEL_IDENTIFIER}.so"),
-            opts.unix_permissions(0o755),
-        )?;
+        zip.write_all(xml.as_bytes())?;
+        zip.start_file(binary.as_str(), opts.unix_permissions(0o755))?;
         zip.write_all(&so)?;
         zip.start_file("resources/README.txt", opts)?;
         zip.write_all(RESOURCES_README.as_bytes())?;
@@ -477,7 +502,8 @@ fn test(args: &[String]) -> Result<ExitCode> {
     let root = root();
     let lock = package_lock()?;
     let built = build(true)?;
-    let fmu = package(&built.library)?;
+    let fmu = package(&built.library, 2)?;
+    package(&built.library, 3)?;
     let trace = built.model_trace.expect("built with example");
     let controller = build_controller(true)?;
     let act_grid = controller.act_grid.clone().expect("built with example");

@@ -6,17 +6,18 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use servo_motor::package::write_fmu;
+use servo_motor::package::write_fmu_for;
 
-const USAGE: &str = "usage: package-servo-motor --so LIB.so --out FILE.fmu";
+const USAGE: &str = "usage: package-servo-motor --so LIB.so --out FILE.fmu [--fmi 2|3]";
 
 fn main() -> ExitCode {
-    let (mut so, mut out) = (None, None);
+    let (mut so, mut out, mut version) = (None, None, 2u8);
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match (a.as_str(), args.next()) {
             ("--so", Some(v)) => so = Some(PathBuf::from(v)),
             ("--out", Some(v)) => out = Some(PathBuf::from(v)),
+            ("--fmi", Some(v)) if v == "2" || v == "3" => version = if v == "3" { 3 } else { 2 },
             _ => {
                 eprintln!("{USAGE}");
                 return ExitCode::from(2);
@@ -29,7 +30,7 @@ fn main() -> ExitCode {
     };
     let result = std::fs::read(&so)
         .map_err(|e| format!("reading {}: {e}", so.display()))
-        .and_then(|bytes| write_fmu(&out, &bytes));
+        .and_then(|bytes| write_fmu_for(&out, &bytes, version));
     match result {
         Ok(()) => {
             println!("{}", out.display());
