@@ -186,6 +186,7 @@ pub fn read_binary(fmu: &Path) -> Result<Vec<u8>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model_description::{io_model_description_xml, model_description_xml};
 
     #[test]
     fn archive_layout_and_policy_rule() {
