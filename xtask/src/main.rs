@@ -22,14 +22,17 @@
 //!   (pinned Ray from PyPI), then `pytest tests/ray`. Before the cargo
 //!   tests, `tools/pythonfmu/build.sh` makes `.venv-pythonfmu` (pinned
 //!   pythonfmu from PyPI) and builds `target/fmu/MassSpringDamper.fmu`, the
-//!   FMU from another exporter that `tests/tests/pythonfmu.rs` loads.
+//!   FMU from another exporter that `tests/tests/pythonfmu.rs` loads, and
+//!   `.venv-pythonfmu3` (pinned pythonfmu3) with its FMI 3.0 counterpart
+//!   `target/fmu/MassSpringDamper3.fmu` for `tests/tests/pythonfmu3.rs`.
 //!   Exits non-zero if anything failed.
 //!
 //! Tests find their inputs through environment variables set here:
 //! `RSDDPG_FMU` (the .fmu), `RSDDPG_PYTHON` (the venv's python, with fmpy),
 //! `RSDDPG_MODEL_TRACE` (the reference binary), `RSDDPG_ROOT`,
 //! `RSDDPG_PYTHONFMU_FMU` / `RSDDPG_PYTHONFMU_PYTHON` (the pythonfmu FMU
-//! and the python that built it, whose libpython it needs),
+//! and the python that built it, whose libpython it needs; `…3…` the
+//! pythonfmu3 one's),
 //! `RSDDPG_CONTROLLER_FMU` (the controller template), `RSDDPG_SERVO_FMU`
 //! (the ServoMotor plant), `RSDDPG_ACT_GRID`
 //! (its `Controller::act` reference binary), `RSDDPG_BIN` (the release
@@ -464,11 +467,12 @@ fn ensure_venv() -> Result<PathBuf> {
 /// `tools/pythonfmu/build.sh`: makes `.venv-pythonfmu` (pinned pythonfmu
 /// from PyPI) when missing and writes `target/fmu/MassSpringDamper.fmu`;
 /// returns (the venv's python, the .fmu).
-fn build_pythonfmu(root: &Path) -> Result<(PathBuf, PathBuf)> {
-    eprintln!("xtask: tools/pythonfmu/build.sh (.venv-pythonfmu, MassSpringDamper.fmu)");
+fn build_pythonfmu(root: &Path, model: &str) -> Result<(PathBuf, PathBuf)> {
+    eprintln!("xtask: tools/pythonfmu/build.sh {model}");
     let start = std::time::Instant::now();
     let out = Command::new("bash")
         .arg(root.join("tools").join("pythonfmu").join("build.sh"))
+        .arg(model)
         .stderr(Stdio::inherit())
         .output()
         .context("running tools/pythonfmu/build.sh")?;
@@ -520,15 +524,32 @@ fn test(args: &[String]) -> Result<ExitCode> {
     // An FMU exported by another tool (tools/pythonfmu/): pythonfmu in its
     // own venv builds target/fmu/MassSpringDamper.fmu for
     // tests/tests/pythonfmu.rs (which fails, never skips, without it).
+    // And its FMI 3.0 counterpart by pythonfmu3 (tools/pythonfmu3/) for
+    // tests/tests/pythonfmu3.rs.
     let mut envs = Vec::new();
-    match build_pythonfmu(&root) {
-        Ok((py, fmu)) => {
-            envs.push(("RSDDPG_PYTHONFMU_PYTHON", py));
-            envs.push(("RSDDPG_PYTHONFMU_FMU", fmu));
-        }
-        Err(e) => {
-            eprintln!("xtask: error: {e:#}");
-            failed.push("tools/pythonfmu/build.sh (the pythonfmu FMU)");
+    for (model, py_var, fmu_var, what) in [
+        (
+            "MassSpringDamper",
+            "RSDDPG_PYTHONFMU_PYTHON",
+            "RSDDPG_PYTHONFMU_FMU",
+            "tools/pythonfmu/build.sh (the pythonfmu FMU)",
+        ),
+        (
+            "MassSpringDamper3",
+            "RSDDPG_PYTHONFMU3_PYTHON",
+            "RSDDPG_PYTHONFMU3_FMU",
+            "tools/pythonfmu/build.sh MassSpringDamper3 (the pythonfmu3 FMU)",
+        ),
+    ] {
+        match build_pythonfmu(&root, model) {
+            Ok((py, fmu)) => {
+                envs.push((py_var, py));
+                envs.push((fmu_var, fmu));
+            }
+            Err(e) => {
+                eprintln!("xtask: error: {e:#}");
+                failed.push(what);
+            }
         }
     }
     envs.extend([

@@ -6,6 +6,8 @@
 
 use std::path::PathBuf;
 
+pub mod msd;
+
 /// The workspace root.
 pub fn root() -> PathBuf {
     std::env::var_os("RSDDPG_ROOT")
