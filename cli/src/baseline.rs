@@ -175,7 +175,7 @@ pub fn run(args: Args) -> Result<()> {
         let e = args.episodes;
         let costs: Vec<f64> = par_blocks(
             cands.len() * e,
-            args.jobs,
+            loaded.workers(args.jobs),
             e,
             || {
                 let env = loaded

@@ -123,7 +123,7 @@ fn run_task(args: &Args, loaded: &task::Loaded) -> Result<()> {
         &protocol,
         args.seed,
         specs,
-        args.jobs,
+        loaded.workers(args.jobs),
         &record,
         || {
             loaded
@@ -270,7 +270,8 @@ pub fn run(args: Args) -> Result<()> {
         let keep = args.out.is_some();
         let record = move |i: usize| keep && (i < traces || record_for_figures(sc, i));
         let start = Instant::now();
-        let (summary, results) = evaluate(&fmu, &ctrl, sc, &opts, args.jobs, &record)
+        let jobs = crate::fmu_path::workers(&fmu, loaded.task.thread_safe, args.jobs);
+        let (summary, results) = evaluate(&fmu, &ctrl, sc, &opts, jobs, &record)
             .with_context(|| format!("evaluating {} on {sc}", ctrl.name()))?;
         let elapsed = start.elapsed().as_secs_f64();
         {

@@ -239,3 +239,55 @@ pub fn workspace_root() -> Option<PathBuf> {
     let found = exe.ancestors().skip(1).find(|d| is_root(d));
     found.map(Path::to_owned)
 }
+
+/// `--fmu-thread-safe`, when given (set once, by `main`).
+static THREAD_SAFE: std::sync::OnceLock<Option<bool>> = std::sync::OnceLock::new();
+
+/// Records `--fmu-thread-safe yes|no` (None: not given).
+pub fn set_thread_safe_override(v: Option<bool>) {
+    let _ = THREAD_SAFE.set(v);
+}
+
+/// Whether `fmu`'s instances may run on several threads at once, and why:
+/// `--fmu-thread-safe`, else the task file's `thread_safe`, else yes for
+/// the project's own FMUs (their generationTool is `rsddpg-…`: no global
+/// state, tested threaded) and no for any other (FMI promises nothing; many
+/// exported FMUs keep process-global state).
+pub fn thread_safe(fmu: &Fmu, task_key: Option<bool>) -> (bool, &'static str) {
+    if let Some(v) = THREAD_SAFE.get().copied().flatten() {
+        return (v, "--fmu-thread-safe");
+    }
+    if let Some(v) = task_key {
+        return (v, "the task file's thread_safe");
+    }
+    let own = fmu
+        .model_description()
+        .generation_tool
+        .as_deref()
+        .is_some_and(|t| t.starts_with("rsddpg-"));
+    if own {
+        (true, "one of the project's own FMUs")
+    } else {
+        (false, "not known to be thread-safe")
+    }
+}
+
+/// The parallel workers to use for `requested` (0: one per core) on `fmu`:
+/// `requested`, or 1 when the FMU is not known to be thread-safe (said once
+/// on stderr when that changes anything).
+pub fn workers(fmu: &Fmu, task_key: Option<bool>, requested: usize) -> usize {
+    let (safe, why) = thread_safe(fmu, task_key);
+    if safe || requested == 1 {
+        return requested;
+    }
+    static SAID: std::sync::Once = std::sync::Once::new();
+    SAID.call_once(|| {
+        eprintln!(
+            "note: {} is {why}: its instances run on one thread (FMI does not promise that \
+             instances on several threads are independent); `\"thread_safe\": true` in the task \
+             file or --fmu-thread-safe yes runs them in parallel",
+            fmu.model_description().model_name
+        )
+    });
+    1
+}

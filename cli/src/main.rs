@@ -3,6 +3,13 @@
 //! One module per subcommand; each exposes `Args` (clap) and `run(args) ->
 //! anyhow::Result<()>`. Errors print as one line (with their context chain)
 //! and exit non-zero; nothing here panics on bad input.
+//!
+//! A command that runs an FMU runs supervised ([`supervise`]): this
+//! process re-runs itself as a child and waits. An FMU that crashes (a
+//! segfault, an abort) kills only the child, and the supervisor says in one
+//! line which FMU died from which signal where (the child's
+//! [`rsddpg_harness::breadcrumb`]), and that a training run resumes from
+//! its last checkpoint. `RSDDPG_NO_SUPERVISOR=1` runs in one process.
 
 use clap::{Parser, Subcommand};
 
@@ -28,6 +35,13 @@ mod train;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Whether the FMU's instances may run on several threads at once
+    /// (neither FMI 2.0 nor 3.0 promises it): `yes` lets --jobs / --workers
+    /// run them in parallel, `no` keeps them on one thread [default: the
+    /// task file's `thread_safe`, else yes for the project's own FMUs and
+    /// no for any other]
+    #[arg(long, global = true, value_name = "yes|no", value_parser = ["yes", "no"])]
+    fmu_thread_safe: Option<String>,
 }
 
 #[derive(Subcommand)]
@@ -72,6 +86,16 @@ fn main() {
         eprintln!("{}", text.lines().next().unwrap_or("error: bad arguments"));
         std::process::exit(2);
     });
+    if runs_an_fmu(&cli.command) {
+        if rsddpg_harness::breadcrumb::init() {
+            // The supervised child: the file is open; a process this one
+            // starts (a study's job) gets a supervisor of its own.
+            std::env::remove_var(rsddpg_harness::breadcrumb::ENV);
+        } else if std::env::var_os("RSDDPG_NO_SUPERVISOR").is_none() {
+            std::process::exit(supervise());
+        }
+    }
+    fmu_path::set_thread_safe_override(cli.fmu_thread_safe.as_deref().map(|v| v == "yes"));
     let result: anyhow::Result<()> = match cli.command {
         Command::Simulate(args) => simulate::run(args),
         Command::Evaluate(args) => evaluate::run(args),
@@ -88,5 +112,110 @@ fn main() {
     if let Err(e) = result {
         eprintln!("error: {e:#}");
         std::process::exit(1);
+    }
+}
+
+/// The commands that step an FMU in this process.
+fn runs_an_fmu(c: &Command) -> bool {
+    !matches!(
+        c,
+        Command::Plot(_) | Command::ExportFmu(_) | Command::ExportSsp(_)
+    )
+}
+
+/// Runs this command again as a child process (its own process group, so
+/// an interrupt reaches it once, forwarded from here) and waits. The
+/// child's exit code is this one's; a child killed by a signal is reported
+/// in one line: the FMU, the signal and what was running.
+#[cfg(unix)]
+fn supervise() -> i32 {
+    use std::os::unix::process::{CommandExt, ExitStatusExt};
+    let crumb = match tempfile::Builder::new().prefix("rsddpg-crumb-").tempfile() {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("error: the supervisor's breadcrumb file: {e}");
+            return 1;
+        }
+    };
+    let exe = match std::env::current_exe() {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: the supervisor cannot find its own executable: {e}");
+            return 1;
+        }
+    };
+    let mut child = match std::process::Command::new(exe)
+        .args(std::env::args_os().skip(1))
+        .env(rsddpg_harness::breadcrumb::ENV, crumb.path())
+        .process_group(0)
+        .spawn()
+    {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: starting the command's process: {e}");
+            return 1;
+        }
+    };
+    let pid = child.id() as libc::pid_t;
+    // Ctrl-C and SIGTERM: the child's to handle (a training run saves a
+    // checkpoint and stops), once each.
+    let _ = ctrlc::set_handler(move || {
+        // SAFETY: kill(2) on the child's pid; no memory is touched.
+        unsafe { libc::kill(pid, libc::SIGINT) };
+    });
+    let status = match child.wait() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: waiting for the command's process: {e}");
+            return 1;
+        }
+    };
+    if let Some(code) = status.code() {
+        return code;
+    }
+    let sig = status.signal().unwrap_or(0);
+    let (fmu, at) = rsddpg_harness::breadcrumb::read(crumb.path());
+    let fmu = if fmu.is_empty() {
+        "the FMU".to_owned()
+    } else {
+        fmu
+    };
+    let at = if at.is_empty() {
+        String::new()
+    } else {
+        format!(" during {at}")
+    };
+    let resume = if matches!(std::env::args().nth(1).as_deref(), Some("train")) {
+        "; what finished is kept: `rsddpg train --resume DIR` continues from the last checkpoint"
+    } else {
+        ""
+    };
+    eprintln!(
+        "error: the process running {fmu} died from signal {sig} ({}){at}: the FMU crashed (or \
+         was killed); nothing after that point was written{resume}",
+        signal_name(sig)
+    );
+    1
+}
+
+#[cfg(not(unix))]
+fn supervise() -> i32 {
+    std::env::set_var("RSDDPG_NO_SUPERVISOR", "1");
+    main();
+    0
+}
+
+/// The conventional name of a POSIX signal.
+fn signal_name(sig: i32) -> &'static str {
+    match sig {
+        4 => "SIGILL",
+        6 => "SIGABRT",
+        7 => "SIGBUS",
+        8 => "SIGFPE",
+        9 => "SIGKILL",
+        11 => "SIGSEGV",
+        13 => "SIGPIPE",
+        15 => "SIGTERM",
+        _ => "a signal",
     }
 }

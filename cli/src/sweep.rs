@@ -135,7 +135,7 @@ fn run_inertia(args: &Args, path: &Path) -> Result<()> {
     let start = Instant::now();
     let points = run_sweep(
         &opts,
-        args.jobs,
+        fmu_path::workers(&fmu, None, args.jobs),
         || FmuPlant::new(&fmu),
         || Ok(ctrl.build()),
     )?;
@@ -205,7 +205,7 @@ fn run_param(args: &Args, name: &str) -> Result<()> {
             &protocol,
             args.seed,
             args.runs,
-            args.jobs,
+            loaded.workers(args.jobs),
             &|_| false,
             || loaded.env().map_err(invalid),
             || loaded.controller(&args.controller).map_err(invalid),

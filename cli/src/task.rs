@@ -89,6 +89,13 @@ impl Loaded {
         Ok(TaskEnv::new(&self.task, inner))
     }
 
+    /// The parallel workers for `requested` (0: one per core) on the task's
+    /// FMU: 1 unless it is known to be thread-safe
+    /// ([`fmu_path::workers`]).
+    pub fn workers(&self, requested: usize) -> usize {
+        fmu_path::workers(&self.fmu, self.task.thread_safe, requested)
+    }
+
     /// The quadrotor extension, when the task declares it (the built-in
     /// task does; `"extension": "quadrotor"` in a file, checked at load):
     /// the commands then add the quadrotor's scenarios, baselines, figures

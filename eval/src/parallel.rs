@@ -63,6 +63,7 @@ where
                         break;
                     }
                     let to = (from + block).min(n);
+                    rsddpg_harness::breadcrumb::at(|| format!("runs {from}..{to} of {n}"));
                     let results = run_block(&mut state, from..to)?;
                     if results.len() != to - from {
                         return Err(EvalError::Invalid(format!(

@@ -54,6 +54,17 @@ impl fmt::Display for Status {
     }
 }
 
+/// The status as the ABI of `function` names it (`fmi3Error` for an fmi3*
+/// call).
+fn status_of(function: &str, status: Status) -> String {
+    let s = status.to_string();
+    if function.starts_with("fmi3") {
+        s.replace("fmi2", "fmi3")
+    } else {
+        s
+    }
+}
+
 /// Everything that can go wrong when loading or driving an FMU.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
@@ -178,9 +189,10 @@ pub enum Error {
         /// What is wrong.
         message: String,
     },
-    /// An fmi2* call returned fmi2Discard, fmi2Error, fmi2Fatal or fmi2Pending.
+    /// An fmi2* / fmi3* call returned Discard, Error, Fatal or (2.0) Pending.
     #[error(
-        "{function} returned {status} in instance '{instance}': {log}{}",
+        "{function} returned {} in instance '{instance}': {log}{}",
+        status_of(function, *status),
         silent_hint(*.logging_on, .log)
     )]
     Call {

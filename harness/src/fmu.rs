@@ -125,6 +125,7 @@ impl Fmu {
     /// resolves the FMI 2.0 or 3.0 functions.
     pub fn open(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
+        crate::breadcrumb::fmu(|| path.display().to_string());
         let file = std::fs::File::open(path).map_err(|source| Error::Io {
             path: path.to_path_buf(),
             source,

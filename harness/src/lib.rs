@@ -14,6 +14,8 @@
 //!   `Result` there, once.
 //! - [`env`](mod@env): the [`Env`] trait; [`fmu_env`]: [`FmuEnv`], an `Env` over an
 //!   instance, configured by [`EnvSpec`].
+//! - [`breadcrumb`]: where the process is (the FMU, the run), for a
+//!   supervisor that reports a crash.
 //! - [`delay`]: a co-simulation master's exchange delay ([`DelayLine`]),
 //!   shared by `simulate --controller-delay` and the evaluation.
 //! - [`simulate`](mod@simulate): whole runs with feedback, a zero-order-hold
@@ -24,6 +26,7 @@
 //! an `Instance` never outlives its library (it holds an `Fmu`); the logger
 //! environment and callback struct outlive fmi2FreeInstance.
 
+pub mod breadcrumb;
 pub mod delay;
 pub mod env;
 pub mod error;

@@ -128,6 +128,12 @@ pub struct Task {
     /// None: the generic task alone.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub extension: Option<String>,
+    /// Whether the FMU's instances may run on several threads at once.
+    /// Neither FMI 2.0 nor 3.0 promises it (many exported FMUs keep
+    /// process-global state); None: the tool decides (its own FMUs yes,
+    /// others no, so their parallel work runs on one thread).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thread_safe: Option<bool>,
     /// The folder the task file was read from (paths are relative to it).
     #[serde(skip)]
     pub dir: PathBuf,
@@ -750,6 +756,7 @@ impl Task {
                     Causality::Output => "an output",
                     Causality::Parameter => "a parameter",
                     Causality::CalculatedParameter => "a calculated parameter",
+                    Causality::StructuralParameter => "a structural parameter",
                     Causality::Local => "a local variable",
                     Causality::Independent => "the independent variable",
                 };

@@ -828,6 +828,9 @@ fn run<E: Env>(
     while st.episode < cfg.episodes {
         // 1. Start.
         let k = st.episode;
+        rsddpg_harness::breadcrumb::at(|| {
+            format!("training episode {} of {}", k + 1, cfg.episodes)
+        });
         let lambda = cfg.lambda(k);
         let sigma = cfg.noise(k);
         cfg.draw_x0(Some(lambda), &mut st.rng_env, &mut x0);

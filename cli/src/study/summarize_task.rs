@@ -196,7 +196,14 @@ pub(super) fn run(args: &Args, plan: &Plan, loaded: &Loaded, command: &str) -> R
             |_: &TaskValue| true,
             || {
                 through_json(TaskValue {
-                    summary: evaluate(loaded, &protocol, ev, args.workers, &word, &name)?,
+                    summary: evaluate(
+                        loaded,
+                        &protocol,
+                        ev,
+                        loaded.workers(args.workers),
+                        &word,
+                        &name,
+                    )?,
                 })
             },
         )?;
@@ -233,7 +240,14 @@ pub(super) fn run(args: &Args, plan: &Plan, loaded: &Loaded, command: &str) -> R
             |_: &TaskValue| true,
             || {
                 through_json(TaskValue {
-                    summary: evaluate(loaded, &protocol, ev, args.workers, b, baseline_name(b))?,
+                    summary: evaluate(
+                        loaded,
+                        &protocol,
+                        ev,
+                        loaded.workers(args.workers),
+                        b,
+                        baseline_name(b),
+                    )?,
                 })
             },
         )?;

@@ -20,6 +20,15 @@
  * t_stop: the first step that reaches t >= t_stop completes and sets
  * terminateSimulation (lastSuccessfulTime = the time reached).
  *
+ * Variants for the isolation tests (compile-time defines):
+ * - CRASH_AT_STEP=<n>: the n-th fmi3DoStep of the process (over all
+ *   instances) dereferences NULL: an FMU that segfaults.
+ * - GLOBAL_STATE: every instance shares one model state (as FMUs that keep
+ *   process-global state do): instances on two threads corrupt each other.
+ * - MAX_INSTANCES=<n>: the (n+1)-th instantiation in the process fails (as
+ *   an FMU that leaks on instantiate runs out): an importer must reuse
+ *   instances through fmi3Reset.
+ *
  * Self-contained: the FMI 3.0 types are declared here (the same ABI as the
  * standard's headers). Every fmi3* function of the standard is exported
  * (fmpy resolves them all, whatever interfaces an FMU declares); those of
@@ -68,6 +77,13 @@ typedef struct {
     size_t blob_len;
     bool terminated;
 } Data;
+
+#ifdef GLOBAL_STATE
+static Data shared_data;
+#define D(c) shared_data
+#else
+#define D(c) ((c)->d)
+#endif
 
 typedef struct {
     Data d;
@@ -126,12 +142,19 @@ EXPORT fmi3Instance fmi3InstantiateCoSimulation(
         if (log) log(env, fmi3Error, "logStatusError", "event mode is not supported");
         return NULL;
     }
+#ifdef MAX_INSTANCES
+    static int instantiated;
+    if (++instantiated > MAX_INSTANCES) {
+        if (log) log(env, fmi3Error, "logStatusError", "out of memory (Decay3 leaks on instantiate)");
+        return NULL;
+    }
+#endif
     Comp *c = calloc(1, sizeof *c);
     if (!c) return NULL;
     snprintf(c->name, sizeof c->name, "%s", name ? name : "");
     c->env = env;
     c->log = log;
-    defaults(&c->d);
+    defaults(&D(c));
     return c;
 }
 
@@ -141,7 +164,7 @@ EXPORT fmi3Status fmi3EnterInitializationMode(fmi3Instance i, bool tolDefined, d
                                               double start, bool stopDefined, double stop) {
     (void)tolDefined; (void)tol; (void)stopDefined; (void)stop;
     COMP(i);
-    c->d.time = start;
+    D(c).time = start;
     c->mode = 1;
     return fmi3OK;
 }
@@ -160,7 +183,7 @@ EXPORT fmi3Status fmi3Terminate(fmi3Instance i) {
 
 EXPORT fmi3Status fmi3Reset(fmi3Instance i) {
     COMP(i);
-    defaults(&c->d);
+    defaults(&D(c));
     c->mode = 0;
     return fmi3OK;
 }
@@ -171,16 +194,20 @@ EXPORT fmi3Status fmi3DoStep(fmi3Instance i, double t, double h, bool noSetPrior
     (void)noSetPrior;
     COMP(i);
     if (c->mode != 2) return fail(c, "fmi3DoStep outside Step Mode");
-    if (h < 0 || fabs(t - c->d.time) > 1e-9 * (1 + fabs(t)))
+#ifdef CRASH_AT_STEP
+    static unsigned long process_steps;
+    if (++process_steps == CRASH_AT_STEP) *(volatile int *)0 = 1;
+#endif
+    if (h < 0 || fabs(t - D(c).time) > 1e-9 * (1 + fabs(t)))
         return fail(c, "fmi3DoStep: communication point does not match the FMU's time");
-    double e = exp(-c->d.k * h), s = c->d.u / c->d.k;
-    for (int j = 0; j < N; j++) c->d.x[j] = s + (c->d.x[j] - s) * e;
-    c->d.time = t + h;
-    c->d.steps++;
+    double e = exp(-D(c).k * h), s = D(c).u / D(c).k;
+    for (int j = 0; j < N; j++) D(c).x[j] = s + (D(c).x[j] - s) * e;
+    D(c).time = t + h;
+    D(c).steps++;
     *eventHandlingNeeded = false;
     *earlyReturn = false;
-    *terminateSimulation = c->d.time >= c->d.t_stop;
-    *lastSuccessfulTime = c->d.time;
+    *terminateSimulation = D(c).time >= D(c).t_stop;
+    *lastSuccessfulTime = D(c).time;
     return fmi3OK;
 }
 
@@ -199,7 +226,8 @@ EXPORT fmi3Status fmi3ExitConfigurationMode(fmi3Instance i) {
 
 /* Value reference vr's values into out (n of them expected), as double. */
 static fmi3Status get_number(Comp *c, fmi3ValueReference vr, double *out, size_t *n) {
-    Data *d = &c->d;
+    (void)c;
+    Data *d = &D(c);
     switch (vr) {
     case VR_TIME: out[0] = d->time; *n = 1; return fmi3OK;
     case VR_K: out[0] = d->k; *n = 1; return fmi3OK;
@@ -231,7 +259,7 @@ EXPORT fmi3Status fmi3GetFloat64(fmi3Instance i, const fmi3ValueReference vr[], 
 EXPORT fmi3Status fmi3SetFloat64(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr,
                                  const double values[], size_t nValues) {
     COMP(i);
-    Data *d = &c->d;
+    Data *d = &D(c);
     size_t at = 0;
     for (size_t r = 0; r < nvr; r++) {
         switch (vr[r]) {
@@ -262,8 +290,8 @@ EXPORT fmi3Status fmi3GetFloat32(fmi3Instance i, const fmi3ValueReference vr[], 
     COMP(i);
     if (nvr != nValues) return fail(c, "fmi3GetFloat32: scalars only");
     for (size_t r = 0; r < nvr; r++) {
-        if (vr[r] == VR_GAIN) values[r] = c->d.gain;
-        else if (vr[r] == VR_Y32) values[r] = c->d.gain * (float)c->d.x[0];
+        if (vr[r] == VR_GAIN) values[r] = D(c).gain;
+        else if (vr[r] == VR_Y32) values[r] = D(c).gain * (float)D(c).x[0];
         else return fail(c, "fmi3GetFloat32: not a Float32");
     }
     return fmi3OK;
@@ -275,7 +303,7 @@ EXPORT fmi3Status fmi3SetFloat32(fmi3Instance i, const fmi3ValueReference vr[], 
     if (nvr != nValues) return fail(c, "fmi3SetFloat32: scalars only");
     for (size_t r = 0; r < nvr; r++) {
         if (vr[r] != VR_GAIN) return fail(c, "fmi3SetFloat32: not a settable Float32");
-        c->d.gain = values[r];
+        D(c).gain = values[r];
     }
     return fmi3OK;
 }
@@ -285,8 +313,8 @@ EXPORT fmi3Status fmi3GetInt8(fmi3Instance i, const fmi3ValueReference vr[], siz
     COMP(i);
     if (nvr != nValues) return fail(c, "fmi3GetInt8: scalars only");
     for (size_t r = 0; r < nvr; r++) {
-        int v2 = 2 * c->d.i8_in;
-        if (vr[r] == VR_I8_IN) values[r] = c->d.i8_in;
+        int v2 = 2 * D(c).i8_in;
+        if (vr[r] == VR_I8_IN) values[r] = D(c).i8_in;
         else if (vr[r] == VR_I8_OUT) values[r] = (int8_t)(v2 > 127 ? 127 : v2 < -128 ? -128 : v2);
         else return fail(c, "fmi3GetInt8: not an Int8");
     }
@@ -299,7 +327,7 @@ EXPORT fmi3Status fmi3SetInt8(fmi3Instance i, const fmi3ValueReference vr[], siz
     if (nvr != nValues) return fail(c, "fmi3SetInt8: scalars only");
     for (size_t r = 0; r < nvr; r++) {
         if (vr[r] != VR_I8_IN) return fail(c, "fmi3SetInt8: not a settable Int8");
-        c->d.i8_in = values[r];
+        D(c).i8_in = values[r];
     }
     return fmi3OK;
 }
@@ -309,7 +337,7 @@ EXPORT fmi3Status fmi3GetUInt64(fmi3Instance i, const fmi3ValueReference vr[], s
     COMP(i);
     if (nvr != nValues) return fail(c, "fmi3GetUInt64: scalars only");
     for (size_t r = 0; r < nvr; r++) {
-        if (vr[r] == VR_STEPS) values[r] = c->d.steps;
+        if (vr[r] == VR_STEPS) values[r] = D(c).steps;
         else if (vr[r] == VR_N) values[r] = N;
         else return fail(c, "fmi3GetUInt64: not a UInt64");
     }
@@ -329,7 +357,7 @@ EXPORT fmi3Status fmi3GetInt64(fmi3Instance i, const fmi3ValueReference vr[], si
     if (nvr != nValues) return fail(c, "fmi3GetInt64: scalars only");
     for (size_t r = 0; r < nvr; r++) {
         if (vr[r] != VR_BIG) return fail(c, "fmi3GetInt64: not an Int64");
-        values[r] = c->d.big;
+        values[r] = D(c).big;
     }
     return fmi3OK;
 }
@@ -340,7 +368,7 @@ EXPORT fmi3Status fmi3SetInt64(fmi3Instance i, const fmi3ValueReference vr[], si
     if (nvr != nValues) return fail(c, "fmi3SetInt64: scalars only");
     for (size_t r = 0; r < nvr; r++) {
         if (vr[r] != VR_BIG) return fail(c, "fmi3SetInt64: not an Int64");
-        c->d.big = values[r];
+        D(c).big = values[r];
     }
     return fmi3OK;
 }
@@ -351,7 +379,7 @@ EXPORT fmi3Status fmi3GetBoolean(fmi3Instance i, const fmi3ValueReference vr[], 
     if (nvr != nValues) return fail(c, "fmi3GetBoolean: scalars only");
     for (size_t r = 0; r < nvr; r++) {
         if (vr[r] != VR_POSITIVE) return fail(c, "fmi3GetBoolean: not a Boolean");
-        values[r] = c->d.x[0] > 0.5;
+        values[r] = D(c).x[0] > 0.5;
     }
     return fmi3OK;
 }
@@ -362,7 +390,7 @@ EXPORT fmi3Status fmi3GetString(fmi3Instance i, const fmi3ValueReference vr[], s
     if (nvr != nValues) return fail(c, "fmi3GetString: scalars only");
     for (size_t r = 0; r < nvr; r++) {
         if (vr[r] != VR_LABEL && vr[r] != VR_ECHO) return fail(c, "fmi3GetString: not a String");
-        values[r] = c->d.label;
+        values[r] = D(c).label;
     }
     return fmi3OK;
 }
@@ -374,7 +402,7 @@ EXPORT fmi3Status fmi3SetString(fmi3Instance i, const fmi3ValueReference vr[], s
     for (size_t r = 0; r < nvr; r++) {
         if (vr[r] != VR_LABEL) return fail(c, "fmi3SetString: not a settable String");
         if (strlen(values[r]) >= MAX_TEXT) return fail(c, "fmi3SetString: too long");
-        strcpy(c->d.label, values[r]);
+        strcpy(D(c).label, values[r]);
     }
     return fmi3OK;
 }
@@ -385,8 +413,8 @@ EXPORT fmi3Status fmi3GetBinary(fmi3Instance i, const fmi3ValueReference vr[], s
     if (nvr != nValues) return fail(c, "fmi3GetBinary: scalars only");
     for (size_t r = 0; r < nvr; r++) {
         if (vr[r] != VR_BLOB_IN && vr[r] != VR_BLOB_OUT) return fail(c, "fmi3GetBinary: not a Binary");
-        sizes[r] = c->d.blob_len;
-        values[r] = c->d.blob;
+        sizes[r] = D(c).blob_len;
+        values[r] = D(c).blob;
     }
     return fmi3OK;
 }
@@ -398,8 +426,8 @@ EXPORT fmi3Status fmi3SetBinary(fmi3Instance i, const fmi3ValueReference vr[], s
     for (size_t r = 0; r < nvr; r++) {
         if (vr[r] != VR_BLOB_IN) return fail(c, "fmi3SetBinary: not a settable Binary");
         if (sizes[r] > MAX_TEXT) return fail(c, "fmi3SetBinary: too long");
-        memcpy(c->d.blob, values[r], sizes[r]);
-        c->d.blob_len = sizes[r];
+        memcpy(D(c).blob, values[r], sizes[r]);
+        D(c).blob_len = sizes[r];
     }
     return fmi3OK;
 }
@@ -449,14 +477,14 @@ EXPORT fmi3Status fmi3GetFMUState(fmi3Instance i, fmi3FMUState *state) {
     COMP(i);
     if (!*state) *state = malloc(sizeof(Data));
     if (!*state) return fail(c, "out of memory");
-    memcpy(*state, &c->d, sizeof(Data));
+    memcpy(*state, &D(c), sizeof(Data));
     return fmi3OK;
 }
 
 EXPORT fmi3Status fmi3SetFMUState(fmi3Instance i, fmi3FMUState state) {
     COMP(i);
     if (!state) return fail(c, "fmi3SetFMUState: NULL state");
-    memcpy(&c->d, state, sizeof(Data));
+    memcpy(&D(c), state, sizeof(Data));
     return fmi3OK;
 }
 
