@@ -422,4 +422,52 @@ fn confirm_reselects_among_the_best_evaluations_on_fresh_states() {
     train("b");
     assert_eq!(read("a/summary.json"), read("b/summary.json"));
     assert_eq!(read("a/policy.json"), read("b/policy.json"));
+    // A residual keeps its base law (the untrained actor, episode 0) among
+    // the candidates whatever its rank in training.
+    ok(&rsddpg(
+        dir.path(),
+        &[
+            "baseline",
+            "--task",
+            t,
+            "--episodes",
+            "2",
+            "--population",
+            "4",
+            "--iterations",
+            "1",
+            "--out",
+            "pid.json",
+        ],
+    ));
+    ok(&rsddpg(
+        dir.path(),
+        &[
+            "train",
+            "--task",
+            t,
+            "--residual",
+            "pid.json",
+            "--episodes",
+            "8",
+            "--set",
+            "eval_every=2",
+            "--set",
+            "eval_states=3",
+            "--set",
+            "eval_randomize=true",
+            "--set",
+            r#"confirm={"top":1,"states":6}"#,
+            "--out",
+            "res",
+        ],
+    ));
+    let s: serde_json::Value = serde_json::from_slice(&read("res/summary.json")).unwrap();
+    let episodes: Vec<u64> = s["confirmation"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["episode"].as_u64().unwrap())
+        .collect();
+    assert!(episodes.contains(&0) && episodes.len() <= 2, "{s}");
 }

@@ -411,7 +411,9 @@ pub struct Config {
     pub eval_at_start: bool,
     /// Confirm the selection at the end of the run on states no evaluation
     /// saw: the `top` best training evaluations' actors (under `select_on`)
-    /// are evaluated again on `states` fresh evaluation states (drawn like
+    /// (with `eval_at_start` also the untrained actor's, whatever its
+    /// rank: a residual's base law stays a candidate) are evaluated again
+    /// on `states` fresh evaluation states (drawn like
     /// the evaluation states, from `eval_seed` + 1; under `eval_randomize`
     /// each with its own plant from that seed), and the best of them there
     /// becomes the selected policy. A selection among 20 states cannot see

@@ -669,23 +669,34 @@ fn evaluate_and_select<E: Env>(
         write_policy(&out.join(files::POLICY), &pf)?;
     }
     if let Some(c) = cfg.confirm {
-        // Ranked best first; a tie goes to the earlier evaluation.
+        // Ranked best first; a tie goes to the earlier evaluation. With
+        // eval_at_start the untrained actor (the base law of a residual)
+        // stays a candidate whatever its rank: a correction must beat it
+        // on the fresh states too.
+        let pinned = |b: &Best| cfg.eval_at_start && b.episode == 0;
         let at = st
             .top
             .iter()
             .position(|b| is_better(cfg.select_on, &ev, Some(&b.eval)))
             .unwrap_or(st.top.len());
-        if at < c.top && ev.mean_return.is_finite() {
-            st.top.insert(
-                at,
-                Best {
-                    episode: st.episode,
-                    eval: ev.clone(),
-                },
-            );
+        let new = Best {
+            episode: st.episode,
+            eval: ev.clone(),
+        };
+        if ev.mean_return.is_finite() && (at < c.top || pinned(&new)) {
+            st.top.insert(at, new);
             st.top_params.insert(at, st.agent.actor.params.clone());
-            st.top.truncate(c.top);
-            st.top_params.truncate(c.top);
+            // The K best, and the pinned one below them.
+            let keep: Vec<bool> = st
+                .top
+                .iter()
+                .enumerate()
+                .map(|(i, b)| i < c.top || pinned(b))
+                .collect();
+            let mut k = keep.iter();
+            st.top.retain(|_| *k.next().unwrap_or(&false));
+            let mut k = keep.iter();
+            st.top_params.retain(|_| *k.next().unwrap_or(&false));
         }
     }
     st.last_eval = Some(ev.clone());
