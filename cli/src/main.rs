@@ -30,7 +30,7 @@ mod train;
 #[command(
     name = "rsddpg",
     version,
-    about = "Learned control through FMI 2.0 Co-Simulation FMUs: train, evaluate and export a controller for any task file (the built-in task: quadrotor attitude)"
+    about = "Learned control through FMI 2.0 and 3.0 Co-Simulation FMUs: train, evaluate and export a controller for any task file (the built-in task: quadrotor attitude)"
 )]
 struct Cli {
     #[command(subcommand)]
