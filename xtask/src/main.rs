@@ -611,7 +611,8 @@ fn test(args: &[String]) -> Result<ExitCode> {
     }
 
     let fmpy = python.with_file_name("fmpy");
-    for path in [&fmu, &controller.fmu, &servo] {
+    let (fmu3, servo3) = (fmi3_path(&fmu), fmi3_path(&servo));
+    for path in [&fmu, &controller.fmu, &servo, &fmu3, &servo3] {
         eprintln!("xtask: fmpy validate {}", path.display());
         let st = Command::new(&fmpy)
             .arg("validate")
