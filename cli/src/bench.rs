@@ -8,6 +8,13 @@
 //! [`rsddpg_quadrotor::LANES`] plants) and one plant at a time; median wall
 //! times over repeats, their ratio, and whether the two gave the same
 //! metrics bit for bit. One JSON line.
+//!
+//! `rsddpg bench quality`: time to quality. Trains like `rsddpg train` (the
+//! same arguments) and reports the wall time until the training evaluation
+//! first reaches a success rate (default 100 % of the evaluation states),
+//! until it first does so with a median settling time at most a target
+//! (e.g. the tuned baseline's), and until the evaluation that was finally
+//! selected; one JSON line.
 
 use std::path::PathBuf;
 
@@ -30,6 +37,24 @@ pub enum What {
     Train(TrainArgs),
     /// Monte Carlo evaluation time, lockstep vs one plant at a time
     Eval(EvalArgs),
+    /// Time to quality: wall time until the training evaluation meets a
+    /// success rate and a median settling time (trains like `train`)
+    Quality(QualityArgs),
+}
+
+/// Arguments of `rsddpg bench quality`.
+#[derive(clap::Args, Debug)]
+pub struct QualityArgs {
+    /// The success rate of the training evaluation that counts as quality
+    #[arg(long, value_name = "FRACTION", default_value_t = 1.0)]
+    pub success: f64,
+    /// A median settling time (s) the evaluation must also reach, e.g. the
+    /// tuned baseline's (`rsddpg evaluate --controller PID.json`)
+    #[arg(long, value_name = "SECONDS")]
+    pub target_median: Option<f64>,
+    /// The training run (as `rsddpg train`)
+    #[command(flatten)]
+    pub train: crate::train::Args,
 }
 
 /// Arguments of `rsddpg bench eval`.
@@ -92,6 +117,7 @@ pub fn run(args: Args) -> Result<()> {
     match args.what {
         What::Train(a) => train(a),
         What::Eval(a) => eval(a),
+        What::Quality(a) => quality(a),
     }
 }
 
@@ -202,5 +228,72 @@ fn train(a: TrainArgs) -> Result<()> {
         }
         println!("{}", serde_json::to_string(&line)?);
     }
+    Ok(())
+}
+
+/// A timed training evaluation: (seconds since the start, episode,
+/// success, median settling time).
+type Timed = (f64, usize, f64, f64);
+
+/// `bench quality`: trains, timing every training evaluation.
+fn quality(a: QualityArgs) -> Result<()> {
+    if a.train.resume.is_some() {
+        bail!("bench quality times a fresh run: no --resume");
+    }
+    if !(0.0..=1.0).contains(&a.success) {
+        bail!("--success {}: a fraction in [0, 1]", a.success);
+    }
+    let loaded = crate::task::load(a.train.task.task.as_deref(), a.train.fmu.as_deref())?;
+    let cfg = crate::train::resolve_config(&a.train, &loaded)?;
+    let dir = tempfile::Builder::new()
+        .prefix("rsddpg-quality-")
+        .tempdir()?;
+    let out = a.train.out.clone().unwrap_or_else(|| dir.path().to_owned());
+    let mut env = loaded.env()?;
+    let start = std::time::Instant::now();
+    let mut evals: Vec<Timed> = Vec::new();
+    let mut hook = |p: &rsddpg_trainer::Progress<'_>| {
+        if let Some(e) = p.eval {
+            evals.push((
+                start.elapsed().as_secs_f64(),
+                p.episode,
+                e.success,
+                e.median_settling_time,
+            ));
+        }
+    };
+    let opts = rsddpg_trainer::TrainOptions {
+        stop: None,
+        progress: Some(&mut hook),
+    };
+    let summary = rsddpg_trainer::train(&cfg, &mut env, &out, opts)?;
+    let total = start.elapsed().as_secs_f64();
+    let first = |f: &dyn Fn(&Timed) -> bool| evals.iter().find(|e| f(e)).copied();
+    let reached = first(&|e| e.2 >= a.success);
+    let quality =
+        first(&|e| e.2 >= a.success && a.target_median.is_none_or(|m| e.3.is_finite() && e.3 <= m));
+    let selected = summary
+        .best_episode
+        .and_then(|b| evals.iter().find(|e| e.1 == b).copied());
+    let at = |e: Option<Timed>| {
+        e.map(|e| serde_json::json!({"seconds": e.0, "episode": e.1, "success": e.2,
+            "median_settling_time": if e.3.is_finite() { serde_json::json!(e.3) } else { serde_json::Value::Null }}))
+    };
+    println!(
+        "{}",
+        serde_json::json!({
+            "bench": "quality",
+            "task": loaded.task.name,
+            "preset": cfg.preset.name(),
+            "seed": cfg.seed,
+            "episodes": cfg.episodes,
+            "success_target": a.success,
+            "median_target": a.target_median,
+            "first_success": at(reached),
+            "first_quality": at(quality),
+            "selected": at(selected),
+            "total_seconds": total,
+        })
+    );
     Ok(())
 }

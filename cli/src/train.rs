@@ -70,7 +70,7 @@ static STOP: AtomicBool = AtomicBool::new(false);
 static INTERRUPTS: AtomicUsize = AtomicUsize::new(0);
 
 /// Resolves the config of a new run from the arguments and the task.
-fn resolve_config(args: &Args, task: &task::Loaded) -> Result<Config> {
+pub fn resolve_config(args: &Args, task: &task::Loaded) -> Result<Config> {
     let file = match &args.config {
         Some(p) => {
             let text =

@@ -229,3 +229,40 @@ fn bench_train_prints_one_json_line() {
     }
     assert_eq!(v["preset"], "rs-ddpg");
 }
+
+#[test]
+fn bench_quality_times_the_training_evaluations() {
+    let dir = tempfile::tempdir().unwrap();
+    let task = common::servo_task(dir.path(), |_| {});
+    let o = common::rsddpg_in(
+        dir.path(),
+        &[
+            "bench",
+            "quality",
+            "--task",
+            task.to_str().unwrap(),
+            "--episodes",
+            "20",
+            "--success",
+            "0.5",
+            "--target-median",
+            "100",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert_eq!(text.lines().count(), 1);
+    let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    assert_eq!(v["task"], "servo-position");
+    let total = v["total_seconds"].as_f64().unwrap();
+    // Reached (a generous target): its time is within the run, and the
+    // median target changes nothing when any median passes.
+    let first = &v["first_success"];
+    assert!(first["success"].as_f64().unwrap() >= 0.5, "{text}");
+    let t = first["seconds"].as_f64().unwrap();
+    assert!(t > 0.0 && t <= total, "{text}");
+    assert_eq!(v["first_quality"]["episode"], first["episode"], "{text}");
+    // Refused: a resumed run, a success outside [0, 1].
+    let o = common::rsddpg_in(dir.path(), &["bench", "quality", "--success", "2"]);
+    assert!(!o.status.success());
+}
