@@ -66,6 +66,45 @@ fn joined(idx: &[usize]) -> String {
 }
 
 impl ModelDescription<'_> {
+    /// What FMI 2.0 and 3.0 write alike, in the same place (after the
+    /// interface element): `<UnitDefinitions>` (omitted when empty),
+    /// `<LogCategories>`, `<DefaultExperiment>`.
+    fn write_common(&self, w: &mut String) {
+        if !self.units.is_empty() {
+            let _ = writeln!(w, "  <UnitDefinitions>");
+            for (name, exps) in self.units {
+                let mut base = String::new();
+                for (attr, e) in ["kg", "m", "s", "rad"].iter().zip(exps) {
+                    if *e != 0 {
+                        let _ = write!(base, r#" {attr}="{e}""#);
+                    }
+                }
+                if base.is_empty() {
+                    let _ = writeln!(w, r#"    <Unit name="{}"/>"#, esc(name));
+                } else {
+                    let _ = writeln!(w, r#"    <Unit name="{}">"#, esc(name));
+                    let _ = writeln!(w, "      <BaseUnit{base}/>");
+                    let _ = writeln!(w, "    </Unit>");
+                }
+            }
+            let _ = writeln!(w, "  </UnitDefinitions>");
+        }
+        let _ = writeln!(w, "  <LogCategories>");
+        for (name, description) in LOG_CATEGORIES {
+            let _ = writeln!(
+                w,
+                r#"    <Category name="{name}" description="{}"/>"#,
+                esc(description)
+            );
+        }
+        let _ = writeln!(w, "  </LogCategories>");
+        let (t0, t1, dt) = self.default_experiment;
+        let _ = writeln!(
+            w,
+            r#"  <DefaultExperiment startTime="{t0}" stopTime="{t1}" stepSize="{dt}"/>"#
+        );
+    }
+
     /// The complete `modelDescription.xml` text.
     pub fn to_xml(&self) -> String {
         let mut x = String::with_capacity(16 * 1024);
@@ -101,41 +140,7 @@ impl ModelDescription<'_> {
     canSerializeFMUstate="true"
     providesDirectionalDerivative="false"/>"#
         );
-        if !self.units.is_empty() {
-            let _ = writeln!(w, "  <UnitDefinitions>");
-        }
-        for (name, exps) in self.units {
-            let mut base = String::new();
-            for (attr, e) in ["kg", "m", "s", "rad"].iter().zip(exps) {
-                if *e != 0 {
-                    let _ = write!(base, r#" {attr}="{e}""#);
-                }
-            }
-            if base.is_empty() {
-                let _ = writeln!(w, r#"    <Unit name="{}"/>"#, esc(name));
-            } else {
-                let _ = writeln!(w, r#"    <Unit name="{}">"#, esc(name));
-                let _ = writeln!(w, "      <BaseUnit{base}/>");
-                let _ = writeln!(w, "    </Unit>");
-            }
-        }
-        if !self.units.is_empty() {
-            let _ = writeln!(w, "  </UnitDefinitions>");
-        }
-        let _ = writeln!(w, "  <LogCategories>");
-        for (name, description) in LOG_CATEGORIES {
-            let _ = writeln!(
-                w,
-                r#"    <Category name="{name}" description="{}"/>"#,
-                esc(description)
-            );
-        }
-        let _ = writeln!(w, "  </LogCategories>");
-        let (t0, t1, dt) = self.default_experiment;
-        let _ = writeln!(
-            w,
-            r#"  <DefaultExperiment startTime="{t0}" stopTime="{t1}" stepSize="{dt}"/>"#
-        );
+        self.write_common(w);
         let _ = writeln!(w, "  <ModelVariables>");
         for (i, v) in self.variables.iter().enumerate() {
             let _ = writeln!(w, "    <!-- {} -->", i + 1);
@@ -240,39 +245,7 @@ impl ModelDescription<'_> {
     providesAdjointDerivatives="false"
     hasEventMode="false"/>"#
         );
-        if !self.units.is_empty() {
-            let _ = writeln!(w, "  <UnitDefinitions>");
-            for (name, exps) in self.units {
-                let mut base = String::new();
-                for (attr, e) in ["kg", "m", "s", "rad"].iter().zip(exps) {
-                    if *e != 0 {
-                        let _ = write!(base, r#" {attr}="{e}""#);
-                    }
-                }
-                if base.is_empty() {
-                    let _ = writeln!(w, r#"    <Unit name="{}"/>"#, esc(name));
-                } else {
-                    let _ = writeln!(w, r#"    <Unit name="{}">"#, esc(name));
-                    let _ = writeln!(w, "      <BaseUnit{base}/>");
-                    let _ = writeln!(w, "    </Unit>");
-                }
-            }
-            let _ = writeln!(w, "  </UnitDefinitions>");
-        }
-        let _ = writeln!(w, "  <LogCategories>");
-        for (name, description) in LOG_CATEGORIES {
-            let _ = writeln!(
-                w,
-                r#"    <Category name="{name}" description="{}"/>"#,
-                esc(description)
-            );
-        }
-        let _ = writeln!(w, "  </LogCategories>");
-        let (t0, t1, dt) = self.default_experiment;
-        let _ = writeln!(
-            w,
-            r#"  <DefaultExperiment startTime="{t0}" stopTime="{t1}" stepSize="{dt}"/>"#
-        );
+        self.write_common(w);
         let _ = writeln!(w, "  <ModelVariables>");
         let _ = writeln!(
             w,

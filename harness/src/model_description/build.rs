@@ -276,6 +276,60 @@ pub(super) fn default_experiment(
     })
 }
 
+/// `causality` (default local); `structuralParameter` only in FMI 3.0
+/// (`fmi3`).
+pub(super) fn causality(
+    cx: &Ctx<'_>,
+    v: Option<&str>,
+    fmi3: bool,
+    what: &dyn Fn(&str) -> String,
+) -> Result<Causality> {
+    Ok(match v {
+        None | Some("local") => Causality::Local,
+        Some("parameter") => Causality::Parameter,
+        Some("calculatedParameter") => Causality::CalculatedParameter,
+        Some("structuralParameter") if fmi3 => Causality::StructuralParameter,
+        Some("input") => Causality::Input,
+        Some("output") => Causality::Output,
+        Some("independent") => Causality::Independent,
+        Some(o) => return Err(cx.err(what(&format!("unknown causality \"{o}\"")))),
+    })
+}
+
+/// `variability` (`default` when absent: continuous in 2.0; in 3.0
+/// continuous for floats, discrete otherwise).
+pub(super) fn variability(
+    cx: &Ctx<'_>,
+    v: Option<&str>,
+    default: Variability,
+    what: &dyn Fn(&str) -> String,
+) -> Result<Variability> {
+    Ok(match v {
+        None => default,
+        Some("continuous") => Variability::Continuous,
+        Some("constant") => Variability::Constant,
+        Some("fixed") => Variability::Fixed,
+        Some("tunable") => Variability::Tunable,
+        Some("discrete") => Variability::Discrete,
+        Some(o) => return Err(cx.err(what(&format!("unknown variability \"{o}\"")))),
+    })
+}
+
+/// `initial`, as declared.
+pub(super) fn initial(
+    cx: &Ctx<'_>,
+    v: Option<&str>,
+    what: &dyn Fn(&str) -> String,
+) -> Result<Option<Initial>> {
+    Ok(match v {
+        None => None,
+        Some("exact") => Some(Initial::Exact),
+        Some("approx") => Some(Initial::Approx),
+        Some("calculated") => Some(Initial::Calculated),
+        Some(o) => return Err(cx.err(what(&format!("unknown initial \"{o}\"")))),
+    })
+}
+
 fn one_type(
     real: Option<RawTypeAttrs>,
     integer: Option<RawTypeAttrs>,
@@ -300,30 +354,9 @@ fn build_variable(
     let value_reference: u32 = cx
         .int(&v.value_reference, &what("valueReference"))?
         .ok_or_else(|| cx.err(what("missing valueReference")))?;
-    let causality = match v.causality.as_deref() {
-        None | Some("local") => Causality::Local,
-        Some("parameter") => Causality::Parameter,
-        Some("calculatedParameter") => Causality::CalculatedParameter,
-        Some("input") => Causality::Input,
-        Some("output") => Causality::Output,
-        Some("independent") => Causality::Independent,
-        Some(o) => return Err(cx.err(what(&format!("unknown causality \"{o}\"")))),
-    };
-    let variability = match v.variability.as_deref() {
-        None | Some("continuous") => Variability::Continuous,
-        Some("constant") => Variability::Constant,
-        Some("fixed") => Variability::Fixed,
-        Some("tunable") => Variability::Tunable,
-        Some("discrete") => Variability::Discrete,
-        Some(o) => return Err(cx.err(what(&format!("unknown variability \"{o}\"")))),
-    };
-    let initial = match v.initial.as_deref() {
-        None => None,
-        Some("exact") => Some(Initial::Exact),
-        Some("approx") => Some(Initial::Approx),
-        Some("calculated") => Some(Initial::Calculated),
-        Some(o) => return Err(cx.err(what(&format!("unknown initial \"{o}\"")))),
-    };
+    let causality = causality(cx, v.causality.as_deref(), false, &what)?;
+    let variability = variability(cx, v.variability.as_deref(), Variability::Continuous, &what)?;
+    let initial = initial(cx, v.initial.as_deref(), &what)?;
     let (ty, a) =
         one_type(v.real, v.integer, v.boolean, v.string, v.enumeration).ok_or_else(|| {
             cx.err(what(

@@ -403,33 +403,14 @@ fn build(raw: Raw3, path: &Path) -> Result<ModelDescription> {
         let vr: u32 = cx
             .int(&a.value_reference, &what("valueReference"))?
             .ok_or_else(|| cx.err(what("missing valueReference")))?;
-        let causality = match a.causality.as_deref() {
-            None | Some("local") => Causality::Local,
-            Some("parameter") => Causality::Parameter,
-            Some("calculatedParameter") => Causality::CalculatedParameter,
-            Some("structuralParameter") => Causality::StructuralParameter,
-            Some("input") => Causality::Input,
-            Some("output") => Causality::Output,
-            Some("independent") => Causality::Independent,
-            Some(o) => return Err(cx.err(what(&format!("unknown causality \"{o}\"")))),
+        let causality = super::build::causality(&cx, a.causality.as_deref(), true, &what)?;
+        let default = if ty.is_float() {
+            Variability::Continuous
+        } else {
+            Variability::Discrete
         };
-        let variability = match a.variability.as_deref() {
-            None if ty.is_float() => Variability::Continuous,
-            None => Variability::Discrete,
-            Some("continuous") => Variability::Continuous,
-            Some("constant") => Variability::Constant,
-            Some("fixed") => Variability::Fixed,
-            Some("tunable") => Variability::Tunable,
-            Some("discrete") => Variability::Discrete,
-            Some(o) => return Err(cx.err(what(&format!("unknown variability \"{o}\"")))),
-        };
-        let initial = match a.initial.as_deref() {
-            None => None,
-            Some("exact") => Some(Initial::Exact),
-            Some("approx") => Some(Initial::Approx),
-            Some("calculated") => Some(Initial::Calculated),
-            Some(o) => return Err(cx.err(what(&format!("unknown initial \"{o}\"")))),
-        };
+        let variability = super::build::variability(&cx, a.variability.as_deref(), default, &what)?;
+        let initial = super::build::initial(&cx, a.initial.as_deref(), &what)?;
         let mut dims = Vec::new();
         for d in &a.dimensions {
             let n = match (&d.start, &d.value_reference) {
