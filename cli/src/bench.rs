@@ -254,12 +254,19 @@ fn quality(a: QualityArgs) -> Result<()> {
     let mut evals: Vec<Timed> = Vec::new();
     let mut hook = |p: &rsddpg_trainer::Progress<'_>| {
         if let Some(e) = p.eval {
-            evals.push((
-                start.elapsed().as_secs_f64(),
+            let t = start.elapsed().as_secs_f64();
+            eprintln!(
+                "bench quality: {t:.1} s, episode {}/{}: success {:.0} %, median settling {}",
                 p.episode,
-                e.success,
-                e.median_settling_time,
-            ));
+                p.episodes,
+                100.0 * e.success,
+                if e.median_settling_time.is_finite() {
+                    format!("{:.2} s", e.median_settling_time)
+                } else {
+                    "never".into()
+                }
+            );
+            evals.push((t, p.episode, e.success, e.median_settling_time));
         }
     };
     let opts = rsddpg_trainer::TrainOptions {
