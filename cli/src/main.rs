@@ -4,7 +4,7 @@
 //! anyhow::Result<()>`. Errors print as one line (with their context chain)
 //! and exit non-zero; nothing here panics on bad input.
 //!
-//! A command that runs an FMU runs supervised ([`supervise`]): this
+//! A command that runs an FMU runs supervised (`supervise`): this
 //! process re-runs itself as a child and waits. An FMU that crashes (a
 //! segfault, an abort) kills only the child, and the supervisor says in one
 //! line which FMU died from which signal where (the child's
