@@ -36,9 +36,11 @@ pub struct Args {
     /// on a task with its integral on): the command is clip(pid(obs) + a).
     /// The actor starts at zero and is evaluated before the first episode,
     /// so the first evaluation is the baseline's and the best-model
-    /// selection keeps only what beats it. The file is copied into the run's
-    /// config and policy (the same as --set base_law={"pid": …} --set
-    /// actor_out_init=0 --set eval_at_start=true)
+    /// selection keeps only what beats it, on the training evaluation and
+    /// again, at the end, on 100 fresh states (the 5 best and the baseline).
+    /// The file is copied into the run's config and policy (the same as
+    /// --set base_law={"pid": …} --set actor_out_init=0 --set
+    /// eval_at_start=true --set confirm={"top":5,"states":100})
     #[arg(long, value_name = "PID.json")]
     pub residual: Option<PathBuf>,
     /// Override one config key (repeatable; applied after --config, before
@@ -88,6 +90,7 @@ pub fn resolve_config(args: &Args, task: &task::Loaded) -> Result<Config> {
         sets.push(format!("base_law={}", residual_base(r)?));
         sets.push("actor_out_init=0".to_owned());
         sets.push("eval_at_start=true".to_owned());
+        sets.push(r#"confirm={"top":5,"states":100}"#.to_owned());
     }
     sets.extend(args.set.iter().cloned());
     for s in &args.fmu_set {

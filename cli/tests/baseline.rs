@@ -214,11 +214,10 @@ fn the_tuned_baseline_reproduces_from_its_seed_and_every_command_takes_it() {
         serde_json::from_slice(&std::fs::read(dir.path().join("res/summary.json")).unwrap())
             .unwrap();
     assert_eq!(summary["best_episode"], 0, "{summary}");
+    let selection = summary["selection"].as_str().unwrap();
     assert!(
-        summary["selection"]
-            .as_str()
-            .unwrap()
-            .contains("episode 0 (before training) of 3 evaluations"),
+        selection.contains("episode 0 (before training) of 3 evaluations")
+            && selection.starts_with("confirmed on 100 fresh evaluation states"),
         "{summary}"
     );
     let eval_of = |controller: &str| {
