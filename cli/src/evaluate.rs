@@ -17,8 +17,8 @@ use rsddpg_quadrotor::{fmu::evaluate, ControllerSource, Scenario, ScenarioOption
 
 use crate::simulate::DelayFill;
 use crate::task;
-use rsddpg_eval::task::{evaluate_task_plan, TaskSpec};
 use rsddpg_eval::task::{print_task_summary, write_task_runs_csv, write_task_traces_csv};
+use rsddpg_eval::task::{run_task_all, RunsJournal, TaskEvaluation, TaskSpec};
 use rsddpg_eval::{TaskProtocol, TaskSummary};
 
 /// Arguments of `rsddpg evaluate`.
@@ -118,13 +118,26 @@ fn run_task(args: &Args, loaded: &task::Loaded) -> Result<()> {
     let keep = args.out.is_some();
     let record = move |i: usize| keep && i < traces;
     let (specs, randomized) = task_plan(loaded, &protocol, args.seed, runs, args.randomized)?;
+    // With --out, the runs go to a file as they finish: a crash or an
+    // error leaves what finished, under a name that says it is incomplete.
+    let journal = match &args.out {
+        Some(dir) => {
+            let j = RunsJournal::create(
+                &dir.join(format!("{scenario}-runs.incomplete.csv")),
+                &protocol,
+            )?;
+            rsddpg_harness::breadcrumb::kept(|| j.path().display().to_string());
+            Some(j)
+        }
+        None => None,
+    };
     let start = Instant::now();
-    let ev = evaluate_task_plan(
+    let runs = run_task_all(
         &protocol,
-        args.seed,
-        specs,
+        &specs,
         loaded.workers(args.jobs),
         &record,
+        journal.as_ref(),
         || {
             loaded
                 .env()
@@ -136,7 +149,16 @@ fn run_task(args: &Args, loaded: &task::Loaded) -> Result<()> {
                 .map_err(|e| rsddpg_eval::EvalError::Invalid(format!("{e:#}")))
         },
     )
-    .with_context(|| format!("evaluating {ctrl_name} on task {}", loaded.task.name))?;
+    .with_context(|| {
+        let kept = journal.as_ref().map_or(String::new(), |j| {
+            format!(" (the runs that finished are in {})", j.path().display())
+        });
+        format!("evaluating {ctrl_name} on task {}{kept}", loaded.task.name)
+    })?;
+    let ev = TaskEvaluation {
+        seed: args.seed,
+        runs,
+    };
     let mut summary = TaskSummary::new(&loaded.task.name, &ctrl_name, &protocol, &ev);
     summary.randomized = randomized;
     {
@@ -166,6 +188,10 @@ fn run_task(args: &Args, loaded: &task::Loaded) -> Result<()> {
             &loaded.trace_columns(),
             &ev.runs,
         )?;
+        if let Some(j) = journal {
+            j.finish()?;
+            rsddpg_harness::breadcrumb::kept(String::new);
+        }
         eprintln!(
             "wrote {} ({scenario}.json, {scenario}-runs.csv, {scenario}-traces.csv: {} runs)",
             dir.display(),

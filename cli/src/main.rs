@@ -174,25 +174,28 @@ fn supervise() -> i32 {
         return code;
     }
     let sig = status.signal().unwrap_or(0);
-    let (fmu, at) = rsddpg_harness::breadcrumb::read(crumb.path());
-    let fmu = if fmu.is_empty() {
+    let crumb = rsddpg_harness::breadcrumb::read(crumb.path());
+    let fmu = if crumb.fmu.is_empty() {
         "the FMU".to_owned()
     } else {
-        fmu
+        crumb.fmu
     };
-    let at = if at.is_empty() {
+    let at = if crumb.at.is_empty() {
         String::new()
     } else {
-        format!(" during {at}")
+        format!(" during {}", crumb.at)
     };
-    let resume = if matches!(std::env::args().nth(1).as_deref(), Some("train")) {
-        "; what finished is kept: `rsddpg train --resume DIR` continues from the last checkpoint"
+    let kept = if matches!(std::env::args().nth(1).as_deref(), Some("train")) {
+        "what finished is kept: `rsddpg train --resume DIR` continues from the last checkpoint"
+            .to_owned()
+    } else if !crumb.kept.is_empty() {
+        format!("what finished is kept, marked incomplete: {}", crumb.kept)
     } else {
-        ""
+        "nothing after that point was written".to_owned()
     };
     eprintln!(
         "error: the process running {fmu} died from signal {sig} ({}){at}: the FMU crashed (or \
-         was killed); nothing after that point was written{resume}",
+         was killed); {kept}",
         signal_name(sig)
     );
     1

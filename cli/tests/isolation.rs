@@ -134,6 +134,69 @@ fn a_segfault_is_one_line_and_training_resumes_from_its_checkpoint() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("died from signal 11 (SIGSEGV)"), "{err}");
     assert!(!dir.path().join("s.csv").exists());
+    // An evaluation keeps the runs that finished before the crash (20
+    // steps a run on one instance: runs 0-3), in a file marked incomplete.
+    let o = rsddpg(
+        dir.path(),
+        &[
+            "evaluate",
+            "--task",
+            t,
+            "--controller",
+            "zero",
+            "--runs",
+            "10",
+            "--out",
+            "ev",
+        ],
+    );
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    let last = err.lines().last().unwrap();
+    assert!(
+        last.contains("died from signal 11 (SIGSEGV) during runs 4..5 of 11"),
+        "{last}"
+    );
+    let kept = dir.path().join("ev/monte-carlo-runs.incomplete.csv");
+    assert!(
+        last.ends_with(&format!("marked incomplete: {}", kept.display()))
+            || last.ends_with("marked incomplete: ev/monte-carlo-runs.incomplete.csv"),
+        "{last}"
+    );
+    let rows = std::fs::read_to_string(&kept).unwrap();
+    let runs: Vec<&str> = rows
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(runs, ["0", "1", "2", "3"], "{rows}");
+    assert!(!dir.path().join("ev/monte-carlo.json").exists());
+    // On the FMU that does not crash the evaluation is written whole and
+    // the incomplete file is gone.
+    ok(&rsddpg(
+        dir.path(),
+        &[
+            "evaluate",
+            "--task",
+            t,
+            "--controller",
+            "zero",
+            "--runs",
+            "10",
+            "--out",
+            "ev",
+            "--fmu",
+            good.to_str().unwrap(),
+        ],
+    ));
+    assert!(dir.path().join("ev/monte-carlo.json").is_file());
+    assert!(!kept.exists());
+    let whole = std::fs::read_to_string(dir.path().join("ev/monte-carlo-runs.csv")).unwrap();
+    assert!(whole.starts_with(rows.lines().next().unwrap()));
+    assert!(
+        whole.contains(rows.lines().nth(4).unwrap()),
+        "{whole}\n{rows}"
+    );
 }
 
 #[test]

@@ -43,8 +43,8 @@ pub mod testenv;
 
 pub use metrics::RunMetrics;
 pub use task::{
-    evaluate_task, run_task_all, run_task_episode, TaskEvaluation, TaskMetrics, TaskProtocol,
-    TaskRun, TaskSpec, TaskSummary,
+    evaluate_task, run_task_all, run_task_episode, RunsJournal, TaskEvaluation, TaskMetrics,
+    TaskProtocol, TaskRun, TaskSpec, TaskSummary,
 };
 
 use std::path::Path;

@@ -60,7 +60,7 @@
 //! of a controller with an integrator, e.g. `ServoPid`) stays correct here.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -520,12 +520,16 @@ pub fn run_task_episode<E: Env>(
 /// takes one after the other ([`run_task_episode`]); the results come back
 /// in the order of `specs`, the same for any number of workers.
 ///
+/// Every finished run also goes to `journal`, when there is one, as it
+/// finishes (so what finished before a crash is on disk).
+///
 /// Stops at the first error and returns it.
 pub fn run_task_all<E, FE, FC>(
     protocol: &TaskProtocol,
     specs: &[TaskSpec],
     workers: usize,
     record: &(dyn Fn(usize) -> bool + Sync),
+    journal: Option<&RunsJournal>,
     make_env: FE,
     make_ctrl: FC,
 ) -> Result<Vec<TaskRun>, EvalError>
@@ -544,12 +548,16 @@ where
             runs.map(|i| {
                 let (metrics, trace) =
                     run_task_episode(env, ctrl.as_mut(), protocol, &specs[i], record(i))?;
-                Ok(TaskRun {
+                let run = TaskRun {
                     index: i,
                     spec: specs[i].clone(),
                     metrics,
                     trace,
-                })
+                };
+                if let Some(j) = journal {
+                    j.record(&run)?;
+                }
+                Ok(run)
             })
             .collect()
         },
@@ -616,7 +624,7 @@ where
     FE: Fn() -> Result<E, EvalError> + Sync,
     FC: Fn() -> Result<Box<dyn Controller + Send>, EvalError> + Sync,
 {
-    let runs = run_task_all(protocol, &specs, workers, record, make_env, make_ctrl)?;
+    let runs = run_task_all(protocol, &specs, workers, record, None, make_env, make_ctrl)?;
     Ok(TaskEvaluation { seed, runs })
 }
 
@@ -768,6 +776,16 @@ pub fn write_task_runs_csv(
     runs: &[TaskRun],
 ) -> Result<(), EvalError> {
     let mut w = crate::csv_writer(path)?;
+    w.write_record(runs_header(protocol))
+        .map_err(EvalError::csv(path))?;
+    for r in runs {
+        w.write_record(run_row(r)).map_err(EvalError::csv(path))?;
+    }
+    w.flush().map_err(EvalError::io(path))
+}
+
+/// The header of a runs file ([`write_task_runs_csv`]).
+fn runs_header(protocol: &TaskProtocol) -> Vec<String> {
     let mut header = vec!["run".to_owned(), "label".to_owned()];
     header.extend((0..protocol.x0_range.len()).map(|j| protocol.x0_name(j)));
     header.extend(
@@ -784,30 +802,76 @@ pub fn write_task_runs_csv(
         ]
         .map(String::from),
     );
-    w.write_record(&header).map_err(EvalError::csv(path))?;
-    for r in runs {
-        let m = &r.metrics;
-        let params = r
-            .spec
-            .params
-            .iter()
-            .map(|(n, v)| format!("{n}={v}"))
-            .collect::<Vec<_>>()
-            .join(";");
-        let mut row = vec![r.index.to_string(), r.spec.label.clone()];
-        row.extend(r.spec.x0.iter().map(|v| v.to_string()));
-        row.push(params);
-        row.push(m.e0.to_string());
-        row.push(opt(m.settling_time));
-        row.push(u8::from(m.success).to_string());
-        row.push(opt(m.tracking_error));
-        row.push(opt(m.final_error));
-        row.push(opt(m.u_mean_abs));
-        row.push(opt(m.u_tv));
-        row.push(u8::from(m.finite).to_string());
-        w.write_record(&row).map_err(EvalError::csv(path))?;
+    header
+}
+
+/// One run's row of a runs file.
+fn run_row(r: &TaskRun) -> Vec<String> {
+    let m = &r.metrics;
+    let params = r
+        .spec
+        .params
+        .iter()
+        .map(|(n, v)| format!("{n}={v}"))
+        .collect::<Vec<_>>()
+        .join(";");
+    let mut row = vec![r.index.to_string(), r.spec.label.clone()];
+    row.extend(r.spec.x0.iter().map(|v| v.to_string()));
+    row.push(params);
+    row.push(m.e0.to_string());
+    row.push(opt(m.settling_time));
+    row.push(u8::from(m.success).to_string());
+    row.push(opt(m.tracking_error));
+    row.push(opt(m.final_error));
+    row.push(opt(m.u_mean_abs));
+    row.push(opt(m.u_tv));
+    row.push(u8::from(m.finite).to_string());
+    row
+}
+
+/// A runs file written while an evaluation runs: each run's row of
+/// [`write_task_runs_csv`] is appended (and flushed) as the run finishes,
+/// in the order the runs finish, so that what finished before a crash or
+/// an error is on disk (its name should say it is incomplete, e.g.
+/// `monte-carlo-runs.incomplete.csv`); [`RunsJournal::finish`] removes it
+/// once the whole evaluation is written as it should be.
+#[derive(Debug)]
+pub struct RunsJournal {
+    path: PathBuf,
+    w: std::sync::Mutex<csv::Writer<std::fs::File>>,
+}
+
+impl RunsJournal {
+    /// Creates (or truncates) the journal at `path`.
+    pub fn create(path: &Path, protocol: &TaskProtocol) -> Result<Self, EvalError> {
+        let mut w = crate::csv_writer(path)?;
+        w.write_record(runs_header(protocol))
+            .map_err(EvalError::csv(path))?;
+        w.flush().map_err(EvalError::io(path))?;
+        Ok(RunsJournal {
+            path: path.to_owned(),
+            w: std::sync::Mutex::new(w),
+        })
     }
-    w.flush().map_err(EvalError::io(path))
+
+    /// The journal's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Appends one finished run.
+    pub fn record(&self, run: &TaskRun) -> Result<(), EvalError> {
+        let mut w = self.w.lock().unwrap_or_else(|p| p.into_inner());
+        w.write_record(run_row(run))
+            .map_err(EvalError::csv(&self.path))?;
+        w.flush().map_err(EvalError::io(&self.path))
+    }
+
+    /// Removes the journal: the evaluation finished and was written whole.
+    pub fn finish(self) -> Result<(), EvalError> {
+        drop(self.w);
+        std::fs::remove_file(&self.path).map_err(EvalError::io(&self.path))
+    }
 }
 
 /// The column names of [`write_task_traces_csv`]: one per value of a

@@ -1,7 +1,9 @@
 //! Where this process is, for a supervisor that reports a crash: when the
 //! environment variable `RSDDPG_BREADCRUMB` names a file, [`fmu`] and
-//! [`at`] keep it holding two lines, `fmu=<the FMU being run>` and
-//! `at=<what runs now>` (a training episode, a block of evaluation runs).
+//! [`at`] keep it holding the lines `fmu=<the FMU being run>` and
+//! `at=<what runs now>` (a training episode, a block of evaluation runs),
+//! and [`kept`] a third, `kept=<where what finished is>` (an evaluation's
+//! partial runs file).
 //! A process killed by a signal inside an FMU leaves no message of its own;
 //! the supervisor (`rsddpg`'s, which re-runs each FMU command in a child
 //! process) reads the file and says in one line what died where.
@@ -20,6 +22,7 @@ struct Crumbs {
     file: std::fs::File,
     fmu: String,
     at: String,
+    kept: String,
 }
 
 fn crumbs() -> Option<&'static Mutex<Crumbs>> {
@@ -36,6 +39,7 @@ fn crumbs() -> Option<&'static Mutex<Crumbs>> {
             file,
             fmu: String::new(),
             at: String::new(),
+            kept: String::new(),
         }))
     })
     .as_ref()
@@ -45,7 +49,7 @@ fn update(f: impl FnOnce(&mut Crumbs)) {
     let Some(m) = crumbs() else { return };
     let mut c = m.lock().unwrap_or_else(|p| p.into_inner());
     f(&mut c);
-    let text = format!("fmu={}\nat={}\n", c.fmu, c.at);
+    let text = format!("fmu={}\nat={}\nkept={}\n", c.fmu, c.at, c.kept);
     let _ = c.file.set_len(0);
     let _ = c.file.seek(SeekFrom::Start(0));
     let _ = c.file.write_all(text.as_bytes());
@@ -73,8 +77,26 @@ pub fn at(what: impl FnOnce() -> String) {
     }
 }
 
-/// Reads a breadcrumb file back: (fmu, at), empty when missing.
-pub fn read(path: &std::path::Path) -> (String, String) {
+/// Records where what finished so far is kept (empty: nothing).
+pub fn kept(what: impl FnOnce() -> String) {
+    if crumbs().is_some() {
+        update(|c| c.kept = what());
+    }
+}
+
+/// A breadcrumb file read back; a field is empty when it was never set.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Crumb {
+    /// The FMU the process ran.
+    pub fmu: String,
+    /// What it was running.
+    pub at: String,
+    /// Where what had finished is kept.
+    pub kept: String,
+}
+
+/// Reads a breadcrumb file back (every field empty when it is missing).
+pub fn read(path: &std::path::Path) -> Crumb {
     let text = std::fs::read_to_string(path).unwrap_or_default();
     let get = |key: &str| {
         text.lines()
@@ -82,5 +104,9 @@ pub fn read(path: &std::path::Path) -> (String, String) {
             .unwrap_or_default()
             .to_owned()
     };
-    (get("fmu="), get("at="))
+    Crumb {
+        fmu: get("fmu="),
+        at: get("at="),
+        kept: get("kept="),
+    }
 }
