@@ -185,8 +185,13 @@ fn supervise() -> i32 {
     } else {
         format!(" during {}", crumb.at)
     };
-    let kept = if matches!(std::env::args().nth(1).as_deref(), Some("train")) {
+    let command: Vec<String> = std::env::args().skip(1).take(2).collect();
+    let kept = if command.first().is_some_and(|c| c == "train") {
         "what finished is kept: `rsddpg train --resume DIR` continues from the last checkpoint"
+            .to_owned()
+    } else if command == ["study", "run"] {
+        "what finished is kept: `rsddpg study run DIR` again resumes the job from its last \
+         checkpoint"
             .to_owned()
     } else if !crumb.kept.is_empty() {
         format!("what finished is kept, marked incomplete: {}", crumb.kept)

@@ -197,6 +197,50 @@ fn a_segfault_is_one_line_and_training_resumes_from_its_checkpoint() {
         whole.contains(rows.lines().nth(4).unwrap()),
         "{whole}\n{rows}"
     );
+    // sweep and a study's jobs die the same way: one line, never silent.
+    let o = rsddpg(
+        dir.path(),
+        &[
+            "sweep",
+            "--task",
+            t,
+            "--controller",
+            "zero",
+            "--param",
+            "k",
+            "--values",
+            "1,2",
+            "--runs",
+            "10",
+            "--out",
+            "sw",
+        ],
+    );
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.lines()
+            .last()
+            .unwrap()
+            .contains("died from signal 11 (SIGSEGV)"),
+        "{err}"
+    );
+    let study = serde_json::json!({
+        "name": "crash", "task": t, "episodes": 4, "seeds": [0],
+        "variants": [{"name": "v"}], "evaluation": {"mc_runs": 4}
+    });
+    std::fs::write(dir.path().join("study.json"), study.to_string()).unwrap();
+    ok(&rsddpg(
+        dir.path(),
+        &["study", "plan", "study.json", "--out", "st"],
+    ));
+    let o = rsddpg(dir.path(), &["study", "run", "st", "--jobs", "1"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("died from signal 11 (SIGSEGV) during training episode"),
+        "{err}"
+    );
 }
 
 #[test]
