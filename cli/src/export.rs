@@ -76,7 +76,8 @@ fn task_of(
     let loaded = crate::task::load(Some(file), fmu)?;
     let fits = match io {
         Some(io) => *io == loaded.task.io(),
-        None => loaded.quadrotor().is_some(),
+        // A policy without a task io is an extension's own.
+        None => loaded.extension.is_some(),
     };
     if !fits {
         bail!(

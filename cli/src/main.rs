@@ -17,9 +17,10 @@ mod baseline;
 mod bench;
 mod evaluate;
 mod export;
+mod extension;
 mod fmu_path;
 mod plot;
-mod reproduce;
+mod quadrotor;
 mod simulate;
 mod study;
 mod sweep;
@@ -53,7 +54,7 @@ enum Command {
     /// Robustness sweep: Monte Carlo per value of any FMU parameter (--param, any task), or the quadrotor's inertia grid → CSV + figure
     Sweep(sweep::Args),
     /// Train every preset × seed, evaluate everything, write results/ (figures, REPORT.md)
-    Reproduce(reproduce::Args),
+    Reproduce(quadrotor::reproduce::Args),
     /// Figures from existing files (`plot curves RUN_DIR...`: learning curves)
     Plot(plot::Args),
     /// Train RS-DDPG / DDPG / TD3 (a preset) on a task through its FMU into a run folder
@@ -100,7 +101,7 @@ fn main() {
         Command::Simulate(args) => simulate::run(args),
         Command::Evaluate(args) => evaluate::run(args),
         Command::Sweep(args) => sweep::run(args),
-        Command::Reproduce(args) => reproduce::run(args),
+        Command::Reproduce(args) => quadrotor::reproduce::run(args),
         Command::Plot(args) => plot::run(args),
         Command::Train(args) => train::run(args),
         Command::Bench(args) => bench::run(args),

@@ -186,9 +186,15 @@ pub fn run(args: Args) -> Result<()> {
             args.fmu.as_deref(),
         )?)
     };
+    // A task's controllers see its io; an extension's read the plant's
+    // outputs as they are.
+    let plant_io = loaded
+        .as_ref()
+        .and_then(|l| l.extension)
+        .map(|e| e.plant_io());
     let io = loaded
         .as_ref()
-        .filter(|l| l.quadrotor().is_none())
+        .filter(|_| plant_io.is_none())
         .map(|l| l.task.io());
     if io.is_none() && !args.setpoint.is_empty() {
         bail!("--setpoint needs a --task with setpoints (the quadrotor's are 0)");
@@ -290,10 +296,12 @@ pub fn run(args: Args) -> Result<()> {
         let mut delayed = Delayed::new(delay, fill);
         match io.clone() {
             None => {
-                let spec = rsddpg_quadrotor::plant::env_spec();
+                let (obs, act) = plant_io
+                    .clone()
+                    .expect("a task without io has an extension");
                 Feedback {
-                    obs: spec.obs,
-                    act: spec.act,
+                    obs,
+                    act,
                     law: Box::new(move |obs: &[f64], u: &mut [f64]| delayed.act(&mut **c, obs, u)),
                 }
             }

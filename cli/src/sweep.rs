@@ -20,11 +20,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use rsddpg_eval::plot::{color, Figure, Panel, Series};
 use rsddpg_eval::{evaluate_task, EvalError, TaskSummary};
 use rsddpg_harness::Env;
-use rsddpg_quadrotor::scenario::parse_override;
-use rsddpg_quadrotor::sweep::{plot_sweep, run_sweep, write_sweep_csv, SweepOptions};
-use rsddpg_quadrotor::{ControllerSource, FmuPlant};
 
-use crate::fmu_path;
 use crate::task;
 
 /// Arguments of `rsddpg sweep`.
@@ -94,71 +90,20 @@ pub fn parse_list(s: &str) -> Result<Vec<f64>> {
     Ok(v)
 }
 
-/// Runs `rsddpg sweep`.
+/// Runs `rsddpg sweep`: `--param` on any task; without it the task's
+/// extension's grid (the quadrotor's inertia).
 pub fn run(args: Args) -> Result<()> {
     if let Some(name) = &args.param {
         return run_param(&args, name);
     }
-    // The inertia grid: the quadrotor's (its task file may be named).
-    let fmu = match args.task.task.as_deref() {
-        None => fmu_path::resolve(args.fmu.as_deref())?,
-        Some(f) => {
-            let loaded = task::load(Some(f), args.fmu.as_deref())?;
-            if loaded.quadrotor().is_none() {
-                bail!(
-                    "the inertia grid is the quadrotor's; on task {} sweep one of its FMU parameters with --param NAME --values LIST",
-                    loaded.task.name
-                );
-            }
-            loaded.fmu_path
-        }
-    };
-    run_inertia(&args, &fmu)
-}
-
-/// The quadrotor's inertia grid (SPEC §4).
-fn run_inertia(args: &Args, path: &Path) -> Result<()> {
-    let opts = SweepOptions {
-        ixx_iyy_scales: parse_list(&args.ixx_iyy_scales)?,
-        izz_scales: parse_list(&args.izz_scales)?,
-        runs: args.runs,
-        seed: args.seed,
-        overrides: args
-            .set
-            .iter()
-            .map(|s| parse_override(s))
-            .collect::<Result<_, _>>()?,
-    };
-    let ctrl = ControllerSource::from_spec(&args.controller)
-        .with_context(|| format!("loading controller {:?}", args.controller))?;
-    let fmu = fmu_path::open(path)?;
-    let start = Instant::now();
-    let points = run_sweep(
-        &opts,
-        fmu_path::workers(&fmu, None, args.jobs),
-        || FmuPlant::new(&fmu),
-        || Ok(ctrl.build()),
-    )?;
-    let n = points.len() * opts.runs;
-    eprintln!("{n} runs in {:.1} s", start.elapsed().as_secs_f64());
-    println!("ixx_iyy_scale  izz_scale  success  success_2deg  median_t_s");
-    for p in &points {
-        println!(
-            "{:>13}  {:>9}  {:>6.1}%  {:>11.1}%  {}",
-            p.ixx_iyy_scale,
-            p.izz_scale,
-            100.0 * p.success_rate,
-            100.0 * p.success_rate_2deg,
-            p.settling_time_median
-                .map_or("never".into(), |t| format!("{t:.2} s"))
-        );
+    let loaded = task::load(args.task.task.as_deref(), args.fmu.as_deref())?;
+    match loaded.extension {
+        Some(ext) => ext.sweep(&args, &loaded),
+        None => bail!(
+            "task {} has no grid of its own; sweep one of its FMU parameters with --param NAME --values LIST",
+            loaded.task.name
+        ),
     }
-    let csv = args.out.join("sweep.csv");
-    let png = args.out.join("sweep.png");
-    write_sweep_csv(&csv, &points)?;
-    plot_sweep(&png, &ctrl.name(), &opts, &points)?;
-    eprintln!("wrote {} and {}", csv.display(), png.display());
-    Ok(())
 }
 
 /// One value of a parameter sweep and the task's evaluation there.
@@ -172,7 +117,7 @@ fn run_param(args: &Args, name: &str) -> Result<()> {
     let base = args
         .set
         .iter()
-        .map(|s| parse_override(s))
+        .map(|s| crate::simulate::parse_set(s))
         .collect::<Result<Vec<_>, _>>()?;
     if base.iter().any(|(n, _)| n == name) {
         bail!("--set {name}=… and --param {name}: sweep the parameter or fix it, not both");

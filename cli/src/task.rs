@@ -14,6 +14,7 @@ use rsddpg_eval::TaskProtocol;
 use rsddpg_harness::{Fmu, FmuEnv};
 use rsddpg_task::{Task, TaskEnv};
 
+use crate::extension::Extension;
 use crate::fmu_path;
 
 /// The `--task` argument every task-aware command takes.
@@ -24,47 +25,6 @@ pub struct TaskArg {
     #[arg(long, value_name = "FILE")]
     pub task: Option<PathBuf>,
 }
-
-/// The plant extensions the tool has, by the name a task file declares
-/// (`"extension"`): a plant's own scenarios, baselines, figures and report
-/// on top of the generic task.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Extension {
-    /// `quadrotor` (`rsddpg-quadrotor`): the SPEC §4 scenarios, PD and the
-    /// cascade, the paper's figures, REPORT.md.
-    Quadrotor,
-}
-
-impl Extension {
-    /// Every extension, by name.
-    pub const ALL: [(&'static str, Extension); 1] =
-        [(rsddpg_quadrotor::plant::EXTENSION, Extension::Quadrotor)];
-
-    /// The extension a task declares, checked against the task: None when
-    /// it declares none; an error for an unknown name or a task the
-    /// extension does not serve.
-    fn of(task: &Task) -> Result<Option<Extension>, String> {
-        let Some(name) = task.extension.as_deref() else {
-            return Ok(None);
-        };
-        let Some((_, ext)) = Extension::ALL.iter().find(|(n, _)| *n == name) else {
-            let known: Vec<&str> = Extension::ALL.iter().map(|(n, _)| *n).collect();
-            return Err(format!(
-                "extension {name:?} is not one this tool has ({})",
-                known.join(", ")
-            ));
-        };
-        match ext {
-            Extension::Quadrotor => rsddpg_quadrotor::plant::serves(task)
-                .map_err(|e| format!("extension {name:?} does not serve this task: {e} (remove \"extension\" to run it as a generic task)"))?,
-        }
-        Ok(Some(*ext))
-    }
-}
-
-/// The quadrotor extension of a loaded task ([`Loaded::quadrotor`]).
-#[derive(Debug, Clone, Copy)]
-pub struct Quadrotor;
 
 /// A task, checked against its opened FMU.
 #[derive(Debug)]
@@ -77,8 +37,9 @@ pub struct Loaded {
     pub fmu_path: PathBuf,
     /// The opened FMU.
     pub fmu: Fmu,
-    /// The plant extension the task declares (checked).
-    pub extension: Option<Extension>,
+    /// The plant extension the task declares (checked at load): its
+    /// scenarios, laws and reports on top of the generic task's.
+    pub extension: Option<&'static dyn Extension>,
 }
 
 impl Loaded {
@@ -94,14 +55,6 @@ impl Loaded {
     /// ([`fmu_path::workers`]).
     pub fn workers(&self, requested: usize) -> usize {
         fmu_path::workers(&self.fmu, self.task.thread_safe, requested)
-    }
-
-    /// The quadrotor extension, when the task declares it (the built-in
-    /// task does; `"extension": "quadrotor"` in a file, checked at load):
-    /// the commands then add the quadrotor's scenarios, baselines, figures
-    /// and controller FMU to the generic task's.
-    pub fn quadrotor(&self) -> Option<Quadrotor> {
-        (self.extension == Some(Extension::Quadrotor)).then_some(Quadrotor)
     }
 
     /// The evaluation protocol of the task (docs/tasks.md): Monte
@@ -141,17 +94,17 @@ impl Loaded {
             return Ok(Box::new(rsddpg_controller::Zero));
         }
         if baselines.iter().any(|b| b == word) {
+            if let Some(law) = self.extension.and_then(|e| e.baseline(word)) {
+                return law;
+            }
             return match word {
                 "servo-pid" => Ok(Box::new(ServoPidTask(ServoPid {
                     dt: self.task.step,
                     ..ServoPid::default()
                 }))),
-                "pd" | "cascade" if self.quadrotor().is_some() => {
-                    Ok(rsddpg_controller::from_spec(word)?)
-                }
                 other if other.ends_with(".json") => self.pid_law(&self.task.dir.join(other)),
                 other => bail!(
-                    "the task's baseline {other:?} is not a built-in law (servo-pid; pd and cascade on the quadrotor) nor a tuned baseline file (.json, relative to the task file)"
+                    "the task's baseline {other:?} is not a built-in law (servo-pid, or its extension's) nor a tuned baseline file (.json, relative to the task file)"
                 ),
             };
         }
@@ -169,7 +122,8 @@ impl Loaded {
                         "{path} was trained on another task (its inputs/outputs are not {}'s)",
                         self.task.name
                     ),
-                    None if self.quadrotor().is_some() => {}
+                    // The extension's own policies read the plant as it is.
+                    None if self.extension.is_some() => {}
                     None => bail!(
                         "{path} is a quadrotor policy (no task io); {} needs a policy trained on it",
                         self.task.name
@@ -288,7 +242,7 @@ pub fn load(file: Option<&Path>, fmu: Option<&Path>) -> Result<Loaded> {
     let name = file.map_or("the built-in quadrotor task".into(), |f| {
         f.display().to_string()
     });
-    let extension = Extension::of(&task).map_err(|e| anyhow::anyhow!("task {name}: {e}"))?;
+    let extension = crate::extension::of(&task).map_err(|e| anyhow::anyhow!("task {name}: {e}"))?;
     if let Err(problems) = task.check(opened.model_description()) {
         bail!(
             "task {name} does not fit {}:\n  {}",

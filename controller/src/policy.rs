@@ -137,6 +137,26 @@ pub enum BaseLaw {
     Pid(Box<PidFile>),
 }
 
+impl BaseLaw {
+    /// The law's name in a config (`base_law`) and in messages.
+    pub fn name(&self) -> &'static str {
+        match self {
+            BaseLaw::Pd => "pd",
+            BaseLaw::Cascade => "cascade",
+            BaseLaw::Pid(_) => "pid",
+        }
+    }
+
+    /// The (observations, commands) a built-in law is written for (None: a
+    /// tuned baseline, which carries its own io).
+    pub fn fixed_dims(&self) -> Option<(usize, usize)> {
+        match self {
+            BaseLaw::Pd | BaseLaw::Cascade => Some((6, 3)),
+            BaseLaw::Pid(_) => None,
+        }
+    }
+}
+
 /// The network input `[obs / obs_scale, history]` of a policy (see the
 /// module docs): the observation divided by its scale in f64 and rounded to
 /// f32, then the history (k commands, newest first) rounded to f32. The one

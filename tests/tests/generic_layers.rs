@@ -1,13 +1,32 @@
 //! The generic layers know no plant (issue #24): no quadrotor name appears
-//! in the sources of the FMI slave machinery, the importer, the task crate
-//! or the generic evaluation. What is the quadrotor's lives in
-//! `rsddpg-quadrotor` (and, for now, in the trainer's residual preset, the
+//! in the sources of the FMI slave machinery, the importer, the task crate,
+//! the generic evaluation or the trainer. What is the quadrotor's lives in
+//! `rsddpg-quadrotor` and `cli/src/quadrotor/` (and, for now, in the
 //! controller's classical laws and the controller FMU: see ARCHITECTURE.md).
+//! The one exception, [`ALLOWED`], is named here with its reason.
 
 use std::path::{Path, PathBuf};
 
 /// The crates checked, relative to the workspace root.
-const GENERIC: [&str; 4] = ["fmi2-slave/src", "harness/src", "task/src", "eval/src"];
+const GENERIC: [&str; 5] = [
+    "fmi2-slave/src",
+    "harness/src",
+    "task/src",
+    "eval/src",
+    "trainer/src",
+];
+
+/// Lines allowed to name the quadrotor: (file, text the line contains).
+/// The `rs-ddpg-residual` preset is the residual on the quadrotor's cascade
+/// (docs/spec.md §3); a task's residual is `base_law` pid (`train
+/// --residual FILE`), which names no plant.
+const ALLOWED: [(&str, &str); 2] = [
+    (
+        "trainer/src/config.rs",
+        "rs-ddpg as a residual on the cascade",
+    ),
+    ("trainer/src/config.rs", "base_law: Some(BaseLaw::Cascade),"),
+];
 
 /// Words that name the quadrotor, matched without regard to case.
 const WORDS: [&str; 3] = ["quadrotor", "cascade", "attitudecontroller"];
@@ -32,8 +51,14 @@ fn offending(root: &Path, files: &[PathBuf]) -> Vec<String> {
         let text = std::fs::read_to_string(f).unwrap();
         for (i, line) in text.lines().enumerate() {
             let lower = line.to_lowercase();
-            if WORDS.iter().any(|w| lower.contains(w)) || NAMES.iter().any(|n| line.contains(n)) {
-                let rel = f.strip_prefix(root).unwrap_or(f);
+            let rel = f.strip_prefix(root).unwrap_or(f);
+            let allowed = ALLOWED
+                .iter()
+                .any(|(file, text)| rel == Path::new(file) && line.contains(text));
+            if !allowed
+                && (WORDS.iter().any(|w| lower.contains(w))
+                    || NAMES.iter().any(|n| line.contains(n)))
+            {
                 hits.push(format!("{}:{}: {}", rel.display(), i + 1, line.trim()));
             }
         }

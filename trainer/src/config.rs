@@ -365,7 +365,7 @@ pub struct Config {
     #[serde(default)]
     pub io: Option<TaskIo>,
     /// The task file the run trains on (provenance and `--resume`; None:
-    /// the built-in quadrotor task).
+    /// the command line's built-in task).
     #[serde(default)]
     pub task: Option<String>,
 
@@ -862,9 +862,11 @@ impl Config {
             )));
         }
         match &self.base_law {
-            Some(BaseLaw::Pd | BaseLaw::Cascade) if (obs_dim, act_dim) != (6, 3) => {
+            Some(law) if law.fixed_dims().is_some_and(|d| d != (obs_dim, act_dim)) => {
+                let (o, a) = law.fixed_dims().expect("checked");
                 return Err(TrainError::Config(format!(
-                    "base_law pd and cascade need the quadrotor's 6 observations and 3 commands, not {obs_dim} and {act_dim} (a task's residual base is a tuned baseline: train --residual FILE)"
+                    "base_law {} is written for {o} observations and {a} commands, not {obs_dim} and {act_dim} (a task's residual base is a tuned baseline: train --residual FILE)",
+                    law.name()
                 )));
             }
             Some(BaseLaw::Pid(f)) => {

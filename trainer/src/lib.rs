@@ -1,6 +1,6 @@
 //! rsddpg-trainer: RS-DDPG, DDPG and TD3 (SPEC §3) trained through an
-//! [`rsddpg_harness::Env`] — the QuadrotorAttitude FMU, or any environment
-//! of the same interface (the tests use [`toy::DoubleIntegrator`]).
+//! [`rsddpg_harness::Env`]: a task over an FMU, or any environment of the
+//! same interface (the tests use [`toy::DoubleIntegrator`]).
 //!
 //! # Use
 //! ```no_run

@@ -5,8 +5,8 @@
 //! ([`rsddpg_harness::Env::state`]), never on the observation a controller
 //! sees (a plant's measured outputs, which may be noisy). For any
 //! environment the first half of the state is taken as the "angles" η and
-//! the second half as the "rates" ω (for the quadrotor (φ, θ, ψ) and
-//! (p, q, r); for a 1-D double integrator position and velocity).
+//! the second half as the "rates" ω (for an attitude the three angles and
+//! the three body rates; for a 1-D double integrator position and velocity).
 //!
 //! The network input is [`network_input`]: the scaled observation, then the
 //! action history (`action_history` = k: the last k commands sent, newest
@@ -32,7 +32,7 @@ pub fn angle_error(state: &[f64], n_err: usize) -> f64 {
 /// exponential w_η·exp(−k_η‖η‖) + w_ω·exp(−k_ω‖ω‖) (+ w_p·exp(−k_p‖η‖),
 /// the optional precision term, or w_p·exp(−(k_p‖η‖)²) with `prec_shape`
 /// gauss), or quadratic −(q_η‖η‖² + q_ω‖ω‖²).
-/// η is the first half of `state` (the quadrotor's angles; [`reward_split`]
+/// η is the first half of `state` (the tracked errors; [`reward_split`]
 /// for another split).
 #[inline]
 pub fn reward(cfg: &Config, state: &[f64]) -> f64 {

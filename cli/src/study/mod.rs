@@ -11,11 +11,11 @@
 //!   Kubernetes Indexed Job, GNU parallel or the Ray driver in
 //!   `tools/ray/`). A job trains into `DIR/runs/<variant>/seed<k>/`, a
 //!   normal `rsddpg train` run folder, under a lock file.
-//! - [`summarize`]: evaluates every finished job's selected policy (Monte
-//!   Carlo and nominal) and writes `DIR/STUDY.md`, `DIR/study.csv` and
-//!   `DIR/study.png`; [`summarize_task`] does it for a study on a task
-//!   other than the quadrotor (the generic task evaluation, the task's
-//!   baselines as reference rows).
+//! - [`summarize`]: evaluates every finished job's selected policy and
+//!   writes `DIR/STUDY.md`, `DIR/study.csv` and `DIR/study.png`: by
+//!   [`summarize_task`] for a generic task (its Monte Carlo and nominal
+//!   case, its baselines as reference rows), by the task's plant extension
+//!   when it has one (the quadrotor's scenarios).
 //!
 //! Side files (never inside a run folder, so run folders stay byte-identical
 //! whichever runner made them): `DIR/jobs/<variant>/seed<k>.json` (attempts:

@@ -179,6 +179,24 @@ pub struct Evaluation {
     pub randomized: bool,
 }
 
+impl Evaluation {
+    /// The keys set that a plant extension reads (the quadrotor's
+    /// scenarios: [`crate::extension::Extension::check_study`]); a generic
+    /// task takes none of them.
+    pub fn extension_keys(&self) -> Vec<&'static str> {
+        let set = [
+            ("inertia_draws", self.inertia_draws.is_some()),
+            ("sweep_runs", self.sweep_runs.is_some()),
+            ("deployment", self.deployment),
+            ("controller_delay", self.controller_delay > 0),
+        ];
+        set.into_iter()
+            .filter(|(_, on)| *on)
+            .map(|(k, _)| k)
+            .collect()
+    }
+}
+
 fn is_zero(n: &usize) -> bool {
     *n == 0
 }
@@ -406,34 +424,20 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
             let file = study_dir.join(t);
             let loaded = crate::task::load(Some(&file), None)
                 .with_context(|| format!("the study's task {}", t.display()))?;
-            if loaded.quadrotor().is_none() {
-                let ev = &study.evaluation;
-                let mut quad = Vec::new();
-                if ev.inertia_draws.is_some() {
-                    quad.push("inertia_draws");
+            let ev = &study.evaluation;
+            match loaded.extension {
+                Some(ext) => ext.check_study(ev)?,
+                None => {
+                    let keys = ev.extension_keys();
+                    if !keys.is_empty() {
+                        bail!(
+                            "evaluation {} {} the quadrotor's; task {} is evaluated on its Monte Carlo starts and nominal case (mc_runs, mc_seed); sweep one of its FMU parameters with `rsddpg sweep --task`",
+                            keys.join(", "),
+                            if keys.len() == 1 { "is" } else { "are" },
+                            loaded.task.name
+                        );
+                    }
                 }
-                if ev.sweep_runs.is_some() {
-                    quad.push("sweep_runs");
-                }
-                if ev.deployment {
-                    quad.push("deployment");
-                }
-                if ev.controller_delay > 0 {
-                    quad.push("controller_delay");
-                }
-                if !quad.is_empty() {
-                    bail!(
-                        "evaluation {} {} the quadrotor's; task {} is evaluated on its Monte Carlo starts and nominal case (mc_runs, mc_seed); sweep one of its FMU parameters with `rsddpg sweep --task`",
-                        quad.join(", "),
-                        if quad.len() == 1 { "is" } else { "are" },
-                        loaded.task.name
-                    );
-                }
-            }
-            if loaded.quadrotor().is_some() && study.evaluation.randomized {
-                bail!(
-                    "evaluation randomized is a generic task's; the quadrotor's uncertainty has its own evaluations (inertia_draws, deployment)"
-                );
             }
             let rel = relative_to(&file, out)?;
             let mut layer = loaded.config_defaults();

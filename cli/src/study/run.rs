@@ -26,9 +26,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use rsddpg_harness::{Env, Fmu, FmuEnv};
-use rsddpg_task::TaskEnv;
-use rsddpg_trainer::{Config, Progress, RunSummary, TrainError, TrainOptions};
+use rsddpg_trainer::{Progress, TrainOptions};
 
 use super::job::{self, JobRecord, RecordWrite, State};
 use super::plan::{Job, Plan};
@@ -216,19 +214,9 @@ pub fn run_index(
     record.begin(from_episode);
     record.save(Path::new("."))?;
 
-    // The environment: the task's (its path is relative to the study
-    // folder, the current directory now), else the quadrotor's as ever.
-    let mut env = match &cfg.task {
-        Some(_) => JobEnv::Task(Box::new(crate::task::of_config(&cfg, fmu)?.env()?)),
-        None => {
-            let path = fmu.context("a study without a task needs the quadrotor FMU")?;
-            let fmu = Fmu::open(path).with_context(|| format!("opening {}", path.display()))?;
-            JobEnv::Quadrotor(Box::new(
-                FmuEnv::new(&fmu, rsddpg_quadrotor::plant::env_spec())
-                    .context("instantiating the FMU")?,
-            ))
-        }
-    };
+    // The environment: the job's task (its path is relative to the study
+    // folder, the current directory now; none: the built-in quadrotor task).
+    let mut env = crate::task::of_config(&cfg, fmu)?.env()?;
     let start = Instant::now();
     let mut done_here = 0usize;
     let mut hook = |p: &Progress<'_>| {
@@ -256,7 +244,7 @@ pub fn run_index(
     let result = match state {
         State::Resumable { episode } => {
             eprintln!("{tag} resuming after episode {episode}");
-            env.fit(&cfg, &run_dir, true, opts)
+            rsddpg_trainer::resume(&run_dir, &mut env, opts)
         }
         _ => {
             eprintln!(
@@ -265,7 +253,7 @@ pub fn run_index(
                 cfg.episode_steps,
                 dir.join(&run_dir).display()
             );
-            env.fit(&cfg, &run_dir, false, opts)
+            rsddpg_trainer::train(&cfg, &mut env, &run_dir, opts)
         }
     };
     match result {
@@ -292,42 +280,6 @@ pub fn run_index(
             record.end(&format!("failed: {e}"));
             record.save(Path::new("."))?;
             Err(e).with_context(|| format!("job {} ({})", job.index, job.label()))
-        }
-    }
-}
-
-/// A job's environment: the quadrotor's (a study without a task, exactly
-/// as before tasks existed) or a task's.
-enum JobEnv {
-    Quadrotor(Box<FmuEnv>),
-    Task(Box<TaskEnv<FmuEnv>>),
-}
-
-impl JobEnv {
-    /// Trains `cfg` into `run_dir` (`resume`: from its checkpoint).
-    fn fit(
-        &mut self,
-        cfg: &Config,
-        run_dir: &Path,
-        resume: bool,
-        opts: TrainOptions<'_>,
-    ) -> Result<RunSummary, TrainError> {
-        fn go<E: Env>(
-            env: &mut E,
-            cfg: &Config,
-            run_dir: &Path,
-            resume: bool,
-            opts: TrainOptions<'_>,
-        ) -> Result<RunSummary, TrainError> {
-            if resume {
-                rsddpg_trainer::resume(run_dir, env, opts)
-            } else {
-                rsddpg_trainer::train(cfg, env, run_dir, opts)
-            }
-        }
-        match self {
-            JobEnv::Quadrotor(e) => go(e.as_mut(), cfg, run_dir, resume, opts),
-            JobEnv::Task(e) => go(e.as_mut(), cfg, run_dir, resume, opts),
         }
     }
 }

@@ -1,5 +1,5 @@
 //! `rsddpg study summarize DIR` on a study whose task (plan.json's `task`)
-//! is not the quadrotor: the generic task evaluation of `rsddpg evaluate
+//! has no plant extension: the generic task evaluation of `rsddpg evaluate
 //! --task` for every finished run, the task's baselines beside them.
 //!
 //! 1. Every finished run's selected policy (`policy.json`, which must have
@@ -8,8 +8,8 @@
 //!    study's `evaluation.mc_runs` Monte Carlo starts (initial states and
 //!    setpoints, seed `evaluation.mc_seed`), through the task's FMU (or
 //!    `--fmu`). The [`TaskSummary`] is cached in
-//!    `DIR/eval/<variant>/seed<k>/monte-carlo.json` under the quadrotor's
-//!    key (the policy file's FNV-1a hash, runs, seed) and a hash of the
+//!    `DIR/eval/<variant>/seed<k>/monte-carlo.json` under the shared
+//!    cache key (the policy file's FNV-1a hash, runs, seed) and a hash of the
 //!    task file and the FMU's bytes: summarising again evaluates nothing
 //!    unless the policy, the protocol, the task or its FMU changed.
 //! 2. Each of the task's `baselines` (a built-in classical law, e.g.
@@ -25,10 +25,10 @@
 //!    `DIR/study.png` (success and median t_s, one point per seed; a line
 //!    per baseline).
 //!
-//! The quadrotor's extra sections (deployment, robustness to inertia, the
-//! inertia sweep, the command at the setpoint) are not part of a task's
-//! report: `study plan` refuses those evaluation options on another task
-//! (`rsddpg sweep --task … --param NAME` sweeps any FMU parameter).
+//! An extension's evaluation keys (the quadrotor's deployment, inertia,
+//! sweep) are not part of a generic task's report: `study plan` refuses
+//! them on a task without the extension (`rsddpg sweep --task … --param
+//! NAME` sweeps any FMU parameter).
 
 use std::fmt::Write as _;
 use std::path::Path;
