@@ -26,8 +26,9 @@ use crate::study::fnv1a64;
 use crate::study::job::{self, JobRecord};
 use crate::study::plan::{Evaluation, Plan, PLAN_FILE};
 use crate::study::summarize::{
-    best_return_cell, cached_as, collect_entries, figure, fmt_mean_sd, fmt_u, git, pct,
-    render_missing, render_variants, secs, wall_cell, Args, FigureLook, Key, EVAL_DIR,
+    best_return_cell, cached_as, collect_entries, figure, fmt_mean_sd, fmt_u, pct, render_missing,
+    render_variants, revision, secs, sort_entries, wall_cell, write_study_md, Args, FigureLook,
+    Key, EVAL_DIR,
 };
 use crate::task::Loaded;
 
@@ -294,14 +295,7 @@ pub fn summarize(args: &Args, plan: &Plan, loaded: &Loaded, command: &str) -> Re
             deployment,
         });
     }
-    // Order: the plan's variants, then seeds.
-    let order = |v: &str| {
-        plan.variants
-            .iter()
-            .position(|n| n == v)
-            .unwrap_or(usize::MAX)
-    };
-    entries.sort_by_key(|e| (order(&e.variant), e.seed));
+    sort_entries(plan, &mut entries);
 
     // 3. Outputs.
     write_csv(&dir.join("study.csv"), &entries)?;
@@ -320,24 +314,9 @@ pub fn summarize(args: &Args, plan: &Plan, loaded: &Loaded, command: &str) -> Re
         },
         &[],
     )?;
-    let revision = git(&["rev-parse", "HEAD"], &dir).unwrap_or_else(|| "unknown".into());
-    let dirty = git(&["status", "--porcelain", "--untracked-files=no"], &dir)
-        .is_some_and(|s| !s.is_empty());
+    let (revision, dirty) = revision(&dir);
     let md = render(plan, &entries, command, &revision, dirty);
-    let md_path = dir.join("STUDY.md");
-    std::fs::write(&md_path, md).with_context(|| format!("writing {}", md_path.display()))?;
-    let missing = entries.iter().filter(|e| e.result.is_none()).count();
-    eprintln!(
-        "study summarize: {} of {} runs evaluated{} -> {}, study.csv, study.png",
-        entries.len() - missing,
-        entries.len(),
-        if missing > 0 {
-            format!(" ({missing} missing: see STUDY.md)")
-        } else {
-            String::new()
-        },
-        md_path.display()
-    );
+    write_study_md(&dir, &md, &entries, None)?;
     Ok(())
 }
 /// has one).

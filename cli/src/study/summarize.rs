@@ -130,7 +130,7 @@ pub(crate) struct Entry<R> {
     pub(crate) missing: Option<String>,
 }
 
-pub(crate) fn git(args: &[&str], dir: &Path) -> Option<String> {
+fn git(args: &[&str], dir: &Path) -> Option<String> {
     let out = std::process::Command::new("git")
         .args(args)
         .current_dir(dir)
@@ -219,6 +219,52 @@ pub(crate) fn refuse_compacted(plan: &Plan, dir: &Path) -> Result<()> {
         gone.iter().take(3).cloned().collect::<Vec<_>>().join(", "),
         if gone.len() > 3 { ", …" } else { "" }
     )
+}
+
+/// Orders a study's runs: the plan's variants in order, then seeds.
+pub(crate) fn sort_entries<R>(plan: &Plan, entries: &mut [Entry<R>]) {
+    let order = |v: &str| {
+        plan.variants
+            .iter()
+            .position(|n| n == v)
+            .unwrap_or(usize::MAX)
+    };
+    entries.sort_by_key(|e| (order(&e.variant), e.seed));
+}
+
+/// The git revision of the study folder's checkout ("unknown" outside
+/// one) and whether tracked files differ from it: the report's provenance.
+pub(crate) fn revision(dir: &Path) -> (String, bool) {
+    let revision = git(&["rev-parse", "HEAD"], dir).unwrap_or_else(|| "unknown".into());
+    let dirty =
+        git(&["status", "--porcelain", "--untracked-files=no"], dir).is_some_and(|s| !s.is_empty());
+    (revision, dirty)
+}
+
+/// Writes `DIR/STUDY.md` and says what the summary covered (with the
+/// number of `baselines` beside the runs where the report has them).
+pub(crate) fn write_study_md<R>(
+    dir: &Path,
+    md: &str,
+    entries: &[Entry<R>],
+    baselines: Option<usize>,
+) -> Result<()> {
+    let md_path = dir.join("STUDY.md");
+    std::fs::write(&md_path, md).with_context(|| format!("writing {}", md_path.display()))?;
+    let missing = entries.iter().filter(|e| e.result.is_none()).count();
+    eprintln!(
+        "study summarize: {} of {} runs evaluated{}{} -> {}, study.csv, study.png",
+        entries.len() - missing,
+        entries.len(),
+        if missing > 0 {
+            format!(" ({missing} missing: see STUDY.md)")
+        } else {
+            String::new()
+        },
+        baselines.map_or(String::new(), |n| format!(", {n} baselines")),
+        md_path.display()
+    );
+    Ok(())
 }
 
 /// Runs `rsddpg study summarize`.

@@ -43,9 +43,9 @@ use serde::{Deserialize, Serialize};
 use super::job::{self, JobRecord};
 use super::plan::{Evaluation, Plan, PLAN_FILE};
 use super::summarize::{
-    best_return_cell, cached_as, collect_entries, figure, fmt_mean_sd, fmt_u, git, pct,
-    render_missing, render_variants, secs, wall_cell, Args, Entry, FigureLook, FigurePoint, Key,
-    EVAL_DIR,
+    best_return_cell, cached_as, collect_entries, figure, fmt_mean_sd, fmt_u, pct, render_missing,
+    render_variants, revision, secs, sort_entries, wall_cell, write_study_md, Args, Entry,
+    FigureLook, FigurePoint, Key, EVAL_DIR,
 };
 use super::{fnv1a64, json_hash};
 use crate::task::Loaded;
@@ -255,14 +255,7 @@ pub(super) fn run(args: &Args, plan: &Plan, loaded: &Loaded, command: &str) -> R
         baselines.push((baseline_name(b).to_owned(), v.summary));
     }
 
-    // Order: the plan's variants, then seeds.
-    let order = |v: &str| {
-        plan.variants
-            .iter()
-            .position(|n| n == v)
-            .unwrap_or(usize::MAX)
-    };
-    entries.sort_by_key(|e| (order(&e.variant), e.seed));
+    sort_entries(plan, &mut entries);
 
     // 3. Outputs.
     write_csv(&dir.join("study.csv"), &entries, &baselines)?;
@@ -296,9 +289,7 @@ pub(super) fn run(args: &Args, plan: &Plan, loaded: &Loaded, command: &str) -> R
         &|r: &TaskResult| point(&r.mc),
         &refs,
     )?;
-    let revision = git(&["rev-parse", "HEAD"], dir).unwrap_or_else(|| "unknown".into());
-    let dirty =
-        git(&["status", "--porcelain", "--untracked-files=no"], dir).is_some_and(|s| !s.is_empty());
+    let (revision, dirty) = revision(dir);
     let md = render(&Report {
         plan,
         loaded,
@@ -309,21 +300,7 @@ pub(super) fn run(args: &Args, plan: &Plan, loaded: &Loaded, command: &str) -> R
         revision: &revision,
         dirty,
     });
-    let md_path = dir.join("STUDY.md");
-    std::fs::write(&md_path, md).with_context(|| format!("writing {}", md_path.display()))?;
-    let missing = entries.iter().filter(|e| e.result.is_none()).count();
-    eprintln!(
-        "study summarize: {} of {} runs evaluated{}, {} baselines -> {}, study.csv, study.png",
-        entries.len() - missing,
-        entries.len(),
-        if missing > 0 {
-            format!(" ({missing} missing: see STUDY.md)")
-        } else {
-            String::new()
-        },
-        baselines.len(),
-        md_path.display()
-    );
+    write_study_md(dir, &md, &entries, Some(baselines.len()))?;
     Ok(())
 }
 
