@@ -47,7 +47,8 @@
 use std::ffi::CStr;
 use std::path::{Path, PathBuf};
 
-use rsddpg_controller::{Cascade, Controller, Pd, Policy};
+use rsddpg_controller::quadrotor::{Cascade, Pd};
+use rsddpg_controller::{Controller, Policy};
 use rsddpg_fmi2::refuse;
 use rsddpg_fmi2::snapshot::stop_flag;
 

@@ -22,7 +22,8 @@
 use std::ops::Range;
 use std::sync::OnceLock;
 
-use rsddpg_controller::{Cascade, Pd, TaskIo};
+use rsddpg_controller::quadrotor::{Cascade, Pd};
+use rsddpg_controller::TaskIo;
 
 use rsddpg_fmi2::variables::{guid_from_hash, interface_hash, ScalarVariable, VariableInfo};
 pub use rsddpg_fmi2::variables::{Causality, Initial, VarType, Variability};

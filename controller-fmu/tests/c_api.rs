@@ -10,7 +10,8 @@ use std::ptr;
 
 use attitude_controller::fmi2::*;
 use attitude_controller::variables::{guid, vr};
-use rsddpg_controller::{Cascade, Controller, Pd, Policy};
+use rsddpg_controller::quadrotor::{Cascade, Pd};
+use rsddpg_controller::{Controller, Policy};
 use rsddpg_fmi2::test_support::Recorder;
 
 /// An instance (or a failed instantiation) plus its log; freed on drop.

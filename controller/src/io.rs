@@ -8,8 +8,8 @@
 //! error against a setpoint ([`IoInput::setpoint`]) and wrapped as an angle
 //! ([`IoInput::wrap`]), and which plant input each command drives, over
 //! which physical range and about which trim ([`IoOutput`]). It is stored
-//! in the policy file (`PolicyFile::io`, absent = the quadrotor controller:
-//! inputs `phi…r`, outputs `u_x…u_z`, identity maps) and used by the task
+//! in the policy file (`PolicyFile::io`; absent = the named laws' plant,
+//! its variables read and written as they are) and used by the task
 //! environment (training, evaluation, `simulate`) and by the controller FMU
 //! (its variable table is generated from it): one implementation, so all of
 //! them act bit for bit the same.
@@ -19,8 +19,8 @@
 //! - [`TaskIo::actuate`]: the piecewise-linear trim map `u = trim + a·(hi −
 //!   trim)` for `a ≥ 0`, `u = trim + a·(trim − lo)` for `a < 0`, so `a = 0`
 //!   is the trim command exactly, `a = ±1` the range's ends (kept inside
-//!   `[lo, hi]`); exactly `a` (no arithmetic, so today's quadrotor commands
-//!   keep their bits) when the range is `[−1, 1]` and the trim 0.
+//!   `[lo, hi]`); exactly `a` (no arithmetic, so commands in [−1, 1] keep
+//!   their bits) when the range is `[−1, 1]` and the trim 0.
 //!
 //! Invariant: `observe` and `actuate` never allocate (the controller FMU and
 //! the environments call them every step).
@@ -147,10 +147,10 @@ impl IntegralState {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IoInput {
-    /// The controller FMU's input name (e.g. `theta_meas`, or `phi` for the
-    /// quadrotor).
+    /// The controller FMU's input name (e.g. `theta_meas`, or the task's
+    /// `controller_input`, e.g. `theta`).
     pub name: String,
-    /// The plant variable it reads (e.g. `theta_meas`, `phi_meas`).
+    /// The plant variable it reads (e.g. `theta_meas`).
     pub plant: String,
     /// Index into [`TaskIo::setpoints`]: the observation is `raw − sp`.
     /// Absent: the raw value itself.

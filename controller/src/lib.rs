@@ -1,10 +1,10 @@
-//! rsddpg-controller: attitude controllers for inference.
+//! rsddpg-controller: controllers for inference.
 //!
-//! Everything here maps an observation of the QuadrotorAttitude plant
-//! (φ, θ, ψ \[rad\], p, q, r [rad/s]) to a command u ∈ [−1, 1]³ (SPEC §1–2):
-//! the learned policy (an MLP loaded from a policy file, no trainer needed),
-//! and the classical baselines of SPEC §4 (PD and a PX4-style cascade).
-//! [`servo`] holds the second plant's baseline (the ServoMotor FMU's PID
+//! Every controller maps an observation to a command in [−1, 1] per input:
+//! the learned policy (an MLP loaded from a policy file, no trainer
+//! needed), a tuned PID ([`pid`], `rsddpg baseline`), and the plants' own
+//! classical laws by name ([`NamedLaw`]; their module is the plant's).
+//! [`servo`] holds the servo's hand-made baseline (the ServoMotor FMU's PID
 //! with anti-windup and dead-zone compensation: observation [e, ω], one
 //! command). [`io`] is the controller side of a task (issue #18): which
 //! plant values a policy reads (raw, minus a setpoint, wrapped) and what its
@@ -15,27 +15,51 @@
 //! return is finite and inside [−1, 1] (`Policy::act_raw`'s physical
 //! command: inside its io's output ranges).
 
-pub mod classical;
 pub mod io;
 pub mod pid;
 pub mod policy;
+pub mod quadrotor;
 pub mod servo;
 
-pub use classical::{Cascade, Pd, Zero};
 pub use io::{wrap_angle, IoInput, IoOutput, IoSetpoint, TaskIo};
 pub use pid::{PidFile, PidLaw};
 pub use policy::{
     network_input, push_history, Activation, ActorZero, BaseLaw, Layer, Policy, PolicyError,
     PolicyFile, ZeroForm,
 };
+/// The classical laws a command-line word or a residual's base names.
+pub use quadrotor::Law as NamedLaw;
 pub use servo::{AntiWindup, ServoPid, ServoPidTask};
+
+/// The zero command (open loop).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Zero;
+
+impl Controller for Zero {
+    fn name(&self) -> &str {
+        "zero"
+    }
+    fn act(&mut self, _obs: &[f64], u: &mut [f64]) {
+        u.fill(0.0);
+    }
+}
+
+/// Clips to [−1, 1]; a NaN (which a well-formed observation never gives)
+/// becomes 0 so that a controller's output is always a valid command.
+pub(crate) fn clip_unit(x: f64) -> f64 {
+    if x.is_nan() {
+        0.0
+    } else {
+        x.clamp(-1.0, 1.0)
+    }
+}
 
 /// A feedback controller: observation in, command out.
 pub trait Controller {
-    /// A short name for tables and plots ("pd", "cascade", "rs-ddpg", ...).
+    /// A short name for tables and plots ("pd", "servo-pid", "rs-ddpg", ...).
     fn name(&self) -> &str;
-    /// Writes the command for observation `obs` into `u`
-    /// (`obs.len()` = 6 and `u.len()` = 3 for the quadrotor).
+    /// Writes the command for observation `obs` into `u` (the lengths are
+    /// the controller's io: its task's, or its law's).
     fn act(&mut self, obs: &[f64], u: &mut [f64]);
     /// Writes the commands for `n` observations at once, as for `n`
     /// independent plants stepped in lockstep: `obs` holds the n
@@ -68,15 +92,14 @@ pub trait Controller {
     fn reset(&mut self) {}
 }
 
-/// Builds a controller from a command-line word: `zero`, `pd`, `cascade`,
+/// Builds a controller from a command-line word: `zero`, a [`NamedLaw`],
 /// or a path to a policy JSON file. A word that cannot be meant as a path
 /// (no path separator, no `.json`, no such file) is an unknown controller
 /// name, not an I/O error: `--controller cascde` says so.
 pub fn from_spec(spec: &str) -> Result<Box<dyn Controller + Send>, PolicyError> {
     Ok(match parse_spec(spec)? {
         ControllerSpec::Zero => Box::new(Zero),
-        ControllerSpec::Pd => Box::new(Pd::default()),
-        ControllerSpec::Cascade => Box::new(Cascade::default()),
+        ControllerSpec::Law(law) => law.controller(),
         ControllerSpec::PolicyFile(path) => Box::new(Policy::load(path)?),
     })
 }
@@ -86,24 +109,23 @@ pub fn from_spec(spec: &str) -> Result<Box<dyn Controller + Send>, PolicyError> 
 pub enum ControllerSpec<'a> {
     /// `zero`.
     Zero,
-    /// `pd`.
-    Pd,
-    /// `cascade`.
-    Cascade,
+    /// A named law.
+    Law(NamedLaw),
     /// A policy file's path.
     PolicyFile(&'a str),
 }
 
 /// The one rule for a controller word (every tool that takes
-/// `--controller` uses it): `zero`, `pd`, `cascade`, or a path; a bare word
+/// `--controller` uses it): `zero`, a [`NamedLaw`], or a path; a bare word
 /// that is none of these, has no path separator, does not end in `.json`
 /// and is not an existing file is [`PolicyError::UnknownController`], not
 /// an I/O error.
 pub fn parse_spec(spec: &str) -> Result<ControllerSpec<'_>, PolicyError> {
     Ok(match spec {
         "zero" => ControllerSpec::Zero,
-        "pd" => ControllerSpec::Pd,
-        "cascade" => ControllerSpec::Cascade,
+        word if NamedLaw::from_name(word).is_some() => {
+            ControllerSpec::Law(NamedLaw::from_name(word).expect("checked"))
+        }
         word if !word.contains(std::path::is_separator)
             && !word.to_ascii_lowercase().ends_with(".json")
             && !std::path::Path::new(word).exists() =>
@@ -120,13 +142,14 @@ mod tests {
 
     #[test]
     fn a_misspelt_controller_name_is_unknown_not_an_io_error() {
-        let err = from_spec("cascde").err().expect("cascde is no controller");
+        let err = from_spec("zeor").err().expect("zeor is no controller");
         let msg = err.to_string();
-        assert!(
-            msg.contains("unknown controller 'cascde' (pd, cascade, zero, or a policy file)"),
-            "{msg}"
+        let want = format!(
+            "unknown controller 'zeor' ({}, zero, or a policy file)",
+            NamedLaw::names()
         );
-        assert!(matches!(err, PolicyError::UnknownController(ref w) if w == "cascde"));
+        assert!(msg.contains(&want), "{msg}");
+        assert!(matches!(err, PolicyError::UnknownController(ref w) if w == "zeor"));
         assert!(!msg.starts_with("invalid policy"), "{msg}");
     }
 
@@ -140,7 +163,7 @@ mod tests {
 
     #[test]
     fn the_builtin_names_build() {
-        for spec in ["zero", "pd", "cascade"] {
+        for spec in std::iter::once("zero").chain(NamedLaw::ALL.map(NamedLaw::name)) {
             assert!(from_spec(spec).is_ok(), "{spec}");
         }
     }

@@ -42,12 +42,12 @@
 //! is an exact zero in floating point. `/1` files (no `actor_zero`) load and
 //! behave as they always did.
 //!
-//! A residual policy (`"base": "cascade"` or `"pd"`, `/2` only) adds its
-//! output to a classical law with the default gains: u = clip(base(obs) +
+//! A residual policy (`"base": NAME`, a [`NamedLaw`], or `{"pid": …}`, a
+//! tuned baseline; `/2` only) adds its output to that classical law: u = clip(base(obs) +
 //! π(x), −1, 1) ([`command`], the one implementation, shared with the
 //! trainer).
 //!
-//! # Task io (`"io": {…}`, `/2` only; absent = the quadrotor)
+//! # Task io (`"io": {…}`, `/2` only; absent = a named law's io)
 //!
 //! A policy trained on a task file carries the task's controller-side
 //! interface ([`TaskIo`]): which plant variable each observation reads (raw,
@@ -69,7 +69,7 @@ use std::path::{Path, PathBuf};
 
 use crate::io::{IntegralState, TaskIo};
 use crate::pid::PidFile;
-use crate::Controller;
+use crate::{Controller, NamedLaw};
 
 /// The format tag written into every new policy file.
 pub const FORMAT: &str = "rsddpg-policy/2";
@@ -124,14 +124,12 @@ impl ZeroForm {
     }
 }
 
-/// The classical law a residual policy adds to.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+/// The classical law a residual policy adds to. In a file: a law's name
+/// (`"base": "NAME"`, a [`NamedLaw`]) or `{"pid": {…}}`.
+#[derive(Debug, Clone, PartialEq)]
 pub enum BaseLaw {
-    /// [`crate::Pd`] with the default (SPEC §4) gains (the quadrotor).
-    Pd,
-    /// [`crate::Cascade`] with the default gains (the quadrotor).
-    Cascade,
+    /// A named law with its default gains.
+    Named(NamedLaw),
     /// A tuned baseline of any task (`rsddpg baseline`), stateless: its
     /// integrals are the task observation's ([`PidFile::is_stateless`]).
     Pid(Box<PidFile>),
@@ -141,19 +139,73 @@ impl BaseLaw {
     /// The law's name in a config (`base_law`) and in messages.
     pub fn name(&self) -> &'static str {
         match self {
-            BaseLaw::Pd => "pd",
-            BaseLaw::Cascade => "cascade",
+            BaseLaw::Named(l) => l.name(),
             BaseLaw::Pid(_) => "pid",
         }
     }
 
-    /// The (observations, commands) a built-in law is written for (None: a
+    /// The (observations, commands) a named law is written for (None: a
     /// tuned baseline, which carries its own io).
     pub fn fixed_dims(&self) -> Option<(usize, usize)> {
         match self {
-            BaseLaw::Pd | BaseLaw::Cascade => Some((6, 3)),
+            BaseLaw::Named(_) => Some(NamedLaw::DIMS),
             BaseLaw::Pid(_) => None,
         }
+    }
+}
+
+impl Serialize for BaseLaw {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        match self {
+            BaseLaw::Named(l) => s.serialize_str(l.name()),
+            BaseLaw::Pid(f) => {
+                let mut m = s.serialize_map(Some(1))?;
+                m.serialize_entry("pid", f)?;
+                m.end()
+            }
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for BaseLaw {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visit;
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = BaseLaw;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(f, "a base law: {}, or {{\"pid\": …}}", NamedLaw::names())
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<BaseLaw, E> {
+                NamedLaw::from_name(v).map(BaseLaw::Named).ok_or_else(|| {
+                    E::custom(format!(
+                        "unknown base law {v:?} ({}, or {{\"pid\": …}})",
+                        NamedLaw::names()
+                    ))
+                })
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut m: A,
+            ) -> Result<BaseLaw, A::Error> {
+                use serde::de::Error;
+                let key: String = m
+                    .next_key()?
+                    .ok_or_else(|| A::Error::custom("an empty base law"))?;
+                if key != "pid" {
+                    return Err(A::Error::custom(format!(
+                        "unknown base law {key:?} ({}, or {{\"pid\": …}})",
+                        NamedLaw::names()
+                    )));
+                }
+                let file: Box<PidFile> = m.next_value()?;
+                if m.next_key::<String>()?.is_some() {
+                    return Err(A::Error::custom("a base law has one key, pid"));
+                }
+                Ok(BaseLaw::Pid(file))
+            }
+        }
+        d.deserialize_any(Visit)
     }
 }
 
@@ -194,7 +246,7 @@ pub fn push_history(history: &mut [f64], u: &[f64]) {
 /// u = clip(base(obs) + clip(a)) (a NaN output counts as 0). The one rule,
 /// used by `Policy::act` and by the trainer's acting and evaluation.
 pub fn command(base: Option<&BaseLaw>, obs: &[f64], a: &[f32], u: &mut [f64]) {
-    use crate::classical::clip_unit;
+    use crate::clip_unit;
     match base {
         None => {
             for (ui, &ai) in u.iter_mut().zip(a) {
@@ -203,8 +255,7 @@ pub fn command(base: Option<&BaseLaw>, obs: &[f64], a: &[f32], u: &mut [f64]) {
         }
         Some(law) => {
             match law {
-                BaseLaw::Pd => crate::Pd::default().act(obs, u),
-                BaseLaw::Cascade => crate::Cascade::default().act(obs, u),
+                BaseLaw::Named(l) => l.act(obs, u),
                 BaseLaw::Pid(f) => f.act_stateless(obs, u),
             }
             for (ui, &ai) in u.iter_mut().zip(a) {
@@ -286,9 +337,9 @@ pub struct PolicyFile {
     /// history keep their bytes.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub history: usize,
-    /// The task's controller-side interface (`/2` only; absent = the
-    /// quadrotor's: inputs `phi…r`, outputs `u_x…u_z`, identity maps), so
-    /// files without it keep their bytes.
+    /// The task's controller-side interface (`/2` only; absent = the named
+    /// laws' plant, read and written as it is, identity maps), so files
+    /// without it keep their bytes.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub io: Option<TaskIo>,
     /// Free-form provenance (preset, seed, episode, evaluation score, config).
@@ -316,7 +367,7 @@ pub enum PolicyError {
         source: serde_json::Error,
     },
     /// A controller word that names no controller and no policy file.
-    #[error("unknown controller '{0}' (pd, cascade, zero, or a policy file)")]
+    #[error("unknown controller '{0}' ({names}, zero, or a policy file)", names = crate::NamedLaw::names())]
     UnknownController(String),
     /// The file parsed but its contents are inconsistent.
     #[error("invalid policy{}: {reason}", .path.as_ref().map(|p| format!(" {}", p.display())).unwrap_or_default())]
@@ -364,10 +415,12 @@ impl PolicyFile {
                 return Err(format!("{FORMAT_V1:?} files have no base law"));
             }
             match base {
-                BaseLaw::Pd | BaseLaw::Cascade => {
-                    if self.obs_scale.len() != 6 || act_dim != 3 {
+                BaseLaw::Named(l) => {
+                    let (o, a) = NamedLaw::DIMS;
+                    if self.obs_scale.len() != o || act_dim != a {
                         return Err(format!(
-                            "a residual policy on pd or the cascade acts on the quadrotor (6 observations, 3 commands), not {} → {act_dim}",
+                            "a residual policy on {} acts on {o} observations and {a} commands, not {} → {act_dim}",
+                            l.name(),
                             self.obs_scale.len()
                         ));
                     }
@@ -1248,6 +1301,9 @@ impl Controller for Policy {
 mod tests {
     use super::*;
 
+    /// A named law as a residual's base (the last: a rate-limited one).
+    const LAW: NamedLaw = NamedLaw::ALL[NamedLaw::ALL.len() - 1];
+
     fn tiny() -> PolicyFile {
         PolicyFile {
             format: FORMAT.into(),
@@ -1347,8 +1403,8 @@ mod tests {
         (ZeroForm::None, None),
         (ZeroForm::Subtract, None),
         (ZeroForm::Odd, None),
-        (ZeroForm::Subtract, Some(BaseLaw::Cascade)),
-        (ZeroForm::Odd, Some(BaseLaw::Pd)),
+        (ZeroForm::Subtract, Some(BaseLaw::Named(LAW))),
+        (ZeroForm::Odd, Some(BaseLaw::Named(NamedLaw::Pd))),
     ];
 
     #[test]
@@ -1445,7 +1501,7 @@ mod tests {
         let mut p = Policy::new(random_file_k(
             5,
             ZeroForm::Subtract,
-            Some(BaseLaw::Cascade),
+            Some(BaseLaw::Named(LAW)),
             1,
         ))
         .unwrap();
@@ -1459,7 +1515,7 @@ mod tests {
     #[test]
     fn corrected_history_policies_are_exactly_zero_at_the_all_zero_input() {
         for form in [ZeroForm::Subtract, ZeroForm::Odd] {
-            for base in [None, Some(BaseLaw::Cascade)] {
+            for base in [None, Some(BaseLaw::Named(LAW))] {
                 let mut p = Policy::new(random_file_k(7, form, base.clone(), 2)).unwrap();
                 let mut u = [1.0; 3];
                 p.act(&[0.0; 6], &mut u);
@@ -1520,7 +1576,7 @@ mod tests {
 
     #[test]
     fn act_raw_without_io_is_act_bit_for_bit() {
-        for (k, base) in [(0, None), (2, None), (1, Some(BaseLaw::Cascade))] {
+        for (k, base) in [(0, None), (2, None), (1, Some(BaseLaw::Named(LAW)))] {
             let f = random_file_k(11, ZeroForm::Subtract, base, k);
             let (mut p, mut q) = (Policy::new(f.clone()).unwrap(), Policy::new(f).unwrap());
             for t in 0..6 {
@@ -1691,7 +1747,7 @@ mod tests {
             (ZeroForm::None, None),
             (ZeroForm::Subtract, None),
             (ZeroForm::Odd, None),
-            (ZeroForm::Subtract, Some(BaseLaw::Cascade)),
+            (ZeroForm::Subtract, Some(BaseLaw::Named(LAW))),
         ]
         .into_iter()
         .enumerate()
@@ -1811,14 +1867,14 @@ mod tests {
         f.layers[1].weights = vec![1.0, 1.0, 0.5, 0.0, -0.2, 0.3];
         f.layers[1].bias = vec![0.3, 0.0, 0.1];
         f.actor_zero.as_mut().unwrap().x_ref = vec![0.0; 6];
-        f.base = Some(BaseLaw::Cascade);
+        f.base = Some(BaseLaw::Named(LAW));
         let mut p = Policy::new(f.clone()).unwrap();
         let mut plain = Policy::new(PolicyFile { base: None, ..f }).unwrap();
         let obs = [0.1, -0.05, 0.2, 0.3, 0.0, -0.4];
         let (mut u, mut a, mut c) = ([0.0; 3], [0.0; 3], [0.0; 3]);
         p.act(&obs, &mut u);
         plain.act(&obs, &mut a);
-        crate::Cascade::default().act(&obs, &mut c);
+        LAW.act(&obs, &mut c);
         for i in 0..3 {
             assert_eq!(u[i], (c[i] + a[i]).clamp(-1.0, 1.0), "axis {i}");
         }

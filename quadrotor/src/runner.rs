@@ -15,7 +15,8 @@
 
 use rsddpg_eval::parallel::par_blocks;
 
-use rsddpg_controller::{Cascade, Controller, Pd, Policy, PolicyFile, Zero};
+use rsddpg_controller::quadrotor::{Cascade, Pd};
+use rsddpg_controller::{Controller, Policy, PolicyFile, Zero};
 use rsddpg_harness::{DelayFill, DelayLine, Env, Exchange};
 
 use crate::EvalError;
@@ -45,8 +46,10 @@ impl ControllerSource {
         use rsddpg_controller::ControllerSpec as S;
         Ok(match rsddpg_controller::parse_spec(spec)? {
             S::Zero => ControllerSource::Zero,
-            S::Pd => ControllerSource::Pd(Pd::default()),
-            S::Cascade => ControllerSource::Cascade(Cascade::default()),
+            S::Law(rsddpg_controller::NamedLaw::Pd) => ControllerSource::Pd(Pd::default()),
+            S::Law(rsddpg_controller::NamedLaw::Cascade) => {
+                ControllerSource::Cascade(Cascade::default())
+            }
             S::PolicyFile(path) => ControllerSource::Policy(Policy::load(path)?, path.to_owned()),
         })
     }
@@ -387,7 +390,7 @@ where
 mod tests {
     use super::*;
     use crate::testenv::ToyPlant;
-    use rsddpg_controller::Pd;
+    use rsddpg_controller::quadrotor::Pd;
 
     fn spec(i: usize) -> RunSpec {
         RunSpec {

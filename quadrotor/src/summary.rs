@@ -569,7 +569,8 @@ mod tests {
     use crate::runner::run_all;
     use crate::scenario::{Scenario, ScenarioOptions};
     use crate::testenv::ToyPlant;
-    use rsddpg_controller::{Controller, Pd, Zero};
+    use rsddpg_controller::quadrotor::Pd;
+    use rsddpg_controller::{Controller, Zero};
 
     fn results(ctrl: &'static str, plan: &ScenarioPlan) -> Vec<RunResult> {
         run_all(

@@ -229,7 +229,7 @@ pub fn plot_sweep(
 mod tests {
     use super::*;
     use crate::testenv::ToyPlant;
-    use rsddpg_controller::Pd;
+    use rsddpg_controller::quadrotor::Pd;
 
     #[test]
     fn a_small_grid_runs_and_writes() {

@@ -40,7 +40,7 @@ mod tests {
         // smoothness as the monte-carlo and nominal scenarios, bit for bit.
         use crate::runner::run_all;
         use crate::scenario::{Scenario, ScenarioOptions};
-        use rsddpg_controller::Pd;
+        use rsddpg_controller::quadrotor::Pd;
         let p = quadrotor_protocol();
         let pd = || Ok(Box::new(Pd::default()) as Box<dyn Controller + Send>);
         let ev =

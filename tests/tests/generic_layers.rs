@@ -1,31 +1,47 @@
 //! The generic layers know no plant (issue #24): no quadrotor name appears
 //! in the sources of the FMI slave machinery, the importer, the task crate,
-//! the generic evaluation or the trainer. What is the quadrotor's lives in
-//! `rsddpg-quadrotor` and `cli/src/quadrotor/` (and, for now, in the
-//! controller's classical laws and the controller FMU: see ARCHITECTURE.md).
-//! The one exception, [`ALLOWED`], is named here with its reason.
+//! the generic evaluation, the trainer or the controller crate's generic
+//! modules. What is the quadrotor's lives in `rsddpg-quadrotor`,
+//! `cli/src/quadrotor/` and the controller's `quadrotor` module (its PD and
+//! cascade, [`PLANT_MODULES`]), and, for now, in the controller FMU (see
+//! ARCHITECTURE.md). The exceptions, [`ALLOWED`], are named here with
+//! their reasons.
 
 use std::path::{Path, PathBuf};
 
 /// The crates checked, relative to the workspace root.
-const GENERIC: [&str; 5] = [
+const GENERIC: [&str; 6] = [
     "fmi2-slave/src",
     "harness/src",
     "task/src",
     "eval/src",
     "trainer/src",
+    "controller/src",
 ];
+
+/// A plant's own module inside a generic crate, skipped.
+const PLANT_MODULES: [&str; 1] = ["controller/src/quadrotor.rs"];
 
 /// Lines allowed to name the quadrotor: (file, text the line contains).
 /// The `rs-ddpg-residual` preset is the residual on the quadrotor's cascade
 /// (docs/spec.md §3); a task's residual is `base_law` pid (`train
 /// --residual FILE`), which names no plant.
-const ALLOWED: [(&str, &str); 2] = [
+/// The controller crate's root declares the plant's module and names its
+/// laws as the crate's named laws (the one plug-in point).
+const ALLOWED: [(&str, &str); 4] = [
     (
         "trainer/src/config.rs",
         "rs-ddpg as a residual on the cascade",
     ),
-    ("trainer/src/config.rs", "base_law: Some(BaseLaw::Cascade),"),
+    (
+        "trainer/src/config.rs",
+        "base_law: Some(BaseLaw::Named(NamedLaw::Cascade)),",
+    ),
+    ("controller/src/lib.rs", "pub mod quadrotor;"),
+    (
+        "controller/src/lib.rs",
+        "pub use quadrotor::Law as NamedLaw;",
+    ),
 ];
 
 /// Words that name the quadrotor, matched without regard to case.
@@ -73,6 +89,7 @@ fn no_quadrotor_name_in_the_generic_crates() {
     for dir in GENERIC {
         rust_files(&root.join(dir), &mut files);
     }
+    files.retain(|f| !PLANT_MODULES.iter().any(|m| f.ends_with(m)));
     assert!(files.len() > 20, "found {} source files", files.len());
     let hits = offending(&root, &files);
     assert!(

@@ -4,7 +4,8 @@
 
 mod support;
 
-use rsddpg_controller::{Cascade, Controller, Pd};
+use rsddpg_controller::quadrotor::{Cascade, Pd};
+use rsddpg_controller::Controller;
 use rsddpg_harness::{Env, Fmu, FmuEnv};
 use rsddpg_quadrotor::plant as quadrotor;
 

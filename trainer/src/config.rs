@@ -10,6 +10,7 @@ use crate::plant::Draw;
 use crate::TrainError;
 pub use rsddpg_controller::io::TaskIo;
 pub use rsddpg_controller::policy::{BaseLaw, ZeroForm};
+pub use rsddpg_controller::NamedLaw;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -146,7 +147,7 @@ impl Preset {
                 ..base
             },
             Preset::RsDdpgResidual => Config {
-                base_law: Some(BaseLaw::Cascade),
+                base_law: Some(BaseLaw::Named(NamedLaw::Cascade)),
                 ..base
             },
             Preset::Ddpg => Config {

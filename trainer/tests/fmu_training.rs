@@ -64,7 +64,8 @@ fn short_rs_ddpg_run_beats_the_random_policy() {
 
 #[test]
 fn residual_preset_starts_at_the_cascade_and_saves_its_base_law() {
-    use rsddpg_controller::{BaseLaw, Cascade, Controller, Policy};
+    use rsddpg_controller::quadrotor::Cascade;
+    use rsddpg_controller::{BaseLaw, Controller, NamedLaw, Policy};
     let mut env = open_env();
     // One episode of warm-up only: the actor is still its initialisation.
     let sets = [
@@ -73,11 +74,11 @@ fn residual_preset_starts_at_the_cascade_and_saves_its_base_law() {
     ]
     .concat();
     let cfg = Config::resolve(Some("rs-ddpg-residual"), None, &sets).unwrap();
-    assert_eq!(cfg.base_law, Some(BaseLaw::Cascade));
+    assert_eq!(cfg.base_law, Some(BaseLaw::Named(NamedLaw::Cascade)));
     let dir = tempfile::tempdir().unwrap();
     train(&cfg, &mut env, dir.path(), TrainOptions::default()).unwrap();
     let mut policy = Policy::load(dir.path().join("policy.json")).unwrap();
-    assert_eq!(policy.file().base, Some(BaseLaw::Cascade));
+    assert_eq!(policy.file().base, Some(BaseLaw::Named(NamedLaw::Cascade)));
     let mut cascade = Cascade::default();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     let (mut u, mut uc) = ([0.0; 3], [0.0; 3]);

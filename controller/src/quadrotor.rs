@@ -1,17 +1,62 @@
-//! The classical baselines of SPEC §4, on the same plant and torque limits.
+//! The quadrotor's classical laws (docs/spec.md §4): PD and a PX4-style
+//! cascade on the attitude observation (φ, θ, ψ \[rad\], p, q, r
+//! \[rad/s\]) to the command u ∈ [−1, 1]³, and [`Law`], their names as a
+//! command-line word and as a residual policy's base law.
 
-use crate::Controller;
+use serde::{Deserialize, Serialize};
 
-/// The zero command (open loop).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Zero;
+use crate::{clip_unit, Controller};
 
-impl Controller for Zero {
-    fn name(&self) -> &str {
-        "zero"
+/// A law of this module by name: `--controller pd|cascade`, a residual
+/// policy's `"base": "pd"|"cascade"` (default gains).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Law {
+    /// [`Pd`] with the default gains.
+    Pd,
+    /// [`Cascade`] with the default gains.
+    Cascade,
+}
+
+impl Law {
+    /// Every law, in the order messages list them.
+    pub const ALL: [Law; 2] = [Law::Pd, Law::Cascade];
+    /// The (observations, commands) the laws are written for.
+    pub const DIMS: (usize, usize) = (6, 3);
+
+    /// The law's word.
+    pub fn name(self) -> &'static str {
+        match self {
+            Law::Pd => "pd",
+            Law::Cascade => "cascade",
+        }
     }
-    fn act(&mut self, _obs: &[f64], u: &mut [f64]) {
-        u.fill(0.0);
+
+    /// The law a word names, if any.
+    pub fn from_name(word: &str) -> Option<Law> {
+        Law::ALL.into_iter().find(|l| l.name() == word)
+    }
+
+    /// The words, comma-separated (for messages).
+    pub fn names() -> String {
+        Law::ALL.map(Law::name).join(", ")
+    }
+
+    /// The law with its default gains, as a controller.
+    pub fn controller(self) -> Box<dyn Controller + Send> {
+        match self {
+            Law::Pd => Box::new(Pd::default()),
+            Law::Cascade => Box::new(Cascade::default()),
+        }
+    }
+
+    /// The default-gain law's command for `obs` (no state: the same as
+    /// [`Law::controller`]'s `act`).
+    pub fn act(self, obs: &[f64], u: &mut [f64]) {
+        match self {
+            Law::Pd => Pd::default().act(obs, u),
+            Law::Cascade => Cascade::default().act(obs, u),
+        }
     }
 }
 
@@ -85,16 +130,6 @@ impl Controller for Cascade {
     }
 }
 
-/// Clips to [−1, 1]; a NaN (which a well-formed observation never gives)
-/// becomes 0 so that a controller's output is always a valid command.
-pub(crate) fn clip_unit(x: f64) -> f64 {
-    if x.is_nan() {
-        0.0
-    } else {
-        x.clamp(-1.0, 1.0)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -120,6 +155,19 @@ mod tests {
         let obs = [10.0, 0.0, 0.0, -c.rate_max[0], 0.0, 0.0];
         c.act(&obs, &mut u);
         assert!(u[0].abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_names_round_trip_and_the_laws_are_the_structs() {
+        for l in Law::ALL {
+            assert_eq!(Law::from_name(l.name()), Some(l));
+            let (obs, mut a, mut b) = ([0.1, -0.2, 0.3, 0.4, -0.5, 0.6], [0.0; 3], [0.0; 3]);
+            l.act(&obs, &mut a);
+            l.controller().act(&obs, &mut b);
+            assert_eq!(a, b);
+        }
+        assert_eq!(Law::from_name("zero"), None);
+        assert_eq!(serde_json::to_string(&Law::Cascade).unwrap(), "\"cascade\"");
     }
 
     #[test]
