@@ -1304,6 +1304,23 @@ mod tests {
     /// A named law as a residual's base (the last: a rate-limited one).
     const LAW: NamedLaw = NamedLaw::ALL[NamedLaw::ALL.len() - 1];
 
+    #[test]
+    fn a_base_law_is_a_name_or_a_pid_and_a_wrong_one_says_which() {
+        let text = format!("\"{}\"", LAW.name());
+        let law: BaseLaw = serde_json::from_str(&text).unwrap();
+        assert_eq!(law, BaseLaw::Named(LAW));
+        assert_eq!(serde_json::to_string(&law).unwrap(), text);
+        for bad in ["\"pdd\"", "{\"pi\": {}}", "{}", "3"] {
+            let e = serde_json::from_str::<BaseLaw>(bad)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("base law") && (bad.len() < 3 || !e.contains("untagged")),
+                "{bad}: {e}"
+            );
+        }
+    }
+
     fn tiny() -> PolicyFile {
         PolicyFile {
             format: FORMAT.into(),
