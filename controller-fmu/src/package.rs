@@ -8,10 +8,11 @@
 //! Used by `cargo xtask fmu` (through the `package-attitude-controller`
 //! binary) and by `rsddpg export-fmu` / `export-ssp`.
 
-use std::io::{Read, Write};
 use std::path::Path;
 
 use rsddpg_controller::PolicyFile;
+pub use rsddpg_fmi2::package::write_atomically;
+use rsddpg_fmi2::package::{archive, binary_entry as entry, read_entry};
 
 use crate::instance::{MANIFEST, POLICY_FILE};
 use crate::model_description::{
@@ -19,14 +20,9 @@ use crate::model_description::{
 };
 use crate::variables::{IoTable, Law};
 
-/// The library's path inside the archive.
+/// The library's path inside the FMI 2.0 archive.
 pub fn binary_entry() -> String {
-    format!("binaries/linux64/{MODEL_IDENTIFIER}.so")
-}
-
-/// The binary's place in an FMI 3.0 archive (the 3.0 platform tuple).
-pub fn binary_entry3() -> String {
-    format!("binaries/x86_64-linux/{MODEL_IDENTIFIER}.so")
+    entry(MODEL_IDENTIFIER, 2).expect("2 is a version")
 }
 
 const README: &str = "\
@@ -107,36 +103,15 @@ pub fn fmu_bytes_for(
     if (law == Law::Policy) != policy.is_some() {
         return Err("a policy file is needed exactly for the policy law".into());
     }
-    if !matches!(version, 2 | 3) {
-        return Err(format!("FMI version {version}: 2 or 3"));
-    }
+    let binary = entry(MODEL_IDENTIFIER, version)?;
     let (md, readme) = description_for(law, policy, experiment, version)?;
-    let binary = if version == 3 {
-        binary_entry3()
-    } else {
-        binary_entry()
-    };
-    let write = || -> zip::result::ZipResult<Vec<u8>> {
-        let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
-        let opts = zip::write::SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Deflated)
-            .last_modified_time(zip::DateTime::default())
-            .unix_permissions(0o644);
-        zip.start_file("modelDescription.xml", opts)?;
-        zip.write_all(md.as_bytes())?;
-        zip.start_file(binary.as_str(), opts.unix_permissions(0o755))?;
-        zip.write_all(so)?;
-        zip.start_file(format!("resources/{MANIFEST}"), opts)?;
-        zip.write_all(format!("{{\"law\": \"{}\"}}\n", law.word()).as_bytes())?;
-        if let Some(p) = policy {
-            zip.start_file(format!("resources/{POLICY_FILE}"), opts)?;
-            zip.write_all(p)?;
-        }
-        zip.start_file("resources/README.txt", opts)?;
-        zip.write_all(readme.as_bytes())?;
-        Ok(zip.finish()?.into_inner())
-    };
-    write().map_err(|e| format!("writing the FMU archive: {e}"))
+    let manifest = format!("{{\"law\": \"{}\"}}\n", law.word());
+    let mut resources: Vec<(&str, &[u8])> = vec![(MANIFEST, manifest.as_bytes())];
+    if let Some(p) = policy {
+        resources.push((POLICY_FILE, p));
+    }
+    resources.push(("README.txt", readme.as_bytes()));
+    archive(&md, &binary, so, &resources)
 }
 
 /// Writes [`fmu_bytes`] to `out` atomically (a temporary file beside it,
@@ -146,46 +121,15 @@ pub fn write_fmu(out: &Path, so: &[u8], law: Law, policy: Option<&[u8]>) -> Resu
     write_atomically(out, &bytes)
 }
 
-/// Writes `bytes` to `out` through a temporary file and a rename.
-pub fn write_atomically(out: &Path, bytes: &[u8]) -> Result<(), String> {
-    let dir = out
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = out
-        .file_name()
-        .ok_or_else(|| format!("{} is not a file path", out.display()))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp-{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let r = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, out));
-    if let Err(e) = r {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(format!("writing {}: {e}", out.display()));
-    }
-    Ok(())
-}
-
 /// The library inside an existing AttitudeController.fmu (the template).
 pub fn read_binary(fmu: &Path) -> Result<Vec<u8>, String> {
-    let f = std::fs::File::open(fmu).map_err(|e| format!("opening {}: {e}", fmu.display()))?;
-    let mut z = zip::ZipArchive::new(f)
-        .map_err(|e| format!("{} is not a zip archive: {e}", fmu.display()))?;
-    let mut entry = z
-        .by_name(&binary_entry())
-        .map_err(|e| format!("{}: no {}: {e}", fmu.display(), binary_entry()))?;
-    let mut so = Vec::new();
-    entry
-        .read_to_end(&mut so)
-        .map_err(|e| format!("reading {} from {}: {e}", binary_entry(), fmu.display()))?;
-    Ok(so)
+    read_entry(fmu, &binary_entry())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::io::Read;
     use crate::model_description::{io_model_description_xml, model_description_xml};
 
     #[test]

@@ -63,6 +63,8 @@ pub mod ffi;
 pub mod instance;
 pub mod model_description;
 pub mod noise;
+#[cfg(feature = "package")]
+pub mod package;
 pub mod params;
 pub mod snapshot;
 pub mod table;

@@ -4,14 +4,13 @@
 //! target, then a rename), with fixed zip timestamps so the same library
 //! gives the same bytes.
 
-use std::io::Write;
-use std::path::Path;
+use rsddpg_fmi2::package::{archive, binary_entry as entry};
 
 use crate::model_description::{model_description_xml, model_description_xml3, MODEL_IDENTIFIER};
 
-/// The library's path inside the archive.
+/// The library's path inside the FMI 2.0 archive.
 pub fn binary_entry() -> String {
-    format!("binaries/linux64/{MODEL_IDENTIFIER}.so")
+    entry(MODEL_IDENTIFIER, 2).expect("2 is a version")
 }
 
 const README: &str = "\
@@ -31,56 +30,11 @@ pub fn fmu_bytes(so: &[u8]) -> Result<Vec<u8>, String> {
 /// The archive for FMI `version` 2 or 3: the same binary (it exports both
 /// ABIs), the version's model description and binaries folder.
 pub fn fmu_bytes_for(so: &[u8], version: u8) -> Result<Vec<u8>, String> {
-    let (xml, binary) = match version {
-        2 => (model_description_xml(), binary_entry()),
-        3 => (
-            model_description_xml3(),
-            format!("binaries/x86_64-linux/{MODEL_IDENTIFIER}.so"),
-        ),
-        v => return Err(format!("FMI version {v}: 2 or 3")),
+    let binary = entry(MODEL_IDENTIFIER, version)?;
+    let xml = if version == 3 {
+        model_description_xml3()
+    } else {
+        model_description_xml()
     };
-    let write = || -> zip::result::ZipResult<Vec<u8>> {
-        let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
-        let opts = zip::write::SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Deflated)
-            .last_modified_time(zip::DateTime::default())
-            .unix_permissions(0o644);
-        zip.start_file("modelDescription.xml", opts)?;
-        zip.write_all(xml.as_bytes())?;
-        zip.start_file(binary, opts.unix_permissions(0o755))?;
-        zip.write_all(so)?;
-        zip.start_file("resources/README.txt", opts)?;
-        zip.write_all(README.as_bytes())?;
-        Ok(zip.finish()?.into_inner())
-    };
-    write().map_err(|e| format!("writing the FMU archive: {e}"))
-}
-
-/// Writes [`fmu_bytes`] to `out` atomically: on error nothing is left at `out`.
-pub fn write_fmu(out: &Path, so: &[u8]) -> Result<(), String> {
-    write_fmu_for(out, so, 2)
-}
-
-/// [`write_fmu`] for FMI `version` 2 or 3.
-pub fn write_fmu_for(out: &Path, so: &[u8], version: u8) -> Result<(), String> {
-    let bytes = fmu_bytes_for(so, version)?;
-    let dir = out
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|e| format!("creating {}: {e}", dir.display()))?;
-    let name = out
-        .file_name()
-        .ok_or_else(|| format!("{} is not a file path", out.display()))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp-{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let r = std::fs::write(&tmp, &bytes).and_then(|()| std::fs::rename(&tmp, out));
-    if let Err(e) = r {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(format!("writing {}: {e}", out.display()));
-    }
-    Ok(())
+    archive(&xml, &binary, so, &[("README.txt", README.as_bytes())])
 }

@@ -46,7 +46,7 @@
 
 use std::env;
 use std::fs;
-use std::io::{BufRead, BufReader, Write};
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
 
@@ -371,47 +371,21 @@ fn package_lock() -> Result<fs::File> {
 /// (`target/fmu/QuadrotorAttitude.fmu`, or [`fmi3_path`]) and renames it
 /// into place.
 fn package(library: &Path, version: u8) -> Result<PathBuf> {
-    let (out, xml, binary) = match version {
-        2 => (
-            fmu_path(),
-            model_description_xml(),
-            format!("binaries/linux64/{MODEL_IDENTIFIER}.so"),
-        ),
-        _ => (
-            fmi3_path(&fmu_path()),
-            model_description_xml3(),
-            format!("binaries/x86_64-linux/{MODEL_IDENTIFIER}.so"),
-        ),
+    use rsddpg_fmi2::package::{archive, binary_entry, write_atomically};
+    let (out, xml) = match version {
+        2 => (fmu_path(), model_description_xml()),
+        _ => (fmi3_path(&fmu_path()), model_description_xml3()),
     };
-    let dir = out.parent().expect("has parent");
-    fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let binary = binary_entry(MODEL_IDENTIFIER, version).map_err(anyhow::Error::msg)?;
     let so = fs::read(library).with_context(|| format!("reading {}", library.display()))?;
-    let tmp = dir.join(format!(
-        ".{MODEL_IDENTIFIER}.fmu.tmp-{}",
-        std::process::id()
-    ));
-    let write = || -> Result<()> {
-        let file = fs::File::create(&tmp)?;
-        let mut zip = zip::ZipWriter::new(file);
-        let opts = zip::write::SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Deflated)
-            .last_modified_time(zip::DateTime::default())
-            .unix_permissions(0o644);
-        zip.start_file("modelDescription.xml", opts)?;
-        zip.write_all(xml.as_bytes())?;
-        zip.start_file(binary.as_str(), opts.unix_permissions(0o755))?;
-        zip.write_all(&so)?;
-        zip.start_file("resources/README.txt", opts)?;
-        zip.write_all(RESOURCES_README.as_bytes())?;
-        zip.finish()?.sync_all()?;
-        Ok(())
-    };
-    if let Err(e) = write() {
-        let _ = fs::remove_file(&tmp);
-        return Err(e.context(format!("writing {}", tmp.display())));
-    }
-    fs::rename(&tmp, &out)
-        .with_context(|| format!("renaming {} to {}", tmp.display(), out.display()))?;
+    let bytes = archive(
+        &xml,
+        &binary,
+        &so,
+        &[("README.txt", RESOURCES_README.as_bytes())],
+    )
+    .map_err(anyhow::Error::msg)?;
+    write_atomically(&out, &bytes).map_err(anyhow::Error::msg)?;
     eprintln!(
         "xtask: wrote {} ({} bytes of library)",
         out.display(),

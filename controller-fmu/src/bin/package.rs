@@ -9,7 +9,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use attitude_controller::package::write_fmu;
+use attitude_controller::package::fmu_bytes;
 use attitude_controller::variables::{Law, DEFAULT_LAW};
 
 fn main() -> ExitCode {
@@ -41,17 +41,5 @@ fn main() -> ExitCode {
         );
         return ExitCode::from(2);
     };
-    let result = std::fs::read(&so)
-        .map_err(|e| format!("reading {}: {e}", so.display()))
-        .and_then(|bytes| write_fmu(&out, &bytes, law, None));
-    match result {
-        Ok(()) => {
-            println!("{}", out.display());
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    rsddpg_fmi2::package::run_packager(&so, &out, |lib| fmu_bytes(lib, law, None))
 }

@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use servo_motor::package::write_fmu_for;
+use servo_motor::package::fmu_bytes_for;
 
 const USAGE: &str = "usage: package-servo-motor --so LIB.so --out FILE.fmu [--fmi 2|3]";
 
@@ -28,17 +28,5 @@ fn main() -> ExitCode {
         eprintln!("{USAGE}");
         return ExitCode::from(2);
     };
-    let result = std::fs::read(&so)
-        .map_err(|e| format!("reading {}: {e}", so.display()))
-        .and_then(|bytes| write_fmu_for(&out, &bytes, version));
-    match result {
-        Ok(()) => {
-            println!("{}", out.display());
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    rsddpg_fmi2::package::run_packager(&so, &out, |lib| fmu_bytes_for(lib, version))
 }
