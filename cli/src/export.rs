@@ -3,7 +3,7 @@
 //! standard co-simulation masters run.
 //!
 //! - `export-fmu --controller POLICY.json|pd|cascade --out X.fmu`: a copy of
-//!   the AttitudeController.fmu template (its binary) with a model
+//!   the RsddpgController.fmu template (its binary) with a model
 //!   description generated for the chosen law (the `law` parameter's start
 //!   value) and, for a policy, `resources/policy.json` (the file byte for
 //!   byte, validated first).
@@ -34,9 +34,9 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use attitude_controller::package::{fmu_bytes_for, read_binary, write_atomically};
-use attitude_controller::Law;
 use rsddpg_controller::{Policy, TaskIo};
+use rsddpg_controller_fmu::package::{fmu_bytes_for, read_binary, write_atomically};
+use rsddpg_controller_fmu::Law;
 use rsddpg_harness::model_description::{Causality, Initial, VarType};
 
 use crate::fmu_path;
@@ -47,12 +47,12 @@ pub struct FmuArgs {
     /// The law: pd, cascade, or a policy JSON file
     #[arg(long, value_name = "POLICY.json|pd|cascade")]
     pub controller: String,
-    /// The AttitudeController.fmu template to take the binary from
-    /// [default: target/fmu/AttitudeController.fmu, built if missing]
+    /// The RsddpgController.fmu template to take the binary from
+    /// [default: target/fmu/RsddpgController.fmu, built if missing]
     #[arg(long, value_name = "PATH")]
     pub controller_template: Option<PathBuf>,
     /// The .fmu to write
-    #[arg(long, value_name = "AttitudeController.fmu")]
+    #[arg(long, value_name = "RsddpgController.fmu")]
     pub out: PathBuf,
     /// The FMI version of the archive: 2 or 3 (the same binary exports both)
     #[arg(long, value_name = "2|3", default_value_t = 2, value_parser = clap::value_parser!(u8).range(2..=3))]
@@ -97,7 +97,7 @@ pub struct SspArgs {
     /// The plant .fmu [default: target/fmu/QuadrotorAttitude.fmu, built if missing]
     #[arg(long, value_name = "PATH")]
     pub fmu: Option<PathBuf>,
-    /// The AttitudeController.fmu template [default: target/fmu/AttitudeController.fmu]
+    /// The RsddpgController.fmu template [default: target/fmu/RsddpgController.fmu]
     #[arg(long, value_name = "PATH")]
     pub controller_template: Option<PathBuf>,
     /// A plant parameter's start value (repeatable), as in `simulate`, e.g.
@@ -358,7 +358,7 @@ fn bindings(plant: &Path, set: &[String], wiring: &Wiring) -> Result<(Vec<Bindin
 }
 
 fn esc(s: &str) -> String {
-    attitude_controller::model_description::esc(s)
+    rsddpg_controller_fmu::model_description::esc(s)
 }
 
 /// The `SystemStructure.ssd` text (SSP 1.0): the two components wired by
@@ -503,7 +503,7 @@ pub fn run_ssp(args: SspArgs) -> Result<()> {
     let (bindings, info) = bindings(&plant_path, &args.set, &wiring)?;
     let plant =
         std::fs::read(&plant_path).with_context(|| format!("reading {}", plant_path.display()))?;
-    let controller_source = "resources/AttitudeController.fmu";
+    let controller_source = "resources/RsddpgController.fmu";
     // The quadrotor's SSP as it always was; a task io's from its plant.
     let (plant_source, description, experiment) = match &io {
         None => (
@@ -525,7 +525,7 @@ pub fn run_ssp(args: SspArgs) -> Result<()> {
     };
     if plant_source == controller_source {
         bail!(
-            "{}: the plant's modelIdentifier is AttitudeController, the controller's",
+            "{}: the plant's modelIdentifier is RsddpgController, the controller's",
             plant_path.display()
         );
     }
@@ -633,7 +633,7 @@ mod tests {
         assert_eq!(w.plant_outputs(), ["theta_meas", "omega_meas"], "each once");
         let x = ssd_xml(
             "resources/ServoMotor.fmu",
-            "resources/AttitudeController.fmu",
+            "resources/RsddpgController.fmu",
             "a <servo> & its policy",
             &w,
             &[],

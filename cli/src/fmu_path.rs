@@ -1,5 +1,5 @@
 //! Where a command's FMU comes from when `--fmu` is not given (and the
-//! AttitudeController.fmu template, [`resolve_controller`]); shared by
+//! RsddpgController.fmu template, [`resolve_controller`]); shared by
 //! every subcommand that takes `--fmu`.
 //!
 //! The default is `target/fmu/QuadrotorAttitude.fmu` under the workspace:
@@ -22,13 +22,13 @@ pub const DEFAULT_FMU: &str = "target/fmu/QuadrotorAttitude.fmu";
 
 /// The controller FMU template's path relative to the workspace root
 /// (`cargo xtask fmu` builds it beside the plant; law pd).
-pub const DEFAULT_CONTROLLER_FMU: &str = "target/fmu/AttitudeController.fmu";
+pub const DEFAULT_CONTROLLER_FMU: &str = "target/fmu/RsddpgController.fmu";
 
 /// The workspace's own FMUs (file names under `target/fmu/`) and the
 /// command, run at the workspace root, that builds each.
 pub const OWN_FMUS: &[(&str, &[&str])] = &[
     ("QuadrotorAttitude.fmu", &["cargo", "xtask", "fmu"]),
-    ("AttitudeController.fmu", &["cargo", "xtask", "fmu"]),
+    ("RsddpgController.fmu", &["cargo", "xtask", "fmu"]),
     ("ServoMotor.fmu", &["cargo", "xtask", "fmu"]),
     (
         "MassSpringDamper.fmu",
@@ -50,7 +50,7 @@ pub fn resolve(explicit: Option<&Path>) -> Result<PathBuf> {
     resolve_packaged(explicit, DEFAULT_FMU, "--fmu")
 }
 
-/// As [`resolve`], for the AttitudeController.fmu template that
+/// As [`resolve`], for the RsddpgController.fmu template that
 /// `rsddpg export-fmu` / `export-ssp` copy the controller binary from.
 pub fn resolve_controller(explicit: Option<&Path>) -> Result<PathBuf> {
     resolve_packaged(explicit, DEFAULT_CONTROLLER_FMU, "--controller-template")

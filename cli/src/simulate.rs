@@ -47,7 +47,7 @@ pub struct Args {
     /// Delay the controller by N communication steps: u_k = law(y_(k-N)),
     /// held on [t_k, t_k+1). 0 applies law(y_k) at once (a Gauss-Seidel
     /// master); 1 reproduces a Jacobi master (fmpy's simulate_ssp, OSP
-    /// libcosim) running the plant with the AttitudeController FMU
+    /// libcosim) running the plant with the RsddpgController FMU
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub controller_delay: usize,
     /// With --controller-delay N: the commands before the first delayed

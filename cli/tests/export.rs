@@ -75,7 +75,7 @@ fn export_fmu_writes_the_law_and_the_policy() {
     assert_eq!(
         entries(&out),
         [
-            "binaries/linux64/AttitudeController.so",
+            "binaries/linux64/RsddpgController.so",
             "modelDescription.xml",
             "resources/README.txt",
             "resources/controller.json"
@@ -180,8 +180,8 @@ fn export_ssp_connects_both_fmus_and_binds_start_values() {
         entries(&out),
         [
             "SystemStructure.ssd",
-            "resources/AttitudeController.fmu",
-            "resources/QuadrotorAttitude.fmu"
+            "resources/QuadrotorAttitude.fmu",
+            "resources/RsddpgController.fmu"
         ]
     );
     let ssd = entry(&out, "SystemStructure.ssd");
@@ -256,7 +256,7 @@ fn a_task_io_policy_exports_its_own_table_and_wires_the_servo_loop() {
         entries(&ssp),
         [
             "SystemStructure.ssd",
-            "resources/AttitudeController.fmu",
+            "resources/RsddpgController.fmu",
             "resources/ServoMotor.fmu"
         ]
     );
@@ -403,7 +403,7 @@ fn columns(path: &Path, names: &[&str]) -> Vec<Vec<f64>> {
 fn export_fmu_packages_a_history_policy() {
     let dir = tempfile::tempdir().unwrap();
     let policy = history_policy(dir.path());
-    let out = dir.path().join("AttitudeController.fmu");
+    let out = dir.path().join("RsddpgController.fmu");
     export_fmu(policy.to_str().unwrap(), &out);
     assert_eq!(
         entry(&out, "resources/policy.json"),
@@ -504,7 +504,7 @@ fn export_fmu_writes_an_fmi3_archive_that_acts_as_the_fmi2_one() {
         outs.push(out);
     }
     let names = entries(&outs[1]);
-    assert!(names.contains(&"binaries/x86_64-linux/AttitudeController.so".to_owned()));
+    assert!(names.contains(&"binaries/x86_64-linux/RsddpgController.so".to_owned()));
     assert!(entry(&outs[1], "modelDescription.xml").contains(r#"fmiVersion="3.0""#));
     // The same law through either ABI: the same commands, bit for bit.
     let commands = |path: &Path| {

@@ -20,7 +20,7 @@ fn evaluate_json_stdout_is_json_when_the_fmu_is_built_first() {
     std::fs::write(
         &cargo,
         format!(
-            "#!/bin/sh\n[ \"$1 $2\" = \"xtask fmu\" ] || exit 3\nmkdir -p target/fmu\ncp '{}' target/fmu/QuadrotorAttitude.fmu\necho \"$PWD/target/fmu/QuadrotorAttitude.fmu\"\necho \"$PWD/target/fmu/AttitudeController.fmu\"\n",
+            "#!/bin/sh\n[ \"$1 $2\" = \"xtask fmu\" ] || exit 3\nmkdir -p target/fmu\ncp '{}' target/fmu/QuadrotorAttitude.fmu\necho \"$PWD/target/fmu/QuadrotorAttitude.fmu\"\necho \"$PWD/target/fmu/RsddpgController.fmu\"\n",
             common::fmu().display()
         ),
     )
@@ -54,5 +54,5 @@ fn evaluate_json_stdout_is_json_when_the_fmu_is_built_first() {
     assert!(v.is_object() || v.is_array(), "{v}");
     // The build's messages went to stderr instead.
     assert!(stderr.contains("building it"), "{stderr}");
-    assert!(stderr.contains("AttitudeController.fmu"), "{stderr}");
+    assert!(stderr.contains("RsddpgController.fmu"), "{stderr}");
 }

@@ -57,7 +57,7 @@ fn simulate_without_a_task_runs_any_fmu_open_loop() {
     assert!(rows.iter().all(|r| r[1] == 0.25), "{rows:?}");
     // The controller FMU is not a plant either: its outputs follow its
     // inputs' start values (u = PD(0) = 0).
-    let template = rsddpg_fixtures::workspace_root().join("target/fmu/AttitudeController.fmu");
+    let template = rsddpg_fixtures::workspace_root().join("target/fmu/RsddpgController.fmu");
     rsddpg_fixtures::plant_fmu(); // builds the three FMUs when missing
     let (h, rows) = simulate_plain(&template, &["--t-end", "0.05"]);
     assert!(h.iter().any(|c| c == "u_x"), "{h:?}");

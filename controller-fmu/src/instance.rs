@@ -1,4 +1,4 @@
-//! The AttitudeController as an FMI 2.0 slave: [`AttitudeController`]
+//! The RsddpgController as an FMI 2.0 slave: [`RsddpgController`]
 //! implements [`rsddpg_fmi2::Model`] — the control law, the resources
 //! (`controller.json`, `policy.json`) read at fmi2Instantiate, what a set
 //! stores and a get reads, and the FMU-state payload. The state machine,
@@ -56,10 +56,10 @@ use crate::variables::{self, controllers_of, gains_of, vr, Causality, IoTable, L
 
 pub use rsddpg_fmi2::{FmiResult, LogSink, MachineState, Refused, Status, LOG_CATEGORIES};
 
-/// One AttitudeController FMU instance.
-pub type Instance = rsddpg_fmi2::Instance<AttitudeController>;
-/// A saved AttitudeController FMU state (an `fmi2FMUstate`).
-pub type Snapshot = rsddpg_fmi2::Snapshot<AttitudeController>;
+/// One RsddpgController FMU instance.
+pub type Instance = rsddpg_fmi2::Instance<RsddpgController>;
+/// A saved RsddpgController FMU state (an `fmi2FMUstate`).
+pub type Snapshot = rsddpg_fmi2::Snapshot<RsddpgController>;
 
 /// The resource file naming the exported law (`{"law": "policy"|"pd"|"cascade"}`).
 pub const MANIFEST: &str = "controller.json";
@@ -243,7 +243,7 @@ struct IoPart {
 }
 
 /// The controller behind one instance.
-pub struct AttitudeController {
+pub struct RsddpgController {
     resources: Resources,
     time: f64,
     inputs: [f64; 6],
@@ -258,9 +258,9 @@ pub struct AttitudeController {
     io: Option<IoPart>,
 }
 
-impl std::fmt::Debug for AttitudeController {
+impl std::fmt::Debug for RsddpgController {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("AttitudeController")
+        f.debug_struct("RsddpgController")
             .field("law", &self.law)
             .field("inputs", &self.inputs)
             .field("outputs", &self.outputs)
@@ -268,7 +268,7 @@ impl std::fmt::Debug for AttitudeController {
     }
 }
 
-impl AttitudeController {
+impl RsddpgController {
     /// At t = 0 with zero inputs, the export's law and the default gains.
     /// With a policy that has a task io: zero inputs, the io's setpoint
     /// starts, the io's table.
@@ -282,7 +282,7 @@ impl AttitudeController {
                 table: IoTable::new(io),
                 values: IoValues::start(p),
             });
-        let mut c = AttitudeController {
+        let mut c = RsddpgController {
             law: if io.is_some() {
                 Law::Policy
             } else {
@@ -363,7 +363,7 @@ const N_FLOATS: usize = 2 + 6 + 15 + 3;
 /// The fixed part of a payload: three bytes, the floats, the history length.
 const FIXED_LEN: usize = 3 + 8 * N_FLOATS + 4;
 
-impl rsddpg_fmi2::Model for AttitudeController {
+impl rsddpg_fmi2::Model for RsddpgController {
     const MODEL_IDENTIFIER: &'static str = crate::model_description::MODEL_IDENTIFIER;
     const STATE_MAGIC: [u8; 8] = *b"ACTL-FMU";
     /// 2: the held outputs and the action history joined the payload.
@@ -426,7 +426,7 @@ impl rsddpg_fmi2::Model for AttitudeController {
                 Err(_) => Err("fmi2Instantiate: fmuResourceLocation is not valid UTF-8".into()),
             },
         };
-        res.map(AttitudeController::new)
+        res.map(RsddpgController::new)
             .map_err(|m| format!("fmi2Instantiate: {m}"))
     }
 
@@ -881,7 +881,7 @@ mod tests {
             c"t",
             false,
             Box::new(Rec::default()),
-            AttitudeController::new(r),
+            RsddpgController::new(r),
         );
         i.enter_initialization_mode().unwrap();
         i
@@ -905,7 +905,7 @@ mod tests {
             c"io",
             false,
             Box::new(Rec::default()),
-            AttitudeController::new(r),
+            RsddpgController::new(r),
         );
         i.enter_initialization_mode().unwrap();
         (i, policy)

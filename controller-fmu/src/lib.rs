@@ -1,4 +1,4 @@
-//! The AttitudeController FMU: any rsddpg controller — a trained policy
+//! The RsddpgController FMU: any rsddpg controller — a trained policy
 //! file, PD or the cascade — as an FMI 2.0 Co-Simulation FMU, so that a
 //! co-simulation master (fmpy, OMSimulator, OSP libcosim, …) can close the
 //! loop around `QuadrotorAttitude.fmu`.
@@ -6,7 +6,7 @@
 //! Layers (dependencies point down):
 //! - [`fmi2`]: the 34 exported `fmi2*` functions, emitted by one
 //!   `rsddpg_fmi2::export_fmi2!` invocation, and the FMI C types.
-//! - [`instance`]: [`instance::AttitudeController`], the controller as an
+//! - [`instance`]: [`instance::RsddpgController`], the controller as an
 //!   FMI slave (the `rsddpg_fmi2::Model` implementation): the law (through
 //!   `rsddpg_controller::Controller::act`), the resources (`controller.json`,
 //!   `policy.json`) read at fmi2Instantiate, sets, gets, the FMU-state

@@ -20,8 +20,8 @@ use crate::variables::{guid, table, Causality, IoTable, Law, Variable, UNITS};
 pub use rsddpg_fmi2::model_description::esc;
 
 /// The model name and modelIdentifier (the library inside the .fmu is
-/// `binaries/linux64/AttitudeController.so`).
-pub const MODEL_IDENTIFIER: &str = "AttitudeController";
+/// `binaries/linux64/RsddpgController.so`).
+pub const MODEL_IDENTIFIER: &str = "RsddpgController";
 
 /// DefaultExperiment (start, stop, step) \[s\]: the plant's (SPEC §1).
 pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 10.0, 0.01);

@@ -1,11 +1,11 @@
-//! Writing and reading `AttitudeController.fmu` archives.
+//! Writing and reading `RsddpgController.fmu` archives.
 //!
 //! An archive holds `modelDescription.xml` (generated for the chosen law, or
 //! from the policy's task io when it has one: [`crate::variables::IoTable`]),
-//! `binaries/linux64/AttitudeController.so`, `resources/controller.json`
+//! `binaries/linux64/RsddpgController.so`, `resources/controller.json`
 //! (`{"law": …}`: the export's law, which fmi2Instantiate reads) and, for a
 //! policy export, `resources/policy.json` (the policy file, byte for byte).
-//! Used by `cargo xtask fmu` (through the `package-attitude-controller`
+//! Used by `cargo xtask fmu` (through the `package-controller`
 //! binary) and by `rsddpg export-fmu` / `export-ssp`.
 
 use std::path::Path;
@@ -26,7 +26,7 @@ pub fn binary_entry() -> String {
 }
 
 const README: &str = "\
-AttitudeController FMU (FMI 2.0 or 3.0 Co-Simulation, as modelDescription.xml
+RsddpgController FMU (FMI 2.0 or 3.0 Co-Simulation, as modelDescription.xml
 says: the binary exports both), built from Rust by the rsddpg project. A sampled attitude law u = law(phi, theta, psi, p, q, r) with direct
 feedthrough. controller.json names the law this export selects (the `law`
 parameter's start value); policy.json, when present, is the learned policy
@@ -121,7 +121,7 @@ pub fn write_fmu(out: &Path, so: &[u8], law: Law, policy: Option<&[u8]>) -> Resu
     write_atomically(out, &bytes)
 }
 
-/// The library inside an existing AttitudeController.fmu (the template).
+/// The library inside an existing RsddpgController.fmu (the template).
 pub fn read_binary(fmu: &Path) -> Result<Vec<u8>, String> {
     read_entry(fmu, &binary_entry())
 }
@@ -129,8 +129,8 @@ pub fn read_binary(fmu: &Path) -> Result<Vec<u8>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::io::Read;
     use crate::model_description::{io_model_description_xml, model_description_xml};
+    use std::io::Read;
 
     #[test]
     fn archive_layout_and_policy_rule() {

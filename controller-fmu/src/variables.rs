@@ -1,4 +1,4 @@
-//! The variable tables of the AttitudeController FMU.
+//! The variable tables of the RsddpgController FMU.
 //!
 //! `modelDescription.xml` ([`crate::model_description`]), the
 //! value-reference dispatch of [`crate::instance`] and the GUID ([`guid`])
@@ -336,7 +336,7 @@ pub fn table_hash() -> u64 {
     static HASH: OnceLock<u64> = OnceLock::new();
     *HASH.get_or_init(|| {
         interface_hash(
-            b"AttitudeController/fmi2/cs/v1",
+            b"RsddpgController/fmi2/cs/v1",
             variables().iter().map(VariableInfo::scalar),
             false,
             |v| v.value_reference != vr::LAW,
@@ -440,7 +440,7 @@ impl IoTable {
         let mut h = Fnv64::new();
         h.write(
             &interface_hash(
-                b"AttitudeController/fmi2/cs/io/v1",
+                b"RsddpgController/fmi2/cs/io/v1",
                 vars.iter().map(VariableInfo::scalar),
                 true,
                 |_| true,

@@ -8,10 +8,10 @@ use std::f64::consts::{FRAC_PI_4, FRAC_PI_6};
 use std::path::Path;
 use std::ptr;
 
-use attitude_controller::fmi2::*;
-use attitude_controller::variables::{guid, vr};
 use rsddpg_controller::quadrotor::{Cascade, Pd};
 use rsddpg_controller::{Controller, Policy};
+use rsddpg_controller_fmu::fmi2::*;
+use rsddpg_controller_fmu::variables::{guid, vr};
 use rsddpg_fmi2::test_support::Recorder;
 
 /// An instance (or a failed instantiation) plus its log; freed on drop.
@@ -488,9 +488,9 @@ fn a_history_policy_state_restored_mid_episode_continues_bit_for_bit() {
 }
 
 /// The io table and GUID of the servo io fixture.
-fn io_table(policy: &str) -> attitude_controller::variables::IoTable {
+fn io_table(policy: &str) -> rsddpg_controller_fmu::variables::IoTable {
     let f: rsddpg_controller::PolicyFile = serde_json::from_str(policy).unwrap();
-    attitude_controller::variables::IoTable::new(f.io.as_ref().unwrap())
+    rsddpg_controller_fmu::variables::IoTable::new(f.io.as_ref().unwrap())
 }
 
 #[test]

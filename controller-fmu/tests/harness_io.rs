@@ -8,9 +8,9 @@
 
 use std::path::PathBuf;
 
-use attitude_controller::package::{fmu_bytes, fmu_bytes_for};
-use attitude_controller::Law;
 use rsddpg_controller::Policy;
+use rsddpg_controller_fmu::package::{fmu_bytes, fmu_bytes_for};
+use rsddpg_controller_fmu::Law;
 use rsddpg_harness::model_description::{Causality, Variability};
 use rsddpg_harness::{Fmu, Instance};
 
@@ -21,7 +21,7 @@ const DT: f64 = 0.01;
 fn cdylib() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     let deps = exe.parent().unwrap();
-    let name = "libattitude_controller.so";
+    let name = "librsddpg_controller_fmu.so";
     [deps.join(name), deps.parent().unwrap().join(name)]
         .into_iter()
         .find(|p| p.is_file())

@@ -1,4 +1,4 @@
-"""The AttitudeController FMU (issue #11) in other tools.
+"""The RsddpgController FMU (issue #11) in other tools.
 
 - fmpy validate: no problems (template, pd, cascade, policy exports);
 - the FMU's outputs on a grid of inputs equal the controller crate's
@@ -54,7 +54,7 @@ OBS = ["phi", "theta", "psi", "p", "q", "r"]
 CMD = ["u_x", "u_y", "u_z"]
 PLANT_Y_VR = list(range(6, 12))  # QuadrotorAttitude: phi..r
 PLANT_U_VR = [0, 1, 2]  # QuadrotorAttitude: u_x..u_z
-CTRL_U_VR = [6, 7, 8]  # AttitudeController: u_x..u_z
+CTRL_U_VR = [6, 7, 8]  # RsddpgController: u_x..u_z
 # The reproduction's selected rs-ddpg policy (RSDDPG_SAVED_POLICY: another
 # policy file in its place, e.g. a study's run).
 SAVED_POLICY = pathlib.Path(os.environ.get("RSDDPG_SAVED_POLICY", ROOT / "results" / "rs-ddpg-policy.json"))
@@ -88,7 +88,7 @@ def act_grid():
 @pytest.fixture(scope="session")
 def template():
     path = pathlib.Path(os.environ.get("RSDDPG_CONTROLLER_FMU",
-                                       ROOT / "target" / "fmu" / "AttitudeController.fmu"))
+                                       ROOT / "target" / "fmu" / "RsddpgController.fmu"))
     if not path.exists():
         pytest.fail(f"{path} does not exist: run `cargo xtask fmu` (or `cargo xtask test`)")
     return path
@@ -200,7 +200,7 @@ def controller_spec(name, policies):
 
 @pytest.fixture(scope="session")
 def export(rsddpg, template, workdir):
-    """export(spec) -> path of an exported AttitudeController.fmu (cached)."""
+    """export(spec) -> path of an exported RsddpgController.fmu (cached)."""
     cache = {}
 
     def run(spec):
@@ -441,7 +441,7 @@ def test_bad_policy_resource_makes_instantiate_return_null(damage, export, tiny_
         p["layers"][0]["inputs"] = 5
         p["layers"][0]["weights"] = p["layers"][0]["weights"][:5 * p["layers"][0]["outputs"]]
         policy.write_text(json.dumps(p))
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(d), modelIdentifier="AttitudeController",
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(d), modelIdentifier="RsddpgController",
                     instanceName="bad")
     with pytest.raises(Exception, match="[Ff]ailed to instantiate"):
         fmu.instantiate()
@@ -645,7 +645,7 @@ def test_ssp_archive_layout(ssp):
     with zipfile.ZipFile(ssp("pd")) as z:
         names = set(z.namelist())
         ssd = z.read("SystemStructure.ssd").decode()
-    assert {"SystemStructure.ssd", "resources/QuadrotorAttitude.fmu", "resources/AttitudeController.fmu"} <= names
+    assert {"SystemStructure.ssd", "resources/QuadrotorAttitude.fmu", "resources/RsddpgController.fmu"} <= names
     assert 'version="1.0"' in ssd and 'stopTime="10.0"' in ssd and 'baseStepSize="0.01"' in ssd
     for k, v in NOMINAL.items():
         assert f'<ssv:Parameter name="{k}"><ssv:Real value="{v!r}"/>' in ssd

@@ -4,7 +4,7 @@
 //!   `<workspace>/target/fmu/QuadrotorAttitude.fmu` (modelDescription.xml
 //!   generated from the variable table, `binaries/linux64/QuadrotorAttitude.so`,
 //!   `resources/`), written atomically; then the controller FMU template
-//!   `target/fmu/AttitudeController.fmu` (law pd; `rsddpg export-fmu`
+//!   `target/fmu/RsddpgController.fmu` (law pd; `rsddpg export-fmu`
 //!   writes copies with another law or a policy); then the second plant
 //!   `target/fmu/ServoMotor.fmu` (packaged by `rsddpg-servo-fmu`'s
 //!   `package-servo-motor` binary); prints the three paths.
@@ -221,7 +221,7 @@ fn build(with_example: bool) -> Result<Built> {
 
 /// The controller FMU's build products.
 struct BuiltController {
-    /// The packaged template, `target/fmu/AttitudeController.fmu` (law pd).
+    /// The packaged template, `target/fmu/RsddpgController.fmu` (law pd).
     fmu: PathBuf,
     /// The `act_grid` reference example (Controller::act on a grid).
     act_grid: Option<PathBuf>,
@@ -229,7 +229,7 @@ struct BuiltController {
 
 /// Builds `rsddpg-controller-fmu` (the cdylib and the packaging binary,
 /// optionally the `act_grid` example) and packages the template
-/// `target/fmu/AttitudeController.fmu`. The packaging runs in that crate's
+/// `target/fmu/RsddpgController.fmu`. The packaging runs in that crate's
 /// own binary: xtask links the plant crate, whose `fmi2*` symbols would
 /// collide with the controller crate's.
 fn build_controller(with_example: bool) -> Result<BuiltController> {
@@ -238,10 +238,10 @@ fn build_controller(with_example: bool) -> Result<BuiltController> {
         args.extend(["--example", "act_grid"]);
     }
     let artifacts = cargo_build(&args)?;
-    let library = cdylib(&artifacts, "attitude_controller")
-        .context("cargo did not report the cdylib libattitude_controller.so")?;
-    let packager = executable(&artifacts, "package-attitude-controller")
-        .context("cargo did not report the package-attitude-controller binary")?;
+    let library = cdylib(&artifacts, "rsddpg_controller_fmu")
+        .context("cargo did not report the cdylib librsddpg_controller_fmu.so")?;
+    let packager = executable(&artifacts, "package-controller")
+        .context("cargo did not report the package-controller binary")?;
     let act_grid = executable(&artifacts, "act_grid");
     if with_example && act_grid.is_none() {
         bail!("cargo did not report the act_grid example executable");
@@ -294,9 +294,9 @@ fn build_servo() -> Result<PathBuf> {
 /// restated because xtask cannot link that crate, see [`build_servo`]).
 const SERVO_IDENTIFIER: &str = "ServoMotor";
 
-/// The controller FMU's modelIdentifier (`attitude_controller::model_description`;
+/// The controller FMU's modelIdentifier (`rsddpg_controller_fmu::model_description`;
 /// restated because xtask cannot link that crate, see [`build_controller`]).
-const CONTROLLER_IDENTIFIER: &str = "AttitudeController";
+const CONTROLLER_IDENTIFIER: &str = "RsddpgController";
 
 /// libcosimpy's `libcosimc.so` needs the system's `libatomic.so.1`: when it
 /// is missing, install it (`apt-get install -y libatomic1`) if we are root

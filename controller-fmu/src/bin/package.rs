@@ -1,7 +1,7 @@
-//! `package-attitude-controller --so LIB.so --out FILE.fmu [--law pd|cascade]`:
-//! writes an AttitudeController.fmu for a classical law around a built
+//! `package-controller --so LIB.so --out FILE.fmu [--law pd|cascade]`:
+//! writes an RsddpgController.fmu for a classical law around a built
 //! library. `cargo xtask fmu` runs it for the template
-//! (`target/fmu/AttitudeController.fmu`, law pd); a policy export is
+//! (`target/fmu/RsddpgController.fmu`, law pd); a policy export is
 //! `rsddpg export-fmu --controller POLICY.json`. (A separate binary because
 //! xtask links the plant crate, whose `fmi2*` symbols would collide with
 //! this crate's.)
@@ -9,8 +9,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use attitude_controller::package::fmu_bytes;
-use attitude_controller::variables::{Law, DEFAULT_LAW};
+use rsddpg_controller_fmu::package::fmu_bytes;
+use rsddpg_controller_fmu::variables::{Law, DEFAULT_LAW};
 
 fn main() -> ExitCode {
     let mut so = None;
@@ -30,15 +30,15 @@ fn main() -> ExitCode {
                 }
             },
             _ => {
-                eprintln!("usage: package-attitude-controller --so LIB.so --out FILE.fmu [--law pd|cascade]");
+                eprintln!(
+                    "usage: package-controller --so LIB.so --out FILE.fmu [--law pd|cascade]"
+                );
                 return ExitCode::from(2);
             }
         }
     }
     let (Some(so), Some(out)) = (so, out) else {
-        eprintln!(
-            "usage: package-attitude-controller --so LIB.so --out FILE.fmu [--law pd|cascade]"
-        );
+        eprintln!("usage: package-controller --so LIB.so --out FILE.fmu [--law pd|cascade]");
         return ExitCode::from(2);
     };
     rsddpg_fmi2::package::run_packager(&so, &out, |lib| fmu_bytes(lib, law, None))
