@@ -30,7 +30,6 @@
 //! Nothing is written unless everything checked out: inputs are validated
 //! first and the output is written to a temporary file and renamed.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
@@ -537,23 +536,15 @@ pub fn run_ssp(args: SspArgs) -> Result<()> {
         &bindings,
         experiment,
     );
-    let write = || -> zip::result::ZipResult<Vec<u8>> {
-        let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
-        let opts = zip::write::SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Deflated)
-            .last_modified_time(zip::DateTime::default())
-            .unix_permissions(0o644);
-        zip.start_file("SystemStructure.ssd", opts)?;
-        zip.write_all(ssd.as_bytes())?;
-        // The FMUs are zip archives already: stored, not deflated again.
-        let stored = opts.compression_method(zip::CompressionMethod::Stored);
-        zip.start_file(plant_source.as_str(), stored)?;
-        zip.write_all(&plant)?;
-        zip.start_file(controller_source, stored)?;
-        zip.write_all(&controller)?;
-        Ok(zip.finish()?.into_inner())
-    };
-    let bytes = write().context("writing the SSP archive")?;
+    use rsddpg_fmi2::package::{zip_archive, Entry};
+    // The FMUs are zip archives already: stored, not deflated again.
+    let bytes = zip_archive(&[
+        ("SystemStructure.ssd", ssd.as_bytes(), Entry::File),
+        (plant_source.as_str(), &plant, Entry::Stored),
+        (controller_source, &controller, Entry::Stored),
+    ])
+    .map_err(anyhow::Error::msg)
+    .context("writing the SSP archive")?;
     write_atomically(&args.out, &bytes).map_err(anyhow::Error::msg)?;
     eprintln!(
         "wrote {} (plant {}, controller {}, {} start value(s))",

@@ -18,7 +18,42 @@ pub fn binary_entry(model_identifier: &str, version: u8) -> Result<String, Strin
     }
 }
 
-/// The archive bytes: `model_description` as `modelDescription.xml`, the
+/// How an entry goes into an archive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Entry {
+    /// Deflated, mode 0644.
+    File,
+    /// Deflated, mode 0755 (a shared library).
+    Executable,
+    /// Stored as it is, mode 0644 (an archive inside an archive, e.g. an
+    /// FMU inside an SSP).
+    Stored,
+}
+
+/// A zip archive of `entries` (path, bytes, how), in order, with fixed
+/// timestamps: the same entries give the same bytes.
+pub fn zip_archive(entries: &[(&str, &[u8], Entry)]) -> Result<Vec<u8>, String> {
+    let write = || -> zip::result::ZipResult<Vec<u8>> {
+        let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+        let opts = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated)
+            .last_modified_time(zip::DateTime::default())
+            .unix_permissions(0o644);
+        for &(path, bytes, how) in entries {
+            let o = match how {
+                Entry::File => opts,
+                Entry::Executable => opts.unix_permissions(0o755),
+                Entry::Stored => opts.compression_method(zip::CompressionMethod::Stored),
+            };
+            zip.start_file(path, o)?;
+            zip.write_all(bytes)?;
+        }
+        Ok(zip.finish()?.into_inner())
+    };
+    write().map_err(|e| format!("writing the archive: {e}"))
+}
+
+/// The `.fmu` bytes: `model_description` as `modelDescription.xml`, the
 /// library `so` at `binary` (executable), then each `(path, bytes)` of
 /// `resources` under `resources/`, in order.
 pub fn archive(
@@ -27,23 +62,25 @@ pub fn archive(
     so: &[u8],
     resources: &[(&str, &[u8])],
 ) -> Result<Vec<u8>, String> {
-    let write = || -> zip::result::ZipResult<Vec<u8>> {
-        let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
-        let opts = zip::write::SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Deflated)
-            .last_modified_time(zip::DateTime::default())
-            .unix_permissions(0o644);
-        zip.start_file("modelDescription.xml", opts)?;
-        zip.write_all(model_description.as_bytes())?;
-        zip.start_file(binary, opts.unix_permissions(0o755))?;
-        zip.write_all(so)?;
-        for (path, bytes) in resources {
-            zip.start_file(format!("resources/{path}"), opts)?;
-            zip.write_all(bytes)?;
-        }
-        Ok(zip.finish()?.into_inner())
-    };
-    write().map_err(|e| format!("writing the FMU archive: {e}"))
+    let paths: Vec<String> = resources
+        .iter()
+        .map(|(p, _)| format!("resources/{p}"))
+        .collect();
+    let mut entries = vec![
+        (
+            "modelDescription.xml",
+            model_description.as_bytes(),
+            Entry::File,
+        ),
+        (binary, so, Entry::Executable),
+    ];
+    entries.extend(
+        paths
+            .iter()
+            .zip(resources)
+            .map(|(p, (_, b))| (p.as_str(), *b, Entry::File)),
+    );
+    zip_archive(&entries)
 }
 
 /// Writes `bytes` to `out` through a temporary file beside it and a rename
