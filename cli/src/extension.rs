@@ -26,7 +26,7 @@ pub trait Extension: Sync + std::fmt::Debug {
 
     /// One of the extension's laws named among the task's `baselines`
     /// (None: not one of its).
-    fn baseline(&self, word: &str) -> Option<Result<Box<dyn Controller + Send>>>;
+    fn baseline(&self, word: &str) -> Option<Box<dyn Controller + Send>>;
 
     /// The FMU outputs and inputs the extension's own controllers (its laws,
     /// policy files without a task io) read and write as they are, not

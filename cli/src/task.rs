@@ -95,7 +95,7 @@ impl Loaded {
         }
         if baselines.iter().any(|b| b == word) {
             if let Some(law) = self.extension.and_then(|e| e.baseline(word)) {
-                return law;
+                return Ok(law);
             }
             return match word {
                 "servo-pid" => Ok(Box::new(ServoPidTask(ServoPid {

@@ -49,6 +49,16 @@ fn ok(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// The stderr of a command that must have failed.
+fn failed(o: &std::process::Output) -> String {
+    assert!(
+        !o.status.success(),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
 #[test]
 fn a_task_over_an_fmi3_fmu_trains_evaluates_and_exports() {
     let dir = tempfile::tempdir().unwrap();
@@ -97,8 +107,7 @@ fn a_segfault_is_one_line_and_training_resumes_from_its_checkpoint() {
     let t = decay3_task(dir.path(), &crash);
     let t = t.to_str().unwrap();
     let o = rsddpg(dir.path(), &["train", "--task", t, "--out", "run"]);
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = failed(&o);
     let last = err.lines().last().unwrap();
     assert!(last.starts_with("error: the process running "), "{err}");
     assert!(last.contains("Decay3-CRASH_AT_STEP100.fmu"), "{last}");
@@ -130,8 +139,7 @@ fn a_segfault_is_one_line_and_training_resumes_from_its_checkpoint() {
             "s.csv",
         ],
     );
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = failed(&o);
     assert!(err.contains("died from signal 11 (SIGSEGV)"), "{err}");
     assert!(!dir.path().join("s.csv").exists());
     // An evaluation keeps the runs that finished before the crash (20
@@ -150,8 +158,7 @@ fn a_segfault_is_one_line_and_training_resumes_from_its_checkpoint() {
             "ev",
         ],
     );
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = failed(&o);
     let last = err.lines().last().unwrap();
     assert!(
         last.contains("died from signal 11 (SIGSEGV) during runs 4..5 of 11"),
@@ -216,8 +223,7 @@ fn a_segfault_is_one_line_and_training_resumes_from_its_checkpoint() {
             "sw",
         ],
     );
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = failed(&o);
     assert!(
         err.lines()
             .last()
@@ -235,12 +241,16 @@ fn a_segfault_is_one_line_and_training_resumes_from_its_checkpoint() {
         &["study", "plan", "study.json", "--out", "st"],
     ));
     let o = rsddpg(dir.path(), &["study", "run", "st", "--jobs", "1"]);
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = failed(&o);
     assert!(
         err.contains("died from signal 11 (SIGSEGV) during training episode"),
         "{err}"
     );
+    assert!(
+        err.contains("`rsddpg study run DIR` again resumes the job"),
+        "{err}"
+    );
+    assert!(dir.path().join("st/runs/v/seed0/checkpoint.bin").is_file());
 }
 
 #[test]

@@ -121,11 +121,11 @@ pub enum ControllerSpec<'a> {
 /// and is not an existing file is [`PolicyError::UnknownController`], not
 /// an I/O error.
 pub fn parse_spec(spec: &str) -> Result<ControllerSpec<'_>, PolicyError> {
+    if let Some(law) = NamedLaw::from_name(spec) {
+        return Ok(ControllerSpec::Law(law));
+    }
     Ok(match spec {
         "zero" => ControllerSpec::Zero,
-        word if NamedLaw::from_name(word).is_some() => {
-            ControllerSpec::Law(NamedLaw::from_name(word).expect("checked"))
-        }
         word if !word.contains(std::path::is_separator)
             && !word.to_ascii_lowercase().ends_with(".json")
             && !std::path::Path::new(word).exists() =>

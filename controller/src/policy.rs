@@ -168,6 +168,14 @@ impl Serialize for BaseLaw {
     }
 }
 
+/// The error for a base law that is neither a named law nor `pid`.
+fn unknown_base_law(word: &str) -> String {
+    format!(
+        "unknown base law {word:?} ({}, or {{\"pid\": …}})",
+        NamedLaw::names()
+    )
+}
+
 impl<'de> Deserialize<'de> for BaseLaw {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         struct Visit;
@@ -177,12 +185,9 @@ impl<'de> Deserialize<'de> for BaseLaw {
                 write!(f, "a base law: {}, or {{\"pid\": …}}", NamedLaw::names())
             }
             fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<BaseLaw, E> {
-                NamedLaw::from_name(v).map(BaseLaw::Named).ok_or_else(|| {
-                    E::custom(format!(
-                        "unknown base law {v:?} ({}, or {{\"pid\": …}})",
-                        NamedLaw::names()
-                    ))
-                })
+                NamedLaw::from_name(v)
+                    .map(BaseLaw::Named)
+                    .ok_or_else(|| E::custom(unknown_base_law(v)))
             }
             fn visit_map<A: serde::de::MapAccess<'de>>(
                 self,
@@ -193,10 +198,7 @@ impl<'de> Deserialize<'de> for BaseLaw {
                     .next_key()?
                     .ok_or_else(|| A::Error::custom("an empty base law"))?;
                 if key != "pid" {
-                    return Err(A::Error::custom(format!(
-                        "unknown base law {key:?} ({}, or {{\"pid\": …}})",
-                        NamedLaw::names()
-                    )));
+                    return Err(A::Error::custom(unknown_base_law(&key)));
                 }
                 let file: Box<PidFile> = m.next_value()?;
                 if m.next_key::<String>()?.is_some() {

@@ -84,7 +84,7 @@ impl Default for Pd {
 
 impl Controller for Pd {
     fn name(&self) -> &str {
-        "pd"
+        Law::Pd.name()
     }
     fn act(&mut self, obs: &[f64], u: &mut [f64]) {
         for i in 0..3 {
@@ -120,7 +120,7 @@ impl Default for Cascade {
 
 impl Controller for Cascade {
     fn name(&self) -> &str {
-        "cascade"
+        Law::Cascade.name()
     }
     fn act(&mut self, obs: &[f64], u: &mut [f64]) {
         for i in 0..3 {

@@ -11,7 +11,7 @@ pub mod study;
 pub mod sweep;
 
 use anyhow::{bail, Result};
-use rsddpg_controller::Controller;
+use rsddpg_controller::{Controller, NamedLaw};
 use rsddpg_task::Task;
 
 use crate::extension::Extension;
@@ -31,9 +31,8 @@ impl Extension for Quadrotor {
         rsddpg_quadrotor::plant::serves(task)
     }
 
-    fn baseline(&self, word: &str) -> Option<Result<Box<dyn Controller + Send>>> {
-        matches!(word, "pd" | "cascade")
-            .then(|| rsddpg_controller::from_spec(word).map_err(Into::into))
+    fn baseline(&self, word: &str) -> Option<Box<dyn Controller + Send>> {
+        NamedLaw::from_name(word).map(NamedLaw::controller)
     }
 
     fn plant_io(&self) -> (Vec<String>, Vec<String>) {
