@@ -33,9 +33,10 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use rsddpg_controller::{Policy, TaskIo};
+use rsddpg_controller::{NamedLaw, Policy, TaskIo};
 use rsddpg_controller_fmu::package::{fmu_bytes_for, read_binary, write_atomically};
-use rsddpg_controller_fmu::Law;
+use rsddpg_controller_fmu::variables::FixedTable;
+use rsddpg_controller_fmu::{Law, Table};
 use rsddpg_harness::model_description::{Causality, Initial, VarType};
 
 use crate::fmu_path;
@@ -127,24 +128,27 @@ const STEP: f64 = 0.01;
 
 /// The law and, for a policy, the validated file's bytes and its task io.
 fn parse_controller(spec: &str) -> Result<(Law, Option<Vec<u8>>, Option<TaskIo>)> {
-    match spec {
-        "pd" => return Ok((Law::Pd, None, None)),
-        "cascade" => return Ok((Law::Cascade, None, None)),
-        _ => {}
+    match Law::from_word(spec) {
+        Some(Law::Policy) | None => {}
+        Some(law) => return Ok((law, None, None)),
     }
     let path = Path::new(spec);
     if !path.exists() && !spec.ends_with(".json") {
         bail!(
-            "--controller {spec}: unknown controller (expected pd, cascade or a policy .json file)"
+            "--controller {spec}: unknown controller (expected {} or a policy .json file)",
+            NamedLaw::names()
         );
     }
     let policy = Policy::load(path).with_context(|| format!("--controller {spec}"))?;
     let io = policy.io().cloned();
-    if io.is_none() && (policy.obs_dim() != 6 || policy.act_dim() != 3) {
+    let dims = <Table as FixedTable>::DIMS;
+    if io.is_none() && (policy.obs_dim(), policy.act_dim()) != dims {
         bail!(
-            "--controller {spec}: the policy maps {} observations to {} actions; the controller FMU needs 6 → 3 (or a policy with a task io)",
+            "--controller {spec}: the policy maps {} observations to {} actions; the controller FMU needs {} → {} (or a policy with a task io)",
             policy.obs_dim(),
-            policy.act_dim()
+            policy.act_dim(),
+            dims.0,
+            dims.1
         );
     }
     let bytes = std::fs::read(path).with_context(|| format!("reading {spec}"))?;
@@ -566,7 +570,10 @@ mod tests {
         assert!(e.contains("unknown controller"), "{e}");
         let e = format!("{:#}", parse_controller("/nonexistent/p.json").unwrap_err());
         assert!(e.contains("cannot read policy file"), "{e}");
-        assert_eq!(parse_controller("cascade").unwrap().0, Law::Cascade);
+        assert_eq!(
+            parse_controller("cascade").unwrap().0,
+            Law::Named(NamedLaw::Cascade)
+        );
     }
 
     const EXPERIMENT: (f64, f64, f64) = (START, STOP, STEP);

@@ -9,7 +9,7 @@
 //! # Sampling semantics
 //! The controller is a sampled law with direct feedthrough: the outputs are
 //! `u = law(y, h)` for the inputs `y` last set and the action history `h`
-//! of a policy with history (none for PD, the cascade and a policy without
+//! of a policy with history (none for a named law and a policy without
 //! history), recomputed on every accepted fmi2SetReal (and on a change of
 //! law or gains). fmi2DoStep advances the time and pushes the output held
 //! over that step into the history (newest first, `Policy::record`); the
@@ -31,7 +31,7 @@
 //! setpoint); fmi2DoStep pushes the held `a` (not the physical `u`) into
 //! the history, so the FMU acts exactly as `Policy::act_raw` called once
 //! per step. Sampling, history, reset and FMU-state semantics are the
-//! quadrotor table's above; the GUID and the FMU-state hash are the io
+//! fixed table's above; the GUID and the FMU-state hash are the io
 //! table's. The setpoints are tunable parameters (start: the io's), so a
 //! master may change them between steps (fmpy applies them from its
 //! `input=` signals too).
@@ -47,21 +47,22 @@
 use std::ffi::CStr;
 use std::path::{Path, PathBuf};
 
-use rsddpg_controller::quadrotor::{Cascade, Pd};
+use std::marker::PhantomData;
+
 use rsddpg_controller::{Controller, Policy};
 use rsddpg_fmi2::refuse;
 use rsddpg_fmi2::snapshot::stop_flag;
 
-use crate::variables::{self, controllers_of, gains_of, vr, Causality, IoTable, Law, Variable};
+use crate::variables::{Causality, FixedTable, IoTable, Law, Variable};
 
 pub use rsddpg_fmi2::{FmiResult, LogSink, MachineState, Refused, Status, LOG_CATEGORIES};
 
-/// One RsddpgController FMU instance.
-pub type Instance = rsddpg_fmi2::Instance<RsddpgController>;
+/// One RsddpgController FMU instance with the fixed table `F`.
+pub type Instance<F> = rsddpg_fmi2::Instance<RsddpgController<F>>;
 /// A saved RsddpgController FMU state (an `fmi2FMUstate`).
-pub type Snapshot = rsddpg_fmi2::Snapshot<RsddpgController>;
+pub type Snapshot<F> = rsddpg_fmi2::Snapshot<RsddpgController<F>>;
 
-/// The resource file naming the exported law (`{"law": "policy"|"pd"|"cascade"}`).
+/// The resource file naming the exported law (`{"law": WORD}`, a [`Law::word`]).
 pub const MANIFEST: &str = "controller.json";
 /// The policy file inside `resources/`.
 pub const POLICY_FILE: &str = "policy.json";
@@ -69,20 +70,27 @@ pub const POLICY_FILE: &str = "policy.json";
 /// What the FMU's `resources/` provide: the law the export selected and,
 /// for a policy export, the loaded policy.
 #[derive(Debug, Clone)]
-pub struct Resources {
-    /// The `law` default of this export (the binary's [`variables::DEFAULT_LAW`]
-    /// when there is no manifest).
+pub struct Resources<F> {
+    /// The `law` default of this export (the table's
+    /// [`FixedTable::DEFAULT_LAW`] when there is no manifest).
     pub law: Law,
     /// The policy from `resources/policy.json`, if the FMU carries one.
     pub policy: Option<Policy>,
+    table: PhantomData<F>,
 }
 
-impl Resources {
+impl<F: FixedTable> Resources<F> {
     /// No resources: the template's default law, no policy.
     pub fn none() -> Self {
+        Resources::new(F::DEFAULT_LAW, None)
+    }
+
+    /// `law` and `policy` as given.
+    pub fn new(law: Law, policy: Option<Policy>) -> Self {
         Resources {
-            law: variables::DEFAULT_LAW,
-            policy: None,
+            law,
+            policy,
+            table: PhantomData,
         }
     }
 
@@ -91,7 +99,7 @@ impl Resources {
     /// the law the policy (a manifest naming another law is an error).
     /// Errors say which file and why.
     pub fn load(dir: &Path) -> Result<Self, String> {
-        let mut law = variables::DEFAULT_LAW;
+        let mut law = F::DEFAULT_LAW;
         let manifest = dir.join(MANIFEST);
         let has_manifest = manifest.is_file();
         if has_manifest {
@@ -104,8 +112,9 @@ impl Resources {
                 .ok_or_else(|| format!("{}: no \"law\" string", manifest.display()))?;
             law = Law::from_word(word).ok_or_else(|| {
                 format!(
-                    "{}: unknown law {word:?} (policy, pd, cascade)",
-                    manifest.display()
+                    "{}: unknown law {word:?} ({})",
+                    manifest.display(),
+                    Law::words()
                 )
             })?;
         }
@@ -129,19 +138,21 @@ impl Resources {
                     ));
                 }
                 law = Law::Policy;
-            } else if p.obs_dim() != 6 || p.act_dim() != 3 {
+            } else if (p.obs_dim(), p.act_dim()) != F::DIMS {
                 return Err(format!(
-                    "{}: the policy maps {} observations to {} actions; this FMU needs 6 → 3",
+                    "{}: the policy maps {} observations to {} actions; this FMU needs {} → {}",
                     policy_path.display(),
                     p.obs_dim(),
-                    p.act_dim()
+                    p.act_dim(),
+                    F::DIMS.0,
+                    F::DIMS.1
                 ));
             }
             Some(p)
         } else {
             None
         };
-        Ok(Resources { law, policy })
+        Ok(Resources::new(law, policy))
     }
 }
 
@@ -190,18 +201,16 @@ fn percent_decode(s: &str) -> Result<String, String> {
 /// it: they come from the resources and never change; its action history
 /// is).
 #[derive(Debug, Clone, PartialEq)]
-pub struct ControllerState {
+pub struct ControllerState<F> {
     time: f64,
-    inputs: [f64; 6],
-    law: Law,
-    gains: [f64; 15],
-    /// The held command (after a step: the one pushed into the history).
-    outputs: [f64; 3],
+    /// The fixed table's values (its held command: after a step, the one
+    /// pushed into the history).
+    fixed: F,
     /// The policy's action history (k·3 values, newest first; empty
     /// without a policy or without history; k·act_dim with io).
     history: Vec<f64>,
-    /// With a task io: its values (the fixed-size fields above then hold
-    /// the defaults and are not serialised).
+    /// With a task io: its values (the fixed table then holds its
+    /// defaults and is not serialised).
     io: Option<IoValues>,
 }
 
@@ -242,38 +251,31 @@ struct IoPart {
     values: IoValues,
 }
 
-/// The controller behind one instance.
-pub struct RsddpgController {
-    resources: Resources,
+/// The controller behind one instance, its own table `F`.
+pub struct RsddpgController<F> {
+    resources: Resources<F>,
     time: f64,
-    inputs: [f64; 6],
-    law: Law,
-    gains: [f64; 15],
-    pd: Pd,
-    cascade: Cascade,
-    /// `law(inputs)`, kept current by every accepted write.
-    outputs: [f64; 3],
+    /// The fixed table: inputs, law, gains and `law(inputs)`, kept current
+    /// by every accepted write.
+    fixed: F,
     /// With a task io (the policy's): the table and values that replace
-    /// the quadrotor's inputs, outputs, law and gains.
+    /// the fixed table.
     io: Option<IoPart>,
 }
 
-impl std::fmt::Debug for RsddpgController {
+impl<F: FixedTable> std::fmt::Debug for RsddpgController<F> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("RsddpgController")
-            .field("law", &self.law)
-            .field("inputs", &self.inputs)
-            .field("outputs", &self.outputs)
+            .field("fixed", &self.fixed)
             .finish_non_exhaustive()
     }
 }
 
-impl RsddpgController {
+impl<F: FixedTable> RsddpgController<F> {
     /// At t = 0 with zero inputs, the export's law and the default gains.
     /// With a policy that has a task io: zero inputs, the io's setpoint
     /// starts, the io's table.
-    pub fn new(resources: Resources) -> Self {
-        let (pd, cascade) = (Pd::default(), Cascade::default());
+    pub fn new(resources: Resources<F>) -> Self {
         let io = resources
             .policy
             .as_ref()
@@ -283,18 +285,13 @@ impl RsddpgController {
                 values: IoValues::start(p),
             });
         let mut c = RsddpgController {
-            law: if io.is_some() {
+            fixed: F::new(if io.is_some() {
                 Law::Policy
             } else {
                 resources.law
-            },
+            }),
             resources,
             time: 0.0,
-            inputs: [0.0; 6],
-            gains: gains_of(&pd, &cascade),
-            pd,
-            cascade,
-            outputs: [0.0; 3],
             io,
         };
         c.recompute();
@@ -313,12 +310,12 @@ impl RsddpgController {
 
     /// The current law.
     pub fn law(&self) -> Law {
-        self.law
+        self.fixed.law()
     }
 
-    /// The current outputs `law(inputs)`.
-    pub fn outputs(&self) -> [f64; 3] {
-        self.outputs
+    /// The fixed table's current outputs `law(inputs)`.
+    pub fn outputs(&self) -> &[f64] {
+        self.fixed.outputs()
     }
 
     /// The width of the policy's integral state (0 without integrals).
@@ -343,69 +340,51 @@ impl RsddpgController {
             p.peek_raw(&v.inputs, &v.setpoints, &mut v.command, &mut v.outputs);
             return;
         }
-        let mut u = [0.0; 3];
-        match self.law {
-            Law::Pd => self.pd.act(&self.inputs, &mut u),
-            Law::Cascade => self.cascade.act(&self.inputs, &mut u),
-            Law::Policy => match self.resources.policy.as_mut() {
-                Some(p) => p.peek(&self.inputs, &mut u),
-                // Unreachable: law 0 is refused without a policy.
-                None => u = [0.0; 3],
-            },
-        }
-        self.outputs = u;
+        self.fixed.act(self.resources.policy.as_mut());
     }
 }
 
-/// Number of fixed floats in a payload: time, stop time, inputs, gains,
-/// outputs (the history follows, its length first).
-const N_FLOATS: usize = 2 + 6 + 15 + 3;
-/// The fixed part of a payload: three bytes, the floats, the history length.
-const FIXED_LEN: usize = 3 + 8 * N_FLOATS + 4;
-
-impl rsddpg_fmi2::Model for RsddpgController {
+impl<F: FixedTable> rsddpg_fmi2::Model for RsddpgController<F> {
     const MODEL_IDENTIFIER: &'static str = crate::model_description::MODEL_IDENTIFIER;
     const STATE_MAGIC: [u8; 8] = *b"ACTL-FMU";
     /// 2: the held outputs and the action history joined the payload.
     const STATE_FORMAT_VERSION: u32 = 2;
     const NO_INPUT_DERIVATIVES: &'static str = "canInterpolateInputs is false: a sampled law";
     type Var = Variable;
-    type State = ControllerState;
+    type State = ControllerState<F>;
 
     fn guid() -> &'static str {
-        variables::guid()
+        F::guid()
     }
 
     fn table_hash() -> u64 {
-        variables::table_hash()
+        F::table_hash()
     }
 
     fn variable(vr: u32) -> Option<&'static Variable> {
-        variables::by_vr(vr)
+        F::variables().get(vr as usize)
     }
 
-    /// The io table's row with an io, else the quadrotor table's.
+    /// The io table's row with an io, else the fixed table's.
     fn instance_variable(&self, vr: u32) -> Option<&Variable> {
         match &self.io {
             Some(io) => io.table.by_vr(vr),
-            None => variables::by_vr(vr),
+            None => Self::variable(vr),
         }
     }
 
     fn instance_guid(&self) -> &str {
-        self.io
-            .as_ref()
-            .map_or(variables::guid(), |io| io.table.guid())
+        self.io.as_ref().map_or(F::guid(), |io| io.table.guid())
     }
 
     fn instance_table_hash(&self) -> u64 {
         self.io
             .as_ref()
-            .map_or(variables::table_hash(), |io| io.table.hash())
+            .map_or(F::table_hash(), |io| io.table.hash())
     }
 
     /// With an io: `read_io_state` for its table's widths.
-    fn instance_read_state(&self, payload: &[u8]) -> Result<Snapshot, String> {
+    fn instance_read_state(&self, payload: &[u8]) -> Result<Snapshot<F>, String> {
         match &self.io {
             Some(io) => read_io_state(
                 &io.table,
@@ -438,7 +417,7 @@ impl rsddpg_fmi2::Model for RsddpgController {
                 io.table.setpoints().len(),
                 io.table.outputs().len()
             ),
-            None => format!("instantiated (law {})", self.law.word()),
+            None => format!("instantiated (law {})", self.fixed.law().word()),
         }
     }
 
@@ -452,11 +431,7 @@ impl rsddpg_fmi2::Model for RsddpgController {
             return;
         }
         self.time = 0.0;
-        self.inputs = [0.0; 6];
-        self.law = self.resources.law;
-        self.pd = Pd::default();
-        self.cascade = Cascade::default();
-        self.gains = gains_of(&self.pd, &self.cascade);
+        self.fixed = F::new(self.resources.law);
         if let Some(p) = self.resources.policy.as_mut() {
             p.reset();
         }
@@ -484,8 +459,8 @@ impl rsddpg_fmi2::Model for RsddpgController {
             p.record(&io.values.command);
             return Ok(());
         }
-        if let (Law::Policy, Some(p)) = (self.law, self.resources.policy.as_mut()) {
-            p.record(&self.outputs);
+        if let (Law::Policy, Some(p)) = (self.fixed.law(), self.resources.policy.as_mut()) {
+            p.record(self.fixed.outputs());
         }
         Ok(())
     }
@@ -498,20 +473,12 @@ impl rsddpg_fmi2::Model for RsddpgController {
             ));
         }
         if v.causality != Causality::Input && self.io.is_none() {
-            let k = (v.vr - vr::KP_X) as usize;
-            let ok = if k >= 12 { x > 0.0 } else { x >= 0.0 };
-            if !ok {
-                return refuse(format!(
-                    "fmi2SetReal: {} = {x} is out of range ({})",
-                    v.name,
-                    if k >= 12 { "> 0" } else { ">= 0" }
-                ));
-            }
+            return self.fixed.check_parameter(v, x).or_else(refuse);
         }
         Ok(())
     }
 
-    /// Inputs and gains; the outputs are recomputed.
+    /// Inputs and parameters; the outputs are recomputed.
     fn set_real(&mut self, _state: MachineState, vrs: &[u32], values: &[f64]) -> FmiResult {
         if let Some(io) = self.io.as_mut() {
             // Every value passed check_real: nothing below can refuse.
@@ -526,20 +493,7 @@ impl rsddpg_fmi2::Model for RsddpgController {
             self.recompute();
             return Ok(());
         }
-        let mut inputs = self.inputs;
-        let mut gains = self.gains;
-        for (&r, &x) in vrs.iter().zip(values) {
-            if r < vr::U_X {
-                inputs[(r - vr::PHI) as usize] = x;
-            } else {
-                gains[(r - vr::KP_X) as usize] = x;
-            }
-        }
-        self.inputs = inputs;
-        if gains != self.gains {
-            self.gains = gains;
-            (self.pd, self.cascade) = controllers_of(&gains);
-        }
+        self.fixed.set_real(vrs, values);
         self.recompute();
         Ok(())
     }
@@ -547,7 +501,7 @@ impl rsddpg_fmi2::Model for RsddpgController {
     /// The `law` parameter: 0 needs a policy.
     fn check_integer(&self, _v: &Variable, x: i32) -> FmiResult {
         match Law::from_i32(x) {
-            None => refuse(format!("fmi2SetInteger: law = {x} is not 0 (policy), 1 (pd) or 2 (cascade)")),
+            None => refuse(format!("fmi2SetInteger: law = {x} is not one of {}", Law::listed())),
             Some(Law::Policy) if self.resources.policy.is_none() => refuse(format!(
                 "fmi2SetInteger: law = 0 (policy) needs resources/{POLICY_FILE}, which this FMU does not carry (export one with `rsddpg export-fmu --controller POLICY.json`)"
             )),
@@ -557,7 +511,8 @@ impl rsddpg_fmi2::Model for RsddpgController {
 
     fn set_integer(&mut self, _state: MachineState, _vrs: &[u32], values: &[i32]) -> FmiResult {
         for &x in values {
-            self.law = Law::from_i32(x).expect("checked by check_integer");
+            self.fixed
+                .set_law(Law::from_i32(x).expect("checked by check_integer"));
         }
         self.recompute();
         Ok(())
@@ -578,29 +533,22 @@ impl rsddpg_fmi2::Model for RsddpgController {
             return Ok(());
         }
         for (&r, o) in vrs.iter().zip(out.iter_mut()) {
-            *o = match r {
-                0..6 => self.inputs[r as usize],
-                6..9 => self.outputs[(r - vr::U_X) as usize],
-                _ => self.gains[(r - vr::KP_X) as usize],
-            };
+            *o = self.fixed.get_real(r);
         }
         Ok(())
     }
 
     fn get_integer(&self, vrs: &[u32], out: &mut [i32]) -> FmiResult {
         for o in out.iter_mut().take(vrs.len()) {
-            *o = self.law as i32;
+            *o = self.fixed.law().as_i32();
         }
         Ok(())
     }
 
-    fn save_state(&self) -> ControllerState {
+    fn save_state(&self) -> ControllerState<F> {
         ControllerState {
             time: self.time,
-            inputs: self.inputs,
-            law: self.law,
-            gains: self.gains,
-            outputs: self.outputs,
+            fixed: self.fixed.clone(),
             history: self.history().to_vec(),
             io: self.io.as_ref().map(|io| IoValues {
                 integral: self
@@ -613,8 +561,8 @@ impl rsddpg_fmi2::Model for RsddpgController {
         }
     }
 
-    fn restore_state(&mut self, s: &ControllerState) -> FmiResult {
-        if s.law == Law::Policy && self.resources.policy.is_none() {
+    fn restore_state(&mut self, s: &ControllerState<F>) -> FmiResult {
+        if s.fixed.law() == Law::Policy && self.resources.policy.is_none() {
             return refuse(
                 "fmi2SetFMUstate: the state uses law 0 (policy) but this FMU carries no policy",
             );
@@ -660,35 +608,29 @@ impl rsddpg_fmi2::Model for RsddpgController {
             }
         }
         self.time = s.time;
-        self.inputs = s.inputs;
-        self.law = s.law;
-        self.gains = s.gains;
-        (self.pd, self.cascade) = controllers_of(&s.gains);
+        // The held command as saved (after a step it is no longer
+        // law(inputs, history)).
+        self.fixed = s.fixed.clone();
         if let Some(p) = self.resources.policy.as_mut() {
             p.set_history(&s.history);
         }
-        // The held command as saved (after a step it is no longer
-        // law(inputs, history)).
-        self.outputs = s.outputs;
         Ok(())
     }
 
-    /// `state u8 | law u8 | stop flag u8 | time, stop time, inputs, gains,
-    /// outputs (f64 each) | history length u32 | history (f64 each)`.
-    /// With an io: `write_io_state`.
-    fn write_state(snap: &Snapshot, p: &mut Vec<u8>) {
+    /// `state u8 | law u8 | stop flag u8 | time, stop time, the fixed
+    /// table's floats (f64 each) | history length u32 | history (f64
+    /// each)`. With an io: `write_io_state`.
+    fn write_state(snap: &Snapshot<F>, p: &mut Vec<u8>) {
         let s = &snap.model;
         if let Some(v) = &s.io {
             return write_io_state(snap, v, p);
         }
         p.push(snap.state as u8);
-        p.push(s.law as u8);
+        p.push(u8::try_from(s.fixed.law().as_i32()).expect("a few laws"));
         p.push(u8::from(snap.stop_time.is_some()));
         for x in [s.time, snap.stop_time.unwrap_or(0.0)]
-            .iter()
-            .chain(&s.inputs)
-            .chain(&s.gains)
-            .chain(&s.outputs)
+            .into_iter()
+            .chain(s.fixed.floats())
         {
             p.extend_from_slice(&x.to_le_bytes());
         }
@@ -699,52 +641,38 @@ impl rsddpg_fmi2::Model for RsddpgController {
         }
     }
 
-    fn read_state(p: &[u8]) -> Result<Snapshot, String> {
+    fn read_state(p: &[u8]) -> Result<Snapshot<F>, String> {
+        // Three bytes, the floats (time, stop time, the table's), the
+        // history length.
+        let n_floats = 2 + F::FLOATS;
+        let fixed_len = 3 + 8 * n_floats + 4;
         let n_hist = p
-            .get(FIXED_LEN - 4..FIXED_LEN)
+            .get(fixed_len - 4..fixed_len)
             .map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")) as usize);
         let want = n_hist
             .and_then(|n| n.checked_mul(8))
-            .and_then(|n| n.checked_add(FIXED_LEN));
+            .and_then(|n| n.checked_add(fixed_len));
         if want != Some(p.len()) {
             return Err("payload has the wrong length".into());
         }
         let f64_at = |o: usize| f64::from_le_bytes(p[o..o + 8].try_into().expect("8 bytes"));
-        let history: Vec<f64> = (FIXED_LEN..p.len()).step_by(8).map(f64_at).collect();
+        let history: Vec<f64> = (fixed_len..p.len()).step_by(8).map(f64_at).collect();
         if history.iter().any(|h| !(h.is_finite() && h.abs() <= 1.0)) {
             return Err("history value out of range in payload".into());
         }
         let state = MachineState::from_byte(p[0])?;
         let law = Law::from_i32(i32::from(p[1])).ok_or("invalid law")?;
         let stop_defined = stop_flag(p[2])?;
-        let mut x = [0.0; N_FLOATS];
-        for (i, xi) in x.iter_mut().enumerate() {
-            *xi = f64_at(3 + 8 * i);
-            if !xi.is_finite() {
-                return Err("non-finite value in payload".into());
-            }
-        }
-        let mut inputs = [0.0; 6];
-        inputs.copy_from_slice(&x[2..8]);
-        let mut gains = [0.0; 15];
-        gains.copy_from_slice(&x[8..23]);
-        let mut outputs = [0.0; 3];
-        outputs.copy_from_slice(&x[23..]);
-        if outputs.iter().any(|u| u.abs() > 1.0) {
-            return Err("output out of range in payload".into());
-        }
-        if gains[..12].iter().any(|g| *g < 0.0) || gains[12..].iter().any(|g| *g <= 0.0) {
-            return Err("gain out of range in payload".into());
+        let x: Vec<f64> = (0..n_floats).map(|i| f64_at(3 + 8 * i)).collect();
+        if x.iter().any(|xi| !xi.is_finite()) {
+            return Err("non-finite value in payload".into());
         }
         Ok(Snapshot {
             state,
             stop_time: stop_defined.then_some(x[1]),
             model: ControllerState {
                 time: x[0],
-                inputs,
-                law,
-                gains,
-                outputs,
+                fixed: F::from_floats(law, &x[2..])?,
                 history,
                 io: None,
             },
@@ -756,7 +684,10 @@ impl rsddpg_fmi2::Model for RsddpgController {
 /// time, stop time | then, each as a u32 count and f64 values: inputs,
 /// setpoints, commands a, outputs u, history`, and the integral state when
 /// the policy has integrals (little endian).
-fn write_io_state(snap: &Snapshot, v: &IoValues, p: &mut Vec<u8>) {
+fn write_io_state<F>(snap: &Snapshot<F>, v: &IoValues, p: &mut Vec<u8>)
+where
+    F: FixedTable,
+{
     let s = &snap.model;
     p.push(snap.state as u8);
     p.push(u8::from(snap.stop_time.is_some()));
@@ -778,12 +709,12 @@ fn write_io_state(snap: &Snapshot, v: &IoValues, p: &mut Vec<u8>) {
 /// of `n_hist` values: every width must be this table's, every value
 /// finite, the commands and the history in [−1, 1], the outputs in their
 /// ranges.
-fn read_io_state(
+fn read_io_state<F: FixedTable>(
     t: &IoTable,
     n_hist: usize,
     n_integral: usize,
     p: &[u8],
-) -> Result<Snapshot, String> {
+) -> Result<Snapshot<F>, String> {
     let mut widths = vec![
         t.inputs().len(),
         t.setpoints().len(),
@@ -838,16 +769,12 @@ fn read_io_state(
     {
         return Err("output out of range in payload".into());
     }
-    let (pd, cascade) = (Pd::default(), Cascade::default());
     Ok(Snapshot {
         state,
         stop_time: stop_defined.then_some(stop),
         model: ControllerState {
             time,
-            inputs: [0.0; 6],
-            law: Law::Policy,
-            gains: gains_of(&pd, &cascade),
-            outputs: [0.0; 3],
+            fixed: F::new(Law::Policy),
             history,
             io: Some(IoValues {
                 inputs,
@@ -863,6 +790,8 @@ fn read_io_state(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::variables::FixedTable;
+    use rsddpg_controller::NamedLaw;
     use std::cell::RefCell;
     use std::rc::Rc;
 
@@ -874,34 +803,36 @@ mod tests {
         }
     }
 
-    fn inst(law: Law) -> Instance {
-        let mut r = Resources::none();
-        r.law = law;
-        let mut i = Instance::new(
+    /// An initialised instance of the binary's fixed table, law `law`.
+    fn fixed_inst(law: Law) -> crate::Instance {
+        let mut i = crate::Instance::new(
             c"t",
             false,
             Box::new(Rec::default()),
-            RsddpgController::new(r),
+            RsddpgController::new(Resources::new(law, None)),
         );
         i.enter_initialization_mode().unwrap();
+        assert_eq!(i.model().outputs().len(), crate::Table::DIMS.1);
         i
     }
 
     /// An initialised instance of the servo io fixture (`range`, `trim`,
     /// history `k`) and a second copy of its policy.
-    fn io_inst(range: [f64; 2], trim: f64, k: usize) -> (Instance, Policy) {
+    fn io_inst(range: [f64; 2], trim: f64, k: usize) -> (crate::Instance, Policy) {
         io_inst_with(range, trim, k, false)
     }
 
     /// [`io_inst`], with the fixture's integral when `integral`.
-    fn io_inst_with(range: [f64; 2], trim: f64, k: usize, integral: bool) -> (Instance, Policy) {
+    fn io_inst_with(
+        range: [f64; 2],
+        trim: f64,
+        k: usize,
+        integral: bool,
+    ) -> (crate::Instance, Policy) {
         let text = rsddpg_fixtures::servo_io_policy_with(range, trim, k, integral);
         let policy = Policy::new(serde_json::from_str(&text).unwrap()).unwrap();
-        let r = Resources {
-            law: Law::Policy,
-            policy: Some(policy.clone()),
-        };
-        let mut i = Instance::new(
+        let r = Resources::new(Law::Policy, Some(policy.clone()));
+        let mut i = crate::Instance::new(
             c"io",
             false,
             Box::new(Rec::default()),
@@ -912,7 +843,7 @@ mod tests {
     }
 
     /// The integral state of an instance's policy.
-    fn integral_of(i: &Instance) -> Vec<f64> {
+    fn integral_of(i: &crate::Instance) -> Vec<f64> {
         i.model()
             .resources
             .policy
@@ -987,7 +918,7 @@ mod tests {
         // The output and unknown references are refused; no Integer law.
         assert!(i.set_real(&[2], &[0.0]).is_err());
         assert!(i.set_real(&[4], &[0.0]).is_err());
-        assert!(i.set_integer(&[vr::LAW], &[0]).is_err());
+        assert!(i.set_integer(&[0], &[0]).is_err());
         i.exit_initialization_mode().unwrap();
         i.do_step(0.0, 0.01).unwrap();
         let s = i.get_state().unwrap();
@@ -998,8 +929,8 @@ mod tests {
             c[k] ^= 0x40;
             assert!(i.deserialize_state(&c).is_err(), "byte {k}");
         }
-        // A quadrotor-table instance refuses it, and the other way round.
-        let q = inst(Law::Cascade);
+        // A fixed-table instance refuses it, and the other way round.
+        let q = fixed_inst(Law::Named(NamedLaw::ALL[1]));
         assert!(q.deserialize_state(&b).is_err());
         let qs = q.get_state().unwrap();
         assert!(i.deserialize_state(&q.serialize_state(&qs)).is_err());
@@ -1036,71 +967,22 @@ mod tests {
         )
         .unwrap();
         std::fs::write(d.join(MANIFEST), r#"{"law": "pd"}"#).unwrap();
-        let e = Resources::load(&d).unwrap_err();
+        let e = Resources::<crate::Table>::load(&d).unwrap_err();
         assert!(
             e.contains("the policy has a task io, so the FMU's law is the policy, not pd"),
             "{e}"
         );
         std::fs::write(d.join(MANIFEST), r#"{"law": "policy"}"#).unwrap();
-        assert_eq!(Resources::load(&d).unwrap().law, Law::Policy);
+        assert_eq!(
+            Resources::<crate::Table>::load(&d).unwrap().law,
+            Law::Policy
+        );
         std::fs::remove_file(d.join(MANIFEST)).unwrap();
-        assert_eq!(Resources::load(&d).unwrap().law, Law::Policy);
+        assert_eq!(
+            Resources::<crate::Table>::load(&d).unwrap().law,
+            Law::Policy
+        );
         std::fs::remove_dir_all(&d).unwrap();
-    }
-
-    #[test]
-    fn outputs_are_the_law_of_the_inputs_set() {
-        let mut i = inst(Law::Pd);
-        let y = [0.1, -0.2, 0.05, 0.3, -0.1, 0.02];
-        i.set_real(&[0, 1, 2, 3, 4, 5], &y).unwrap();
-        let mut u = [0.0; 3];
-        Pd::default().act(&y, &mut u);
-        assert_eq!(i.model().outputs(), u);
-        i.set_integer(&[vr::LAW], &[2]).unwrap();
-        Cascade::default().act(&y, &mut u);
-        assert_eq!(i.model().outputs(), u);
-    }
-
-    #[test]
-    fn nan_is_refused_all_or_nothing_and_the_instance_recovers() {
-        let mut i = inst(Law::Pd);
-        i.set_real(&[0], &[0.2]).unwrap();
-        let before = i.model().outputs();
-        let e = i.set_real(&[1, 0], &[0.1, f64::NAN]).unwrap_err();
-        assert!(e.0.contains("phi = NaN is not finite"), "{e:?}");
-        assert_eq!(i.model().outputs(), before);
-        let mut y = [0.0; 2];
-        i.get_real(&[0, 1], &mut y).unwrap();
-        assert_eq!(y, [0.2, 0.0]);
-        i.set_real(&[0], &[-0.2]).unwrap();
-        assert_eq!(i.model().outputs()[0], -before[0]);
-    }
-
-    #[test]
-    fn law_policy_without_a_policy_is_refused() {
-        let mut i = inst(Law::Pd);
-        assert!(i.set_integer(&[vr::LAW], &[0]).is_err());
-        assert!(i.set_integer(&[vr::LAW], &[3]).is_err());
-        assert_eq!(i.model().law(), Law::Pd);
-    }
-
-    #[test]
-    fn snapshots_round_trip_and_reject_corruption() {
-        let mut i = inst(Law::Cascade);
-        i.set_real(&[0, vr::KP_X + 12], &[0.3, 2.0]).unwrap();
-        let s = i.get_state().unwrap();
-        let b = s.to_bytes();
-        assert_eq!(Snapshot::from_bytes(&b).unwrap(), s);
-        for k in [0, 9, 13, 21, 30, b.len() - 1] {
-            let mut c = b.clone();
-            c[k] ^= 0x40;
-            assert!(Snapshot::from_bytes(&c).is_err(), "byte {k}");
-        }
-        let out = i.model().outputs();
-        i.reset().unwrap();
-        assert_ne!(i.model().outputs(), out);
-        i.set_state(&s).unwrap();
-        assert_eq!(i.model().outputs(), out);
     }
 
     #[test]

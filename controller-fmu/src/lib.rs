@@ -1,7 +1,7 @@
 //! The RsddpgController FMU: any rsddpg controller — a trained policy
-//! file, PD or the cascade — as an FMI 2.0 Co-Simulation FMU, so that a
-//! co-simulation master (fmpy, OMSimulator, OSP libcosim, …) can close the
-//! loop around `QuadrotorAttitude.fmu`.
+//! file for any task, or a named law of the controller crate — as an FMI
+//! 2.0 / 3.0 Co-Simulation FMU, so that a co-simulation master (fmpy,
+//! OMSimulator, OSP libcosim, …) can close the loop around the plant's FMU.
 //!
 //! Layers (dependencies point down):
 //! - [`fmi2`]: the 34 exported `fmi2*` functions, emitted by one
@@ -13,13 +13,15 @@
 //!   payload. The state machine, argument checks, logging, FMU-state
 //!   envelope and panic guard are the shared crate `rsddpg-fmi2`'s.
 //! - [`model_description`]: `modelDescription.xml` from the variable table.
-//! - [`variables`]: the quadrotor's variable table (inputs `phi theta psi p
-//!   q r`, outputs `u_x u_y u_z`, the `law` parameter and the classical
-//!   gains, whose defaults are read from the controller crate) and its
-//!   GUID; and [`variables::IoTable`], the table generated from a policy's
-//!   task io (issue #18: any plant; inputs = the io's inputs, outputs = the
-//!   plant inputs it drives, setpoints = tunable parameters), with its own
-//!   GUID. Which one an instance has is decided by its `policy.json`.
+//! - [`variables`]: the [`Law`]s, the variable row, [`variables::FixedTable`]
+//!   (the binary's own table, for an instance without a task io) and
+//!   [`variables::IoTable`], the table generated from a policy's task io
+//!   (any plant: inputs = the io's inputs, outputs = the plant inputs it
+//!   drives, setpoints = tunable parameters), each with its GUID. Which one
+//!   an instance has is decided by its `policy.json`.
+//! - the plant module below: the fixed table this binary exports,
+//!   [`Table`] (the plant's state in, its commands out, its named laws
+//!   with their gains). The one place the crate names a plant.
 //! - [`package`]: writing/reading the `.fmu` archive.
 //!
 //! Sampling semantics: [`instance`] (module docs).
@@ -32,6 +34,16 @@ pub mod fmi2;
 pub mod instance;
 pub mod model_description;
 pub mod package;
+pub mod quadrotor;
 pub mod variables;
 
 pub use variables::Law;
+
+/// The fixed table the binary exports.
+pub type Table = quadrotor::Table;
+/// The controller the binary exports.
+pub type Controller = instance::RsddpgController<Table>;
+/// One instance of it.
+pub type Instance = instance::Instance<Table>;
+/// A saved state of it.
+pub type Snapshot = instance::Snapshot<Table>;

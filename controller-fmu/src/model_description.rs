@@ -1,5 +1,5 @@
 //! Generates `modelDescription.xml` (FMI 2.0 or 3.0, Co-Simulation) from the
-//! variable table [`crate::variables::table`], through the shared writer
+//! binary's fixed table ([`crate::variables::FixedTable::table`]), through the shared writer
 //! [`rsddpg_fmi2::model_description`]; the law's start value is the only
 //! thing an export changes (the GUID stays the binary's).
 //!
@@ -15,7 +15,8 @@
 use rsddpg_fmi2::model_description::{ModelDescription, Unknown};
 use rsddpg_fmi2::VariableInfo;
 
-use crate::variables::{guid, table, Causality, IoTable, Law, Variable, UNITS};
+use crate::variables::{Causality, FixedTable, IoTable, Law, Variable};
+use crate::Table;
 
 pub use rsddpg_fmi2::model_description::esc;
 
@@ -23,7 +24,8 @@ pub use rsddpg_fmi2::model_description::esc;
 /// `binaries/linux64/RsddpgController.so`).
 pub const MODEL_IDENTIFIER: &str = "RsddpgController";
 
-/// DefaultExperiment (start, stop, step) \[s\]: the plant's (SPEC §1).
+/// DefaultExperiment (start, stop, step) \[s\] of the fixed table's FMU
+/// (a task io's FMU states its task's).
 pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 10.0, 0.01);
 
 /// The complete `modelDescription.xml` for an FMU whose `law` starts at `law`.
@@ -34,16 +36,11 @@ pub fn model_description_xml(law: Law) -> String {
 /// [`model_description_xml`] for FMI `version` 2 or 3 (the same table; the
 /// binary exports both ABIs).
 pub fn model_description_xml_for(law: Law, version: u8) -> String {
-    let vars = table(law);
-    let description = format!(
-        "rsddpg attitude controller (law {}): a sampled law u = law(phi, theta, psi, p, q, r) with direct feedthrough; 0 a learned policy (resources/policy.json), 1 PD, 2 PX4-style cascade",
-        law.word()
-    );
     xml(
-        &vars,
-        guid(),
-        &description,
-        UNITS,
+        &Table::table(law),
+        Table::guid(),
+        &Table::description(law),
+        Table::units(),
         DEFAULT_EXPERIMENT,
         version,
     )
@@ -147,7 +144,7 @@ mod tests {
 
     #[test]
     fn well_formed_with_the_law_start_and_feedthrough() {
-        for law in [Law::Policy, Law::Pd, Law::Cascade] {
+        for law in Law::all() {
             let xml = model_description_xml(law);
             let mut r = quick_xml::Reader::from_str(&xml);
             let mut law_start = None;
@@ -172,10 +169,10 @@ mod tests {
                     _ => {}
                 }
             }
-            assert_eq!(law_start, Some((law as i32).to_string()));
+            assert_eq!(law_start, Some(law.as_i32().to_string()));
             assert_eq!(unknowns.len(), 6);
             assert_eq!(unknowns[0], (Some("7".into()), Some("1 2 3 4 5 6".into())));
-            assert!(xml.contains(guid()));
+            assert!(xml.contains(Table::guid()));
         }
     }
 

@@ -18,20 +18,13 @@ use crate::instance::{MANIFEST, POLICY_FILE};
 use crate::model_description::{
     io_model_description_xml_for, model_description_xml_for, MODEL_IDENTIFIER,
 };
-use crate::variables::{IoTable, Law};
+use crate::variables::{FixedTable, IoTable, Law};
+use crate::Table;
 
 /// The library's path inside the FMI 2.0 archive.
 pub fn binary_entry() -> String {
     entry(MODEL_IDENTIFIER, 2).expect("2 is a version")
 }
-
-const README: &str = "\
-RsddpgController FMU (FMI 2.0 or 3.0 Co-Simulation, as modelDescription.xml
-says: the binary exports both), built from Rust by the rsddpg project. A sampled attitude law u = law(phi, theta, psi, p, q, r) with direct
-feedthrough. controller.json names the law this export selects (the `law`
-parameter's start value); policy.json, when present, is the learned policy
-(rsddpg-policy JSON) read by fmi2Instantiate. License: MIT OR Apache-2.0.
-";
 
 const IO_README: &str = "\
 rsddpg policy controller FMU (FMI 2.0 or 3.0 Co-Simulation, as
@@ -67,7 +60,7 @@ fn description_for(
                 IO_README,
             )
         }
-        None => (model_description_xml_for(law, version), README),
+        None => (model_description_xml_for(law, version), Table::readme()),
     })
 }
 
@@ -130,11 +123,12 @@ pub fn read_binary(fmu: &Path) -> Result<Vec<u8>, String> {
 mod tests {
     use super::*;
     use crate::model_description::{io_model_description_xml, model_description_xml};
+    use rsddpg_controller::NamedLaw;
     use std::io::Read;
 
     #[test]
     fn archive_layout_and_policy_rule() {
-        let b = fmu_bytes(b"ELF", Law::Cascade, None).unwrap();
+        let b = fmu_bytes(b"ELF", Law::Named(NamedLaw::ALL[1]), None).unwrap();
         let mut z = zip::ZipArchive::new(std::io::Cursor::new(b)).unwrap();
         let names: Vec<_> = z.file_names().map(String::from).collect();
         assert!(names.contains(&"modelDescription.xml".to_string()));
@@ -144,10 +138,10 @@ mod tests {
             .unwrap()
             .read_to_string(&mut m)
             .unwrap();
-        assert!(m.contains("\"cascade\""));
+        assert!(m.contains(&format!("\"{}\"", NamedLaw::ALL[1].name())));
         assert!(!names.iter().any(|n| n.ends_with("policy.json")));
         assert!(fmu_bytes(b"ELF", Law::Policy, None).is_err());
-        assert!(fmu_bytes(b"ELF", Law::Pd, Some(b"{}")).is_err());
+        assert!(fmu_bytes(b"ELF", Law::Named(NamedLaw::Pd), Some(b"{}")).is_err());
     }
 
     #[test]

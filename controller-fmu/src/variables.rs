@@ -1,91 +1,87 @@
 //! The variable tables of the RsddpgController FMU.
 //!
+//! Two kinds of table, chosen per instance by its `policy.json`:
+//! - the binary's own, a [`FixedTable`]: a plant's inputs and outputs, the
+//!   `law` parameter ([`Law`]: the policy or a named law of the controller
+//!   crate) and the named laws' gains. The crate root names the one the
+//!   binary exports (`crate::Table`, the plant's own module).
+//! - [`IoTable`], generated from a policy's task io (`PolicyFile::io`):
+//!   the io's inputs (causality input), its outputs (the plant inputs they
+//!   drive, in plant units, min/max the io's range), its setpoints
+//!   (tunable parameters, start = the io's), value references in that
+//!   order; no `law` and no gains. Its GUID and FMU-state hash are derived
+//!   from the io, so an XML and a `policy.json` of different tasks do not
+//!   instantiate together.
+//!
 //! `modelDescription.xml` ([`crate::model_description`]), the
-//! value-reference dispatch of [`crate::instance`] and the GUID ([`guid`])
-//! are all derived from [`variables`], so they cannot drift apart.
-//!
-//! A policy with a task's io (`PolicyFile::io`, issue #18) gets its own
-//! table instead, [`IoTable`], generated from the io: the io's inputs
-//! (causality input), its outputs (the plant inputs they drive, in plant
-//! units, min/max the io's range), its setpoints (tunable parameters, start
-//! = the io's), value references in that order; no `law` and no gains (the
-//! classical laws are the quadrotor's). Its GUID and FMU-state hash are
-//! derived from the io, so an XML and a `policy.json` of different tasks do
-//! not instantiate together.
-//!
-//! Invariants (tested below): the value reference of a variable is its
-//! 0-based position in the table and its 1-based `ScalarVariable` index is
-//! that plus one; the classical gains' start values are the controller
-//! crate's defaults ([`Pd::default`], [`Cascade::default`]): they are read
-//! from there, not restated.
+//! value-reference dispatch of [`crate::instance`] and the GUIDs are all
+//! derived from the tables, so they cannot drift apart. In both, the value
+//! reference of a variable is its 0-based position and its 1-based
+//! `ScalarVariable` index that plus one (tested).
 
 use std::ops::Range;
-use std::sync::OnceLock;
 
-use rsddpg_controller::quadrotor::{Cascade, Pd};
-use rsddpg_controller::TaskIo;
+use rsddpg_controller::{NamedLaw, Policy, TaskIo};
 
 use rsddpg_fmi2::variables::{guid_from_hash, interface_hash, ScalarVariable, VariableInfo};
 pub use rsddpg_fmi2::variables::{Causality, Initial, VarType, Variability};
 use rsddpg_fmi2::Fnv64;
 
-/// The control law (the `law` parameter's values).
+/// The control law (the `law` parameter's values): 0 the policy, then the
+/// controller crate's named laws in [`NamedLaw::ALL`]'s order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(i32)]
 pub enum Law {
     /// 0: the learned policy in `resources/policy.json`.
-    Policy = 0,
-    /// 1: PD on the Euler angles (gains `Kp_*`, `Kd_*`).
-    Pd = 1,
-    /// 2: the PX4-style cascade (gains `k_angle_*`, `k_rate_*`, `rate_max_*`).
-    Cascade = 2,
+    Policy,
+    /// 1, 2, …: a named law of the controller crate, its gains the table's.
+    Named(NamedLaw),
 }
 
 impl Law {
+    /// Every law, in the `law` parameter's order.
+    pub fn all() -> impl Iterator<Item = Law> {
+        std::iter::once(Law::Policy).chain(NamedLaw::ALL.map(Law::Named))
+    }
+
     /// From the `law` parameter's integer value.
     pub fn from_i32(v: i32) -> Option<Law> {
-        match v {
-            0 => Some(Law::Policy),
-            1 => Some(Law::Pd),
-            2 => Some(Law::Cascade),
-            _ => None,
-        }
+        usize::try_from(v).ok().and_then(|i| Law::all().nth(i))
+    }
+
+    /// The `law` parameter's integer value.
+    pub fn as_i32(self) -> i32 {
+        let i = Law::all()
+            .position(|l| l == self)
+            .expect("every law is listed");
+        i32::try_from(i).expect("a few laws")
     }
 
     /// The word used on the command line and in `resources/controller.json`.
     pub fn word(self) -> &'static str {
         match self {
             Law::Policy => "policy",
-            Law::Pd => "pd",
-            Law::Cascade => "cascade",
+            Law::Named(l) => l.name(),
         }
     }
 
     /// From [`Law::word`].
     pub fn from_word(w: &str) -> Option<Law> {
-        [Law::Policy, Law::Pd, Law::Cascade]
-            .into_iter()
-            .find(|l| l.word() == w)
+        Law::all().find(|l| l.word() == w)
     }
-}
 
-/// The `law` parameter's start value in the template FMU (`cargo xtask fmu`).
-pub const DEFAULT_LAW: Law = Law::Pd;
+    /// The laws as `0 (policy), 1 (…)`, for messages.
+    pub fn listed() -> String {
+        let all: Vec<String> = Law::all()
+            .map(|l| format!("{} ({})", l.as_i32(), l.word()))
+            .collect();
+        all.join(", ")
+    }
 
-/// Value references (= table positions) of the variables the code names.
-pub mod vr {
-    /// First input (`phi`); the six inputs are `PHI..PHI + 6`.
-    pub const PHI: u32 = 0;
-    /// First output (`u_x`); the three outputs are `U_X..U_X + 3`.
-    pub const U_X: u32 = 6;
-    /// The `law` parameter (Integer).
-    pub const LAW: u32 = 9;
-    /// First PD gain: `Kp_x, Kp_y, Kp_z, Kd_x, Kd_y, Kd_z`.
-    pub const KP_X: u32 = 10;
-    /// First cascade gain: `k_angle_*`, `k_rate_*`, `rate_max_*` (x, y, z each).
-    pub const K_ANGLE_X: u32 = 16;
-    /// Number of variables.
-    pub const COUNT: u32 = 25;
+    /// The words, comma-separated, for messages.
+    pub fn words() -> String {
+        let all: Vec<&str> = Law::all().map(Law::word).collect();
+        all.join(", ")
+    }
 }
 
 /// One row of the variable table.
@@ -143,212 +139,56 @@ impl VariableInfo for Variable {
     }
 }
 
-/// Units used by the table: (name, exponents of kg, m, s, rad).
-pub const UNITS: &[(&str, [i32; 4])] = &[
-    ("rad", [0, 0, 0, 1]),
-    ("rad/s", [0, 0, -1, 1]),
-    ("1", [0, 0, 0, 0]),
-    ("1/rad", [0, 0, 0, -1]),
-    ("s/rad", [0, 0, 1, -1]),
-    ("1/s", [0, 0, -1, 0]),
-];
+/// The binary's own table, for an instance without a task io: a plant's
+/// inputs and outputs, the `law` parameter and the named laws' gains. The
+/// instance, the XML writer and the packager reach it only through this
+/// trait; the crate root names the one implementation the binary exports.
+pub trait FixedTable: Clone + std::fmt::Debug + PartialEq + Send + 'static {
+    /// The `law` start value of the template FMU (`cargo xtask fmu`).
+    const DEFAULT_LAW: Law;
+    /// (observations, commands) a policy without an io must map.
+    const DIMS: (usize, usize);
+    /// The floats of an FMU-state payload (inputs, gains, outputs).
+    const FLOATS: usize;
 
-const AXES: [&str; 3] = ["x", "y", "z"];
-const INPUTS: [(&str, &str, &str); 6] = [
-    ("phi", "rad", "Roll angle (the plant's phi)"),
-    ("theta", "rad", "Pitch angle (the plant's theta)"),
-    ("psi", "rad", "Yaw angle (the plant's psi)"),
-    ("p", "rad/s", "Body roll rate (the plant's p)"),
-    ("q", "rad/s", "Body pitch rate (the plant's q)"),
-    ("r", "rad/s", "Body yaw rate (the plant's r)"),
-];
-const OUTPUTS: [&str; 3] = ["u_x", "u_y", "u_z"];
-const GAIN_NAMES: [&str; 15] = [
-    "Kp_x",
-    "Kp_y",
-    "Kp_z",
-    "Kd_x",
-    "Kd_y",
-    "Kd_z",
-    "k_angle_x",
-    "k_angle_y",
-    "k_angle_z",
-    "k_rate_x",
-    "k_rate_y",
-    "k_rate_z",
-    "rate_max_x",
-    "rate_max_y",
-    "rate_max_z",
-];
+    /// The table with the `law` parameter's start value `law_start` (the
+    /// only entry that differs between exported FMUs; not in the GUID).
+    fn table(law_start: Law) -> Vec<Variable>;
+    /// The table of this binary (`law` start [`FixedTable::DEFAULT_LAW`]).
+    fn variables() -> &'static [Variable];
+    /// The units the table uses: (name, exponents of kg, m, s, rad).
+    fn units() -> &'static [(&'static str, [i32; 4])];
+    /// The FMU's description attribute for an export of `law`.
+    fn description(law: Law) -> String;
+    /// The README the archive carries.
+    fn readme() -> &'static str;
+    /// FNV-1a over the interface (not the `law` start).
+    fn table_hash() -> u64;
+    /// The GUID derived from [`FixedTable::table_hash`].
+    fn guid() -> &'static str;
 
-/// The gains in table order (`Kp`, `Kd`, `k_angle`, `k_rate`, `rate_max`).
-pub fn gains_of(pd: &Pd, cascade: &Cascade) -> [f64; 15] {
-    let mut g = [0.0; 15];
-    for (k, part) in [
-        pd.kp,
-        pd.kd,
-        cascade.k_angle,
-        cascade.k_rate,
-        cascade.rate_max,
-    ]
-    .iter()
-    .enumerate()
-    {
-        g[3 * k..3 * k + 3].copy_from_slice(part);
-    }
-    g
-}
-
-/// The inverse of [`gains_of`].
-pub fn controllers_of(g: &[f64; 15]) -> (Pd, Cascade) {
-    let mut pd = Pd::default();
-    let mut c = Cascade::default();
-    let axes = |k: usize| -> [f64; 3] { [g[3 * k], g[3 * k + 1], g[3 * k + 2]] };
-    pd.kp = axes(0);
-    pd.kd = axes(1);
-    c.k_angle = axes(2);
-    c.k_rate = axes(3);
-    c.rate_max = axes(4);
-    (pd, c)
-}
-
-fn build(law_start: Law) -> Vec<Variable> {
-    let mut t = Vec::with_capacity(vr::COUNT as usize);
-    let mut push =
-        |name: &str, ty, causality, variability, start, min, max, unit, description: String| {
-            let vr = t.len() as u32;
-            t.push(Variable {
-                name: name.to_owned(),
-                vr,
-                ty,
-                causality,
-                variability,
-                start,
-                min,
-                max,
-                unit,
-                description,
-            });
-        };
-    for (name, unit, d) in INPUTS {
-        push(
-            name,
-            VarType::Real,
-            Causality::Input,
-            Variability::Continuous,
-            Some(0.0),
-            None,
-            None,
-            Some(unit),
-            format!("{d}, sampled at each communication point"),
-        );
-    }
-    for (i, name) in OUTPUTS.into_iter().enumerate() {
-        push(
-            name,
-            VarType::Real,
-            Causality::Output,
-            Variability::Continuous,
-            None,
-            Some(-1.0),
-            Some(1.0),
-            Some("1"),
-            format!(
-                "Command for the plant's {name}, axis {}: law(inputs set at the current communication point), in [-1, 1]",
-                AXES[i]
-            ),
-        );
-    }
-    push(
-        "law",
-        VarType::Integer,
-        Causality::Parameter,
-        Variability::Fixed,
-        Some(f64::from(law_start as i32)),
-        Some(0.0),
-        Some(2.0),
-        None,
-        "Control law: 0 the policy in resources/policy.json, 1 PD, 2 cascade".into(),
-    );
-    let defaults = gains_of(&Pd::default(), &Cascade::default());
-    for (k, name) in GAIN_NAMES.into_iter().enumerate() {
-        let axis = AXES[k % 3];
-        let (unit, description) = match k / 3 {
-            0 => (
-                "1/rad",
-                format!("PD proportional gain, axis {axis} (law 1)"),
-            ),
-            1 => ("s/rad", format!("PD derivative gain, axis {axis} (law 1)")),
-            2 => (
-                "1/s",
-                format!("Cascade angle-loop gain, axis {axis} (law 2)"),
-            ),
-            3 => (
-                "s/rad",
-                format!("Cascade rate-loop gain, axis {axis} (law 2)"),
-            ),
-            _ => (
-                "rad/s",
-                format!("Cascade rate-setpoint limit, axis {axis} (law 2), > 0"),
-            ),
-        };
-        push(
-            name,
-            VarType::Real,
-            Causality::Parameter,
-            Variability::Tunable,
-            Some(defaults[k]),
-            Some(0.0),
-            None,
-            Some(unit),
-            description,
-        );
-    }
-    t
-}
-
-/// The variable table with the `law` parameter's start value `law_start`
-/// (the only entry that differs between exported FMUs; not part of the GUID).
-pub fn table(law_start: Law) -> Vec<Variable> {
-    build(law_start)
-}
-
-/// The table of this binary (`law` start = [`DEFAULT_LAW`]).
-pub fn variables() -> &'static [Variable] {
-    static T: OnceLock<Vec<Variable>> = OnceLock::new();
-    T.get_or_init(|| build(DEFAULT_LAW))
-}
-
-/// The variable with value reference `vr`.
-pub fn by_vr(vr: u32) -> Option<&'static Variable> {
-    variables().get(vr as usize)
-}
-
-/// The variable named `name`.
-pub fn by_name(name: &str) -> Option<&'static Variable> {
-    variables().iter().find(|v| v.name == name)
-}
-
-/// FNV-1a over the interface (names, value references, types, causalities,
-/// variabilities, units, gain defaults; not the `law` start value, which
-/// exports change). Feeds [`guid`] and the serialized-state header.
-pub fn table_hash() -> u64 {
-    static HASH: OnceLock<u64> = OnceLock::new();
-    *HASH.get_or_init(|| {
-        interface_hash(
-            b"RsddpgController/fmi2/cs/v1",
-            variables().iter().map(VariableInfo::scalar),
-            false,
-            |v| v.value_reference != vr::LAW,
-        )
-    })
-}
-
-/// The FMU's GUID, derived from [`table_hash`]: written into every
-/// exported `modelDescription.xml` and checked by `fmi2Instantiate`.
-pub fn guid() -> &'static str {
-    static GUID: OnceLock<String> = OnceLock::new();
-    GUID.get_or_init(|| guid_from_hash(table_hash()))
+    /// Zero inputs, `law`, the default gains; outputs not yet computed.
+    fn new(law: Law) -> Self;
+    /// The current law.
+    fn law(&self) -> Law;
+    /// Sets the law (checked by the caller).
+    fn set_law(&mut self, law: Law);
+    /// The held outputs.
+    fn outputs(&self) -> &[f64];
+    /// Checks a finite value for a parameter `v` (not an input).
+    fn check_parameter(&self, v: &Variable, x: f64) -> Result<(), String>;
+    /// Stores checked inputs and parameters.
+    fn set_real(&mut self, vrs: &[u32], values: &[f64]);
+    /// The value of a Real with value reference `vr` of the table.
+    fn get_real(&self, vr: u32) -> f64;
+    /// Recomputes the outputs: the law of the inputs (`policy` for
+    /// [`Law::Policy`], its history not advanced).
+    fn act(&mut self, policy: Option<&mut Policy>);
+    /// The payload's floats, [`FixedTable::FLOATS`] of them.
+    fn floats(&self) -> Vec<f64>;
+    /// The values of [`FixedTable::floats`] (finite, checked by the caller)
+    /// and `law`; an error names what is out of range.
+    fn from_floats(law: Law, x: &[f64]) -> Result<Self, String>;
 }
 
 /// The variable table of a policy with a task's io (see the module docs):
@@ -508,41 +348,6 @@ impl IoTable {
 mod tests {
     use super::*;
 
-    #[test]
-    fn positions_are_value_references_and_named_vrs_agree() {
-        let t = variables();
-        assert_eq!(t.len(), vr::COUNT as usize);
-        for (i, v) in t.iter().enumerate() {
-            assert_eq!(v.vr as usize, i);
-            assert_eq!(by_name(&v.name).unwrap().vr, v.vr);
-        }
-        assert_eq!(t[vr::PHI as usize].name, "phi");
-        assert_eq!(t[vr::U_X as usize].name, "u_x");
-        assert_eq!(t[vr::LAW as usize].name, "law");
-        assert_eq!(t[vr::KP_X as usize].name, "Kp_x");
-        assert_eq!(t[vr::K_ANGLE_X as usize].name, "k_angle_x");
-    }
-
-    #[test]
-    fn gain_starts_are_the_controller_crate_defaults() {
-        let g = gains_of(&Pd::default(), &Cascade::default());
-        for (k, gk) in g.iter().enumerate() {
-            assert_eq!(variables()[vr::KP_X as usize + k].start, Some(*gk));
-        }
-        let (pd, c) = controllers_of(&g);
-        assert_eq!(pd.kp, Pd::default().kp);
-        assert_eq!(c.rate_max, Cascade::default().rate_max);
-    }
-
-    #[test]
-    fn the_law_start_is_not_part_of_the_interface() {
-        let h = table_hash();
-        assert_eq!(table(Law::Policy)[vr::LAW as usize].start, Some(0.0));
-        assert_eq!(table(Law::Cascade)[vr::LAW as usize].start, Some(2.0));
-        assert_eq!(table_hash(), h);
-        assert!(guid().starts_with('{') && guid().len() == 38);
-    }
-
     fn servo_io() -> TaskIo {
         serde_json::from_str(
             r#"{"inputs": [{"name": "theta_meas", "plant": "theta_meas", "setpoint": 0},
@@ -585,7 +390,7 @@ mod tests {
         let a = IoTable::new(&servo_io());
         assert_eq!(a.guid(), IoTable::new(&servo_io()).guid());
         assert!(a.guid().starts_with('{') && a.guid().len() == 38);
-        assert_ne!(a.guid(), guid());
+        assert_ne!(a.guid(), crate::Table::guid());
         let mut io = servo_io();
         io.outputs[0].trim = 0.25;
         assert_ne!(IoTable::new(&io).guid(), a.guid(), "a trim");

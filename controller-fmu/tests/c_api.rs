@@ -11,7 +11,7 @@ use std::ptr;
 use rsddpg_controller::quadrotor::{Cascade, Pd};
 use rsddpg_controller::{Controller, Policy};
 use rsddpg_controller_fmu::fmi2::*;
-use rsddpg_controller_fmu::variables::{guid, vr};
+use rsddpg_controller_fmu::quadrotor::{guid, vr};
 use rsddpg_fmi2::test_support::Recorder;
 
 /// An instance (or a failed instantiation) plus its log; freed on drop.

@@ -1,34 +1,39 @@
 //! The generic layers know no plant (issue #24): no quadrotor name appears
 //! in the sources of the FMI slave machinery, the importer, the task crate,
-//! the generic evaluation, the trainer or the controller crate's generic
-//! modules. What is the quadrotor's lives in `rsddpg-quadrotor`,
-//! `cli/src/quadrotor/` and the controller's `quadrotor` module (its PD and
-//! cascade, [`PLANT_MODULES`]), and, for now, in the controller FMU (see
-//! ARCHITECTURE.md). The exceptions, [`ALLOWED`], are named here with
+//! the generic evaluation, the trainer, the controller crate's generic
+//! modules or the controller FMU's. What is the quadrotor's lives in
+//! `rsddpg-quadrotor`, `cli/src/quadrotor/`, the controller's `quadrotor`
+//! module (its PD and cascade) and the controller FMU's (its fixed table),
+//! [`PLANT_MODULES`]. The exceptions, [`ALLOWED`], are named here with
 //! their reasons.
 
 use std::path::{Path, PathBuf};
 
 /// The crates checked, relative to the workspace root.
-const GENERIC: [&str; 6] = [
+const GENERIC: [&str; 7] = [
     "fmi2-slave/src",
     "harness/src",
     "task/src",
     "eval/src",
     "trainer/src",
     "controller/src",
+    "controller-fmu/src",
 ];
 
 /// A plant's own module inside a generic crate, skipped.
-const PLANT_MODULES: [&str; 1] = ["controller/src/quadrotor.rs"];
+const PLANT_MODULES: [&str; 2] = [
+    "controller/src/quadrotor.rs",
+    "controller-fmu/src/quadrotor.rs",
+];
 
 /// Lines allowed to name the quadrotor: (file, text the line contains).
 /// The `rs-ddpg-residual` preset is the residual on the quadrotor's cascade
 /// (docs/spec.md §3); a task's residual is `base_law` pid (`train
 /// --residual FILE`), which names no plant.
 /// The controller crate's root declares the plant's module and names its
-/// laws as the crate's named laws (the one plug-in point).
-const ALLOWED: [(&str, &str); 4] = [
+/// laws as the crate's named laws (the one plug-in point); the controller
+/// FMU's root declares its fixed table's module and makes it the binary's.
+const ALLOWED: [(&str, &str); 6] = [
     (
         "trainer/src/config.rs",
         "rs-ddpg as a residual on the cascade",
@@ -41,6 +46,11 @@ const ALLOWED: [(&str, &str); 4] = [
     (
         "controller/src/lib.rs",
         "pub use quadrotor::Law as NamedLaw;",
+    ),
+    ("controller-fmu/src/lib.rs", "pub mod quadrotor;"),
+    (
+        "controller-fmu/src/lib.rs",
+        "pub type Table = quadrotor::Table;",
     ),
 ];
 
