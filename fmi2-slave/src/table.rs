@@ -317,18 +317,26 @@ macro_rules! plant_table {
 }
 
 /// The [`crate::Model`] items every plant writes the same way, inside
-/// `impl rsddpg_fmi2::Model for MyPlant { … }`: `MODEL_IDENTIFIER`
-/// (`$identifier`), `Var` (the table's row) and `State` (the plant
+/// `impl rsddpg_fmi2::Model for MyPlant { … }`: `MODEL_IDENTIFIER` (the
+/// crate's `model_description::MODEL_IDENTIFIER`, see
+/// [`plant_description!`]), `STATE_MAGIC` and `STATE_FORMAT_VERSION`
+/// (`$magic`, `$version`), `Var` (the table's row) and `State` (the plant
 /// itself); `guid`, `table_hash` and
 /// `variable` from the module `$vars` where [`plant_table!`] was invoked;
 /// `instantiate` / `reset` as the plant's `new()` (a plant reads no
 /// resources); `save_state` / `restore_state` as a clone (the plant is its
 /// own FMU-state payload, `type State = Self`); `time` /
-/// `setup_experiment` from its field `$model`.
+/// `setup_experiment` and `do_step` (an error is the message after
+/// "fmi2DoStep: ") from its field `$model`.
+// `crate::` is the invoking plant crate's on purpose: its
+// `model_description` module, made by `plant_description!`.
+#[allow(clippy::crate_in_macro_def)]
 #[macro_export]
 macro_rules! plant_model_table {
-    ($vars:ident, $model:ident, $identifier:expr) => {
-        const MODEL_IDENTIFIER: &'static str = $identifier;
+    ($vars:ident, $model:ident, $magic:literal, $version:literal) => {
+        const MODEL_IDENTIFIER: &'static str = crate::model_description::MODEL_IDENTIFIER;
+        const STATE_MAGIC: [u8; 8] = *$magic;
+        const STATE_FORMAT_VERSION: u32 = $version;
         type Var = $vars::Variable;
         type State = Self;
 
@@ -338,6 +346,10 @@ macro_rules! plant_model_table {
 
         fn setup_experiment(&mut self, start_time: f64) {
             self.$model.set_start_time(start_time);
+        }
+
+        fn do_step(&mut self, h: f64) -> $crate::FmiResult {
+            (self.$model.do_step(h)).map_err(|e| $crate::Refused(format!("fmi2DoStep: {e}")))
         }
 
         fn instantiate(_resource_location: Option<&std::ffi::CStr>) -> Result<Self, String> {
@@ -369,6 +381,153 @@ macro_rules! plant_model_table {
             $vars::by_vr(vr)
         }
     };
+}
+
+/// The items every plant's `instance.rs` declares around its model type
+/// `$plant` (which has a `new()`): the re-exported FMI types, `Instance`
+/// and `Snapshot` (the shared [`crate::Instance`] and [`crate::Snapshot`]
+/// of it) and `Default` as `new()`.
+#[macro_export]
+macro_rules! plant_instance {
+    ($plant:ident) => {
+        pub use $crate::{FmiResult, LogSink, MachineState, Refused, Status, LOG_CATEGORIES};
+
+        /// One FMU instance of this plant.
+        pub type Instance = $crate::Instance<$plant>;
+        /// A saved FMU state of this plant (an `fmi2FMUstate`).
+        pub type Snapshot = $crate::Snapshot<$plant>;
+
+        impl Default for $plant {
+            fn default() -> Self {
+                Self::new()
+            }
+        }
+    };
+}
+
+/// The output half of a plant's model, in `model.rs`: `pub const OUT_X:
+/// usize` for each output (its position in `Model::outputs`, the FMU's
+/// output order), `NUM_OUTPUTS`, `OUTPUT_IDS` (the table ids in that
+/// order) and `output_index(id)`.
+///
+/// ```ignore
+/// rsddpg_fmi2::plant_outputs! { VarId: OUT_THETA = Theta, OUT_OMEGA = Omega, }
+/// ```
+#[macro_export]
+macro_rules! plant_outputs {
+    ($id:ident: $($out:ident = $var:ident),+ $(,)?) => {
+        #[allow(non_camel_case_types, clippy::upper_case_acronyms, dead_code)]
+        enum OutputPosition {
+            $($out),+
+        }
+        $(
+            #[doc = concat!(
+                "The position of the output `", stringify!($id), "::", stringify!($var),
+                "` in [`Model::outputs`] (the FMU's output order)."
+            )]
+            pub const $out: usize = OutputPosition::$out as usize;
+        )+
+        /// Number of outputs.
+        pub const NUM_OUTPUTS: usize = [$(OutputPosition::$out),+].len();
+        /// The outputs in [`Model::outputs`] order (the FMU's output order).
+        pub const OUTPUT_IDS: [$id; NUM_OUTPUTS] = [$($id::$var),+];
+
+        /// The position of output `id` in [`Model::outputs`], if it is an
+        /// output.
+        pub fn output_index(id: $id) -> Option<usize> {
+            OUTPUT_IDS.iter().position(|&o| o == id)
+        }
+    };
+}
+
+/// A plant's `modelDescription.xml`, in `model_description.rs`:
+/// `MODEL_IDENTIFIER`, `DEFAULT_EXPERIMENT`, `INFO` (a [`PlantInfo`]: the
+/// generation tool is the crate's name and version, the units the table
+/// module's `UNITS`) and `model_description_xml()` /
+/// `model_description_xml3()` from the table module `$vars` (its `guid()`
+/// and `VARIABLES`).
+#[macro_export]
+macro_rules! plant_description {
+    ($vars:path, $identifier:literal, $experiment:expr, $description:literal $(,)?) => {
+        use $vars as table_module;
+
+        /// The FMU's model name and modelIdentifier (the shared library in
+        /// the `.fmu` is `binaries/<platform>/` this name).
+        pub const MODEL_IDENTIFIER: &str = $identifier;
+
+        /// DefaultExperiment (start, stop, step) \[s\].
+        pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = $experiment;
+
+        /// What the plant says about itself besides its variables.
+        pub const INFO: $crate::table::PlantInfo<'static> = $crate::table::PlantInfo {
+            model_identifier: MODEL_IDENTIFIER,
+            description: $description,
+            generation_tool: concat!(env!("CARGO_PKG_NAME"), " ", env!("CARGO_PKG_VERSION")),
+            units: table_module::UNITS,
+            default_experiment: DEFAULT_EXPERIMENT,
+        };
+
+        /// The complete FMI 2.0 `modelDescription.xml` text.
+        pub fn model_description_xml() -> String {
+            $crate::table::plant_model_description_xml(
+                &INFO,
+                table_module::guid(),
+                &table_module::VARIABLES,
+            )
+        }
+
+        /// The FMI 3.0 `modelDescription.xml` of the same binary (its
+        /// `fmi3*` functions).
+        pub fn model_description_xml3() -> String {
+            $crate::table::plant_model_description_xml3(
+                &INFO,
+                table_module::guid(),
+                &table_module::VARIABLES,
+            )
+        }
+    };
+}
+
+/// fmi2GetReal of a plant: each value reference of `table` is an output
+/// (position `output_index`, the outputs computed once per call however
+/// many are asked for, by `outputs`) or another Real (`real`, whose error
+/// is the message after "fmi2GetReal: ").
+pub fn get_reals<Id: VarKey, O: AsRef<[f64]>>(
+    table: &'static [Variable<Id>],
+    vrs: &[u32],
+    out: &mut [f64],
+    output_index: impl Fn(Id) -> Option<usize>,
+    outputs: impl FnOnce() -> O,
+    real: impl Fn(Id) -> Result<f64, String>,
+) -> crate::FmiResult {
+    let mut outputs = Some(outputs);
+    let mut computed: Option<O> = None;
+    for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
+        let id = by_vr(table, vr).expect("checked by the instance").id;
+        *o = match output_index(id) {
+            Some(k) => {
+                let all = computed.get_or_insert_with(|| (outputs.take().expect("once"))());
+                all.as_ref()[k]
+            }
+            None => real(id).map_err(|e| crate::Refused(format!("fmi2GetReal: {e}")))?,
+        };
+    }
+    Ok(())
+}
+
+/// fmi2GetInteger of a plant: `integer` of each value reference's id (its
+/// error is the message after "fmi2GetInteger: ").
+pub fn get_integers<Id: VarKey>(
+    table: &'static [Variable<Id>],
+    vrs: &[u32],
+    out: &mut [i32],
+    integer: impl Fn(Id) -> Result<i32, String>,
+) -> crate::FmiResult {
+    for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
+        let id = by_vr(table, vr).expect("checked by the instance").id;
+        *o = integer(id).map_err(|e| crate::Refused(format!("fmi2GetInteger: {e}")))?;
+    }
+    Ok(())
 }
 
 /// A value an importer writes to a plant variable (fmi2SetReal or

@@ -16,8 +16,9 @@ use std::ops::Deref;
 use std::sync::Mutex;
 
 use crate::ffi::{
-    fmi2CallbackFunctions, fmi2CoSimulation, fmi2Component, fmi2ComponentEnvironment,
-    fmi2InstantiateTYPE, fmi2Status, fmi2String,
+    fmi2Boolean, fmi2CallbackFunctions, fmi2CoSimulation, fmi2Component, fmi2ComponentEnvironment,
+    fmi2InstantiateTYPE, fmi2LastSuccessfulTime, fmi2OK, fmi2Real, fmi2Status, fmi2StatusKind,
+    fmi2String, fmi2ValueReference,
 };
 
 #[cfg(not(all(target_arch = "x86_64", unix)))]
@@ -166,5 +167,82 @@ impl Deref for Recorder {
 
     fn deref(&self) -> &Log {
         &self.log
+    }
+}
+
+/// `fmi2GetReal`, as an FMU exports it.
+pub type GetReal = unsafe extern "C" fn(
+    fmi2Component,
+    *const fmi2ValueReference,
+    usize,
+    *mut fmi2Real,
+) -> fmi2Status;
+/// `fmi2GetRealStatus`, as an FMU exports it.
+pub type GetRealStatus =
+    unsafe extern "C" fn(fmi2Component, fmi2StatusKind, *mut fmi2Real) -> fmi2Status;
+/// `fmi2DoStep`, as an FMU exports it.
+pub type DoStep =
+    unsafe extern "C" fn(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean) -> fmi2Status;
+
+/// The functions a test of a plant's C API steps and reads it with (its own
+/// exported `fmi2GetReal`, `fmi2GetRealStatus` and `fmi2DoStep`).
+#[derive(Clone, Copy)]
+pub struct Stepper {
+    /// `fmi2GetReal`.
+    pub get_real: GetReal,
+    /// `fmi2GetRealStatus`.
+    pub get_real_status: GetRealStatus,
+    /// `fmi2DoStep`.
+    pub do_step: DoStep,
+}
+
+/// The [`Stepper`] of the `fmi2GetReal`, `fmi2GetRealStatus` and
+/// `fmi2DoStep` in scope where it is invoked (a test's `use my_fmu::fmi2::*`).
+#[macro_export]
+macro_rules! stepper {
+    () => {
+        $crate::test_support::Stepper {
+            get_real: fmi2GetReal,
+            get_real_status: fmi2GetRealStatus,
+            do_step: fmi2DoStep,
+        }
+    };
+}
+
+impl Stepper {
+    /// The values of `vrs`; asserts fmi2OK.
+    ///
+    /// # Safety
+    /// `c` is a live instance of the FMU whose functions these are.
+    pub unsafe fn reals<const N: usize>(&self, c: fmi2Component, vrs: &[u32; N]) -> [f64; N] {
+        let mut out = [f64::NAN; N];
+        // SAFETY: the caller's live instance; arrays of N elements.
+        let st = unsafe { (self.get_real)(c, vrs.as_ptr(), N, out.as_mut_ptr()) };
+        assert_eq!(st, fmi2OK, "fmi2GetReal");
+        out
+    }
+
+    /// `fmi2LastSuccessfulTime`; asserts fmi2OK.
+    ///
+    /// # Safety
+    /// As [`Stepper::reals`].
+    pub unsafe fn time(&self, c: fmi2Component) -> f64 {
+        let mut t = f64::NAN;
+        // SAFETY: the caller's live instance; a local out-pointer.
+        let st = unsafe { (self.get_real_status)(c, fmi2LastSuccessfulTime, &mut t) };
+        assert_eq!(st, fmi2OK, "fmi2GetRealStatus");
+        t
+    }
+
+    /// One step of `h` from the last successful time.
+    ///
+    /// # Safety
+    /// As [`Stepper::reals`].
+    pub unsafe fn step(&self, c: fmi2Component, h: f64) -> fmi2Status {
+        // SAFETY: the caller's live instance.
+        unsafe {
+            let t = self.time(c);
+            (self.do_step)(c, t, h, 1)
+        }
     }
 }

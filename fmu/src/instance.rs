@@ -16,17 +16,12 @@
 //! - `fmuResourceLocation` is not read: the FMU needs no resources.
 
 use rsddpg_fmi2::snapshot::PayloadReader;
-use rsddpg_fmi2::table::Written;
+use rsddpg_fmi2::table::{get_integers, get_reals, Written};
 
-use crate::model::{output_index, ActuatorState, Model, Params, NUM_OUTPUTS};
+use crate::model::{output_index, ActuatorState, Model, Params};
 use crate::variables::{self, Causality, VarType, Variability, Variable, VARIABLES};
 
-pub use rsddpg_fmi2::{FmiResult, LogSink, MachineState, Refused, Status, LOG_CATEGORIES};
-
-/// One QuadrotorAttitude FMU instance.
-pub type Instance = rsddpg_fmi2::Instance<Plant>;
-/// A saved QuadrotorAttitude FMU state (an `fmi2FMUstate`).
-pub type Snapshot = rsddpg_fmi2::Snapshot<Plant>;
+rsddpg_fmi2::plant_instance!(Plant);
 
 /// The plant behind one instance: the parameter values as set (checked at
 /// fmi2ExitInitializationMode) and the model they initialise. Also the
@@ -35,12 +30,6 @@ pub type Snapshot = rsddpg_fmi2::Snapshot<Plant>;
 pub struct Plant {
     params: Params,
     model: Model,
-}
-
-impl Default for Plant {
-    fn default() -> Self {
-        Plant::new()
-    }
 }
 
 impl Plant {
@@ -135,11 +124,9 @@ impl Plant {
 }
 
 impl rsddpg_fmi2::Model for Plant {
-    const STATE_MAGIC: [u8; 8] = *b"QATT-FMU";
-    /// 2: the actuator parameters and state (delayed command, lag, delay
-    /// line) and the sensor-noise parameters.
-    const STATE_FORMAT_VERSION: u32 = 2;
-    rsddpg_fmi2::plant_model_table!(variables, model, crate::model_description::MODEL_IDENTIFIER);
+    // State format 2: the actuator parameters and state (delayed command,
+    // lag, delay line) and the sensor-noise parameters joined it.
+    rsddpg_fmi2::plant_model_table!(variables, model, b"QATT-FMU", 2);
 
     /// Validates every parameter and starts the model from them.
     fn exit_initialization_mode(&mut self) -> FmiResult {
@@ -152,12 +139,6 @@ impl rsddpg_fmi2::Model for Plant {
         self.model.set_u(u).map_err(|e| Refused(e.to_string()))?;
         self.model.set_d(d).map_err(|e| Refused(e.to_string()))?;
         Ok(())
-    }
-
-    fn do_step(&mut self, h: f64) -> FmiResult {
-        self.model
-            .do_step(h)
-            .map_err(|e| Refused(format!("fmi2DoStep: {e}")))
     }
 
     fn check_real(&self, var: &Variable, x: f64) -> FmiResult {
@@ -176,36 +157,17 @@ impl rsddpg_fmi2::Model for Plant {
         self.set_values("fmi2SetInteger", state, vrs, values, Written::Integer)
     }
 
+    /// The outputs (Euler angles from the quaternion, torques, measured
+    /// values) are computed once per call, however many are asked for.
     fn get_real(&self, vrs: &[u32], out: &mut [f64]) -> FmiResult {
-        // The outputs (Euler angles from the quaternion, torques, measured
-        // values) are computed once per call, however many of them are asked for.
-        let mut outputs: Option<[f64; NUM_OUTPUTS]> = None;
-        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
-            let id = variables::by_vr(vr)
-                .map(|v| v.id)
-                .expect("checked by the instance");
-            *o = if let Some(k) = output_index(id) {
-                outputs.get_or_insert_with(|| self.model.outputs())[k]
-            } else {
-                self.model
-                    .get_real(id)
-                    .map_err(|e| Refused(format!("fmi2GetReal: {e}")))?
-            };
-        }
-        Ok(())
+        let real = |id| self.model.get_real(id).map_err(|e| e.to_string());
+        let outputs = || self.model.outputs();
+        get_reals(&VARIABLES, vrs, out, output_index, outputs, real)
     }
 
     fn get_integer(&self, vrs: &[u32], out: &mut [i32]) -> FmiResult {
-        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
-            let id = variables::by_vr(vr)
-                .map(|v| v.id)
-                .expect("checked by the instance");
-            *o = self
-                .model
-                .get_integer(id)
-                .map_err(|e| Refused(format!("fmi2GetInteger: {e}")))?;
-        }
-        Ok(())
+        let integer = |id| self.model.get_integer(id).map_err(|e| e.to_string());
+        get_integers(&VARIABLES, vrs, out, integer)
     }
 
     /// `state u8 | stop flag u8 | stop f64 | parameters as set | the

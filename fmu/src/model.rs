@@ -30,79 +30,14 @@ use rsddpg_fmi2::noise::{self, hold_index};
 
 use crate::variables::{VarId, VarType, Variability};
 
-/// Index of `phi`, the roll angle \[rad\], in [`Model::outputs`] (the output
-/// indices below follow the FMU's output order, [`OUTPUT_IDS`]).
-pub const OUT_PHI: usize = 0;
-/// Index of `theta`, the pitch angle \[rad\].
-pub const OUT_THETA: usize = 1;
-/// Index of `psi`, the yaw angle \[rad\].
-pub const OUT_PSI: usize = 2;
-/// Index of `p`, the body roll rate [rad/s].
-pub const OUT_P: usize = 3;
-/// Index of `q`, the body pitch rate [rad/s].
-pub const OUT_Q: usize = 4;
-/// Index of `r`, the body yaw rate [rad/s].
-pub const OUT_R: usize = 5;
-/// Index of `tau_x`, the applied roll torque [N·m].
-pub const OUT_TAU_X: usize = 6;
-/// Index of `tau_y`, the applied pitch torque [N·m].
-pub const OUT_TAU_Y: usize = 7;
-/// Index of `tau_z`, the applied yaw torque [N·m].
-pub const OUT_TAU_Z: usize = 8;
-/// Index of `phi_meas`, the measured roll angle \[rad\] (φ + noise, wrapped).
-pub const OUT_PHI_MEAS: usize = 9;
-/// Index of `theta_meas`, the measured pitch angle \[rad\].
-pub const OUT_THETA_MEAS: usize = 10;
-/// Index of `psi_meas`, the measured yaw angle \[rad\] (ψ + noise, wrapped).
-pub const OUT_PSI_MEAS: usize = 11;
-/// Index of `p_meas`, the measured roll rate [rad/s].
-pub const OUT_P_MEAS: usize = 12;
-/// Index of `q_meas`, the measured pitch rate [rad/s].
-pub const OUT_Q_MEAS: usize = 13;
-/// Index of `r_meas`, the measured yaw rate [rad/s].
-pub const OUT_R_MEAS: usize = 14;
-/// Number of outputs.
-pub const NUM_OUTPUTS: usize = 15;
-/// The outputs in [`Model::outputs`] order (same as the FMU's output order).
-pub const OUTPUT_IDS: [VarId; NUM_OUTPUTS] = [
-    VarId::Phi,
-    VarId::Theta,
-    VarId::Psi,
-    VarId::P,
-    VarId::Q,
-    VarId::R,
-    VarId::TauX,
-    VarId::TauY,
-    VarId::TauZ,
-    VarId::PhiMeas,
-    VarId::ThetaMeas,
-    VarId::PsiMeas,
-    VarId::PMeas,
-    VarId::QMeas,
-    VarId::RMeas,
-];
-
-/// The position of output `id` in [`Model::outputs`] (`None` if `id` is not
-/// an output).
-pub fn output_index(id: VarId) -> Option<usize> {
-    Some(match id {
-        VarId::Phi => OUT_PHI,
-        VarId::Theta => OUT_THETA,
-        VarId::Psi => OUT_PSI,
-        VarId::P => OUT_P,
-        VarId::Q => OUT_Q,
-        VarId::R => OUT_R,
-        VarId::TauX => OUT_TAU_X,
-        VarId::TauY => OUT_TAU_Y,
-        VarId::TauZ => OUT_TAU_Z,
-        VarId::PhiMeas => OUT_PHI_MEAS,
-        VarId::ThetaMeas => OUT_THETA_MEAS,
-        VarId::PsiMeas => OUT_PSI_MEAS,
-        VarId::PMeas => OUT_P_MEAS,
-        VarId::QMeas => OUT_Q_MEAS,
-        VarId::RMeas => OUT_R_MEAS,
-        _ => return None,
-    })
+// The outputs in the FMU's output order: `OUT_X` is the position of X in
+// [`Model::outputs`].
+rsddpg_fmi2::plant_outputs! { VarId:
+    OUT_PHI = Phi, OUT_THETA = Theta, OUT_PSI = Psi,
+    OUT_P = P, OUT_Q = Q, OUT_R = R,
+    OUT_TAU_X = TauX, OUT_TAU_Y = TauY, OUT_TAU_Z = TauZ,
+    OUT_PHI_MEAS = PhiMeas, OUT_THETA_MEAS = ThetaMeas, OUT_PSI_MEAS = PsiMeas,
+    OUT_P_MEAS = PMeas, OUT_Q_MEAS = QMeas, OUT_R_MEAS = RMeas,
 }
 
 /// The shortest average communication step \[s\] over one dead time that the

@@ -2,44 +2,21 @@
 //! variable table [`crate::variables::VARIABLES`], through the shared writer
 //! [`rsddpg_fmi2::model_description`]; `cargo xtask fmu` writes the result
 //! into the `.fmu`, so the XML and the binary cannot disagree (same table,
-//! same [`guid`]). What is the plant's: its name and description, its
-//! units, its default experiment and the dependencies of its outputs.
+//! same GUID). What is the plant's: its name and description, its default
+//! experiment (SPEC §1: 10 s at 0.01 s) and, in its table, its units and
+//! the dependencies of its outputs.
 
-use rsddpg_fmi2::table::{plant_model_description_xml, plant_model_description_xml3, PlantInfo};
-
-use crate::variables::{guid, UNITS, VARIABLES};
-
-/// The FMU's model name and modelIdentifier (a C identifier; the shared
-/// library inside the `.fmu` is `binaries/linux64/QuadrotorAttitude.so`).
-pub const MODEL_IDENTIFIER: &str = "QuadrotorAttitude";
-
-/// DefaultExperiment (start, stop, step) \[s\], SPEC §1.
-pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 10.0, 0.01);
-
-/// What the plant says about itself besides its variables.
-pub const INFO: PlantInfo<'static> = PlantInfo {
-    model_identifier: MODEL_IDENTIFIER,
-    description: "Quadrotor attitude plant: rigid-body rotation (quaternion RK4), torque-limited actuator, built-in disturbances (rsddpg SPEC 1)",
-    generation_tool: concat!("rsddpg-fmu ", env!("CARGO_PKG_VERSION")),
-    units: UNITS,
-    default_experiment: DEFAULT_EXPERIMENT,
-};
-
-/// The complete `modelDescription.xml` text.
-pub fn model_description_xml() -> String {
-    plant_model_description_xml(&INFO, guid(), &VARIABLES)
-}
-
-/// The FMI 3.0 `modelDescription.xml` of the same binary (its `fmi3*`
-/// functions).
-pub fn model_description_xml3() -> String {
-    plant_model_description_xml3(&INFO, guid(), &VARIABLES)
-}
+rsddpg_fmi2::plant_description!(
+    crate::variables,
+    "QuadrotorAttitude",
+    (0.0, 10.0, 0.01),
+    "Quadrotor attitude plant: rigid-body rotation (quaternion RK4), torque-limited actuator, built-in disturbances (rsddpg SPEC 1)",
+);
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::variables::VarType;
+    use crate::variables::{guid, VarType, VARIABLES};
     use quick_xml::events::Event;
     use std::collections::BTreeMap;
 

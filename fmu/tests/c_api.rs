@@ -9,7 +9,10 @@ use std::ptr;
 use quadrotor_attitude::fmi2::*;
 use quadrotor_attitude::model::{Model, Params, NUM_OUTPUTS, OUTPUT_IDS};
 use quadrotor_attitude::variables::{guid, VarId};
-use rsddpg_fmi2::test_support::{Logged, Recorder};
+use rsddpg_fmi2::test_support::{Logged, Recorder, Stepper};
+
+/// This FMU's functions that step and read it.
+const STEPPER: Stepper = rsddpg_fmi2::stepper!();
 
 /// An instance plus its log; freed on drop.
 struct Fmu {
@@ -93,32 +96,18 @@ impl Fmu {
     }
 
     fn outputs(&self) -> [f64; NUM_OUTPUTS] {
-        let vrs = OUTPUT_IDS.map(VarId::vr);
-        let mut out = [0.0; NUM_OUTPUTS];
-        assert_eq!(
-            // SAFETY: `self.c` came from fmi2Instantiate and is not yet freed; `vrs` and `out` are
-            // live arrays of the NUM_OUTPUTS elements passed.
-            unsafe { fmi2GetReal(self.c, vrs.as_ptr(), NUM_OUTPUTS, out.as_mut_ptr()) },
-            fmi2OK
-        );
-        out
+        // SAFETY: `self.c` came from fmi2Instantiate and is not yet freed.
+        unsafe { STEPPER.reals(self.c, &OUTPUT_IDS.map(VarId::vr)) }
     }
 
     fn time(&self) -> f64 {
-        let mut t = f64::NAN;
-        assert_eq!(
-            // SAFETY: `self.c` came from fmi2Instantiate and is not yet freed; `t` is a live local
-            // out-pointer.
-            unsafe { fmi2GetRealStatus(self.c, fmi2LastSuccessfulTime, &mut t) },
-            fmi2OK
-        );
-        t
+        // SAFETY: as in `outputs`.
+        unsafe { STEPPER.time(self.c) }
     }
 
     fn step(&self, h: f64) -> fmi2Status {
-        let t = self.time();
-        // SAFETY: live instance.
-        unsafe { fmi2DoStep(self.c, t, h, 1) }
+        // SAFETY: as in `outputs`.
+        unsafe { STEPPER.step(self.c, h) }
     }
 
     /// Runs `n` steps of 0.01 s with a varying command; returns all outputs.

@@ -15,17 +15,12 @@
 //! - `fmuResourceLocation` is not read: the FMU needs no resources.
 
 use rsddpg_fmi2::snapshot::PayloadReader;
-use rsddpg_fmi2::table::Written;
+use rsddpg_fmi2::table::{get_integers, get_reals, Written};
 
 use crate::model::{output_index, Model, Params};
-use crate::variables::{self, Causality, VarType, Variable, VARIABLES};
+use crate::variables::{self, Causality, VarId, VarType, Variable, VARIABLES};
 
-pub use rsddpg_fmi2::{FmiResult, LogSink, MachineState, Refused, Status, LOG_CATEGORIES};
-
-/// One ServoMotor FMU instance.
-pub type Instance = rsddpg_fmi2::Instance<Servo>;
-/// A saved ServoMotor FMU state (an `fmi2FMUstate`).
-pub type Snapshot = rsddpg_fmi2::Snapshot<Servo>;
+rsddpg_fmi2::plant_instance!(Servo);
 
 /// The plant behind one instance: the model, whose parameters are the
 /// values as set (before fmi2ExitInitializationMode the model is the
@@ -34,12 +29,6 @@ pub type Snapshot = rsddpg_fmi2::Snapshot<Servo>;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Servo {
     model: Model,
-}
-
-impl Default for Servo {
-    fn default() -> Self {
-        Servo::new()
-    }
 }
 
 impl Servo {
@@ -91,9 +80,7 @@ impl Servo {
 }
 
 impl rsddpg_fmi2::Model for Servo {
-    const STATE_MAGIC: [u8; 8] = *b"SERVOFMU";
-    const STATE_FORMAT_VERSION: u32 = 1;
-    rsddpg_fmi2::plant_model_table!(variables, model, crate::model_description::MODEL_IDENTIFIER);
+    rsddpg_fmi2::plant_model_table!(variables, model, b"SERVOFMU", 1);
 
     /// Validates every parameter (the message names the first bad one) and
     /// starts the model from them.
@@ -105,12 +92,6 @@ impl rsddpg_fmi2::Model for Servo {
         next.set_tau_load(m.tau_load()).expect("finite");
         self.model = next;
         Ok(())
-    }
-
-    fn do_step(&mut self, h: f64) -> FmiResult {
-        self.model
-            .do_step(h)
-            .map_err(|e| Refused(format!("fmi2DoStep: {e}")))
     }
 
     fn check_real(&self, var: &Variable, x: f64) -> FmiResult {
@@ -138,30 +119,21 @@ impl rsddpg_fmi2::Model for Servo {
             .map_err(|e| Refused(format!("fmi2SetInteger: {}", e.0)))
     }
 
+    /// The outputs are computed once per call, however many are asked for.
     fn get_real(&self, vrs: &[u32], out: &mut [f64]) -> FmiResult {
-        // The outputs are computed once per call, however many are asked for.
-        let mut outputs = None;
-        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
-            let id = variables::by_vr(vr).expect("checked by the instance").id;
-            *o = match output_index(id) {
-                Some(k) => outputs.get_or_insert_with(|| self.model.outputs())[k],
-                None => self
-                    .model
-                    .get_real(id)
-                    .ok_or_else(|| Refused(format!("fmi2GetReal: {} is not a Real", id.name())))?,
-            };
-        }
-        Ok(())
+        let real = |id: VarId| {
+            (self.model.get_real(id)).ok_or_else(|| format!("{} is not a Real", id.name()))
+        };
+        let outputs = || self.model.outputs();
+        get_reals(&VARIABLES, vrs, out, output_index, outputs, real)
     }
 
     fn get_integer(&self, vrs: &[u32], out: &mut [i32]) -> FmiResult {
-        for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
-            let id = variables::by_vr(vr).expect("checked by the instance").id;
-            *o = self.model.params().integer(id).ok_or_else(|| {
-                Refused(format!("fmi2GetInteger: {} is not an Integer", id.name()))
-            })?;
-        }
-        Ok(())
+        let integer = |id: VarId| {
+            (self.model.params().integer(id))
+                .ok_or_else(|| format!("{} is not an Integer", id.name()))
+        };
+        get_integers(&VARIABLES, vrs, out, integer)
     }
 
     /// `state u8 | stop flag u8 | stop f64 | the parameters in table order

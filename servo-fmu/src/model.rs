@@ -56,30 +56,11 @@ use rsddpg_fmi2::noise::{self, hold_index};
 
 use crate::variables::{Causality, VarId, VarType, VARIABLES};
 
-/// Index of `theta` in [`Model::outputs`] (the FMU's output order, [`OUTPUT_IDS`]).
-pub const OUT_THETA: usize = 0;
-/// Index of `omega`.
-pub const OUT_OMEGA: usize = 1;
-/// Index of `tau_motor`.
-pub const OUT_TAU_MOTOR: usize = 2;
-/// Index of `theta_meas`.
-pub const OUT_THETA_MEAS: usize = 3;
-/// Index of `omega_meas`.
-pub const OUT_OMEGA_MEAS: usize = 4;
-/// Number of outputs.
-pub const NUM_OUTPUTS: usize = 5;
-/// The outputs in [`Model::outputs`] order.
-pub const OUTPUT_IDS: [VarId; NUM_OUTPUTS] = [
-    VarId::Theta,
-    VarId::Omega,
-    VarId::TauMotor,
-    VarId::ThetaMeas,
-    VarId::OmegaMeas,
-];
-
-/// The position of output `id` in [`Model::outputs`], if it is an output.
-pub fn output_index(id: VarId) -> Option<usize> {
-    OUTPUT_IDS.iter().position(|&o| o == id)
+// The outputs in the FMU's output order: `OUT_X` is the position of X in
+// [`Model::outputs`].
+rsddpg_fmi2::plant_outputs! { VarId:
+    OUT_THETA = Theta, OUT_OMEGA = Omega, OUT_TAU_MOTOR = TauMotor,
+    OUT_THETA_MEAS = ThetaMeas, OUT_OMEGA_MEAS = OmegaMeas,
 }
 
 /// The hash domain of the servo's sensor noise ("SERV" in the high word):

@@ -3,41 +3,18 @@
 //! [`rsddpg_fmi2::model_description`]. What is the servo's: its name and
 //! description, its units, its default experiment and its dependencies.
 
-use rsddpg_fmi2::table::{plant_model_description_xml, plant_model_description_xml3, PlantInfo};
-
-use crate::variables::{guid, UNITS, VARIABLES};
-
-/// The FMU's model name and modelIdentifier (the library inside the `.fmu`
-/// is `binaries/linux64/ServoMotor.so`).
-pub const MODEL_IDENTIFIER: &str = "ServoMotor";
-
-/// DefaultExperiment (start, stop, step) \[s\]: a 2 s step-response episode
-/// sampled every 10 ms.
-pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 2.0, 0.01);
-
-/// What the servo says about itself besides its variables.
-pub const INFO: PlantInfo<'static> = PlantInfo {
-    model_identifier: MODEL_IDENTIFIER,
-    description: "DC motor position servo: voltage saturation, command dead zone, Coulomb friction with stiction, load torque; RK4 with a stick/slip switch per sub-step",
-    generation_tool: concat!("rsddpg-servo-fmu ", env!("CARGO_PKG_VERSION")),
-    units: UNITS,
-    default_experiment: DEFAULT_EXPERIMENT,
-};
-
-/// The complete `modelDescription.xml` text.
-pub fn model_description_xml() -> String {
-    plant_model_description_xml(&INFO, guid(), &VARIABLES)
-}
-
-/// The FMI 3.0 `modelDescription.xml` of the same binary (its `fmi3*`
-/// functions).
-pub fn model_description_xml3() -> String {
-    plant_model_description_xml3(&INFO, guid(), &VARIABLES)
-}
+// A 2 s step-response episode sampled every 10 ms.
+rsddpg_fmi2::plant_description!(
+    crate::variables,
+    "ServoMotor",
+    (0.0, 2.0, 0.01),
+    "DC motor position servo: voltage saturation, command dead zone, Coulomb friction with stiction, load torque; RK4 with a stick/slip switch per sub-step",
+);
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::variables::guid;
 
     #[test]
     fn outputs_and_initial_unknowns_are_the_table_outputs() {

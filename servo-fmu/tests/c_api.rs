@@ -8,10 +8,13 @@
 
 use std::ptr;
 
-use rsddpg_fmi2::test_support::Recorder;
+use rsddpg_fmi2::test_support::{Recorder, Stepper};
 use servo_motor::fmi2::*;
 use servo_motor::model::{Model, Params, NUM_OUTPUTS, OUTPUT_IDS};
 use servo_motor::variables::{guid, VarId};
+
+/// This FMU's functions that step and read it.
+const STEPPER: Stepper = rsddpg_fmi2::stepper!();
 
 struct Fmu {
     c: fmi2Component,
@@ -43,29 +46,13 @@ impl Fmu {
     }
 
     fn outputs(&self) -> [f64; NUM_OUTPUTS] {
-        let vrs = OUTPUT_IDS.map(VarId::vr);
-        let mut out = [f64::NAN; NUM_OUTPUTS];
-        // SAFETY: live instance; arrays of NUM_OUTPUTS elements.
-        let st = unsafe { fmi2GetReal(self.c, vrs.as_ptr(), NUM_OUTPUTS, out.as_mut_ptr()) };
-        assert_eq!(st, fmi2OK);
-        out
-    }
-
-    fn time(&self) -> f64 {
-        let mut t = f64::NAN;
-        // SAFETY: live instance, a local out-pointer.
-        assert_eq!(
-            // SAFETY: live instance(s) and states from them; pointers to live locals.
-            unsafe { fmi2GetRealStatus(self.c, fmi2LastSuccessfulTime, &mut t) },
-            fmi2OK
-        );
-        t
+        // SAFETY: live instance.
+        unsafe { STEPPER.reals(self.c, &OUTPUT_IDS.map(VarId::vr)) }
     }
 
     fn step(&self, h: f64) -> fmi2Status {
-        let t = self.time();
         // SAFETY: live instance.
-        unsafe { fmi2DoStep(self.c, t, h, 1) }
+        unsafe { STEPPER.step(self.c, h) }
     }
 
     /// `n` steps of 10 ms with a varying command and load; the outputs' bits.
