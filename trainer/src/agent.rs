@@ -54,6 +54,10 @@ pub struct AgentParams {
     /// `obs_dim − obs_part` values, is the action history): CAPS's spatial
     /// noise touches only this part.
     pub obs_part: usize,
+    /// The privileged critic's extra inputs (0 without one,
+    /// `Config::privileged_critic`): the critics read `obs_dim + privileged`
+    /// observation values, the actor the first `obs_dim` of them.
+    pub privileged: usize,
 }
 
 impl AgentParams {
@@ -66,7 +70,22 @@ impl AgentParams {
             act_dim,
             x_ref: crate::task::setpoint_input(cfg, obs_dim, act_dim),
             obs_part: obs_dim,
+            privileged: 0,
         }
+    }
+
+    /// With `n` privileged critic inputs.
+    pub fn with_privileged(self, n: usize) -> Self {
+        AgentParams {
+            privileged: n,
+            ..self
+        }
+    }
+
+    /// The critics' observation width: the actor's input and the
+    /// privileged values.
+    pub fn critic_obs_dim(&self) -> usize {
+        self.obs_dim + self.privileged
     }
 }
 
@@ -130,9 +149,9 @@ struct Workspace<T> {
     qmin: Vec<T>,
     /// ∂L/∂Q, B.
     dq: Vec<T>,
-    /// (s, π(s)), (obs+act) × B.
+    /// (s, π(s)), (critic obs+act) × B (s with its privileged values).
     s_pi: Vec<T>,
-    /// ∂J/∂(s, a), (obs+act) × B.
+    /// ∂J/∂(s, a), (critic obs+act) × B.
     d_sa: Vec<T>,
     /// ∂J/∂a, act × B.
     d_a: Vec<T>,
@@ -179,7 +198,7 @@ impl<T: Scalar> Agent<T> {
             (1..=2).contains(&p.cfg.critics) && p.cfg.policy_delay >= 1,
             "agent: 1 or 2 critics, delay ≥ 1"
         );
-        let (od, ad) = (p.obs_dim, p.act_dim);
+        let (od, ad, cd) = (p.obs_dim, p.act_dim, p.critic_obs_dim());
         assert_eq!(p.x_ref.len(), od, "agent: x_ref width");
         assert!(p.obs_part <= od, "agent: obs_part within the input");
         let head = ActorHead {
@@ -193,7 +212,7 @@ impl<T: Scalar> Agent<T> {
         );
         let critics: Vec<Mlp<T>> = (0..p.cfg.critics)
             .map(|_| {
-                let shapes = mlp_shapes(od + ad, &p.cfg.critic_hidden, 1, Activation::Linear);
+                let shapes = mlp_shapes(cd + ad, &p.cfg.critic_hidden, 1, Activation::Linear);
                 let shapes = if p.cfg.critic_layernorm {
                     with_hidden_norm(shapes)
                 } else {
@@ -226,7 +245,7 @@ impl<T: Scalar> Agent<T> {
             .as_ref()
             .map_or(cols, |c| cols.max(head.columns(c.m * b)));
         let ws = Workspace {
-            batch: Batch::new(b, od, ad),
+            batch: Batch::new(b, cd, ad),
             tape_actor: Tape::new(&actor, cols, p.cfg.backend),
             actor_in: vec![T::ZERO; od * cols],
             pi: vec![T::ZERO; ad * b],
@@ -240,8 +259,8 @@ impl<T: Scalar> Agent<T> {
             y: vec![T::ZERO; b],
             qmin: vec![T::ZERO; b],
             dq: vec![T::ZERO; b],
-            s_pi: vec![T::ZERO; (od + ad) * b],
-            d_sa: vec![T::ZERO; (od + ad) * b],
+            s_pi: vec![T::ZERO; (cd + ad) * b],
+            d_sa: vec![T::ZERO; (cd + ad) * b],
             d_a: vec![T::ZERO; ad * b],
             grads: critics
                 .iter()
@@ -307,8 +326,13 @@ impl<T: Scalar> Agent<T> {
     /// Step 1: the TD targets y for the current minibatch (into the
     /// workspace; returned for tests). Draws the smoothing noise from `rng`.
     pub fn td_targets(&mut self, rng: &mut impl Rng) -> &[T] {
-        let (od, ad, b) = (self.p.obs_dim, self.p.act_dim, self.p.cfg.batch_size);
+        let (od, cd, b) = (
+            self.p.obs_dim,
+            self.p.critic_obs_dim(),
+            self.p.cfg.batch_size,
+        );
         let ws = &mut self.ws;
+        // The actor reads the first od features (feature-major: a prefix).
         let s2 = &ws.batch.next_obs_act[..od * b];
         self.head.forward_batch(
             &self.actor_target,
@@ -318,7 +342,7 @@ impl<T: Scalar> Agent<T> {
             &mut ws.tape_actor,
             &mut ws.pi,
         );
-        let (_, a2_slot) = ws.batch.next_obs_act.split_at_mut(od * b);
+        let (_, a2_slot) = ws.batch.next_obs_act.split_at_mut(cd * b);
         a2_slot.copy_from_slice(&ws.pi);
         if self.p.cfg.target_policy_noise > 0.0 {
             let c = self.p.cfg.target_noise_clip;
@@ -335,7 +359,6 @@ impl<T: Scalar> Agent<T> {
                 };
             }
         }
-        let _ = ad;
         for (i, qt) in self.critic_targets.iter().enumerate() {
             let q = qt.forward(&ws.batch.next_obs_act, &mut ws.tape_critics[0]);
             if i == 0 {
@@ -465,6 +488,7 @@ impl<T: Scalar> Agent<T> {
             return self.actor_loss_grad_caps();
         }
         let (od, ad, b) = (self.p.obs_dim, self.p.act_dim, self.p.cfg.batch_size);
+        let cd = self.p.critic_obs_dim();
         let ws = &mut self.ws;
         let s = &ws.batch.obs_act[..od * b];
         self.head.forward_batch(
@@ -475,8 +499,8 @@ impl<T: Scalar> Agent<T> {
             &mut ws.tape_actor,
             &mut ws.pi,
         );
-        ws.s_pi[..od * b].copy_from_slice(s);
-        ws.s_pi[od * b..].copy_from_slice(&ws.pi);
+        ws.s_pi[..cd * b].copy_from_slice(&ws.batch.obs_act[..cd * b]);
+        ws.s_pi[cd * b..].copy_from_slice(&ws.pi);
         let q = self.critics[0].forward(&ws.s_pi, &mut ws.tape_critics[0]);
         let mut sum = T::ZERO;
         for &v in q {
@@ -492,7 +516,7 @@ impl<T: Scalar> Agent<T> {
             None,
             Some(&mut ws.d_sa),
         );
-        ws.d_a.copy_from_slice(&ws.d_sa[od * b..(od + ad) * b]);
+        ws.d_a.copy_from_slice(&ws.d_sa[cd * b..(cd + ad) * b]);
         let cols = self.head.columns(b);
         self.head.backward_batch(&ws.pi, &ws.d_a, b, &mut ws.d_g);
         let x = if self.head.form.is_corrected() {
@@ -516,7 +540,7 @@ impl<T: Scalar> Agent<T> {
     /// terms between the first and the others, one backward pass.
     fn actor_loss_grad_caps(&mut self) -> f64 {
         let (od, ad, b) = (self.p.obs_dim, self.p.act_dim, self.p.cfg.batch_size);
-        let op = self.p.obs_part;
+        let (op, cd) = (self.p.obs_part, self.p.critic_obs_dim());
         let ws = &mut self.ws;
         let c = ws.caps.as_mut().expect("the CAPS workspace");
         let cb = c.m * b;
@@ -544,9 +568,9 @@ impl<T: Scalar> Agent<T> {
         self.head
             .forward_batch(&self.actor, &c.s, cb, &mut c.inp, &mut c.tape, &mut c.pi);
         // The critic term on the first block.
-        ws.s_pi[..od * b].copy_from_slice(s);
+        ws.s_pi[..cd * b].copy_from_slice(&ws.batch.obs_act[..cd * b]);
         for i in 0..ad {
-            ws.s_pi[(od + i) * b..(od + i + 1) * b].copy_from_slice(&c.pi[i * cb..i * cb + b]);
+            ws.s_pi[(cd + i) * b..(cd + i + 1) * b].copy_from_slice(&c.pi[i * cb..i * cb + b]);
         }
         let q = self.critics[0].forward(&ws.s_pi, &mut ws.tape_critics[0]);
         let mut sum = T::ZERO;
@@ -565,7 +589,7 @@ impl<T: Scalar> Agent<T> {
         );
         c.d_pi.fill(T::ZERO);
         for i in 0..ad {
-            c.d_pi[i * cb..i * cb + b].copy_from_slice(&ws.d_sa[(od + i) * b..(od + i + 1) * b]);
+            c.d_pi[i * cb..i * cb + b].copy_from_slice(&ws.d_sa[(cd + i) * b..(cd + i + 1) * b]);
         }
         // λ·mean_b ‖π(s) − π(block k)‖²: ∂/∂π(s) = 2λ/B·d, ∂/∂π(k) = −2λ/B·d.
         for (block, lambda) in [
@@ -733,6 +757,7 @@ mod tests {
             act_dim: 2,
             x_ref: vec![0.0; 3],
             obs_part: 3,
+            privileged: 0,
         }
     }
 
@@ -950,6 +975,63 @@ mod tests {
             g.iter().any(|v| v.abs() > 1e-6),
             "gradient is not trivially zero"
         );
+    }
+
+    #[test]
+    fn a_privileged_critic_reads_more_than_the_actor_and_its_gradients_hold() {
+        // Two privileged values: the critics read 3 + 2 observation values
+        // and the 2 actions, the actor the first 3 (a prefix of the
+        // feature-major batch).
+        for (caps, critics) in [(false, 1), (true, 2)] {
+            let mut rng = ChaCha8Rng::seed_from_u64(26);
+            let base = small_params(critics, 1).with_privileged(2);
+            let p = AgentParams {
+                cfg: Config {
+                    caps_spatial: if caps { 0.5 } else { 0.0 },
+                    caps_temporal: if caps { 0.3 } else { 0.0 },
+                    ..base.cfg
+                },
+                ..base
+            };
+            let mut ag = Agent::<f64>::new(p, &mut rng);
+            assert_eq!(ag.actor.shapes()[0].inputs, 3);
+            assert_eq!(ag.critics[0].shapes()[0].inputs, 3 + 2 + 2);
+            fill_batch(&mut ag, &mut rng, 1.0);
+            ag.draw_caps_noise(&mut rng);
+            // The actor's loss gradient through a critic that reads the
+            // privileged rows.
+            let (g, fd) = actor_grad_and_finite_differences(&mut ag);
+            assert!(compare(&g, &fd) < 1e-4, "actor (caps {caps})");
+            assert!(g.iter().any(|v| v.abs() > 1e-6));
+            // The critics' TD gradient.
+            ag.td_targets(&mut rng);
+            ag.critic_loss_grad();
+            let g = ag.critic_grad(0).to_vec();
+            let h = 1e-6;
+            let mut fd = vec![0.0; g.len()];
+            for k in 0..g.len() {
+                let p0 = ag.critics[0].params[k];
+                ag.critics[0].params[k] = p0 + h;
+                let lp = ag.critic_loss_grad();
+                ag.critics[0].params[k] = p0 - h;
+                let lm = ag.critic_loss_grad();
+                ag.critics[0].params[k] = p0;
+                fd[k] = (lp - lm) / (2.0 * h);
+            }
+            assert!(compare(&g, &fd) < 1e-4, "critic (caps {caps})");
+            // The privileged rows move Q, not π: the TD targets change
+            // with the next state's privileged values, the target
+            // actor's actions do not.
+            let b = ag.p.cfg.batch_size;
+            let y0 = ag.td_targets(&mut rng).to_vec();
+            let a0 = ag.batch_mut().next_obs_act[5 * b..].to_vec();
+            for v in &mut ag.batch_mut().next_obs_act[3 * b..5 * b] {
+                *v += 0.5;
+            }
+            let y1 = ag.td_targets(&mut rng).to_vec();
+            assert_eq!(ag.batch_mut().next_obs_act[5 * b..], a0[..]);
+            assert_ne!(y0, y1);
+        }
     }
 
     #[test]

@@ -277,6 +277,16 @@ pub struct Config {
     /// policy files of runs at the default keep their bytes.
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub update_every: usize,
+    /// A privileged (asymmetric) critic: the critics see, besides the
+    /// actor's input, the true state (`Env::state`: each tracked error over
+    /// the scale of the observation that tracks it, the other values as
+    /// they are) and the plant parameters drawn for the episode
+    /// (`randomize`, each mapped onto [−1, 1] over its range; whole-number
+    /// draws such as a noise seed left out). The actor, and so the policy
+    /// file and an exported controller FMU, sees only the observation and
+    /// its history. Written to config.json only when on.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub privileged_critic: bool,
     /// The actor's output layer is initialised U(±actor_out_init); 0 leaves
     /// it at zero (π ≡ 0 until the first update: a residual starts as its
     /// base law).
@@ -485,6 +495,7 @@ impl Default for Config {
             noise_decay_episodes: default_noise_decay_episodes(),
             n_step: 3,
             update_every: 1,
+            privileged_critic: false,
             actor_out_init: 3e-3,
             base_law: None,
             actor_zero: ZeroForm::Subtract,
@@ -623,6 +634,8 @@ impl Config {
         obj.entry("eval_at_start")
             .or_insert_with(|| base.eval_at_start.into());
         obj.entry("confirm").or_insert(serde_json::Value::Null);
+        obj.entry("privileged_critic")
+            .or_insert_with(|| base.privileged_critic.into());
         for (k, val) in task.into_iter().flatten() {
             set_key(obj, k, val.clone())
                 .map_err(|e| TrainError::Config(format!("the task: {e}")))?;

@@ -291,6 +291,31 @@ impl PlantVariant {
         }
     }
 
+    /// How many values [`PlantVariant::privileged`] writes: one per
+    /// randomised Real parameter with a range (not the whole-number draws).
+    pub fn privileged_dim(&self) -> usize {
+        self.random
+            .iter()
+            .zip(&self.integer)
+            .filter(|((_, [lo, hi], _), &int)| !int && lo < hi)
+            .count()
+    }
+
+    /// The privileged critic's view of an episode's draws `drawn` (from
+    /// [`PlantVariant::draw`]): each randomised Real parameter mapped onto
+    /// [−1, 1] over its range, in name order.
+    pub fn privileged(&self, drawn: &[f64], out: &mut [f32]) {
+        let kept = self
+            .random
+            .iter()
+            .zip(&self.integer)
+            .zip(drawn)
+            .filter(|(((_, [lo, hi], _), &int), _)| !int && lo < hi);
+        for ((((_, [lo, hi], _), _), &v), o) in kept.zip(out.iter_mut()) {
+            *o = (2.0 * (v - lo) / (hi - lo) - 1.0).clamp(-1.0, 1.0) as f32;
+        }
+    }
+
     /// The draws of evaluation episode `i` under `eval_randomize`: the
     /// stream of [`PlantVariant::draw`] for seed [`EVAL_DRAW_SEED`] +
     /// `eval_seed` and episode `i`, apart from every training episode's.

@@ -233,10 +233,12 @@ impl State {
     /// A fresh run: networks from stream 0 of the seed, the environment
     /// (initial states, exploration) from stream 1, the updates (minibatch
     /// indices, target smoothing) from stream 2.
-    fn new(cfg: Config, od: usize, ad: usize, variant: &PlantVariant) -> Self {
-        let input = cfg.input_dim(od, ad);
+    /// A fresh run; `privileged` extra critic inputs ([`privileged_dim`]).
+    fn new(cfg: Config, od: usize, ad: usize, privileged: usize, variant: &PlantVariant) -> Self {
+        let input = cfg.input_dim(od, ad) + privileged;
         let mut rng_init = ChaCha8Rng::seed_from_u64(cfg.seed);
-        let agent = Agent::new(AgentParams::from_config(&cfg, od, ad), &mut rng_init);
+        let params = AgentParams::from_config(&cfg, od, ad).with_privileged(privileged);
+        let agent = Agent::new(params, &mut rng_init);
         let mut rng_env = ChaCha8Rng::seed_from_u64(cfg.seed);
         rng_env.set_stream(1);
         let mut rng_upd = ChaCha8Rng::seed_from_u64(cfg.seed);
@@ -341,7 +343,8 @@ impl State {
                 "the checkpoint's dimensions differ from the environment's",
             ));
         }
-        let mut st = State::new(cfg, od, ad, &variant);
+        let privileged = privileged_dim(&cfg, env, &variant);
+        let mut st = State::new(cfg, od, ad, privileged, &variant);
         let take = |ck: &mut Checkpoint, name: &str, len: usize| -> Result<Vec<f32>, TrainError> {
             let v = ck.take(name)?;
             if v.len() != len {
@@ -397,7 +400,7 @@ impl State {
             ck.take("replay_next_obs")?,
             replay_boot(&mut ck, &h.format)?,
         ];
-        st.replay = ReplayBuffer::from_parts(cap, st.agent.p.obs_dim, ad, pos, parts)
+        st.replay = ReplayBuffer::from_parts(cap, st.agent.p.critic_obs_dim(), ad, pos, parts)
             .ok_or_else(|| bad("inconsistent replay buffer"))?;
         Ok((st, variant))
     }
@@ -575,6 +578,50 @@ fn write_policy(path: &Path, pf: &PolicyFile) -> Result<(), TrainError> {
     atomic_write(path, &text)
 }
 
+/// The privileged critic's extra inputs (`Config::privileged_critic`): the
+/// true state and the episode's randomised Real parameters; 0 when off.
+fn privileged_dim(cfg: &Config, env: &impl Env, variant: &PlantVariant) -> usize {
+    if cfg.privileged_critic {
+        env.state_dim() + variant.privileged_dim()
+    } else {
+        0
+    }
+}
+
+/// The scale of each true-state value for the privileged critic: a tracked
+/// error (the first `n_err`) over the scale of the observation that tracks
+/// it (its io input's), every other value 1.
+fn privileged_scales(cfg: &Config, state_dim: usize, n_err: usize) -> Vec<f64> {
+    (0..state_dim)
+        .map(|i| {
+            let tracking = cfg.io.as_ref().and_then(|io| {
+                (i < n_err)
+                    .then(|| io.inputs.iter().position(|inp| inp.setpoint == Some(i)))
+                    .flatten()
+            });
+            tracking
+                .and_then(|k| cfg.obs_scale.get(k).copied())
+                .unwrap_or(1.0)
+        })
+        .collect()
+}
+
+/// The privileged critic's values: the true state over `scale`, then the
+/// episode's draws on [−1, 1] ([`PlantVariant::privileged`]).
+fn privileged_input(
+    scale: &[f64],
+    state: &[f64],
+    variant: &PlantVariant,
+    drawn: &[f64],
+    out: &mut [f32],
+) {
+    let (head, tail) = out.split_at_mut(state.len());
+    for ((o, &v), &c) in head.iter_mut().zip(state).zip(scale) {
+        *o = (v / c) as f32;
+    }
+    variant.privileged(drawn, tail);
+}
+
 /// Starts a new run in `out_dir` (created if needed; refused if it already
 /// holds a checkpoint — resume that instead) and trains to the end or to a
 /// stop request. See the module documentation for the steps.
@@ -600,7 +647,13 @@ pub fn train<E: Env>(
         )));
     }
     write_json(&out_dir.join(files::CONFIG), cfg)?;
-    let st = State::new(cfg.clone(), od, ad, &variant);
+    let st = State::new(
+        cfg.clone(),
+        od,
+        ad,
+        privileged_dim(cfg, env, &variant),
+        &variant,
+    );
     atomic_write(&out_dir.join(files::CURVE), st.curve.as_bytes())?;
     run(st, &variant, env, out_dir, opts)
 }
@@ -815,11 +868,15 @@ fn run<E: Env>(
     let (mut x0, mut obs) = (vec![0.0f64; cfg.x0_dim()], vec![0.0f64; od]);
     let n_err = env.error_dim();
     let mut state = vec![0.0f64; env.state_dim()];
-    let (mut x, mut x2) = (vec![0.0f32; input], vec![0.0f32; input]);
+    // The replay's observation: the actor's input, then the privileged
+    // critic's values (none without one).
+    let np = st.agent.p.privileged;
+    let pscale = privileged_scales(&cfg, env.state_dim(), n_err);
+    let (mut x, mut x2) = (vec![0.0f32; input + np], vec![0.0f32; input + np]);
     let mut hist = vec![0.0f64; cfg.action_history * ad];
     let mut a = vec![0.0f32; ad];
     let (mut u, mut u_prev) = (vec![0.0f64; ad], vec![0.0f64; ad]);
-    let mut nstep = NStep::new(cfg.n_step, cfg.gamma, input, ad);
+    let mut nstep = NStep::new(cfg.n_step, cfg.gamma, input + st.agent.p.privileged, ad);
     let eval_params = variant.eval_params();
     let eval_seeds: Vec<&str> = variant.eval_seed_params().collect();
     // eval_randomize: each evaluation state's plant, drawn once.
@@ -850,7 +907,11 @@ fn run<E: Env>(
         env.reset(&x0, &params, &mut obs).map_err(env_err)?;
         hist.fill(0.0);
         u_prev.fill(0.0);
-        network_input(&obs, &cfg.obs_scale, &hist, &mut x);
+        network_input(&obs, &cfg.obs_scale, &hist, &mut x[..input]);
+        if np > 0 {
+            env.state(&mut state).map_err(env_err)?;
+            privileged_input(&pscale, &state, variant, &drawn, &mut x[input..]);
+        }
         let mut ret = 0.0;
         let (mut closs, mut nc, mut aloss, mut na) = (0.0, 0u64, 0.0, 0u64);
         for t in 0..cfg.episode_steps {
@@ -860,7 +921,7 @@ fn run<E: Env>(
                     *ai = st.rng_env.gen_range(-1.0f32..1.0);
                 }
             } else {
-                st.agent.act(&x, &mut abuf, &mut a);
+                st.agent.act(&x[..input], &mut abuf, &mut a);
                 for ai in a.iter_mut() {
                     let e: f64 = st.rng_env.sample(StandardNormal);
                     *ai = clip_unit(f64::from(*ai) + sigma * e) as f32;
@@ -874,7 +935,10 @@ fn run<E: Env>(
             ret += r;
             push_command(&mut hist, &u);
             u_prev.copy_from_slice(&u);
-            network_input(&obs, &cfg.obs_scale, &hist, &mut x2);
+            network_input(&obs, &cfg.obs_scale, &hist, &mut x2[..input]);
+            if np > 0 {
+                privileged_input(&pscale, &state, variant, &drawn, &mut x2[input..]);
+            }
             // A task's termination bound ends the episode in a true
             // terminal state: no bootstrap through it.
             let terminal = env.terminated();

@@ -398,3 +398,78 @@ fn eval_u_max_makes_a_quiet_steady_state_part_of_success() {
     let bad = Config::resolve(Some("rs-ddpg"), None, &["eval_u_max=-1".to_string()]);
     assert!(bad.is_err_and(|e| e.to_string().contains("eval_u_max")));
 }
+
+#[test]
+fn a_privileged_critic_sees_the_true_state_and_the_draws_the_policy_does_not() {
+    let cfg = config(&[
+        "action_history=2",
+        "n_step=1",
+        "privileged_critic=true",
+        r#"randomize.bias={"uniform":[-0.2,0.2]}"#,
+        r#"randomize.seed={"integer":[0,9]}"#,
+    ]);
+    let (_, dir) = run(&cfg, &mut Sensor::new(false));
+    let mut ck = Checkpoint::read(&dir.path().join(files::CHECKPOINT)).unwrap();
+    let (obs, next) = (
+        ck.take("replay_obs").unwrap(),
+        ck.take("replay_next_obs").unwrap(),
+    );
+    // The replay's observation: the actor's input (2 observations, 2
+    // commands), then the true state (2) and the drawn bias on [−1, 1]
+    // (the whole-number seed is left out).
+    let w = 2 + 2 + 2 + 1;
+    assert_eq!((obs.len(), next.len()), (w * 600, w * 600));
+    let mut biases = Vec::new();
+    for (i, o) in obs.chunks(w).enumerate() {
+        // obs = state + bias, and the last value is bias / 0.2.
+        let bias = 0.2 * f64::from(o[6]);
+        for j in 0..2 {
+            let seen = f64::from(o[j]) - f64::from(o[4 + j]);
+            assert!((seen - bias).abs() < 1e-5, "transition {i}: {o:?}");
+        }
+        assert!(o[6].abs() <= 1.0);
+        if i % 100 == 0 {
+            biases.push(o[6]);
+        }
+    }
+    assert!(
+        biases.windows(2).any(|b| b[0] != b[1]),
+        "the draws change per episode: {biases:?}"
+    );
+    // The actor, and so the policy file, reads the observation and its
+    // history only.
+    for p in [files::FINAL_POLICY, files::POLICY] {
+        let text = std::fs::read_to_string(dir.path().join(p)).unwrap();
+        let pf: PolicyFile = serde_json::from_str(&text).unwrap();
+        assert_eq!(pf.layers[0].inputs, 4, "{p}");
+        assert_eq!(pf.obs_scale.len(), 2, "{p}");
+    }
+    // A run stopped after its evaluation at episode 3 resumes into the
+    // same widths and ends as the uninterrupted run.
+    let part = tempfile::tempdir().unwrap();
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let mut hook = |p: &rsddpg_trainer::Progress<'_>| {
+        if p.episode == 3 {
+            stop.store(true, std::sync::atomic::Ordering::SeqCst);
+        }
+    };
+    let opts = TrainOptions {
+        stop: Some(&stop),
+        progress: Some(&mut hook),
+    };
+    assert!(
+        train(&cfg, &mut Sensor::new(false), part.path(), opts)
+            .unwrap()
+            .stopped
+    );
+    rsddpg_trainer::resume(
+        part.path(),
+        &mut Sensor::new(false),
+        TrainOptions::default(),
+    )
+    .unwrap();
+    for f in [files::CURVE, files::POLICY] {
+        let read = |d: &std::path::Path| std::fs::read(d.join(f)).unwrap();
+        assert_eq!(read(dir.path()), read(part.path()), "{f}");
+    }
+}
