@@ -32,6 +32,7 @@
 //! never on the worker that ran it or the number of workers.
 
 pub mod figures;
+pub mod floor;
 pub mod fmu;
 pub mod pipeline;
 pub mod plant;

@@ -47,6 +47,8 @@ pub const TORQUE: [&str; 3] = ["tau_x", "tau_y", "tau_z"];
 pub const INERTIA: [&str; 3] = ["Ixx", "Iyy", "Izz"];
 /// The plant's default inertia (Ixx, Iyy, Izz), kg·m² (SPEC §1).
 pub const DEFAULT_INERTIA: [f64; 3] = [7.5e-3, 7.5e-3, 1.3e-2];
+/// The default torque limits `tau_max_x/y/z` (SPEC §1), N·m.
+pub const DEFAULT_TAU_MAX: [f64; 3] = [0.2, 0.2, 0.1];
 /// The control (communication) step of the MDP, s.
 pub const DT: f64 = 0.01;
 /// The episode length, s (1000 control steps; no early termination).

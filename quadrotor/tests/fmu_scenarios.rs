@@ -367,3 +367,31 @@ fn the_real_loop_reaches_the_fmu_and_the_metrics_use_the_true_state() {
     assert_eq!(lat.groups[0].u_tv_median, mc.u_tv_median);
     assert!(lat.groups.iter().all(|g| g.runs == 8));
 }
+
+#[test]
+fn the_floors_plant_constants_are_the_fmus_defaults() {
+    // The time-optimal floor (rsddpg_quadrotor::floor) uses the plant's
+    // default inertia and torque limits: they are the FMU's start values.
+    use rsddpg_quadrotor::plant::{DEFAULT_INERTIA, DEFAULT_TAU_MAX};
+    let fmu = fmu();
+    let md = fmu.model_description();
+    let start = |name: &str| {
+        md.variable(name)
+            .unwrap()
+            .start
+            .as_ref()
+            .and_then(|v| v.as_f64())
+            .unwrap()
+    };
+    for (i, (ixx, tau)) in [
+        ("Ixx", "tau_max_x"),
+        ("Iyy", "tau_max_y"),
+        ("Izz", "tau_max_z"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        assert_eq!(start(ixx), DEFAULT_INERTIA[i], "{ixx}");
+        assert_eq!(start(tau), DEFAULT_TAU_MAX[i], "{tau}");
+    }
+}

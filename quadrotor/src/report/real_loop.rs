@@ -12,9 +12,9 @@ use std::fmt::Write as _;
 use super::claims::Verdicts;
 use super::format::{mean_sd, pct, secs};
 use super::layout::ResultsIndex;
-use super::tables::{of_seeds, rows, Row};
+use super::tables::{of_seeds, rows, Floor, Row};
 use crate::figures::LATENCY_FIGURE;
-use crate::scenario::{Scenario, LATENCY_MS};
+use crate::scenario::{Scenario, DEPLOYMENT_LOOP_DELAY_MS, LATENCY_MS};
 use crate::summary::Summary;
 use rsddpg_eval::stats::median;
 use rsddpg_task::presets::RS_DDPG;
@@ -86,6 +86,17 @@ pub(super) fn real_loop_tables(w: &mut String, idx: &ResultsIndex) {
                 2,
                 " s"
             ),
+        );
+    }
+    let dead = f64::from(DEPLOYMENT_LOOP_DELAY_MS) / 1000.0;
+    if let Some(f) = Floor::of(&rows, d, dead) {
+        let _ = writeln!(
+            w,
+            "| {} + {} ms dead time | — | — | {} | {} | — | — | — | — | — | — |",
+            Floor::NAME,
+            DEPLOYMENT_LOOP_DELAY_MS,
+            secs(Some(f.median)),
+            secs(Some(f.p95)),
         );
     }
     let _ = writeln!(w);

@@ -73,6 +73,14 @@ impl Row<'_> {
         }
     }
 
+    /// A summary of scenario `sc` (the first seed's), if any.
+    pub(super) fn first(&self, sc: Scenario) -> Option<&Summary> {
+        match self {
+            Row::Preset(_, runs) => runs.iter().find_map(|r| r.evals.get(&sc)),
+            Row::Baseline(_, e) => e.get(&sc),
+        }
+    }
+
     pub(super) fn cell_pub(
         &self,
         sc: Scenario,
@@ -93,6 +101,43 @@ impl Row<'_> {
         unit: &str,
     ) -> String {
         mean_sd(&self.values(sc, f), scale, digits, unit)
+    }
+}
+
+/// The time-optimal floor ([`crate::floor`]) over a scenario's Monte
+/// Carlo starts: the median and 95th percentile at the 0.5° floor and the
+/// median at 2°, each plus a dead time the loop adds (no command reaches
+/// the plant sooner).
+pub(super) struct Floor {
+    pub(super) median: f64,
+    pub(super) p95: f64,
+    pub(super) median_2deg: f64,
+}
+
+impl Floor {
+    pub(super) const NAME: &'static str = "time-optimal floor (bang-bang, decoupled axes)";
+    pub(super) const NOTE: &'static str = "The floor row is no controller: for each Monte Carlo start, the least \
+         time in which the torque limits can bring every axis to rest inside the band, the axes taken as \
+         decoupled double integrators (the small-angle model; `rsddpg_quadrotor::floor`), plus the loop's \
+         dead time where it has one. Every median above stands beside it.";
+
+    /// The floor of the starts of scenario `sc` (seed and count read off
+    /// the first row that has it), `dead` s of dead time added.
+    pub(super) fn of(rows: &[Row<'_>], sc: Scenario, dead: f64) -> Option<Floor> {
+        let s = rows.iter().find_map(|r| r.first(sc))?;
+        let states = crate::scenario::monte_carlo_states(s.seed, s.runs);
+        if states.is_empty() {
+            return None;
+        }
+        let deg = std::f64::consts::PI / 180.0;
+        let q = |t: &[f64], p: f64| t[((t.len() - 1) as f64 * p).round() as usize] + dead;
+        let fine = crate::floor::floors(&states, s.floor_deg * deg);
+        let coarse = crate::floor::floors(&states, 2.0 * deg);
+        Some(Floor {
+            median: q(&fine, 0.5),
+            p95: q(&fine, 0.95),
+            median_2deg: q(&coarse, 0.5),
+        })
     }
 }
 
@@ -143,6 +188,17 @@ pub(super) fn main_tables(w: &mut String, idx: &ResultsIndex) {
             r.cell(mc, &|s| s.settling_time_2deg_median, 1.0, 2, " s"),
             r.cell(mc, &|s| Some(s.rms_after), 1.0, 3, "°"),
         );
+    }
+    if let Some(f) = Floor::of(&rows, mc, 0.0) {
+        let _ = writeln!(
+            w,
+            "| {} | — | — | — | {} | {} | {} | — |",
+            Floor::NAME,
+            secs(Some(f.median)),
+            secs(Some(f.p95)),
+            secs(Some(f.median_2deg))
+        );
+        let _ = writeln!(w, "\n{}", Floor::NOTE);
     }
     let _ = writeln!(w);
     let _ = writeln!(w, "### Nominal state and robustness\n");
