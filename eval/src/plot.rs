@@ -8,7 +8,8 @@
 //!
 //! The building blocks are [`Figure`] (panels stacked vertically, sharing
 //! the x axis label), [`Panel`] (lines, min–max bands, reference lines,
-//! optionally a log y axis) and [`heatmaps`].
+//! optionally a log y axis), [`heatmaps`] and [`study_figure`] (a study's
+//! success and settling time, one point per seed).
 
 use std::path::Path;
 use std::sync::Once;
@@ -602,6 +603,183 @@ pub mod testing {
         let b = std::fs::read(p).unwrap();
         b.len() > 1000 && b[..8] == [0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a]
     }
+}
+
+/// A chart on a bitmap with f64 axes.
+type StudyPanel<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// What drawing on a bitmap fails with.
+type PanelError<'b> = DrawingAreaErrorKind<<BitMapBackend<'b> as DrawingBackend>::ErrorType>;
+
+/// A panel of the study figure: `variants.0` variants on x (labelled by
+/// `variants.1`), 0..`ymax` on y.
+fn study_panel<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
+    caption: &str,
+    variants: (usize, &dyn Fn(&f64) -> String),
+    ymax: f64,
+    y_desc: &str,
+) -> Result<StudyPanel<'a, 'b>, PanelError<'b>> {
+    let (n, label) = variants;
+    let mut c = ChartBuilder::on(area)
+        .margin(12)
+        .x_label_area_size(30)
+        .y_label_area_size(60)
+        .caption(caption, (FONT, 16))
+        .build_cartesian_2d(-0.6f64..(n as f64 - 0.4), 0f64..ymax)?;
+    c.configure_mesh()
+        .x_labels(n + 1)
+        .x_label_formatter(label)
+        .disable_x_mesh()
+        .y_desc(y_desc)
+        .label_style((FONT, 13))
+        .draw()?;
+    Ok(c)
+}
+
+/// The captions and time scale of the study figure.
+pub struct StudyLook<'a> {
+    /// The success panel's caption.
+    pub success: &'a str,
+    /// The settling panel's caption.
+    pub settling: &'a str,
+    /// The settling axis reaches at least this, s (the success time).
+    pub t_min: f64,
+}
+
+/// A point of the study figure: (success, second success (a hollow
+/// circle), median t_s) of one run.
+pub type StudyPoint = (f64, Option<f64>, Option<f64>);
+
+/// Two panels: Monte Carlo success (filled; a second success, e.g. the 2°
+/// floor, hollow) and median t_s (a cross at the top: never settled), one
+/// point per seed, variants on x; `refs` (name, success, median t_s): a
+/// horizontal line each across both panels (the baselines).
+///
+/// `points` are (variant index into `variants`, the run's point or none
+/// while it is unfinished), each variant's runs in seed order: they spread
+/// across its slot in that order.
+pub fn study_figure(
+    path: &Path,
+    title: &str,
+    variants: &[String],
+    points: &[(usize, Option<StudyPoint>)],
+    look: &StudyLook<'_>,
+    refs: &[(String, StudyPoint)],
+) -> Result<(), EvalError> {
+    init_font()?;
+    let n = variants.len().max(1);
+    let width = (220 * n as u32).clamp(700, 1800);
+    let root = BitMapBackend::new(path, (width, 760)).into_drawing_area();
+    let pe = |e: String| EvalError::Plot {
+        path: path.to_owned(),
+        reason: e,
+    };
+    root.fill(&WHITE).map_err(|e| pe(e.to_string()))?;
+    let root = root
+        .titled(title, (FONT, 22))
+        .map_err(|e| pe(e.to_string()))?;
+    let panels = root.split_evenly((2, 1));
+    // The x of point i: its variant's slot, spread by its rank there.
+    let x_of = |i: usize| {
+        let vi = points[i].0;
+        let k = points[..i].iter().filter(|p| p.0 == vi).count();
+        let m = points.iter().filter(|p| p.0 == vi).count().max(1);
+        vi as f64
+            + if m > 1 {
+                -0.25 + 0.5 * k as f64 / (m - 1) as f64
+            } else {
+                0.0
+            }
+    };
+    let label = |x: &f64| {
+        let i = x.round();
+        if (x - i).abs() < 1e-9 && i >= 0.0 {
+            variants.get(i as usize).cloned().unwrap_or_default()
+        } else {
+            String::new()
+        }
+    };
+    let variant_color = |i: usize| color(points[i].0);
+    let finished = || {
+        points
+            .iter()
+            .enumerate()
+            .filter_map(|(i, (_, p))| Some((i, (*p)?)))
+    };
+    let (xlo, xhi) = (-0.6f64, n as f64 - 0.4);
+    let ref_color = |i: usize| [BLACK, RGBColor(120, 120, 120), RED][i % 3];
+    let mut c = study_panel(&panels[0], look.success, (n, &label), 105.0, "success, %")
+        .map_err(|e| pe(e.to_string()))?;
+    for (e, (ok, ok2, _)) in finished() {
+        let (col, x) = (variant_color(e), x_of(e));
+        c.draw_series([Circle::new((x, 100.0 * ok), 6, col.filled())])
+            .map_err(|e| pe(e.to_string()))?;
+        if let Some(ok2) = ok2 {
+            c.draw_series([Circle::new((x, 100.0 * ok2), 6, col.stroke_width(2))])
+                .map_err(|e| pe(e.to_string()))?;
+        }
+    }
+    for (i, (name, (ok, _, _))) in refs.iter().enumerate() {
+        let col = ref_color(i);
+        c.draw_series([PathElement::new(
+            vec![(xlo, 100.0 * ok), (xhi, 100.0 * ok)],
+            col.stroke_width(1),
+        )])
+        .map_err(|e| pe(e.to_string()))?
+        .label(name.clone())
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], col.stroke_width(1)));
+    }
+    if !refs.is_empty() {
+        c.configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .label_font((FONT, 13))
+            .draw()
+            .map_err(|e| pe(e.to_string()))?;
+    }
+    let tmax = finished()
+        .filter_map(|(_, (_, _, t))| t)
+        .chain(refs.iter().filter_map(|(_, (_, _, t))| *t))
+        .filter(|t| t.is_finite())
+        .fold(look.t_min, f64::max)
+        * 1.15;
+    let mut c = study_panel(
+        &panels[1],
+        look.settling,
+        (n, &label),
+        tmax,
+        "median t_s, s",
+    )
+    .map_err(|e| pe(e.to_string()))?;
+    for (e, (_, _, t)) in finished() {
+        let (col, x) = (variant_color(e), x_of(e));
+        match t.filter(|t| t.is_finite()) {
+            Some(t) => c
+                .draw_series([Circle::new((x, t), 6, col.filled())])
+                .map(|_| ()),
+            None => c
+                .draw_series([Cross::new((x, tmax * 0.97), 7, col.stroke_width(2))])
+                .map(|_| ()),
+        }
+        .map_err(|e| pe(e.to_string()))?;
+    }
+    for (i, (_, (_, _, t))) in refs.iter().enumerate() {
+        if let Some(t) = t.filter(|t| t.is_finite()) {
+            c.draw_series([PathElement::new(
+                vec![(xlo, t), (xhi, t)],
+                ref_color(i).stroke_width(1),
+            )])
+            .map_err(|e| pe(e.to_string()))?;
+        }
+    }
+    root.present().map_err(|e| pe(e.to_string()))?;
+    compress_png(path)
 }
 
 #[cfg(test)]
