@@ -103,7 +103,7 @@ pub struct Variable {
     pub min: Option<f64>,
     /// Inclusive upper bound written as `max`, if any.
     pub max: Option<f64>,
-    /// Unit name (one of [`UNITS`]); `None` for the `law` Integer.
+    /// Unit name (one of the table's [`FixedTable::units`]); `None` for the `law` Integer and an io table's values.
     pub unit: Option<&'static str>,
     /// The `description` attribute written to `modelDescription.xml`.
     pub description: String,

@@ -319,7 +319,7 @@ macro_rules! plant_table {
 /// The [`crate::Model`] items every plant writes the same way, inside
 /// `impl rsddpg_fmi2::Model for MyPlant { … }`: `MODEL_IDENTIFIER` (the
 /// crate's `model_description::MODEL_IDENTIFIER`, see
-/// [`plant_description!`]), `STATE_MAGIC` and `STATE_FORMAT_VERSION`
+/// [`crate::plant_description!`]), `STATE_MAGIC` and `STATE_FORMAT_VERSION`
 /// (`$magic`, `$version`), `Var` (the table's row) and `State` (the plant
 /// itself); `guid`, `table_hash` and
 /// `variable` from the module `$vars` where [`plant_table!`] was invoked;
