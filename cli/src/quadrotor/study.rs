@@ -26,9 +26,9 @@ use crate::study::fnv1a64;
 use crate::study::job::{self, JobRecord};
 use crate::study::plan::{Evaluation, Plan};
 use crate::study::summarize::{
-    best_return_cell, cached_as, collect_entries, figure, fmt_mean_sd, fmt_u, pct, render_header,
-    render_missing, render_variants, revision, secs, sort_entries, wall_cell, write_study_md, Args,
-    FigureLook, Key, EVAL_DIR,
+    best_return_cell, cached_as, collect_entries, figure, finite_of, fmt_mean_sd, fmt_u, pct,
+    render_header, render_missing, render_variants, revision, secs, sort_entries, variant_table,
+    wall_cell, write_study_md, Args, FigureLook, Key, EVAL_DIR,
 };
 use crate::task::Loaded;
 
@@ -433,69 +433,49 @@ fn render(plan: &Plan, entries: &[Entry], command: &str, revision: &str, dirty: 
     let _ = writeln!(s);
     let _ = writeln!(s, "Mean ± sd over seeds:");
     let _ = writeln!(s);
-    let _ = writeln!(
-        s,
-        "| variant | seeds | success (0.5°) | success (2°) | median t_s | p95 t_s | nominal t_s | mean abs u | TV(u) | best return | wall time |"
-    );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
-    for v in &plan.variants {
-        let rs = finished_runs(entries, v);
-        let planned = entries.iter().filter(|e| &e.variant == v).count();
-        if rs.is_empty() {
-            let _ = writeln!(
-                s,
-                "| {v} | 0 of {planned} | — | — | — | — | — | — | — | — | — |"
-            );
-            continue;
-        }
-        let finite = |f: &dyn Fn(&RunResult) -> Option<f64>| -> (Vec<f64>, usize) {
-            let xs: Vec<f64> = rs
-                .iter()
-                .filter_map(|r| f(r))
-                .filter(|x| x.is_finite())
-                .collect();
-            let n = xs.len();
-            (xs, n)
-        };
+    let headers = [
+        "success (0.5°)",
+        "success (2°)",
+        "median t_s",
+        "p95 t_s",
+        "nominal t_s",
+        "mean abs u",
+        "TV(u)",
+        "best return",
+        "wall time",
+    ];
+    variant_table(&mut s, plan, entries, &headers, &|rs: &[&RunResult]| {
         let times = |f: &dyn Fn(&RunResult) -> Option<f64>| -> String {
-            let (xs, n) = finite(f);
+            let xs = finite_of(rs, f);
             let body = fmt_mean_sd(&xs, |t| format!("{t:.2}"));
-            if n == rs.len() {
+            if xs.len() == rs.len() {
                 format!("{body} s")
-            } else if n == 0 {
+            } else if xs.is_empty() {
                 "never".into()
             } else {
-                format!("{body} s ({n} of {} seeds)", rs.len())
+                format!("{body} s ({} of {} seeds)", xs.len(), rs.len())
             }
         };
         let succ: Vec<f64> = rs.iter().map(|r| r.mc.success_rate).collect();
         let succ2: Vec<f64> = rs.iter().map(|r| r.mc.success_rate_2deg).collect();
-        let (ret, _) = finite(&|r| r.best_return);
-        let (wall, nw) = finite(&|r| r.wall_seconds);
-        let _ = writeln!(
-            s,
-            "| {v} | {}{} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            rs.len(),
-            if rs.len() < planned {
-                format!(" of {planned}")
-            } else {
-                String::new()
-            },
+        let ret = finite_of(rs, &|r| r.best_return);
+        let wall = finite_of(rs, &|r| r.wall_seconds);
+        vec![
             fmt_mean_sd(&succ, |x| format!("{:.1}", 100.0 * x)) + " %",
             fmt_mean_sd(&succ2, |x| format!("{:.1}", 100.0 * x)) + " %",
             times(&|r| r.mc.settling_time_median),
             times(&|r| r.mc.settling_time_p95),
             times(&|r| r.nominal.settling_time_median),
-            smooth(&rs, &|r| r.mc.u_mean_abs_mean, &fmt_u),
-            smooth(&rs, &|r| r.mc.u_tv_mean, &|x| format!("{x:.2} /s")),
+            smooth(rs, &|r| r.mc.u_mean_abs_mean, &fmt_u),
+            smooth(rs, &|r| r.mc.u_tv_mean, &|x| format!("{x:.2} /s")),
             fmt_mean_sd(&ret, |x| format!("{x:.1}")),
-            if nw == 0 {
+            if wall.is_empty() {
                 "—".into()
             } else {
                 fmt_mean_sd(&wall, |x| format!("{x:.1}")) + " s"
             },
-        );
-    }
+        ]
+    });
     let _ = writeln!(s);
     let _ = writeln!(
         s,

@@ -433,6 +433,48 @@ pub(crate) fn render_missing<R>(s: &mut String, entries: &[Entry<R>]) {
     }
 }
 
+/// The per-variant table of a study report: `| variant | seeds | headers |`,
+/// one row per variant of the plan, `cells` of its finished runs (in seed
+/// order; a dash per column when none has finished, `n of m` seeds when
+/// some have).
+pub(crate) fn variant_table<R>(
+    s: &mut String,
+    plan: &Plan,
+    entries: &[Entry<R>],
+    headers: &[&str],
+    cells: &dyn Fn(&[&R]) -> Vec<String>,
+) {
+    let _ = writeln!(s, "| variant | seeds | {} |", headers.join(" | "));
+    let _ = writeln!(s, "|---|---|{}", "---|".repeat(headers.len()));
+    for v in &plan.variants {
+        let planned = entries.iter().filter(|e| &e.variant == v).count();
+        let rs: Vec<&R> = entries
+            .iter()
+            .filter(|e| &e.variant == v)
+            .filter_map(|e| e.result.as_ref())
+            .collect();
+        if rs.is_empty() {
+            let dashes = vec!["—"; headers.len()].join(" | ");
+            let _ = writeln!(s, "| {v} | 0 of {planned} | {dashes} |");
+            continue;
+        }
+        let of = if rs.len() < planned {
+            format!(" of {planned}")
+        } else {
+            String::new()
+        };
+        let _ = writeln!(s, "| {v} | {}{of} | {} |", rs.len(), cells(&rs).join(" | "));
+    }
+}
+
+/// The finite values of `f` over `rs`.
+pub(crate) fn finite_of<R>(rs: &[&R], f: &dyn Fn(&R) -> Option<f64>) -> Vec<f64> {
+    rs.iter()
+        .filter_map(|r| f(r))
+        .filter(|x| x.is_finite())
+        .collect()
+}
+
 /// `key = value` pairs of a config override map.
 pub(crate) fn fmt_set(m: &serde_json::Map<String, serde_json::Value>) -> String {
     m.iter()

@@ -43,9 +43,9 @@ use serde::{Deserialize, Serialize};
 use super::job::{self, JobRecord};
 use super::plan::{Evaluation, Plan};
 use super::summarize::{
-    best_return_cell, cached_as, collect_entries, figure, fmt_mean_sd, fmt_u, pct, render_header,
-    render_missing, render_variants, revision, secs, sort_entries, wall_cell, write_study_md, Args,
-    Entry, FigureLook, FigurePoint, Key, EVAL_DIR,
+    best_return_cell, cached_as, collect_entries, figure, finite_of, fmt_mean_sd, fmt_u, pct,
+    render_header, render_missing, render_variants, revision, secs, sort_entries, variant_table,
+    wall_cell, write_study_md, Args, Entry, FigureLook, FigurePoint, Key, EVAL_DIR,
 };
 use super::{fnv1a64, json_hash};
 use crate::task::Loaded;
@@ -384,76 +384,58 @@ fn render(r: &Report<'_>) -> String {
     let _ = writeln!(s);
     let _ = writeln!(s, "Mean ± sd over seeds:");
     let _ = writeln!(s);
-    let _ = writeln!(
-        s,
-        "| variant | seeds | success | median t_s | p95 t_s | nominal t_s | tracking error | mean abs u | TV(u) | best return | wall time |"
-    );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|");
-    for v in &plan.variants {
-        let rs: Vec<&TaskResult> = r
-            .entries
-            .iter()
-            .filter(|e| &e.variant == v)
-            .filter_map(|e| e.result.as_ref())
-            .collect();
-        let planned = r.entries.iter().filter(|e| &e.variant == v).count();
-        if rs.is_empty() {
-            let _ = writeln!(
-                s,
-                "| {v} | 0 of {planned} | — | — | — | — | — | — | — | — | — |"
-            );
-            continue;
-        }
-        // Mean ± sd of the finite per-seed values, saying how many seeds
-        // have one when not all do.
-        let col = |f: &dyn Fn(&TaskResult) -> Option<f64>, fmt: &dyn Fn(f64) -> String| {
-            let xs: Vec<f64> = rs
-                .iter()
-                .filter_map(|r| f(r))
-                .filter(|x| x.is_finite())
-                .collect();
-            match xs.len() {
-                0 => "never".to_owned(),
-                n if n < rs.len() => {
-                    format!("{} ({n} of {} seeds)", fmt_mean_sd(&xs, fmt), rs.len())
+    let headers = [
+        "success",
+        "median t_s",
+        "p95 t_s",
+        "nominal t_s",
+        "tracking error",
+        "mean abs u",
+        "TV(u)",
+        "best return",
+        "wall time",
+    ];
+    variant_table(
+        &mut s,
+        plan,
+        r.entries,
+        &headers,
+        &|rs: &[&TaskResult]| {
+            // Mean ± sd of the finite per-seed values, saying how many seeds
+            // have one when not all do.
+            let col = |f: &dyn Fn(&TaskResult) -> Option<f64>, fmt: &dyn Fn(f64) -> String| {
+                let xs = finite_of(rs, f);
+                match xs.len() {
+                    0 => "never".to_owned(),
+                    n if n < rs.len() => {
+                        format!("{} ({n} of {} seeds)", fmt_mean_sd(&xs, fmt), rs.len())
+                    }
+                    _ => fmt_mean_sd(&xs, fmt),
                 }
-                _ => fmt_mean_sd(&xs, fmt),
-            }
-        };
-        let t = |x: f64| format!("{x:.2} s");
-        let p = |x: f64| format!("{:.1} %", 100.0 * x);
-        let other = |f: &dyn Fn(&TaskResult) -> Option<f64>, fmt: &dyn Fn(f64) -> String| {
-            let xs: Vec<f64> = rs
-                .iter()
-                .filter_map(|r| f(r))
-                .filter(|x| x.is_finite())
-                .collect();
-            if xs.is_empty() {
-                "—".into()
-            } else {
-                fmt_mean_sd(&xs, fmt)
-            }
-        };
-        let _ = writeln!(
-            s,
-            "| {v} | {}{} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            rs.len(),
-            if rs.len() < planned {
-                format!(" of {planned}")
-            } else {
-                String::new()
-            },
-            other(&|r| r.mc.success_rate, &p),
-            col(&|r| r.mc.settling_time_median, &t),
-            col(&|r| r.mc.settling_time_p95, &t),
-            col(&|r| r.mc.nominal.settling_time, &t),
-            other(&|r| r.mc.tracking_error_median, &fmt_sig),
-            other(&|r| r.mc.u_mean_abs_mean, &fmt_u),
-            other(&|r| r.mc.u_tv_mean, &tv),
-            other(&|r| r.best_return, &|x| format!("{x:.1}")),
-            other(&|r| r.wall_seconds, &|x| format!("{x:.1} s")),
-        );
-    }
+            };
+            let t = |x: f64| format!("{x:.2} s");
+            let p = |x: f64| format!("{:.1} %", 100.0 * x);
+            let other = |f: &dyn Fn(&TaskResult) -> Option<f64>, fmt: &dyn Fn(f64) -> String| {
+                let xs = finite_of(rs, f);
+                if xs.is_empty() {
+                    "—".into()
+                } else {
+                    fmt_mean_sd(&xs, fmt)
+                }
+            };
+            vec![
+                other(&|r| r.mc.success_rate, &p),
+                col(&|r| r.mc.settling_time_median, &t),
+                col(&|r| r.mc.settling_time_p95, &t),
+                col(&|r| r.mc.nominal.settling_time, &t),
+                other(&|r| r.mc.tracking_error_median, &fmt_sig),
+                other(&|r| r.mc.u_mean_abs_mean, &fmt_u),
+                other(&|r| r.mc.u_tv_mean, &tv),
+                other(&|r| r.best_return, &|x| format!("{x:.1}")),
+                other(&|r| r.wall_seconds, &|x| format!("{x:.1} s")),
+            ]
+        },
+    );
     for (b, m) in r.baselines {
         let _ = writeln!(
             s,
