@@ -405,6 +405,29 @@ macro_rules! plant_instance {
     };
 }
 
+/// The accessors every plant model writes over its fields `params`, `time`
+/// and `start_time`, inside `impl Model { … }`: `params()`, `time()` and
+/// `start_time()` (what [`plant_model_table!`] reads).
+#[macro_export]
+macro_rules! plant_model_accessors {
+    ($params:ty) => {
+        /// The parameters.
+        pub fn params(&self) -> &$params {
+            &self.params
+        }
+
+        /// Current time \[s\].
+        pub fn time(&self) -> f64 {
+            self.time
+        }
+
+        /// The start time \[s\].
+        pub fn start_time(&self) -> f64 {
+            self.start_time
+        }
+    };
+}
+
 /// The output half of a plant's model, in `model.rs`: `pub const OUT_X:
 /// usize` for each output (its position in `Model::outputs`, the FMU's
 /// output order), `NUM_OUTPUTS`, `OUTPUT_IDS` (the table ids in that

@@ -653,20 +653,7 @@ impl Model {
         Ok(())
     }
 
-    /// The parameters.
-    pub fn params(&self) -> &Params {
-        &self.params
-    }
-
-    /// Current time \[s\].
-    pub fn time(&self) -> f64 {
-        self.time
-    }
-
-    /// The start time \[s\].
-    pub fn start_time(&self) -> f64 {
-        self.start_time
-    }
+    rsddpg_fmi2::plant_model_accessors!(Params);
 
     /// Sets the command u (held over following steps; clipped to [−1, 1]
     /// when applied). Non-finite values are refused and nothing is stored.

@@ -347,20 +347,7 @@ impl Model {
         self.time = self.start_time;
     }
 
-    /// The parameters.
-    pub fn params(&self) -> &Params {
-        &self.params
-    }
-
-    /// Current time \[s\].
-    pub fn time(&self) -> f64 {
-        self.time
-    }
-
-    /// The start time \[s\].
-    pub fn start_time(&self) -> f64 {
-        self.start_time
-    }
+    rsddpg_fmi2::plant_model_accessors!(Params);
 
     /// The angle θ \[rad\].
     pub fn theta(&self) -> f64 {
