@@ -433,8 +433,15 @@ macro_rules! plant_model_accessors {
 /// output order), `NUM_OUTPUTS`, `OUTPUT_IDS` (the table ids in that
 /// order) and `output_index(id)`.
 ///
-/// ```ignore
+/// ```
+/// #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// pub enum VarId { U, Theta, Omega }
+///
 /// rsddpg_fmi2::plant_outputs! { VarId: OUT_THETA = Theta, OUT_OMEGA = Omega, }
+///
+/// assert_eq!((OUT_THETA, OUT_OMEGA, NUM_OUTPUTS), (0, 1, 2));
+/// assert_eq!(OUTPUT_IDS, [VarId::Theta, VarId::Omega]);
+/// assert_eq!((output_index(VarId::Omega), output_index(VarId::U)), (Some(1), None));
 /// ```
 #[macro_export]
 macro_rules! plant_outputs {
