@@ -47,8 +47,6 @@
 use std::ffi::CStr;
 use std::path::{Path, PathBuf};
 
-use std::marker::PhantomData;
-
 use rsddpg_controller::{Controller, Policy};
 use rsddpg_fmi2::refuse;
 use rsddpg_fmi2::snapshot::stop_flag;
@@ -70,35 +68,29 @@ pub const POLICY_FILE: &str = "policy.json";
 /// What the FMU's `resources/` provide: the law the export selected and,
 /// for a policy export, the loaded policy.
 #[derive(Debug, Clone)]
-pub struct Resources<F> {
-    /// The `law` default of this export (the table's
+pub struct Resources {
+    /// The `law` default of this export (the fixed table's
     /// [`FixedTable::DEFAULT_LAW`] when there is no manifest).
     pub law: Law,
     /// The policy from `resources/policy.json`, if the FMU carries one.
     pub policy: Option<Policy>,
-    table: PhantomData<F>,
 }
 
-impl<F: FixedTable> Resources<F> {
-    /// No resources: the template's default law, no policy.
-    pub fn none() -> Self {
-        Resources::new(F::DEFAULT_LAW, None)
-    }
-
-    /// `law` and `policy` as given.
-    pub fn new(law: Law, policy: Option<Policy>) -> Self {
+impl Resources {
+    /// No resources: the fixed table `F`'s default law, no policy.
+    pub fn none<F: FixedTable>() -> Self {
         Resources {
-            law,
-            policy,
-            table: PhantomData,
+            law: F::DEFAULT_LAW,
+            policy: None,
         }
     }
 
     /// Reads `dir/controller.json` (if present) and `dir/policy.json` (if
     /// present, or required by the manifest). A policy with a task io makes
     /// the law the policy (a manifest naming another law is an error).
-    /// Errors say which file and why.
-    pub fn load(dir: &Path) -> Result<Self, String> {
+    /// Errors say which file and why; a policy without an io must fit the
+    /// fixed table `F`.
+    pub fn load<F: FixedTable>(dir: &Path) -> Result<Self, String> {
         let mut law = F::DEFAULT_LAW;
         let manifest = dir.join(MANIFEST);
         let has_manifest = manifest.is_file();
@@ -152,7 +144,7 @@ impl<F: FixedTable> Resources<F> {
         } else {
             None
         };
-        Ok(Resources::new(law, policy))
+        Ok(Resources { law, policy })
     }
 }
 
@@ -253,7 +245,7 @@ struct IoPart {
 
 /// The controller behind one instance, its own table `F`.
 pub struct RsddpgController<F> {
-    resources: Resources<F>,
+    resources: Resources,
     time: f64,
     /// The fixed table: inputs, law, gains and `law(inputs)`, kept current
     /// by every accepted write.
@@ -275,7 +267,7 @@ impl<F: FixedTable> RsddpgController<F> {
     /// At t = 0 with zero inputs, the export's law and the default gains.
     /// With a policy that has a task io: zero inputs, the io's setpoint
     /// starts, the io's table.
-    pub fn new(resources: Resources<F>) -> Self {
+    pub fn new(resources: Resources) -> Self {
         let io = resources
             .policy
             .as_ref()
@@ -399,9 +391,9 @@ impl<F: FixedTable> rsddpg_fmi2::Model for RsddpgController<F> {
     /// Reads the resources: none (NULL location) is the template's law.
     fn instantiate(resource_location: Option<&CStr>) -> Result<Self, String> {
         let res = match resource_location {
-            None => Ok(Resources::none()),
+            None => Ok(Resources::none::<F>()),
             Some(uri) => match uri.to_str() {
-                Ok(uri) => resource_dir(uri).and_then(|dir| Resources::load(&dir)),
+                Ok(uri) => resource_dir(uri).and_then(|dir| Resources::load::<F>(&dir)),
                 Err(_) => Err("fmi2Instantiate: fmuResourceLocation is not valid UTF-8".into()),
             },
         };
@@ -684,10 +676,7 @@ impl<F: FixedTable> rsddpg_fmi2::Model for RsddpgController<F> {
 /// time, stop time | then, each as a u32 count and f64 values: inputs,
 /// setpoints, commands a, outputs u, history`, and the integral state when
 /// the policy has integrals (little endian).
-fn write_io_state<F>(snap: &Snapshot<F>, v: &IoValues, p: &mut Vec<u8>)
-where
-    F: FixedTable,
-{
+fn write_io_state<F: FixedTable>(snap: &Snapshot<F>, v: &IoValues, p: &mut Vec<u8>) {
     let s = &snap.model;
     p.push(snap.state as u8);
     p.push(u8::from(snap.stop_time.is_some()));
@@ -809,7 +798,7 @@ mod tests {
             c"t",
             false,
             Box::new(Rec::default()),
-            RsddpgController::new(Resources::new(law, None)),
+            RsddpgController::new(Resources { law, policy: None }),
         );
         i.enter_initialization_mode().unwrap();
         assert_eq!(i.model().outputs().len(), crate::Table::DIMS.1);
@@ -831,7 +820,10 @@ mod tests {
     ) -> (crate::Instance, Policy) {
         let text = rsddpg_fixtures::servo_io_policy_with(range, trim, k, integral);
         let policy = Policy::new(serde_json::from_str(&text).unwrap()).unwrap();
-        let r = Resources::new(Law::Policy, Some(policy.clone()));
+        let r = Resources {
+            law: Law::Policy,
+            policy: Some(policy.clone()),
+        };
         let mut i = crate::Instance::new(
             c"io",
             false,
@@ -967,19 +959,19 @@ mod tests {
         )
         .unwrap();
         std::fs::write(d.join(MANIFEST), r#"{"law": "pd"}"#).unwrap();
-        let e = Resources::<crate::Table>::load(&d).unwrap_err();
+        let e = Resources::load::<crate::Table>(&d).unwrap_err();
         assert!(
             e.contains("the policy has a task io, so the FMU's law is the policy, not pd"),
             "{e}"
         );
         std::fs::write(d.join(MANIFEST), r#"{"law": "policy"}"#).unwrap();
         assert_eq!(
-            Resources::<crate::Table>::load(&d).unwrap().law,
+            Resources::load::<crate::Table>(&d).unwrap().law,
             Law::Policy
         );
         std::fs::remove_file(d.join(MANIFEST)).unwrap();
         assert_eq!(
-            Resources::<crate::Table>::load(&d).unwrap().law,
+            Resources::load::<crate::Table>(&d).unwrap().law,
             Law::Policy
         );
         std::fs::remove_dir_all(&d).unwrap();

@@ -243,22 +243,13 @@ pub fn guid() -> &'static str {
 }
 
 /// The quadrotor table's values: the inputs as set, the law, the gains
-/// (and the two laws they make), the held outputs.
-#[derive(Debug, Clone)]
+/// (the two laws are made from them when they act), the held outputs.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Table {
     inputs: [f64; 6],
     law: Law,
     gains: [f64; 15],
-    pd: Pd,
-    cascade: Cascade,
     outputs: [f64; 3],
-}
-
-/// The laws follow from the gains: equal values are equal tables.
-impl PartialEq for Table {
-    fn eq(&self, o: &Table) -> bool {
-        (self.inputs, self.law, self.gains, self.outputs) == (o.inputs, o.law, o.gains, o.outputs)
-    }
 }
 
 impl FixedTable for Table {
@@ -280,9 +271,8 @@ impl FixedTable for Table {
 
     fn description(law: Law) -> String {
         format!(
-            "rsddpg attitude controller (law {}): a sampled law u = law(phi, theta, psi, p, q, r) with direct feedthrough; {}",
-            law.word(),
-            "0 a learned policy (resources/policy.json), 1 PD, 2 PX4-style cascade"
+            "rsddpg attitude controller (law {}): a sampled law u = law(phi, theta, psi, p, q, r) with direct feedthrough; 0 a learned policy (resources/policy.json), 1 PD, 2 PX4-style cascade",
+            law.word()
         )
     }
 
@@ -299,13 +289,10 @@ impl FixedTable for Table {
     }
 
     fn new(law: Law) -> Table {
-        let (pd, cascade) = (Pd::default(), Cascade::default());
         Table {
             inputs: [0.0; 6],
             law,
-            gains: gains_of(&pd, &cascade),
-            pd,
-            cascade,
+            gains: gains_of(&Pd::default(), &Cascade::default()),
             outputs: [0.0; 3],
         }
     }
@@ -337,17 +324,12 @@ impl FixedTable for Table {
     }
 
     fn set_real(&mut self, vrs: &[u32], values: &[f64]) {
-        let mut gains = self.gains;
         for (&r, &x) in vrs.iter().zip(values) {
             if r < vr::U_X {
                 self.inputs[(r - vr::PHI) as usize] = x;
             } else {
-                gains[(r - vr::KP_X) as usize] = x;
+                self.gains[(r - vr::KP_X) as usize] = x;
             }
-        }
-        if gains != self.gains {
-            self.gains = gains;
-            (self.pd, self.cascade) = controllers_of(&gains);
         }
     }
 
@@ -361,9 +343,10 @@ impl FixedTable for Table {
 
     fn act(&mut self, policy: Option<&mut Policy>) {
         let mut u = [0.0; 3];
+        let (mut pd, mut cascade) = controllers_of(&self.gains);
         match (self.law, policy) {
-            (Law::Named(NamedLaw::Pd), _) => self.pd.act(&self.inputs, &mut u),
-            (Law::Named(NamedLaw::Cascade), _) => self.cascade.act(&self.inputs, &mut u),
+            (Law::Named(NamedLaw::Pd), _) => pd.act(&self.inputs, &mut u),
+            (Law::Named(NamedLaw::Cascade), _) => cascade.act(&self.inputs, &mut u),
             (Law::Policy, Some(p)) => p.peek(&self.inputs, &mut u),
             // Unreachable: law 0 is refused without a policy.
             (Law::Policy, None) => {}
@@ -392,7 +375,6 @@ impl FixedTable for Table {
         if t.gains[..12].iter().any(|g| *g < 0.0) || t.gains[12..].iter().any(|g| *g <= 0.0) {
             return Err("gain out of range in payload".into());
         }
-        (t.pd, t.cascade) = controllers_of(&t.gains);
         Ok(t)
     }
 }
@@ -408,8 +390,7 @@ parameter's start value); policy.json, when present, is the learned policy
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::instance::{Instance, LogSink, Resources, RsddpgController, Snapshot, Status};
-    use std::ffi::CStr;
+    use crate::instance::{Instance, Resources, RsddpgController, Snapshot};
 
     #[test]
     fn positions_are_value_references_and_named_vrs_agree() {
@@ -449,17 +430,13 @@ mod tests {
         assert!(guid().starts_with('{') && guid().len() == 38);
     }
 
-    struct Quiet;
-    impl LogSink for Quiet {
-        fn log(&self, _n: &CStr, _s: Status, _c: &CStr, _m: &CStr) {}
-    }
-
     fn inst(law: Law) -> Instance<Table> {
+        let resources = Resources { law, policy: None };
         let mut i = Instance::new(
             c"t",
             false,
-            Box::new(Quiet),
-            RsddpgController::new(Resources::new(law, None)),
+            Box::new(rsddpg_fmi2::NoLog),
+            RsddpgController::new(resources),
         );
         i.enter_initialization_mode().unwrap();
         i

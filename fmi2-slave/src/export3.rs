@@ -33,7 +33,7 @@ use std::panic::catch_unwind;
 use std::ptr;
 
 use crate::export::{c_str, free_state, guard, slice, slice_mut, snapshot, store_state, write_out};
-use crate::instance::{check_guid, FmiResult, Instance, LogSink, Model, Refused, Status};
+use crate::instance::{check_guid, FmiResult, Instance, LogSink, Model, NoLog, Refused, Status};
 
 /// `fmi3Status` (the same values as `fmi2Status`, without Pending).
 pub type fmi3Status = i32;
@@ -166,13 +166,6 @@ pub unsafe fn fmi3InstantiateCoSimulation<M: Model>(
         )
     })
     .unwrap_or(ptr::null_mut())
-}
-
-/// A sink that drops everything (an importer without a logger).
-struct NoLog;
-
-impl LogSink for NoLog {
-    fn log(&self, _: &CStr, _: Status, _: &CStr, _: &CStr) {}
 }
 
 /// # Safety

@@ -99,6 +99,14 @@ pub trait LogSink {
     fn log(&self, instance_name: &CStr, status: Status, category: &CStr, message: &CStr);
 }
 
+/// A sink that drops every message (an importer without a logger; tests).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoLog;
+
+impl LogSink for NoLog {
+    fn log(&self, _: &CStr, _: Status, _: &CStr, _: &CStr) {}
+}
+
 /// A refused call: the reason, logged by the boundary as fmi2Error.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Refused(pub String);

@@ -73,7 +73,8 @@ pub mod test_support;
 pub mod variables;
 
 pub use instance::{
-    refuse, FmiResult, Instance, LogSink, MachineState, Model, Refused, Status, LOG_CATEGORIES,
+    refuse, FmiResult, Instance, LogSink, MachineState, Model, NoLog, Refused, Status,
+    LOG_CATEGORIES,
 };
 pub use params::ParamError;
 pub use snapshot::Snapshot;

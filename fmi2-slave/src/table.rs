@@ -527,18 +527,14 @@ pub fn get_reals<Id: VarKey, O: AsRef<[f64]>>(
     vrs: &[u32],
     out: &mut [f64],
     output_index: impl Fn(Id) -> Option<usize>,
-    outputs: impl FnOnce() -> O,
+    outputs: impl Fn() -> O,
     real: impl Fn(Id) -> Result<f64, String>,
 ) -> crate::FmiResult {
-    let mut outputs = Some(outputs);
     let mut computed: Option<O> = None;
     for (&vr, o) in vrs.iter().zip(out.iter_mut()) {
         let id = by_vr(table, vr).expect("checked by the instance").id;
         *o = match output_index(id) {
-            Some(k) => {
-                let all = computed.get_or_insert_with(|| (outputs.take().expect("once"))());
-                all.as_ref()[k]
-            }
+            Some(k) => computed.get_or_insert_with(&outputs).as_ref()[k],
             None => real(id).map_err(|e| crate::Refused(format!("fmi2GetReal: {e}")))?,
         };
     }

@@ -215,13 +215,13 @@ impl Model for Toy {
     }
 }
 
-struct Null;
-impl LogSink for Null {
-    fn log(&self, _: &CStr, _: Status, _: &CStr, _: &CStr) {}
-}
-
 fn toy() -> fmi2Component {
-    let inst = Instance::new(c"p", false, Box::new(Null), Toy::instantiate(None).unwrap());
+    let inst = Instance::new(
+        c"p",
+        false,
+        Box::new(NoLog),
+        Toy::instantiate(None).unwrap(),
+    );
     Box::into_raw(Box::new(inst)).cast()
 }
 
@@ -271,7 +271,12 @@ fn slices_check_null_and_length() {
 
 #[test]
 fn write_rules_and_all_or_nothing() {
-    let mut i = Instance::new(c"t", false, Box::new(Null), Toy::instantiate(None).unwrap());
+    let mut i = Instance::new(
+        c"t",
+        false,
+        Box::new(NoLog),
+        Toy::instantiate(None).unwrap(),
+    );
     let e = i.set_real(&[0, 1], &[1.0, 1.0]).unwrap_err();
     assert!(e.0.contains("y is an output"), "{e:?}");
     let e = i.set_real(&[0, 5], &[1.0, 1.0]).unwrap_err();
@@ -291,7 +296,12 @@ fn write_rules_and_all_or_nothing() {
 
 #[test]
 fn state_bytes_round_trip_and_reject_corruption() {
-    let mut i = Instance::new(c"t", false, Box::new(Null), Toy::instantiate(None).unwrap());
+    let mut i = Instance::new(
+        c"t",
+        false,
+        Box::new(NoLog),
+        Toy::instantiate(None).unwrap(),
+    );
     i.setup_experiment(0.0, Some(1.0)).unwrap();
     i.set_real(&[0], &[0.5]).unwrap();
     let s = i.get_state().unwrap();
@@ -346,11 +356,16 @@ fn model_description_writes_the_table() {
 
 #[test]
 fn a_table_from_the_resources_is_the_instance_s() {
-    let plain = Instance::new(c"p", false, Box::new(Null), Toy::instantiate(None).unwrap());
+    let plain = Instance::new(
+        c"p",
+        false,
+        Box::new(NoLog),
+        Toy::instantiate(None).unwrap(),
+    );
     let mut own = Instance::new(
         c"o",
         false,
-        Box::new(Null),
+        Box::new(NoLog),
         Toy::instantiate(Some(c"file:///r")).unwrap(),
     );
     // Lookups go through the instance's table: k exists only in `own`'s.

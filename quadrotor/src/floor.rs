@@ -12,6 +12,8 @@
 //! largest over the axes of the time-optimal (bang-bang) time from
 //! (e_i, ω_i) to a state of rest within [−δ, δ].
 
+use rsddpg_eval::stats::sorted;
+
 use crate::plant::{DEFAULT_INERTIA, DEFAULT_TAU_MAX};
 
 /// The time-optimal time of ẍ = u, |u| ≤ a, from (x, v) to the origin at
@@ -52,9 +54,7 @@ pub fn floor_time(x0: &[f64; 6], band: f64) -> f64 {
 
 /// The floors of `states` for the band `band` rad, sorted.
 pub fn floors(states: &[[f64; 6]], band: f64) -> Vec<f64> {
-    let mut t: Vec<f64> = states.iter().map(|x| floor_time(x, band)).collect();
-    t.sort_by(f64::total_cmp);
-    t
+    sorted(states.iter().map(|x| floor_time(x, band)))
 }
 
 #[cfg(test)]

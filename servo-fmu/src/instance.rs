@@ -195,15 +195,9 @@ impl rsddpg_fmi2::Model for Servo {
 mod tests {
     use super::*;
     use crate::variables::VarId;
-    use std::ffi::CStr;
-
-    struct Quiet;
-    impl LogSink for Quiet {
-        fn log(&self, _: &CStr, _: Status, _: &CStr, _: &CStr) {}
-    }
 
     fn inst() -> Instance {
-        Instance::new(c"t", false, Box::new(Quiet), Servo::new())
+        Instance::new(c"t", false, Box::new(rsddpg_fmi2::NoLog), Servo::new())
     }
 
     #[test]

@@ -907,20 +907,8 @@ mod tests {
             let mut ag = Agent::<f64>::new(p, &mut rng);
             fill_batch(&mut ag, &mut rng, boot);
             ag.td_targets(&mut rng);
-            ag.critic_loss_grad();
             for i in 0..critics {
-                let g = ag.critic_grad(i).to_vec();
-                let mut fd = vec![0.0; g.len()];
-                let h = 1e-6;
-                for k in 0..g.len() {
-                    let p0 = ag.critics[i].params[k];
-                    ag.critics[i].params[k] = p0 + h;
-                    let lp = ag.critic_loss_grad();
-                    ag.critics[i].params[k] = p0 - h;
-                    let lm = ag.critic_loss_grad();
-                    ag.critics[i].params[k] = p0;
-                    fd[k] = (lp - lm) / (2.0 * h);
-                }
+                let (g, fd) = critic_grad_and_finite_differences(&mut ag, i);
                 let err = compare(&g, &fd);
                 assert!(
                     err < 1e-4,
@@ -928,6 +916,25 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// Critic `i`'s gradient of `critic_loss_grad` and its f64 central
+    /// differences (h = 1e-6) on the current minibatch and TD targets.
+    fn critic_grad_and_finite_differences(ag: &mut Agent<f64>, i: usize) -> (Vec<f64>, Vec<f64>) {
+        ag.critic_loss_grad();
+        let g = ag.critic_grad(i).to_vec();
+        let h = 1e-6;
+        let mut fd = vec![0.0; g.len()];
+        for k in 0..g.len() {
+            let p0 = ag.critics[i].params[k];
+            ag.critics[i].params[k] = p0 + h;
+            let lp = ag.critic_loss_grad();
+            ag.critics[i].params[k] = p0 - h;
+            let lm = ag.critic_loss_grad();
+            ag.critics[i].params[k] = p0;
+            fd[k] = (lp - lm) / (2.0 * h);
+        }
+        (g, fd)
     }
 
     #[test]
@@ -1005,19 +1012,7 @@ mod tests {
             assert!(g.iter().any(|v| v.abs() > 1e-6));
             // The critics' TD gradient.
             ag.td_targets(&mut rng);
-            ag.critic_loss_grad();
-            let g = ag.critic_grad(0).to_vec();
-            let h = 1e-6;
-            let mut fd = vec![0.0; g.len()];
-            for k in 0..g.len() {
-                let p0 = ag.critics[0].params[k];
-                ag.critics[0].params[k] = p0 + h;
-                let lp = ag.critic_loss_grad();
-                ag.critics[0].params[k] = p0 - h;
-                let lm = ag.critic_loss_grad();
-                ag.critics[0].params[k] = p0;
-                fd[k] = (lp - lm) / (2.0 * h);
-            }
+            let (g, fd) = critic_grad_and_finite_differences(&mut ag, 0);
             assert!(compare(&g, &fd) < 1e-4, "critic (caps {caps})");
             // The privileged rows move Q, not π: the TD targets change
             // with the next state's privileged values, the target

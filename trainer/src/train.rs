@@ -232,8 +232,8 @@ struct State {
 impl State {
     /// A fresh run: networks from stream 0 of the seed, the environment
     /// (initial states, exploration) from stream 1, the updates (minibatch
-    /// indices, target smoothing) from stream 2.
-    /// A fresh run; `privileged` extra critic inputs ([`privileged_dim`]).
+    /// indices, target smoothing) from stream 2; `privileged` extra critic
+    /// inputs ([`privileged_dim`]) widen the replay's observation.
     fn new(cfg: Config, od: usize, ad: usize, privileged: usize, variant: &PlantVariant) -> Self {
         let input = cfg.input_dim(od, ad) + privileged;
         let mut rng_init = ChaCha8Rng::seed_from_u64(cfg.seed);
@@ -647,13 +647,8 @@ pub fn train<E: Env>(
         )));
     }
     write_json(&out_dir.join(files::CONFIG), cfg)?;
-    let st = State::new(
-        cfg.clone(),
-        od,
-        ad,
-        privileged_dim(cfg, env, &variant),
-        &variant,
-    );
+    let privileged = privileged_dim(cfg, env, &variant);
+    let st = State::new(cfg.clone(), od, ad, privileged, &variant);
     atomic_write(&out_dir.join(files::CURVE), st.curve.as_bytes())?;
     run(st, &variant, env, out_dir, opts)
 }
@@ -876,7 +871,7 @@ fn run<E: Env>(
     let mut hist = vec![0.0f64; cfg.action_history * ad];
     let mut a = vec![0.0f32; ad];
     let (mut u, mut u_prev) = (vec![0.0f64; ad], vec![0.0f64; ad]);
-    let mut nstep = NStep::new(cfg.n_step, cfg.gamma, input + st.agent.p.privileged, ad);
+    let mut nstep = NStep::new(cfg.n_step, cfg.gamma, input + np, ad);
     let eval_params = variant.eval_params();
     let eval_seeds: Vec<&str> = variant.eval_seed_params().collect();
     // eval_randomize: each evaluation state's plant, drawn once.

@@ -9,6 +9,7 @@ use super::layout::{ResultsIndex, SeedRun};
 use crate::scenario::Scenario;
 use crate::summary::{CaseSummary, Summary};
 use rsddpg_eval::curves::Curve;
+use rsddpg_eval::stats::percentile_sorted;
 
 pub(super) fn of_seeds<'a>(
     runs: &'a [SeedRun],
@@ -130,13 +131,14 @@ impl Floor {
             return None;
         }
         let deg = std::f64::consts::PI / 180.0;
-        let q = |t: &[f64], p: f64| t[((t.len() - 1) as f64 * p).round() as usize] + dead;
+        // The percentiles every other row's statistics use.
+        let q = |t: &[f64], p: f64| percentile_sorted(t, p) + dead;
         let fine = crate::floor::floors(&states, s.floor_deg * deg);
         let coarse = crate::floor::floors(&states, 2.0 * deg);
         Some(Floor {
-            median: q(&fine, 0.5),
-            p95: q(&fine, 0.95),
-            median_2deg: q(&coarse, 0.5),
+            median: q(&fine, 50.0),
+            p95: q(&fine, 95.0),
+            median_2deg: q(&coarse, 50.0),
         })
     }
 }
