@@ -6,10 +6,11 @@ runs), reads the learning curve (curve.csv or curve.csv.gz) and reports the
 first training evaluation at which the success is at least THRESHOLD in
 both loops (eval_ideal_success and eval_real_success; eval_success when the
 run evaluates one loop), the gradient updates until then (the curve's
-episodes x episode_steps / update_every, after the warm-up), and the
-training's wall time per episode times that episode (from the study's
-jobs/ record, or the reproduction's results/jobs/ for an external
-reproduction run). Wall times from runs that shared the machine with other
+environment steps, episodes x episode_steps or its total_steps column,
+/ update_every, after the warm-up), and the training's wall time per
+step times those steps (from the jobs/ record beside the run's runs/
+folder: the study's own, the reproduction's results/jobs/ or another
+study's for an external run). Wall times from runs that shared the machine with other
 work are indicative only; the episode and update counts are exact.
 
 Usage: tools/results/time_to_quality.py results/studies/NAME [--threshold 0.99]
@@ -34,6 +35,7 @@ def read_curve(run):
 
 
 def first_quality(rows, threshold):
+    """The first row whose evaluation meets the threshold, or None."""
     for r in rows:
         ideal, real = r.get("eval_ideal_success", ""), r.get("eval_real_success", "")
         if ideal and real:
@@ -43,7 +45,7 @@ def first_quality(rows, threshold):
         else:
             continue
         if ok:
-            return int(r["episode"])
+            return r
     return None
 
 
@@ -60,16 +62,15 @@ def main():
     ap.add_argument("--threshold", type=float, default=0.99)
     a = ap.parse_args()
     plan = json.loads((a.study / "plan.json").read_text())
-    root = a.study.resolve().parents[2]
     runs = []
     for job in plan["jobs"]:
         runs.append((job["variant"], job["seed"], a.study / job["run"],
                      a.study / "jobs" / job["variant"] / f"seed{job['seed']}.json"))
     for ext in plan.get("external", []):
         run = (a.study / ext["run"]).resolve()
-        rel = run.relative_to(root)
-        # results/runs/<preset>/seed<k> -> results/jobs/<preset>/seed<k>.json
-        record = root / "results" / "jobs" / rel.parts[-2] / f"{rel.parts[-1]}.json"
+        # <dir>/runs/<variant>/seed<k> -> <dir>/jobs/<variant>/seed<k>.json
+        # (the reproduction's results/, or another study's folder)
+        record = run.parents[2] / "jobs" / run.parts[-2] / f"{run.parts[-1]}.json"
         runs.append((ext["variant"], ext["seed"], run, record))
     print(f"| variant | seed | first eval ≥ {a.threshold:.0%} (both loops) | updates to it | "
           f"training wall time | est. wall time to it |")
@@ -81,13 +82,18 @@ def main():
             continue
         cfg = json.loads((run / "config.json").read_text())
         rows = read_curve(run)
-        ep = first_quality(rows, a.threshold)
+        row = first_quality(rows, a.threshold)
+        ep = None if row is None else int(row["episode"])
         every = cfg.get("update_every", 1)
-        steps = cfg["episode_steps"]
         wall = wall_time(record)
-        episodes = int(rows[-1]["episode"])
-        upd = None if ep is None else max(0, ep * steps - cfg["warmup_steps"]) // every
-        est = None if ep is None or wall is None else wall * ep / episodes
+        # Episodes of one length, unless truncate_settled ends them early:
+        # then the curve counts the steps (total_steps).
+        if "total_steps" in rows[-1]:
+            done = lambda r: int(r["total_steps"])
+        else:
+            done = lambda r: int(r["episode"]) * cfg["episode_steps"]
+        upd = None if row is None else max(0, done(row) - cfg["warmup_steps"]) // every
+        est = None if row is None or wall is None else wall * done(row) / done(rows[-1])
         per_variant.setdefault(variant, []).append((ep, upd, wall, est))
         fmt = lambda x, f: "never" if x is None else f.format(x)
         print(f"| {variant} | {seed} | {fmt(ep, '{}')} | {fmt(upd, '{:,}')} | "

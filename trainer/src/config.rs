@@ -287,6 +287,15 @@ pub struct Config {
     /// its history. Written to config.json only when on.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub privileged_critic: bool,
+    /// Ends a training episode early, as a time limit (the TD target
+    /// bootstraps there), once its true error has stayed inside the
+    /// settling band (`floor`) for this many seconds: the rest of the
+    /// episode would add hover transitions the replay already holds.
+    /// Evaluation episodes always run their full length. None (the
+    /// default): every training episode runs `episode_steps`. Written to
+    /// config.json only when set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truncate_settled: Option<f64>,
     /// The actor's output layer is initialised U(±actor_out_init); 0 leaves
     /// it at zero (π ≡ 0 until the first update: a residual starts as its
     /// base law).
@@ -496,6 +505,7 @@ impl Default for Config {
             n_step: 3,
             update_every: 1,
             privileged_critic: false,
+            truncate_settled: None,
             actor_out_init: 3e-3,
             base_law: None,
             actor_zero: ZeroForm::Subtract,
@@ -636,6 +646,8 @@ impl Config {
         obj.entry("confirm").or_insert(serde_json::Value::Null);
         obj.entry("privileged_critic")
             .or_insert_with(|| base.privileged_critic.into());
+        obj.entry("truncate_settled")
+            .or_insert(serde_json::Value::Null);
         for (k, val) in task.into_iter().flatten() {
             set_key(obj, k, val.clone())
                 .map_err(|e| TrainError::Config(format!("the task: {e}")))?;
@@ -686,6 +698,13 @@ impl Config {
         }
         if self.update_every == 0 {
             return bad("update_every must be ≥ 1".into());
+        }
+        if let Some(h) = self.truncate_settled {
+            if !(h.is_finite() && h > 0.0) {
+                return bad(format!(
+                    "truncate_settled must be a time > 0 s (or null: off), found {h}"
+                ));
+            }
         }
         if let Some(f) = self.exploration_noise_final {
             if !(f.is_finite() && f >= 0.0) {

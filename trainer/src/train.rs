@@ -20,7 +20,9 @@
 //!    store (x, a, r, x′, done): done only when the environment ends the
 //!    episode in a true terminal state ([`Env::terminated`], a task's
 //!    termination bounds), after which the episode stops; otherwise it
-//!    ends at its time limit, a truncation, so the target bootstraps there.
+//!    ends at its time limit (or, with `truncate_settled`, once it has held
+//!    the settling band that long), a truncation, so the target bootstraps
+//!    there.
 //!    With `n_step` > 1 the steps go through [`NStep`], which stores n-step
 //!    transitions and, at the episode's end, the shorter tail ones (with
 //!    factor 0 after a terminal state).
@@ -54,7 +56,7 @@ use crate::evaluate::{
 };
 use crate::plant::PlantVariant;
 use crate::replay::{NStep, ReplayBuffer};
-use crate::task::{clip_unit, network_input, push_command, step_reward};
+use crate::task::{angle_error, clip_unit, network_input, push_command, step_reward};
 use crate::TrainError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -92,12 +94,20 @@ pub const CURVE_BOTH_HEADER: &str =
     "eval_ideal_return,eval_ideal_success,eval_ideal_settling_time,\
 eval_real_return,eval_real_success,eval_real_settling_time";
 
+/// The column `truncate_settled` adds after those: the environment steps
+/// taken so far (its episodes differ in length).
+pub const CURVE_STEPS_HEADER: &str = "total_steps";
+
 /// The header line of a run's `curve.csv`.
 fn curve_header(cfg: &Config, variant: &PlantVariant) -> String {
     let mut h = CURVE_HEADER.to_owned();
     if cfg.eval_both {
         h.push(',');
         h.push_str(CURVE_BOTH_HEADER);
+    }
+    if cfg.truncate_settled.is_some() {
+        h.push(',');
+        h.push_str(CURVE_STEPS_HEADER);
     }
     for n in variant.random_names() {
         h.push_str(",param:");
@@ -887,6 +897,11 @@ fn run<E: Env>(
         evaluate_and_select(&mut st, env, &states, plant, out)?;
     }
     let (mut drawn, mut params) = (Vec::new(), Vec::new());
+    // truncate_settled: the steps in the band that end a training episode.
+    let hold_steps = cfg
+        .truncate_settled
+        .map(|h| (h / env.dt() - 1e-9).ceil().max(1.0) as usize);
+    let floor = cfg.floor();
     let mut stopped = false;
     while st.episode < cfg.episodes {
         // 1. Start.
@@ -909,6 +924,7 @@ fn run<E: Env>(
         }
         let mut ret = 0.0;
         let (mut closs, mut nc, mut aloss, mut na) = (0.0, 0u64, 0.0, 0u64);
+        let mut in_band = 0usize;
         for t in 0..cfg.episode_steps {
             // 2. Act.
             if st.total_steps < cfg.warmup_steps as u64 {
@@ -972,6 +988,17 @@ fn run<E: Env>(
             if terminal {
                 break;
             }
+            if let Some(hold) = hold_steps {
+                in_band = if angle_error(&state, n_err) <= floor {
+                    in_band + 1
+                } else {
+                    0
+                };
+                if in_band >= hold {
+                    // Settled: a time limit, so the tail bootstraps below.
+                    break;
+                }
+            }
         }
         // The time limit: the pending n-step tail bootstraps from the last
         // state (x, after the swap); nothing is pending after a terminal
@@ -1009,6 +1036,9 @@ fn run<E: Env>(
                     opt_cell(e.map(|e| e.median_settling_time)),
                 ));
             }
+        }
+        if cfg.truncate_settled.is_some() {
+            row.push_str(&format!(",{}", st.total_steps));
         }
         for v in &drawn {
             row.push_str(&format!(",{v}"));

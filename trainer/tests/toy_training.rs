@@ -396,3 +396,80 @@ fn update_every_k_steps_makes_one_update_in_k_and_is_not_written_at_1() {
     };
     assert!(bad.validate().is_err());
 }
+
+#[test]
+fn truncate_settled_ends_an_episode_once_it_has_held_the_band() {
+    let base = toy_config(10);
+    assert!(base.truncate_settled.is_none());
+    assert!(
+        !serde_json::to_string(&base)
+            .unwrap()
+            .contains("truncate_settled"),
+        "off keeps config bytes"
+    );
+    let dt = DoubleIntegrator::default().dt;
+    let run = |cfg: &Config| {
+        let d = tempfile::tempdir().unwrap();
+        let s = train(
+            cfg,
+            &mut DoubleIntegrator::default(),
+            d.path(),
+            TrainOptions::default(),
+        )
+        .unwrap();
+        let curve = String::from_utf8(read(&d.path().join(files::CURVE))).unwrap();
+        (s, curve)
+    };
+    // A band nothing leaves: every episode ends after exactly the hold.
+    let hold = 0.25;
+    let always = Config {
+        truncate_settled: Some(hold),
+        settle_floor_deg: 1e9,
+        ..base.clone()
+    };
+    let hold_steps = (hold / dt).round() as u64;
+    assert!(hold_steps > 1 && hold_steps < base.episode_steps as u64);
+    let (s, curve) = run(&always);
+    assert_eq!(s.total_steps, 10 * hold_steps);
+    // The curve counts the steps, episode by episode.
+    let mut lines = curve.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "total_steps").unwrap();
+    for (k, line) in lines.enumerate() {
+        let cell: u64 = line.split(',').nth(col).unwrap().parse().unwrap();
+        assert_eq!(cell, (k as u64 + 1) * hold_steps);
+    }
+    // A band nothing enters: the run is the one without the key, but for
+    // the column.
+    let off = Config {
+        settle_floor_deg: 0.0,
+        ..base.clone()
+    };
+    let never = Config {
+        truncate_settled: Some(hold),
+        ..off.clone()
+    };
+    let ((s_never, c_never), (s_off, c_off)) = (run(&never), run(&off));
+    assert_eq!(s_never.total_steps, s_off.total_steps);
+    assert_eq!(s_off.total_steps, 10 * base.episode_steps as u64);
+    let strip = |c: &str| -> Vec<String> {
+        c.lines()
+            .map(|l| {
+                let mut v: Vec<&str> = l.split(',').collect();
+                v.remove(col);
+                v.join(",")
+            })
+            .collect()
+    };
+    assert_eq!(
+        strip(&c_never),
+        c_off.lines().map(str::to_owned).collect::<Vec<_>>()
+    );
+    for bad in [0.0, -1.0, f64::NAN] {
+        let c = Config {
+            truncate_settled: Some(bad),
+            ..base.clone()
+        };
+        assert!(c.validate().is_err(), "{bad}");
+    }
+}
