@@ -45,6 +45,10 @@ pub enum SelectOn {
     /// The highest evaluation success rate, ties broken by the lower median
     /// settling time, then by the higher mean return.
     Task,
+    /// The highest evaluation success rate, ties broken by the higher mean
+    /// return (which scores precision and the command as well as speed).
+    #[serde(rename = "task-return")]
+    TaskReturn,
     /// The highest mean evaluation return (the paper's rule).
     Return,
 }

@@ -121,6 +121,11 @@ pub fn is_better(on: SelectOn, new: &EvalResult, old: Option<&EvalResult>) -> bo
     let Some(old) = old else { return true };
     match on {
         SelectOn::Return => new.mean_return > old.mean_return,
+        SelectOn::TaskReturn => match new.success.partial_cmp(&old.success) {
+            Some(Greater) => true,
+            Some(Equal) => new.mean_return > old.mean_return,
+            Some(Less) | None => false,
+        },
         SelectOn::Task => match new.success.partial_cmp(&old.success) {
             Some(Greater) => true,
             Some(Less) | None => false,
@@ -170,6 +175,12 @@ pub fn selection_reason(
             "select_on = task: {episode} of {evaluations} evaluations has the highest \
              success ({:.1} %), then the lowest median settling time ({ts}), then the highest \
              return ({:.1})",
+            100.0 * eval.success,
+            eval.mean_return
+        ),
+        SelectOn::TaskReturn => format!(
+            "select_on = task-return: {episode} of {evaluations} evaluations has the highest \
+             success ({:.1} %), then the highest return ({:.1}; median settling time {ts})",
             100.0 * eval.success,
             eval.mean_return
         ),
@@ -349,6 +360,8 @@ mod tests {
         ];
         assert_eq!(select(SelectOn::Task, &seq), 3);
         assert_eq!(select(SelectOn::Return, &seq), 1);
+        // Success first, then the return, whatever the settling time.
+        assert_eq!(select(SelectOn::TaskReturn, &seq), 2);
         // A full tie on success and settling goes to the higher return.
         let tie = [ev(1.0, 1.0, 10.0), ev(1.0, 1.0, 11.0), ev(1.0, 1.0, 10.5)];
         assert_eq!(select(SelectOn::Task, &tie), 1);
