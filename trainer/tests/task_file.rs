@@ -214,4 +214,7 @@ fn the_ideal_loop_task_trains_with_the_defaults_of_before_the_real_loop() {
     let real = Config::resolve_task(None, Some(&real.config_defaults()), None, &[]).unwrap();
     assert_eq!((real.action_history, real.episodes), (4, 600));
     assert_eq!((plain.action_history, plain.episodes), (0, 300));
+    // The quadrotor's target rate (results/studies/tau), not the trainer's
+    // (results/studies/servo-tau).
+    assert_eq!((real.tau, plain.tau), (0.02, 0.005));
 }
