@@ -119,24 +119,23 @@ pub fn is_better(on: SelectOn, new: &EvalResult, old: Option<&EvalResult>) -> bo
         return false;
     }
     let Some(old) = old else { return true };
-    match on {
-        SelectOn::Return => new.mean_return > old.mean_return,
-        SelectOn::TaskReturn => match new.success.partial_cmp(&old.success) {
+    let higher_return = new.mean_return > old.mean_return;
+    if on == SelectOn::Return {
+        return higher_return;
+    }
+    // Task and TaskReturn: success first; on a tie, Task asks for the
+    // lower median settling time before the return.
+    match new.success.partial_cmp(&old.success) {
+        Some(Greater) => true,
+        Some(Less) | None => false,
+        Some(Equal) if on == SelectOn::TaskReturn => higher_return,
+        Some(Equal) => match old
+            .median_settling_time
+            .partial_cmp(&new.median_settling_time)
+        {
             Some(Greater) => true,
-            Some(Equal) => new.mean_return > old.mean_return,
-            Some(Less) | None => false,
-        },
-        SelectOn::Task => match new.success.partial_cmp(&old.success) {
-            Some(Greater) => true,
-            Some(Less) | None => false,
-            Some(Equal) => match old
-                .median_settling_time
-                .partial_cmp(&new.median_settling_time)
-            {
-                Some(Greater) => true,
-                Some(Equal) => new.mean_return > old.mean_return,
-                _ => false,
-            },
+            Some(Equal) => higher_return,
+            _ => false,
         },
     }
 }
