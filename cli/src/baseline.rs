@@ -35,6 +35,14 @@ use rsddpg_task::taskfile::Integral;
 
 use crate::task;
 
+/// The search's default budget: episodes per candidate, candidates per
+/// iteration, iterations.
+pub const EPISODES: usize = 16;
+/// See [`EPISODES`].
+pub const POPULATION: usize = 24;
+/// See [`EPISODES`].
+pub const ITERATIONS: usize = 12;
+
 /// Arguments of `rsddpg baseline`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -47,13 +55,13 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Episodes each candidate is scored on.
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = EPISODES)]
     pub episodes: usize,
     /// Candidates per iteration.
-    #[arg(long, default_value_t = 24)]
+    #[arg(long, default_value_t = POPULATION)]
     pub population: usize,
     /// Iterations of the search.
-    #[arg(long, default_value_t = 12)]
+    #[arg(long, default_value_t = ITERATIONS)]
     pub iterations: usize,
     /// Parallel plants (0: one per core).
     #[arg(long, default_value_t = 0)]
@@ -82,6 +90,23 @@ pub fn run_cost(m: &TaskMetrics, episode_time: f64, steps: usize, floor: f64) ->
         }
     };
     base + 0.01 * m.u_tv.unwrap_or(0.0)
+}
+
+impl Args {
+    /// `rsddpg baseline --task TASK [--fmu FMU] --out OUT` with the
+    /// default search.
+    pub fn defaults(task: task::TaskArg, fmu: Option<PathBuf>, out: PathBuf) -> Args {
+        Args {
+            task,
+            fmu,
+            seed: 0,
+            episodes: EPISODES,
+            population: POPULATION,
+            iterations: ITERATIONS,
+            jobs: 0,
+            out: Some(out),
+        }
+    }
 }
 
 /// Runs `rsddpg baseline`.
@@ -234,11 +259,10 @@ pub fn run(args: Args) -> Result<()> {
     meta.insert("iterations".into(), args.iterations.into());
     meta.insert("cost".into(), best.0.into());
     meta.insert("randomized".into(), randomized.clone().into());
-    let out = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from("results")
-            .join("baselines")
-            .join(format!("{}.json", t.name))
-    });
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| rsddpg_task::taskfile::default_baseline_file(&t.name));
     if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
     }

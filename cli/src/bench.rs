@@ -243,7 +243,7 @@ fn quality(a: QualityArgs) -> Result<()> {
     if !(0.0..=1.0).contains(&a.success) {
         bail!("--success {}: a fraction in [0, 1]", a.success);
     }
-    let loaded = crate::task::load(a.train.task.task.as_deref(), a.train.fmu.as_deref())?;
+    let loaded = crate::train::prepare(&a.train)?;
     let cfg = crate::train::resolve_config(&a.train, &loaded)?;
     let dir = tempfile::Builder::new()
         .prefix("rsddpg-quality-")

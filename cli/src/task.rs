@@ -40,6 +40,13 @@ pub struct Loaded {
     /// The plant extension the task declares (checked at load): its
     /// scenarios, laws and reports on top of the generic task's.
     pub extension: Option<&'static dyn Extension>,
+    /// The tuned baseline a new run trains its residual on
+    /// ([`Task::residual_file`]; None: the pure policy), whether or not
+    /// it exists yet.
+    pub residual: Option<PathBuf>,
+    /// That baseline as the `base_law` config value (`{"pid": …}`), when
+    /// its file exists (checked against the task at load).
+    pub base: Option<serde_json::Value>,
 }
 
 impl Loaded {
@@ -202,14 +209,45 @@ impl Loaded {
         }
     }
 
-    /// The trainer config layer the task sets (its defaults, and the
-    /// task file's path as `task`).
+    /// The trainer config layer the task sets (its defaults, the task
+    /// file's path as `task`, and its residual: the baseline as
+    /// `base_law`, the actor starting at zero and evaluated before the
+    /// first episode, so that the baseline is the first candidate, and,
+    /// when the task draws its plant, every evaluation on drawn plants).
     pub fn config_defaults(&self) -> serde_json::Map<String, serde_json::Value> {
         let mut m = self.task.config_defaults();
         if let Some(f) = &self.file {
             m.insert("task".into(), f.display().to_string().into());
         }
+        if let Some(base) = &self.base {
+            m.insert("base_law".into(), base.clone());
+            m.insert("actor_out_init".into(), 0.0.into());
+            m.insert("eval_at_start".into(), true.into());
+            if !self.task.randomize.is_empty() {
+                m.insert("eval_randomize".into(), true.into());
+            }
+        }
         m
+    }
+
+    /// Trains the pure policy: no residual layer (`train --no-residual`).
+    pub fn without_residual(&mut self) {
+        (self.residual, self.base) = (None, None);
+    }
+
+    /// Trains the residual on the tuned baseline `path` (`train
+    /// --residual`), checked against the task.
+    pub fn set_residual(&mut self, path: &Path) -> Result<()> {
+        let what = || format!("the residual's baseline {}", path.display());
+        self.pid_law(path).with_context(what)?;
+        self.base = Some(crate::train::residual_base(path).with_context(what)?);
+        self.residual = Some(path.to_owned());
+        Ok(())
+    }
+
+    /// The task's residual baseline file when it does not exist yet.
+    pub fn missing_baseline(&self) -> Option<&Path> {
+        self.residual.as_deref().filter(|_| self.base.is_none())
     }
 }
 
@@ -250,13 +288,22 @@ pub fn load(file: Option<&Path>, fmu: Option<&Path>) -> Result<Loaded> {
             problems.join("\n  ")
         );
     }
-    Ok(Loaded {
+    let residual = task.residual_file();
+    let mut loaded = Loaded {
         task,
         file: file.map(Path::to_owned),
         fmu_path,
         fmu: opened,
         extension,
-    })
+        residual,
+        base: None,
+    };
+    if let Some(b) = loaded.residual.clone().filter(|b| b.is_file()) {
+        loaded
+            .set_residual(&b)
+            .with_context(|| format!("task {name}"))?;
+    }
+    Ok(loaded)
 }
 
 /// The task a run folder's config names (`task`, else the quadrotor).

@@ -40,9 +40,16 @@ pub struct Args {
     /// again, at the end, on 100 fresh states (the 5 best and the baseline).
     /// The file is copied into the run's config and policy (the same as
     /// --set base_law={"pid": …} --set actor_out_init=0 --set
-    /// eval_at_start=true --set confirm={"top":5,"states":100})
+    /// eval_at_start=true, and eval_randomize=true on a task that draws
+    /// its plant; the confirmation is the trainer's default). A task with
+    /// its integral on trains a residual on its own tuned baseline by
+    /// default (docs/tasks.md)
     #[arg(long, value_name = "PID.json")]
     pub residual: Option<PathBuf>,
+    /// Train the pure policy on a task that trains a residual by default
+    /// (a task with its integral on: docs/tasks.md)
+    #[arg(long, conflicts_with = "residual")]
+    pub no_residual: bool,
     /// Override one config key (repeatable; applied after --config, before
     /// --seed/--episodes), e.g. --set episode_steps=300 --set grad_clip=null
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -71,6 +78,34 @@ pub struct Args {
 static STOP: AtomicBool = AtomicBool::new(false);
 static INTERRUPTS: AtomicUsize = AtomicUsize::new(0);
 
+/// Loads the task of a new run with its residual: `--residual`'s
+/// baseline, none with `--no-residual`, else the task's
+/// ([`task::Loaded::residual`]), tuned first (`rsddpg baseline`'s
+/// defaults, written where the task looks for it) when it does not exist.
+pub fn prepare(args: &Args) -> Result<task::Loaded> {
+    let load = || task::load(args.task.task.as_deref(), args.fmu.as_deref());
+    let mut loaded = load()?;
+    if args.no_residual {
+        loaded.without_residual();
+    } else if let Some(r) = &args.residual {
+        loaded.set_residual(r)?;
+    } else if let Some(b) = loaded.missing_baseline().map(Path::to_owned) {
+        eprintln!(
+            "task {} trains a residual on its tuned baseline, and {} does not exist yet: tuning it first (rsddpg baseline; --no-residual trains the pure policy)",
+            loaded.task.name,
+            b.display()
+        );
+        crate::baseline::run(crate::baseline::Args::defaults(
+            args.task.clone(),
+            args.fmu.clone(),
+            b,
+        ))?;
+        loaded = load()?;
+        anyhow::ensure!(loaded.base.is_some(), "the tuned baseline was not written");
+    }
+    Ok(loaded)
+}
+
 /// Resolves the config of a new run from the arguments and the task.
 pub fn resolve_config(args: &Args, task: &task::Loaded) -> Result<Config> {
     let file = match &args.config {
@@ -84,15 +119,9 @@ pub fn resolve_config(args: &Args, task: &task::Loaded) -> Result<Config> {
         }
         None => None,
     };
-    // --residual first, so that --set may still change what it implies.
-    let mut sets = Vec::new();
-    if let Some(r) = &args.residual {
-        sets.push(format!("base_law={}", residual_base(r)?));
-        sets.push("actor_out_init=0".to_owned());
-        sets.push("eval_at_start=true".to_owned());
-        sets.push(r#"confirm={"top":5,"states":100}"#.to_owned());
-    }
-    sets.extend(args.set.iter().cloned());
+    // The residual (the task's, or --residual's) is in the task's layer
+    // (`prepare`), so --set may still change what it implies.
+    let mut sets = args.set.clone();
     for s in &args.fmu_set {
         let (name, value) = s
             .split_once('=')
@@ -143,7 +172,7 @@ pub fn run(args: Args) -> Result<()> {
             (cfg, dir.clone(), loaded)
         }
         None => {
-            let loaded = task::load(args.task.task.as_deref(), args.fmu.as_deref())?;
+            let loaded = prepare(&args)?;
             let cfg = resolve_config(&args, &loaded)?;
             let out = args.out.clone().unwrap_or_else(|| fresh_dir(&cfg));
             (cfg, out, loaded)

@@ -31,40 +31,106 @@ fn stdout_json(o: &std::process::Output) -> serde_json::Value {
 }
 
 /// Trains 2 episodes of `task` into `out` with `warmup` steps before the
-/// first update: a run that shows the task trains, not what it learns.
-fn train_two(dir: &std::path::Path, task: &str, warmup: &str, out: &str) {
-    ok(&rsddpg(
-        dir,
-        &[
-            "train",
-            "--task",
-            task,
-            "--episodes",
-            "2",
-            "--set",
-            "eval_every=2",
-            "--set",
-            "eval_states=2",
-            "--set",
-            &format!("warmup_steps={warmup}"),
-            "--out",
-            out,
-        ],
-    ));
+/// first update (and `extra` arguments): a run that shows the task trains,
+/// not what it learns. Returns what it printed.
+fn train_two(dir: &std::path::Path, task: &str, warmup: &str, out: &str, extra: &[&str]) -> String {
+    let warmup = format!("warmup_steps={warmup}");
+    let mut args = vec![
+        "train",
+        "--task",
+        task,
+        "--episodes",
+        "2",
+        "--set",
+        "eval_every=2",
+        "--set",
+        "eval_states=2",
+        "--set",
+        &warmup,
+        "--out",
+        out,
+    ];
+    args.extend(extra);
+    ok(&rsddpg(dir, &args))
+}
+
+/// A file of the run folder `dir` as JSON.
+fn json_of(dir: &std::path::Path, file: &str) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join(file)).unwrap()).unwrap()
 }
 
 #[test]
-fn a_task_with_integrals_trains_and_its_policy_carries_them() {
+fn a_task_with_integrals_trains_a_residual_on_its_tuned_baseline_by_default() {
     let dir = tempfile::tempdir().unwrap();
     let t = uncertain_servo(dir.path());
     let t = t.to_str().unwrap();
-    train_two(dir.path(), t, "300", "run");
-    let p: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("run/policy.json")).unwrap())
-            .unwrap();
+    // The task names pid.json as its baseline, and there is none yet:
+    // train tunes it first, as `rsddpg baseline` does with its defaults.
+    let log = train_two(dir.path(), t, "300", "run", &[]);
+    assert!(log.contains("does not exist yet: tuning it first"), "{log}");
+    let tuned = std::fs::read_to_string(dir.path().join("pid.json")).expect("the tuned baseline");
+    ok(&rsddpg(
+        dir.path(),
+        &["baseline", "--task", t, "--out", "again.json"],
+    ));
+    assert_eq!(
+        tuned,
+        std::fs::read_to_string(dir.path().join("again.json")).unwrap()
+    );
+    // The run is a residual on it: it starts as the baseline (a zero
+    // correction, evaluated before the first episode) and every
+    // evaluation draws the task's plant.
+    let c = json_of(dir.path(), "run/config.json");
+    let pid: serde_json::Value = serde_json::from_str(&tuned).unwrap();
+    assert_eq!(c["base_law"]["pid"], pid);
+    assert_eq!(
+        (
+            &c["actor_out_init"],
+            &c["eval_at_start"],
+            &c["eval_randomize"]
+        ),
+        (
+            &serde_json::json!(0.0),
+            &serde_json::json!(true),
+            &serde_json::json!(true)
+        )
+    );
+    let p = json_of(dir.path(), "run/policy.json");
+    assert_eq!(p["base"]["pid"], pid, "the policy carries its base");
     // Two observations and one integral (of the angle error).
     assert_eq!(p["obs_scale"].as_array().unwrap().len(), 3);
     assert_eq!(p["io"]["integral"]["inputs"], serde_json::json!([0]));
+    // The pure policy: --no-residual, or "residual": false in the task.
+    let log = train_two(dir.path(), t, "300", "pure", &["--no-residual"]);
+    assert!(!log.contains("tuning"), "{log}");
+    let sub = |name: &str| {
+        let d = dir.path().join(name);
+        std::fs::create_dir(&d).unwrap();
+        d
+    };
+    let pure_task = servo_task(&sub("pure-task"), |v| {
+        v.as_object_mut().unwrap().remove("integral");
+        v["residual"] = false.into();
+    });
+    train_two(dir.path(), pure_task.to_str().unwrap(), "300", "pure2", &[]);
+    for run in ["pure", "pure2"] {
+        let c = json_of(dir.path(), &format!("{run}/config.json"));
+        assert!(c["base_law"].is_null(), "{run}: {c}");
+        assert!(c.get("eval_at_start").is_none(), "{run}: {c}");
+        assert!(json_of(dir.path(), &format!("{run}/policy.json"))["base"].is_null());
+    }
+    // A residual on a task without integrals is refused, one line.
+    let bad = servo_task(&sub("bad-task"), |v| v["residual"] = true.into());
+    let o = rsddpg(
+        dir.path(),
+        &["train", "--task", bad.to_str().unwrap(), "--episodes", "1"],
+    );
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("residual: the baseline's I terms read the integral observations"),
+        "{err}"
+    );
     // It evaluates and simulates with them (the simulate path integrates
     // as the task environment does).
     let out = ok(&rsddpg(
@@ -358,7 +424,9 @@ fn the_hard_plants_train_and_their_tuned_baselines_hold_them() {
             rate >= floor,
             "{task}: the tuned baseline settles {rate} of 40 drawn plants"
         );
-        train_two(dir.path(), t, "100", task);
+        // The default: a residual on the committed baseline.
+        train_two(dir.path(), t, "100", task, &[]);
+        assert!(json_of(&dir.path().join(task), "policy.json")["base"]["pid"].is_object());
         assert!(
             dir.path().join(task).join("policy.json").is_file(),
             "{task}"

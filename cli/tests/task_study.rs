@@ -293,3 +293,63 @@ fn sweep_task_param_is_a_monte_carlo_per_value() {
     }
     assert!(!c.exists());
 }
+
+#[test]
+fn a_study_on_a_task_with_integrals_plans_the_residual_once_its_baseline_exists() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("st");
+    let task = dir.join("task/servo.json");
+    write_servo_task(&task);
+    // The servo with its integral on, naming a tuned baseline file.
+    let mut t: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&task).unwrap()).unwrap();
+    t.as_object_mut().unwrap().remove("integral");
+    t["baselines"] = serde_json::json!(["pid.json"]);
+    std::fs::write(&task, serde_json::to_string_pretty(&t).unwrap()).unwrap();
+    let f = write_study(&dir, &servo_study());
+    let out = tmp.path().join("out");
+    let plan = || {
+        rsddpg(&[
+            "study",
+            "plan",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    let err = fails(&plan());
+    assert!(
+        err.contains("which does not exist yet: tune it first (`rsddpg baseline --task"),
+        "{err}"
+    );
+    assert!(!out.join("plan.json").exists());
+    let pid = dir.join("task/pid.json");
+    ok(&rsddpg(&[
+        "baseline",
+        "--task",
+        task.to_str().unwrap(),
+        "--episodes",
+        "2",
+        "--population",
+        "4",
+        "--iterations",
+        "1",
+        "--out",
+        pid.to_str().unwrap(),
+    ]));
+    ok(&plan());
+    let p: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+    let law: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&pid).unwrap()).unwrap();
+    let jobs = p["jobs"].as_array().unwrap();
+    assert_eq!(jobs.len(), 2);
+    for j in jobs {
+        let c = &j["config"];
+        assert_eq!(c["base_law"]["pid"], law, "{c}");
+        assert_eq!(
+            (&c["eval_at_start"], &c["actor_out_init"]),
+            (&true.into(), &0.0.into())
+        );
+    }
+}

@@ -36,4 +36,4 @@ pub use settling::{
     FLOOR_NOMINAL, SETTLING_FRACTION, SUCCESS_TIME,
 };
 pub use smoothness::{u_mean_abs, u_tv};
-pub use taskfile::{Task, TaskError};
+pub use taskfile::{Residual, Task, TaskError};

@@ -29,6 +29,9 @@
 //!   `success.time`.
 //! - **the command**: the actor's a ∈ [−1, 1] per action maps onto
 //!   [lo, hi] with a = 0 at `trim` ([`rsddpg_controller::io::TaskIo::actuate`]).
+//! - **the learner's starting point** ([`Residual`]): with the integral on,
+//!   a new run trains a residual on the task's tuned baseline unless the
+//!   task says `"residual": false`.
 //!
 //! # Checks ([`Task::check`])
 //! Every name is checked against the FMU's model description before
@@ -128,6 +131,10 @@ pub struct Task {
     /// None: the generic task alone.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub extension: Option<String>,
+    /// Whether a new run trains a residual policy on the task's tuned
+    /// baseline ([`Residual`]; default: on when the integral is).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub residual: Option<Residual>,
     /// Whether the FMU's instances may run on several threads at once.
     /// Neither FMI 2.0 nor 3.0 promises it (many exported FMUs keep
     /// process-global state); None: the tool decides (its own FMUs yes,
@@ -187,6 +194,32 @@ impl Integral {
 
 /// The default freezing level of the integrals.
 pub const INTEGRAL_SATURATION: f64 = 0.99;
+
+/// Whether a new run of the task trains a residual policy (the command
+/// pid(obs) plus π(obs), clipped) on its tuned baseline (`rsddpg
+/// baseline`): the run starts at
+/// the baseline and keeps a correction only if it beats it on fresh
+/// states (docs/tasks.md). Absent: on when the task's `integral` is (the
+/// baseline's I terms read the integral observations), on the baseline
+/// file [`Task::residual_file`] finds. `false`: the pure policy. A string:
+/// that baseline file, relative to the task file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Residual {
+    /// On (`true`, the baseline file found as by default) or off.
+    Switch(bool),
+    /// On, on this baseline file (relative to the task file).
+    File(String),
+}
+
+/// Where `rsddpg baseline` writes a task's tuned baseline by default
+/// (relative to the working folder), and where a residual looks for it
+/// when the task's `baselines` name no baseline file.
+pub fn default_baseline_file(task_name: &str) -> PathBuf {
+    PathBuf::from("results")
+        .join("baselines")
+        .join(format!("{task_name}.json"))
+}
 
 /// One observed output.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -523,6 +556,27 @@ impl Task {
         })
     }
 
+    /// The tuned baseline a new run trains its residual on ([`Residual`]),
+    /// None for the pure policy: the `residual` file; else the first of
+    /// the task's `baselines` that is a file (`.json`, relative to the
+    /// task file); else [`default_baseline_file`]. The file may not exist
+    /// yet (`rsddpg train` tunes it then).
+    pub fn residual_file(&self) -> Option<PathBuf> {
+        if self.integral_inputs().is_empty() {
+            return None;
+        }
+        match &self.residual {
+            Some(Residual::Switch(false)) => None,
+            Some(Residual::File(f)) => Some(self.dir.join(f)),
+            None | Some(Residual::Switch(true)) => Some(
+                self.baselines
+                    .iter()
+                    .find(|b| b.ends_with(".json"))
+                    .map_or_else(|| default_baseline_file(&self.name), |b| self.dir.join(b)),
+            ),
+        }
+    }
+
     /// The trainer config keys the task sets (the layer between the preset
     /// and the user's config file): `obs_scale`, `x0_range`,
     /// `eval_nominal`, `episode_steps`, `settle_floor`, `success_time`,
@@ -730,6 +784,15 @@ impl Task {
         } else if matches!(self.integral, Integral::Custom(_)) {
             p.push(
                 "integral: no observation tracks a target, so there is nothing to integrate".into(),
+            );
+        }
+        let asks = matches!(
+            self.residual,
+            Some(Residual::Switch(true) | Residual::File(_))
+        );
+        if asks && self.integral_inputs().is_empty() {
+            p.push(
+                "residual: the baseline's I terms read the integral observations, and this task has none (turn \"integral\" on, or say \"residual\": false)".into(),
             );
         }
         p

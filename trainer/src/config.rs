@@ -441,7 +441,9 @@ pub struct Config {
     /// the evaluation states, from `eval_seed` + 1; under `eval_randomize`
     /// each with its own plant from that seed), and the best of them there
     /// becomes the selected policy. A selection among 20 states cannot see
-    /// a failure rate of a few per cent; this can. Default none.
+    /// a failure rate of a few per cent; this can. Default top 5 on 100
+    /// states (results/studies/servo-confirm, quad-confirm). A config.json
+    /// without the key predates it and reads as none, as it was trained.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub confirm: Option<Confirm>,
     /// A quiet steady state is part of success during training (selection
@@ -499,7 +501,11 @@ impl Default for Config {
             actor_lr: 1e-4,
             critic_lr: 1e-3,
             gamma: 0.99,
-            tau: 0.005,
+            // Quality sooner than the SPEC's 0.005 at the same final
+            // quality (results/studies/tau); with the confirmation every
+            // seed of servo-tau's plant stays at 100 %, which 0.02 alone
+            // did not (servo-confirm). docs/deviations.md item 8.
+            tau: 0.02,
             batch_size: 128,
             buffer_size: 1_000_000,
             warmup_steps: 1000,
@@ -535,7 +541,13 @@ impl Default for Config {
             eval_both: false,
             eval_randomize: false,
             eval_at_start: false,
-            confirm: None,
+            // results/studies/quad-confirm: the worst seed's median
+            // settling time from 0.97 to 0.66 s; servo-confirm: 100 % on
+            // every seed.
+            confirm: Some(Confirm {
+                top: 5,
+                states: 100,
+            }),
             eval_u_max: None,
             x0_range: None,
             settle_floor: None,
@@ -1161,6 +1173,7 @@ mod tests {
             "eval_seed_params",
             "eval_both",
             "eval_u_max",
+            "confirm",
         ] {
             m.remove(k);
         }
@@ -1193,6 +1206,15 @@ mod tests {
         assert_eq!((c.caps_sigma, c.eval_both), (d.caps_sigma, false));
         assert!(c.eval_seed_params.is_empty());
         assert_eq!((c.eval_u_max, d.eval_u_max), (None, None));
+        // A run from before the confirmation was confirmed by nothing.
+        assert_eq!(c.confirm, None);
+        assert_eq!(
+            d.confirm,
+            Some(Confirm {
+                top: 5,
+                states: 100
+            })
+        );
         assert!(!c.caps() && !d.caps());
         assert_eq!(
             (d.action_history, d.w_du, d.w_u, d.eval_both),

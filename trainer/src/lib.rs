@@ -50,7 +50,7 @@ pub mod task;
 pub mod toy;
 pub mod train;
 
-pub use config::{Config, PrecShape, Preset, RewardKind, SelectOn};
+pub use config::{Config, Confirm, PrecShape, Preset, RewardKind, SelectOn};
 pub use evaluate::EvalResult;
 pub use kernel::Backend;
 pub use train::{resume, run_config, train, Progress, RunSummary, TrainOptions};

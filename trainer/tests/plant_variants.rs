@@ -96,6 +96,9 @@ fn tiny(sets: &[&str]) -> Result<Config, TrainError> {
             "batch_size=16",
             "actor_hidden=[16,16]",
             "critic_hidden=[16,16]",
+            // The resets below are the training's and the evaluations'
+            // (the confirmation's own are tested in cli/tests/baseline.rs).
+            "confirm=null",
         ]
         .iter()
         .map(|x| x.to_string()),

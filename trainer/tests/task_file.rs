@@ -10,7 +10,7 @@
 
 use rsddpg_harness::{Fmu, FmuEnv};
 use rsddpg_task::{Task, TaskEnv};
-use rsddpg_trainer::{train, Config, TrainOptions};
+use rsddpg_trainer::{train, Config, Confirm, TrainOptions};
 
 fn short() -> Vec<String> {
     [
@@ -209,12 +209,24 @@ fn the_ideal_loop_task_trains_with_the_defaults_of_before_the_real_loop() {
     assert!(plain.obs_scale.is_empty() && plain.eval_nominal.is_none());
     (cfg.io, cfg.x0_range, cfg.settle_floor) = (None, None, None);
     (cfg.obs_scale, cfg.eval_nominal) = (Vec::new(), None);
+    // It pins the two defaults that changed after it was trained (issue
+    // 26: the target rate of results/studies/tau and the confirmation of
+    // results/studies/quad-confirm).
+    assert_eq!((cfg.tau, cfg.confirm), (0.005, None));
+    assert_eq!(plain.tau, 0.02);
+    assert_eq!(
+        plain.confirm,
+        Some(Confirm {
+            top: 5,
+            states: 100
+        })
+    );
+    (cfg.tau, cfg.confirm) = (plain.tau, plain.confirm);
     assert_eq!(cfg, plain);
     let real = Task::load(&root.join("tasks/quadrotor.json")).unwrap();
     let real = Config::resolve_task(None, Some(&real.config_defaults()), None, &[]).unwrap();
     assert_eq!((real.action_history, real.episodes), (4, 600));
     assert_eq!((plain.action_history, plain.episodes), (0, 300));
-    // The quadrotor's target rate (results/studies/tau), not the trainer's
-    // (results/studies/servo-tau).
-    assert_eq!((real.tau, plain.tau), (0.02, 0.005));
+    // The quadrotor trains with the trainer's target rate and confirmation.
+    assert_eq!((real.tau, real.confirm), (plain.tau, plain.confirm));
 }

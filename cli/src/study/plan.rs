@@ -439,6 +439,15 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
                     }
                 }
             }
+            if let Some(b) = loaded.missing_baseline() {
+                bail!(
+                    "task {}: it trains a residual on its tuned baseline {}, which does not exist yet: tune it first (`rsddpg baseline --task {} --out {}`), or say \"residual\": false in the task file",
+                    loaded.task.name,
+                    b.display(),
+                    file.display(),
+                    b.display()
+                );
+            }
             let rel = relative_to(&file, out)?;
             let mut layer = loaded.config_defaults();
             layer.insert("task".into(), Value::from(rel.clone()));
