@@ -109,6 +109,34 @@ impl Args {
     }
 }
 
+/// The most gains the search tunes well.
+pub const MAX_GAINS: usize = 24;
+
+/// Why the search cannot tune a baseline for the task (more than
+/// [`MAX_GAINS`] gains: one per command and observation or integral),
+/// None when it can.
+pub fn untunable(t: &rsddpg_task::Task) -> Option<String> {
+    let n = t.observations.len();
+    let k = t.actions.len();
+    // The law has an integral per tracked target, the task's or its own.
+    let with_integral = rsddpg_task::Task {
+        integral: Integral::Switch(true),
+        ..t.clone()
+    };
+    let n_int = if t.integral_inputs().is_empty() {
+        with_integral.integral_inputs().len()
+    } else {
+        t.integral_inputs().len()
+    };
+    let n_gains = k * (n + n_int);
+    (n_gains > MAX_GAINS).then(|| {
+        format!(
+            "task {}: {n_gains} gains ({k} commands × ({n} observations + {n_int} integrals)) is more than the search tunes well ({MAX_GAINS})",
+            t.name
+        )
+    })
+}
+
 /// Runs `rsddpg baseline`.
 pub fn run(args: Args) -> Result<()> {
     if args.episodes == 0 || args.population < 4 || args.iterations == 0 {
@@ -134,13 +162,10 @@ pub fn run(args: Args) -> Result<()> {
         .as_ref()
         .or(io.integral.as_ref())
         .map_or(0, |i| i.inputs.len());
-    let n_gains = k * (n + n_int);
-    if n_gains > 24 {
-        bail!(
-            "task {}: {n_gains} gains ({k} commands × ({n} observations + {n_int} integrals)) is more than the search tunes well (24)",
-            t.name
-        );
+    if let Some(why) = untunable(t) {
+        bail!("{why}");
     }
+    let n_gains = k * (n + n_int);
     let template = PidFile {
         format: PID_FORMAT.into(),
         io,

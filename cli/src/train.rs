@@ -89,6 +89,12 @@ pub fn prepare(args: &Args) -> Result<task::Loaded> {
         loaded.without_residual();
     } else if let Some(r) = &args.residual {
         loaded.set_residual(r)?;
+    } else if let (Some(_), Some(why)) = (
+        loaded.missing_baseline(),
+        crate::baseline::untunable(&loaded.task),
+    ) {
+        eprintln!("{why}: no baseline to start from, training the pure policy");
+        loaded.without_residual();
     } else if let Some(b) = loaded.missing_baseline().map(Path::to_owned) {
         eprintln!(
             "task {} trains a residual on its tuned baseline, and {} does not exist yet: tuning it first (rsddpg baseline; --no-residual trains the pure policy)",

@@ -119,6 +119,21 @@ fn a_task_with_integrals_trains_a_residual_on_its_tuned_baseline_by_default() {
         assert!(c.get("eval_at_start").is_none(), "{run}: {c}");
         assert!(json_of(dir.path(), &format!("{run}/policy.json"))["base"].is_null());
     }
+    // A task whose law has more gains than the search tunes trains the
+    // pure policy, and says so.
+    let wide = servo_task(&sub("wide-task"), |v| {
+        v.as_object_mut().unwrap().remove("integral");
+        let o = v["observations"].as_array_mut().unwrap();
+        for i in 0..22 {
+            o.push(serde_json::json!({"variable": "omega_meas", "scale": 10.0, "controller_input": format!("w{i}")}));
+        }
+    });
+    let log = train_two(dir.path(), wide.to_str().unwrap(), "300", "wide", &[]);
+    assert!(
+        log.contains("25 gains") && log.contains("training the pure policy"),
+        "{log}"
+    );
+    assert!(json_of(dir.path(), "wide/config.json")["base_law"].is_null());
     // A residual on a task without integrals is refused, one line.
     let bad = servo_task(&sub("bad-task"), |v| v["residual"] = true.into());
     let o = rsddpg(
