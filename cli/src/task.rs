@@ -299,9 +299,19 @@ pub fn load(file: Option<&Path>, fmu: Option<&Path>) -> Result<Loaded> {
         base: None,
     };
     if let Some(b) = loaded.residual.clone().filter(|b| b.is_file()) {
-        loaded
-            .set_residual(&b)
-            .with_context(|| format!("task {name}"))?;
+        loaded.set_residual(&b).with_context(|| {
+            format!(
+                "task {name} (tune its baseline again with `rsddpg baseline --task … --out {}`, or say \"residual\": false)",
+                b.display()
+            )
+        })?;
+        // The baseline a residual starts from is one the task is judged
+        // beside (`evaluate`, `study summarize`), listed or not.
+        let t = &mut loaded.task;
+        if !t.baselines.iter().any(|x| t.dir.join(x) == b) {
+            let abs = std::path::absolute(&b).unwrap_or(b);
+            t.baselines.push(abs.display().to_string());
+        }
     }
     Ok(loaded)
 }

@@ -119,10 +119,40 @@ fn a_task_with_integrals_trains_a_residual_on_its_tuned_baseline_by_default() {
         assert!(c.get("eval_at_start").is_none(), "{run}: {c}");
         assert!(json_of(dir.path(), &format!("{run}/policy.json"))["base"].is_null());
     }
+    // Without a baseline file among its baselines the task's is
+    // results/baselines/<name>.json, tuned there and judged beside.
+    let plain = servo_task(&sub("plain-task"), |v| {
+        v.as_object_mut().unwrap().remove("integral");
+    });
+    let log = train_two(dir.path(), plain.to_str().unwrap(), "300", "plain", &[]);
+    assert!(
+        log.contains("results/baselines/servo-position.json does not exist yet"),
+        "{log}"
+    );
+    assert!(dir
+        .path()
+        .join("results/baselines/servo-position.json")
+        .is_file());
+    let o = rsddpg(
+        dir.path(),
+        &[
+            "evaluate",
+            "--task",
+            plain.to_str().unwrap(),
+            "--controller",
+            "nope",
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("results/baselines/servo-position.json, a policy file"),
+        "{err}"
+    );
     // A task whose law has more gains than the search tunes trains the
     // pure policy, and says so.
     let wide = servo_task(&sub("wide-task"), |v| {
         v.as_object_mut().unwrap().remove("integral");
+        v["name"] = "wide".into();
         let o = v["observations"].as_array_mut().unwrap();
         for i in 0..22 {
             o.push(serde_json::json!({"variable": "omega_meas", "scale": 10.0, "controller_input": format!("w{i}")}));
