@@ -536,22 +536,7 @@ fn confirm_reselects_among_the_best_evaluations_on_fresh_states() {
     assert_eq!(read("a/policy.json"), read("b/policy.json"));
     // A residual keeps its base law (the untrained actor, episode 0) among
     // the candidates whatever its rank in training.
-    ok(&rsddpg(
-        dir.path(),
-        &[
-            "baseline",
-            "--task",
-            t,
-            "--episodes",
-            "2",
-            "--population",
-            "4",
-            "--iterations",
-            "1",
-            "--out",
-            "pid.json",
-        ],
-    ));
+    ok(&rsddpg(dir.path(), &common::tiny_baseline(t, "pid.json")));
     ok(&rsddpg(
         dir.path(),
         &[

@@ -5,6 +5,8 @@
 //! reference row; summarising again is served from the cache), and
 //! `sweep --task --param` runs a Monte Carlo per value of an FMU parameter.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -324,19 +326,10 @@ fn a_study_on_a_task_with_integrals_plans_the_residual_once_its_baseline_exists(
     );
     assert!(!out.join("plan.json").exists());
     let pid = dir.join("task/pid.json");
-    ok(&rsddpg(&[
-        "baseline",
-        "--task",
+    ok(&rsddpg(&common::tiny_baseline(
         task.to_str().unwrap(),
-        "--episodes",
-        "2",
-        "--population",
-        "4",
-        "--iterations",
-        "1",
-        "--out",
         pid.to_str().unwrap(),
-    ]));
+    )));
     ok(&plan());
     let p: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();

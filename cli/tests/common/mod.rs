@@ -33,3 +33,22 @@ pub fn rsddpg_in(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
         .output()
         .expect("run rsddpg")
 }
+
+/// `rsddpg baseline` on `task` into `out` with the smallest search (2
+/// episodes, 4 candidates, 1 iteration): a file, not a tuned law.
+#[allow(dead_code)] // not every test binary uses it
+pub fn tiny_baseline<'a>(task: &'a str, out: &'a str) -> [&'a str; 11] {
+    [
+        "baseline",
+        "--task",
+        task,
+        "--episodes",
+        "2",
+        "--population",
+        "4",
+        "--iterations",
+        "1",
+        "--out",
+        out,
+    ]
+}
