@@ -501,6 +501,7 @@ fn confirm_reselects_among_the_best_evaluations_on_fresh_states() {
                 "eval_randomize=true",
                 "--set",
                 r#"confirm={"top":2,"states":6}"#,
+                "--no-residual",
                 "--out",
                 out,
             ],

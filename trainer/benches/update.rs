@@ -70,5 +70,9 @@ fn gemm_256x128(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, updates, gemm_256x128);
-criterion_main!(benches);
+/// Criterion's generated entry point, kept private (missing_docs).
+mod group {
+    use super::*;
+    criterion_group!(benches, updates, gemm_256x128);
+}
+criterion_main!(group::benches);

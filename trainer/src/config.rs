@@ -350,7 +350,8 @@ pub struct Config {
     #[serde(default)]
     pub action_history: usize,
     /// Action-rate penalty w_du, in every reward form: r −= w_du·Σᵢ (u_t,i −
-    /// u_{t−1},i)², u the commands sent, u_{−1} = 0 (0 = off).
+    /// u_{t−1},i)², u the commands sent, u_{−1} = 0 (0 = off; default 0.3,
+    /// a config.json written before the default changed reads as 0).
     #[serde(default)]
     pub w_du: f64,
     /// Effort penalty w_u, in every reward form: r −= w_u·‖u_t‖² (0 = off).
@@ -528,7 +529,10 @@ impl Default for Config {
             select_on: SelectOn::Task,
             obs_scale: Vec::new(),
             action_history: 0,
-            w_du: 0.0,
+            // results/studies/du-cp: the cart-pole residual's command 14×
+            // quieter (TV(u) 1.1–3.3 /s against 24–38) and every seed
+            // ≥ 99.2 %; du-cl, du-servo: no worse. docs/deviations.md 9.
+            w_du: 0.3,
             w_u: 0.0,
             caps_temporal: 0.0,
             caps_spatial: 0.0,
@@ -1218,7 +1222,7 @@ mod tests {
         assert!(!c.caps() && !d.caps());
         assert_eq!(
             (d.action_history, d.w_du, d.w_u, d.eval_both),
-            (0, 0.0, 0.0, false)
+            (0, 0.3, 0.0, false)
         );
         // What the keys' defaults are today (the studies' winners).
         assert_eq!((d.w_prec, d.n_step, d.critic_layernorm), (1.0, 3, true));

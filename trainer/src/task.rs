@@ -231,6 +231,7 @@ mod tests {
         let s = [0.1, 0.0, 0.0, 0.0, 0.5, 0.0];
         let (u, up) = ([0.5, -0.25, 0.0], [0.25, 0.25, -1.0]);
         for base in [Preset::RsDdpg.config(), Preset::Td3.config()] {
+            let base = Config { w_du: 0.0, ..base };
             let r = reward(&base, &s);
             // Off: exactly the state reward.
             assert_eq!(step_reward(&base, &s, 3, &u, &up), r);

@@ -111,6 +111,9 @@ fn config(sets: &[&str]) -> Config {
         "batch_size=32",
         "warmup_steps=150",
         "settle_floor_deg=3.0",
+        // The rewards below are the state's alone (the command penalties
+        // are tested on their own).
+        "w_du=0",
     ]
     .iter()
     .map(|x| x.to_string())

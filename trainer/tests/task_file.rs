@@ -209,11 +209,11 @@ fn the_ideal_loop_task_trains_with_the_defaults_of_before_the_real_loop() {
     assert!(plain.obs_scale.is_empty() && plain.eval_nominal.is_none());
     (cfg.io, cfg.x0_range, cfg.settle_floor) = (None, None, None);
     (cfg.obs_scale, cfg.eval_nominal) = (Vec::new(), None);
-    // It pins the two defaults that changed after it was trained (issue
-    // 26: the target rate of results/studies/tau and the confirmation of
-    // results/studies/quad-confirm).
-    assert_eq!((cfg.tau, cfg.confirm), (0.005, None));
-    assert_eq!(plain.tau, 0.02);
+    // It pins the defaults that changed after it was trained (issue 26:
+    // the target rate of results/studies/tau, the confirmation of
+    // results/studies/quad-confirm, the action-rate penalty of du-cp).
+    assert_eq!((cfg.tau, cfg.confirm, cfg.w_du), (0.005, None, 0.0));
+    assert_eq!((plain.tau, plain.w_du), (0.02, 0.3));
     assert_eq!(
         plain.confirm,
         Some(Confirm {
@@ -221,7 +221,7 @@ fn the_ideal_loop_task_trains_with_the_defaults_of_before_the_real_loop() {
             states: 100
         })
     );
-    (cfg.tau, cfg.confirm) = (plain.tau, plain.confirm);
+    (cfg.tau, cfg.confirm, cfg.w_du) = (plain.tau, plain.confirm, plain.w_du);
     assert_eq!(cfg, plain);
     let real = Task::load(&root.join("tasks/quadrotor.json")).unwrap();
     let real = Config::resolve_task(None, Some(&real.config_defaults()), None, &[]).unwrap();
