@@ -325,20 +325,48 @@ fn a_study_on_a_task_with_integrals_plans_the_residual_once_its_baseline_exists(
         "{err}"
     );
     assert!(!out.join("plan.json").exists());
+    // A study of the pure policy alone needs no baseline.
+    let mut pure = servo_study();
+    pure["variants"] = serde_json::json!([{"name": "pure", "residual": false}]);
+    let fp = write_study(&tmp.path().join("pure"), &pure);
+    std::fs::create_dir_all(tmp.path().join("pure/task")).unwrap();
+    std::fs::copy(&task, tmp.path().join("pure/task/servo.json")).unwrap();
+    let pout = tmp.path().join("pure-out");
+    ok(&rsddpg(&[
+        "study",
+        "plan",
+        fp.to_str().unwrap(),
+        "--out",
+        pout.to_str().unwrap(),
+    ]));
     let pid = dir.join("task/pid.json");
     ok(&rsddpg(&common::tiny_baseline(
         task.to_str().unwrap(),
         pid.to_str().unwrap(),
     )));
+    // The study's variants, and one that trains the pure policy.
+    let mut st = servo_study();
+    st["variants"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!({"name": "pure", "residual": false}));
+    write_study(&dir, &st);
     ok(&plan());
     let p: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
     let law: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&pid).unwrap()).unwrap();
     let jobs = p["jobs"].as_array().unwrap();
-    assert_eq!(jobs.len(), 2);
+    assert_eq!(jobs.len(), 3);
     for j in jobs {
         let c = &j["config"];
+        if j["variant"] == "pure" {
+            assert!(
+                c["base_law"].is_null() && c.get("eval_at_start").is_none(),
+                "{c}"
+            );
+            continue;
+        }
         assert_eq!(c["base_law"]["pid"], law, "{c}");
         assert_eq!(
             (&c["eval_at_start"], &c["actor_out_init"]),

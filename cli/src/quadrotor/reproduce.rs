@@ -129,6 +129,7 @@ pub fn study(args: &Args, presets: &[String]) -> Result<StudyFile> {
                 preset: Some(p.clone()),
                 set: serde_json::Map::new(),
                 runs: None,
+                residual: None,
             })
             .collect(),
         evaluation: study_plan::Evaluation {

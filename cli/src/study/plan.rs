@@ -140,6 +140,10 @@ pub struct Variant {
     /// summarised, never trained.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub runs: Option<BTreeMap<String, PathBuf>>,
+    /// `false`: the pure policy on a task that trains a residual on its
+    /// tuned baseline by default (as `train --no-residual`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub residual: Option<bool>,
 }
 
 /// The summary's evaluation protocol.
@@ -418,11 +422,15 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
     // names it relative to the study folder (where `study run` trains).
     // Without one, the built-in quadrotor task's layer, as `rsddpg train`
     // takes it (its real-loop training: docs/deviations.md).
-    let (task, task_layer) = match &study.task {
-        None => (None, Some(crate::task::builtin().config_defaults())),
+    let residual = |v: &Variant| v.residual != Some(false);
+    let (task, task_layer, pure_layer) = match &study.task {
+        None => {
+            let layer = crate::task::builtin().config_defaults();
+            (None, Some(layer.clone()), Some(layer))
+        }
         Some(t) => {
             let file = study_dir.join(t);
-            let loaded = crate::task::load(Some(&file), None)
+            let mut loaded = crate::task::load(Some(&file), None)
                 .with_context(|| format!("the study's task {}", t.display()))?;
             let ev = &study.evaluation;
             match loaded.extension {
@@ -439,19 +447,23 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
                     }
                 }
             }
-            if let Some(b) = loaded.missing_baseline() {
-                bail!(
+            match loaded.missing_baseline() {
+                Some(b) if trained.iter().any(|v| residual(v)) => bail!(
                     "task {}: it trains a residual on its tuned baseline {}, which does not exist yet: tune it first (`rsddpg baseline --task {} --out {}`), or say \"residual\": false in the task file",
                     loaded.task.name,
                     b.display(),
                     file.display(),
                     b.display()
-                );
+                ),
+                _ => {}
             }
             let rel = relative_to(&file, out)?;
             let mut layer = loaded.config_defaults();
             layer.insert("task".into(), Value::from(rel.clone()));
-            (Some(rel), Some(layer))
+            loaded.without_residual();
+            let mut pure = loaded.config_defaults();
+            pure.insert("task".into(), Value::from(rel.clone()));
+            (Some(rel), Some(layer), Some(pure))
         }
     };
     // Resolve every trained variant × seed; errors name the variant.
@@ -483,9 +495,14 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
             if let Some(e) = study.episodes {
                 file.insert("episodes".into(), Value::from(e));
             }
+            let layer = if residual(v) {
+                &task_layer
+            } else {
+                &pure_layer
+            };
             let cfg = Config::resolve_task(
                 Some(preset),
-                task_layer.as_ref(),
+                layer.as_ref(),
                 Some(&Value::Object(file)),
                 &[],
             )
