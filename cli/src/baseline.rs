@@ -27,6 +27,7 @@ use anyhow::{bail, Context, Result};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
+use rsddpg_controller::io::IoIntegral;
 use rsddpg_controller::pid::{PidFile, PidLaw, PID_FORMAT};
 use rsddpg_eval::parallel::par_blocks;
 use rsddpg_eval::task::{run_task_episode, TaskMetrics};
@@ -112,22 +113,34 @@ impl Args {
 /// The most gains the search tunes well.
 pub const MAX_GAINS: usize = 24;
 
+/// The law's integrals: the task observation's when it has them (the
+/// law is then stateless, a residual policy's base), else its own with
+/// the task's defaults (None here).
+fn own_integral(t: &rsddpg_task::Task) -> Option<IoIntegral> {
+    if t.io().integral.is_some() {
+        return None;
+    }
+    rsddpg_task::Task {
+        integral: Integral::Switch(true),
+        ..t.clone()
+    }
+    .io()
+    .integral
+}
+
+/// The law's shape: (commands, observations, integrals).
+fn gain_shape(t: &rsddpg_task::Task) -> (usize, usize, usize) {
+    let n_int = own_integral(t)
+        .or(t.io().integral)
+        .map_or(0, |i| i.inputs.len());
+    (t.actions.len(), t.observations.len(), n_int)
+}
+
 /// Why the search cannot tune a baseline for the task (more than
 /// [`MAX_GAINS`] gains: one per command and observation or integral),
 /// None when it can.
 pub fn untunable(t: &rsddpg_task::Task) -> Option<String> {
-    let n = t.observations.len();
-    let k = t.actions.len();
-    // The law has an integral per tracked target, the task's or its own.
-    let with_integral = rsddpg_task::Task {
-        integral: Integral::Switch(true),
-        ..t.clone()
-    };
-    let n_int = if t.integral_inputs().is_empty() {
-        with_integral.integral_inputs().len()
-    } else {
-        t.integral_inputs().len()
-    };
+    let (k, n, n_int) = gain_shape(t);
     let n_gains = k * (n + n_int);
     (n_gains > MAX_GAINS).then(|| {
         format!(
@@ -144,27 +157,11 @@ pub fn run(args: Args) -> Result<()> {
     }
     let loaded = task::load(args.task.task.as_deref(), args.fmu.as_deref())?;
     let t = &loaded.task;
-    // The law's integrals: the task observation's when it has them (the
-    // law is then stateless, a residual policy's base), else its own with
-    // the task's defaults.
-    let (io, integral) = match t.io() {
-        io if io.integral.is_some() => (io, None),
-        io => {
-            let with_integral = rsddpg_task::Task {
-                integral: Integral::Switch(true),
-                ..t.clone()
-            };
-            (io, with_integral.io().integral)
-        }
-    };
-    let (n, k) = (io.inputs.len(), io.outputs.len());
-    let n_int = integral
-        .as_ref()
-        .or(io.integral.as_ref())
-        .map_or(0, |i| i.inputs.len());
     if let Some(why) = untunable(t) {
         bail!("{why}");
     }
+    let (io, integral) = (t.io(), own_integral(t));
+    let (k, n, n_int) = gain_shape(t);
     let n_gains = k * (n + n_int);
     let template = PidFile {
         format: PID_FORMAT.into(),

@@ -149,9 +149,14 @@ impl Loaded {
         }
     }
 
-    /// A tuned baseline file (`rsddpg baseline`) as this task's controller:
-    /// its io must be the task's (integrals aside: the law keeps its own).
+    /// A tuned baseline file (`rsddpg baseline`) as this task's controller.
     fn pid_law(&self, path: &Path) -> Result<Box<dyn Controller + Send>> {
+        Ok(Box::new(self.checked_pid(path)?))
+    }
+
+    /// A tuned baseline file read and checked against this task: its io
+    /// must be the task's (integrals aside: the law keeps its own).
+    fn checked_pid(&self, path: &Path) -> Result<PidLaw> {
         let mut file = PidFile::read(path)?;
         if file.is_stateless() && file.io.integral.is_some() && self.task.io().integral.is_none() {
             // On the task without its integral observations the law keeps
@@ -177,7 +182,7 @@ impl Loaded {
                 self.task.name
             );
         }
-        Ok(Box::new(law))
+        Ok(law)
     }
 
     /// The column names of a task evaluation's traces
@@ -239,8 +244,8 @@ impl Loaded {
     /// --residual`), checked against the task.
     pub fn set_residual(&mut self, path: &Path) -> Result<()> {
         let what = || format!("the residual's baseline {}", path.display());
-        self.pid_law(path).with_context(what)?;
-        self.base = Some(crate::train::residual_base(path).with_context(what)?);
+        let law = self.checked_pid(path).with_context(what)?;
+        self.base = Some(crate::train::base_law_of(&law)?);
         self.residual = Some(path.to_owned());
         Ok(())
     }

@@ -89,13 +89,12 @@ pub fn prepare(args: &Args) -> Result<task::Loaded> {
         loaded.without_residual();
     } else if let Some(r) = &args.residual {
         loaded.set_residual(r)?;
-    } else if let (Some(_), Some(why)) = (
-        loaded.missing_baseline(),
-        crate::baseline::untunable(&loaded.task),
-    ) {
-        eprintln!("{why}: no baseline to start from, training the pure policy");
-        loaded.without_residual();
     } else if let Some(b) = loaded.missing_baseline().map(Path::to_owned) {
+        if let Some(why) = crate::baseline::untunable(&loaded.task) {
+            eprintln!("{why}: no baseline to start from, training the pure policy");
+            loaded.without_residual();
+            return Ok(loaded);
+        }
         eprintln!(
             "task {} trains a residual on its tuned baseline, and {} does not exist yet: tuning it first (rsddpg baseline; --no-residual trains the pure policy)",
             loaded.task.name,
@@ -151,9 +150,12 @@ pub fn resolve_config(args: &Args, task: &task::Loaded) -> Result<Config> {
 /// The config value of `base_law` for a tuned baseline file: `{"pid":
 /// FILE}` (checked as a baseline file first).
 pub fn residual_base(path: &Path) -> Result<serde_json::Value> {
-    let law = rsddpg_controller::PidLaw::load(path)?;
-    let file = serde_json::to_value(law.file())?;
-    Ok(serde_json::json!({ "pid": file }))
+    base_law_of(&rsddpg_controller::PidLaw::load(path)?)
+}
+
+/// The config value of `base_law` for a tuned baseline: `{"pid": FILE}`.
+pub fn base_law_of(law: &rsddpg_controller::PidLaw) -> Result<serde_json::Value> {
+    Ok(serde_json::json!({ "pid": serde_json::to_value(law.file())? }))
 }
 
 /// `results/runs/<preset>-s<seed>-<n>` for the smallest unused n ≥ 1.

@@ -458,11 +458,14 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
                 _ => {}
             }
             let rel = relative_to(&file, out)?;
-            let mut layer = loaded.config_defaults();
-            layer.insert("task".into(), Value::from(rel.clone()));
+            let layer_of = |l: &crate::task::Loaded| {
+                let mut m = l.config_defaults();
+                m.insert("task".into(), Value::from(rel.clone()));
+                m
+            };
+            let layer = layer_of(&loaded);
             loaded.without_residual();
-            let mut pure = loaded.config_defaults();
-            pure.insert("task".into(), Value::from(rel.clone()));
+            let pure = layer_of(&loaded);
             (Some(rel), Some(layer), Some(pure))
         }
     };
