@@ -42,6 +42,10 @@ pub const OWN_FMUS: &[(&str, &[&str])] = &[
         "CartPole.fmu",
         &["bash", "tools/pythonfmu/build.sh", "CartPole"],
     ),
+    (
+        "HeatedTank.fmu",
+        &["bash", "tools/pythonfmu/build.sh", "HeatedTank"],
+    ),
 ];
 
 /// Returns `explicit` if given (it must exist), else the default FMU,

@@ -440,13 +440,19 @@ fn randomized_evaluation_needs_a_task_with_randomize() {
 
 /// The issue-26 plants (pythonfmu FMUs, built by `tools/pythonfmu/build.sh`
 /// when missing): each task fits its FMU, trains through it, and its
-/// committed tuned baseline holds the plant drawn per run.
+/// committed tuned baseline holds the plant drawn per run. (The heated
+/// tank's initial state, an absolute temperature, is invalid at 0: the
+/// trainer's probe of its plant variants starts from the nominal state.)
 #[test]
 #[ignore = "needs pythonfmu and libpython: run by cargo xtask test"]
 fn the_hard_plants_train_and_their_tuned_baselines_hold_them() {
     let root = rsddpg_fixtures::workspace_root();
     let dir = tempfile::tempdir().unwrap();
-    for (task, floor) in [("coupled-lags", 0.9), ("cart-pole", 0.6)] {
+    for (task, floor) in [
+        ("coupled-lags", 0.9),
+        ("cart-pole", 0.6),
+        ("heated-tank", 0.9),
+    ] {
         let t = root.join(format!("tasks/{task}.json"));
         let t = t.to_str().unwrap();
         let b = root.join(format!("results/baselines/{task}.json"));

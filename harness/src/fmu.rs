@@ -332,9 +332,88 @@ pub fn preload_global(path: impl AsRef<Path>) -> Result<()> {
             message: e.to_string(),
         }
     })?;
+    python::remember(&lib);
     // Never unloaded: the FMU binaries resolved against it keep pointers in.
     std::mem::forget(lib);
     Ok(())
+}
+
+/// Gives the calling thread a CPython thread state that outlives each FMU
+/// call, when a libpython was made global by [`preload_global`] and the
+/// interpreter is running (an FMU instantiated it). pythonfmu wraps every
+/// FMI call in `PyGILState_Ensure` / `PyGILState_Release`: on a thread with
+/// no thread state of its own each call creates one and destroys it again
+/// (an mmap, page faults and a munmap for its frame stack), which costs
+/// more than the model's Python code (two thirds of a pythonfmu plant's
+/// time was kernel time). With one kept per thread those calls only take
+/// and release the GIL. Called by every instantiation and every step
+/// ([`crate::Instance`]); once per thread, a thread-local flag after that;
+/// a no-op without a preloaded libpython, before the interpreter starts, and
+/// on a thread that holds the GIL already (a Python host's).
+pub fn pin_python_thread() {
+    #[cfg(unix)]
+    python::pin();
+}
+
+#[cfg(unix)]
+mod python {
+    use std::cell::Cell;
+    use std::os::raw::{c_int, c_void};
+    use std::sync::OnceLock;
+
+    /// The CPython entry points [`pin`] calls.
+    struct Api {
+        is_initialized: unsafe extern "C" fn() -> c_int,
+        gil_check: unsafe extern "C" fn() -> c_int,
+        ensure: unsafe extern "C" fn() -> c_int,
+        save_thread: unsafe extern "C" fn() -> *mut c_void,
+    }
+
+    static API: OnceLock<Api> = OnceLock::new();
+
+    thread_local! {
+        static PINNED: Cell<bool> = const { Cell::new(false) };
+    }
+
+    /// Records `lib`'s entry points when it is a libpython (the library is
+    /// never unloaded, so the pointers stay valid).
+    pub(super) fn remember(lib: &libloading::os::unix::Library) {
+        // SAFETY: the four are CPython's stable C API with these
+        // signatures (PyGILState_STATE is a C enum, an int).
+        let api = unsafe {
+            (|| {
+                Some(Api {
+                    is_initialized: *lib.get(b"Py_IsInitialized\0").ok()?,
+                    gil_check: *lib.get(b"PyGILState_Check\0").ok()?,
+                    ensure: *lib.get(b"PyGILState_Ensure\0").ok()?,
+                    save_thread: *lib.get(b"PyEval_SaveThread\0").ok()?,
+                })
+            })()
+        };
+        if let Some(api) = api {
+            let _ = API.set(api);
+        }
+    }
+
+    pub(super) fn pin() {
+        if PINNED.get() {
+            return;
+        }
+        let Some(api) = API.get() else { return };
+        // SAFETY: Py_IsInitialized and PyGILState_Check may be called at
+        // any time; Ensure then SaveThread on a running interpreter, from a
+        // thread without the GIL, creates this thread's state, takes the
+        // GIL and releases it, keeping the state (its gilstate counter
+        // stays 1, so the FMU's Ensure / Release pairs never delete it).
+        unsafe {
+            if (api.is_initialized)() == 0 || (api.gil_check)() != 0 {
+                return;
+            }
+            (api.ensure)();
+            (api.save_thread)();
+        }
+        PINNED.set(true);
+    }
 }
 
 /// Whether a loader's `message` is a missing CPython symbol: the binary

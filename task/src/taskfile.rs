@@ -51,6 +51,15 @@ use serde::{Deserialize, Serialize};
 /// The `format` of a task file.
 pub const FORMAT: &str = "rsddpg-task/1";
 
+/// The error term's width, in tracking observation scales
+/// ([`Task::reward_widths`]).
+pub const K_ETA_SCALES: f64 = 5.0;
+/// The precision term's width, in success floors ([`Task::reward_widths`]).
+pub const K_PREC_FLOORS: f64 = 5.0;
+/// The rate term's weight on a task that scores rates
+/// ([`Task::reward_widths`]).
+pub const W_OMEGA_RATES: f64 = 0.5;
+
 /// The trainer's reward keys a task's `reward` section may set.
 pub const REWARD_KEYS: [&str; 12] = [
     "reward",
@@ -601,6 +610,7 @@ impl Task {
             "io".into(),
             serde_json::to_value(self.io()).expect("TaskIo serialises"),
         );
+        m.extend(self.reward_widths());
         for (k, v) in &self.reward {
             m.insert(k.clone(), v.clone());
         }
@@ -612,6 +622,73 @@ impl Task {
         }
         for (k, v) in &self.config {
             m.insert(k.clone(), v.clone());
+        }
+        m
+    }
+
+    /// The reward's widths derived from what the task states (the
+    /// scale-free defaults, under the task's own `reward` and `config`
+    /// keys), for the reward form the task names (default exponential):
+    /// - `k_eta` = [`K_ETA_SCALES`] / s_η, s_η the norm of the tracking
+    ///   observations' scales (one per target): the error term is e⁻⁵ at
+    ///   an error of one scale;
+    /// - `k_prec` = [`K_PREC_FLOORS`] / the success floor: the precision
+    ///   term is e⁻⁵ at the settling band's floor, so it rewards being
+    ///   inside the band and not merely near it;
+    /// - `w_omega` 0.5 when the task scores rates, else 0, and `k_omega` =
+    ///   1 / s_ω, s_ω the norm of the rates' scales: the scale of the
+    ///   observation of that variable (by `variable` or `controller_input`),
+    ///   else the rate that crosses s_η in a fifth of the success time;
+    /// - quadratic: `q_eta` = 1 / s_η², `q_omega` = 1 / s_ω².
+    ///
+    /// Empty without targets (the preset's widths stay).
+    pub fn reward_widths(&self) -> serde_json::Map<String, serde_json::Value> {
+        let mut m = serde_json::Map::new();
+        let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let eta: Vec<f64> = self
+            .targets
+            .iter()
+            .filter_map(|t| {
+                self.observations
+                    .iter()
+                    .find(|o| o.target.as_deref() == Some(t.name.as_str()))
+                    .map(|o| o.scale)
+            })
+            .collect();
+        if eta.is_empty() {
+            return m;
+        }
+        let s_eta = norm(&eta);
+        let rate_fallback = 5.0 * s_eta / self.success.time;
+        let omega: Vec<f64> = self
+            .rates
+            .iter()
+            .map(|r| {
+                self.observations
+                    .iter()
+                    .find(|o| &o.variable == r || o.controller_input.as_ref() == Some(r))
+                    .map_or(rate_fallback, |o| o.scale)
+            })
+            .collect();
+        let s_omega = norm(&omega);
+        let kind = self
+            .reward
+            .get("reward")
+            .or_else(|| self.config.get("reward"));
+        let quadratic = kind.and_then(|v| v.as_str()) == Some("quadratic");
+        if quadratic {
+            m.insert("q_eta".into(), (1.0 / (s_eta * s_eta)).into());
+            if !omega.is_empty() {
+                m.insert("q_omega".into(), (1.0 / (s_omega * s_omega)).into());
+            }
+        } else {
+            m.insert("k_eta".into(), (K_ETA_SCALES / s_eta).into());
+            m.insert("k_prec".into(), (K_PREC_FLOORS / self.success.floor).into());
+            let w_omega = if omega.is_empty() { 0.0 } else { W_OMEGA_RATES };
+            m.insert("w_omega".into(), w_omega.into());
+            if !omega.is_empty() {
+                m.insert("k_omega".into(), (1.0 / s_omega).into());
+            }
         }
         m
     }

@@ -868,6 +868,17 @@ impl Config {
             .map_or(self.obs_scale.len(), Vec::len)
     }
 
+    /// The initial state [`crate::plant::PlantVariant::probe`] resets
+    /// from: `eval_nominal`, else the middle of `x0_range`, else the
+    /// setpoint (zeros).
+    pub fn probe_x0(&self) -> Vec<f64> {
+        match (&self.eval_nominal, &self.x0_range) {
+            (Some(x), _) => x.clone(),
+            (None, Some(r)) => r.iter().map(|[lo, hi]| 0.5 * (lo + hi)).collect(),
+            (None, None) => vec![0.0; self.x0_dim()],
+        }
+    }
+
     /// Draws an initial state into `x0` ([`Config::x0_dim`] values): x0_i =
     /// mid_i + λ·half_i·U(−1, 1), one `gen_range(−1..1)` per entry in order
     /// (an entry with mid 0 is exactly λ·half·U, today's λ·c·U); `lambda`
@@ -1039,6 +1050,19 @@ pub struct Confirm {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_plant_probe_starts_from_the_nominal_state() {
+        let mut c = Config {
+            obs_scale: vec![1.0, 2.0],
+            ..Config::default()
+        };
+        assert_eq!(c.probe_x0(), [0.0, 0.0], "no task: the setpoint");
+        c.x0_range = Some(vec![[293.15, 353.15], [-1.0, 1.0]]);
+        assert_eq!(c.probe_x0(), [323.15, 0.0], "the middle of the ranges");
+        c.eval_nominal = Some(vec![300.0, 0.5]);
+        assert_eq!(c.probe_x0(), [300.0, 0.5], "the nominal case");
+    }
 
     #[test]
     fn presets_follow_the_spec_table() {

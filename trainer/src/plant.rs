@@ -32,7 +32,8 @@
 //! checks at initialisation, e.g. Ixx > 0, which a model description cannot
 //! declare): one reset with every range at its low end, one at its high
 //! end, one with the evaluation's overrides (and `eval_seed_params` at the
-//! last state's index), all from the setpoint.
+//! last state's index), all from the nominal initial state
+//! ([`Config::probe_x0`]).
 
 use crate::config::Config;
 use crate::TrainError;
@@ -233,14 +234,15 @@ impl PlantVariant {
         })
     }
 
-    /// Resets `env` (from the setpoint state) with the extremes of the
-    /// training overrides and with the evaluation's, so that the FMU refuses
-    /// a bad variant before anything is trained (see the module docs).
-    pub fn probe<E: Env>(&self, env: &mut E) -> Result<(), TrainError> {
-        let x0 = vec![0.0; env.obs_dim()];
+    /// Resets `env` from the initial state `x0` (the nominal one: a task's
+    /// absolute temperature is no more valid at 0 than a negative mass)
+    /// with the extremes of the training overrides and with the
+    /// evaluation's, so that the FMU refuses a bad variant before anything
+    /// is trained (see the module docs).
+    pub fn probe<E: Env>(&self, env: &mut E, x0: &[f64]) -> Result<(), TrainError> {
         let mut obs = vec![0.0; env.obs_dim()];
         let mut try_reset = |what: &str, params: &[(&str, f64)]| {
-            env.reset(&x0, params, &mut obs).map_err(|e| {
+            env.reset(x0, params, &mut obs).map_err(|e| {
                 TrainError::Config(format!("the FMU refuses the plant variant ({what}): {e}"))
             })
         };

@@ -645,7 +645,7 @@ pub fn train<E: Env>(
     let (od, ad) = (env.obs_dim(), env.act_dim());
     cfg.check_env(od, ad)?;
     let variant = PlantVariant::resolve(cfg, env)?;
-    variant.probe(env)?;
+    variant.probe(env, &cfg.probe_x0())?;
     std::fs::create_dir_all(out_dir).map_err(|e| TrainError::Io {
         path: out_dir.to_owned(),
         cause: e,

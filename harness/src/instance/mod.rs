@@ -149,6 +149,7 @@ impl Instance {
         } else {
             Backend::V2(fmi2::Instance2::new(fmu, name, options)?)
         };
+        crate::fmu::pin_python_thread();
         Ok(Instance { inner })
     }
 
@@ -239,6 +240,7 @@ impl Instance {
     /// end the simulation in the step says so in
     /// [`Instance::terminate_requested`].
     pub fn do_step(&mut self, t: f64, h: f64, no_set_fmu_state_prior: bool) -> Result<()> {
+        crate::fmu::pin_python_thread();
         on!(&mut self.inner, i => i.do_step(t, h, no_set_fmu_state_prior))
     }
 

@@ -220,3 +220,80 @@ fn integrals_are_on_by_default_off_by_false_and_overridable() {
         "{p:?}"
     );
 }
+
+/// The servo task without its reward section (what a new task file says).
+fn servo_without_reward() -> Task {
+    let (mut t, _) = servo();
+    t.reward.clear();
+    t
+}
+
+#[test]
+fn the_reward_widths_derive_from_the_scales_and_the_success_band() {
+    let t = servo_without_reward();
+    let w = t.reward_widths();
+    // k_eta: e⁻⁵ at one observation scale (1 rad); k_prec: e⁻⁵ at the
+    // floor (5 mrad) — the 1000 /rad the servo study found; the rate
+    // (omega, observed only as omega_meas) crosses the error scale in a
+    // fifth of the success time: 5 rad/s, so k_omega 0.2 (the studied one).
+    assert_eq!(w["k_eta"], 5.0);
+    assert_eq!(w["k_prec"], 1000.0);
+    assert_eq!(w["w_omega"], 0.5);
+    assert_eq!(w["k_omega"], 0.2);
+    let d = t.config_defaults();
+    assert_eq!(
+        (d["k_eta"].clone(), d["k_prec"].clone()),
+        (w["k_eta"].clone(), w["k_prec"].clone())
+    );
+}
+
+#[test]
+fn the_derived_widths_scale_with_the_units() {
+    // The same task in units 1000× smaller (mrad): every width is 1000×
+    // larger, so the reward of a state is the same number in either unit.
+    let t = servo_without_reward();
+    let mut milli = t.clone();
+    for o in &mut milli.observations {
+        o.scale *= 1000.0;
+    }
+    milli.success.floor *= 1000.0;
+    let (a, b) = (t.reward_widths(), milli.reward_widths());
+    for k in ["k_eta", "k_prec", "k_omega"] {
+        let (x, y) = (a[k].as_f64().unwrap(), b[k].as_f64().unwrap());
+        assert!((x / y - 1000.0).abs() < 1e-9, "{k}: {x} against {y}");
+    }
+    assert_eq!(a["w_omega"], b["w_omega"]);
+}
+
+#[test]
+fn a_rate_takes_the_scale_of_its_observation_and_a_task_without_rates_has_no_rate_term() {
+    let mut t = servo_without_reward();
+    t.rates = vec!["omega_meas".into()];
+    assert_eq!(
+        t.reward_widths()["k_omega"],
+        0.1,
+        "omega_meas is observed at scale 10"
+    );
+    t.rates.clear();
+    let w = t.reward_widths();
+    assert_eq!(w["w_omega"], 0.0);
+    assert!(!w.contains_key("k_omega"));
+}
+
+#[test]
+fn the_task_files_reward_keys_and_config_override_the_derived_widths() {
+    let (t, _) = servo();
+    // tasks/servo.json types w_prec 2 and the same k_prec: the file wins.
+    assert_eq!(t.config_defaults()["w_prec"], 2.0);
+    let mut t = servo_without_reward();
+    t.config.insert("k_eta".into(), 2.0.into());
+    assert_eq!(t.config_defaults()["k_eta"], 2.0);
+    // The quadratic form derives its own weights instead.
+    t.reward.insert("reward".into(), "quadratic".into());
+    let w = t.reward_widths();
+    assert_eq!(
+        (w["q_eta"].clone(), w["q_omega"].clone()),
+        (1.0.into(), 0.04.into())
+    );
+    assert!(!w.contains_key("k_eta"));
+}
