@@ -47,7 +47,15 @@ pub struct Loaded {
     /// That baseline as the `base_law` config value (`{"pid": …}`), when
     /// its file exists (checked against the task at load).
     pub base: Option<serde_json::Value>,
+    /// The plant's input dead time in steps, measured at load
+    /// ([`rsddpg_task::input_dead_time`] from the nominal state with the
+    /// task's `fmu_set`) when the task's `config` does not set
+    /// `action_history`; None: not measured, or nothing showed.
+    pub dead_time: Option<usize>,
 }
+
+/// The longest input dead time measured, in steps ([`Loaded::dead_time`]).
+pub const DEAD_TIME_PROBE_STEPS: usize = 20;
 
 impl Loaded {
     /// The task's environment: a fresh FMU instance as the task's MDP.
@@ -215,7 +223,8 @@ impl Loaded {
     }
 
     /// The trainer config layer the task sets (its defaults, the task
-    /// file's path as `task`, and its residual: the baseline as
+    /// file's path as `task`, `action_history` = the measured input dead
+    /// time when it is not 0, and its residual: the baseline as
     /// `base_law`, the actor starting at zero and evaluated before the
     /// first episode, so that the baseline is the first candidate, and,
     /// when the task draws its plant, every evaluation on drawn plants).
@@ -223,6 +232,9 @@ impl Loaded {
         let mut m = self.task.config_defaults();
         if let Some(f) = &self.file {
             m.insert("task".into(), f.display().to_string().into());
+        }
+        if let Some(d) = self.dead_time.filter(|&d| d > 0) {
+            m.insert("action_history".into(), d.into());
         }
         if let Some(base) = &self.base {
             m.insert("base_law".into(), base.clone());
@@ -302,7 +314,20 @@ pub fn load(file: Option<&Path>, fmu: Option<&Path>) -> Result<Loaded> {
         extension,
         residual,
         base: None,
+        dead_time: None,
     };
+    if !loaded.task.config.contains_key("action_history") {
+        let params: Vec<(&str, f64)> = loaded
+            .task
+            .fmu_set
+            .iter()
+            .map(|(k, v)| (k.as_str(), *v))
+            .collect();
+        let x0 = loaded.task.nominal_x0();
+        loaded.dead_time = loaded.env().ok().and_then(|mut env| {
+            rsddpg_task::input_dead_time(&mut env, &x0, &params, DEAD_TIME_PROBE_STEPS)
+        });
+    }
     if let Some(b) = loaded.residual.clone().filter(|b| b.is_file()) {
         loaded.set_residual(&b).with_context(|| {
             format!(

@@ -442,7 +442,8 @@ fn randomized_evaluation_needs_a_task_with_randomize() {
 /// when missing): each task fits its FMU, trains through it, and its
 /// committed tuned baseline holds the plant drawn per run. (The heated
 /// tank's initial state, an absolute temperature, is invalid at 0: the
-/// trainer's probe of its plant variants starts from the nominal state.)
+/// trainer's probe of its plant variants starts from the nominal state.
+/// Its transport delay is measured at load.)
 #[test]
 #[ignore = "needs pythonfmu and libpython: run by cargo xtask test"]
 fn the_hard_plants_train_and_their_tuned_baselines_hold_them() {
@@ -475,9 +476,15 @@ fn the_hard_plants_train_and_their_tuned_baselines_hold_them() {
             rate >= floor,
             "{task}: the tuned baseline settles {rate} of 40 drawn plants"
         );
-        // The default: a residual on the committed baseline.
-        train_two(dir.path(), t, "100", task, &[]);
+        // The default: a residual on the committed baseline; the policy
+        // sees its last commands where the plant delays them (the heated
+        // tank's 3 s transport delay is 3 steps), and nowhere else.
+        let log = train_two(dir.path(), t, "100", task, &[]);
         assert!(json_of(&dir.path().join(task), "policy.json")["base"]["pid"].is_object());
+        let history = json_of(&dir.path().join(task), "config.json")["action_history"].clone();
+        let delayed = task == "heated-tank";
+        assert_eq!(history, if delayed { 3 } else { 0 }, "{task}");
+        assert_eq!(log.contains("only after 3 steps"), delayed, "{task}: {log}");
         assert!(
             dir.path().join(task).join("policy.json").is_file(),
             "{task}"

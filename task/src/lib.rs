@@ -22,6 +22,7 @@
 //! `rsddpg-eval` (tables, report) call the same functions, so a training
 //! curve's success and settling time are the evaluation's, by construction.
 
+pub mod dead_time;
 pub mod env;
 pub mod presets;
 pub mod settling;
@@ -29,6 +30,7 @@ pub mod smoothness;
 pub mod stats;
 pub mod taskfile;
 
+pub use dead_time::input_dead_time;
 pub use env::TaskEnv;
 pub use presets::PRESETS;
 pub use settling::{
