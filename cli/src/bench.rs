@@ -199,7 +199,8 @@ fn train(a: TrainArgs) -> Result<()> {
     if a.updates == 0 {
         bail!("--updates must be at least 1");
     }
-    let loaded = crate::task::load(a.task.task.as_deref(), a.fmu.as_deref())?;
+    let mut loaded = crate::task::load(a.task.task.as_deref(), a.fmu.as_deref())?;
+    loaded.measure_dead_time();
     let base = Config::resolve_task(
         Some(&a.preset),
         Some(&loaded.config_defaults()),

@@ -46,6 +46,10 @@ pub const OWN_FMUS: &[(&str, &[&str])] = &[
         "HeatedTank.fmu",
         &["bash", "tools/pythonfmu/build.sh", "HeatedTank"],
     ),
+    (
+        "InverseResponse.fmu",
+        &["bash", "tools/pythonfmu/build.sh", "InverseResponse"],
+    ),
 ];
 
 /// Returns `explicit` if given (it must exist), else the default FMU,

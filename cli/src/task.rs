@@ -47,8 +47,8 @@ pub struct Loaded {
     /// That baseline as the `base_law` config value (`{"pid": …}`), when
     /// its file exists (checked against the task at load).
     pub base: Option<serde_json::Value>,
-    /// The plant's input dead time in steps, measured at load
-    /// ([`rsddpg_task::input_dead_time`] from the nominal state with the
+    /// The plant's input dead time in steps ([`Loaded::measure_dead_time`]:
+    /// [`rsddpg_task::input_dead_time`] from the nominal state with the
     /// task's `fmu_set`) when the task's `config` does not set
     /// `action_history`; None: not measured, or nothing showed.
     pub dead_time: Option<usize>,
@@ -247,6 +247,27 @@ impl Loaded {
         m
     }
 
+    /// Measures the plant's input dead time ([`Loaded::dead_time`]) when
+    /// the task's `config` does not set `action_history`: what a command
+    /// that resolves a training config (`train`, `study plan`, `bench`)
+    /// calls before [`Loaded::config_defaults`]. It steps a fresh instance
+    /// of the FMU (2 × 21 steps for one command).
+    pub fn measure_dead_time(&mut self) {
+        if self.task.config.contains_key("action_history") {
+            return;
+        }
+        let params: Vec<(&str, f64)> = self
+            .task
+            .fmu_set
+            .iter()
+            .map(|(k, v)| (k.as_str(), *v))
+            .collect();
+        let x0 = self.task.nominal_x0();
+        self.dead_time = self.env().ok().and_then(|mut env| {
+            rsddpg_task::input_dead_time(&mut env, &x0, &params, DEAD_TIME_PROBE_STEPS)
+        });
+    }
+
     /// Trains the pure policy: no residual layer (`train --no-residual`).
     pub fn without_residual(&mut self) {
         (self.residual, self.base) = (None, None);
@@ -316,18 +337,6 @@ pub fn load(file: Option<&Path>, fmu: Option<&Path>) -> Result<Loaded> {
         base: None,
         dead_time: None,
     };
-    if !loaded.task.config.contains_key("action_history") {
-        let params: Vec<(&str, f64)> = loaded
-            .task
-            .fmu_set
-            .iter()
-            .map(|(k, v)| (k.as_str(), *v))
-            .collect();
-        let x0 = loaded.task.nominal_x0();
-        loaded.dead_time = loaded.env().ok().and_then(|mut env| {
-            rsddpg_task::input_dead_time(&mut env, &x0, &params, DEAD_TIME_PROBE_STEPS)
-        });
-    }
     if let Some(b) = loaded.residual.clone().filter(|b| b.is_file()) {
         loaded.set_residual(&b).with_context(|| {
             format!(

@@ -108,6 +108,7 @@ pub fn prepare(args: &Args) -> Result<task::Loaded> {
         loaded = load()?;
         anyhow::ensure!(loaded.base.is_some(), "the tuned baseline was not written");
     }
+    loaded.measure_dead_time();
     if let Some(d) = loaded.dead_time.filter(|&d| d > 0) {
         eprintln!(
             "note: {} shows a change of its commands only after {d} steps (an input dead time):              the policy observes its last {d} commands (action_history {d}; the task's config may set it)",

@@ -453,6 +453,7 @@ fn the_hard_plants_train_and_their_tuned_baselines_hold_them() {
         ("coupled-lags", 0.9),
         ("cart-pole", 0.6),
         ("heated-tank", 0.9),
+        ("inverse-response", 0.9),
     ] {
         let t = root.join(format!("tasks/{task}.json"));
         let t = t.to_str().unwrap();

@@ -19,7 +19,9 @@ use common::rsddpg_in as rsddpg;
 use std::path::{Path, PathBuf};
 
 /// A task over Decay3 in `dir` (its FMU `fmu`): track x[1] to a setpoint
-/// with u.
+/// with u. It sets `action_history`, so `train` does not step the FMU to
+/// measure its dead time first: a build's `CRASH_AT_STEP` counts the
+/// training's steps alone.
 fn decay3_task(dir: &Path, fmu: &Path) -> PathBuf {
     let task = serde_json::json!({
         "format": "rsddpg-task/1",
@@ -34,7 +36,7 @@ fn decay3_task(dir: &Path, fmu: &Path) -> PathBuf {
         "integral": false,
         "success": {"floor": 0.05, "time": 1.5},
         "config": {"episodes": 4, "eval_every": 1, "eval_states": 2, "warmup_steps": 20,
-                   "batch_size": 16}
+                   "batch_size": 16, "action_history": 0}
     });
     let path = dir.join(format!(
         "task-{}.json",

@@ -3,7 +3,8 @@
 # pythonfmu (PyPI, FMI 2.0), or from tools/pythonfmu3/<Model>.py with
 # pythonfmu3 (PyPI, FMI 3.0): FMUs exported by another tool, for
 # tests/tests/pythonfmu.rs, tests/tests/pythonfmu3.rs and the tasks over
-# them (MassSpringDamper, CoupledLags, CartPole, HeatedTank; MassSpringDamper3).
+# them (MassSpringDamper, CoupledLags, CartPole, HeatedTank, InverseResponse;
+# MassSpringDamper3).
 # Creates <workspace>/.venv-pythonfmu (or .venv-pythonfmu3) with the pinned
 # exporter of that folder's requirements.txt when missing (reinstalls when
 # it changed).

@@ -458,6 +458,7 @@ pub fn resolve(study: &StudyFile, study_dir: &Path, out: &Path) -> Result<Plan> 
                 _ => {}
             }
             let rel = relative_to(&file, out)?;
+            loaded.measure_dead_time();
             let layer_of = |l: &crate::task::Loaded| {
                 let mut m = l.config_defaults();
                 m.insert("task".into(), Value::from(rel.clone()));
