@@ -388,11 +388,14 @@ impl<T: Scalar> Agent<T> {
             .critic_updates
             .is_multiple_of(self.p.cfg.policy_delay as u64)
         {
-            self.draw_caps_noise(rng);
-            actor_loss = Some(self.actor_step());
-            self.actor_updates += 1;
             let tau = self.p.cfg.tau;
-            polyak(&mut self.actor_target.params, &self.actor.params, tau);
+            // During the critic's burn-in the actor stays where it started.
+            if self.critic_updates > self.p.cfg.critic_burn_in as u64 {
+                self.draw_caps_noise(rng);
+                actor_loss = Some(self.actor_step());
+                self.actor_updates += 1;
+                polyak(&mut self.actor_target.params, &self.actor.params, tau);
+            }
             for (t, c) in self.critic_targets.iter_mut().zip(&self.critics) {
                 polyak(&mut t.params, &c.params, tau);
             }
@@ -805,6 +808,25 @@ mod tests {
             assert_eq!(target_changes, 12 / d, "d = {d}");
             assert_eq!((ag.critic_updates, ag.actor_updates), (12, (12 / d) as u64));
         }
+    }
+
+    #[test]
+    fn the_actor_waits_out_the_critic_burn_in_and_the_targets_do_not() {
+        let d = 2;
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut p = small_params(2, d);
+        p.cfg.critic_burn_in = 6;
+        let mut ag = Agent::<f32>::new(p, &mut rng);
+        for k in 1..=12u64 {
+            fill_batch(&mut ag, &mut rng, 1.0);
+            let (a0, ct0) = (ag.actor.params.clone(), ag.critic_targets[0].params.clone());
+            let st = ag.update_on_batch(&mut rng);
+            let actor_moved = ag.actor.params != a0;
+            assert_eq!(actor_moved, k > 6 && k % 2 == 0, "update {k}");
+            assert_eq!(st.actor_loss.is_some(), actor_moved, "update {k}");
+            assert_eq!(ag.critic_targets[0].params != ct0, k % 2 == 0, "update {k}");
+        }
+        assert_eq!((ag.critic_updates, ag.actor_updates), (12, 3));
     }
 
     #[test]

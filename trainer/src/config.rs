@@ -281,6 +281,12 @@ pub struct Config {
     /// policy files of runs at the default keep their bytes.
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub update_every: usize,
+    /// Critic updates before the actor's first step (a burn-in: the critic
+    /// learns the value of the starting policy, on a residual the tuned
+    /// baseline, before the actor follows its gradient; the targets move
+    /// as usual). Default 0; written to config.json only when it is not 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub critic_burn_in: usize,
     /// A privileged (asymmetric) critic: the critics see, besides the
     /// actor's input, the true state (`Env::state`: each tracked error over
     /// the scale of the observation that tracks it, the other values as
@@ -515,6 +521,7 @@ impl Default for Config {
             noise_decay_episodes: default_noise_decay_episodes(),
             n_step: 3,
             update_every: 1,
+            critic_burn_in: 0,
             privileged_critic: false,
             truncate_settled: None,
             actor_out_init: 3e-3,
@@ -582,6 +589,10 @@ pub const MAX_ACTION_HISTORY: usize = 100;
 
 fn one() -> usize {
     1
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 fn is_one(n: &usize) -> bool {
@@ -659,6 +670,8 @@ impl Config {
         // Keys a config.json leaves out at their default are still keys.
         obj.entry("update_every")
             .or_insert_with(|| base.update_every.into());
+        obj.entry("critic_burn_in")
+            .or_insert_with(|| base.critic_burn_in.into());
         obj.entry("eval_randomize")
             .or_insert_with(|| base.eval_randomize.into());
         obj.entry("eval_at_start")
