@@ -111,7 +111,8 @@ pub fn prepare(args: &Args) -> Result<task::Loaded> {
     loaded.measure_dead_time();
     if let Some(d) = loaded.dead_time.filter(|&d| d > 0) {
         eprintln!(
-            "note: {} shows a change of its commands only after {d} steps (an input dead time):              the policy observes its last {d} commands (action_history {d}; the task's config may set it)",
+            "note: {} shows a change of its commands only after {d} steps (an input dead time): \
+             the policy observes its last {d} commands (action_history {d}; the task's config may set it)",
             loaded.fmu.model_description().model_name
         );
     }

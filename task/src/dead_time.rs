@@ -44,9 +44,8 @@ pub fn input_dead_time<E: Env>(
             .chunks(od)
             .zip(reference.chunks(od))
             .position(|(x, r)| x.iter().zip(r).any(|(p, q)| p.to_bits() != q.to_bits()));
-        if let Some(k) = first {
-            dead = Some(dead.map_or(k, |d: usize| d.max(k)));
-        }
+        // None < Some: the largest dead time of the commands that show.
+        dead = dead.max(first);
     }
     dead
 }

@@ -526,6 +526,13 @@ impl Task {
         if self.integral == Integral::Switch(false) {
             return Vec::new();
         }
+        self.tracking_observations()
+    }
+
+    /// For each target with an observation tracking it, the first such
+    /// observation's index (the one whose scale is the target's error
+    /// scale).
+    fn tracking_observations(&self) -> Vec<usize> {
         self.targets
             .iter()
             .filter_map(|t| {
@@ -646,14 +653,9 @@ impl Task {
         let mut m = serde_json::Map::new();
         let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
         let eta: Vec<f64> = self
-            .targets
+            .tracking_observations()
             .iter()
-            .filter_map(|t| {
-                self.observations
-                    .iter()
-                    .find(|o| o.target.as_deref() == Some(t.name.as_str()))
-                    .map(|o| o.scale)
-            })
+            .map(|&i| self.observations[i].scale)
             .collect();
         if eta.is_empty() {
             return m;
@@ -684,9 +686,10 @@ impl Task {
         } else {
             m.insert("k_eta".into(), (K_ETA_SCALES / s_eta).into());
             m.insert("k_prec".into(), (K_PREC_FLOORS / self.success.floor).into());
-            let w_omega = if omega.is_empty() { 0.0 } else { W_OMEGA_RATES };
-            m.insert("w_omega".into(), w_omega.into());
-            if !omega.is_empty() {
+            if omega.is_empty() {
+                m.insert("w_omega".into(), 0.0.into());
+            } else {
+                m.insert("w_omega".into(), W_OMEGA_RATES.into());
                 m.insert("k_omega".into(), (1.0 / s_omega).into());
             }
         }
