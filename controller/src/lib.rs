@@ -25,7 +25,7 @@ pub use io::{wrap_angle, IoInput, IoOutput, IoSetpoint, TaskIo};
 pub use pid::{PidFile, PidLaw};
 pub use policy::{
     network_input, push_history, Activation, ActorZero, BaseLaw, Layer, Policy, PolicyError,
-    PolicyFile, ZeroForm,
+    PolicyFile, ResidualGate, ZeroForm,
 };
 /// The classical laws a command-line word or a residual's base names.
 pub use quadrotor::Law as NamedLaw;

@@ -244,10 +244,70 @@ pub fn push_history(history: &mut [f64], u: &[f64]) {
     history[..n].copy_from_slice(u);
 }
 
+/// A residual's gate: the correction fades near the setpoint, by g(obs) =
+/// 1 − exp(−Σ_i (obs_i / width)²) over the tracking observations `inputs`,
+/// so that inside a few widths of the setpoint the command is the base
+/// law's, its linear behaviour there (and so its steady state under
+/// sensor noise) untouched, and a transient far from it gets the whole
+/// correction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResidualGate {
+    /// The observations (indices) whose errors open the gate.
+    pub inputs: Vec<usize>,
+    /// The error at which the gate is 1 − 1/e open, in those observations'
+    /// units, > 0.
+    pub width: f64,
+}
+
+impl ResidualGate {
+    /// g(obs) ∈ [0, 1].
+    #[inline]
+    pub fn gain(&self, obs: &[f64]) -> f64 {
+        let s: f64 = self
+            .inputs
+            .iter()
+            .map(|&i| {
+                let e = obs[i] / self.width;
+                e * e
+            })
+            .sum();
+        -(-s).exp_m1()
+    }
+
+    /// What is wrong with it for `obs_dim` observations (empty: nothing).
+    pub fn problems(&self, obs_dim: usize) -> Vec<String> {
+        let mut p = Vec::new();
+        if self.inputs.is_empty() {
+            p.push("residual_gate has no inputs".to_owned());
+        }
+        if let Some(i) = self.inputs.iter().find(|&&i| i >= obs_dim) {
+            p.push(format!("residual_gate reads observation {i}, of {obs_dim}"));
+        }
+        if !(self.width.is_finite() && self.width > 0.0) {
+            p.push(format!(
+                "residual_gate width is {}, expected a positive number",
+                self.width
+            ));
+        }
+        p
+    }
+}
+
 /// The command from a policy output `a`: u = clip(a), or with a base law
-/// u = clip(base(obs) + clip(a)) (a NaN output counts as 0). The one rule,
-/// used by `Policy::act` and by the trainer's acting and evaluation.
-pub fn command(base: Option<&BaseLaw>, obs: &[f64], a: &[f32], u: &mut [f64]) {
+/// u = clip(base(obs) + b·g(obs)·clip(a)), the correction bounded by b =
+/// `bound` and faded by the `gate` g ([`ResidualGate`]; 1 without one) (a
+/// NaN output counts as 0; b and g are not used without a base law). The
+/// one rule, used by `Policy::act` and by the trainer's acting and
+/// evaluation.
+pub fn command(
+    base: Option<&BaseLaw>,
+    bound: f64,
+    gate: Option<&ResidualGate>,
+    obs: &[f64],
+    a: &[f32],
+    u: &mut [f64],
+) {
     use crate::clip_unit;
     match base {
         None => {
@@ -260,8 +320,15 @@ pub fn command(base: Option<&BaseLaw>, obs: &[f64], a: &[f32], u: &mut [f64]) {
                 BaseLaw::Named(l) => l.act(obs, u),
                 BaseLaw::Pid(f) => f.act_stateless(obs, u),
             }
-            for (ui, &ai) in u.iter_mut().zip(a) {
-                *ui = clip_unit(*ui + clip_unit(f64::from(ai)));
+            let scale = bound * gate.map_or(1.0, |g| g.gain(obs));
+            if scale == 1.0 {
+                for (ui, &ai) in u.iter_mut().zip(a) {
+                    *ui = clip_unit(*ui + clip_unit(f64::from(ai)));
+                }
+            } else {
+                for (ui, &ai) in u.iter_mut().zip(a) {
+                    *ui = clip_unit(*ui + scale * clip_unit(f64::from(ai)));
+                }
             }
         }
     }
@@ -333,6 +400,15 @@ pub struct PolicyFile {
     /// The law a residual policy adds to (`/2` only; absent = none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub base: Option<BaseLaw>,
+    /// The bound b on a residual's correction, u = clip(base(obs) +
+    /// b·clip(a)), in (0, 1] (with a base law only; absent = 1, so files
+    /// without it keep their bytes).
+    #[serde(default = "unit_bound", skip_serializing_if = "is_unit_bound")]
+    pub residual_bound: f64,
+    /// The gate that fades a residual's correction near the setpoint
+    /// ([`ResidualGate`]; with a base law only; absent = none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub residual_gate: Option<ResidualGate>,
     /// Action history k: the network's input is the scaled observation
     /// followed by the last k commands sent (newest first, act_dim values
     /// each; zeros at an episode's start). Absent = 0, so files without
@@ -381,6 +457,15 @@ pub enum PolicyError {
     },
 }
 
+fn unit_bound() -> f64 {
+    1.0
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)] // serde's skip_serializing_if
+fn is_unit_bound(b: &f64) -> bool {
+    *b == 1.0
+}
+
 fn is_zero(k: &usize) -> bool {
     *k == 0
 }
@@ -411,6 +496,30 @@ impl PolicyFile {
         let act_dim = self.layers.last().map_or(0, |l| l.outputs);
         if self.history > 0 && self.format == FORMAT_V1 {
             return Err(format!("{FORMAT_V1:?} files have no action history"));
+        }
+        if self.residual_bound != 1.0 {
+            if self.base.is_none() {
+                return Err(
+                    "residual_bound without a base law (it bounds a residual's correction)".into(),
+                );
+            }
+            if !(self.residual_bound > 0.0 && self.residual_bound <= 1.0) {
+                return Err(format!(
+                    "residual_bound is {}, expected a number in (0, 1]",
+                    self.residual_bound
+                ));
+            }
+        }
+        if let Some(g) = &self.residual_gate {
+            if self.base.is_none() {
+                return Err(
+                    "residual_gate without a base law (it fades a residual's correction)".into(),
+                );
+            }
+            let p = g.problems(self.obs_scale.len());
+            if !p.is_empty() {
+                return Err(p.join("; "));
+            }
         }
         if let Some(base) = &self.base {
             if self.format == FORMAT_V1 {
@@ -881,9 +990,12 @@ impl Policy {
         network_input(&self.file.obs_scale, obs, hist, &mut x);
         // Moved out and back (no allocation): y borrows self.
         let base = self.file.base.take();
+        let gate = self.file.residual_gate.take();
+        let bound = self.file.residual_bound;
         let y = self.forward_scaled(&x);
-        command(base.as_ref(), obs, y, u);
+        command(base.as_ref(), bound, gate.as_ref(), obs, y, u);
         self.file.base = base;
+        self.file.residual_gate = gate;
         self.x = x;
     }
 
@@ -1219,6 +1331,8 @@ impl Controller for Policy {
         // Moved out for the block path (its y borrows self) and back around
         // the one-sample path (which reads it from the file): no allocation.
         let mut base = self.file.base.take();
+        let mut gate = self.file.residual_gate.take();
+        let bound = self.file.residual_bound;
         for (b, (obs_b, u_b)) in obs
             .chunks(BLOCK * od)
             .zip(u.chunks_mut(BLOCK * ad))
@@ -1236,8 +1350,10 @@ impl Controller for Policy {
                     .enumerate()
                 {
                     self.file.base = base.take();
+                    self.file.residual_gate = gate.take();
                     self.command_with(o, &hist_b[hist(s)], ui);
                     base = self.file.base.take();
+                    gate = self.file.residual_gate.take();
                     push_history(&mut hist_b[hist(s)], ui);
                 }
                 continue;
@@ -1273,12 +1389,20 @@ impl Controller for Policy {
                     _ => &self.g_one,
                 };
                 let ui = &mut u_b[s * ad..(s + 1) * ad];
-                command(base.as_ref(), &obs_b[s * od..(s + 1) * od], y, ui);
+                command(
+                    base.as_ref(),
+                    bound,
+                    gate.as_ref(),
+                    &obs_b[s * od..(s + 1) * od],
+                    y,
+                    ui,
+                );
                 push_history(&mut hist_b[hist(s)], ui);
             }
         }
         self.lane_history = lanes;
         self.file.base = base;
+        self.file.residual_gate = gate;
     }
     /// The command for `obs` and the history; then records it.
     fn act(&mut self, obs: &[f64], u: &mut [f64]) {
@@ -1345,6 +1469,8 @@ mod tests {
             ],
             actor_zero: None,
             base: None,
+            residual_bound: 1.0,
+            residual_gate: None,
             history: 0,
             io: None,
             meta: serde_json::json!({"preset": "tiny"}),
@@ -1407,6 +1533,8 @@ mod tests {
                 activation: Activation::Tanh,
             }),
             base,
+            residual_bound: 1.0,
+            residual_gate: None,
             history: k,
             io: None,
             meta: serde_json::json!({}),
@@ -1767,11 +1895,20 @@ mod tests {
             (ZeroForm::Subtract, None),
             (ZeroForm::Odd, None),
             (ZeroForm::Subtract, Some(BaseLaw::Named(LAW))),
+            (ZeroForm::Odd, Some(BaseLaw::Named(LAW))),
         ]
         .into_iter()
         .enumerate()
         {
-            let single_file = random_file(k as u64, form, base.clone());
+            let mut single_file = random_file(k as u64, form, base.clone());
+            // The last case's correction is bounded and gated.
+            if k == 4 {
+                single_file.residual_bound = 0.3;
+                single_file.residual_gate = Some(ResidualGate {
+                    inputs: vec![0, 2],
+                    width: 0.4,
+                });
+            }
             let mut single = Policy::new(single_file.clone()).unwrap();
             // Every block pass this CPU has (AVX-512, AVX2), and the portable one.
             let fast = Policy::new(single_file).unwrap();
@@ -1899,6 +2036,146 @@ mod tests {
         }
         p.act(&[0.0; 6], &mut u);
         assert_eq!(u, [0.0; 3]);
+    }
+
+    #[test]
+    fn a_bounded_residual_moves_the_command_at_most_its_bound_from_the_base() {
+        let mut f = random_file(9, ZeroForm::None, Some(BaseLaw::Named(LAW)));
+        // An output layer that saturates: the correction is ±1 before its bound.
+        for w in &mut f.layers[2].weights {
+            *w *= 50.0;
+        }
+        let mut full = Policy::new(f.clone()).unwrap();
+        let mut bounded = Policy::new(PolicyFile {
+            residual_bound: 0.25,
+            ..f.clone()
+        })
+        .unwrap();
+        let mut plain = Policy::new(PolicyFile { base: None, ..f }).unwrap();
+        let mut most = 0.0f64;
+        for k in 0..50 {
+            let obs: Vec<f64> = (0..6)
+                .map(|i| ((k * 7 + i * 3) % 11) as f64 / 20.0 - 0.25)
+                .collect();
+            let (mut u, mut b, mut a, mut c) = ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
+            full.act(&obs, &mut u);
+            bounded.act(&obs, &mut b);
+            plain.act(&obs, &mut a);
+            LAW.act(&obs, &mut c);
+            for i in 0..3 {
+                assert_eq!(u[i], (c[i] + a[i]).clamp(-1.0, 1.0), "axis {i}");
+                assert_eq!(b[i], (c[i] + 0.25 * a[i]).clamp(-1.0, 1.0), "axis {i}");
+                most = most.max((b[i] - c[i].clamp(-1.0, 1.0)).abs());
+            }
+        }
+        assert!(most > 0.2 && most <= 0.25, "{most}");
+    }
+
+    #[test]
+    fn a_gated_residual_is_the_base_at_the_setpoint_and_whole_far_from_it() {
+        let gate = ResidualGate {
+            inputs: vec![0, 1],
+            width: 0.1,
+        };
+        assert_eq!(gate.gain(&[0.0, 0.0, 5.0]), 0.0);
+        // 1 − 1/e at one width; quadratic near the setpoint; → 1 far off.
+        assert!((gate.gain(&[0.1, 0.0, 0.0]) - (1.0 - (-1.0f64).exp())).abs() < 1e-15);
+        assert!((gate.gain(&[1e-4, 0.0, 0.0]) / 1e-6 - 1.0).abs() < 1e-5);
+        assert_eq!(gate.gain(&[0.0, -1.0, 0.0]), 1.0);
+        let mut f = random_file(11, ZeroForm::None, Some(BaseLaw::Named(LAW)));
+        f.residual_gate = Some(ResidualGate {
+            inputs: vec![0, 1],
+            width: 0.2,
+        });
+        f.residual_bound = 0.5;
+        let mut gated = Policy::new(f.clone()).unwrap();
+        let mut plain = Policy::new(PolicyFile {
+            base: None,
+            residual_gate: None,
+            residual_bound: 1.0,
+            ..f.clone()
+        })
+        .unwrap();
+        for k in 0..40 {
+            let obs: Vec<f64> = (0..6)
+                .map(|i| ((k * 5 + i * 3) % 13) as f64 / 15.0 - 0.4)
+                .collect();
+            let (mut u, mut a, mut c) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+            gated.act(&obs, &mut u);
+            plain.act(&obs, &mut a);
+            LAW.act(&obs, &mut c);
+            let g = f.residual_gate.as_ref().unwrap().gain(&obs);
+            for i in 0..3 {
+                assert_eq!(u[i], (c[i] + 0.5 * g * a[i]).clamp(-1.0, 1.0), "axis {i}");
+            }
+        }
+        // At the setpoint of its inputs the command is the base law's.
+        let obs = [0.0, 0.0, 0.3, -0.2, 0.1, 0.05];
+        let (mut u, mut c) = ([0.0; 3], [0.0; 3]);
+        gated.act(&obs, &mut u);
+        LAW.act(&obs, &mut c);
+        assert_eq!(u, c.map(|x| x.clamp(-1.0, 1.0)));
+    }
+
+    #[test]
+    fn a_residual_gate_needs_a_base_inputs_it_has_and_a_positive_width() {
+        let f = random_file(5, ZeroForm::None, Some(BaseLaw::Named(LAW)));
+        let with = |inputs: Vec<usize>, width: f64, base: bool| {
+            Policy::new(PolicyFile {
+                residual_gate: Some(ResidualGate { inputs, width }),
+                base: if base { f.base.clone() } else { None },
+                ..f.clone()
+            })
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+        };
+        assert_eq!(with(vec![0], 0.1, true), Ok(()));
+        for (inputs, width, base, says) in [
+            (vec![0], 0.1, false, "without a base law"),
+            (vec![], 0.1, true, "no inputs"),
+            (vec![6], 0.1, true, "reads observation 6, of 6"),
+            (vec![0], 0.0, true, "expected a positive number"),
+            (vec![0], f64::NAN, true, "expected a positive number"),
+        ] {
+            let e = with(inputs, width, base).unwrap_err();
+            assert!(e.contains(says), "{e}");
+        }
+        assert!(!serde_json::to_string(&f).unwrap().contains("residual_gate"));
+    }
+
+    #[test]
+    fn a_residual_bound_is_in_the_unit_interval_and_only_with_a_base() {
+        let f = random_file(3, ZeroForm::None, Some(BaseLaw::Named(LAW)));
+        for b in [0.0, -0.5, 1.5, f64::NAN] {
+            let e = Policy::new(PolicyFile {
+                residual_bound: b,
+                ..f.clone()
+            })
+            .unwrap_err()
+            .to_string();
+            assert!(
+                e.contains("residual_bound is") && e.contains("(0, 1]"),
+                "{e}"
+            );
+        }
+        let e = Policy::new(PolicyFile {
+            residual_bound: 0.5,
+            base: None,
+            ..f.clone()
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("without a base law"), "{e}");
+        // Written only when it is not 1: a file without it keeps its bytes.
+        let text = serde_json::to_string(&f).unwrap();
+        assert!(!text.contains("residual_bound"), "{text}");
+        let half = PolicyFile {
+            residual_bound: 0.5,
+            ..f
+        };
+        let back: PolicyFile =
+            serde_json::from_str(&serde_json::to_string(&half).unwrap()).unwrap();
+        assert_eq!(back, half);
     }
 
     /// A stateless tuned baseline over io6's first four inputs and the

@@ -42,6 +42,8 @@ fn file(k: usize, form: ZeroForm) -> PolicyFile {
             activation: Activation::Tanh,
         }),
         base: None,
+        residual_bound: 1.0,
+        residual_gate: None,
         history: k,
         io: None,
         meta: serde_json::json!({}),

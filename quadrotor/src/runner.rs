@@ -589,6 +589,8 @@ mod tests {
             ],
             actor_zero: None,
             base: None,
+            residual_bound: 1.0,
+            residual_gate: None,
             history: 2,
             io: None,
             meta: serde_json::json!({"preset": "history-test"}),

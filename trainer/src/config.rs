@@ -9,7 +9,7 @@ use crate::kernel::Backend;
 use crate::plant::Draw;
 use crate::TrainError;
 pub use rsddpg_controller::io::TaskIo;
-pub use rsddpg_controller::policy::{BaseLaw, ZeroForm};
+pub use rsddpg_controller::policy::{BaseLaw, ResidualGate, ZeroForm};
 pub use rsddpg_controller::NamedLaw;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -314,6 +314,22 @@ pub struct Config {
     /// clip(base(obs) + a) (None: the policy alone).
     #[serde(default)]
     pub base_law: Option<BaseLaw>,
+    /// The bound b on the residual's correction: with a `base_law` the
+    /// command is clip(base(obs) + b·a), a ∈ [−1, 1] the actor's output
+    /// with its exploration noise, so neither the noise nor the learned
+    /// correction moves the command more than b from the base law. In
+    /// (0, 1]; default 1 (the full range, as before the key existed),
+    /// written to config.json and the policy file only when it is not 1.
+    /// Ignored without a base law.
+    #[serde(default = "unit", skip_serializing_if = "is_unit")]
+    pub residual_bound: f64,
+    /// A gate that fades the residual's correction near the setpoint,
+    /// u = clip(base(obs) + b·g(obs)·a) ([`ResidualGate`]: g = 1 −
+    /// exp(−Σ (obs_i / width)²) over its tracking observations). None (the
+    /// default): g = 1; written to config.json only when set. Ignored
+    /// without a base law.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub residual_gate: Option<ResidualGate>,
     /// How the actor is made exact at the setpoint ([`crate::actor`]):
     /// `subtract` π = tanh(g(x) − g(x_ref)), `odd` π = tanh(½(g(x) −
     /// g(2x_ref − x))), `none` (the paper's plain tanh actor). A config.json
@@ -526,6 +542,8 @@ impl Default for Config {
             truncate_settled: None,
             actor_out_init: 3e-3,
             base_law: None,
+            residual_bound: 1.0,
+            residual_gate: None,
             actor_zero: ZeroForm::Subtract,
             eval_every: 10,
             eval_states: 20,
@@ -597,6 +615,15 @@ fn is_zero(n: &usize) -> bool {
 
 fn is_one(n: &usize) -> bool {
     *n == 1
+}
+
+fn unit() -> f64 {
+    1.0
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)] // serde's skip_serializing_if
+fn is_unit(b: &f64) -> bool {
+    *b == 1.0
 }
 
 /// What a config.json without `n_step` meant: the one-step target.
@@ -672,6 +699,10 @@ impl Config {
             .or_insert_with(|| base.update_every.into());
         obj.entry("critic_burn_in")
             .or_insert_with(|| base.critic_burn_in.into());
+        obj.entry("residual_bound")
+            .or_insert_with(|| base.residual_bound.into());
+        obj.entry("residual_gate")
+            .or_insert(serde_json::Value::Null);
         obj.entry("eval_randomize")
             .or_insert_with(|| base.eval_randomize.into());
         obj.entry("eval_at_start")
@@ -803,6 +834,12 @@ impl Config {
                     self.obs_scale.len()
                 ));
             }
+        }
+        if !(self.residual_bound > 0.0 && self.residual_bound <= 1.0) {
+            return bad(format!(
+                "residual_bound must be in (0, 1], found {}",
+                self.residual_bound
+            ));
         }
         if let Some(c) = self.grad_clip {
             if c.is_nan() || c <= 0.0 {
@@ -937,6 +974,12 @@ impl Config {
                 "obs_scale has {} values but the environment observes {obs_dim}",
                 self.obs_scale.len()
             )));
+        }
+        if let Some(g) = &self.residual_gate {
+            let p = g.problems(obs_dim);
+            if !p.is_empty() {
+                return Err(TrainError::Config(p.join("; ")));
+            }
         }
         match &self.base_law {
             Some(law) if law.fixed_dims().is_some_and(|d| d != (obs_dim, act_dim)) => {
@@ -1155,6 +1198,9 @@ mod tests {
             "caps_spatial=-0.1",
             "caps_sigma=-1",
             "action_history=101",
+            "residual_bound=0",
+            "residual_bound=1.5",
+            "residual_bound=-0.2",
         ] {
             assert!(Config::resolve(None, None, &[bad.into()]).is_err(), "{bad}");
         }

@@ -269,7 +269,14 @@ pub fn evaluate<E: Env>(
         for k in 0..cfg.episode_steps {
             network_input(&obs, &cfg.obs_scale, &hist, &mut x);
             head.act_one(actor, &x, &mut buf, offset.as_deref(), &mut y);
-            command(cfg.base_law.as_ref(), &obs, &y, &mut u);
+            command(
+                cfg.base_law.as_ref(),
+                cfg.residual_bound,
+                cfg.residual_gate.as_ref(),
+                &obs,
+                &y,
+                &mut u,
+            );
             if cfg.eval_u_max.is_some() && rsddpg_task::smoothness::in_window(k as f64 * dt) {
                 u_abs += u.iter().map(|v| v.abs()).sum::<f64>();
                 n_window += u.len();

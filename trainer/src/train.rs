@@ -559,6 +559,13 @@ pub fn policy_file(
         layers: actor.to_layers(),
         actor_zero: head.policy_zero(),
         base: cfg.base_law.clone(),
+        // The bound is the residual's: a pure policy has none.
+        residual_bound: if cfg.base_law.is_some() {
+            cfg.residual_bound
+        } else {
+            1.0
+        },
+        residual_gate: cfg.residual_gate.clone().filter(|_| cfg.base_law.is_some()),
         history: cfg.action_history,
         io: cfg.io.clone(),
         meta: serde_json::json!({
@@ -938,7 +945,14 @@ fn run<E: Env>(
                     *ai = clip_unit(f64::from(*ai) + sigma * e) as f32;
                 }
             }
-            command(cfg.base_law.as_ref(), &obs, &a, &mut u);
+            command(
+                cfg.base_law.as_ref(),
+                cfg.residual_bound,
+                cfg.residual_gate.as_ref(),
+                &obs,
+                &a,
+                &mut u,
+            );
             // 3. Step and store (a time limit is not a terminal state).
             env.step(&u, &mut obs).map_err(env_err)?;
             env.state(&mut state).map_err(env_err)?;

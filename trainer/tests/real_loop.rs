@@ -337,7 +337,14 @@ fn a_history_policy_acts_in_the_controller_exactly_as_in_training() {
             for t in 0..200 {
                 network_input(&obs, &cfg.obs_scale, &hist, &mut x);
                 head.act_one(&actor, &x, &mut buf, None, &mut y);
-                command(cfg.base_law.as_ref(), &obs, &y, &mut u);
+                command(
+                    cfg.base_law.as_ref(),
+                    cfg.residual_bound,
+                    cfg.residual_gate.as_ref(),
+                    &obs,
+                    &y,
+                    &mut u,
+                );
                 policy.act(&obs, &mut u_ctrl);
                 assert_eq!(u[0].to_bits(), u_ctrl[0].to_bits(), "{form} step {t}");
                 push_command(&mut hist, &u);
