@@ -226,8 +226,10 @@ impl Loaded {
     /// file's path as `task`, `action_history` = the measured input dead
     /// time when it is not 0, and its residual: the baseline as
     /// `base_law`, the actor starting at zero and evaluated before the
-    /// first episode, so that the baseline is the first candidate, and,
-    /// when the task draws its plant, every evaluation on drawn plants).
+    /// first episode, so that the baseline is the first candidate, its
+    /// correction gated near the setpoint ([`rsddpg_task::Task::residual_gate`], unless
+    /// the task's `config` sets `residual_gate`), and, when the task draws
+    /// its plant, every evaluation on drawn plants).
     pub fn config_defaults(&self) -> serde_json::Map<String, serde_json::Value> {
         let mut m = self.task.config_defaults();
         if let Some(f) = &self.file {
@@ -242,6 +244,14 @@ impl Loaded {
             m.insert("eval_at_start".into(), true.into());
             if !self.task.randomize.is_empty() {
                 m.insert("eval_randomize".into(), true.into());
+            }
+            if !self.task.config.contains_key("residual_gate") {
+                if let Some(g) = self.task.residual_gate() {
+                    m.insert(
+                        "residual_gate".into(),
+                        serde_json::to_value(g).expect("a gate serialises"),
+                    );
+                }
             }
         }
         m

@@ -95,8 +95,14 @@ fn a_task_with_integrals_trains_a_residual_on_its_tuned_baseline_by_default() {
             &serde_json::json!(true)
         )
     );
+    // Its correction is gated near the setpoint: over the tracking
+    // observation (the angle), 3 success floors wide, in the policy too.
+    let floor = json_of(dir.path(), t)["success"]["floor"].as_f64().unwrap();
+    let gate = serde_json::json!({"inputs": [0], "width": 3.0 * floor});
+    assert_eq!(c["residual_gate"], gate, "{c}");
     let p = json_of(dir.path(), "run/policy.json");
     assert_eq!(p["base"]["pid"], pid, "the policy carries its base");
+    assert_eq!(p["residual_gate"], gate);
     // Two observations and one integral (of the angle error).
     assert_eq!(p["obs_scale"].as_array().unwrap().len(), 3);
     assert_eq!(p["io"]["integral"]["inputs"], serde_json::json!([0]));
@@ -117,8 +123,24 @@ fn a_task_with_integrals_trains_a_residual_on_its_tuned_baseline_by_default() {
         let c = json_of(dir.path(), &format!("{run}/config.json"));
         assert!(c["base_law"].is_null(), "{run}: {c}");
         assert!(c.get("eval_at_start").is_none(), "{run}: {c}");
-        assert!(json_of(dir.path(), &format!("{run}/policy.json"))["base"].is_null());
+        assert!(c.get("residual_gate").is_none(), "{run}: {c}");
+        let p = json_of(dir.path(), &format!("{run}/policy.json"));
+        assert!(p["base"].is_null() && p.get("residual_gate").is_none());
     }
+    // A task's config can turn the gate off.
+    let ungated_dir = sub("ungated-task");
+    std::fs::copy(dir.path().join("pid.json"), ungated_dir.join("pid.json")).unwrap();
+    let ungated = servo_task(&ungated_dir, |v| {
+        v.as_object_mut().unwrap().remove("integral");
+        v["baselines"] = serde_json::json!(["servo-pid", "pid.json"]);
+        v["config"]["residual_gate"] = serde_json::Value::Null;
+    });
+    train_two(dir.path(), ungated.to_str().unwrap(), "300", "ungated", &[]);
+    let c = json_of(dir.path(), "ungated/config.json");
+    assert!(
+        !c["base_law"].is_null() && c.get("residual_gate").is_none(),
+        "{c}"
+    );
     // Without a baseline file among its baselines the task's is
     // results/baselines/<name>.json, tuned there and judged beside.
     let plain = servo_task(&sub("plain-task"), |v| {

@@ -56,6 +56,8 @@ pub const FORMAT: &str = "rsddpg-task/1";
 pub const K_ETA_SCALES: f64 = 5.0;
 /// The precision term's width, in success floors ([`Task::reward_widths`]).
 pub const K_PREC_FLOORS: f64 = 5.0;
+/// The residual gate's width, in success floors ([`Task::residual_gate`]).
+pub const GATE_FLOORS: f64 = 3.0;
 /// The rate term's weight on a task that scores rates
 /// ([`Task::reward_widths`]).
 pub const W_OMEGA_RATES: f64 = 0.5;
@@ -527,6 +529,19 @@ impl Task {
             return Vec::new();
         }
         self.tracking_observations()
+    }
+
+    /// The gate a residual on this task's tuned baseline is trained with
+    /// (the scale-free default): its correction fades inside a few success
+    /// floors of the setpoint, over the tracking observations, width
+    /// [`GATE_FLOORS`] × `success.floor`, so the settled loop is the
+    /// baseline's. None when no observation tracks a target.
+    pub fn residual_gate(&self) -> Option<rsddpg_controller::ResidualGate> {
+        let inputs = self.tracking_observations();
+        (!inputs.is_empty()).then(|| rsddpg_controller::ResidualGate {
+            inputs,
+            width: GATE_FLOORS * self.success.floor,
+        })
     }
 
     /// For each target with an observation tracking it, the first such
