@@ -538,10 +538,8 @@ impl Task {
     /// baseline's. None when no observation tracks a target.
     pub fn residual_gate(&self) -> Option<rsddpg_controller::ResidualGate> {
         let inputs = self.tracking_observations();
-        (!inputs.is_empty()).then(|| rsddpg_controller::ResidualGate {
-            inputs,
-            width: GATE_FLOORS * self.success.floor,
-        })
+        let width = GATE_FLOORS * self.success.floor;
+        (!inputs.is_empty()).then_some(rsddpg_controller::ResidualGate { inputs, width })
     }
 
     /// For each target with an observation tracking it, the first such

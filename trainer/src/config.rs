@@ -918,6 +918,21 @@ impl Config {
             .map_or(self.obs_scale.len(), Vec::len)
     }
 
+    /// The command for the policy output `a` at `obs`: the controller's
+    /// one rule ([`rsddpg_controller::policy::command`]) with this run's
+    /// base law, bound and gate.
+    #[inline]
+    pub fn command(&self, obs: &[f64], a: &[f32], u: &mut [f64]) {
+        rsddpg_controller::policy::command(
+            self.base_law.as_ref(),
+            self.residual_bound,
+            self.residual_gate.as_ref(),
+            obs,
+            a,
+            u,
+        );
+    }
+
     /// The initial state [`crate::plant::PlantVariant::probe`] resets
     /// from: `eval_nominal`, else the middle of `x0_range`, else the
     /// setpoint (zeros).

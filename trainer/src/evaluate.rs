@@ -12,7 +12,6 @@ use crate::task::{angle_error, median, network_input, push_command, settling_tim
 use crate::TrainError;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rsddpg_controller::policy::command;
 use rsddpg_harness::Env;
 use serde::{Deserialize, Serialize};
 
@@ -269,14 +268,7 @@ pub fn evaluate<E: Env>(
         for k in 0..cfg.episode_steps {
             network_input(&obs, &cfg.obs_scale, &hist, &mut x);
             head.act_one(actor, &x, &mut buf, offset.as_deref(), &mut y);
-            command(
-                cfg.base_law.as_ref(),
-                cfg.residual_bound,
-                cfg.residual_gate.as_ref(),
-                &obs,
-                &y,
-                &mut u,
-            );
+            cfg.command(&obs, &y, &mut u);
             if cfg.eval_u_max.is_some() && rsddpg_task::smoothness::in_window(k as f64 * dt) {
                 u_abs += u.iter().map(|v| v.abs()).sum::<f64>();
                 n_window += u.len();

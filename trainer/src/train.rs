@@ -61,7 +61,7 @@ use crate::TrainError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
-use rsddpg_controller::policy::{command, PolicyFile, FORMAT};
+use rsddpg_controller::policy::{PolicyFile, FORMAT};
 use rsddpg_harness::Env;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -945,14 +945,7 @@ fn run<E: Env>(
                     *ai = clip_unit(f64::from(*ai) + sigma * e) as f32;
                 }
             }
-            command(
-                cfg.base_law.as_ref(),
-                cfg.residual_bound,
-                cfg.residual_gate.as_ref(),
-                &obs,
-                &a,
-                &mut u,
-            );
+            cfg.command(&obs, &a, &mut u);
             // 3. Step and store (a time limit is not a terminal state).
             env.step(&u, &mut obs).map_err(env_err)?;
             env.state(&mut state).map_err(env_err)?;

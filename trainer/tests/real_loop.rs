@@ -303,7 +303,6 @@ fn integer_draws_and_bad_seed_parameters() {
 /// merged, `Policy::load` refuses a first layer wider than obs_scale.
 #[test]
 fn a_history_policy_acts_in_the_controller_exactly_as_in_training() {
-    use rsddpg_controller::policy::command;
     use rsddpg_controller::{Controller, Policy};
     use rsddpg_trainer::actor::{ActBuffers, ActorHead};
     use rsddpg_trainer::nn::{mlp_shapes, Mlp};
@@ -337,14 +336,7 @@ fn a_history_policy_acts_in_the_controller_exactly_as_in_training() {
             for t in 0..200 {
                 network_input(&obs, &cfg.obs_scale, &hist, &mut x);
                 head.act_one(&actor, &x, &mut buf, None, &mut y);
-                command(
-                    cfg.base_law.as_ref(),
-                    cfg.residual_bound,
-                    cfg.residual_gate.as_ref(),
-                    &obs,
-                    &y,
-                    &mut u,
-                );
+                cfg.command(&obs, &y, &mut u);
                 policy.act(&obs, &mut u_ctrl);
                 assert_eq!(u[0].to_bits(), u_ctrl[0].to_bits(), "{form} step {t}");
                 push_command(&mut hist, &u);
