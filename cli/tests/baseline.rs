@@ -548,6 +548,11 @@ fn confirm_reselects_among_the_best_evaluations_on_fresh_states() {
     let s: serde_json::Value = serde_json::from_slice(&read("a/summary.json")).unwrap();
     let c = s["confirmation"].as_array().expect("a confirmation");
     assert_eq!(c.len(), 2, "{s}");
+    // The summary keeps each candidate's aggregates, not its per-state values.
+    for e in c {
+        assert!(e["eval"]["success"].is_number(), "{s}");
+        assert!(e["eval"].get("returns").is_none() && e["eval"].get("settling_times").is_none());
+    }
     let best = s["best_episode"].as_u64().unwrap();
     // The selected one is the better of the two on the fresh states.
     let (w, other) = if c[0]["episode"] == best {

@@ -27,11 +27,21 @@ pub struct EvalResult {
     /// Median settling time, s (infinite when most did not settle).
     #[serde(with = "nonfinite::inf")]
     pub median_settling_time: f64,
-    /// Return per state.
-    #[serde(with = "nonfinite::nan_vec")]
+    /// Return per state (absent in JSON when empty: a summary's
+    /// confirmation keeps only the aggregates, [`EvalResult::aggregates`]).
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        with = "nonfinite::nan_vec"
+    )]
     pub returns: Vec<f64>,
-    /// Settling time per state, s (infinite = never settled).
-    #[serde(with = "nonfinite::inf_vec")]
+    /// Settling time per state, s (infinite = never settled; absent when
+    /// empty, as `returns`).
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        with = "nonfinite::inf_vec"
+    )]
     pub settling_times: Vec<f64>,
     /// Mean |u| over the smoothness window per state (SPEC §4), recorded
     /// when `eval_u_max` is set (NaN: the episode is shorter than the
@@ -42,6 +52,20 @@ pub struct EvalResult {
         with = "nonfinite::nan_vec"
     )]
     pub steady_u: Vec<f64>,
+}
+
+impl EvalResult {
+    /// The mean return, success and median settling time alone, without
+    /// the per-state values (what a run summary's confirmation keeps: its
+    /// candidates on 100 states each would be most of the file).
+    pub fn aggregates(&self) -> EvalResult {
+        EvalResult {
+            returns: Vec::new(),
+            settling_times: Vec::new(),
+            steady_u: Vec::new(),
+            ..*self
+        }
+    }
 }
 
 /// JSON has no infinities: non-finite values are written as `null` and read

@@ -208,7 +208,8 @@ pub struct RunSummary {
 pub struct ConfirmedCandidate {
     /// The episode of its training evaluation (0: before training).
     pub episode: usize,
-    /// Its evaluation on the confirmation states.
+    /// Its evaluation on the confirmation states: the mean return, success
+    /// and median settling time ([`EvalResult::aggregates`]).
     pub eval: EvalResult,
 }
 
@@ -461,7 +462,7 @@ impl State {
                 c.iter()
                     .map(|b| ConfirmedCandidate {
                         episode: b.episode,
-                        eval: b.eval.clone(),
+                        eval: b.eval.aggregates(),
                     })
                     .collect()
             }),
