@@ -355,6 +355,14 @@ pub struct Config {
     /// existed reads as `return`.
     #[serde(default = "legacy_select_on")]
     pub select_on: SelectOn,
+    /// Success rates within this many standard errors of each other count
+    /// as equal in the selection (`select_on` task or task-return), so that
+    /// speed (or the return) decides between them
+    /// ([`crate::evaluate::success_tied`]): one state in a hundred is
+    /// noise, not a better policy. 0 (the default): exact
+    /// comparison; written to config.json only when not 0.
+    #[serde(default, skip_serializing_if = "is_zero_f64")]
+    pub select_tie_z: f64,
 
     /// Observation scale c: the network input is obs / c; the initial
     /// states are λ·c ⊙ U(−1, 1) unless `x0_range` says otherwise. Empty
@@ -552,6 +560,7 @@ impl Default for Config {
             settle_floor_deg: 0.5,
             success_time: 3.0,
             select_on: SelectOn::Task,
+            select_tie_z: 0.0,
             obs_scale: Vec::new(),
             action_history: 0,
             // results/studies/du-cp: the cart-pole residual's command 14×
@@ -615,6 +624,11 @@ fn is_zero(n: &usize) -> bool {
 
 fn is_one(n: &usize) -> bool {
     *n == 1
+}
+
+#[allow(clippy::trivially_copy_pass_by_ref)] // serde's skip_serializing_if
+fn is_zero_f64(x: &f64) -> bool {
+    *x == 0.0
 }
 
 fn unit() -> f64 {
@@ -703,6 +717,8 @@ impl Config {
             .or_insert_with(|| base.residual_bound.into());
         obj.entry("residual_gate")
             .or_insert(serde_json::Value::Null);
+        obj.entry("select_tie_z")
+            .or_insert_with(|| base.select_tie_z.into());
         obj.entry("eval_randomize")
             .or_insert_with(|| base.eval_randomize.into());
         obj.entry("eval_at_start")
@@ -869,6 +885,7 @@ impl Config {
             self.caps_temporal,
             self.caps_spatial,
             self.caps_sigma,
+            self.select_tie_z,
         ];
         if finite.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
             return bad(

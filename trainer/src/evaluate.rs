@@ -137,6 +137,28 @@ pub fn eval_states(cfg: &Config) -> Vec<Vec<f64>> {
 /// time, then higher mean return; `return` — higher mean return. A NaN
 /// return never wins.
 pub fn is_better(on: SelectOn, new: &EvalResult, old: Option<&EvalResult>) -> bool {
+    is_better_within(on, 0.0, new, old)
+}
+
+/// Whether two success rates differ by at most `z` standard errors of
+/// their difference (the pooled two-proportion test over each
+/// evaluation's number of states): a difference a few states would undo.
+/// Never with `z` 0 or an evaluation without its per-state values.
+pub fn success_tied(z: f64, a: &EvalResult, b: &EvalResult) -> bool {
+    let (na, nb) = (a.settling_times.len(), b.settling_times.len());
+    if z <= 0.0 || na == 0 || nb == 0 {
+        return false;
+    }
+    let (na, nb) = (na as f64, nb as f64);
+    let p = (a.success * na + b.success * nb) / (na + nb);
+    let se = (p * (1.0 - p) * (1.0 / na + 1.0 / nb)).sqrt();
+    (a.success - b.success).abs() <= z * se
+}
+
+/// [`is_better`] with success rates within `z` standard errors of each
+/// other ([`success_tied`]) counted as equal, so that speed, then the
+/// return, decides between them (`select_tie_z`; `z` 0 is [`is_better`]).
+pub fn is_better_within(on: SelectOn, z: f64, new: &EvalResult, old: Option<&EvalResult>) -> bool {
     use std::cmp::Ordering::*;
     if !new.mean_return.is_finite() {
         return false;
@@ -148,7 +170,12 @@ pub fn is_better(on: SelectOn, new: &EvalResult, old: Option<&EvalResult>) -> bo
     }
     // Task and TaskReturn: success first; on a tie, Task asks for the
     // lower median settling time before the return.
-    match new.success.partial_cmp(&old.success) {
+    let success = if success_tied(z, new, old) {
+        Some(Equal)
+    } else {
+        new.success.partial_cmp(&old.success)
+    };
+    match success {
         Some(Greater) => true,
         Some(Less) | None => false,
         Some(Equal) if on == SelectOn::TaskReturn => higher_return,
@@ -167,7 +194,12 @@ pub fn is_better(on: SelectOn, new: &EvalResult, old: Option<&EvalResult>) -> bo
 /// when `a` is better ([`is_better`]), else `a` (a tie keeps `a`; a NaN
 /// return is never better, so it is the worse one).
 pub fn worse(on: SelectOn, a: EvalResult, b: EvalResult) -> EvalResult {
-    if is_better(on, &a, Some(&b)) {
+    worse_within(on, 0.0, a, b)
+}
+
+/// [`worse`] under [`is_better_within`].
+pub fn worse_within(on: SelectOn, z: f64, a: EvalResult, b: EvalResult) -> EvalResult {
+    if is_better_within(on, z, &a, Some(&b)) {
         b
     } else {
         a
@@ -355,6 +387,40 @@ mod tests {
             settling_times: vec![],
             steady_u: vec![],
         }
+    }
+
+    /// An evaluation on `n` states of which `settled` settle.
+    fn ev_n(n: usize, settled: usize, median: f64, ret: f64) -> EvalResult {
+        let mut e = ev(settled as f64 / n as f64, median, ret);
+        e.settling_times = (0..n)
+            .map(|i| if i < settled { median } else { f64::INFINITY })
+            .collect();
+        e
+    }
+
+    #[test]
+    fn success_rates_within_the_tolerance_tie_and_speed_decides() {
+        // 100 of 101 against 101 of 101: about one standard error apart.
+        let (pid, surer) = (ev_n(101, 100, 2.75, 300.0), ev_n(101, 101, 2.95, 301.0));
+        assert!(is_better(SelectOn::Task, &surer, Some(&pid)));
+        assert!(success_tied(2.0, &surer, &pid));
+        assert!(!is_better_within(SelectOn::Task, 2.0, &surer, Some(&pid)));
+        assert!(is_better_within(SelectOn::Task, 2.0, &pid, Some(&surer)));
+        // 93 of 101 against 101 of 101 is not noise: success decides.
+        let (weak, fast) = (ev_n(101, 93, 1.5, 300.0), ev_n(101, 101, 3.3, 290.0));
+        assert!(!success_tied(2.0, &weak, &fast));
+        assert!(is_better_within(SelectOn::Task, 2.0, &fast, Some(&weak)));
+        // z 0, or evaluations without their per-state values: exact.
+        assert!(!success_tied(0.0, &surer, &pid));
+        assert!(!success_tied(
+            2.0,
+            &ev(1.0, 2.95, 1.0),
+            &ev(0.99, 2.75, 1.0)
+        ));
+        assert_eq!(
+            worse_within(SelectOn::Task, 2.0, surer.clone(), pid.clone()),
+            surer
+        );
     }
 
     /// The index a rule selects from a sequence of evaluations.

@@ -52,7 +52,7 @@ use crate::agent::{Agent, AgentParams};
 use crate::checkpoint::{atomic_write, Checkpoint};
 use crate::config::{Config, SelectOn};
 use crate::evaluate::{
-    eval_states, evaluate, is_better, selection_reason, worse, EvalPlant, EvalResult,
+    eval_states, evaluate, is_better_within, selection_reason, worse_within, EvalPlant, EvalResult,
 };
 use crate::plant::PlantVariant;
 use crate::replay::{NStep, ReplayBuffer};
@@ -721,11 +721,16 @@ fn evaluate_and_select<E: Env>(
     let ev = if cfg.eval_both {
         let ideal = evaluate(cfg, actor, head, env, states, EvalPlant::default())?;
         both = Some((ideal.clone(), real.clone()));
-        worse(cfg.select_on, ideal, real)
+        worse_within(cfg.select_on, cfg.select_tie_z, ideal, real)
     } else {
         real
     };
-    if is_better(cfg.select_on, &ev, st.best.as_ref().map(|b| &b.eval)) {
+    if is_better_within(
+        cfg.select_on,
+        cfg.select_tie_z,
+        &ev,
+        st.best.as_ref().map(|b| &b.eval),
+    ) {
         st.best = Some(Best {
             episode: st.episode,
             eval: ev.clone(),
@@ -743,7 +748,7 @@ fn evaluate_and_select<E: Env>(
         let at = st
             .top
             .iter()
-            .position(|b| is_better(cfg.select_on, &ev, Some(&b.eval)))
+            .position(|b| is_better_within(cfg.select_on, cfg.select_tie_z, &ev, Some(&b.eval)))
             .unwrap_or(st.top.len());
         let new = Best {
             episode: st.episode,
@@ -805,7 +810,7 @@ fn confirm_selection<E: Env>(
         let ev = match real {
             Ok(real) if cfg.eval_both => {
                 evaluate(&cfg, actor, head, env, &states, EvalPlant::default())
-                    .map(|ideal| worse(cfg.select_on, ideal, real))
+                    .map(|ideal| worse_within(cfg.select_on, cfg.select_tie_z, ideal, real))
             }
             other => other,
         };
@@ -816,8 +821,9 @@ fn confirm_selection<E: Env>(
                 return Err(e);
             }
         };
-        let better =
-            winner.is_none_or(|w: usize| is_better(cfg.select_on, &ev, Some(&confirmed[w])));
+        let better = winner.is_none_or(|w: usize| {
+            is_better_within(cfg.select_on, cfg.select_tie_z, &ev, Some(&confirmed[w]))
+        });
         if better {
             winner = Some(i);
         }
