@@ -294,6 +294,11 @@ impl ResidualGate {
     }
 }
 
+/// What is wrong with a residual's bound b (None: b ∈ (0, 1]).
+pub fn residual_bound_problem(b: f64) -> Option<String> {
+    (!(b > 0.0 && b <= 1.0)).then(|| format!("residual_bound is {b}, expected a number in (0, 1]"))
+}
+
 /// The command from a policy output `a`: u = clip(a), or with a base law
 /// u = clip(base(obs) + b·g(obs)·clip(a)), the correction bounded by b =
 /// `bound` and faded by the `gate` g ([`ResidualGate`]; 1 without one) (a
@@ -320,15 +325,11 @@ pub fn command(
                 BaseLaw::Named(l) => l.act(obs, u),
                 BaseLaw::Pid(f) => f.act_stateless(obs, u),
             }
+            // At scale 1 (no bound, no gate) the product is exact: the
+            // command of before the two existed, bit for bit.
             let scale = bound * gate.map_or(1.0, |g| g.gain(obs));
-            if scale == 1.0 {
-                for (ui, &ai) in u.iter_mut().zip(a) {
-                    *ui = clip_unit(*ui + clip_unit(f64::from(ai)));
-                }
-            } else {
-                for (ui, &ai) in u.iter_mut().zip(a) {
-                    *ui = clip_unit(*ui + scale * clip_unit(f64::from(ai)));
-                }
+            for (ui, &ai) in u.iter_mut().zip(a) {
+                *ui = clip_unit(*ui + scale * clip_unit(f64::from(ai)));
             }
         }
     }
@@ -503,11 +504,8 @@ impl PolicyFile {
                     "residual_bound without a base law (it bounds a residual's correction)".into(),
                 );
             }
-            if !(self.residual_bound > 0.0 && self.residual_bound <= 1.0) {
-                return Err(format!(
-                    "residual_bound is {}, expected a number in (0, 1]",
-                    self.residual_bound
-                ));
+            if let Some(e) = residual_bound_problem(self.residual_bound) {
+                return Err(e);
             }
         }
         if let Some(g) = &self.residual_gate {

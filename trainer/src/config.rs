@@ -851,11 +851,8 @@ impl Config {
                 ));
             }
         }
-        if !(self.residual_bound > 0.0 && self.residual_bound <= 1.0) {
-            return bad(format!(
-                "residual_bound must be in (0, 1], found {}",
-                self.residual_bound
-            ));
+        if let Some(e) = rsddpg_controller::policy::residual_bound_problem(self.residual_bound) {
+            return bad(e);
         }
         if let Some(c) = self.grad_clip {
             if c.is_nan() || c <= 0.0 {
@@ -948,6 +945,27 @@ impl Config {
             a,
             u,
         );
+    }
+
+    /// Whether evaluation `new` should replace the selected `old` under
+    /// this run's `select_on` and `select_tie_z`
+    /// ([`crate::evaluate::is_better`]).
+    pub fn is_better(
+        &self,
+        new: &crate::evaluate::EvalResult,
+        old: Option<&crate::evaluate::EvalResult>,
+    ) -> bool {
+        crate::evaluate::is_better(self.select_on, self.select_tie_z, new, old)
+    }
+
+    /// The worse of two evaluations under this run's selection rule
+    /// ([`crate::evaluate::worse`]).
+    pub fn worse(
+        &self,
+        a: crate::evaluate::EvalResult,
+        b: crate::evaluate::EvalResult,
+    ) -> crate::evaluate::EvalResult {
+        crate::evaluate::worse(self.select_on, self.select_tie_z, a, b)
     }
 
     /// The initial state [`crate::plant::PlantVariant::probe`] resets

@@ -132,14 +132,6 @@ pub fn eval_states(cfg: &Config) -> Vec<Vec<f64>> {
     v
 }
 
-/// Whether evaluation `new` should replace the selected `old` under the
-/// rule `on` (SPEC §3): `task` — higher success, then lower median settling
-/// time, then higher mean return; `return` — higher mean return. A NaN
-/// return never wins.
-pub fn is_better(on: SelectOn, new: &EvalResult, old: Option<&EvalResult>) -> bool {
-    is_better_within(on, 0.0, new, old)
-}
-
 /// Whether two success rates differ by at most `z` standard errors of
 /// their difference (the pooled two-proportion test over each
 /// evaluation's number of states): a difference a few states would undo.
@@ -155,10 +147,13 @@ pub fn success_tied(z: f64, a: &EvalResult, b: &EvalResult) -> bool {
     (a.success - b.success).abs() <= z * se
 }
 
-/// [`is_better`] with success rates within `z` standard errors of each
-/// other ([`success_tied`]) counted as equal, so that speed, then the
-/// return, decides between them (`select_tie_z`; `z` 0 is [`is_better`]).
-pub fn is_better_within(on: SelectOn, z: f64, new: &EvalResult, old: Option<&EvalResult>) -> bool {
+/// Whether evaluation `new` should replace the selected `old` under the
+/// rule `on` (SPEC §3): `task` — higher success, then lower median settling
+/// time, then higher mean return; `return` — higher mean return. Success
+/// rates within `z` standard errors of each other ([`success_tied`];
+/// `select_tie_z`) count as equal; `z` 0 compares them exactly. A NaN
+/// return never wins.
+pub fn is_better(on: SelectOn, z: f64, new: &EvalResult, old: Option<&EvalResult>) -> bool {
     use std::cmp::Ordering::*;
     if !new.mean_return.is_finite() {
         return false;
@@ -190,16 +185,11 @@ pub fn is_better_within(on: SelectOn, z: f64, new: &EvalResult, old: Option<&Eva
     }
 }
 
-/// The worse of two evaluations under the rule `on` (`eval_both`): `b`
-/// when `a` is better ([`is_better`]), else `a` (a tie keeps `a`; a NaN
-/// return is never better, so it is the worse one).
-pub fn worse(on: SelectOn, a: EvalResult, b: EvalResult) -> EvalResult {
-    worse_within(on, 0.0, a, b)
-}
-
-/// [`worse`] under [`is_better_within`].
-pub fn worse_within(on: SelectOn, z: f64, a: EvalResult, b: EvalResult) -> EvalResult {
-    if is_better_within(on, z, &a, Some(&b)) {
+/// The worse of two evaluations under the rule `on` and tolerance `z`
+/// (`eval_both`): `b` when `a` is better ([`is_better`]), else `a` (a tie
+/// keeps `a`; a NaN return is never better, so it is the worse one).
+pub fn worse(on: SelectOn, z: f64, a: EvalResult, b: EvalResult) -> EvalResult {
+    if is_better(on, z, &a, Some(&b)) {
         b
     } else {
         a
@@ -402,14 +392,14 @@ mod tests {
     fn success_rates_within_the_tolerance_tie_and_speed_decides() {
         // 100 of 101 against 101 of 101: about one standard error apart.
         let (pid, surer) = (ev_n(101, 100, 2.75, 300.0), ev_n(101, 101, 2.95, 301.0));
-        assert!(is_better(SelectOn::Task, &surer, Some(&pid)));
+        assert!(is_better(SelectOn::Task, 0.0, &surer, Some(&pid)));
         assert!(success_tied(2.0, &surer, &pid));
-        assert!(!is_better_within(SelectOn::Task, 2.0, &surer, Some(&pid)));
-        assert!(is_better_within(SelectOn::Task, 2.0, &pid, Some(&surer)));
+        assert!(!is_better(SelectOn::Task, 2.0, &surer, Some(&pid)));
+        assert!(is_better(SelectOn::Task, 2.0, &pid, Some(&surer)));
         // 93 of 101 against 101 of 101 is not noise: success decides.
         let (weak, fast) = (ev_n(101, 93, 1.5, 300.0), ev_n(101, 101, 3.3, 290.0));
         assert!(!success_tied(2.0, &weak, &fast));
-        assert!(is_better_within(SelectOn::Task, 2.0, &fast, Some(&weak)));
+        assert!(is_better(SelectOn::Task, 2.0, &fast, Some(&weak)));
         // z 0, or evaluations without their per-state values: exact.
         assert!(!success_tied(0.0, &surer, &pid));
         assert!(!success_tied(
@@ -418,7 +408,7 @@ mod tests {
             &ev(0.99, 2.75, 1.0)
         ));
         assert_eq!(
-            worse_within(SelectOn::Task, 2.0, surer.clone(), pid.clone()),
+            worse(SelectOn::Task, 2.0, surer.clone(), pid.clone()),
             surer
         );
     }
@@ -427,7 +417,7 @@ mod tests {
     fn select(on: SelectOn, seq: &[EvalResult]) -> usize {
         let mut best: Option<usize> = None;
         for (i, e) in seq.iter().enumerate() {
-            if is_better(on, e, best.map(|b| &seq[b])) {
+            if is_better(on, 0.0, e, best.map(|b| &seq[b])) {
                 best = Some(i);
             }
         }

@@ -51,9 +51,7 @@
 use crate::agent::{Agent, AgentParams};
 use crate::checkpoint::{atomic_write, Checkpoint};
 use crate::config::{Config, SelectOn};
-use crate::evaluate::{
-    eval_states, evaluate, is_better_within, selection_reason, worse_within, EvalPlant, EvalResult,
-};
+use crate::evaluate::{eval_states, evaluate, selection_reason, EvalPlant, EvalResult};
 use crate::plant::PlantVariant;
 use crate::replay::{NStep, ReplayBuffer};
 use crate::task::{angle_error, clip_unit, network_input, push_command, step_reward};
@@ -721,16 +719,11 @@ fn evaluate_and_select<E: Env>(
     let ev = if cfg.eval_both {
         let ideal = evaluate(cfg, actor, head, env, states, EvalPlant::default())?;
         both = Some((ideal.clone(), real.clone()));
-        worse_within(cfg.select_on, cfg.select_tie_z, ideal, real)
+        cfg.worse(ideal, real)
     } else {
         real
     };
-    if is_better_within(
-        cfg.select_on,
-        cfg.select_tie_z,
-        &ev,
-        st.best.as_ref().map(|b| &b.eval),
-    ) {
+    if cfg.is_better(&ev, st.best.as_ref().map(|b| &b.eval)) {
         st.best = Some(Best {
             episode: st.episode,
             eval: ev.clone(),
@@ -748,7 +741,7 @@ fn evaluate_and_select<E: Env>(
         let at = st
             .top
             .iter()
-            .position(|b| is_better_within(cfg.select_on, cfg.select_tie_z, &ev, Some(&b.eval)))
+            .position(|b| cfg.is_better(&ev, Some(&b.eval)))
             .unwrap_or(st.top.len());
         let new = Best {
             episode: st.episode,
@@ -810,7 +803,7 @@ fn confirm_selection<E: Env>(
         let ev = match real {
             Ok(real) if cfg.eval_both => {
                 evaluate(&cfg, actor, head, env, &states, EvalPlant::default())
-                    .map(|ideal| worse_within(cfg.select_on, cfg.select_tie_z, ideal, real))
+                    .map(|ideal| cfg.worse(ideal, real))
             }
             other => other,
         };
@@ -821,9 +814,7 @@ fn confirm_selection<E: Env>(
                 return Err(e);
             }
         };
-        let better = winner.is_none_or(|w: usize| {
-            is_better_within(cfg.select_on, cfg.select_tie_z, &ev, Some(&confirmed[w]))
-        });
+        let better = winner.is_none_or(|w: usize| cfg.is_better(&ev, Some(&confirmed[w])));
         if better {
             winner = Some(i);
         }

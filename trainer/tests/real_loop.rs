@@ -7,7 +7,7 @@
 use rsddpg_controller::policy::PolicyFile;
 use rsddpg_harness::{Env, ParamInfo};
 use rsddpg_trainer::checkpoint::Checkpoint;
-use rsddpg_trainer::evaluate::{worse, EvalResult};
+use rsddpg_trainer::evaluate::EvalResult;
 use rsddpg_trainer::toy::{DoubleIntegrator, ToyError};
 use rsddpg_trainer::train::files;
 use rsddpg_trainer::{train, Config, TrainOptions};
@@ -247,7 +247,7 @@ fn evaluation_seeds_and_the_worse_of_two_evaluations() {
         evals += 1;
         let (ideal, real) = (ev(&c[8..11]), ev(&c[11..14]));
         assert_ne!(ideal.mean_return, real.mean_return, "the bias matters");
-        let w = worse(cfg.select_on, ideal, real);
+        let w = cfg.worse(ideal, real);
         assert_eq!(
             (Some(w.mean_return), Some(w.success)),
             (c[5], c[6]),
